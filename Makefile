@@ -1,0 +1,51 @@
+# ship-gnc: `make demo` sets everything up and runs the demo, `make test` runs the suite,
+# `make bench` the benchmarks.  Everything runs inside .venv, created on first use.
+#
+# Every process that touches DDS stays on loopback and on its own domain: the harness gives
+# each graph a fresh ROS_DOMAIN_ID; the variables below are the default for anything else.
+
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.ship-gnc-installed
+SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg') $(shell find config -type f)
+
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export ROS_DOMAIN_ID ?= 42
+export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: setup demo test bench lint clean step-experiment
+
+setup: $(STAMP)
+
+$(VENV)/.deps-installed: requirements.txt
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip==23.2.1
+	$(PY) -m pip install --quiet -r requirements.txt
+	touch $@
+
+# colcon installs the ament_python packages into the venv itself (merged layout):
+# modules into site-packages, executables into .venv/lib/<pkg>/ and the ament index into
+# .venv/share, exactly where `ros2 run` looks with AMENT_PREFIX_PATH=.venv.
+$(STAMP): $(VENV)/.deps-installed $(SOURCES)
+	$(VENV)/bin/colcon --log-base $(VENV)/colcon-log build --base-paths src \
+		--build-base $(VENV)/colcon-build --install-base $(VENV) --merge-install
+	touch $@
+
+demo: step-experiment
+
+step-experiment: $(STAMP)
+	$(VENV)/lib/ship_plant/step_experiment --vessel ropax_ferry --out runs/step_experiment
+
+test: $(STAMP)
+	$(VENV)/bin/pytest -q tests
+
+bench: $(STAMP)
+	$(PY) bench/run_all.py
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests bench
+
+clean:
+	rm -rf $(VENV) runs

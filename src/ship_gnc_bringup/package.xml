@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ship_gnc_bringup</name>
+  <version>0.1.0</version>
+  <description>Multi-process harness of ship-gnc: starts each node as its own process as ros2 run does, on a private localhost-only ROS domain, waits on graph conditions and stops everything cleanly.</description>
+  <maintainer email="maintainers@users.noreply.shipgnc.example">ship-gnc maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>ship_gnc_common</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,81 @@
+"""The plant as a discrete-time block: hold a command, integrate, measure (no ROS)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ship_gnc_common.frames import wrap_angle
+from ship_plant.disturbances import (
+    DisturbanceProcess,
+    DisturbanceSettings,
+    MeasurementNoise,
+    NoiseSettings,
+)
+from ship_plant.integrators import rk4_step_floats
+from ship_plant.model import STATE_SIZE, ShipModel
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the plant publishes at one instant (NED/FRD, SI)."""
+
+    time_s: float
+    eta: np.ndarray  # measured [N, E, psi]
+    nu: np.ndarray  # measured [u, v, r]
+    tau: np.ndarray  # actual thruster force [X, Y, N] (thruster feedback, noise-free)
+    eta_true: np.ndarray
+    nu_true: np.ndarray
+
+
+class PlantSimulator:
+    """Integrates :class:`ShipModel` with RK4 at ``dt_s`` under zero-order-held commands.
+
+    Random generators for the disturbance process and the measurement noise are
+    spawned from one seed, so two simulators with the same seed and commands agree
+    to the last bit.
+    """
+
+    def __init__(self, model: ShipModel, dt_s: float, x0: np.ndarray,
+                 disturbances: DisturbanceSettings | None = None,
+                 noise: NoiseSettings | None = None, seed: int = 0) -> None:
+        if dt_s <= 0.0:
+            raise ValueError(f"integration step dt must be > 0 s, got {dt_s}")
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (STATE_SIZE,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"initial state must be {STATE_SIZE} finite numbers, got {x0}")
+        self.model = model
+        self.dt_s = dt_s
+        self.x = x0.copy()
+        self.x[2] = wrap_angle(float(self.x[2]))
+        self.time_s = 0.0
+        process_rng, noise_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+        self._disturbances = DisturbanceProcess(disturbances or DisturbanceSettings(), process_rng)
+        self._noise = MeasurementNoise(noise or NoiseSettings(), noise_rng)
+
+    def advance(self, tau_cmd: np.ndarray, duration_s: float) -> None:
+        """Hold ``tau_cmd`` (FRD, saturated here) for ``duration_s`` seconds of sim time."""
+        tau_cmd = np.asarray(tau_cmd, dtype=float)
+        if tau_cmd.shape != (3,) or not np.all(np.isfinite(tau_cmd)):
+            raise ValueError(f"thrust command must be 3 finite numbers, got {tau_cmd}")
+        command = [float(v) for v in self.model.saturate(tau_cmd)]
+        steps = max(int(np.ceil(duration_s / self.dt_s - 1e-9)), 0)
+        if steps == 0:
+            return
+        h = duration_s / steps
+        x = [float(v) for v in self.x]
+        f = self.model.derivative_fast
+        for _ in range(steps):
+            env = self._disturbances.environment()
+            x = rk4_step_floats(lambda y, env=env: f(y, command, env), x, h)
+            self._disturbances.advance(h)
+        x[2] = wrap_angle(x[2])
+        self.x = np.array(x)
+        self.time_s += duration_s
+
+    def measure(self) -> Measurement:
+        """The measurement now (noise drawn once per call)."""
+        eta, nu = self.x[0:3].copy(), self.x[3:6].copy()
+        eta_m, nu_m = self._noise.apply(eta, nu)
+        return Measurement(self.time_s, eta_m, nu_m, self.x[6:9].copy(), eta, nu)
