@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
 from ship_gnc_common.units import Where, to_si

@@ -1,0 +1,329 @@
+"""Multi-process harness: run ship-gnc nodes as separate processes on a private ROS domain.
+
+Each node starts exactly as ``ros2 run <pkg> <exe>`` would start it: the executable
+``<prefix>/lib/<pkg>/<exe>`` found through the ament index, with ``--ros-args``.  Every
+graph gets its own ``ROS_DOMAIN_ID`` (leased with a file lock, so parallel runs on one
+machine never share one) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, so no DDS
+traffic leaves loopback.  Waits are on conditions with deadlines, never fixed sleeps.
+
+Usable from pytest and from scripts::
+
+    with Graph() as graph:
+        plant = graph.start(NodeSpec("ship_plant", "plant_node", params_files=[cfg]))
+        pose = graph.wait_for_message("/ship/pose", PoseStamped, timeout_s=10)
+    print(graph.stop_report)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+DISCOVERY_RANGE = "LOCALHOST"
+DOMAIN_RANGE = range(100, 200)  # Fast DDS allows domain ids up to 232 with default ports
+LOCK_DIR = Path(tempfile.gettempdir()) / "ship_gnc_domains"
+
+
+class HarnessError(RuntimeError):
+    """The harness could not do what was asked (missing executable, timeout, ...)."""
+
+
+class NodeDied(HarnessError):
+    """A node process exited while the graph was expected to run."""
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """How to start one node, as ``ros2 run`` arguments."""
+
+    package: str
+    executable: str
+    name: str | None = None  # node name remap (__node:=name); also the process label
+    params_files: tuple[Path, ...] | list[Path] = ()
+    overrides: dict[str, Any] = field(default_factory=dict)  # -p name:=value
+    extra_args: tuple[str, ...] = ()
+
+    @property
+    def label(self) -> str:
+        """Name used in reports: the node name, else the executable."""
+        return self.name or self.executable
+
+
+def default_ament_prefix_path() -> str:
+    """AMENT_PREFIX_PATH, or this interpreter's prefix (the venv ship-gnc is installed in)."""
+    return os.environ.get("AMENT_PREFIX_PATH") or sys.prefix
+
+
+def executable_path(package: str, executable: str) -> Path:
+    """``<prefix>/lib/<package>/<executable>`` as ros2cli resolves it via AMENT_PREFIX_PATH."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    os.environ["AMENT_PREFIX_PATH"] = default_ament_prefix_path()
+
+    try:
+        prefix = Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        raise HarnessError(
+            f"package '{package}' is not in the ament index "
+            f"(AMENT_PREFIX_PATH={os.environ.get('AMENT_PREFIX_PATH', '')!r})") from None
+    path = prefix / "lib" / package / executable
+    if not (path.is_file() and os.access(path, os.X_OK)):
+        raise HarnessError(f"no executable {path} for '{package} {executable}'")
+    return path
+
+
+def format_override(value: Any) -> str:
+    """A parameter value as ``-p name:=value`` text (YAML flow syntax)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(format_override(v) for v in value) + "]"
+    return str(value)
+
+
+def ros_args(spec: NodeSpec) -> list[str]:
+    """The ``--ros-args`` part of the command line for ``spec``."""
+    args = ["--ros-args"]
+    if spec.name:
+        args += ["-r", f"__node:={spec.name}"]
+    for path in spec.params_files:
+        args += ["--params-file", str(path)]
+    for name, value in spec.overrides.items():
+        args += ["-p", f"{name}:={format_override(value)}"]
+    return [*spec.extra_args, *args]
+
+
+class DomainLease:
+    """Exclusive use of one ROS domain id on this machine, held by a file lock."""
+
+    def __init__(self, domain_id: int | None = None) -> None:
+        LOCK_DIR.mkdir(parents=True, exist_ok=True)
+        candidates = [domain_id] if domain_id is not None else random.sample(list(DOMAIN_RANGE), len(DOMAIN_RANGE))
+        for candidate in candidates:
+            handle = open(LOCK_DIR / f"{candidate}.lock", "w")  # noqa: SIM115 - held until release
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.close()
+                continue
+            self.domain_id, self._handle = candidate, handle
+            return
+        raise HarnessError(f"no free ROS domain id among {candidates[:5]}...")
+
+    def release(self) -> None:
+        """Give the domain id back."""
+        fcntl.flock(self._handle, fcntl.LOCK_UN)
+        self._handle.close()
+
+
+@dataclass
+class ManagedProcess:
+    """One running node process and its combined stdout/stderr log."""
+
+    spec: NodeSpec
+    popen: subprocess.Popen
+    log_path: Path
+    returncode: int | None = None
+    stop_signal: str | None = None  # the signal that finally stopped it
+
+    @property
+    def alive(self) -> bool:
+        """True while the process runs."""
+        return self.popen.poll() is None
+
+    def output(self) -> str:
+        """Everything the process printed so far."""
+        return self.log_path.read_text(errors="replace") if self.log_path.exists() else ""
+
+
+@dataclass(frozen=True)
+class StopTimeouts:
+    """Seconds to wait after SIGINT, then after SIGTERM, before SIGKILL."""
+
+    sigint_s: float = 10.0
+    sigterm_s: float = 5.0
+    sigkill_s: float = 5.0
+
+
+class Graph:
+    """A set of node processes on one private domain, plus an in-process probe node."""
+
+    def __init__(self, log_dir: str | Path | None = None, domain_id: int | None = None,
+                 env: dict[str, str] | None = None) -> None:
+        self._lease = DomainLease(domain_id)
+        self.domain_id = self._lease.domain_id
+        self.log_dir = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix="ship_gnc_graph_"))
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.env = {**os.environ, **(env or {}), "ROS_DOMAIN_ID": str(self.domain_id),
+                    "ROS_AUTOMATIC_DISCOVERY_RANGE": DISCOVERY_RANGE, "PYTHONUNBUFFERED": "1",
+                    "AMENT_PREFIX_PATH": default_ament_prefix_path()}
+        self.env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy; the range above rules
+        self.processes: list[ManagedProcess] = []
+        self.stop_report: dict[str, tuple[int | None, str | None]] = {}
+        self._probe: Probe | None = None
+
+    # --- processes ------------------------------------------------------------------------
+    def start(self, spec: NodeSpec) -> ManagedProcess:
+        """Start ``spec`` as its own process, output to ``<log_dir>/<label>.log``."""
+        exe = executable_path(spec.package, spec.executable)
+        log_path = self.log_dir / f"{spec.label}.log"
+        with open(log_path, "w") as log:
+            popen = subprocess.Popen([str(exe), *ros_args(spec)], stdout=log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, env=self.env, start_new_session=True)
+        proc = ManagedProcess(spec, popen, log_path)
+        self.processes.append(proc)
+        return proc
+
+    def check_alive(self) -> None:
+        """Raise :class:`NodeDied` naming the first node that exited, with its last output."""
+        for proc in self.processes:
+            code = proc.popen.poll()
+            if code is not None:
+                tail = "\n".join(proc.output().splitlines()[-20:])
+                raise NodeDied(f"node '{proc.spec.label}' exited early with code {code}:\n{tail}")
+
+    def wait_exit(self, proc: ManagedProcess, timeout_s: float) -> int:
+        """Wait for ``proc`` to exit by itself; return its exit code."""
+        try:
+            proc.returncode = proc.popen.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            raise HarnessError(f"node '{proc.spec.label}' still runs after {timeout_s} s") from None
+        return proc.returncode
+
+    def stop(self, timeouts: StopTimeouts = StopTimeouts()) -> dict[str, tuple[int | None, str | None]]:
+        """Stop every process: SIGINT, then SIGTERM, then SIGKILL, each with a timeout.
+
+        Returns and keeps ``{label: (exit code, signal that stopped it or None)}``.
+        """
+        steps = [(signal.SIGINT, timeouts.sigint_s), (signal.SIGTERM, timeouts.sigterm_s),
+                 (signal.SIGKILL, timeouts.sigkill_s)]
+        for sig, wait_s in steps:
+            running = [p for p in self.processes if p.popen.poll() is None]
+            if not running:
+                break
+            for proc in running:
+                proc.stop_signal = sig.name
+                with contextlib.suppress(ProcessLookupError):
+                    proc.popen.send_signal(sig)
+            deadline = time.monotonic() + wait_s
+            for proc in running:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    proc.popen.wait(timeout=max(deadline - time.monotonic(), 0.0))
+        for proc in self.processes:
+            proc.returncode = proc.popen.poll()
+            self.stop_report[proc.spec.label] = (proc.returncode, proc.stop_signal)
+        return self.stop_report
+
+    # --- graph conditions -----------------------------------------------------------------
+    @property
+    def probe(self) -> Probe:
+        """The in-process rclpy node on this graph's domain (created on first use)."""
+        if self._probe is None:
+            self._probe = Probe(self.domain_id)
+        return self._probe
+
+    def wait_until(self, condition: Callable[[], bool], timeout_s: float, what: str) -> None:
+        """Spin the probe until ``condition()`` holds; fail naming ``what`` at the deadline.
+
+        Fails at once, with the node's output, if any node process dies meanwhile.
+        """
+        deadline = time.monotonic() + timeout_s
+        while not condition():
+            self.check_alive()
+            if time.monotonic() > deadline:
+                raise HarnessError(f"timed out after {timeout_s} s waiting for {what}")
+            self.probe.spin_once(0.02)
+
+    def wait_for_message(self, topic: str, msg_type: type, timeout_s: float,
+                         qos: Any = None) -> Any:
+        """The first message on ``topic`` (subscribing now)."""
+        return self.wait_for_messages({topic: msg_type}, timeout_s, qos)[topic]
+
+    def wait_for_messages(self, topics: dict[str, type], timeout_s: float, qos: Any = None) -> dict[str, Any]:
+        """The first message on each of ``topics`` ({name: type})."""
+        recorders = {name: self.probe.record(name, t, qos) for name, t in topics.items()}
+        self.wait_until(lambda: all(r.messages for r in recorders.values()), timeout_s,
+                        f"first messages on {sorted(n for n, r in recorders.items() if not r.messages)}")
+        return {name: r.messages[0] for name, r in recorders.items()}
+
+    def wait_for_publishers(self, topic: str, count: int, timeout_s: float) -> None:
+        """Until at least ``count`` publishers of ``topic`` are discovered."""
+        self.wait_until(lambda: self.probe.node.count_publishers(topic) >= count, timeout_s,
+                        f"{count} publisher(s) on {topic}")
+
+    def wait_for_subscribers(self, topic: str, count: int, timeout_s: float) -> None:
+        """Until at least ``count`` subscribers of ``topic`` are discovered."""
+        self.wait_until(lambda: self.probe.node.count_subscribers(topic) >= count, timeout_s,
+                        f"{count} subscriber(s) on {topic}")
+
+    def close(self) -> None:
+        """Stop processes that still run, shut the probe down, release the domain id."""
+        if any(p.popen.poll() is None for p in self.processes):
+            self.stop()
+        if self._probe is not None:
+            self._probe.shutdown()
+            self._probe = None
+        self._lease.release()
+
+    def __enter__(self) -> Graph:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class Recorder:
+    """Keeps every message of one subscription, in arrival order."""
+
+    def __init__(self) -> None:
+        self.messages: list[Any] = []
+
+    def __call__(self, msg: Any) -> None:
+        self.messages.append(msg)
+
+
+class Probe:
+    """An rclpy node in its own context on the graph's domain, for waiting and poking."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        # Read by the middleware when the context initialises: this process too stays local.
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = DISCOVERY_RANGE
+        os.environ.pop("ROS_LOCALHOST_ONLY", None)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(f"harness_probe_{os.getpid()}", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def record(self, topic: str, msg_type: type, qos: Any = None) -> Recorder:
+        """Subscribe to ``topic`` and keep every message (reliable, depth 100 by default)."""
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        recorder = Recorder()
+        qos = qos or QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(msg_type, topic, recorder, qos)
+        return recorder
+
+    def spin_once(self, timeout_s: float) -> None:
+        """Handle what has arrived, waiting at most ``timeout_s``."""
+        self.executor.spin_once(timeout_sec=timeout_s)
+
+    def shutdown(self) -> None:
+        """Destroy the node and shut the context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()

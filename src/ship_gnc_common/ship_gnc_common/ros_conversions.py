@@ -1,0 +1,109 @@
+"""ROS messages <-> Fossen vectors, always through :mod:`ship_gnc_common.frames`.
+
+Pose and odometry are in ``map`` (ENU); twist and wrench in ``base_link`` (FLU).
+The returned vectors are NED/FRD, the frames of the thesis's math.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+
+from ship_gnc_common import frames
+
+NS_PER_S = 1_000_000_000
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """A message stamp as integer nanoseconds (exact, for lockstep matching)."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """Integer nanoseconds to a message stamp."""
+    return Time(sec=int(ns // NS_PER_S), nanosec=int(ns % NS_PER_S))
+
+
+def pose_to_msg(eta: np.ndarray, stamp_ns: int, frame_id: str) -> PoseStamped:
+    """``eta = [N, E, psi]`` to a PoseStamped in the ENU map frame."""
+    msg = PoseStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    _fill_pose(msg.pose, eta)
+    return msg
+
+
+def twist_to_msg(nu: np.ndarray, stamp_ns: int, frame_id: str) -> TwistStamped:
+    """Body velocity ``nu = [u, v, r]`` (FRD) to a TwistStamped in FLU."""
+    msg = TwistStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    _fill_twist(msg.twist, nu)
+    return msg
+
+
+def wrench_to_msg(tau: np.ndarray, stamp_ns: int, frame_id: str) -> WrenchStamped:
+    """Body force ``tau = [X, Y, N]`` (FRD) to a WrenchStamped in FLU."""
+    fx, fy, mz = frames.frd_to_flu(tau)
+    msg = WrenchStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = fx, fy, mz
+    return msg
+
+
+def odometry_to_msg(eta: np.ndarray, nu: np.ndarray, stamp_ns: int, frame_id: str,
+                    child_frame_id: str) -> Odometry:
+    """Pose in ``frame_id`` (ENU) and body twist in ``child_frame_id`` (FLU), REP-105."""
+    msg = Odometry()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    _fill_pose(msg.pose.pose, eta)
+    _fill_twist(msg.twist.twist, nu)
+    return msg
+
+
+def pose_from_msg(msg: PoseStamped) -> np.ndarray:
+    """PoseStamped (ENU) to ``eta = [N, E, psi]``; NaN stays NaN for the caller to reject."""
+    p, q = msg.pose.position, msg.pose.orientation
+    if not all(math.isfinite(v) for v in (p.x, p.y, q.x, q.y, q.z, q.w)):
+        return np.full(3, math.nan)
+    return frames.pose_enu_to_ned(p.x, p.y, frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w))
+
+
+def twist_from_msg(msg: TwistStamped) -> np.ndarray:
+    """TwistStamped (FLU body) to ``nu = [u, v, r]`` (FRD)."""
+    t = msg.twist
+    return frames.flu_to_frd(np.array([t.linear.x, t.linear.y, t.angular.z]))
+
+
+def wrench_from_msg(msg: WrenchStamped) -> np.ndarray:
+    """WrenchStamped (FLU body) to ``tau = [X, Y, N]`` (FRD)."""
+    w = msg.wrench
+    return frames.flu_to_frd(np.array([w.force.x, w.force.y, w.torque.z]))
+
+
+def wrench_is_planar(msg: WrenchStamped) -> bool:
+    """True when the out-of-plane components (Z force, roll and pitch moments) are finite.
+
+    A 3-DOF plant ignores them, but a NaN there still marks a broken sender.
+    """
+    w = msg.wrench
+    return all(math.isfinite(v) for v in (w.force.z, w.torque.x, w.torque.y))
+
+
+def _fill_pose(pose, eta: np.ndarray) -> None:
+    x, y, yaw = frames.pose_ned_to_enu(eta)
+    pose.position.x, pose.position.y = x, y
+    qx, qy, qz, qw = frames.yaw_to_quaternion_xyzw(yaw)
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = qx, qy, qz, qw
+
+
+def _fill_twist(twist, nu: np.ndarray) -> None:
+    vx, vy, wz = frames.frd_to_flu(nu)
+    twist.linear.x, twist.linear.y, twist.angular.z = vx, vy, wz

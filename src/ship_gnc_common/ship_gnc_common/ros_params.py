@@ -1,0 +1,49 @@
+"""Declare a node's parameters from the stack file and read them once (rclpy adapter)."""
+
+from __future__ import annotations
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+
+from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.stack_config import ParamValue, check_known, node_defaults
+
+
+def declare_stack_parameters(node: Node, section: str) -> dict[str, ParamValue]:
+    """Declare every parameter of ``section`` with its default from the stack file.
+
+    Values given with ``--params-file`` or ``-p`` override the defaults.  Unknown names
+    and values of the wrong type raise :class:`ConfigError` naming the parameter, so the
+    node refuses to start instead of running with a typo ignored.
+    """
+    source = f"parameters of node '{node.get_fully_qualified_name()}'"
+    defaults = node_defaults(section)
+    # rclpy keeps the overrides from the command line and parameter files here; it has
+    # no public accessor for them, and this attribute has been stable since Dashing.
+    overrides = getattr(node, "_parameter_overrides", {})
+    check_known(overrides, defaults, source)
+    values: dict[str, ParamValue] = {}
+    for name, default in defaults.items():
+        descriptor = ParameterDescriptor(dynamic_typing=True)
+        value = node.declare_parameter(name, default, descriptor).value
+        values[name] = coerce(value, default, source, name)
+    return values
+
+
+def coerce(value: object, default: ParamValue, source: str, name: str) -> ParamValue:
+    """Check ``value`` has the type of ``default``; integers are accepted for floats."""
+    if isinstance(default, bool):
+        ok = isinstance(value, bool)
+    elif isinstance(default, float):
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        value = float(value) if ok else value
+    elif isinstance(default, int):
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif isinstance(default, str):
+        ok = isinstance(value, str)
+    else:
+        ok = isinstance(value, (list, tuple)) and len(value) == len(default)
+        value = [float(v) if isinstance(default[0], float) else v for v in value] if ok else value
+    if not ok:
+        raise ConfigError(source, name, f"expected {type(default).__name__} like {default!r}, got {value!r}")
+    return value

@@ -1,0 +1,79 @@
+"""The stack's parameter file (``config/ship_gnc.yaml``): find, read, flatten (no rclpy).
+
+One YAML keyed by node name with ``ros__parameters`` (Nav2's convention) holds the
+default of every tunable.  Nodes declare exactly the keys found there, so a key in a
+user's file that the defaults do not know is an error, not a silent no-op.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.safe_yaml import load_yaml_file
+
+PACKAGE = "ship_gnc_common"
+STACK_FILE = "ship_gnc.yaml"
+ParamValue = bool | int | float | str | list
+
+
+def config_dir() -> Path:
+    """Installed config directory (``share/ship_gnc_common/config``).
+
+    ``SHIP_GNC_CONFIG_DIR`` overrides it, e.g. to run against a working copy.
+    """
+    override = os.environ.get("SHIP_GNC_CONFIG_DIR")
+    if override:
+        return Path(override)
+    if not os.environ.get("AMENT_PREFIX_PATH"):
+        # Not sourced: the interpreter's own prefix (the venv) is the install prefix.
+        return Path(sys.prefix) / "share" / PACKAGE / "config"
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory(PACKAGE)) / "config"
+
+
+def default_stack_file() -> Path:
+    """Path of the default stack parameter file."""
+    return config_dir() / STACK_FILE
+
+
+def resolve_vessel_file(name_or_path: str) -> Path:
+    """A vessel given as a file path, or by name from ``config/vessels/<name>.yaml``."""
+    candidate = Path(name_or_path)
+    if candidate.suffix in (".yaml", ".yml"):
+        return candidate
+    return config_dir() / "vessels" / f"{name_or_path}.yaml"
+
+
+def flatten(tree: dict, prefix: str = "") -> dict[str, ParamValue]:
+    """Nested mapping to ROS dotted parameter names (``a: {b: 1}`` -> ``a.b``)."""
+    flat: dict[str, ParamValue] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(flatten(value, f"{name}."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def node_defaults(node_name: str, path: str | Path | None = None) -> dict[str, ParamValue]:
+    """Flat defaults of ``node_name`` from the stack file (the installed one by default)."""
+    path = Path(path) if path is not None else default_stack_file()
+    doc = load_yaml_file(path)
+    if not isinstance(doc, dict):
+        raise ConfigError(str(path), "", "expected a mapping of node names")
+    section = doc.get(node_name)
+    if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+        raise ConfigError(str(path), f"{node_name}.ros__parameters", "missing")
+    return flatten(section["ros__parameters"])
+
+
+def check_known(given: dict[str, object], known: dict[str, ParamValue], source: str) -> None:
+    """Refuse any parameter name in ``given`` that ``known`` does not declare."""
+    ignored = {"use_sim_time"}
+    for name in sorted(set(given) - set(known) - ignored):
+        raise ConfigError(source, name, "unknown parameter (not in config/ship_gnc.yaml)")

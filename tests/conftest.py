@@ -1,0 +1,30 @@
+"""Shared fixtures: the installed config, and the rule that DDS stays on loopback."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+CONFIG = REPO / "config"
+
+# Any rclpy context this test process makes stays on loopback (the harness also sets it).
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+@pytest.fixture(scope="session")
+def ferry():
+    """The ro-pax ferry as loaded from config/vessels."""
+    from ship_gnc_common.vessel import load_vessel
+
+    return load_vessel(CONFIG / "vessels" / "ropax_ferry.yaml")
+
+
+@pytest.fixture(scope="session")
+def supply():
+    """Fossen's supply vessel as loaded from config/vessels."""
+    from ship_gnc_common.vessel import load_vessel
+
+    return load_vessel(CONFIG / "vessels" / "supply_vessel.yaml")
