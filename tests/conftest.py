@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -12,6 +13,8 @@ CONFIG = REPO / "config"
 
 # Any rclpy context this test process makes stays on loopback (the harness also sets it).
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# The venv is the install prefix (colcon --merge-install into it), as `make test` sets it.
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 
 @pytest.fixture(scope="session")

@@ -24,13 +24,13 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from ship_gnc_common import ros_conversions as conv
-from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters
 from ship_gnc_common.stack_config import resolve_vessel_file
 from ship_gnc_common.topics import (
@@ -199,31 +199,13 @@ class PlantNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run ship_plant plant_node``."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlantNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+    def spin(node: PlantNode, executor: SingleThreadedExecutor) -> None:
         if node.cfg.clock_mode == "lockstep":
             node.run_lockstep(executor)
         else:
             executor.spin()
-    except ConfigError as exc:
-        print(f"plant: refusing to start: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # A signal shuts the context down while the executor is inside a take; that is a
-        # clean stop.  Any other RuntimeError is a bug and must surface.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+
+    return run_node("plant", PlantNode, spin, args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,60 @@
+"""The one ``main()`` of every ship-gnc node: init, build, spin, and a clean stop.
+
+It turns a :class:`ConfigError` into one line on stderr and exit code 2 (the node refuses
+to start), and treats SIGINT/SIGTERM as a clean stop (exit 0), including the races of a
+signal arriving while the executor takes a message or while shutdown runs.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from ship_gnc_common.errors import ConfigError
+
+EXIT_OK = 0
+EXIT_CONFIG = 2
+
+
+def run_node(label: str, factory: Callable[[], Node],
+             spin: Callable[[Node, SingleThreadedExecutor], None] | None = None,
+             args: list[str] | None = None) -> int:
+    """Create the node with ``factory`` and spin it (or run ``spin(node, executor)``)."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        if spin is None:
+            executor.spin()
+        else:
+            spin(node, executor)
+    except ConfigError as exc:
+        print(f"{label}: refusing to start: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RuntimeError:
+        # A signal can shut the context down while the executor is inside a take: a clean
+        # stop.  Any RuntimeError while the context is still up is a bug and surfaces.
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        _shutdown()
+    return EXIT_OK
+
+
+def _shutdown() -> None:
+    """``rclpy.try_shutdown()``, tolerating the signal handler having shut down first."""
+    try:
+        rclpy.try_shutdown()
+    except RuntimeError as exc:  # RCLError: "rcl_shutdown already called"
+        if "already called" not in str(exc):
+            raise

@@ -1,0 +1,53 @@
+"""The harness itself: domain leases, argument building, early death and stop escalation."""
+
+from __future__ import annotations
+
+import pytest
+
+from conftest import CONFIG
+from ship_gnc_bringup.harness import DomainLease, Graph, HarnessError, NodeDied, NodeSpec, StopTimeouts, ros_args
+
+
+def test_domain_leases_are_exclusive():
+    first = DomainLease()
+    try:
+        with pytest.raises(HarnessError):
+            DomainLease(first.domain_id)
+        second = DomainLease()
+        assert second.domain_id != first.domain_id
+        second.release()
+    finally:
+        first.release()
+
+
+def test_ros_args_match_ros2_run_syntax():
+    spec = NodeSpec("ship_plant", "plant_node", name="plant", params_files=["a.yaml"],
+                    overrides={"noise.enabled": True, "x": [1.0, 2.0], "mode": "realtime"})
+    assert ros_args(spec) == ["--ros-args", "-r", "__node:=plant", "--params-file", "a.yaml",
+                              "-p", "noise.enabled:=true", "-p", "x:=[1.0, 2.0]", "-p", "mode:=realtime"]
+
+
+def test_missing_executable_is_named():
+    with Graph() as graph, pytest.raises(HarnessError, match="no executable .*no_such_node"):
+        graph.start(NodeSpec("ship_plant", "no_such_node"))
+
+
+def test_a_node_that_dies_is_reported_with_its_output():
+    with Graph() as graph:
+        graph.start(NodeSpec("ship_plant", "plant_node", name="plant", overrides={"clock_mode": "warp"}))
+        with pytest.raises(NodeDied, match="'plant' exited early with code 2(.|\n)*clock_mode"):
+            graph.wait_for_publishers("/ship/pose", 1, 20.0)
+
+
+def test_children_get_the_private_domain_and_localhost_discovery():
+    with Graph() as graph:
+        assert graph.env["ROS_DOMAIN_ID"] == str(graph.domain_id)
+        assert graph.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+
+
+def test_sigint_stops_a_node_cleanly():
+    with Graph() as graph:
+        graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[CONFIG / "ship_gnc.yaml"]))
+        graph.wait_for_publishers("/ship/pose", 1, 20.0)
+        report = graph.stop(StopTimeouts(sigint_s=10.0))
+    assert report["plant"] == (0, "SIGINT"), graph.processes[0].output()[-2000:]

@@ -1,0 +1,191 @@
+"""The plant node as a real process (own ROS_DOMAIN_ID, localhost-only), via the harness."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+
+from conftest import CONFIG
+from ship_gnc_bringup.harness import Graph, NodeSpec
+from ship_gnc_common import ros_conversions as conv
+from ship_gnc_common.vessel import load_vessel
+from ship_plant.model import ShipModel
+from ship_plant.simulator import PlantSimulator
+
+NS = conv.NS_PER_S
+FAST = {"lockstep_wait_timeout_s": 0.3, "lockstep_republish_period_s": 0.1, "diagnostics_period_s": 0.2}
+
+
+class Commander:
+    """Answers each new measurement stamp with ``policy(step_index, stamp_ns)`` messages."""
+
+    def __init__(self, graph: Graph, policy) -> None:
+        node = graph.probe.node
+        self.pub = node.create_publisher(WrenchStamped, "/ship/thrust_cmd", 10)
+        self.policy = policy
+        self.stamps: list[int] = []
+        self.truth: list[Odometry] = []
+        node.create_subscription(PoseStamped, "/ship/pose", self._on_pose, 10)
+        node.create_subscription(Odometry, "/ship/ground_truth", self.truth.append, 10)
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        stamp = conv.stamp_to_ns(msg.header.stamp)
+        if self.stamps and stamp == self.stamps[-1]:
+            return  # a re-publication of the step already answered
+        self.stamps.append(stamp)
+        for command in self.policy(len(self.stamps) - 1, stamp):
+            self.pub.publish(command)
+
+
+def command(tau_frd, stamp_ns: int, frame: str = "base_link") -> WrenchStamped:
+    return conv.wrench_to_msg(np.asarray(tau_frd, dtype=float), stamp_ns, frame)
+
+
+def plant(overrides: dict | None = None) -> NodeSpec:
+    return NodeSpec("ship_plant", "plant_node", name="plant",
+                    params_files=[CONFIG / "ship_gnc.yaml"], overrides={**FAST, **(overrides or {})})
+
+
+def latest_diagnostics(graph: Graph, recorder, key: str, predicate, timeout_s: float = 10.0) -> dict:
+    def values():
+        for array in reversed(recorder.messages):
+            for status in array.status:
+                if status.name.startswith("plant"):
+                    return {kv.key: kv.value for kv in status.values}
+        return {}
+    graph.wait_until(lambda: key in values() and predicate(values()[key]), timeout_s, f"diagnostics {key}")
+    return values()
+
+
+def reference_trajectory(commands: list[np.ndarray], step_s: float) -> list[np.ndarray]:
+    """The same run in-process: what the node must reproduce to the last bit."""
+    vessel = load_vessel(CONFIG / "vessels" / "ropax_ferry.yaml")
+    x0 = np.zeros(9)
+    sim = PlantSimulator(ShipModel(vessel), 0.1, x0)
+    out = [sim.x.copy()]
+    for tau in commands:
+        sim.advance(tau, step_s)
+        out.append(sim.x.copy())
+    return out
+
+
+def test_lockstep_steps_exactly_and_matches_the_model():
+    steps = 25
+    taus = [np.array([4e6, 2e5 * math.sin(k / 3.0), 1e8 * math.cos(k / 5.0)]) for k in range(steps)]
+    with Graph() as graph:
+        graph.start(plant({"start_pose.yaw_enu_deg": 90.0}))
+        cmd = Commander(graph, lambda k, stamp: [command(taus[k], stamp)] if k < steps else [])
+        clock = graph.probe.record("/clock", Clock)
+        graph.wait_until(lambda: len(cmd.stamps) > steps and len(cmd.truth) > steps, 30.0, "25 lockstep steps")
+        report = graph.stop()
+    assert report["plant"][0] == 0, "plant must exit cleanly on SIGINT"
+    assert cmd.stamps[: steps + 1] == [k * 10 * NS for k in range(steps + 1)]
+    assert [conv.stamp_to_ns(c.clock) for c in clock.messages[:5]] == [k * 10 * NS for k in range(5)]
+    expected = reference_trajectory(taus, 10.0)
+    truth_by_stamp = {conv.stamp_to_ns(o.header.stamp): o for o in cmd.truth}
+    for k in (1, 10, steps):
+        o = truth_by_stamp[k * 10 * NS]
+        north, east = expected[k][0], expected[k][1]
+        # ENU on the wire: x east, y north (and bit-identical to the in-process model)
+        assert (o.pose.pose.position.x, o.pose.pose.position.y) == (east, north)
+
+
+def test_bad_commands_are_rejected_counted_and_never_integrated():
+    steps = 8
+    good = np.array([3e6, 0.0, 0.0])
+
+    def policy(k, stamp):
+        if k >= steps:
+            return []
+        bad = {
+            1: command([math.nan, 0.0, 0.0], stamp),
+            2: command([1e6, 0.0, 0.0], stamp, frame="map"),
+            3: command([1e6, 0.0, 0.0], stamp + 10 * NS),  # stamped for the next step
+            4: command([1e6, 0.0, 0.0], stamp - 10 * NS),  # stamped for the previous step
+        }
+        wrench = command([math.inf, 0.0, 0.0], stamp)
+        wrench.wrench.torque.x = math.nan
+        bad[5] = wrench
+        return ([bad[k]] if k in bad else []) + [command(good, stamp)]
+
+    with Graph() as graph:
+        graph.start(plant())
+        diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)
+        cmd = Commander(graph, policy)
+        graph.wait_until(lambda: len(cmd.truth) > steps, 30.0, "8 steps")
+        values = latest_diagnostics(graph, diagnostics, "commands_rejected", lambda v: int(v) >= 5)
+    assert values["rejected_non_finite"] == "2"
+    assert values["rejected_wrong_frame"] == "1"
+    assert values["rejected_wrong_step"] == "2"
+    assert values["missed_steps"] == "0"
+    expected = reference_trajectory([good] * steps, 10.0)
+    o = {conv.stamp_to_ns(m.header.stamp): m for m in cmd.truth}[steps * 10 * NS]
+    assert o.pose.pose.position.y == expected[steps][0]  # only the good commands moved the ship
+
+
+def test_command_timeout_drops_thrust_to_zero():
+    with Graph() as graph:
+        graph.start(plant({"command_timeout_s": 30.0, "lockstep_wait_timeout_s": 0.05}))
+        diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)
+        thrust = graph.probe.record("/ship/thrust", WrenchStamped)
+        Commander(graph, lambda k, stamp: [command([4e6, 0.0, 0.0], stamp)] if k < 3 else [])
+        graph.wait_until(lambda: len(thrust.messages) >= 12, 30.0, "12 steps, most unanswered")
+        values = latest_diagnostics(graph, diagnostics, "command_timed_out", lambda v: v == "true")
+    assert int(values["missed_steps"]) >= 2  # steps 3 and 4 went unanswered before the timeout
+    by_stamp = {conv.stamp_to_ns(m.header.stamp): m.wrench.force.x for m in thrust.messages}
+    rising = by_stamp[30 * NS]  # after three answered steps
+    # the command was held until t = 20 + 30 s, then zero: the thruster force decays
+    assert by_stamp[50 * NS] > rising
+    assert by_stamp[110 * NS] < 0.01 * by_stamp[50 * NS]
+
+
+def test_realtime_mode_accepts_fresh_commands_and_paces_the_clock():
+    overrides = {"clock_mode": "realtime", "real_time_factor": 20.0, "step_period_s": 1.0,
+                 "integration_dt_s": 0.1}
+    with Graph() as graph:
+        graph.start(plant(overrides))
+        diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)
+        thrust = graph.probe.record("/ship/thrust", WrenchStamped)
+        cmd = Commander(graph, lambda k, stamp: [command([4e6, 0.0, 0.0], stamp)])
+        graph.wait_until(lambda: len(cmd.stamps) >= 20, 30.0, "20 real-time measurements")
+        values = latest_diagnostics(graph, diagnostics, "commands_accepted", lambda v: int(v) >= 10)
+    assert values["commands_rejected"] == "0"
+    assert np.all(np.diff(cmd.stamps) == NS)
+    assert thrust.messages[-1].wrench.force.x > 1e6
+
+
+def test_unknown_parameter_refuses_to_start_naming_it():
+    with Graph() as graph:
+        proc = graph.start(plant({"step_period": 5.0}))
+        code = graph.wait_exit(proc, 20.0)
+    assert code == 2
+    assert "unknown parameter" in proc.output() and "'step_period'" in proc.output()
+
+
+@pytest.mark.parametrize(("override", "needle"), [
+    ({"clock_mode": "warp"}, "'clock_mode'"),
+    ({"step_period_s": "ten"}, "'step_period_s'"),
+    ({"vessel": "no_such_vessel"}, "no_such_vessel.yaml"),
+])
+def test_bad_parameter_values_refuse_to_start(override, needle):
+    with Graph() as graph:
+        proc = graph.start(plant(override))
+        code = graph.wait_exit(proc, 20.0)
+    assert code == 2 and needle in proc.output() and "Traceback" not in proc.output()
+
+
+def test_bad_vessel_file_refuses_to_start_naming_file_and_key(tmp_path):
+    text = (CONFIG / "vessels" / "ropax_ferry.yaml").read_text()
+    bad = tmp_path / "heavy_ferry.yaml"
+    bad.write_text(text.replace("mass: {value: 25000, unit: t}", "mass: {value: 25000, unit: m}"))
+    with Graph() as graph:
+        proc = graph.start(plant({"vessel": str(bad)}))
+        code = graph.wait_exit(proc, 20.0)
+    out = proc.output()
+    assert code == 2 and str(bad) in out and "vessel.mass" in out and "mass unit" in out
