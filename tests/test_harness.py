@@ -51,3 +51,26 @@ def test_sigint_stops_a_node_cleanly():
         graph.wait_for_publishers("/ship/pose", 1, 20.0)
         report = graph.stop(StopTimeouts(sigint_s=10.0))
     assert report["plant"] == (0, "SIGINT"), graph.processes[0].output()[-2000:]
+
+
+STUBBORN = """
+import signal, sys, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+if sys.argv[1] == 'term':
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+print('ready', flush=True)
+while True:
+    time.sleep(0.05)
+"""
+
+
+@pytest.mark.parametrize(("mode", "final_signal"), [("int", "SIGTERM"), ("term", "SIGKILL")])
+def test_stop_escalates_to_sigterm_then_sigkill(mode, final_signal):
+    import sys
+
+    with Graph() as graph:
+        proc = graph.start_command("stubborn", [sys.executable, "-c", STUBBORN, mode])
+        graph.wait_until(lambda: "ready" in proc.output(), 30.0, "the stubborn process")
+        report = graph.stop(StopTimeouts(sigint_s=0.5, sigterm_s=0.5, sigkill_s=5.0))
+    code, signal_name = report["stubborn"]
+    assert signal_name == final_signal and code is not None and code < 0

@@ -227,3 +227,24 @@ def test_simulator_refuses_non_finite_commands(ferry):
     with pytest.raises(ValueError, match="finite"):
         sim.advance(np.array([math.nan, 0.0, 0.0]), 1.0)
     assert np.array_equal(sim.x, np.zeros(9))
+
+
+def test_slowly_varying_current_is_seeded_and_has_the_configured_spread():
+    from ship_plant.disturbances import DisturbanceProcess
+
+    settings = DisturbanceSettings(current_speed_mps=0.5, current_variation_sigma_mps=0.1,
+                                   current_variation_time_constant_s=50.0)
+
+    def speeds(seed):
+        process = DisturbanceProcess(settings, np.random.default_rng(seed))
+        out = []
+        for _ in range(20_000):
+            process.advance(5.0)
+            out.append(math.hypot(*process.environment().current_ned_mps))
+        return np.array(out)
+
+    a = speeds(1)
+    assert np.array_equal(a, speeds(1))
+    assert abs(np.mean(a) - 0.5) < 0.01 and abs(np.std(a) - 0.1) < 0.01
+    # slowly varying: neighbouring samples 5 s apart are strongly correlated (exp(-5/50) = 0.90)
+    assert np.corrcoef(a[:-1], a[1:])[0, 1] > 0.85

@@ -62,3 +62,10 @@ def test_hold_keeps_the_last_command_until_the_timeout():
     hold.accept(np.array([1.0, 0, 0]), 50)
     assert hold.current(149)[0] == 1.0 and not hold.timed_out
     assert np.array_equal(hold.current(150), np.zeros(3)) and hold.timed_out
+
+
+def test_missing_parameter_is_named(defaults):
+    del defaults["wind.from_deg"]
+    with pytest.raises(ConfigError) as info:
+        plant_settings(defaults, "params")
+    assert info.value.key == "wind.from_deg" and "missing" in info.value.problem

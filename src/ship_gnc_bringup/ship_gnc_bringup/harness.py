@@ -177,9 +177,16 @@ class Graph:
     def start(self, spec: NodeSpec) -> ManagedProcess:
         """Start ``spec`` as its own process, output to ``<log_dir>/<label>.log``."""
         exe = executable_path(spec.package, spec.executable)
+        return self._spawn(spec, [str(exe), *ros_args(spec)])
+
+    def start_command(self, label: str, argv: list[str]) -> ManagedProcess:
+        """Start any other program in the graph's environment (a tool, a foreign node)."""
+        return self._spawn(NodeSpec(package="", executable=label), argv)
+
+    def _spawn(self, spec: NodeSpec, argv: list[str]) -> ManagedProcess:
         log_path = self.log_dir / f"{spec.label}.log"
         with open(log_path, "w") as log:
-            popen = subprocess.Popen([str(exe), *ros_args(spec)], stdout=log, stderr=subprocess.STDOUT,
+            popen = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, env=self.env, start_new_session=True)
         proc = ManagedProcess(spec, popen, log_path)
         self.processes.append(proc)

@@ -42,7 +42,17 @@ class PlantSettings:
 
 
 def plant_settings(p: dict[str, ParamValue], source: str) -> PlantSettings:
-    """Validate flat parameters ``p`` (names as in config/ship_gnc.yaml)."""
+    """Validate flat parameters ``p`` (names as in config/ship_gnc.yaml).
+
+    A parameter missing from ``p`` (a stack file without it) is a :class:`ConfigError`.
+    """
+    try:
+        return _plant_settings(p, source)
+    except KeyError as exc:
+        raise ConfigError(source, str(exc.args[0]), "missing parameter") from None
+
+
+def _plant_settings(p: dict[str, ParamValue], source: str) -> PlantSettings:
 
     def positive(name: str) -> float:
         value = float(p[name])
