@@ -30,18 +30,14 @@ def ns_to_stamp(ns: int) -> Time:
 
 def pose_to_msg(eta: np.ndarray, stamp_ns: int, frame_id: str) -> PoseStamped:
     """``eta = [N, E, psi]`` to a PoseStamped in the ENU map frame."""
-    msg = PoseStamped()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
+    msg = _stamped(PoseStamped(), stamp_ns, frame_id)
     _fill_pose(msg.pose, eta)
     return msg
 
 
 def twist_to_msg(nu: np.ndarray, stamp_ns: int, frame_id: str) -> TwistStamped:
     """Body velocity ``nu = [u, v, r]`` (FRD) to a TwistStamped in FLU."""
-    msg = TwistStamped()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
+    msg = _stamped(TwistStamped(), stamp_ns, frame_id)
     _fill_twist(msg.twist, nu)
     return msg
 
@@ -49,9 +45,7 @@ def twist_to_msg(nu: np.ndarray, stamp_ns: int, frame_id: str) -> TwistStamped:
 def wrench_to_msg(tau: np.ndarray, stamp_ns: int, frame_id: str) -> WrenchStamped:
     """Body force ``tau = [X, Y, N]`` (FRD) to a WrenchStamped in FLU."""
     fx, fy, mz = frames.frd_to_flu(tau)
-    msg = WrenchStamped()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
+    msg = _stamped(WrenchStamped(), stamp_ns, frame_id)
     msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = fx, fy, mz
     return msg
 
@@ -59,9 +53,7 @@ def wrench_to_msg(tau: np.ndarray, stamp_ns: int, frame_id: str) -> WrenchStampe
 def odometry_to_msg(eta: np.ndarray, nu: np.ndarray, stamp_ns: int, frame_id: str,
                     child_frame_id: str) -> Odometry:
     """Pose in ``frame_id`` (ENU) and body twist in ``child_frame_id`` (FLU), REP-105."""
-    msg = Odometry()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
+    msg = _stamped(Odometry(), stamp_ns, frame_id)
     msg.child_frame_id = child_frame_id
     _fill_pose(msg.pose.pose, eta)
     _fill_twist(msg.twist.twist, nu)
@@ -95,6 +87,13 @@ def wrench_is_planar(msg: WrenchStamped) -> bool:
     """
     w = msg.wrench
     return all(math.isfinite(v) for v in (w.force.z, w.torque.x, w.torque.y))
+
+
+def _stamped(msg, stamp_ns: int, frame_id: str):
+    """``msg`` with its header set to ``stamp_ns`` and ``frame_id``."""
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    return msg
 
 
 def _fill_pose(pose, eta: np.ndarray) -> None:
