@@ -47,3 +47,75 @@ plant:
       heading_sigma_deg: 0.5
       velocity_sigma_mps: 0.05
       yaw_rate_sigma_degps: 0.05
+
+navigation:
+  ros__parameters:
+    use_sim_time: true
+    vessel: ropax_ferry              # for the estimator's model
+    map_frame: map
+    base_frame: base_link
+    diagnostics_period_s: 1.0
+    log_throttle_s: 5.0
+    reference:
+      mode: topic                    # topic: guidance/reference | fixed: the pose below
+      match: exact                   # exact: wait for the reference stamped t_k (lockstep) | latest
+      x_east_m: 0.0                  # fixed mode: reference pose in map (ENU), ROS yaw
+      y_north_m: 0.0
+      yaw_enu_deg: 90.0
+    estimator:
+      enabled: false                 # off: measurements pass straight through (thesis 3.1)
+      integration_dt_s: 1.0          # prediction sub-step
+      position_sigma_m: 0.5          # measurement noise assumed by the filter
+      heading_sigma_deg: 0.5
+      velocity_sigma_mps: 0.05
+      yaw_rate_sigma_degps: 0.05
+      acceleration_sigma_mps2: 0.002 # process noise (white acceleration) on u, v
+      yaw_acceleration_sigma_degps2: 0.002
+      bias_force_sigma_n_per_sqrt_s: 2000.0    # random walk of the earth-fixed bias b
+      bias_moment_sigma_nm_per_sqrt_s: 2.0e5
+      initial_bias_sigma_n: 1.0e6
+      initial_bias_moment_sigma_nm: 1.0e8
+
+mpc:
+  ros__parameters:
+    use_sim_time: true
+    vessel: ropax_ferry
+    formulation: integral_action     # integral_action (thesis 4.3, model 2.37) | plain (thesis 4.2, 2.36)
+    sample_time_s: 10.0              # Ts; must equal the plant's step_period_s
+    horizon_steps: 20                # N
+    min_horizon_s: 40.0              # N is raised to cover at least this (braking under rate bounds)
+    terminal_cost: riccati           # riccati (DARE) | weight; the thesis and plain presets use their own
+    weights_preset: scaled           # scaled (below) | thesis (raw SI, thesis 4.3/appendix A)
+    solver: daqp                     # daqp (exact active set, default) | osqp
+    input_rate_max_per_s: [2.0e5, 5.0e4, 2.0e7]   # hard bound on d(u)/dt: N/s, N/s, N*m/s
+    max_consecutive_failures: 3      # then zero thrust
+    state_max_age_s: 30.0            # a state older than this (vs /clock) is stale
+    map_frame: map
+    base_frame: base_link
+    diagnostics_period_s: 1.0
+    log_throttle_s: 5.0
+    scaled:                          # each weight multiplies a squared, normalised quantity
+      position_per_m: 1.0            # (position error / 1 m)^2
+      heading_per_deg: 1.0           # (heading error / 1 deg)^2
+      speed_per_mps: 10.0            # (speed / 1 m/s)^2, speed from d_eta / Ts
+      yaw_rate_per_degps: 10.0       # (yaw rate / 1 deg/s)^2
+      thrust_change_per_bound: 0.01  # (d_tau / thrust bound)^2
+      input_rate_per_bound: 1.0      # (du / (input_rate_max * Ts))^2
+      slack_quadratic: 1.0e4         # eps^2, eps = bound violation as a share of the bound
+      slack_linear: 1.0e3            # eps (exact penalty)
+    thesis:                          # thesis (4.2) and appendix A, raw SI units, y = all 9 states
+      q_terminal: [1.0, 1.0, 1.0e10, 0.0, 0.0, 0.0, 1.0e8, 1.0e8, 1.0e8]   # Q_f2
+      stage_factor: 0.05             # Q1 = 0.05 Q_f
+      q_input_rate: [1.0, 1.0, 1.0]  # Q2 = I
+      slack: 1.0e10                  # S
+    plain:                           # thesis 4.2 (4.1): Q1 on [eta, nu], no input or terminal weight
+      q_state: [1.0e6, 1.0e6, 1.0e6, 1.0, 1.0, 1.0]
+      q_input: [0.0, 0.0, 0.0]
+    osqp:
+      eps_abs: 1.0e-6
+      eps_rel: 1.0e-6
+      polish: true
+      max_iter: 20000
+    daqp:
+      iter_limit: 2000
+      primal_tol: 1.0e-9

@@ -13,8 +13,9 @@ from ament_index_python.packages import get_package_prefix, get_package_share_di
 
 from conftest import REPO
 
-EXECUTABLES = {"ship_plant": ["plant_node", "step_experiment"]}
-PACKAGES = ["ship_gnc_common", "ship_plant", "ship_gnc_bringup"]
+EXECUTABLES = {"ship_plant": ["plant_node", "step_experiment"], "ship_navigation": ["navigation_node"],
+               "ship_mpc": ["mpc_node"]}
+PACKAGES = ["ship_gnc_common", "ship_plant", "ship_gnc_bringup", "ship_navigation", "ship_mpc"]
 
 
 def test_every_package_is_in_the_ament_index_of_the_venv():

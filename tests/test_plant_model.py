@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from ship_gnc_common.integrators import integrate, rk4_step
 from ship_plant.disturbances import DisturbanceSettings
-from ship_plant.integrators import integrate, rk4_step
 from ship_plant.model import Environment, ModelOptions, ShipModel
 from ship_plant.simulator import PlantSimulator
 from ship_plant.step_experiment import run_experiment, step_response

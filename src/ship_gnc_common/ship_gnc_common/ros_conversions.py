@@ -11,9 +11,14 @@ import math
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ship_gnc_common import frames
+from ship_gnc_common.nav_state import LABELS as _NAV_LABELS
+from ship_gnc_common.nav_state import NavState
+from ship_gnc_common.nav_state import pack as pack_nav_state
+from ship_gnc_common.nav_state import unpack as unpack_nav_state
 
 NS_PER_S = 1_000_000_000
 
@@ -106,3 +111,26 @@ def _fill_pose(pose, eta: np.ndarray) -> None:
 def _fill_twist(twist, nu: np.ndarray) -> None:
     vx, vy, wz = frames.frd_to_flu(nu)
     twist.linear.x, twist.linear.y, twist.angular.z = vx, vy, wz
+
+
+def nav_state_to_msg(nav: NavState) -> Float64MultiArray:
+    """``navigation/state`` message with every element labelled (see nav_state.py)."""
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=1, stride=1) for label in _NAV_LABELS]
+    msg.layout.data_offset = 0
+    msg.data = pack_nav_state(nav)
+    return msg
+
+
+def nav_state_from_msg(msg: Float64MultiArray) -> NavState:
+    """Decode ``navigation/state``; ValueError on a foreign layout, size or stamp."""
+    labels = [d.label for d in msg.layout.dim] if msg.layout.dim else None
+    return unpack_nav_state(list(msg.data), labels)
+
+
+def path_to_msg(etas: np.ndarray, stamp_ns: int, frame_id: str) -> Path:
+    """A sequence of poses ``[N, E, psi]`` (NED) as a nav_msgs/Path in ENU ``frame_id``."""
+    msg = _stamped(Path(), stamp_ns, frame_id)
+    for eta in etas:
+        msg.poses.append(pose_to_msg(eta, stamp_ns, frame_id))
+    return msg

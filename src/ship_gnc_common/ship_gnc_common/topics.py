@@ -13,3 +13,13 @@ SHIP_GROUND_TRUTH = "ship/ground_truth"  # nav_msgs/Odometry, map -> base_link, 
 SHIP_THRUST_CMD = "ship/thrust_cmd"  # geometry_msgs/WrenchStamped, base_link (FLU), commanded
 
 STATE_QOS_DEPTH = 10  # reliable, keep-last, volatile
+
+GUIDANCE_REFERENCE = "guidance/reference"  # geometry_msgs/PoseStamped, map, stamped t_k
+GUIDANCE_ROUTE = "guidance/route"  # nav_msgs/Path, map, transient local
+GUIDANCE_MARKERS = "guidance/markers"  # visualization_msgs/MarkerArray, map, transient local
+GUIDANCE_DOCKED = "guidance/docked"  # std_msgs/Bool, transient local
+
+NAVIGATION_STATE = "navigation/state"  # std_msgs/Float64MultiArray, layout in nav_state.py
+NAVIGATION_ODOM = "navigation/odom"  # nav_msgs/Odometry, map -> base_link, estimate
+
+MPC_PREDICTED_PATH = "mpc/predicted_path"  # nav_msgs/Path, map

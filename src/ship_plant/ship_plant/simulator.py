@@ -7,13 +7,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ship_gnc_common.frames import wrap_angle
+from ship_gnc_common.integrators import rk4_step_floats
 from ship_plant.disturbances import (
     DisturbanceProcess,
     DisturbanceSettings,
     MeasurementNoise,
     NoiseSettings,
 )
-from ship_plant.integrators import rk4_step_floats
 from ship_plant.model import STATE_SIZE, ShipModel
 
 

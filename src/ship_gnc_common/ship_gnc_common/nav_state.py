@@ -1,0 +1,57 @@
+"""Layout of ``navigation/state`` (std_msgs/Float64MultiArray), shared by navigation and MPC.
+
+Float64MultiArray has no header, so the message carries, in this order and each named in
+``layout.dim[i].label``: the 18-element augmented state (thesis 3.4.2), the reference pose in
+the vessel-parallel frame (tf1, 3.25), the frame's origin (the ship's pose, NED) so the MPC
+can draw its prediction in ``map``, and the step's stamp as seconds and nanoseconds (both
+exact in float64).  No rclpy here; ros_conversions builds the message.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+STATE_LABELS = (
+    "d_x_b_m", "d_y_b_m", "d_psi_b_rad", "d_u_mps", "d_v_mps", "d_r_radps",
+    "d_tau_x_n", "d_tau_y_n", "d_tau_n_nm",
+    "x_b_m", "y_b_m", "psi_b_rad", "u_mps", "v_mps", "r_radps", "tau_x_n", "tau_y_n", "tau_n_nm",
+)
+REFERENCE_LABELS = ("ref_x_b_m", "ref_y_b_m", "ref_psi_b_rad")
+ORIGIN_LABELS = ("origin_north_m", "origin_east_m", "origin_psi_rad")
+STAMP_LABELS = ("stamp_sec", "stamp_nanosec")
+LABELS = STATE_LABELS + REFERENCE_LABELS + ORIGIN_LABELS + STAMP_LABELS
+SIZE = len(LABELS)
+NS_PER_S = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class NavState:
+    """One decoded ``navigation/state`` message."""
+
+    state: np.ndarray  # (18,)
+    reference_b: np.ndarray  # (3,)
+    origin_ned: np.ndarray  # (3,)
+    stamp_ns: int
+
+
+def pack(nav: NavState) -> list[float]:
+    """The message's ``data`` for ``nav``."""
+    sec, nanosec = divmod(int(nav.stamp_ns), NS_PER_S)
+    return [*map(float, nav.state), *map(float, nav.reference_b), *map(float, nav.origin_ned),
+            float(sec), float(nanosec)]
+
+
+def unpack(data: list[float] | np.ndarray, labels: list[str] | None = None) -> NavState:
+    """Decode ``data``; with ``labels`` (from the layout) they must match :data:`LABELS`."""
+    if labels is not None and tuple(labels) != LABELS:
+        raise ValueError("navigation/state layout labels do not match ship_gnc_common.nav_state.LABELS")
+    values = np.asarray(data, dtype=float)
+    if values.shape != (SIZE,):
+        raise ValueError(f"navigation/state must have {SIZE} elements, got {values.shape}")
+    sec, nanosec = values[-2], values[-1]
+    if not (np.isfinite(sec) and np.isfinite(nanosec)) or sec < 0 or not 0 <= nanosec < NS_PER_S:
+        raise ValueError("navigation/state carries an invalid stamp")
+    return NavState(values[:18].copy(), values[18:21].copy(), values[21:24].copy(),
+                    int(sec) * NS_PER_S + int(nanosec))

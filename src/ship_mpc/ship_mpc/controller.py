@@ -1,0 +1,220 @@
+"""Linear MPC with integral action (thesis 3.3) and the plain variant (thesis 4.2). No ROS.
+
+One call per control step: :meth:`MpcController.step` takes the augmented state from the
+navigation block (thesis 3.4.2, vessel-parallel frame) and the reference pose in the same
+frame, solves the QP and returns ``u = u_prev + du_0`` (3.20) - or, for the plain form, the
+first input.  Failures fall back to the previous solution shifted by one step, then, after
+``max_failures`` in a row, to zero thrust.  The output is always finite.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from ship_gnc_common.vessel import Vessel
+from ship_mpc.condensed_qp import QpData, build_qp
+from ship_mpc.linear_model import DiscreteModel, integral_action, plain_model, thruster_model
+from ship_mpc.qp_backends import QpBackend, make_backend
+
+FORMULATIONS = ("integral_action", "plain")
+TERMINAL_COSTS = ("riccati", "weight")
+OUTPUT_SETS = ("pose", "full")  # integral action tracks y = eta (3) or, as the thesis, y = x (9)
+OUTPUT_MATRICES = {"pose": np.hstack([np.eye(3), np.zeros((3, 6))]), "full": np.eye(9)}
+
+
+@dataclass(frozen=True)
+class MpcSettings:
+    """Everything that defines the controller, in SI (weights per SI unit squared)."""
+
+    formulation: str  # integral_action | plain
+    sample_time_s: float
+    horizon_steps: int
+    output_set: str  # integral action: pose (y = eta) | full (y = x, the thesis)
+    q_output: np.ndarray  # stage weight diag on y (3 or 9 for integral action, 6 for plain)
+    q_delta: np.ndarray  # integral action: stage weight diag on dx (9); ignored by plain
+    q_terminal: np.ndarray  # terminal weight diag on y (used when terminal_cost == 'weight')
+    terminal_cost: str  # riccati | weight
+    q_input: np.ndarray  # weight diag on du (integral action) or u (plain)
+    slack_quadratic: float  # on eps^2, eps a share of the thrust bound
+    slack_linear: float  # on eps
+    u_min: np.ndarray
+    u_max: np.ndarray
+    du_max: np.ndarray  # hard bound on du per step (integral action)
+    solver: str
+    solver_settings: dict[str, float] = field(default_factory=dict)
+    max_failures: int = 3
+
+
+@dataclass(frozen=True)
+class MpcStep:
+    """The result of one control step."""
+
+    u: np.ndarray  # thrust command [X, Y, N], FRD, N and N*m
+    status: str  # optimal | shifted | zero
+    solver_status: str
+    iterations: int
+    solve_time_s: float
+    slack: float  # share of the thrust bound by which the soft bounds were exceeded
+    predicted_eta: np.ndarray  # (N, 3) predicted [x_p, y_p, psi_p] in the vessel-parallel frame
+
+
+def validate(settings: MpcSettings) -> list[tuple[str, str]]:
+    """Problems as (parameter, message) pairs; empty when the settings are usable."""
+    s = settings
+    problems = []
+    if s.formulation not in FORMULATIONS:
+        problems.append(("formulation", f"must be one of {FORMULATIONS}"))
+    if s.terminal_cost not in TERMINAL_COSTS:
+        problems.append(("terminal_cost", f"must be one of {TERMINAL_COSTS}"))
+    if s.output_set not in OUTPUT_SETS:
+        problems.append(("output_set", f"must be one of {OUTPUT_SETS}"))
+    elif s.formulation == "integral_action" and s.terminal_cost == "riccati" and s.output_set == "full":
+        problems.append(("terminal_cost", "riccati needs output_set 'pose': with y = x the velocity-form "
+                                          "model is not stabilisable (see linear_model.integral_action)"))
+    ny = 6 if s.formulation == "plain" else (3 if s.output_set == "pose" else 9)
+    for name, size in (("q_output", ny), ("q_terminal", ny), ("q_delta", 9)):
+        if np.asarray(getattr(s, name)).shape != (size,):
+            problems.append((name, f"needs {size} weights for this formulation and output set"))
+    if s.horizon_steps < 1:
+        problems.append(("horizon_steps", f"N must be >= 1, got {s.horizon_steps}"))
+    if not s.sample_time_s > 0.0:
+        problems.append(("sample_time_s", f"Ts must be > 0, got {s.sample_time_s}"))
+    for name in ("q_output", "q_terminal", "q_input", "q_delta"):
+        values = np.asarray(getattr(s, name), dtype=float)
+        if not np.all(np.isfinite(values)) or np.any(values < 0.0):
+            problems.append((name, "weights must be finite and >= 0 (positive semidefinite)"))
+    for name in ("slack_quadratic", "slack_linear"):
+        if not (math.isfinite(getattr(s, name)) and getattr(s, name) >= 0.0):
+            problems.append((name, "must be finite and >= 0"))
+    if np.any(np.asarray(s.u_min) >= np.asarray(s.u_max)):
+        problems.append(("u_min", "thrust bounds: min must be below max"))
+    if np.any(np.asarray(s.du_max) <= 0.0):
+        problems.append(("du_max", "input-rate bounds must be > 0 (min < max)"))
+    if s.max_failures < 1:
+        problems.append(("max_failures", "must be >= 1"))
+    return problems
+
+
+class MpcController:
+    """Builds the QP once from the vessel and settings; :meth:`step` per control period."""
+
+    def __init__(self, vessel: Vessel, settings: MpcSettings) -> None:
+        problems = validate(settings)
+        if problems:
+            raise ValueError("; ".join(f"{k}: {m}" for k, m in problems))
+        self.settings = s = settings
+        self.rate_form = s.formulation == "integral_action"
+        if self.rate_form:
+            self.model: DiscreteModel = integral_action(
+                thruster_model(vessel, s.sample_time_s, OUTPUT_MATRICES[s.output_set]))
+        else:
+            self.model = plain_model(vessel, s.sample_time_s)
+        c = self.model.c
+        q_y = np.diag(np.asarray(s.q_output, dtype=float))
+        q_stage = c.T @ q_y @ c
+        if self.rate_form:
+            q_stage[:9, :9] += np.diag(np.asarray(s.q_delta, dtype=float))
+        r_in = np.diag(np.asarray(s.q_input, dtype=float))
+        if s.terminal_cost == "riccati":
+            # Infinite-horizon cost-to-go of the unconstrained problem: makes short horizons
+            # (e.g. N = 20 at Ts = 1 s) stable.
+            p_terminal = scipy.linalg.solve_discrete_are(self.model.a, self.model.b, q_stage, r_in)
+        else:
+            p_terminal = c.T @ np.diag(np.asarray(s.q_terminal, dtype=float)) @ c
+            if self.rate_form:
+                p_terminal[:9, :9] += np.diag(np.asarray(s.q_delta, dtype=float))
+        ny = c.shape[0]
+        # state reference: integral action [dx = 0; y = r], plain x = r
+        x_ref_map = np.vstack([np.zeros((self.model.nx - ny, ny)), np.eye(ny)]) if self.rate_form else np.eye(ny)
+        v_bound = s.du_max if self.rate_form else 0.5 * (s.u_max - s.u_min)
+        self.qp: QpData = build_qp(self.model, s.horizon_steps, q_stage, p_terminal, r_in, x_ref_map,
+                                   rate_form=self.rate_form, v_bound=np.asarray(v_bound, dtype=float),
+                                   u_min=np.asarray(s.u_min, dtype=float), u_max=np.asarray(s.u_max, dtype=float),
+                                   slack_quadratic=s.slack_quadratic, slack_linear=s.slack_linear,
+                                   soft=self.rate_form)
+        self.p_terminal = p_terminal
+        self.backend: QpBackend = make_backend(s.solver, self.qp, s.solver_settings)
+        self.u_prev = np.zeros(3)
+        self._plan: np.ndarray | None = None  # last accepted v sequence (N x 3)
+        self.failures = 0
+
+    def reset(self, u_prev: np.ndarray) -> None:
+        """Start from the command ``u_prev`` (e.g. the measured thrust) with no plan."""
+        self.u_prev = np.asarray(u_prev, dtype=float).copy()
+        self._plan = None
+        self.failures = 0
+
+    def reference_vector(self, state: np.ndarray, eta_ref_b: np.ndarray) -> np.ndarray:
+        """Output reference ``r``: the pose reference; with y = x also zero velocity and the
+        current thrust, so that a thrust weight only damps thrust changes and never pulls
+        the steady state off the pose reference."""
+        if self.rate_form and self.settings.output_set == "full":
+            return np.concatenate([eta_ref_b, np.zeros(3), state[15:18]])
+        if self.rate_form:
+            return np.asarray(eta_ref_b, dtype=float)
+        return np.concatenate([eta_ref_b, np.zeros(3)])
+
+    def initial_state(self, state: np.ndarray) -> np.ndarray:
+        """The QP's state from the navigation block's 18-element state ``[dx, x]``.
+
+        Integral action: ``[dx, C x]``; plain: ``x = [eta_b, nu_b]`` (6).
+        """
+        state = np.asarray(state, dtype=float)
+        if self.rate_form:
+            return np.concatenate([state[:9], OUTPUT_MATRICES[self.settings.output_set] @ state[9:18]])
+        return state[9:15]
+
+    def step(self, state: np.ndarray, eta_ref_b: np.ndarray) -> MpcStep:
+        """One control step from the navigation block's 18-element state."""
+        state = np.asarray(state, dtype=float)
+        if state.shape != (18,):
+            raise ValueError(f"expected the 18-element augmented state, got shape {state.shape}")
+        x0 = self.initial_state(state)
+        r = self.reference_vector(state, np.asarray(eta_ref_b, dtype=float))
+        if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(r))):
+            return self._fallback(x0, "non-finite state or reference", 0, 0.0)
+        f = self.qp.linear_term(x0, r)
+        upper = self.qp.row_upper(self.u_prev)
+        sol = self.backend.solve(f, upper)
+        if not sol.ok:
+            return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s)
+        plan = self.qp.inputs(sol.z)
+        u = self.u_prev + plan[0] if self.rate_form else plan[0]
+        if not np.all(np.isfinite(u)):
+            return self._fallback(x0, "non-finite solution", sol.iterations, sol.solve_time_s)
+        self.failures = 0
+        self._plan = plan
+        self.u_prev = u
+        slack = float(sol.z[-1]) if self.qp.has_slack else 0.0
+        return MpcStep(u.copy(), "optimal", sol.status, sol.iterations, sol.solve_time_s, max(slack, 0.0),
+                       self._predicted_eta(x0, sol.z))
+
+    def _fallback(self, x0: np.ndarray, why: str, iterations: int, solve_time_s: float) -> MpcStep:
+        """Previous plan shifted by one step; zero thrust after ``max_failures`` in a row."""
+        self.failures += 1
+        if self._plan is not None and self.failures < self.settings.max_failures:
+            self._plan = np.vstack([self._plan[1:], np.zeros((1, 3)) if self.rate_form else self._plan[-1:]])
+            u = self.u_prev + self._plan[0] if self.rate_form else self._plan[0]
+            status = "shifted"
+        else:
+            u = np.zeros(3)
+            status = "zero"
+        if not np.all(np.isfinite(u)):
+            u, status = np.zeros(3), "zero"
+        self.u_prev = u
+        return MpcStep(u.copy(), status, why, iterations, solve_time_s, 0.0, np.zeros((0, 3)))
+
+    def _predicted_eta(self, x0: np.ndarray, z: np.ndarray) -> np.ndarray:
+        states = self.qp.predict(x0, z)
+        if self.rate_form:
+            ny = self.model.c.shape[0]
+            return states[:, self.model.nx - ny:self.model.nx - ny + 3]
+        return states[:, :3]
+
+    def unconstrained_gain(self) -> np.ndarray:
+        """``-H^-1 [F G]``: the unconstrained solution map (the benchmark's floor)."""
+        return -np.linalg.solve(self.qp.h, np.hstack([self.qp.f_x0, self.qp.f_r]))

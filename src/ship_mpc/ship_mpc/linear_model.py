@@ -1,0 +1,89 @@
+"""The MPC's prediction models (thesis 2.36, 2.37, 3.16), discretised by zero-order hold.
+
+All in the vessel-parallel frame (Fossen's ``eta_p``, thesis 2.34), NED/FRD axes, SI units.
+
+* :func:`plain_model` - thesis (2.36): ``x = [eta_p, nu]``, ``u = tau`` (no thruster lag).
+* :func:`thruster_model` - thesis (2.37): ``x = [eta_p, nu, tau]``, ``u = tau_cmd``.  As
+  printed, (2.37) feeds ``u`` into the velocity row; the consistent model, which the plant
+  integrates (2.31), is ``tau_dot = A_thr (u - tau)``: input matrix ``[0; 0; A_thr]`` and
+  ``-A_thr`` in the thrust row.
+* :func:`integral_action` - thesis (3.16)/(3.24): the velocity form
+  ``x~ = [dx, y]``, ``A~ = [[A, 0], [C A, I]]``, ``B~ = [B; C B]``, input ``du``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ship_gnc_common.vessel import Vessel
+
+
+@dataclass(frozen=True)
+class DiscreteModel:
+    """``x(k+1) = A x(k) + B u(k)`` with output ``y = C x``, sampled at ``ts_s``."""
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    ts_s: float
+
+    @property
+    def nx(self) -> int:
+        """Number of states."""
+        return self.a.shape[0]
+
+    @property
+    def nu(self) -> int:
+        """Number of inputs."""
+        return self.b.shape[1]
+
+
+def zero_order_hold(a: np.ndarray, b: np.ndarray, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact ZOH discretisation via the exponential of ``[[A, B], [0, 0]] * Ts``."""
+    nx, nu = b.shape
+    block = np.zeros((nx + nu, nx + nu))
+    block[:nx, :nx], block[:nx, nx:] = a, b
+    phi = scipy.linalg.expm(block * ts_s)
+    return phi[:nx, :nx], phi[:nx, nx:]
+
+
+def plain_model(vessel: Vessel, ts_s: float) -> DiscreteModel:
+    """Thesis (2.36): ``[eta_p, nu]`` driven directly by ``tau``; output the 6 states."""
+    m_inv = np.linalg.inv(vessel.mass_matrix)
+    a = np.block([[np.zeros((3, 3)), np.eye(3)], [np.zeros((3, 3)), -m_inv @ vessel.damping_matrix]])
+    b = np.vstack([np.zeros((3, 3)), m_inv])
+    ad, bd = zero_order_hold(a, b, ts_s)
+    return DiscreteModel(ad, bd, np.eye(6), ts_s)
+
+
+def thruster_model(vessel: Vessel, ts_s: float, output: np.ndarray | None = None) -> DiscreteModel:
+    """Thesis (2.37), made consistent with (2.31): 9 states, input the thrust command.
+
+    ``output`` (ny x 9) selects the tracked outputs; the thesis tracks all 9 states.
+    """
+    m_inv = np.linalg.inv(vessel.mass_matrix)
+    a_thr = np.diag(1.0 / vessel.thrusters.time_constants_s)
+    z = np.zeros((3, 3))
+    a = np.block([[z, np.eye(3), z], [z, -m_inv @ vessel.damping_matrix, m_inv], [z, z, -a_thr]])
+    b = np.vstack([z, z, a_thr])
+    ad, bd = zero_order_hold(a, b, ts_s)
+    return DiscreteModel(ad, bd, np.eye(9) if output is None else np.asarray(output, dtype=float), ts_s)
+
+
+def integral_action(model: DiscreteModel) -> DiscreteModel:
+    """Velocity-form augmentation (3.16): state ``[dx; y]``, input ``du``, output ``y``.
+
+    With more outputs than inputs (the thesis's ``y = x``: 9 outputs, 3 inputs) the
+    augmented pair has uncontrollable modes at z = 1 (``x(k) - A x(k-1)`` off the range
+    of ``B``: the constant disturbance), so no Riccati terminal cost exists for it; with
+    ``y = eta`` (3 outputs) it is stabilisable and the DARE has a solution.
+    """
+    a, b, c = model.a, model.b, model.c
+    ny = c.shape[0]
+    a_aug = np.block([[a, np.zeros((model.nx, ny))], [c @ a, np.eye(ny)]])
+    b_aug = np.vstack([b, c @ b])
+    c_aug = np.hstack([np.zeros((ny, model.nx)), np.eye(ny)])
+    return DiscreteModel(a_aug, b_aug, c_aug, model.ts_s)

@@ -1,0 +1,171 @@
+"""ROS 2 node: ``navigation/state`` in, ``ship/thrust_cmd`` out, one QP per step.
+
+The command carries the state's stamp ``t_k`` (lockstep).  A repeated stamp is answered
+with the command already computed.  A malformed, non-finite or stale state is rejected and
+counted; the node then holds its last safe command for one step and commands zero after
+that (still stamped ``t_k`` so the plant can go on).  It never publishes NaN.
+Diagnostics carry solve time, iterations, status and slack; ``mpc/predicted_path`` shows
+the predicted poses in ``map``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import Counter, deque
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+
+from ship_gnc_common import ros_conversions as conv
+from ship_gnc_common.frames import wrap_angle
+from ship_gnc_common.ros_main import run_node
+from ship_gnc_common.ros_params import declare_stack_parameters
+from ship_gnc_common.stack_config import resolve_vessel_file
+from ship_gnc_common.topics import DIAGNOSTICS, MPC_PREDICTED_PATH, NAVIGATION_STATE, SHIP_THRUST_CMD, STATE_QOS_DEPTH
+from ship_gnc_common.vessel import load_vessel
+from ship_mpc.controller import MpcController, MpcStep
+from ship_mpc.settings import mpc_settings, node_settings
+
+TIMING_WINDOW = 1000  # steps kept for the median / p99 in diagnostics
+
+
+def predicted_poses_ned(origin: np.ndarray, eta_b: np.ndarray) -> np.ndarray:
+    """Vessel-parallel predicted poses back to NED around ``origin = [N, E, psi]``."""
+    c, s = np.cos(origin[2]), np.sin(origin[2])
+    north = origin[0] + c * eta_b[:, 0] - s * eta_b[:, 1]
+    east = origin[1] + s * eta_b[:, 0] + c * eta_b[:, 1]
+    psi = np.array([wrap_angle(float(origin[2] + p)) for p in eta_b[:, 2]])
+    return np.column_stack([north, east, psi])
+
+
+class MpcNode(Node):
+    """Adapter around :class:`MpcController`."""
+
+    def __init__(self) -> None:
+        super().__init__("mpc")
+        params = declare_stack_parameters(self, "mpc")
+        source = f"parameters of node '{self.get_name()}'"
+        self.cfg = node_settings(params, source)
+        vessel = load_vessel(resolve_vessel_file(self.cfg.vessel))
+        settings = mpc_settings(params, vessel, source)
+        self.controller = MpcController(vessel, settings)
+        self.rejected: Counter = Counter()
+        self.status_counts: Counter = Counter()
+        self.step_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
+        self.last_step: MpcStep | None = None
+        self._last_stamp: int | None = None
+        self._last_cmd: WrenchStamped | None = None
+        self._safe_u = np.zeros(3)
+        self._bad_in_a_row = 0
+        self._started = False
+
+        qos = QoSProfile(depth=STATE_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        self.cmd_pub = self.create_publisher(WrenchStamped, SHIP_THRUST_CMD, qos)
+        self.path_pub = self.create_publisher(Path, MPC_PREDICTED_PATH, QoSProfile(depth=1))
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
+        self.create_subscription(Float64MultiArray, NAVIGATION_STATE, self._on_state, qos)
+        self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
+        self.get_logger().info(
+            f"{settings.formulation}, N = {settings.horizon_steps} at Ts = {settings.sample_time_s} s, "
+            f"{settings.terminal_cost} terminal cost, solver {settings.solver}, {self.controller.qp.nz} variables")
+
+    def _on_state(self, msg: Float64MultiArray) -> None:
+        start = time.perf_counter()
+        try:
+            nav = conv.nav_state_from_msg(msg)
+        except ValueError as exc:
+            self._reject("malformed", None, str(exc))
+            return
+        if nav.stamp_ns == self._last_stamp and self._last_cmd is not None:
+            self.cmd_pub.publish(self._last_cmd)  # a repeat of the step already answered
+            return
+        if self._last_stamp is not None and nav.stamp_ns < self._last_stamp:
+            self._reject("stale", nav.stamp_ns, "older than the last step")
+            return
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns - nav.stamp_ns > round(self.cfg.state_max_age_s * 1e9):
+            self._reject("stale", nav.stamp_ns, f"{(now_ns - nav.stamp_ns) / 1e9:.1f} s old")
+            self._answer(nav.stamp_ns, self._unsafe_output(), start)
+            return
+        finite = np.all(np.isfinite(nav.state)) and np.all(np.isfinite(nav.reference_b)) \
+            and np.all(np.isfinite(nav.origin_ned))
+        if not finite:
+            self._reject("non_finite", nav.stamp_ns, "NaN/Inf in state or reference")
+            self._answer(nav.stamp_ns, self._unsafe_output(), start)
+            return
+        if not self._started:
+            self.controller.reset(nav.state[15:18])  # continue from the thrust the ship has
+            self._started = True
+        step = self.controller.step(nav.state, nav.reference_b)
+        self.last_step = step
+        self.status_counts[step.status] += 1
+        self._bad_in_a_row = 0
+        self._safe_u = step.u
+        self._answer(nav.stamp_ns, step.u, start)
+        if step.predicted_eta.size:
+            poses = predicted_poses_ned(nav.origin_ned, step.predicted_eta)
+            self.path_pub.publish(conv.path_to_msg(poses, nav.stamp_ns, self.cfg.map_frame))
+        if step.status != "optimal":
+            self.get_logger().warning(f"QP not solved ({step.solver_status}): {step.status} command",
+                                      throttle_duration_sec=self.cfg.log_throttle_s)
+
+    def _unsafe_output(self) -> np.ndarray:
+        """Hold the last safe command for one bad step, then zero."""
+        self._bad_in_a_row += 1
+        u = self._safe_u if self._bad_in_a_row == 1 else np.zeros(3)
+        self.controller.reset(u)
+        self._started = True
+        return u
+
+    def _answer(self, stamp_ns: int, u: np.ndarray, start: float) -> None:
+        if not np.all(np.isfinite(u)):
+            u = np.zeros(3)
+        cmd = conv.wrench_to_msg(u, stamp_ns, self.cfg.base_frame)
+        self.cmd_pub.publish(cmd)
+        self.step_times_s.append(time.perf_counter() - start)
+        self._last_stamp, self._last_cmd = stamp_ns, cmd
+
+    def _reject(self, reason: str, stamp_ns: int | None, detail: str) -> None:
+        self.rejected[reason] += 1
+        when = "" if stamp_ns is None else f" stamped {stamp_ns / 1e9:.3f} s"
+        self.get_logger().warning(f"rejected navigation state ({reason}){when}: {detail}; "
+                                  f"rejected so far {dict(self.rejected)}",
+                                  throttle_duration_sec=self.cfg.log_throttle_s)
+
+    def _publish_diagnostics(self) -> None:
+        values = {"steps": str(sum(self.status_counts.values())),
+                  "rejected": str(sum(self.rejected.values())),
+                  "fallbacks": str(self.status_counts["shifted"] + self.status_counts["zero"])}
+        values.update({f"rejected_{k}": str(v) for k, v in sorted(self.rejected.items())})
+        values.update({f"status_{k}": str(v) for k, v in sorted(self.status_counts.items())})
+        if self.step_times_s:
+            times = np.array(self.step_times_s) * 1e3
+            values.update({"step_time_median_ms": f"{np.median(times):.4f}",
+                           "step_time_p99_ms": f"{np.percentile(times, 99):.4f}",
+                           "step_time_max_ms": f"{np.max(times):.4f}"})
+        if self.last_step is not None:
+            s = self.last_step
+            values.update({"status": s.status, "solver_status": s.solver_status, "iterations": str(s.iterations),
+                           "solve_time_ms": f"{s.solve_time_s * 1e3:.4f}", "slack": f"{s.slack:.6g}"})
+        bad = sum(self.rejected.values()) or values["fallbacks"] != "0"
+        status = DiagnosticStatus(level=DiagnosticStatus.WARN if bad else DiagnosticStatus.OK,
+                                  name=f"{self.get_name()}: controller", message="degraded" if bad else "ok",
+                                  hardware_id="ship_mpc", values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(array)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run ship_mpc mpc_node``."""
+    return run_node("mpc", MpcNode, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

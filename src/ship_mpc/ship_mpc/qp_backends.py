@@ -1,0 +1,128 @@
+"""QP solver backends behind one interface: set up once, then update vectors and solve.
+
+* :class:`DaqpBackend` - DAQP's ``daqp.Model``: exact dual active-set method; the model
+  keeps its working set between solves (warm start).  The default: exact and fastest.
+* :class:`OsqpBackend` - OSQP (ADMM), as the design asks; warm started, with polishing.
+  At its default tolerances its first move can be far from the optimum, so the defaults
+  in config are eps 1e-6 with polishing.
+
+Both solve ``min 0.5 z'Hz + f'z  s.t.  box_lower <= z <= box_upper,  A z <= upper``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+import scipy.sparse as sp
+
+from ship_mpc.condensed_qp import QpData
+
+
+@dataclass(frozen=True)
+class QpSolution:
+    """What a backend returns for one solve."""
+
+    z: np.ndarray
+    ok: bool
+    status: str
+    iterations: int
+    solve_time_s: float
+
+
+class QpBackend(Protocol):
+    """The interface every backend implements."""
+
+    name: str
+
+    def solve(self, f: np.ndarray, row_upper: np.ndarray) -> QpSolution:
+        """Solve with the linear term ``f`` and general-row upper bounds ``row_upper``."""
+        ...
+
+
+class DaqpBackend:
+    """DAQP with a persistent workspace (``daqp.Model``)."""
+
+    name = "daqp"
+
+    def __init__(self, qp: QpData, iter_limit: int, primal_tol: float) -> None:
+        import daqp
+
+        self._qp = qp
+        self._model = daqp.Model()
+        self._model.settings = {"iter_limit": int(iter_limit), "primal_tol": float(primal_tol)}
+        n_box = qp.nz
+        self._lower = np.concatenate([qp.box_lower, np.full(qp.a.shape[0], -1e30)])
+        self._upper = np.concatenate([qp.box_upper, qp.upper_const])
+        self._lower[np.isneginf(self._lower)] = -1e30
+        self._upper[np.isposinf(self._upper)] = 1e30
+        self._n_box = n_box
+        flag, _ = self._model.setup(qp.h, np.zeros(qp.nz), qp.a, self._upper.copy(), self._lower.copy())
+        if flag < 0:
+            raise RuntimeError(f"DAQP setup failed with exit flag {flag}")
+
+    def solve(self, f: np.ndarray, row_upper: np.ndarray) -> QpSolution:
+        start = time.perf_counter()
+        self._upper[self._n_box:] = row_upper
+        self._model.update(f=f, bupper=self._upper, blower=self._lower)
+        z, _, flag, info = self._model.solve()
+        elapsed = time.perf_counter() - start
+        ok = flag >= 1
+        return QpSolution(np.asarray(z, dtype=float), ok, f"exitflag {flag}", int(info["iterations"]), elapsed)
+
+
+class OsqpBackend:
+    """OSQP on the condensed QP, set up once and warm started."""
+
+    name = "osqp"
+
+    def __init__(self, qp: QpData, eps_abs: float, eps_rel: float, polish: bool, max_iter: int) -> None:
+        import osqp
+
+        self._qp = qp
+        a = sp.vstack([sp.identity(qp.nz, format="csc"), sp.csc_matrix(qp.a)], format="csc")
+        self._lower = np.concatenate([qp.box_lower, np.full(qp.a.shape[0], -np.inf)])
+        self._upper = np.concatenate([qp.box_upper, qp.upper_const])
+        self._n_box = qp.nz
+        self._solver = osqp.OSQP()
+        self._solver.setup(P=sp.triu(sp.csc_matrix(qp.h), format="csc"), q=np.zeros(qp.nz), A=a,
+                           l=self._lower, u=self._upper.copy(), eps_abs=eps_abs, eps_rel=eps_rel,
+                           polishing=polish, max_iter=int(max_iter), warm_starting=True, verbose=False)
+
+    def solve(self, f: np.ndarray, row_upper: np.ndarray) -> QpSolution:
+        start = time.perf_counter()
+        self._upper[self._n_box:] = row_upper
+        self._solver.update(q=f, u=self._upper)
+        result = self._solver.solve()
+        elapsed = time.perf_counter() - start
+        ok = result.info.status_val == 1 and result.x is not None and np.all(np.isfinite(result.x))
+        z = np.asarray(result.x, dtype=float) if result.x is not None else np.full(self._qp.nz, np.nan)
+        return QpSolution(z, bool(ok), str(result.info.status), int(result.info.iter), elapsed)
+
+
+def make_backend(name: str, qp: QpData, settings: dict[str, float]) -> QpBackend:
+    """The backend called ``name`` ('daqp' or 'osqp') with its settings."""
+    if name == "daqp":
+        return DaqpBackend(qp, int(settings["daqp.iter_limit"]), settings["daqp.primal_tol"])
+    if name == "osqp":
+        return OsqpBackend(qp, settings["osqp.eps_abs"], settings["osqp.eps_rel"], bool(settings["osqp.polish"]),
+                           int(settings["osqp.max_iter"]))
+    raise ValueError(f"unknown QP backend {name!r} (daqp or osqp)")
+
+
+def solve_exact(qp: QpData, f: np.ndarray, row_upper: np.ndarray) -> np.ndarray:
+    """Reference solution by quadprog (Goldfarb-Idnani, exact); for tests and benchmarks."""
+    import quadprog
+
+    rows = [-qp.a]
+    bounds = [-row_upper]
+    finite_lo = np.isfinite(qp.box_lower)
+    finite_hi = np.isfinite(qp.box_upper)
+    eye = np.eye(qp.nz)
+    rows += [eye[finite_lo], -eye[finite_hi]]
+    bounds += [qp.box_lower[finite_lo], -qp.box_upper[finite_hi]]
+    c = np.vstack(rows).T
+    b = np.concatenate(bounds)
+    return quadprog.solve_qp(qp.h, -f, c, b, 0)[0]

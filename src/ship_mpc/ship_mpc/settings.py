@@ -1,0 +1,112 @@
+"""MPC parameters (config/ship_gnc.yaml, section ``mpc``) to :class:`MpcSettings`, in SI."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.stack_config import ParamValue
+from ship_gnc_common.vessel import Vessel
+from ship_mpc.controller import MpcSettings, validate
+
+PRESETS = ("scaled", "thesis")
+SOLVERS = ("daqp", "osqp")
+
+
+@dataclass(frozen=True)
+class MpcNodeSettings:
+    """The node's own settings beside the controller's."""
+
+    vessel: str
+    state_max_age_s: float
+    map_frame: str
+    base_frame: str
+    diagnostics_period_s: float
+    log_throttle_s: float
+
+
+def horizon_steps(p: dict[str, ParamValue]) -> int:
+    """N, raised so that N Ts covers ``min_horizon_s``."""
+    ts = float(p["sample_time_s"])
+    n = int(p["horizon_steps"])
+    if ts > 0.0 and float(p["min_horizon_s"]) > 0.0:
+        n = max(n, math.ceil(float(p["min_horizon_s"]) / ts - 1e-9))
+    return n
+
+
+def mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcSettings:
+    """Build and validate the controller settings; errors name the parameter."""
+    try:
+        return _mpc_settings(p, vessel, source)
+    except KeyError as exc:
+        raise ConfigError(source, str(exc.args[0]), "missing parameter") from None
+
+
+def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcSettings:
+    ts = float(p["sample_time_s"])
+    if not ts > 0.0:
+        raise ConfigError(source, "sample_time_s", f"Ts must be > 0, got {ts}")
+    if p["weights_preset"] not in PRESETS:
+        raise ConfigError(source, "weights_preset", f"must be one of {PRESETS}")
+    if p["solver"] not in SOLVERS:
+        raise ConfigError(source, "solver", f"must be one of {SOLVERS}")
+    rate = np.asarray(p["input_rate_max_per_s"], dtype=float)
+    if rate.shape != (3,) or np.any(~np.isfinite(rate)) or np.any(rate <= 0.0):
+        raise ConfigError(source, "input_rate_max_per_s", "needs 3 finite rates > 0 (min < max)")
+    du_max = rate * ts
+    lo, hi = vessel.thrusters.min_force, vessel.thrusters.max_force
+    bound = 0.5 * (hi - lo)
+    deg = math.radians(1.0)
+    formulation = str(p["formulation"])
+    if formulation == "plain":
+        q_output = np.asarray(p["plain.q_state"], dtype=float)
+        q_input = np.asarray(p["plain.q_input"], dtype=float)
+        settings = dict(output_set="pose", q_output=q_output, q_terminal=np.zeros(6), q_delta=np.zeros(9),
+                        q_input=q_input, slack_quadratic=0.0, slack_linear=0.0)
+    elif p["weights_preset"] == "thesis":
+        q_terminal = np.asarray(p["thesis.q_terminal"], dtype=float)
+        settings = dict(output_set="full", q_output=float(p["thesis.stage_factor"]) * q_terminal,
+                        q_terminal=q_terminal, q_delta=np.zeros(9),
+                        q_input=np.asarray(p["thesis.q_input_rate"], dtype=float),
+                        slack_quadratic=float(p["thesis.slack"]), slack_linear=0.0)
+    else:
+        w = {k: float(p[f"scaled.{k}"]) for k in (
+            "position_per_m", "heading_per_deg", "speed_per_mps", "yaw_rate_per_degps",
+            "thrust_change_per_bound", "input_rate_per_bound", "slack_quadratic", "slack_linear")}
+        q_delta = np.concatenate([
+            [w["speed_per_mps"] / ts**2, w["speed_per_mps"] / ts**2, w["yaw_rate_per_degps"] / (deg * ts) ** 2],
+            np.zeros(3), w["thrust_change_per_bound"] / bound**2])
+        settings = dict(output_set="pose",
+                        q_output=np.array([w["position_per_m"], w["position_per_m"], w["heading_per_deg"] / deg**2]),
+                        q_terminal=np.zeros(3), q_delta=q_delta, q_input=w["input_rate_per_bound"] / du_max**2,
+                        slack_quadratic=w["slack_quadratic"], slack_linear=w["slack_linear"])
+    solver_settings = {k: float(p[k]) for k in ("osqp.eps_abs", "osqp.eps_rel", "osqp.max_iter",
+                                                  "daqp.iter_limit", "daqp.primal_tol")}
+    solver_settings["osqp.polish"] = float(bool(p["osqp.polish"]))
+    # The thesis's presets come with their own terminal weight (Q_f; zero for the plain form).
+    terminal = "weight" if formulation == "plain" or p["weights_preset"] == "thesis" else str(p["terminal_cost"])
+    result = MpcSettings(formulation=formulation, sample_time_s=ts, horizon_steps=horizon_steps(p),
+                         terminal_cost=terminal, u_min=lo, u_max=hi, du_max=du_max,
+                         solver=str(p["solver"]), solver_settings=solver_settings,
+                         max_failures=int(p["max_consecutive_failures"]), **settings)
+    key_of = {"q_output": "scaled/thesis/plain weights", "q_terminal": "thesis.q_terminal",
+              "q_input": "scaled.input_rate_per_bound / thesis.q_input_rate / plain.q_input",
+              "q_delta": "scaled weights", "du_max": "input_rate_max_per_s", "u_min": "vessel thrusters",
+              "max_failures": "max_consecutive_failures", "horizon_steps": "horizon_steps"}
+    for name, message in validate(result):
+        raise ConfigError(source, key_of.get(name, name), message)
+    return result
+
+
+def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:
+    """The node-level settings (frames, timing)."""
+    for name in ("state_max_age_s", "diagnostics_period_s"):
+        if not float(p[name]) > 0.0:
+            raise ConfigError(source, name, "must be > 0")
+    return MpcNodeSettings(vessel=str(p["vessel"]), state_max_age_s=float(p["state_max_age_s"]),
+                           map_frame=str(p["map_frame"]), base_frame=str(p["base_frame"]),
+                           diagnostics_period_s=float(p["diagnostics_period_s"]),
+                           log_throttle_s=float(p["log_throttle_s"]))

@@ -1,0 +1,22 @@
+"""ament_python package ship_navigation."""
+
+from setuptools import find_packages, setup
+
+PACKAGE = "ship_navigation"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="ship-gnc maintainers",
+    maintainer_email="maintainers@users.noreply.shipgnc.example",
+    description="Navigation block (thesis 3.4): state generation and an optional EKF.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": ["navigation_node = ship_navigation.navigation_node:main"]},
+)

@@ -1,0 +1,131 @@
+"""Extended Kalman filter on the ship model with a slowly varying earth-fixed bias. No ROS.
+
+State ``s = [N, E, psi, u, v, r, b_N, b_E, b_psi]``: pose (NED), body velocity (FRD) and
+the thesis's bias ``b`` of (2.30), which stands for current, wind and model error and is
+modelled as a random walk.  Process model (thesis 2.30 with the plant's quadratic
+damping; Coriolis terms are left out, as in the MPC's low-speed model)::
+
+    eta_dot = R(psi) nu
+    M nu_dot = tau - D nu - d(nu) + R(psi)^T b
+    b_dot = w_b
+
+The measured thrust ``tau`` is the input, taken linear between the two samples.  Pose and
+velocity are measured (``H = [I_6, 0]``).  Prediction integrates the mean with RK4 and
+the covariance with the Jacobian over ``integration_dt_s`` sub-steps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ship_gnc_common.frames import wrap_angle
+from ship_gnc_common.integrators import rk4_step
+from ship_gnc_common.vessel import Vessel
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """Noise model of the filter (standard deviations, SI)."""
+
+    integration_dt_s: float
+    position_sigma_m: float
+    heading_sigma_rad: float
+    velocity_sigma_mps: float
+    yaw_rate_sigma_radps: float
+    acceleration_sigma_mps2: float
+    yaw_acceleration_sigma_radps2: float
+    bias_force_sigma: float  # N / sqrt(s)
+    bias_moment_sigma: float  # N*m / sqrt(s)
+    initial_bias_sigma_n: float
+    initial_bias_moment_sigma_nm: float
+
+
+class ShipEkf:
+    """The filter; :meth:`update` once per measurement, returning the estimate."""
+
+    def __init__(self, vessel: Vessel, settings: EstimatorSettings) -> None:
+        self.settings = s = settings
+        self._m_inv = np.linalg.inv(vessel.mass_matrix)
+        self._d = vessel.damping_matrix
+        self._dq = vessel.quadratic_damping
+        self._r = np.diag(np.array([s.position_sigma_m, s.position_sigma_m, s.heading_sigma_rad,
+                                    s.velocity_sigma_mps, s.velocity_sigma_mps, s.yaw_rate_sigma_radps]) ** 2)
+        # continuous white-noise intensities: accelerations on nu, random walk on b
+        self._q = np.diag(np.concatenate([
+            np.zeros(3),
+            [s.acceleration_sigma_mps2**2, s.acceleration_sigma_mps2**2, s.yaw_acceleration_sigma_radps2**2],
+            [s.bias_force_sigma**2, s.bias_force_sigma**2, s.bias_moment_sigma**2]]))
+        self.x: np.ndarray | None = None
+        self.p: np.ndarray | None = None
+        self._tau_prev: np.ndarray | None = None
+        self._time_ns: int | None = None
+
+    def _f(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        psi, nu, b = x[2], x[3:6], x[6:9]
+        c, s = math.cos(psi), math.sin(psi)
+        eta_dot = np.array([c * nu[0] - s * nu[1], s * nu[0] + c * nu[1], nu[2]])
+        bias_body = np.array([c * b[0] + s * b[1], -s * b[0] + c * b[1], b[2]])
+        force = tau - self._d @ nu - self._dq * np.abs(nu) * nu + bias_body
+        return np.concatenate([eta_dot, self._m_inv @ force, np.zeros(3)])
+
+    def _jacobian(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        base = self._f(x, tau)
+        jac = np.zeros((9, 9))
+        for i in range(9):
+            step = 1e-6 * max(1.0, abs(x[i]))
+            xp = x.copy()
+            xp[i] += step
+            jac[:, i] = (self._f(xp, tau) - base) / step
+        return jac
+
+    def update(self, stamp_ns: int, eta: np.ndarray, nu: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Fuse one measurement; returns the estimated ``(eta, nu)``."""
+        z = np.concatenate([eta, nu])
+        tau = np.asarray(tau, dtype=float)
+        if self.x is None:
+            s = self.settings
+            self.x = np.concatenate([z, np.zeros(3)])
+            self.p = np.diag(np.concatenate([np.diag(self._r),
+                                             [s.initial_bias_sigma_n**2, s.initial_bias_sigma_n**2,
+                                              s.initial_bias_moment_sigma_nm**2]]))
+        else:
+            self._predict((stamp_ns - self._time_ns) / 1e9, self._tau_prev, tau)
+            self._correct(z)
+        self._time_ns, self._tau_prev = stamp_ns, tau.copy()
+        return self.x[0:3].copy(), self.x[3:6].copy()
+
+    @property
+    def bias(self) -> np.ndarray:
+        """Estimated earth-fixed bias ``b`` [N, N, N*m]."""
+        return np.zeros(3) if self.x is None else self.x[6:9].copy()
+
+    def _predict(self, duration_s: float, tau0: np.ndarray, tau1: np.ndarray) -> None:
+        if duration_s <= 0.0:
+            return
+        steps = max(1, math.ceil(duration_s / self.settings.integration_dt_s - 1e-9))
+        h = duration_s / steps
+        x, p = self.x, self.p
+        for k in range(steps):
+            tau = tau0 + (tau1 - tau0) * ((k + 0.5) / steps)
+            f_jac = self._jacobian(x, tau)
+            phi = np.eye(9) + f_jac * h + 0.5 * (f_jac @ f_jac) * h * h
+            x = rk4_step(lambda y, tau=tau: self._f(y, tau), x, h)
+            p = phi @ p @ phi.T + self._q * h
+        x[2] = wrap_angle(float(x[2]))
+        self.x, self.p = x, 0.5 * (p + p.T)
+
+    def _correct(self, z: np.ndarray) -> None:
+        innovation = z - self.x[:6]
+        innovation[2] = wrap_angle(float(innovation[2]))
+        p_hh = self.p[:6, :6]
+        s_mat = p_hh + self._r
+        gain = np.linalg.solve(s_mat, self.p[:6, :]).T  # P H^T S^-1
+        self.x = self.x + gain @ innovation
+        self.x[2] = wrap_angle(float(self.x[2]))
+        i_kh = np.eye(9)
+        i_kh[:, :6] -= gain
+        # Joseph form keeps P symmetric positive definite
+        self.p = i_kh @ self.p @ i_kh.T + gain @ self._r @ gain.T

@@ -1,0 +1,87 @@
+"""Frame transform and state generation for the MPC (thesis 3.4.1-3.4.2). No ROS.
+
+Input per control step: pose ``eta_e = [N, E, psi]`` (NED), body velocity ``nu`` and
+thruster force ``tau`` (FRD).  Output: the 18-element augmented state of the velocity-form
+MPC (3.16), ``[d_eta_b, d_nu_b, d_tau_b, eta_b, nu_b, tau_b]``, in the vessel-parallel
+frame of this step (origin at the ship, axes along its heading; thesis Fig. 3.5), so
+``eta_b = 0``.
+
+Both samples of a difference are expressed in the frame of step k, which is what makes
+``x(k+1) - x(k) = A (x(k) - x(k-1)) + B du`` hold:
+
+* ``d_eta_b = R(psi_k)^T (eta_e(k) - eta_e(k-1))`` (heading difference wrapped),
+* ``d_nu_b = nu(k) - R(psi_k - psi_{k-1})^T nu(k-1)`` and the same for ``tau``.
+
+The thesis writes ``tf1 = R(psi)(z_e - o_b)`` (3.25) and ``tf2 = R(psi) v`` (3.26) with its
+own sign of psi; from earth to the vessel-parallel frame the rotation is ``R(psi)^T``, used
+here.  Thesis 3.4.2 lists ``d_tau_b(k) = tau_e(k)``: a slip, since every other delta is a
+difference and (3.15) defines it as one; here it is the difference.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ship_gnc_common.frames import wrap_angle
+from ship_gnc_common.nav_state import STATE_LABELS
+
+STATE_SIZE = len(STATE_LABELS)
+
+
+def earth_to_vessel_parallel(vec_xy: np.ndarray, psi_rad: float) -> np.ndarray:
+    """``R(psi)^T`` applied to a horizontal NED vector: its components along bow and starboard."""
+    c, s = math.cos(psi_rad), math.sin(psi_rad)
+    return np.array([c * vec_xy[0] + s * vec_xy[1], -s * vec_xy[0] + c * vec_xy[1]])
+
+
+def rotate_body_vector(vec3: np.ndarray, angle_rad: float) -> np.ndarray:
+    """``R(angle)`` on the horizontal part of a body 3-vector (the third is unchanged).
+
+    A vector of the frame of step k-1 is ``R(-dpsi)`` of itself in the frame of step k.
+    """
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([c * vec3[0] - s * vec3[1], s * vec3[0] + c * vec3[1], vec3[2]])
+
+
+def reference_in_vessel_frame(eta_ref: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    """tf1 (3.25): a reference pose (NED) seen from the ship: ``[x_b, y_b, psi_b]``."""
+    xy = earth_to_vessel_parallel(np.asarray(eta_ref[:2]) - np.asarray(eta[:2]), float(eta[2]))
+    return np.array([xy[0], xy[1], wrap_angle(float(eta_ref[2]) - float(eta[2]))])
+
+
+class StateGenerator:
+    """Keeps the previous sample and builds the augmented state each step.
+
+    A repeated stamp (the plant re-publishing an unanswered lockstep step) returns the
+    state already computed, leaving the history untouched.
+    """
+
+    def __init__(self) -> None:
+        self._prev: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._last_stamp: int | None = None
+        self._last_state: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the history (the next state has zero deltas)."""
+        self.__init__()
+
+    def update(self, stamp_ns: int, eta: np.ndarray, nu: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """The augmented state for the sample stamped ``stamp_ns``."""
+        if stamp_ns == self._last_stamp and self._last_state is not None:
+            return self._last_state.copy()
+        eta, nu, tau = (np.asarray(v, dtype=float) for v in (eta, nu, tau))
+        if self._prev is None:
+            d_eta = d_nu = d_tau = np.zeros(3)
+        else:
+            eta_p, nu_p, tau_p = self._prev
+            dpsi = wrap_angle(float(eta[2] - eta_p[2]))
+            d_xy = earth_to_vessel_parallel(eta[:2] - eta_p[:2], float(eta[2]))
+            d_eta = np.array([d_xy[0], d_xy[1], dpsi])
+            d_nu = nu - rotate_body_vector(nu_p, -dpsi)
+            d_tau = tau - rotate_body_vector(tau_p, -dpsi)
+        state = np.concatenate([d_eta, d_nu, d_tau, np.zeros(3), nu, tau])
+        self._prev = (eta.copy(), nu.copy(), tau.copy())
+        self._last_stamp, self._last_state = stamp_ns, state
+        return state.copy()
