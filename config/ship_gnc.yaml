@@ -69,10 +69,10 @@ navigation:
       heading_sigma_deg: 0.5
       velocity_sigma_mps: 0.05
       yaw_rate_sigma_degps: 0.05
-      acceleration_sigma_mps2: 0.002 # process noise (white acceleration) on u, v
-      yaw_acceleration_sigma_degps2: 0.002
-      bias_force_sigma_n_per_sqrt_s: 2000.0    # random walk of the earth-fixed bias b
-      bias_moment_sigma_nm_per_sqrt_s: 2.0e5
+      acceleration_sigma_mps2: 0.0005  # process noise (white acceleration) on u, v
+      yaw_acceleration_sigma_degps2: 0.0005
+      bias_force_sigma_n_per_sqrt_s: 200.0     # random walk of the earth-fixed bias b
+      bias_moment_sigma_nm_per_sqrt_s: 2.0e4
       initial_bias_sigma_n: 1.0e6
       initial_bias_moment_sigma_nm: 1.0e8
 
@@ -97,10 +97,10 @@ mpc:
     scaled:                          # each weight multiplies a squared, normalised quantity
       position_per_m: 1.0            # (position error / 1 m)^2
       heading_per_deg: 1.0           # (heading error / 1 deg)^2
-      speed_per_mps: 10.0            # (speed / 1 m/s)^2, speed from d_eta / Ts
-      yaw_rate_per_degps: 10.0       # (yaw rate / 1 deg/s)^2
+      speed_per_mps: 100.0           # (speed / 1 m/s)^2, speed from d_eta / Ts
+      yaw_rate_per_degps: 100.0      # (yaw rate / 1 deg/s)^2
       thrust_change_per_bound: 0.01  # (d_tau / thrust bound)^2
-      input_rate_per_bound: 1.0      # (du / (input_rate_max * Ts))^2
+      input_rate_per_bound: 100.0    # (du / (input_rate_max * Ts))^2: sets the gain, hence noise
       slack_quadratic: 1.0e4         # eps^2, eps = bound violation as a share of the bound
       slack_linear: 1.0e3            # eps (exact penalty)
     thesis:                          # thesis (4.2) and appendix A, raw SI units, y = all 9 states

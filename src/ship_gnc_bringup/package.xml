@@ -8,6 +8,9 @@
   <license>Apache-2.0</license>
 
   <exec_depend>ship_gnc_common</exec_depend>
+  <exec_depend>ship_plant</exec_depend>
+  <exec_depend>ship_navigation</exec_depend>
+  <exec_depend>ship_mpc</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, check_known, node_defaults
@@ -24,6 +25,11 @@ def declare_stack_parameters(node: Node, section: str) -> dict[str, ParamValue]:
     check_known(overrides, defaults, source)
     values: dict[str, ParamValue] = {}
     for name, default in defaults.items():
+        if node.has_parameter(name):  # declared by rclpy itself (use_sim_time)
+            if name not in overrides:
+                node.set_parameters([Parameter(name, value=default)])
+            values[name] = coerce(node.get_parameter(name).value, default, source, name)
+            continue
         descriptor = ParameterDescriptor(dynamic_typing=True)
         value = node.declare_parameter(name, default, descriptor).value
         values[name] = coerce(value, default, source, name)

@@ -2,12 +2,9 @@
 
 State ``s = [N, E, psi, u, v, r, b_N, b_E, b_psi]``: pose (NED), body velocity (FRD) and
 the thesis's bias ``b`` of (2.30), which stands for current, wind and model error and is
-modelled as a random walk.  Process model (thesis 2.30 with the plant's quadratic
-damping; Coriolis terms are left out, as in the MPC's low-speed model)::
-
-    eta_dot = R(psi) nu
-    M nu_dot = tau - D nu - d(nu) + R(psi)^T b
-    b_dot = w_b
+modelled as a random walk.  Process model: the plant's own :class:`ShipModel` (thesis
+2.27-2.30 with Coriolis and quadratic damping, no current or wind: ``b`` takes their
+place), the bias added as ``R(psi)^T b``, and ``b_dot = w_b``.
 
 The measured thrust ``tau`` is the input, taken linear between the two samples.  Pose and
 velocity are measured (``H = [I_6, 0]``).  Prediction integrates the mean with RK4 and
@@ -24,6 +21,7 @@ import numpy as np
 from ship_gnc_common.frames import wrap_angle
 from ship_gnc_common.integrators import rk4_step
 from ship_gnc_common.vessel import Vessel
+from ship_plant.model import Environment, ShipModel
 
 
 @dataclass(frozen=True)
@@ -48,9 +46,7 @@ class ShipEkf:
 
     def __init__(self, vessel: Vessel, settings: EstimatorSettings) -> None:
         self.settings = s = settings
-        self._m_inv = np.linalg.inv(vessel.mass_matrix)
-        self._d = vessel.damping_matrix
-        self._dq = vessel.quadratic_damping
+        self._model = ShipModel(vessel)
         self._r = np.diag(np.array([s.position_sigma_m, s.position_sigma_m, s.heading_sigma_rad,
                                     s.velocity_sigma_mps, s.velocity_sigma_mps, s.yaw_rate_sigma_radps]) ** 2)
         # continuous white-noise intensities: accelerations on nu, random walk on b
@@ -64,12 +60,10 @@ class ShipEkf:
         self._time_ns: int | None = None
 
     def _f(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        psi, nu, b = x[2], x[3:6], x[6:9]
-        c, s = math.cos(psi), math.sin(psi)
-        eta_dot = np.array([c * nu[0] - s * nu[1], s * nu[0] + c * nu[1], nu[2]])
-        bias_body = np.array([c * b[0] + s * b[1], -s * b[0] + c * b[1], b[2]])
-        force = tau - self._d @ nu - self._dq * np.abs(nu) * nu + bias_body
-        return np.concatenate([eta_dot, self._m_inv @ force, np.zeros(3)])
+        env = Environment(bias_ned=(float(x[6]), float(x[7]), float(x[8])))
+        plant_x = [*map(float, x[:6]), *map(float, tau)]
+        rates = self._model.derivative_fast(plant_x, [float(t) for t in tau], env)
+        return np.array([*rates[:6], 0.0, 0.0, 0.0])
 
     def _jacobian(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         base = self._f(x, tau)
