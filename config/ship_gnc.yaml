@@ -101,8 +101,8 @@ mpc:
       yaw_rate_per_degps: 100.0      # (yaw rate / 1 deg/s)^2
       thrust_change_per_bound: 0.01  # (d_tau / thrust bound)^2
       input_rate_per_bound: 100.0    # (du / (input_rate_max * Ts))^2: sets the gain, hence noise
-      slack_quadratic: 1.0e4         # eps^2, eps = bound violation as a share of the bound
-      slack_linear: 1.0e3            # eps (exact penalty)
+      slack_quadratic: 1.0e8         # eps^2, eps = bound violation as a share of the bound
+      slack_linear: 1.0e6            # eps (exact penalty: no violation unless infeasible)
     thesis:                          # thesis (4.2) and appendix A, raw SI units, y = all 9 states
       q_terminal: [1.0, 1.0, 1.0e10, 0.0, 0.0, 0.0, 1.0e8, 1.0e8, 1.0e8]   # Q_f2
       stage_factor: 0.05             # Q1 = 0.05 Q_f
@@ -112,10 +112,11 @@ mpc:
       q_state: [1.0e6, 1.0e6, 1.0e6, 1.0, 1.0, 1.0]
       q_input: [0.0, 0.0, 0.0]
     osqp:
-      eps_abs: 1.0e-6
-      eps_rel: 1.0e-6
+      eps_abs: 1.0e-7               # at 1e-6 the first move was off by 2 % of the rate bound
+      eps_rel: 1.0e-7
       polish: true
       max_iter: 20000
+      adaptive_rho_interval: 0       # iterations between rho updates (0: OSQP's automatic choice)
     daqp:
       iter_limit: 2000
       primal_tol: 1.0e-9

@@ -8,7 +8,7 @@ the thrust bound) for the soft thrust bounds.  With the prediction (thesis 3.8)
 
     min  (X - X_ref)' Qbar (X - X_ref) + v' Rbar v + s_q eps^2 + s_l eps
     s.t. v_min <= v <= v_max                   (hard input-rate bounds)
-         u_min - b eps <= U <= u_max + b eps   (soft thrust bounds, 3.22/3.23)
+         u_min - b eps <= U <= u_max + b eps   (soft thrust bounds, 3.22/3.23; rows divided by b)
          0 <= eps
 
 ``Qbar = blkdiag(Q, ..., Q, P)``.  Written in ``z`` it is ``0.5 z' H z + f' z`` with the
@@ -135,6 +135,11 @@ def build_qp(model: DiscreteModel, horizon: int, q_stage: np.ndarray, p_terminal
         rows[: n * nu, -1] = rows[n * nu:, -1] = -bound_scale
     upper_const = np.concatenate([u_max_s, -u_min_s])
     upper_u_prev = np.vstack([-k_prev, k_prev])
+    # rows in shares of the bound rather than newtons: every row and its bound of order 1
+    row_scale = 1.0 / np.concatenate([bound_scale, bound_scale])
+    rows *= row_scale[:, None]
+    upper_const = upper_const * row_scale
+    upper_u_prev = upper_u_prev * row_scale[:, None]
 
     # |w| <= 1 is the rate bound; the plain form's thrust bounds are the rows above
     box_upper = np.ones(n * nu) if rate_form else np.full(n * nu, np.inf)

@@ -78,7 +78,8 @@ class OsqpBackend:
 
     name = "osqp"
 
-    def __init__(self, qp: QpData, eps_abs: float, eps_rel: float, polish: bool, max_iter: int) -> None:
+    def __init__(self, qp: QpData, eps_abs: float, eps_rel: float, polish: bool, max_iter: int,
+                 adaptive_rho_interval: int) -> None:
         import osqp
 
         self._qp = qp
@@ -89,13 +90,14 @@ class OsqpBackend:
         self._solver = osqp.OSQP()
         self._solver.setup(P=sp.triu(sp.csc_matrix(qp.h), format="csc"), q=np.zeros(qp.nz), A=a,
                            l=self._lower, u=self._upper.copy(), eps_abs=eps_abs, eps_rel=eps_rel,
-                           polishing=polish, max_iter=int(max_iter), warm_starting=True, verbose=False)
+                           polishing=polish, max_iter=int(max_iter), warm_starting=True, verbose=False,
+                           adaptive_rho_interval=int(adaptive_rho_interval))
 
     def solve(self, f: np.ndarray, row_upper: np.ndarray) -> QpSolution:
         start = time.perf_counter()
         self._upper[self._n_box:] = row_upper
         self._solver.update(q=f, u=self._upper)
-        result = self._solver.solve()
+        result = self._solver.solve(raise_error=False)
         elapsed = time.perf_counter() - start
         ok = result.info.status_val == 1 and result.x is not None and np.all(np.isfinite(result.x))
         z = np.asarray(result.x, dtype=float) if result.x is not None else np.full(self._qp.nz, np.nan)
@@ -108,7 +110,7 @@ def make_backend(name: str, qp: QpData, settings: dict[str, float]) -> QpBackend
         return DaqpBackend(qp, int(settings["daqp.iter_limit"]), settings["daqp.primal_tol"])
     if name == "osqp":
         return OsqpBackend(qp, settings["osqp.eps_abs"], settings["osqp.eps_rel"], bool(settings["osqp.polish"]),
-                           int(settings["osqp.max_iter"]))
+                           int(settings["osqp.max_iter"]), int(settings["osqp.adaptive_rho_interval"]))
     raise ValueError(f"unknown QP backend {name!r} (daqp or osqp)")
 
 

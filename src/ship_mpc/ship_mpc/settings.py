@@ -84,7 +84,7 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
                         q_terminal=np.zeros(3), q_delta=q_delta, q_input=w["input_rate_per_bound"] / du_max**2,
                         slack_quadratic=w["slack_quadratic"], slack_linear=w["slack_linear"])
     solver_settings = {k: float(p[k]) for k in ("osqp.eps_abs", "osqp.eps_rel", "osqp.max_iter",
-                                                  "daqp.iter_limit", "daqp.primal_tol")}
+                                                  "osqp.adaptive_rho_interval", "daqp.iter_limit", "daqp.primal_tol")}
     solver_settings["osqp.polish"] = float(bool(p["osqp.polish"]))
     # The thesis's presets come with their own terminal weight (Q_f; zero for the plain form).
     terminal = "weight" if formulation == "plain" or p["weights_preset"] == "thesis" else str(p["terminal_cost"])
