@@ -6,16 +6,20 @@ MPC (3.16), ``[d_eta_b, d_nu_b, d_tau_b, eta_b, nu_b, tau_b]``, in the vessel-pa
 frame of this step (origin at the ship, axes along its heading; thesis Fig. 3.5), so
 ``eta_b = 0``.
 
-Both samples of a difference are expressed in the frame of step k, which is what makes
-``x(k+1) - x(k) = A (x(k) - x(k-1)) + B du`` hold:
+The differences are taken where the MPC's model (2.36)/(2.37) lives:
 
-* ``d_eta_b = R(psi_k)^T (eta_e(k) - eta_e(k-1))`` (heading difference wrapped),
-* ``d_nu_b = nu(k) - R(psi_k - psi_{k-1})^T nu(k-1)`` and the same for ``tau``.
+* ``d_eta_b = R(psi_k)^T (eta_e(k) - eta_e(k-1))``, the earth-frame displacement in the
+  axes of step k (heading difference wrapped), since ``eta_p`` is the vessel-parallel pose;
+* ``d_nu_b = nu(k) - nu(k-1)`` and ``d_tau_b = tau(k) - tau(k-1)`` in body axes: the
+  plant publishes body velocities and body-fixed thruster forces, and their linear
+  dynamics ``M nu_dot + D nu = tau``, ``T tau_dot + tau = u`` hold in body axes whatever
+  the heading does, so no rotation belongs in these differences.
 
 The thesis writes ``tf1 = R(psi)(z_e - o_b)`` (3.25) and ``tf2 = R(psi) v`` (3.26) with its
-own sign of psi; from earth to the vessel-parallel frame the rotation is ``R(psi)^T``, used
-here.  Thesis 3.4.2 lists ``d_tau_b(k) = tau_e(k)``: a slip, since every other delta is a
-difference and (3.15) defines it as one; here it is the difference.
+own sign of psi, and applies tf2 to earth-frame velocities; from earth to the
+vessel-parallel frame the rotation is ``R(psi)^T``, used here for positions.  Thesis 3.4.2
+lists ``d_tau_b(k) = tau_e(k)``: a slip, since every other delta is a difference and (3.15)
+defines it as one; here it is the difference.
 """
 
 from __future__ import annotations
@@ -34,15 +38,6 @@ def earth_to_vessel_parallel(vec_xy: np.ndarray, psi_rad: float) -> np.ndarray:
     """``R(psi)^T`` applied to a horizontal NED vector: its components along bow and starboard."""
     c, s = math.cos(psi_rad), math.sin(psi_rad)
     return np.array([c * vec_xy[0] + s * vec_xy[1], -s * vec_xy[0] + c * vec_xy[1]])
-
-
-def rotate_body_vector(vec3: np.ndarray, angle_rad: float) -> np.ndarray:
-    """``R(angle)`` on the horizontal part of a body 3-vector (the third is unchanged).
-
-    A vector of the frame of step k-1 is ``R(-dpsi)`` of itself in the frame of step k.
-    """
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    return np.array([c * vec3[0] - s * vec3[1], s * vec3[0] + c * vec3[1], vec3[2]])
 
 
 def reference_in_vessel_frame(eta_ref: np.ndarray, eta: np.ndarray) -> np.ndarray:
@@ -79,8 +74,8 @@ class StateGenerator:
             dpsi = wrap_angle(float(eta[2] - eta_p[2]))
             d_xy = earth_to_vessel_parallel(eta[:2] - eta_p[:2], float(eta[2]))
             d_eta = np.array([d_xy[0], d_xy[1], dpsi])
-            d_nu = nu - rotate_body_vector(nu_p, -dpsi)
-            d_tau = tau - rotate_body_vector(tau_p, -dpsi)
+            d_nu = nu - nu_p
+            d_tau = tau - tau_p
         state = np.concatenate([d_eta, d_nu, d_tau, np.zeros(3), nu, tau])
         self._prev = (eta.copy(), nu.copy(), tau.copy())
         self._last_stamp, self._last_state = stamp_ns, state
