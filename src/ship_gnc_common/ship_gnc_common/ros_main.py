@@ -8,6 +8,7 @@ signal arriving while the executor takes a message or while shutdown runs.
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable
 
 import rclpy
@@ -18,6 +19,7 @@ from ship_gnc_common.errors import ConfigError
 
 EXIT_OK = 0
 EXIT_CONFIG = 2
+SIGNAL_SHUTDOWN_GRACE_S = 1.0  # how long a signal's shutdown may trail the error it caused
 
 
 def run_node(label: str, factory: Callable[[], Node],
@@ -40,8 +42,13 @@ def run_node(label: str, factory: Callable[[], Node],
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
-        # A signal can shut the context down while the executor is inside a take: a clean
-        # stop.  Any RuntimeError while the context is still up is a bug and surfaces.
+        # SIGINT arriving while the executor is inside a take surfaces as a RuntimeError
+        # ("Unable to convert call argument") just before rclpy's handler shuts the
+        # context down: a clean stop.  If the context is still up after the grace period,
+        # the error was real and surfaces.
+        deadline = time.monotonic() + SIGNAL_SHUTDOWN_GRACE_S
+        while rclpy.ok() and time.monotonic() < deadline:
+            time.sleep(0.01)
         if rclpy.ok():
             raise
     finally:

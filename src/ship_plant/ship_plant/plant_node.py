@@ -30,6 +30,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from ship_gnc_common import ros_conversions as conv
+from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters
 from ship_gnc_common.stack_config import resolve_vessel_file
@@ -113,11 +114,22 @@ class PlantNode(Node):
     # --- lockstep -------------------------------------------------------------------------
     def run_lockstep(self, executor: SingleThreadedExecutor) -> None:
         """Step forever: publish t_k, wait for the command stamped t_k, integrate."""
-        if self.cfg.lockstep_wait_for_commander:
-            while rclpy.ok() and self.count_publishers(self.cmd_sub.topic_name) == 0:
-                self.get_logger().info("waiting for a thrust command publisher",
-                                       throttle_duration_sec=self.cfg.log_throttle_s)
-                executor.spin_once(timeout_sec=0.05)
+        publishers = {p.topic_name: p for p in (self.pose_pub, self.twist_pub, self.thrust_pub, self.truth_pub)}
+        for topic in self.cfg.lockstep_wait_for_subscribers:
+            if self.resolve_topic_name(topic) not in publishers:
+                raise ConfigError(f"parameters of node '{self.get_name()}'", "lockstep_wait_for_subscribers",
+                                  f"'{topic}' is not a topic this node publishes ({sorted(publishers)})")
+        wanted = [publishers[self.resolve_topic_name(t)] for t in self.cfg.lockstep_wait_for_subscribers]
+
+        def ready() -> bool:
+            commander = not self.cfg.lockstep_wait_for_commander or self.count_publishers(self.cmd_sub.topic_name) > 0
+            return commander and all(pub.get_subscription_count() > 0 for pub in wanted)
+
+        while rclpy.ok() and not ready():
+            self.get_logger().info("waiting for a thrust command publisher and the subscribers of "
+                                   f"{list(self.cfg.lockstep_wait_for_subscribers)}",
+                                   throttle_duration_sec=self.cfg.log_throttle_s)
+            executor.spin_once(timeout_sec=0.05)
         republish_s = self.cfg.lockstep_republish_period_s
         while rclpy.ok():
             self._take_measurement()

@@ -28,6 +28,7 @@ class PlantSettings:
     lockstep_wait_timeout_s: float
     lockstep_republish_period_s: float
     lockstep_wait_for_commander: bool
+    lockstep_wait_for_subscribers: tuple[str, ...]
     command_timeout_s: float
     command_max_age_s: float
     diagnostics_period_s: float
@@ -93,6 +94,8 @@ def _plant_settings(p: dict[str, ParamValue], source: str) -> PlantSettings:
         lockstep_wait_timeout_s=positive("lockstep_wait_timeout_s"),
         lockstep_republish_period_s=positive("lockstep_republish_period_s"),
         lockstep_wait_for_commander=bool(p["lockstep_wait_for_commander"]),
+        lockstep_wait_for_subscribers=tuple(t.strip() for t in str(p["lockstep_wait_for_subscribers"]).split(",")
+                                            if t.strip()),
         command_timeout_s=positive("command_timeout_s"),
         command_max_age_s=positive("command_max_age_s"),
         diagnostics_period_s=positive("diagnostics_period_s"),
