@@ -55,6 +55,14 @@ def wrench_to_msg(tau: np.ndarray, stamp_ns: int, frame_id: str) -> WrenchStampe
     return msg
 
 
+def update_wrench_msg(msg: WrenchStamped, tau: np.ndarray, stamp_ns: int) -> WrenchStamped:
+    """Set stamp and ``tau`` (FRD) of an existing WrenchStamped (FLU): no allocation."""
+    fx, fy, mz = frames.frd_to_flu(tau)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), NS_PER_S)
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = fx, fy, mz
+    return msg
+
+
 def odometry_to_msg(eta: np.ndarray, nu: np.ndarray, stamp_ns: int, frame_id: str,
                     child_frame_id: str) -> Odometry:
     """Pose in ``frame_id`` (ENU) and body twist in ``child_frame_id`` (FLU), REP-105."""
@@ -133,4 +141,17 @@ def path_to_msg(etas: np.ndarray, stamp_ns: int, frame_id: str) -> Path:
     msg = _stamped(Path(), stamp_ns, frame_id)
     for eta in etas:
         msg.poses.append(pose_to_msg(eta, stamp_ns, frame_id))
+    return msg
+
+
+def update_path_msg(msg: Path, etas: np.ndarray, stamp_ns: int, frame_id: str) -> Path:
+    """Like :func:`path_to_msg`, reusing ``msg`` and its poses (no per-pose allocation)."""
+    _stamped(msg, stamp_ns, frame_id)
+    if len(msg.poses) != len(etas):
+        msg.poses = [_stamped(PoseStamped(), stamp_ns, frame_id) for _ in etas]
+    stamp = msg.header.stamp
+    for pose, eta in zip(msg.poses, etas):
+        pose.header.stamp = stamp
+        pose.header.frame_id = frame_id
+        _fill_pose(pose.pose, eta)
     return msg

@@ -59,7 +59,8 @@ class MpcStep:
     iterations: int
     solve_time_s: float
     slack: float  # share of the thrust bound by which the soft bounds were exceeded
-    predicted_eta: np.ndarray  # (N, 3) predicted [x_p, y_p, psi_p] in the vessel-parallel frame
+    x0: np.ndarray | None = None  # the QP's initial state and solution, for predicted_eta()
+    z: np.ndarray | None = None
 
 
 def validate(settings: MpcSettings) -> list[tuple[str, str]]:
@@ -190,8 +191,7 @@ class MpcController:
         self._plan = plan
         self.u_prev = u
         slack = float(sol.z[-1]) if self.qp.has_slack else 0.0
-        return MpcStep(u.copy(), "optimal", sol.status, sol.iterations, sol.solve_time_s, max(slack, 0.0),
-                       self._predicted_eta(x0, sol.z))
+        return MpcStep(u.copy(), "optimal", sol.status, sol.iterations, sol.solve_time_s, max(slack, 0.0), x0, sol.z)
 
     def _fallback(self, x0: np.ndarray, why: str, iterations: int, solve_time_s: float) -> MpcStep:
         """Previous plan shifted by one step; zero thrust after ``max_failures`` in a row."""
@@ -206,10 +206,14 @@ class MpcController:
         if not np.all(np.isfinite(u)):
             u, status = np.zeros(3), "zero"
         self.u_prev = u
-        return MpcStep(u.copy(), status, why, iterations, solve_time_s, 0.0, np.zeros((0, 3)))
+        return MpcStep(u.copy(), status, why, iterations, solve_time_s, 0.0)
 
-    def _predicted_eta(self, x0: np.ndarray, z: np.ndarray) -> np.ndarray:
-        states = self.qp.predict(x0, z)
+    def predicted_eta(self, step: MpcStep) -> np.ndarray:
+        """(N, 3) predicted ``[x_p, y_p, psi_p]`` (vessel-parallel) of a solved step; empty
+        for a fallback.  Kept out of :meth:`step` so it costs nothing on the command path."""
+        if step.z is None:
+            return np.zeros((0, 3))
+        states = self.qp.predict(step.x0, step.z)
         if self.rate_form:
             ny = self.model.c.shape[0]
             return states[:, self.model.nx - ny:self.model.nx - ny + 3]

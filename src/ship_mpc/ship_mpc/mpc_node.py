@@ -64,6 +64,8 @@ class MpcNode(Node):
         self._safe_u = np.zeros(3)
         self._bad_in_a_row = 0
         self._started = False
+        self._path_msg = Path()  # reused: building 20 poses anew costs more than the QP
+        self._cmd_msg = conv.wrench_to_msg(np.zeros(3), 0, self.cfg.base_frame)  # reused likewise
 
         qos = QoSProfile(depth=STATE_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.cmd_pub = self.create_publisher(WrenchStamped, SHIP_THRUST_CMD, qos)
@@ -93,9 +95,7 @@ class MpcNode(Node):
             self._reject("stale", nav.stamp_ns, f"{(now_ns - nav.stamp_ns) / 1e9:.1f} s old")
             self._answer(nav.stamp_ns, self._unsafe_output(), start)
             return
-        finite = np.all(np.isfinite(nav.state)) and np.all(np.isfinite(nav.reference_b)) \
-            and np.all(np.isfinite(nav.origin_ned))
-        if not finite:
+        if not np.isfinite(nav.state.sum() + nav.reference_b.sum() + nav.origin_ned.sum()):
             self._reject("non_finite", nav.stamp_ns, "NaN/Inf in state or reference")
             self._answer(nav.stamp_ns, self._unsafe_output(), start)
             return
@@ -108,9 +108,10 @@ class MpcNode(Node):
         self._bad_in_a_row = 0
         self._safe_u = step.u
         self._answer(nav.stamp_ns, step.u, start)
-        if step.predicted_eta.size:
-            poses = predicted_poses_ned(nav.origin_ned, step.predicted_eta)
-            self.path_pub.publish(conv.path_to_msg(poses, nav.stamp_ns, self.cfg.map_frame))
+        predicted = self.controller.predicted_eta(step)  # after the command: off the critical path
+        if predicted.size:
+            poses = predicted_poses_ned(nav.origin_ned, predicted)
+            self.path_pub.publish(conv.update_path_msg(self._path_msg, poses, nav.stamp_ns, self.cfg.map_frame))
         if step.status != "optimal":
             self.get_logger().warning(f"QP not solved ({step.solver_status}): {step.status} command",
                                       throttle_duration_sec=self.cfg.log_throttle_s)
@@ -124,9 +125,9 @@ class MpcNode(Node):
         return u
 
     def _answer(self, stamp_ns: int, u: np.ndarray, start: float) -> None:
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u.sum()):
             u = np.zeros(3)
-        cmd = conv.wrench_to_msg(u, stamp_ns, self.cfg.base_frame)
+        cmd = conv.update_wrench_msg(self._cmd_msg, u, stamp_ns)
         self.cmd_pub.publish(cmd)
         self.step_times_s.append(time.perf_counter() - start)
         self._last_stamp, self._last_cmd = stamp_ns, cmd

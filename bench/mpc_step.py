@@ -1,0 +1,242 @@
+"""Benchmark: MPC step time per backend against cvxpy and do-mpc, measured in this run.
+
+Two runs on the ferry: the step test to [50 m, 50 m, 50 deg] (200 steps) and a
+docking-length run (300 steps, 3000 s) through a sequence of references 400 m apart.
+Every QP of those runs is re-solved by:
+
+* the controller with DAQP and with OSQP (MpcController.step: QP update + solve + u),
+* the unconstrained gain (a matrix product: the floor),
+* cvxpy, rebuilding the problem each step (Clarabel, interior point),
+* do-mpc on the same model, cost and bounds (casadi + IPOPT), warm started.
+
+It prints median / p99 / max per method, iterations, the ratio of each baseline to the
+default backend, and the worst deviation of each first move from quadprog's exact one
+(as a share of the rate bound).  Then the MPC *node* as a process: the step time from
+the state callback's entry to the command's publish, read from its diagnostics.
+Run: make bench  (or .venv/bin/python bench/mpc_step.py [--quick])
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+
+from ship_gnc_bringup.experiments import STEP_REFERENCE, controller_settings  # noqa: E402
+from ship_gnc_common.vessel import load_vessel  # noqa: E402
+from ship_mpc.controller import MpcController  # noqa: E402
+from ship_mpc.qp_backends import solve_exact  # noqa: E402
+from ship_navigation.state_generator import StateGenerator, reference_in_vessel_frame  # noqa: E402
+from ship_plant.model import ShipModel  # noqa: E402
+from ship_plant.simulator import PlantSimulator  # noqa: E402
+
+DEG = math.pi / 180.0
+
+
+def record_run(vessel, references, steps_per_reference):
+    """(state, eta_ref_b, u_prev) of every step of a closed loop with the default MPC."""
+    mpc = MpcController(vessel, controller_settings(vessel))
+    sim = PlantSimulator(ShipModel(vessel), 0.1, np.zeros(9))
+    gen = StateGenerator()
+    mpc.reset(np.zeros(3))
+    out = []
+    k = 0
+    for ref in references:
+        for _ in range(steps_per_reference):
+            m = sim.measure()
+            state = gen.update(k, m.eta, m.nu, m.tau)
+            ref_b = reference_in_vessel_frame(ref, m.eta)
+            out.append((state, ref_b, mpc.u_prev.copy()))
+            sim.advance(mpc.step(state, ref_b).u, 10.0)
+            k += 1
+    return out
+
+
+def time_controller(vessel, solver, samples):
+    """Step times (s), iterations and first moves of MpcController with ``solver``."""
+    mpc = MpcController(vessel, controller_settings(vessel, solver=solver))
+    times, iters, moves = [], [], []
+    for state, ref_b, u_prev in samples:
+        mpc.u_prev = u_prev.copy()
+        start = time.perf_counter()
+        step = mpc.step(state, ref_b)
+        times.append(time.perf_counter() - start)
+        iters.append(step.iterations)
+        moves.append(step.u - u_prev)
+    return np.array(times), np.array(iters), np.array(moves), mpc
+
+
+def qp_vectors(mpc, samples):
+    out = []
+    for state, ref_b, u_prev in samples:
+        x0 = mpc.initial_state(state)
+        out.append((x0, mpc.qp.linear_term(x0, mpc.reference_vector(state, ref_b)), mpc.qp.row_upper(u_prev)))
+    return out
+
+
+def time_gain(mpc, vectors):
+    gain = mpc.unconstrained_gain()
+    times = []
+    for x0, _, _ in vectors:
+        vec = np.concatenate([x0, np.zeros(mpc.qp.f_r.shape[1])])
+        start = time.perf_counter()
+        _ = gain @ vec
+        times.append(time.perf_counter() - start)
+    return np.array(times)
+
+
+def time_cvxpy(mpc, vectors, limit):
+    import cvxpy as cp
+
+    qp = mpc.qp
+    finite_lo, finite_hi = np.isfinite(qp.box_lower), np.isfinite(qp.box_upper)
+    times, moves = [], []
+    for _, f, upper in vectors[:limit]:
+        start = time.perf_counter()
+        z = cp.Variable(qp.nz)
+        cons = [qp.a @ z <= upper, z[finite_lo] >= qp.box_lower[finite_lo], z[finite_hi] <= qp.box_upper[finite_hi]]
+        problem = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, cp.psd_wrap(qp.h)) + f @ z), cons)
+        problem.solve(solver=cp.CLARABEL)
+        times.append(time.perf_counter() - start)
+        moves.append(qp.v_scale[:3] * z.value[:3])
+    return np.array(times), np.array(moves)
+
+
+def time_do_mpc(vessel, mpc, vectors, limit):
+    """do-mpc on the same velocity-form model, cost and bounds, in deviation coordinates."""
+    import casadi
+    import do_mpc
+
+    s = mpc.settings
+    a, b, p = mpc.model.a, mpc.model.b, mpc.p_terminal
+    nx = a.shape[0]
+    q = mpc.model.c.T @ np.diag(s.q_output) @ mpc.model.c
+    q[:9, :9] += np.diag(s.q_delta)
+    model = do_mpc.model.Model("discrete")
+    e = model.set_variable("_x", "e", shape=(nx, 1))
+    u_abs = model.set_variable("_x", "u", shape=(3, 1))
+    du = model.set_variable("_u", "du", shape=(3, 1))
+    model.set_rhs("e", casadi.mtimes(casadi.DM(a), e) + casadi.mtimes(casadi.DM(b), du))
+    model.set_rhs("u", u_abs + du)
+    model.setup()
+    controller = do_mpc.controller.MPC(model)
+    controller.settings.n_horizon = s.horizon_steps
+    controller.settings.t_step = s.sample_time_s
+    controller.settings.store_full_solution = False
+    controller.settings.supress_ipopt_output()
+    # do-mpc's rterm weighs changes of the input; our input already is du, so its weight
+    # goes into the stage cost
+    lterm = casadi.mtimes([e.T, casadi.DM(q), e]) + casadi.mtimes([du.T, casadi.DM(np.diag(s.q_input)), du])
+    controller.set_objective(lterm=lterm, mterm=casadi.mtimes([e.T, casadi.DM(p), e]))
+    controller.bounds["lower", "_u", "du"] = -s.du_max
+    controller.bounds["upper", "_u", "du"] = s.du_max
+    bound = 0.5 * (s.u_max - s.u_min)
+    controller.set_nl_cons("u_upper", (u_abs - s.u_max) / bound, ub=0.0, soft_constraint=True,
+                           penalty_term_cons=s.slack_quadratic)
+    controller.set_nl_cons("u_lower", (s.u_min - u_abs) / bound, ub=0.0, soft_constraint=True,
+                           penalty_term_cons=s.slack_quadratic)
+    controller.setup()
+    ny = mpc.model.c.shape[0]
+    times, moves = [], []
+    for (x0, _, _), (state, ref_b, u_prev) in zip(vectors[:limit], SAMPLES[:limit]):
+        x_ref = np.concatenate([np.zeros(nx - ny), mpc.reference_vector(state, ref_b)])
+        x_init = np.concatenate([x0 - x_ref, u_prev]).reshape(-1, 1)
+        controller.x0 = x_init
+        if not times:
+            controller.set_initial_guess()
+        start = time.perf_counter()
+        du0 = controller.make_step(x_init)
+        times.append(time.perf_counter() - start)
+        moves.append(np.asarray(du0).ravel())
+    return np.array(times), np.array(moves)
+
+
+def stats(times):
+    ms = np.asarray(times) * 1e3
+    return f"median {np.median(ms):8.4f}  p99 {np.percentile(ms, 99):8.4f}  max {np.max(ms):8.4f} ms"
+
+
+def node_step_times(backend: str) -> dict[str, str]:
+    """Run plant + navigation + MPC as processes; the MPC's own step-time diagnostics."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Odometry
+
+    from ship_gnc_bringup.harness import Graph, NodeSpec
+    from ship_gnc_common import ros_conversions as conv
+
+    params = [REPO / "config" / "ship_gnc.yaml"]
+    ref = {"reference.mode": "fixed", "reference.x_east_m": 50.0, "reference.y_north_m": 50.0,
+           "reference.yaw_enu_deg": 40.0}
+    with Graph() as graph:
+        graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=params,
+                             overrides={"lockstep_wait_for_subscribers": "ship/ground_truth"}))
+        graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=params,
+                             overrides=ref))
+        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=params,
+                             overrides={"solver": backend, "diagnostics_period_s": 0.1}))
+        diags = graph.probe.record("/diagnostics", DiagnosticArray)
+        truth = graph.probe.record("/ship/ground_truth", Odometry)
+        graph.wait_until(lambda: bool(truth.messages) and conv.stamp_to_ns(truth.messages[-1].header.stamp) >= 3000e9,
+                         120.0, "3000 s")
+
+        def latest():
+            for array in reversed(diags.messages):
+                for status in array.status:
+                    if status.name.startswith("mpc"):
+                        return {kv.key: kv.value for kv in status.values}
+            return {}
+        graph.wait_until(lambda: int(latest().get("steps", "0")) >= 300, 30.0, "diagnostics of 300 steps")
+        return latest()
+
+
+SAMPLES: list = []
+
+
+def main() -> None:
+    warnings.filterwarnings("ignore")
+    quick = "--quick" in sys.argv
+    vessel = load_vessel(REPO / "config" / "vessels" / "ropax_ferry.yaml")
+    route = [np.array([400.0 * k, 150.0 * (k % 2), (20.0 * k) * DEG]) for k in range(1, 6)]
+    runs = {"step test (200 steps)": record_run(vessel, [STEP_REFERENCE], 200),
+            "docking-length (300 steps, 5 references)": record_run(vessel, route, 60)}
+    for name, samples in runs.items():
+        SAMPLES[:] = samples
+        print(f"== {name}")
+        results = {}
+        for solver in ("daqp", "osqp"):
+            times, iters, moves, mpc = time_controller(vessel, solver, samples)
+            vectors = qp_vectors(mpc, samples)
+            exact = np.array([mpc.qp.v_scale[:3] * solve_exact(mpc.qp, f, u)[:3] for _, f, u in vectors])
+            err = np.max(np.abs(moves - exact) / mpc.qp.v_scale[:3])
+            results[solver] = times
+            print(f"  MPC step, {solver:5}: {stats(times)}  iterations median {np.median(iters):.0f} "
+                  f"max {np.max(iters)}  first move vs exact {err:.1e} of the rate bound")
+        gain = time_gain(mpc, vectors)
+        print(f"  unconstrained gain : {stats(gain)}  (the floor)")
+        limit = 30 if quick else 100
+        cvx, cvx_moves = time_cvxpy(mpc, vectors, limit)
+        print(f"  cvxpy rebuilt      : {stats(cvx)}  ({limit} steps)  first move vs exact "
+              f"{np.max(np.abs(cvx_moves - exact[:limit]) / mpc.qp.v_scale[:3]):.1e}")
+        dmpc, dmpc_moves = time_do_mpc(vessel, mpc, vectors, limit)
+        print(f"  do-mpc (IPOPT)     : {stats(dmpc)}  ({limit} steps)  first move vs exact "
+              f"{np.max(np.abs(dmpc_moves - exact[:limit]) / mpc.qp.v_scale[:3]):.1e}")
+        default = np.median(results["daqp"])
+        print(f"  ratio to DAQP (median): cvxpy {np.median(cvx) / default:.0f}x, do-mpc {np.median(dmpc) / default:.0f}x,"
+              f" OSQP {np.median(results['osqp']) / default:.1f}x")
+    for backend in ("daqp", "osqp"):
+        d = node_step_times(backend)
+        print(f"== MPC node ({backend}), state callback entry to command publish, 300 steps: median "
+              f"{d.get('step_time_median_ms')} p99 {d.get('step_time_p99_ms')} max {d.get('step_time_max_ms')} ms")
+
+
+if __name__ == "__main__":
+    main()
