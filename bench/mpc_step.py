@@ -230,8 +230,8 @@ def main() -> None:
         print(f"  do-mpc (IPOPT)     : {stats(dmpc)}  ({limit} steps)  first move vs exact "
               f"{np.max(np.abs(dmpc_moves - exact[:limit]) / mpc.qp.v_scale[:3]):.1e}")
         default = np.median(results["daqp"])
-        print(f"  ratio to DAQP (median): cvxpy {np.median(cvx) / default:.0f}x, do-mpc {np.median(dmpc) / default:.0f}x,"
-              f" OSQP {np.median(results['osqp']) / default:.1f}x")
+        print(f"  ratio to DAQP (median): cvxpy {np.median(cvx) / default:.0f}x, "
+              f"do-mpc {np.median(dmpc) / default:.0f}x, OSQP {np.median(results['osqp']) / default:.1f}x")
     for backend in ("daqp", "osqp"):
         d = node_step_times(backend)
         print(f"== MPC node ({backend}), state callback entry to command publish, 300 steps: median "
