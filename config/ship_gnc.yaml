@@ -122,3 +122,39 @@ mpc:
     daqp:
       iter_limit: 2000
       primal_tol: 1.0e-9
+
+guidance:
+  ros__parameters:
+    use_sim_time: true
+    scenario: south_harbour          # a name in config/scenarios or a path to a scenario YAML
+    map_frame: map
+    diagnostics_period_s: 1.0
+    log_throttle_s: 5.0
+    safety_margin_m: 10.0            # route clearance = half beam + this
+    berth_margin_m: 4.0              # at start, berth and on the approach leg: half beam + this
+    sample_spacing_m: 10.0           # boundary sampling for the Voronoi diagram
+    frame_padding_m: 1000.0          # bounding frame around the scene (only bounds the diagram)
+    clearance_penalty: 1.0           # edge cost = length * (1 + penalty * required / clearance)
+    connect_neighbours: 12           # Voronoi vertices tried when linking start and approach
+    approach_distance_m: 250.0       # approach waypoint astern of the berth on its heading (0: none)
+    narrow_passage_clearance_m: 60.0 # passages narrower than this get an alignment waypoint
+    alignment_distance_m: 300.0      # ... this far before them
+    thin_waypoints: true
+    yaw_mode: tangent                # tangent (path) | bound (slope of the nearest bound, thesis)
+    reference_mode: lookahead        # waypoint: the active waypoint itself (thesis) | lookahead:
+    lookahead_m: 200.0               #   a point this far ahead on the leg, the waypoint at its end
+    tolerance_preset: cv2            # cv1 | cv2 | cv3 (thesis appendix A) | custom
+    tolerance:
+      custom_position_m: [40.0, 30.0, 20.0]
+      custom_yaw_deg: [30.0, 25.0, 20.0]
+      cv1_position_m: [35.0, 30.0, 25.0, 20.0]   # appendix A, read as 4 position tolerances ...
+      cv1_yaw_deg: [25.0, 25.0, 25.0]            # ... and 3 yaw tolerances, spread over the route
+      cv2_position_m: [30.0, 25.0, 20.0, 15.0]
+      cv2_yaw_deg: [25.0, 25.0, 25.0]
+      cv3_position_m: [35.0, 30.0, 25.0, 20.0]
+      cv3_yaw_deg: [15.0, 15.0, 15.0]
+    docked:                          # thesis 1.3: within 5 m and 5 deg of the berth
+      position_m: 5.0
+      heading_deg: 5.0
+      speed_mps: 0.2
+      hold_s: 30.0

@@ -77,3 +77,11 @@ def check_known(given: dict[str, object], known: dict[str, ParamValue], source: 
     ignored = {"use_sim_time"}
     for name in sorted(set(given) - set(known) - ignored):
         raise ConfigError(source, name, "unknown parameter (not in config/ship_gnc.yaml)")
+
+
+def resolve_scenario_file(name_or_path: str) -> Path:
+    """A scenario given as a file path, or by name from ``config/scenarios/<name>.yaml``."""
+    candidate = Path(name_or_path)
+    if candidate.suffix in (".yaml", ".yml"):
+        return candidate
+    return config_dir() / "scenarios" / f"{name_or_path}.yaml"

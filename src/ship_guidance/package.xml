@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ship_guidance</name>
+  <version>0.1.0</version>
+  <description>Guidance (thesis 3.2, 4.4): harbour maps from GeoJSON, Voronoi-diagram waypoints with measured clearance, waypoint switching and the docked state, as a ROS 2 node.</description>
+  <maintainer email="maintainers@users.noreply.shipgnc.example">ship-gnc maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>ship_gnc_common</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-shapely</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,22 @@
+"""ament_python package ship_guidance."""
+
+from setuptools import find_packages, setup
+
+PACKAGE = "ship_guidance"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="ship-gnc maintainers",
+    maintainer_email="maintainers@users.noreply.shipgnc.example",
+    description="Voronoi guidance, waypoint switching and harbour maps (thesis 3.2, 4.4).",
+    license="Apache-2.0",
+    entry_points={"console_scripts": ["guidance_node = ship_guidance.guidance_node:main"]},
+)

@@ -1,0 +1,56 @@
+"""Scenario + parameters -> the planned route and a switcher: one function, used by the
+guidance node and by ``ship-gnc run`` (which checks everything before any node starts)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.ros_params import coerce
+from ship_gnc_common.stack_config import ParamValue, resolve_scenario_file, resolve_vessel_file
+from ship_gnc_common.vessel import Vessel, load_vessel
+from ship_guidance.scenario import Scenario, load_scenario
+from ship_guidance.settings import GuidanceSettings, guidance_settings, planner_settings
+from ship_guidance.switcher import WaypointSwitcher, tolerance_schedule
+from ship_guidance.voronoi_planner import PlanningError, Route, plan_route
+
+
+@dataclass(frozen=True)
+class Mission:
+    """Everything guidance needs at run time."""
+
+    scenario: Scenario
+    vessel: Vessel
+    route: Route
+    settings: GuidanceSettings
+
+    def switcher(self) -> WaypointSwitcher:
+        """A fresh switcher over the route with the preset's tolerance schedule."""
+        n = len(self.route.waypoints) - 1
+        return WaypointSwitcher(self.route.waypoints, self.scenario.start[:2],
+                                tolerance_schedule(self.settings.position_tolerances_m, n),
+                                tolerance_schedule(self.settings.yaw_tolerances_rad, n), self.settings.docking)
+
+
+def build_mission(params: dict[str, ParamValue], source: str, explicit: set[str] | None = None) -> Mission:
+    """Load the scenario named by ``params['scenario']``, apply its ``guidance`` section to
+    the parameters not given ``explicit``-ly, load the vessel and plan the route.
+
+    Raises ConfigError for bad files or values and for a route that cannot be planned
+    (the message names the cause: start or berth on land, berth unreachable, ...).
+    """
+    scenario = load_scenario(resolve_scenario_file(str(params["scenario"])))
+    merged = dict(params)
+    for name, value in scenario.guidance_overrides.items():
+        if name not in params:
+            raise ConfigError(scenario.source, f"scenario.guidance.{name}", "unknown guidance parameter")
+        if explicit is None or name not in explicit:
+            merged[name] = coerce(value, params[name], scenario.source, f"scenario.guidance.{name}")
+    settings = guidance_settings(merged, source)
+    vessel = load_vessel(resolve_vessel_file(scenario.vessel))
+    planner = planner_settings(merged, vessel.beam_m, source)
+    try:
+        route = plan_route(scenario.harbour, scenario.start, scenario.berth, planner)
+    except PlanningError as exc:
+        raise ConfigError(scenario.source, "scenario", str(exc)) from None
+    return Mission(scenario, vessel, route, settings)

@@ -1,0 +1,64 @@
+"""The guidance node as a process: latched route and markers, stamped references, refusal."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from visualization_msgs.msg import MarkerArray
+
+from conftest import CONFIG
+from ship_gnc_bringup.harness import Graph, NodeSpec
+from ship_gnc_common import frames
+from ship_gnc_common import ros_conversions as conv
+
+PARAMS = [CONFIG / "ship_gnc.yaml"]
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def test_route_is_latched_and_references_carry_the_pose_stamp():
+    with Graph() as graph:
+        graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=PARAMS,
+                             overrides={"use_sim_time": False}))
+        graph.wait_for_publishers("/guidance/route", 1, 30.0)
+        # a late joiner still gets the route and the map
+        got = graph.wait_for_messages({"/guidance/route": Path, "/guidance/markers": MarkerArray}, 20.0, LATCHED)
+        route, markers = got["/guidance/route"], got["/guidance/markers"]
+        assert len(route.poses) >= 3 and route.header.frame_id == "map"
+        assert {m.ns for m in markers.markers} >= {"land", "quay", "route", "waypoint_areas"}
+        berth = route.poses[-1].pose.position
+        assert (berth.x, berth.y) == (-1930.0, 1850.0)  # the scenario berth, ENU on the wire
+        pose_pub = graph.probe.node.create_publisher(PoseStamped, "/ship/pose", 10)
+        refs = graph.probe.record("/guidance/reference", PoseStamped)
+        graph.wait_for_subscribers("/ship/pose", 1, 20.0)
+        start = frames.pose_enu_to_ned(150.0, -2200.0, math.radians(100.0))
+        pose_pub.publish(conv.pose_to_msg(start, 70 * conv.NS_PER_S, "map"))
+        graph.wait_until(lambda: len(refs.messages) >= 1, 20.0, "a reference")
+        ref = refs.messages[0]
+        assert conv.stamp_to_ns(ref.header.stamp) == 70 * conv.NS_PER_S and ref.header.frame_id == "map"
+        assert np.all(np.isfinite(conv.pose_from_msg(ref)))
+
+
+def test_unreachable_berth_refuses_to_start_naming_the_cause(tmp_path):
+    import json
+
+    from shapely.geometry import box, mapping
+
+    ring = box(-300, -300, 300, 300).difference(box(-200, -200, 200, 200))
+    doc = {"type": "FeatureCollection", "ship_gnc": {"frame": "local", "origin": {"lat_deg": 60.0, "lon_deg": 25.0}},
+           "features": [{"type": "Feature", "properties": {"kind": "land", "name": "lagoon wall"},
+                         "geometry": json.loads(json.dumps(mapping(ring)))}]}
+    (tmp_path / "lagoon.geojson").write_text(json.dumps(doc))
+    scenario = tmp_path / "lagoon.yaml"
+    scenario.write_text("scenario:\n  name: lagoon\n  map: lagoon.geojson\n  vessel: ropax_ferry\n"
+                        "  start: {x_east_m: -1000.0, y_north_m: 0.0, heading_nautical_deg: 90.0}\n"
+                        "  berth: {x_east_m: 0.0, y_north_m: 0.0, heading_nautical_deg: 90.0}\n"
+                        "  guidance: {approach_distance_m: 50.0}\n")
+    with Graph() as graph:
+        proc = graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=PARAMS,
+                                    overrides={"scenario": str(scenario)}))
+        code = graph.wait_exit(proc, 30.0)
+    assert code == 2 and "unreachable" in proc.output() and "Traceback" not in proc.output()
