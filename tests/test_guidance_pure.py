@@ -138,7 +138,7 @@ def test_wgs84_map_projects_to_metres_and_osm_style_land_tags_load():
     assert project_wgs84(25.0, 60.0, Origin(60.0, 25.0)) == (0.0, 0.0)
 
 
-def switcher(waypoints, position_tol, yaw_tol=math.radians(180.0)):
+def switcher(waypoints, position_tol, yaw_tol=math.pi):
     docking = DockingCriterion(5.0, math.radians(5.0), 0.2, 30.0)
     n = len(waypoints) - 1
     return WaypointSwitcher(waypoints, (0.0, 0.0), [position_tol] * n, [yaw_tol] * n, docking)

@@ -132,8 +132,9 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
 
     samples = sample_boundaries(harbour, s.sample_spacing_m)
     min_x, min_y, max_x, max_y = harbour.bounds
-    min_x, max_x = min(min_x, start[0], berth[0]) - s.frame_padding_m, max(max_x, start[0], berth[0]) + s.frame_padding_m
-    min_y, max_y = min(min_y, start[1], berth[1]) - s.frame_padding_m, max(max_y, start[1], berth[1]) + s.frame_padding_m
+    pad = s.frame_padding_m
+    min_x, max_x = min(min_x, start[0], berth[0]) - pad, max(max_x, start[0], berth[0]) + pad
+    min_y, max_y = min(min_y, start[1], berth[1]) - pad, max(max_y, start[1], berth[1]) + pad
     frame = LineString([(min_x, min_y), (max_x, min_y), (max_x, max_y), (min_x, max_y), (min_x, min_y)])
     n_frame = max(int(frame.length / (4.0 * s.sample_spacing_m)), 8)
     frame_pts = [(p.x, p.y) for p in shapely.line_interpolate_point(frame, np.linspace(0, frame.length, n_frame,
