@@ -130,19 +130,20 @@ guidance:
     map_frame: map
     diagnostics_period_s: 1.0
     log_throttle_s: 5.0
-    safety_margin_m: 10.0            # route clearance = half beam + this
+    safety_margin_m: 12.0            # route clearance = half beam + this
     berth_margin_m: 4.0              # at start, berth and on the approach leg: half beam + this
     sample_spacing_m: 10.0           # boundary sampling for the Voronoi diagram
     frame_padding_m: 1000.0          # bounding frame around the scene (only bounds the diagram)
     clearance_penalty: 1.0           # edge cost = length * (1 + penalty * required / clearance)
     connect_neighbours: 12           # Voronoi vertices tried when linking start and approach
-    approach_distance_m: 250.0       # approach waypoint astern of the berth on its heading (0: none)
+    approach_distance_m: 350.0       # approach waypoint astern of the berth on its heading (0: none);
+                                     # it needs half a ship length + margin of room to turn
     narrow_passage_clearance_m: 60.0 # passages narrower than this get an alignment waypoint
     alignment_distance_m: 300.0      # ... this far before them
     thin_waypoints: true
     yaw_mode: tangent                # tangent (path) | bound (slope of the nearest bound, thesis)
     reference_mode: lookahead        # waypoint: the active waypoint itself (thesis) | lookahead:
-    lookahead_m: 200.0               #   a point this far ahead on the leg, the waypoint at its end
+    lookahead_m: 80.0                #   a point this far ahead on the leg, the waypoint at its end
     tolerance_preset: cv2            # cv1 | cv2 | cv3 (thesis appendix A) | custom
     tolerance:
       custom_position_m: [40.0, 30.0, 20.0]
@@ -158,3 +159,12 @@ guidance:
       heading_deg: 5.0
       speed_mps: 0.2
       hold_s: 30.0
+
+recorder:
+  ros__parameters:
+    use_sim_time: true
+    bag_directory: runs/bag          # must not exist yet (or be empty); ship-gnc run sets it per run
+    topics: "/clock,/diagnostics,/ship/pose,/ship/twist,/ship/thrust,/ship/ground_truth,/ship/thrust_cmd,/guidance/reference,/guidance/route,/guidance/markers,/guidance/docked,/navigation/state,/navigation/odom,/mpc/predicted_path"
+    flush_period_s: 0.5              # wall seconds between chunk flushes (what SIGKILL can lose)
+    discovery_period_s: 0.2          # wall seconds between topic discovery passes
+    diagnostics_period_s: 0.5        # wall seconds between its per-topic counts on /diagnostics

@@ -18,5 +18,9 @@ setup(
     maintainer_email="maintainers@users.noreply.shipgnc.example",
     description="Multi-process harness for the ship-gnc node graph.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["mpc_experiments = ship_gnc_bringup.experiments:main"]},
+    entry_points={"console_scripts": [
+        "mpc_experiments = ship_gnc_bringup.experiments:main",
+        "recorder_node = ship_gnc_bringup.recorder_node:main",
+        "ship-gnc = ship_gnc_bringup.cli:main",
+    ]},
 )

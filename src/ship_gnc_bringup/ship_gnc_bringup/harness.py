@@ -208,15 +208,15 @@ class Graph:
             raise HarnessError(f"node '{proc.spec.label}' still runs after {timeout_s} s") from None
         return proc.returncode
 
-    def stop(self, timeouts: StopTimeouts = StopTimeouts()) -> dict[str, tuple[int | None, str | None]]:
-        """Stop every process: SIGINT, then SIGTERM, then SIGKILL, each with a timeout.
-
-        Returns and keeps ``{label: (exit code, signal that stopped it or None)}``.
+    def stop(self, timeouts: StopTimeouts = StopTimeouts(),
+             only: set[str] | None = None) -> dict[str, tuple[int | None, str | None]]:
+        """Stop every process (or those labelled ``only``): SIGINT, then SIGTERM, then SIGKILL,
+        each with a timeout.  Returns and keeps ``{label: (exit code, signal or None)}``.
         """
         steps = [(signal.SIGINT, timeouts.sigint_s), (signal.SIGTERM, timeouts.sigterm_s),
                  (signal.SIGKILL, timeouts.sigkill_s)]
         for sig, wait_s in steps:
-            running = [p for p in self.processes if p.popen.poll() is None]
+            running = [p for p in self.processes if p.popen.poll() is None and (only is None or p.spec.label in only)]
             if not running:
                 break
             for proc in running:
@@ -228,8 +228,9 @@ class Graph:
                 with contextlib.suppress(subprocess.TimeoutExpired):
                     proc.popen.wait(timeout=max(deadline - time.monotonic(), 0.0))
         for proc in self.processes:
-            proc.returncode = proc.popen.poll()
-            self.stop_report[proc.spec.label] = (proc.returncode, proc.stop_signal)
+            if only is None or proc.spec.label in only:
+                proc.returncode = proc.popen.poll()
+                self.stop_report[proc.spec.label] = (proc.returncode, proc.stop_signal)
         return self.stop_report
 
     # --- graph conditions -----------------------------------------------------------------

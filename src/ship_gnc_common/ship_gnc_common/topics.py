@@ -12,7 +12,7 @@ SHIP_THRUST = "ship/thrust"  # geometry_msgs/WrenchStamped, base_link (FLU), act
 SHIP_GROUND_TRUTH = "ship/ground_truth"  # nav_msgs/Odometry, map -> base_link, noise-free
 SHIP_THRUST_CMD = "ship/thrust_cmd"  # geometry_msgs/WrenchStamped, base_link (FLU), commanded
 
-STATE_QOS_DEPTH = 10  # reliable, keep-last, volatile
+STATE_QOS_DEPTH = 100  # reliable, keep-last, volatile: room for a recorder that lags a burst
 
 GUIDANCE_REFERENCE = "guidance/reference"  # geometry_msgs/PoseStamped, map, stamped t_k
 GUIDANCE_ROUTE = "guidance/route"  # nav_msgs/Path, map, transient local

@@ -48,7 +48,7 @@ def build_mission(params: dict[str, ParamValue], source: str, explicit: set[str]
             merged[name] = coerce(value, params[name], scenario.source, f"scenario.guidance.{name}")
     settings = guidance_settings(merged, source)
     vessel = load_vessel(resolve_vessel_file(scenario.vessel))
-    planner = planner_settings(merged, vessel.beam_m, source)
+    planner = planner_settings(merged, vessel.beam_m, source, vessel.length_m)
     try:
         route = plan_route(scenario.harbour, scenario.start, scenario.berth, planner)
     except PlanningError as exc:

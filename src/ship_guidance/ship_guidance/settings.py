@@ -30,8 +30,8 @@ class GuidanceSettings:
     docking: DockingCriterion
 
 
-def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str) -> PlannerSettings:
-    """Planner settings for a ship of ``beam_m``; errors name the parameter."""
+def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, length_m: float = 0.0) -> PlannerSettings:
+    """Planner settings for a ship of ``beam_m`` and ``length_m``; errors name the parameter."""
     def non_negative(name: str) -> float:
         value = float(p[name])
         if not (math.isfinite(value) and value >= 0.0):
@@ -49,7 +49,7 @@ def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str) -> Pl
     if int(p["connect_neighbours"]) < 1:
         raise ConfigError(source, "connect_neighbours", "must be >= 1")
     return PlannerSettings(
-        beam_m=beam_m, safety_margin_m=non_negative("safety_margin_m"), berth_margin_m=non_negative("berth_margin_m"),
+        beam_m=beam_m, length_m=length_m, safety_margin_m=non_negative("safety_margin_m"), berth_margin_m=non_negative("berth_margin_m"),
         sample_spacing_m=positive("sample_spacing_m"), frame_padding_m=positive("frame_padding_m"),
         clearance_penalty=non_negative("clearance_penalty"), connect_neighbours=int(p["connect_neighbours"]),
         approach_distance_m=non_negative("approach_distance_m"),

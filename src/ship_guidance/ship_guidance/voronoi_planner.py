@@ -41,6 +41,7 @@ class PlannerSettings:
     """Geometry of the ship and the planner's tunables (m)."""
 
     beam_m: float
+    length_m: float
     safety_margin_m: float
     berth_margin_m: float
     sample_spacing_m: float
@@ -57,6 +58,11 @@ class PlannerSettings:
     def required_clearance_m(self) -> float:
         """Half beam plus the safety margin: the least distance of the route to any obstacle."""
         return 0.5 * self.beam_m + self.safety_margin_m
+
+    @property
+    def turning_clearance_m(self) -> float:
+        """Half length plus the safety margin: room at the approach point to turn onto the berth heading."""
+        return 0.5 * self.length_m + self.safety_margin_m
 
     @property
     def berth_clearance_m(self) -> float:
@@ -116,8 +122,9 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
     heading = np.array([math.cos(berth[2]), math.sin(berth[2])])
     approach_xy = np.array(berth[:2]) - s.approach_distance_m * heading
     approach_pt = Point(*approach_xy)
+    approach_need = s.turning_clearance_m if s.approach_distance_m > 0.0 else s.berth_clearance_m
     for name, point, need in (("start", start_pt, s.berth_clearance_m), ("berth", berth_pt, s.berth_clearance_m),
-                              ("berth approach point", approach_pt, required)):
+                              ("berth approach point", approach_pt, approach_need)):
         if harbour.is_on_land(point.x, point.y):
             raise PlanningError(f"the {name} ({point.x:.0f}, {point.y:.0f}) is on land")
         clearance = harbour.clearance(point)

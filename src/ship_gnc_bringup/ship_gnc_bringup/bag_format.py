@@ -1,0 +1,226 @@
+"""rosbag2-compatible MCAP bags without rosbag2: definitions, hashes, QoS text, writer. No rclpy.
+
+What Jazzy's rosbag2 MCAP storage writes, and what this writer reproduces:
+
+* a directory with ``metadata.yaml`` (``rosbag2_bagfile_information``, version 9) and
+  ``<name>_0.mcap`` with header profile ``ros2``;
+* one schema per type, named ``pkg/msg/Type``, encoding ``ros2msg``, its text the type's
+  ``.msg`` file followed by each dependency after a line of 80 ``=`` and ``MSG: pkg/Type``;
+* channels with message encoding ``cdr`` and metadata ``offered_qos_profiles`` (a YAML
+  string) and ``topic_type_hash`` (``RIHS01_...``, from the type's installed ``.json``);
+* a ``rosbag2`` metadata record holding the serialized metadata.
+
+The writer flushes a chunk on :meth:`BagWriter.flush` (the recorder calls it on a timer),
+so a killed recorder leaves every chunk written before the last flush readable.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+SEPARATOR = "=" * 80
+PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
+              "int64", "uint64", "string", "wstring"}
+DEFAULT_DURATION = {"sec": 9223372036, "nsec": 854775807}  # "infinite", as rosbag2 writes it
+ROS_DISTRO = "jazzy"
+
+
+def share_dirs() -> list[Path]:
+    """Install prefixes' share directories (AMENT_PREFIX_PATH, else this interpreter's)."""
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] or [sys.prefix]
+    return [Path(p) / "share" for p in prefixes]
+
+
+def _interface_file(type_name: str, suffix: str) -> Path:
+    pkg, kind, name = _split(type_name)
+    for share in share_dirs():
+        path = share / pkg / kind / f"{name}{suffix}"
+        if path.is_file():
+            return path
+    raise FileNotFoundError(f"no {suffix} file for {type_name} under {share_dirs()}")
+
+
+def _split(type_name: str) -> tuple[str, str, str]:
+    parts = type_name.split("/")
+    if len(parts) == 2:
+        return parts[0], "msg", parts[1]
+    if len(parts) == 3:
+        return parts[0], parts[1], parts[2]
+    raise ValueError(f"not a ROS type name: {type_name!r}")
+
+
+def _dependencies(pkg: str, text: str) -> list[str]:
+    """Message types a .msg text uses, as pkg/msg/Type, in order of appearance."""
+    deps = []
+    for line in text.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if not line or "=" in line.split()[0]:
+            continue
+        field_type = re.sub(r"\[.*\]", "", line.split()[0])
+        field_type = re.sub(r"<=\d+", "", field_type)
+        if field_type in PRIMITIVES or field_type.startswith("string") or field_type.startswith("wstring"):
+            continue
+        if field_type == "Header":
+            field_type = "std_msgs/Header"
+        if "/" not in field_type:
+            field_type = f"{pkg}/{field_type}"
+        p, t = field_type.split("/")[0], field_type.split("/")[-1]
+        deps.append(f"{p}/msg/{t}")
+    return deps
+
+
+def message_definition(type_name: str) -> str:
+    """The ``ros2msg`` schema text of ``type_name`` (e.g. ``geometry_msgs/msg/PoseStamped``)."""
+    pkg, _, _ = _split(type_name)
+    top = _interface_file(type_name, ".msg").read_text()
+    sections, seen, queue = [], {type_name}, list(_dependencies(pkg, top))
+    while queue:
+        dep = queue.pop(0)
+        if dep in seen:
+            continue
+        seen.add(dep)
+        text = _interface_file(dep, ".msg").read_text()
+        p, _, t = _split(dep)
+        sections.append(f"{SEPARATOR}\nMSG: {p}/{t}\n{text}")
+        queue.extend(_dependencies(p, text))
+    return "\n".join([top.rstrip("\n"), *[s.rstrip("\n") for s in sections]]) + "\n"
+
+
+def type_hash(type_name: str) -> str:
+    """``RIHS01_...`` of ``type_name`` from its installed type description (.json)."""
+    doc = json.loads(_interface_file(type_name, ".json").read_text())
+    for entry in doc["type_hashes"]:
+        if entry["type_name"] == type_name:
+            return entry["hash_string"]
+    raise KeyError(f"{type_name} has no hash in its type description")
+
+
+@dataclass(frozen=True)
+class QosProfile:
+    """The QoS fields rosbag2 stores, with Jazzy's named values."""
+
+    history: str = "keep_last"
+    depth: int = 10
+    reliability: str = "reliable"
+    durability: str = "volatile"
+    liveliness: str = "automatic"
+
+    def as_dict(self) -> dict:
+        return {"history": self.history, "depth": self.depth, "reliability": self.reliability,
+                "durability": self.durability, "deadline": dict(DEFAULT_DURATION),
+                "lifespan": dict(DEFAULT_DURATION), "liveliness": self.liveliness,
+                "liveliness_lease_duration": dict(DEFAULT_DURATION), "avoid_ros_namespace_conventions": False}
+
+
+def qos_yaml(profiles: list[QosProfile]) -> str:
+    """``offered_qos_profiles`` as rosbag2 writes it: a YAML list in a string."""
+    return yaml.safe_dump([p.as_dict() for p in profiles], sort_keys=False, default_flow_style=False).rstrip("\n")
+
+
+@dataclass
+class _Topic:
+    name: str
+    type_name: str
+    qos_text: str
+    hash: str
+    channel_id: int
+    count: int = 0
+
+
+@dataclass
+class BagWriter:
+    """Writes one rosbag2-style MCAP bag directory."""
+
+    directory: Path
+    chunk_size: int = 768 * 1024
+    _topics: dict[str, _Topic] = field(default_factory=dict)
+    _schemas: dict[str, int] = field(default_factory=dict)
+    _start_ns: int | None = None
+    _end_ns: int = 0
+
+    def __post_init__(self) -> None:
+        self.directory = Path(self.directory)
+        if self.directory.exists() and any(self.directory.iterdir()):
+            raise FileExistsError(f"bag directory {self.directory} exists and is not empty")
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self.file_name = f"{self.directory.name}_0.mcap"
+        self._stream = open(self.directory / self.file_name, "wb")  # noqa: SIM115 - closed in close()
+        self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=CompressionType.NONE)
+        self._writer.start(profile="ros2", library="ship-gnc recorder")
+        self._closed = False
+
+    def add_topic(self, name: str, type_name: str, qos: list[QosProfile]) -> None:
+        """Register a topic (once) with the QoS its publishers offer."""
+        self.add_topic_as(name, type_name, message_definition(type_name), qos_yaml(qos), type_hash(type_name))
+
+    def add_topic_as(self, name: str, type_name: str, definition: str, qos_text: str, digest: str) -> None:
+        """Register a topic with its schema text, QoS string and hash given (e.g. copied from a bag)."""
+        if name in self._topics:
+            return
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self._writer.register_schema(name=type_name, encoding="ros2msg",
+                                                                    data=definition.encode())
+        channel = self._writer.register_channel(topic=name, message_encoding="cdr", schema_id=self._schemas[type_name],
+                                                metadata={"offered_qos_profiles": qos_text,
+                                                          "topic_type_hash": digest})
+        self._topics[name] = _Topic(name, type_name, qos_text, digest, channel)
+
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        """One serialized (CDR) message."""
+        entry = self._topics[topic]
+        self._writer.add_message(channel_id=entry.channel_id, log_time=log_time_ns, data=data,
+                                 publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
+                                 sequence=entry.count)
+        entry.count += 1
+        self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
+        self._end_ns = max(self._end_ns, log_time_ns)
+
+    def counts(self) -> dict[str, int]:
+        """Messages written so far, per topic."""
+        return {t.name: t.count for t in self._topics.values()}
+
+    def flush(self) -> None:
+        """End the chunk in progress and push it to the file (crash safety)."""
+        if not self._closed:
+            self._writer.flush()
+
+    def metadata(self) -> dict:
+        """The ``rosbag2_bagfile_information`` mapping (version 9)."""
+        start = self._start_ns or 0
+        duration = max(self._end_ns - start, 0)
+        total = sum(t.count for t in self._topics.values())
+        topics = [{"topic_metadata": {"name": t.name, "type": t.type_name, "serialization_format": "cdr",
+                                      "offered_qos_profiles": t.qos_text, "type_description_hash": t.hash},
+                   "message_count": t.count} for t in self._topics.values()]
+        return {"version": 9, "storage_identifier": "mcap", "duration": {"nanoseconds": duration},
+                "starting_time": {"nanoseconds_since_epoch": start}, "message_count": total,
+                "topics_with_message_count": topics, "compression_format": "", "compression_mode": "",
+                "relative_file_paths": [self.file_name],
+                "files": [{"path": self.file_name, "starting_time": {"nanoseconds_since_epoch": start},
+                           "duration": {"nanoseconds": duration}, "message_count": total}],
+                "custom_data": None, "ros_distro": ROS_DISTRO}
+
+    def close(self) -> None:
+        """Finish the MCAP (summary, indexes, rosbag2 record) and write metadata.yaml."""
+        if self._closed:
+            return
+        info = self.metadata()
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
+        self._writer.finish()
+        self._stream.close()
+        self._closed = True
+        write_metadata_yaml(self.directory, info)
+
+
+def write_metadata_yaml(directory: Path, info: dict) -> None:
+    """``metadata.yaml`` as ``ros2 bag info`` reads it."""
+    text = yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False, default_flow_style=False)
+    (Path(directory) / "metadata.yaml").write_text(text)

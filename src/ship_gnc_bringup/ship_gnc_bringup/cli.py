@@ -1,0 +1,256 @@
+"""``ship-gnc``: run a docking scenario as a graph of processes, report, recover, replay.
+
+    ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]]   exit 0 only when docked
+    ship-gnc report BAG [--json FILE] [--figures DIR]
+    ship-gnc recover BAG_OR_MCAP --out DIR                     rebuild a killed recorder's bag
+    ship-gnc replay BAG [--rate FACTOR]                        republish with original timing
+
+Everything that can be checked is checked before any node starts: the scenario and map
+(every key and feature), the vessel, the route (start and berth in free water, berth
+reachable).  Errors are one line naming the cause; no traceback reaches the user.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import yaml
+
+from ship_gnc_bringup.bag_read import BagError
+from ship_gnc_common.errors import ConfigError
+
+EXIT_DOCKED, EXIT_NOT_DOCKED, EXIT_BAD_INPUT, EXIT_NODE_FAILED = 0, 1, 2, 3
+
+
+def _config_file() -> Path:
+    from ship_gnc_common.stack_config import default_stack_file
+
+    return default_stack_file()
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Plan, start the graph, run to docked / collision / time limit, stop, report."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Odometry
+    from std_msgs.msg import Bool
+
+    from ship_gnc_bringup.harness import Graph, HarnessError, NodeDied, NodeSpec
+    from ship_gnc_bringup.hull import hull_outline
+    from ship_gnc_bringup.report import RUN_INFO, build_report, format_report, write_figures
+    from ship_gnc_common import frames
+    from ship_gnc_common.stack_config import node_defaults, resolve_scenario_file
+    from ship_guidance.mission import build_mission
+
+    params = _config_file()
+    mission = build_mission({**node_defaults("guidance"), "scenario": args.scenario}, "ship-gnc run")
+    scenario, vessel, route = mission.scenario, mission.vessel, mission.route
+    stamp = datetime.datetime.now().strftime("%Y%m%d_%H%M%S")
+    run_dir = Path(args.out) if args.out else Path("runs") / f"{scenario.name}_{stamp}"
+    bag_dir = run_dir / "bag"
+    if bag_dir.exists() and any(bag_dir.iterdir()):
+        raise ConfigError(str(bag_dir), "--out", "a bag is already there; choose another --out")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    info = {"scenario": scenario.name, "scenario_file": str(resolve_scenario_file(args.scenario)),
+            "vessel": vessel.name, "length_m": vessel.length_m, "beam_m": vessel.beam_m,
+            "thrust_max": [float(v) for v in vessel.thrusters.max_force],
+            "berth": [float(v) for v in scenario.berth], "outcome": "running"}
+    (run_dir / RUN_INFO).write_text(yaml.safe_dump(info, sort_keys=False))
+    print(f"scenario '{scenario.name}': {len(route.waypoints)} waypoints, {route.length_m:.0f} m, minimum route "
+          f"clearance {route.min_clearance_m:.1f} m; bag {bag_dir}")
+
+    x, y, yaw = scenario.start
+    realtime = args.real_time is not None
+    plant = {"vessel": scenario.vessel, "start_pose.x_east_m": x, "start_pose.y_north_m": y,
+             "start_pose.yaw_enu_deg": math.degrees(yaw), "lockstep_wait_for_subscribers": "ship/ground_truth",
+             **scenario.plant_overrides}
+    if realtime:
+        plant.update({"clock_mode": "realtime", "real_time_factor": float(args.real_time)})
+    guidance = {"scenario": str(resolve_scenario_file(args.scenario))}
+    navigation = {"vessel": scenario.vessel, "reference.match": "latest" if realtime else "exact"}
+    started = time.monotonic()
+    connected = run_wall = started
+    outcome, code = "time limit", EXIT_NOT_DOCKED
+    with Graph(log_dir=run_dir / "logs") as graph:
+        try:
+            graph.start(NodeSpec("ship_gnc_bringup", "recorder_node", name="recorder", params_files=[params],
+                                 overrides={"bag_directory": str(bag_dir)}))
+            graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params], overrides=plant))
+            graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=[params],
+                                 overrides=guidance))
+            graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=[params],
+                                 overrides=navigation))
+            graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=[params],
+                                 overrides={"vessel": scenario.vessel}))
+            docked = graph.probe.record("/guidance/docked", Bool)
+            diags = graph.probe.record("/diagnostics", DiagnosticArray)
+            # the plant steps once /ship/ground_truth has a subscriber: let that be the
+            # recorder, once it records every topic that has a publisher
+            graph.wait_until(lambda: _recorder_ready(graph.probe.node), 60.0, "the recorder on every topic")
+            truth = graph.probe.record("/ship/ground_truth", Odometry)
+            graph.wait_for_messages({"/ship/ground_truth": Odometry}, 60.0)
+            connected = time.monotonic()
+            print(f"graph connected in {connected - started:.1f} s")
+            berth = scenario.berth
+            state = {"last_print": 0.0, "collision": False}
+
+            def progress() -> bool:
+                if docked.messages and docked.messages[-1].data:
+                    return True
+                if not truth.messages:
+                    return False
+                m = truth.messages[-1]
+                t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                px, py = m.pose.pose.position.x, m.pose.pose.position.y
+                q = m.pose.pose.orientation
+                heading = frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w)
+                if scenario.harbour.land.intersects(hull_outline(px, py, heading, vessel.length_m, vessel.beam_m)):
+                    state["collision"] = True
+                    return True
+                now = time.monotonic()
+                if now - state["last_print"] > args.progress_period:
+                    state["last_print"] = now
+                    active = "?"
+                    for array in reversed(diags.messages[-20:]):
+                        for status in array.status:
+                            if status.name.startswith("guidance"):
+                                active = {kv.key: kv.value for kv in status.values}.get("active_index", "?")
+                        if active != "?":
+                            break
+                    rtf = t / max(now - connected, 1e-9)
+                    print(f"t = {t:7.0f} s  to berth {math.hypot(px - berth[0], py - berth[1]):7.1f} m "
+                          f"{math.degrees(frames.wrap_angle(heading - berth[2])):6.1f} deg  waypoint {active:>2}"
+                          f"  x{rtf:6.0f} real time", flush=True)
+                return t >= scenario.time_limit_s
+
+            graph.wait_until(progress, args.wall_timeout, "docking, a collision or the scenario's time limit")
+            if state["collision"]:
+                outcome, code = "collision: the hull touches land", EXIT_NOT_DOCKED
+            elif docked.messages and docked.messages[-1].data:
+                outcome, code = "docked", EXIT_DOCKED
+            run_wall = time.monotonic() - connected
+        except NodeDied as exc:
+            outcome, code = f"a node failed: {exc}", EXIT_NODE_FAILED
+            run_wall = time.monotonic() - started
+        except HarnessError as exc:
+            outcome, code = f"harness: {exc}", EXIT_NODE_FAILED
+            run_wall = time.monotonic() - started
+        finally:
+            graph.stop(only={"plant", "guidance", "navigation", "mpc"})
+            _drain_recorder(graph, diags, len(truth.messages) if "truth" in locals() else 0)
+            report_codes = graph.stop()
+    sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
+    print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
+          f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {connected - started:.1f} s")
+    print("node exit codes: " + ", ".join(f"{k} {v[0]}" for k, v in report_codes.items()))
+    info["outcome"] = outcome
+    (run_dir / RUN_INFO).write_text(yaml.safe_dump(info, sort_keys=False))
+    try:
+        rep, series = build_report(bag_dir, info)
+        print(format_report(rep))
+        (run_dir / "report.json").write_text(json.dumps(asdict(rep), indent=1))
+        for path in write_figures(rep, series, run_dir):
+            print(f"figure: {path}")
+    except BagError as exc:
+        print(f"report: {exc}", file=sys.stderr)
+    return code
+
+
+RECORDED_BEFORE_START = ("/ship/pose", "/ship/twist", "/ship/thrust", "/ship/ground_truth", "/ship/thrust_cmd",
+                         "/guidance/reference", "/navigation/state", "/navigation/odom", "/clock")
+
+
+def _recorder_ready(node) -> bool:
+    """The recorder subscribes every topic that must be complete in the bag."""
+    for topic in RECORDED_BEFORE_START:
+        if not any(i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(topic)):
+            return False
+    return True
+
+
+def _drain_recorder(graph, diags, expected: int, timeout_s: float = 30.0) -> None:
+    """Wait (bounded) until the recorder has written as many ground-truth messages as the
+    probe received, so stopping it loses nothing that was still queued."""
+    def written() -> int:
+        for array in reversed(diags.messages):
+            for status in array.status:
+                if status.name.startswith("recorder"):
+                    return int({kv.key: kv.value for kv in status.values}.get("recorded /ship/ground_truth", 0))
+        return 0
+    try:
+        graph.wait_until(lambda: written() >= expected, timeout_s, "the recorder to catch up")
+    except Exception as exc:  # noqa: BLE001 - a late recorder is reported, not fatal
+        print(f"recorder did not catch up: {exc}", file=sys.stderr)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from ship_gnc_bringup.report import build_report, format_report, write_figures
+
+    rep, series = build_report(args.bag)
+    print(format_report(rep))
+    if args.json:
+        Path(args.json).write_text(json.dumps(asdict(rep), indent=1))
+    if args.figures:
+        for path in write_figures(rep, series, Path(args.figures)):
+            print(f"figure: {path}")
+    return 0 if rep.messages_read else EXIT_BAD_INPUT
+
+
+def cmd_recover(args: argparse.Namespace) -> int:
+    from ship_gnc_bringup.recovery import recover
+
+    count, scan = recover(args.bag, Path(args.out))
+    print(f"recovered {count} messages into {args.out}" + (f" ({scan.problem})" if scan.truncated else ""))
+    return 0 if count else EXIT_BAD_INPUT
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from ship_gnc_bringup.replay import replay
+
+    sent = replay(args.bag, args.rate)
+    print(f"replayed {sent} messages")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``ship-gnc``."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    parser = argparse.ArgumentParser(prog="ship-gnc", description="ship-gnc: docking runs, reports, bags")
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a scenario (name in config/scenarios or a YAML path)")
+    run.add_argument("scenario")
+    run.add_argument("--out", default=None, help="run directory (default runs/<scenario>_<time>)")
+    run.add_argument("--real-time", nargs="?", const=1.0, type=float, default=None, metavar="FACTOR",
+                     help="pace the run to the wall clock (optionally FACTOR times faster)")
+    run.add_argument("--progress-period", type=float, default=1.0, help="wall seconds between progress lines")
+    run.add_argument("--wall-timeout", type=float, default=3600.0, help="give up after this many wall seconds")
+    rep = sub.add_parser("report", help="report on a bag directory or .mcap")
+    rep.add_argument("bag")
+    rep.add_argument("--json", default=None)
+    rep.add_argument("--figures", default=None, help="directory for the PNG figures")
+    rec = sub.add_parser("recover", help="rebuild a bag from a recorder killed mid-run")
+    rec.add_argument("bag")
+    rec.add_argument("--out", required=True)
+    rpl = sub.add_parser("replay", help="republish a bag with its original timing")
+    rpl.add_argument("bag")
+    rpl.add_argument("--rate", type=float, default=1.0, help="speed factor")
+    args = parser.parse_args(argv)
+    handlers = {"run": cmd_run, "report": cmd_report, "recover": cmd_recover, "replay": cmd_replay}
+    try:
+        return handlers[args.command](args)
+    except (ConfigError, BagError, FileNotFoundError, FileExistsError) as exc:
+        print(f"ship-gnc {args.command}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        return EXIT_NOT_DOCKED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,108 @@
+"""ROS 2 node: records the GNC topics to a rosbag2-compatible MCAP bag (see bag_format.py).
+
+Topics come from ``topics`` (comma-separated; ``*`` records everything discovered).  Each
+is subscribed once a publisher is seen, with QoS adapted to what the publishers offer:
+reliable, or transient local, only when every publisher offers it (as rosbag2 does).
+Messages are stored as received (CDR, no decode), stamped with the node's clock (sim
+time under ``use_sim_time``).  A timer flushes the open chunk every ``flush_period_s``
+(wall), so SIGKILL loses at most that much; SIGINT/SIGTERM finalise the bag.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ship_gnc_bringup.bag_format import BagWriter, QosProfile
+from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.ros_main import run_node
+from ship_gnc_common.ros_params import declare_stack_parameters
+from ship_gnc_common.topics import DIAGNOSTICS
+
+
+def message_class(type_name: str) -> type:
+    """``pkg/msg/Type`` to its Python class."""
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def _offered(info) -> QosProfile:
+    q = info.qos_profile
+    return QosProfile(history="keep_last" if q.history != HistoryPolicy.KEEP_ALL else "keep_all", depth=q.depth,
+                      reliability="reliable" if q.reliability == ReliabilityPolicy.RELIABLE else "best_effort",
+                      durability="transient_local" if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile")
+
+
+class RecorderNode(Node):
+    """Bag recorder for the ship-gnc graph."""
+
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        p = declare_stack_parameters(self, "recorder")
+        source = f"parameters of node '{self.get_name()}'"
+        if not str(p["bag_directory"]).strip():
+            raise ConfigError(source, "bag_directory", "must name a directory for the bag")
+        for name in ("flush_period_s", "discovery_period_s"):
+            if not float(p[name]) > 0.0:
+                raise ConfigError(source, name, "must be > 0")
+        wanted = [t.strip() for t in str(p["topics"]).split(",") if t.strip()]
+        self._all = "*" in wanted
+        self._wanted = {self.resolve_topic_name(t) for t in wanted if t != "*"}
+        try:
+            self.bag = BagWriter(Path(str(p["bag_directory"])))
+        except FileExistsError as exc:
+            raise ConfigError(source, "bag_directory", str(exc)) from None
+        self._recording: dict[str, object] = {}
+        self.create_timer(float(p["discovery_period_s"]), self._discover)
+        self.create_timer(float(p["flush_period_s"]), self.bag.flush)
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        self.create_timer(float(p["diagnostics_period_s"]), self._publish_diagnostics)
+        self._discover()
+        self.get_logger().info(f"recording {'all topics' if self._all else sorted(self._wanted)} to {self.bag.directory}")
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._recording or not (self._all or topic in self._wanted) or len(types) != 1:
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue
+            offered = [_offered(info) for info in publishers]
+            reliable = all(o.reliability == "reliable" for o in offered)
+            latched = all(o.durability == "transient_local" for o in offered)
+            qos = QoSProfile(depth=max(max(o.depth for o in offered), 100),
+                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            self.bag.add_topic(topic, types[0], offered)
+            self._recording[topic] = self.create_subscription(
+                message_class(types[0]), topic, lambda data, topic=topic: self._store(topic, data), qos, raw=True)
+
+    def _store(self, topic: str, data: bytes) -> None:
+        self.bag.write(topic, data, self.get_clock().now().nanoseconds)
+
+    def _publish_diagnostics(self) -> None:
+        values = [KeyValue(key=f"recorded {name}", value=str(count)) for name, count in self.bag.counts().items()]
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_name()}: bag", message=str(self.bag.directory),
+                                  hardware_id="ship_gnc_bringup", values=values)
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(array)
+
+    def destroy_node(self) -> None:
+        """Finalise the bag (summary, metadata.yaml) before the node goes."""
+        self.bag.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run ship_gnc_bringup recorder_node``."""
+    return run_node("recorder", RecorderNode, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

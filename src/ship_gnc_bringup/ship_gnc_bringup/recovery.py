@@ -1,0 +1,42 @@
+"""``ship-gnc recover``: a complete bag from the readable part of a killed recorder's file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from mcap.exceptions import McapError
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+
+from ship_gnc_bringup.bag_format import BagWriter
+from ship_gnc_bringup.bag_read import BagScan, mcap_file
+
+
+def recover(bag: str | Path, out: Path) -> tuple[int, BagScan]:
+    """Copy every complete record before the damage into a new bag directory ``out``."""
+    file = mcap_file(bag)
+    scan = BagScan(file)
+    writer = BagWriter(out)
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    count = 0
+    with open(file, "rb") as stream:
+        try:
+            for record in StreamReader(stream, skip_magic=False, emit_chunks=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                    schema = schemas[record.schema_id]
+                    writer.add_topic_as(record.topic, schema.name, schema.data.decode(),
+                                        record.metadata.get("offered_qos_profiles", ""),
+                                        record.metadata.get("topic_type_hash", ""))
+                elif isinstance(record, Message) and record.channel_id in channels:
+                    writer.write(channels[record.channel_id].topic, record.data, record.log_time, record.publish_time)
+                    count += 1
+        except (McapError, EOFError, ValueError, OSError, KeyError) as exc:
+            scan.truncated = True
+            scan.problem = f"stopped at a damaged or truncated record: {type(exc).__name__}: {exc}"
+    writer.close()
+    scan.messages = count
+    return count, scan
