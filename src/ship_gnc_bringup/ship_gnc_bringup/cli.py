@@ -42,7 +42,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from nav_msgs.msg import Odometry
     from std_msgs.msg import Bool
 
-    from ship_gnc_bringup.harness import Graph, HarnessError, NodeDied, NodeSpec
+    from ship_gnc_bringup.harness import Graph, HarnessError, NodeDied, NodeSpec, Recorder
     from ship_gnc_bringup.hull import hull_outline
     from ship_gnc_bringup.report import RUN_INFO, build_report, format_report, write_figures
     from ship_gnc_common import frames
@@ -77,6 +77,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     navigation = {"vessel": scenario.vessel, "reference.match": "latest" if realtime else "exact"}
     started = time.monotonic()
     connected = run_wall = started
+    truth = Recorder()  # replaced by the live recording once the graph is up
     outcome, code = "time limit", EXIT_NOT_DOCKED
     with Graph(log_dir=run_dir / "logs") as graph:
         try:
@@ -89,11 +90,18 @@ def cmd_run(args: argparse.Namespace) -> int:
                                  overrides=navigation))
             graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=[params],
                                  overrides={"vessel": scenario.vessel}))
-            docked = graph.probe.record("/guidance/docked", Bool)
+            from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            docked = graph.probe.record("/guidance/docked", Bool, latched)  # latched: never misses the change
             diags = graph.probe.record("/diagnostics", DiagnosticArray)
             # the plant steps once /ship/ground_truth has a subscriber: let that be the
             # recorder, once it records every topic that has a publisher
-            graph.wait_until(lambda: _recorder_ready(graph.probe.node), 60.0, "the recorder on every topic")
+            try:
+                graph.wait_until(lambda: not _recorder_missing(graph.probe.node), 60.0, "the recorder on every topic")
+            except HarnessError as exc:
+                raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node)}") from None
             truth = graph.probe.record("/ship/ground_truth", Odometry)
             graph.wait_for_messages({"/ship/ground_truth": Odometry}, 60.0)
             connected = time.monotonic()
@@ -144,7 +152,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             run_wall = time.monotonic() - started
         finally:
             graph.stop(only={"plant", "guidance", "navigation", "mpc"})
-            _drain_recorder(graph, diags, len(truth.messages) if "truth" in locals() else 0)
+            _drain_recorder(graph, diags if "diags" in locals() else Recorder(), len(truth.messages))
             report_codes = graph.stop()
     sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
     print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
@@ -167,12 +175,10 @@ RECORDED_BEFORE_START = ("/ship/pose", "/ship/twist", "/ship/thrust", "/ship/gro
                          "/guidance/reference", "/navigation/state", "/navigation/odom", "/clock")
 
 
-def _recorder_ready(node) -> bool:
-    """The recorder subscribes every topic that must be complete in the bag."""
-    for topic in RECORDED_BEFORE_START:
-        if not any(i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(topic)):
-            return False
-    return True
+def _recorder_missing(node) -> list[str]:
+    """Topics that must be complete in the bag but the recorder does not subscribe yet."""
+    return [topic for topic in RECORDED_BEFORE_START
+            if not any(i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(topic))]
 
 
 def _drain_recorder(graph, diags, expected: int, timeout_s: float = 30.0) -> None:

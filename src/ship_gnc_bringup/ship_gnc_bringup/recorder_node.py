@@ -21,7 +21,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ship_gnc_bringup.bag_format import BagWriter, QosProfile
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_main import run_node
-from ship_gnc_common.ros_params import declare_stack_parameters
+from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.topics import DIAGNOSTICS
 
 
@@ -58,12 +58,13 @@ class RecorderNode(Node):
         except FileExistsError as exc:
             raise ConfigError(source, "bag_directory", str(exc)) from None
         self._recording: dict[str, object] = {}
-        self.create_timer(float(p["discovery_period_s"]), self._discover)
-        self.create_timer(float(p["flush_period_s"]), self.bag.flush)
+        self.create_timer(float(p["discovery_period_s"]), self._discover, clock=wall_clock())
+        self.create_timer(float(p["flush_period_s"]), self.bag.flush, clock=wall_clock())
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
-        self.create_timer(float(p["diagnostics_period_s"]), self._publish_diagnostics)
+        self.create_timer(float(p["diagnostics_period_s"]), self._publish_diagnostics, clock=wall_clock())
         self._discover()
-        self.get_logger().info(f"recording {'all topics' if self._all else sorted(self._wanted)} to {self.bag.directory}")
+        what = "all topics" if self._all else sorted(self._wanted)
+        self.get_logger().info(f"recording {what} to {self.bag.directory}")
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -87,8 +88,8 @@ class RecorderNode(Node):
 
     def _publish_diagnostics(self) -> None:
         values = [KeyValue(key=f"recorded {name}", value=str(count)) for name, count in self.bag.counts().items()]
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_name()}: bag", message=str(self.bag.directory),
-                                  hardware_id="ship_gnc_bringup", values=values)
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_name()}: bag",
+                                  message=str(self.bag.directory), hardware_id="ship_gnc_bringup", values=values)
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diag_pub.publish(array)

@@ -53,3 +53,12 @@ def coerce(value: object, default: ParamValue, source: str, name: str) -> ParamV
     if not ok:
         raise ConfigError(source, name, f"expected {type(default).__name__} like {default!r}, got {value!r}")
     return value
+
+
+def wall_clock():
+    """A steady clock for timers that must tick in wall time even under ``use_sim_time``
+    (diagnostics, discovery, flushing): sim time stands still until the plant publishes
+    /clock, and a recorder that waited for it would deadlock the lockstep start."""
+    from rclpy.clock import Clock, ClockType
+
+    return Clock(clock_type=ClockType.STEADY_TIME)

@@ -26,7 +26,7 @@ from visualization_msgs.msg import MarkerArray
 from ship_gnc_common import frames
 from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.ros_main import run_node
-from ship_gnc_common.ros_params import declare_stack_parameters
+from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.topics import (
     DIAGNOSTICS,
     GUIDANCE_DOCKED,
@@ -53,8 +53,7 @@ class GuidanceNode(Node):
     def __init__(self) -> None:
         super().__init__("guidance")
         params = declare_stack_parameters(self, "guidance")
-        explicit = set(getattr(self, "_parameter_overrides", {}))
-        self.mission = build_mission(params, f"parameters of node '{self.get_name()}'", explicit)
+        self.mission = build_mission(params, f"parameters of node '{self.get_name()}'")
         self.cfg = self.mission.settings
         self.switcher = self.mission.switcher()
         self.rejected: Counter = Counter()
@@ -73,7 +72,7 @@ class GuidanceNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
         self.create_subscription(PoseStamped, SHIP_POSE, self._on_pose, qos)
         self.create_subscription(TwistStamped, SHIP_TWIST, self._on_twist, qos)
-        self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
+        self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self._publish_route()
         self._publish_docked()
         route = self.mission.route

@@ -32,9 +32,10 @@ class Mission:
                                 tolerance_schedule(self.settings.yaw_tolerances_rad, n), self.settings.docking)
 
 
-def build_mission(params: dict[str, ParamValue], source: str, explicit: set[str] | None = None) -> Mission:
-    """Load the scenario named by ``params['scenario']``, apply its ``guidance`` section to
-    the parameters not given ``explicit``-ly, load the vessel and plan the route.
+def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
+    """Load the scenario named by ``params['scenario']``, apply its ``guidance`` section over
+    the parameters (the scenario is the file a user edits for a harbour, so it wins), load
+    the vessel and plan the route.
 
     Raises ConfigError for bad files or values and for a route that cannot be planned
     (the message names the cause: start or berth on land, berth unreachable, ...).
@@ -44,8 +45,7 @@ def build_mission(params: dict[str, ParamValue], source: str, explicit: set[str]
     for name, value in scenario.guidance_overrides.items():
         if name not in params:
             raise ConfigError(scenario.source, f"scenario.guidance.{name}", "unknown guidance parameter")
-        if explicit is None or name not in explicit:
-            merged[name] = coerce(value, params[name], scenario.source, f"scenario.guidance.{name}")
+        merged[name] = coerce(value, params[name], scenario.source, f"scenario.guidance.{name}")
     settings = guidance_settings(merged, source)
     vessel = load_vessel(resolve_vessel_file(scenario.vessel))
     planner = planner_settings(merged, vessel.beam_m, source, vessel.length_m)

@@ -49,7 +49,8 @@ def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, lengt
     if int(p["connect_neighbours"]) < 1:
         raise ConfigError(source, "connect_neighbours", "must be >= 1")
     return PlannerSettings(
-        beam_m=beam_m, length_m=length_m, safety_margin_m=non_negative("safety_margin_m"), berth_margin_m=non_negative("berth_margin_m"),
+        beam_m=beam_m, length_m=length_m, safety_margin_m=non_negative("safety_margin_m"),
+        berth_margin_m=non_negative("berth_margin_m"),
         sample_spacing_m=positive("sample_spacing_m"), frame_padding_m=positive("frame_padding_m"),
         clearance_penalty=non_negative("clearance_penalty"), connect_neighbours=int(p["connect_neighbours"]),
         approach_distance_m=non_negative("approach_distance_m"),

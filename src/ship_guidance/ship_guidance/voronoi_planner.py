@@ -60,11 +60,6 @@ class PlannerSettings:
         return 0.5 * self.beam_m + self.safety_margin_m
 
     @property
-    def turning_clearance_m(self) -> float:
-        """Half length plus the safety margin: room at the approach point to turn onto the berth heading."""
-        return 0.5 * self.length_m + self.safety_margin_m
-
-    @property
     def berth_clearance_m(self) -> float:
         """Half beam plus the berth margin: the least clearance at start, berth and approach leg."""
         return 0.5 * self.beam_m + self.berth_margin_m
@@ -122,9 +117,8 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
     heading = np.array([math.cos(berth[2]), math.sin(berth[2])])
     approach_xy = np.array(berth[:2]) - s.approach_distance_m * heading
     approach_pt = Point(*approach_xy)
-    approach_need = s.turning_clearance_m if s.approach_distance_m > 0.0 else s.berth_clearance_m
     for name, point, need in (("start", start_pt, s.berth_clearance_m), ("berth", berth_pt, s.berth_clearance_m),
-                              ("berth approach point", approach_pt, approach_need)):
+                              ("berth approach point", approach_pt, s.berth_clearance_m)):
         if harbour.is_on_land(point.x, point.y):
             raise PlanningError(f"the {name} ({point.x:.0f}, {point.y:.0f}) is on land")
         clearance = harbour.clearance(point)
@@ -193,11 +187,30 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
     if s.thin_waypoints:
         pts = _thin(harbour, pts, required)
     pts, narrowest, alignment_index = _add_alignment(harbour, pts, required, s)
+    _check_turn_room(harbour, pts, berth, s)
     clearances = [harbour.clearance(LineString([a, b])) for a, b in zip(pts, pts[1:])]
     waypoints = _with_yaw(harbour, pts, berth, s, alignment_index)
     return Route(waypoints=waypoints, min_clearance_m=float(min(clearances)),
                  approach_clearance_m=float(approach_clearance), narrowest_xy=narrowest,
                  voronoi_vertices=len(vertices), kept_edges=int(keep.sum()))
+
+
+def _check_turn_room(harbour: HarbourMap, pts: list[np.ndarray], berth: tuple[float, float, float],
+                     s: PlannerSettings) -> None:
+    """At the approach point the ship turns from the last leg onto the berth heading; the
+    bow and stern sweep up to ``0.5 L |sin(turn)|`` sideways (the whole half length for
+    more than 90 degrees), so that much room beyond the berth clearance must be free."""
+    if s.approach_distance_m <= 0.0 or len(pts) < 2:
+        return
+    leg = pts[-1] - pts[-2]
+    turn = abs(wrap_angle(berth[2] - math.atan2(leg[1], leg[0])))
+    sweep = 0.5 * s.length_m * (1.0 if turn > math.pi / 2 else math.sin(turn))
+    need = s.berth_clearance_m + sweep
+    room = harbour.clearance(Point(*pts[-1]))
+    if room < need:
+        raise PlanningError(f"the berth approach point ({pts[-1][0]:.0f}, {pts[-1][1]:.0f}) has {room:.1f} m of room "
+                            f"but turning {math.degrees(turn):.0f} deg onto the berth heading needs {need:.1f} m: "
+                            "move it into open water (approach_distance_m or the berth)")
 
 
 def _clearances(harbour: HarbourMap, segments: np.ndarray) -> np.ndarray:

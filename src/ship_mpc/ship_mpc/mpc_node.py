@@ -25,7 +25,7 @@ from std_msgs.msg import Float64MultiArray
 from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.frames import wrap_angle
 from ship_gnc_common.ros_main import run_node
-from ship_gnc_common.ros_params import declare_stack_parameters
+from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
 from ship_gnc_common.topics import DIAGNOSTICS, MPC_PREDICTED_PATH, NAVIGATION_STATE, SHIP_THRUST_CMD, STATE_QOS_DEPTH
 from ship_gnc_common.vessel import load_vessel
@@ -72,7 +72,7 @@ class MpcNode(Node):
         self.path_pub = self.create_publisher(Path, MPC_PREDICTED_PATH, QoSProfile(depth=1))
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
         self.create_subscription(Float64MultiArray, NAVIGATION_STATE, self._on_state, qos)
-        self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
+        self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self.get_logger().info(
             f"{settings.formulation}, N = {settings.horizon_steps} at Ts = {settings.sample_time_s} s, "
             f"{settings.terminal_cost} terminal cost, solver {settings.solver}, {self.controller.qp.nz} variables")

@@ -25,7 +25,7 @@ from std_msgs.msg import Float64MultiArray
 from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.nav_state import NavState
 from ship_gnc_common.ros_main import run_node
-from ship_gnc_common.ros_params import declare_stack_parameters
+from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
 from ship_gnc_common.topics import (
     DIAGNOSTICS,
@@ -71,7 +71,7 @@ class NavigationNode(Node):
         self.create_subscription(WrenchStamped, SHIP_THRUST, self._on_thrust, qos)
         if self.cfg.reference_mode == "topic":
             self.create_subscription(PoseStamped, GUIDANCE_REFERENCE, self._on_reference, qos)
-        self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
+        self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self.get_logger().info(f"reference {self.cfg.reference_mode}/{self.cfg.reference_match}, "
                                f"estimator {'on' if self.ekf else 'off'}")
 
