@@ -4,7 +4,8 @@ Two clock modes:
 
 * ``lockstep``: deterministic and as fast as the graph allows.  At each step the plant
   publishes /clock and the measurements stamped ``t_k``, then waits (wall time, at most
-  ``lockstep_wait_timeout_s``) for the command stamped ``t_k``, re-publishing the same
+  ``lockstep_wait_timeout_s``; for the very first command without limit, while the graph
+  connects) for the command stamped ``t_k``, re-publishing the same
   measurement every ``lockstep_republish_period_s`` in case discovery dropped it, and
   only then integrates one step.  Downstream nodes treat a repeated stamp as a repeat.
 * ``realtime``: integrates every ``integration_dt_s / real_time_factor`` wall seconds and
@@ -16,6 +17,7 @@ the thrust drops to zero when no valid command arrived for ``command_timeout_s``
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -136,7 +138,10 @@ class PlantNode(Node):
             self._publish_measurement()
             start = time.monotonic()
             next_republish = start + republish_s
-            deadline = start + self.cfg.lockstep_wait_timeout_s
+            # Until the first valid command the graph is still connecting (discovery can take
+            # seconds): wait as long as it takes, so every run starts from the same step.
+            first = self.gate.accepted == 0
+            deadline = math.inf if first else start + self.cfg.lockstep_wait_timeout_s
             while rclpy.ok() and not self._step_command_received:
                 now = time.monotonic()
                 if now >= deadline:

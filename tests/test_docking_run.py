@@ -1,0 +1,260 @@
+"""End to end: `ship-gnc run` as a user runs it (every node its own process), the bag it
+records, the report, recovery after SIGKILL, and every kind of bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG, REPO
+
+SHIP_GNC = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
+
+
+def ship_gnc(*args: str, timeout: float = 600.0) -> subprocess.CompletedProcess:
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    return subprocess.run([str(SHIP_GNC), *args], capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def scenario_copy(tmp_path: Path, name: str, extra: str = "", replace: tuple[str, str] | None = None) -> Path:
+    text = (CONFIG / "scenarios" / f"{name}.yaml").read_text()
+    text = text.replace("../maps/", str(CONFIG / "maps") + "/")
+    if replace:
+        text = text.replace(*replace)
+    path = tmp_path / f"{name}_variant.yaml"
+    path.write_text(text + extra)
+    return path
+
+
+def truth_series(bag: Path) -> np.ndarray:
+    from ship_gnc_bringup.bag_read import read_bag
+
+    rows = []
+    for _, _, m in read_bag(bag, topics={"/ship/ground_truth"}):
+        p, q, v = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
+        rows.append((m.header.stamp.sec, m.header.stamp.nanosec, p.x, p.y, q.z, q.w, v.linear.x, v.linear.y,
+                     v.angular.z))
+    return np.array(rows)
+
+
+@pytest.fixture(scope="module")
+def south_harbour_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("south_harbour") / "run"
+    result = ship_gnc("run", "south_harbour", "--out", str(out), "--progress-period", "5")
+    print(result.stdout[-3000:])
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    return out
+
+
+def check_docked(run: Path) -> dict:
+    report = json.loads((run / "report.json").read_text())
+    assert report["docked"] is True
+    assert report["final_position_error_m"] < 5.0 and report["final_heading_error_deg"] < 5.0
+    assert report["min_hull_clearance_m"] > 0.0  # the hull never touched land
+    print(f"\n{run.name}: docked at {report['time_to_dock_s']:.0f} s, final error "
+          f"{report['final_position_error_m']:.2f} m {report['final_heading_error_deg']:.2f} deg, "
+          f"minimum hull clearance {report['min_hull_clearance_m']:.2f} m")
+    return report
+
+
+def test_south_harbour_docks_with_the_ferry(south_harbour_run):
+    report = check_docked(south_harbour_run)
+    assert report["waypoint_switches"] >= 3
+    for name in ("trajectory.png", "states.png", "thrust.png"):
+        assert (south_harbour_run / name).stat().st_size > 10_000
+
+
+def test_south_harbour_docks_under_the_thesis_upper_bias(tmp_path):
+    scenario = scenario_copy(tmp_path, "south_harbour", replace=(
+        "disturbances: {}", "disturbances: {bias: {force_north_n: 1.0e6, force_east_n: 1.0e5, moment_down_nm: 1.0e5}}"))
+    result = ship_gnc("run", str(scenario), "--out", str(tmp_path / "run"))
+    assert result.returncode == 0, result.stdout[-3000:]
+    check_docked(tmp_path / "run")
+
+
+def test_dogleg_channel_docks(tmp_path):
+    result = ship_gnc("run", "dogleg_channel", "--out", str(tmp_path / "run"))
+    assert result.returncode == 0, result.stdout[-3000:]
+    check_docked(tmp_path / "run")
+
+
+def test_two_lockstep_runs_are_identical(tmp_path):
+    runs = []
+    for k in range(2):
+        result = ship_gnc("run", "open_water_step", "--out", str(tmp_path / f"run{k}"))
+        assert result.returncode == 0, result.stdout[-2000:]
+        runs.append(truth_series(tmp_path / f"run{k}" / "bag"))
+    a, b = runs
+    # each run ends when `ship-gnc run` sees the docked state, a few steps later or earlier;
+    # every step both runs have must be the same (decoded values: rclpy leaves CDR padding unset)
+    n = min(len(a), len(b))
+    assert n > 30
+    assert np.array_equal(a[:n], b[:n])
+
+
+def test_bag_reads_back_with_rosbags_mcap_ros2_and_rclpy(south_harbour_run):
+    from rclpy.serialization import deserialize_message
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from ship_gnc_bringup.bag_read import mcap_file, read_bag
+    from ship_gnc_bringup.recorder_node import message_class
+
+    bag = south_harbour_run / "bag"
+    ours = truth_series(bag)
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    for path in (bag, mcap_file(bag)):  # the rosbag2 directory and the bare .mcap
+        with AnyReader([path], default_typestore=typestore) as reader:
+            conns = [c for c in reader.connections if c.topic == "/ship/ground_truth"]
+            xs = [reader.deserialize(raw, c.msgtype).pose.pose.position.x for c, _, raw in reader.messages(conns)]
+        assert np.array_equal(np.array(xs), ours[:, 2])
+    from mcap.reader import make_reader
+
+    with open(mcap_file(bag), "rb") as handle:
+        reader = make_reader(handle)
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        schema = next(s for s in summary.schemas.values() if s.name == "nav_msgs/msg/Odometry")
+        assert schema.encoding == "ros2msg"
+        assert ("=" * 80 + "\nMSG: geometry_msgs/PoseWithCovariance") in schema.data.decode()
+        channel = next(c for c in summary.channels.values() if c.topic == "/ship/ground_truth")
+        assert channel.metadata["topic_type_hash"].startswith("RIHS01_") and "reliability: reliable" in \
+            channel.metadata["offered_qos_profiles"]
+        raws = [m.data for _, ch, m in reader.iter_messages(topics=["/ship/ground_truth"])]
+        assert any(m.name == "rosbag2" for m in reader.iter_metadata())
+    cls = message_class("nav_msgs/msg/Odometry")
+    assert np.array_equal(np.array([deserialize_message(r, cls).pose.pose.position.x for r in raws]), ours[:, 2])
+    assert [m.pose.pose.position.x for _, _, m in read_bag(bag, topics={"/ship/ground_truth"})] == list(ours[:, 2])
+    import yaml
+
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap" and meta["ros_distro"] == "jazzy"
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts["/ship/ground_truth"] == len(ours)
+
+
+def _children(pid: int) -> dict[str, int]:
+    """{executable or script name: pid} of the direct children of ``pid`` (from /proc)."""
+    out = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+            cmd = (entry / "cmdline").read_bytes().split(b"\0")
+        except (OSError, IndexError, ValueError):
+            continue
+        if ppid == pid:
+            for arg in cmd[:2]:  # the executable, or the script a Python interpreter runs
+                if arg:
+                    out[Path(arg.decode()).name] = int(entry.name)
+    return out
+
+
+def test_sigkill_of_the_recorder_then_recover_keeps_all_but_the_last_second(tmp_path):
+    from ship_gnc_bringup.bag_read import mcap_file
+
+    out = tmp_path / "run"
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    proc = subprocess.Popen([str(SHIP_GNC), "run", "south_harbour", "--out", str(out), "--real-time", "100"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    deadline = time.monotonic() + 60
+    recorder = None
+    while time.monotonic() < deadline and recorder is None:
+        recorder = _children(proc.pid).get("recorder_node")
+    assert recorder, "the recorder process did not appear"
+    bag_file = out / "bag" / "bag_0.mcap"
+    while time.monotonic() < deadline and (not bag_file.exists() or bag_file.stat().st_size < 200_000):
+        time.sleep(0.05)  # the run is paced in real time; this only polls a file's size
+    os.kill(recorder, signal.SIGKILL)
+    killed_at = time.monotonic()
+    stdout, _ = proc.communicate(timeout=120)
+    assert proc.returncode != 0 and "recorder" in stdout  # the run names the dead node
+    recovered = tmp_path / "recovered"
+    result = ship_gnc("recover", str(mcap_file(out / "bag")), "--out", str(recovered))
+    assert result.returncode == 0, result.stdout + result.stderr
+    series = truth_series(recovered)
+    sim_seconds = series[-1, 0] - series[0, 0]
+    # paced at 100x: one wall second is 100 s of sim time, the flush period 0.5 s
+    assert len(series) > 10 and np.all(np.diff(series[:, 0]) > 0)
+    print(f"\nrecovered {len(series)} ground-truth messages ({sim_seconds:.0f} s of sim time) after SIGKILL; "
+          f"the recorder was killed {time.monotonic() - killed_at:.1f} s before the end of the run")
+    missing_sim_s = _sim_time_at_kill(stdout) - series[-1, 0]
+    assert missing_sim_s <= 100.0 + 10.0  # at most one wall second (100 sim s) plus a step lost
+
+
+def _sim_time_at_kill(stdout: str) -> float:
+    import re
+
+    found = re.search(r"(\d+) s simulated in", stdout)
+    return float(found.group(1)) if found else math.inf
+
+
+@pytest.mark.parametrize(("edit", "needle"), [
+    (("vessel: ropax_ferry", "vessel: ropax_ferry\n  tide_m: 1.0"), "scenario.tide_m"),
+    (("helsinki_south_harbour.geojson", "atlantis.geojson"), "does not exist"),
+    (("berth: {x_east_m: -1930.0", "berth: {x_east_m: -2500.0"), "on land"),
+])
+def test_bad_scenarios_fail_before_any_node_starts(tmp_path, edit, needle):
+    scenario = scenario_copy(tmp_path, "south_harbour", replace=edit)
+    result = ship_gnc("run", str(scenario), "--out", str(tmp_path / "run"))
+    assert result.returncode == 2 and needle in result.stderr
+    assert "Traceback" not in result.stdout + result.stderr
+    assert not (tmp_path / "run" / "logs").exists()  # nothing was started
+
+
+def test_unreachable_berth_is_named(tmp_path):
+    scenario = scenario_copy(tmp_path, "south_harbour", extra="  guidance: {safety_margin_m: 120.0}\n")
+    result = ship_gnc("run", str(scenario), "--out", str(tmp_path / "run"))
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "unreachable" in result.stderr or "from an obstacle" in result.stderr
+
+
+def test_a_node_crashing_mid_run_is_named_and_the_bag_stays_readable(tmp_path):
+    out = tmp_path / "run"
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    proc = subprocess.Popen([str(SHIP_GNC), "run", "south_harbour", "--out", str(out), "--real-time", "100"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    deadline = time.monotonic() + 60
+    bag_file = out / "bag" / "bag_0.mcap"
+    while time.monotonic() < deadline and (not bag_file.exists() or bag_file.stat().st_size < 100_000):
+        time.sleep(0.05)  # polls a file; the run is paced in real time
+    mpc = _children(proc.pid).get("mpc_node")
+    assert mpc
+    os.kill(mpc, signal.SIGKILL)
+    stdout, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 3 and "'mpc' exited early" in stdout
+    assert "Traceback" not in stdout.split("outcome:")[1]
+    report = json.loads((out / "report.json").read_text())
+    assert report["messages_read"] > 0 and not report["truncated"]
+
+
+def test_report_on_truncated_foreign_and_garbage_files(tmp_path, south_harbour_run):
+    from ship_gnc_bringup.bag_read import mcap_file
+
+    whole = mcap_file(south_harbour_run / "bag")
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(whole.read_bytes()[: whole.stat().st_size // 2])
+    result = ship_gnc("report", str(cut))
+    assert result.returncode == 0 and "TRUNCATED" in result.stdout and "Traceback" not in result.stderr
+    foreign = tmp_path / "foreign"  # written by rosbag2 itself, with none of our topics
+    shutil.copytree(REPO.parent / "shared" / "reference-bags" / "rosbag2-jazzy-only-topics", foreign)
+    result = ship_gnc("report", str(foreign))
+    assert "not in this bag" in result.stdout and "Traceback" not in result.stderr
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"this is not an mcap file at all" * 10)
+    result = ship_gnc("report", str(garbage))
+    assert result.returncode == 2 and "Traceback" not in result.stderr and "garbage.mcap" in result.stdout
+    result = ship_gnc("report", str(tmp_path / "nothing_here"))
+    assert result.returncode == 2 and "does not exist" in result.stderr
