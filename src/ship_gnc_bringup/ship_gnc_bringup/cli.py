@@ -69,7 +69,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     x, y, yaw = scenario.start
     realtime = args.real_time is not None
     plant = {"vessel": scenario.vessel, "start_pose.x_east_m": x, "start_pose.y_north_m": y,
-             "start_pose.yaw_enu_deg": math.degrees(yaw), "lockstep_wait_for_subscribers": "ship/ground_truth",
+             "start_pose.yaw_enu_deg": math.degrees(yaw),
+             # the recorder and this command's own probe: the run starts once both listen
+             "lockstep_wait_for_subscribers": "ship/ground_truth:2",
              **scenario.plant_overrides}
     if realtime:
         plant.update({"clock_mode": "realtime", "real_time_factor": float(args.real_time)})
@@ -96,14 +98,14 @@ def cmd_run(args: argparse.Namespace) -> int:
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
             docked = graph.probe.record("/guidance/docked", Bool, latched)  # latched: never misses the change
             diags = graph.probe.record("/diagnostics", DiagnosticArray)
-            # the plant steps once /ship/ground_truth has a subscriber: let that be the
-            # recorder, once it records every topic that has a publisher
+            # the plant steps once /ship/ground_truth has two subscribers: the recorder, once
+            # it records every topic that has a publisher, and then this probe
             try:
                 graph.wait_until(lambda: not _recorder_missing(graph.probe.node), 60.0, "the recorder on every topic")
             except HarnessError as exc:
                 raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node)}") from None
             truth = graph.probe.record("/ship/ground_truth", Odometry)
-            graph.wait_for_messages({"/ship/ground_truth": Odometry}, 60.0)
+            graph.wait_until(lambda: bool(truth.messages), 60.0, "the first step")
             connected = time.monotonic()
             print(f"graph connected in {connected - started:.1f} s")
             berth = scenario.berth
@@ -190,10 +192,14 @@ def _drain_recorder(graph, diags, expected: int, timeout_s: float = 30.0) -> Non
                 if status.name.startswith("recorder"):
                     return int({kv.key: kv.value for kv in status.values}.get("recorded /ship/ground_truth", 0))
         return 0
-    try:
-        graph.wait_until(lambda: written() >= expected, timeout_s, "the recorder to catch up")
-    except Exception as exc:  # noqa: BLE001 - a late recorder is reported, not fatal
-        print(f"recorder did not catch up: {exc}", file=sys.stderr)
+    recorder = next((p for p in graph.processes if p.spec.label == "recorder"), None)
+    deadline = time.monotonic() + timeout_s
+    # the other nodes are stopped on purpose by now: only the recorder has to live
+    while written() < expected and recorder is not None and recorder.alive and time.monotonic() < deadline:
+        graph.probe.spin_once(0.05)
+    if written() < expected:
+        print(f"the recorder wrote {written()} of {expected} ground-truth messages before it was stopped",
+              file=sys.stderr)
 
 
 def cmd_report(args: argparse.Namespace) -> int:

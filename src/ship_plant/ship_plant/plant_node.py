@@ -117,15 +117,16 @@ class PlantNode(Node):
     def run_lockstep(self, executor: SingleThreadedExecutor) -> None:
         """Step forever: publish t_k, wait for the command stamped t_k, integrate."""
         publishers = {p.topic_name: p for p in (self.pose_pub, self.twist_pub, self.thrust_pub, self.truth_pub)}
-        for topic in self.cfg.lockstep_wait_for_subscribers:
+        wanted = []
+        for topic, count in self.cfg.lockstep_wait_for_subscribers:
             if self.resolve_topic_name(topic) not in publishers:
                 raise ConfigError(f"parameters of node '{self.get_name()}'", "lockstep_wait_for_subscribers",
                                   f"'{topic}' is not a topic this node publishes ({sorted(publishers)})")
-        wanted = [publishers[self.resolve_topic_name(t)] for t in self.cfg.lockstep_wait_for_subscribers]
+            wanted.append((publishers[self.resolve_topic_name(topic)], count))
 
         def ready() -> bool:
             commander = not self.cfg.lockstep_wait_for_commander or self.count_publishers(self.cmd_sub.topic_name) > 0
-            return commander and all(pub.get_subscription_count() > 0 for pub in wanted)
+            return commander and all(pub.get_subscription_count() >= count for pub, count in wanted)
 
         while rclpy.ok() and not ready():
             self.get_logger().info("waiting for a thrust command publisher and the subscribers of "

@@ -28,7 +28,7 @@ class PlantSettings:
     lockstep_wait_timeout_s: float
     lockstep_republish_period_s: float
     lockstep_wait_for_commander: bool
-    lockstep_wait_for_subscribers: tuple[str, ...]
+    lockstep_wait_for_subscribers: tuple[tuple[str, int], ...]  # (topic, subscriber count)
     command_timeout_s: float
     command_max_age_s: float
     diagnostics_period_s: float
@@ -94,8 +94,7 @@ def _plant_settings(p: dict[str, ParamValue], source: str) -> PlantSettings:
         lockstep_wait_timeout_s=positive("lockstep_wait_timeout_s"),
         lockstep_republish_period_s=positive("lockstep_republish_period_s"),
         lockstep_wait_for_commander=bool(p["lockstep_wait_for_commander"]),
-        lockstep_wait_for_subscribers=tuple(t.strip() for t in str(p["lockstep_wait_for_subscribers"]).split(",")
-                                            if t.strip()),
+        lockstep_wait_for_subscribers=_topic_counts(str(p["lockstep_wait_for_subscribers"]), source),
         command_timeout_s=positive("command_timeout_s"),
         command_max_age_s=positive("command_max_age_s"),
         diagnostics_period_s=positive("diagnostics_period_s"),
@@ -130,3 +129,20 @@ def _plant_settings(p: dict[str, ParamValue], source: str) -> PlantSettings:
             yaw_rate_sigma_radps=deg(non_negative("noise.yaw_rate_sigma_degps")),
         ),
     )
+
+
+def _topic_counts(text: str, source: str) -> tuple[tuple[str, int], ...]:
+    """``"a, b:2"`` -> ``(("a", 1), ("b", 2))``: topics and how many subscribers to wait for."""
+    out = []
+    for item in (t.strip() for t in text.split(",")):
+        if not item:
+            continue
+        topic, _, count = item.partition(":")
+        try:
+            n = int(count) if count else 1
+        except ValueError:
+            raise ConfigError(source, "lockstep_wait_for_subscribers", f"bad count in {item!r}") from None
+        if n < 1:
+            raise ConfigError(source, "lockstep_wait_for_subscribers", f"count must be >= 1 in {item!r}")
+        out.append((topic.strip(), n))
+    return tuple(out)
