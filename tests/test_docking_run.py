@@ -98,7 +98,7 @@ def test_two_lockstep_runs_are_identical(tmp_path):
     # each run ends when `ship-gnc run` sees the docked state, a few steps later or earlier;
     # every step both runs have must be the same (decoded values: rclpy leaves CDR padding unset)
     n = min(len(a), len(b))
-    assert n > 30
+    assert a[n - 1, 0] >= 180  # the common part covers the whole step response, to docked
     assert np.array_equal(a[:n], b[:n])
 
 
