@@ -15,7 +15,7 @@ export ROS_DOMAIN_ID ?= 42
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: setup demo test bench lint clean step-experiment
+.PHONY: setup demo test bench lint clean step-experiment experiments
 
 setup: $(STAMP)
 
@@ -33,10 +33,14 @@ $(STAMP): $(VENV)/.deps-installed $(SOURCES)
 		--build-base $(VENV)/colcon-build --install-base $(VENV) --merge-install
 	touch $@
 
-demo: step-experiment
+demo: $(STAMP)
+	$(VENV)/lib/ship_gnc_bringup/ship-gnc run south_harbour --out runs/demo_south_harbour_$$(date +%Y%m%d_%H%M%S)
 
 step-experiment: $(STAMP)
 	$(VENV)/lib/ship_plant/step_experiment --vessel ropax_ferry --out runs/step_experiment
+
+experiments: $(STAMP)
+	$(VENV)/lib/ship_gnc_bringup/mpc_experiments --json runs/mpc_experiments.json
 
 test: $(STAMP)
 	$(VENV)/bin/pytest -q tests
