@@ -93,7 +93,10 @@ def test_two_lockstep_runs_are_identical(tmp_path):
     for k in range(2):
         result = ship_gnc("run", "open_water_step", "--out", str(tmp_path / f"run{k}"))
         assert result.returncode == 0, result.stdout[-2000:]
-        runs.append(truth_series(tmp_path / f"run{k}" / "bag"))
+        series = truth_series(tmp_path / f"run{k}" / "bag")
+        # a step the plant re-sent while the graph connected is recorded twice: keep one
+        _, first = np.unique(series[:, 0] * 1e9 + series[:, 1], return_index=True)
+        runs.append(series[np.sort(first)])
     a, b = runs
     # each run ends when `ship-gnc run` sees the docked state, a few steps later or earlier;
     # every step both runs have must be the same (decoded values: rclpy leaves CDR padding unset)
@@ -258,3 +261,21 @@ def test_report_on_truncated_foreign_and_garbage_files(tmp_path, south_harbour_r
     assert result.returncode == 2 and "Traceback" not in result.stderr and "garbage.mcap" in result.stdout
     result = ship_gnc("report", str(tmp_path / "nothing_here"))
     assert result.returncode == 2 and "does not exist" in result.stderr
+
+
+def test_replay_republishes_the_bag(south_harbour_run):
+    from nav_msgs.msg import Odometry
+
+    from ship_gnc_bringup.harness import Graph
+
+    expected = len(truth_series(south_harbour_run / "bag"))
+    with Graph() as graph:
+        received = graph.probe.record("/ship/ground_truth", Odometry)
+        proc = subprocess.Popen([str(SHIP_GNC), "replay", str(south_harbour_run / "bag"), "--rate", "1000",
+                                 "--wait-for-subscribers", "30"], env=graph.env, stdout=subprocess.PIPE, text=True)
+        graph.wait_until(lambda: proc.poll() is not None, 120.0, "the replay to finish")
+        out = proc.stdout.read()
+        graph.wait_until(lambda: len(received.messages) >= expected, 20.0, "every replayed ground-truth message")
+    assert proc.returncode == 0 and "replayed" in out
+    stamps = [m.header.stamp.sec for m in received.messages]
+    assert stamps == sorted(stamps)  # in the original order

@@ -153,8 +153,12 @@ def cmd_run(args: argparse.Namespace) -> int:
             outcome, code = f"harness: {exc}", EXIT_NODE_FAILED
             run_wall = time.monotonic() - started
         finally:
+            # Let the recorder catch up while the publishers still live: a reliable message
+            # the recorder has not acknowledged is re-sent only by a publisher that exists.
+            _drain_recorder(graph, diags if "diags" in locals() else Recorder(),
+                            {"/ship/ground_truth": len(truth.messages),
+                             "/guidance/docked": len(docked.messages) if "docked" in locals() else 0})
             graph.stop(only={"plant", "guidance", "navigation", "mpc"})
-            _drain_recorder(graph, diags if "diags" in locals() else Recorder(), len(truth.messages))
             report_codes = graph.stop()
     sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
     print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
@@ -183,23 +187,23 @@ def _recorder_missing(node) -> list[str]:
             if not any(i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(topic))]
 
 
-def _drain_recorder(graph, diags, expected: int, timeout_s: float = 30.0) -> None:
-    """Wait (bounded) until the recorder has written as many ground-truth messages as the
-    probe received, so stopping it loses nothing that was still queued."""
-    def written() -> int:
+def _drain_recorder(graph, diags, expected: dict[str, int], timeout_s: float = 30.0) -> None:
+    """Wait (bounded) until the recorder has written as many messages of each topic in
+    ``expected`` as the probe received, so stopping it loses nothing still queued."""
+    def behind() -> dict[str, int]:
         for array in reversed(diags.messages):
             for status in array.status:
                 if status.name.startswith("recorder"):
-                    return int({kv.key: kv.value for kv in status.values}.get("recorded /ship/ground_truth", 0))
-        return 0
+                    values = {kv.key: kv.value for kv in status.values}
+                    return {t: n for t, n in expected.items() if int(values.get(f"recorded {t}", 0)) < n}
+        return dict(expected)
     recorder = next((p for p in graph.processes if p.spec.label == "recorder"), None)
     deadline = time.monotonic() + timeout_s
-    # the other nodes are stopped on purpose by now: only the recorder has to live
-    while written() < expected and recorder is not None and recorder.alive and time.monotonic() < deadline:
+    # a node may have died (that is what ended the run): only the recorder has to live
+    while behind() and recorder is not None and recorder.alive and time.monotonic() < deadline:
         graph.probe.spin_once(0.05)
-    if written() < expected:
-        print(f"the recorder wrote {written()} of {expected} ground-truth messages before it was stopped",
-              file=sys.stderr)
+    if behind():
+        print(f"the recorder was still behind on {sorted(behind())} when it was stopped", file=sys.stderr)
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -226,7 +230,7 @@ def cmd_recover(args: argparse.Namespace) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     from ship_gnc_bringup.replay import replay
 
-    sent = replay(args.bag, args.rate)
+    sent = replay(args.bag, args.rate, args.wait_for_subscribers)
     print(f"replayed {sent} messages")
     return 0
 
@@ -253,6 +257,8 @@ def main(argv: list[str] | None = None) -> int:
     rpl = sub.add_parser("replay", help="republish a bag with its original timing")
     rpl.add_argument("bag")
     rpl.add_argument("--rate", type=float, default=1.0, help="speed factor")
+    rpl.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="SECONDS",
+                     help="first wait up to this long for a subscriber of the ship's pose and ground truth")
     args = parser.parse_args(argv)
     handlers = {"run": cmd_run, "report": cmd_report, "recover": cmd_recover, "replay": cmd_replay}
     try:

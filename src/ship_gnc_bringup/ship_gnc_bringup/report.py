@@ -43,6 +43,8 @@ class Report:
     saturated_share: list[float] | None = None
     max_slack: float | None = None
     waypoint_switches: int | None = None
+    mpc_solve_time_median_ms: float | None = None  # over the steps sampled by the diagnostics
+    mpc_solve_time_p99_ms: float | None = None
     mpc_step_time_median_ms: float | None = None
     mpc_step_time_p99_ms: float | None = None
     rejected_messages: dict[str, int] | None = None
@@ -130,15 +132,20 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
 
 def _diagnostics(rep: Report, arrays: list) -> None:
     last: dict[str, dict[str, str]] = {}
-    slack = []
+    slack, solve = [], []
     for array in arrays:
         for status in array.status:
             values = {kv.key: kv.value for kv in status.values}
             last[status.name.split(":")[0]] = values
             if "slack" in values:
                 slack.append(float(values["slack"]))
+            if status.name.startswith("mpc") and "solve_time_ms" in values:
+                solve.append(float(values["solve_time_ms"]))
     if slack:
         rep.max_slack = max(slack)
+    if solve:
+        rep.mpc_solve_time_median_ms = float(np.median(solve))
+        rep.mpc_solve_time_p99_ms = float(np.percentile(solve, 99))
     if "guidance" in last and "switches" in last["guidance"]:
         rep.waypoint_switches = int(last["guidance"]["switches"])
     mpc = last.get("mpc", {})

@@ -93,6 +93,8 @@ class GuidanceNode(Node):
         if self._docked_published != self.switcher.docked:
             self.docked_pub.publish(Bool(data=self.switcher.docked))
             self._docked_published = self.switcher.docked
+            if self._last_pose is not None:
+                self._publish_diagnostics()
 
     def _reject(self, what: str, reason: str) -> None:
         self.rejected[f"{what}_{reason}"] += 1
@@ -116,6 +118,8 @@ class GuidanceNode(Node):
             wp = self.switcher.active_waypoint
             self.get_logger().info(f"t = {stamp / 1e9:.0f} s: waypoint {self.switcher.active} ({wp.kind}) "
                                    f"at ({wp.x_m:.0f}, {wp.y_m:.0f})")
+            self._last_pose = (x, y, yaw)
+            self._publish_diagnostics()  # on every switch too: the count in a bag is then final
         wp = self.switcher.active_waypoint
         if self.cfg.reference_mode == "lookahead":
             rx, ry, ryaw = lookahead_reference(self.switcher.previous_xy, wp, x, y, self.cfg.lookahead_m)
