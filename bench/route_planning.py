@@ -1,0 +1,58 @@
+"""Benchmark: route planning time per map (Voronoi diagram, clearance filter, Dijkstra).
+
+For each scenario in config/scenarios: the median and max wall time of plan_route over
+several repetitions, the number of boundary samples, Voronoi vertices and kept edges, and
+the route's minimum clearance.  The baseline in the same run is the same planning with
+twice the boundary sampling density (half the spacing), to show how the cost scales.
+Run: make bench  (or .venv/bin/python bench/route_planning.py)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+
+from ship_gnc_common.stack_config import node_defaults  # noqa: E402
+from ship_gnc_common.vessel import load_vessel  # noqa: E402
+from ship_guidance.scenario import load_scenario  # noqa: E402
+from ship_guidance.settings import planner_settings  # noqa: E402
+from ship_guidance.voronoi_planner import plan_route, sample_boundaries  # noqa: E402
+
+
+def timed(harbour, scenario, settings, repeats: int):
+    times, route = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        route = plan_route(harbour, scenario.start, scenario.berth, settings)
+        times.append(time.perf_counter() - start)
+    return np.array(times), route
+
+
+def main() -> None:
+    defaults = node_defaults("guidance", REPO / "config" / "ship_gnc.yaml")
+    print(f"{'scenario':18} {'samples':>8} {'vertices':>9} {'kept':>6} {'median':>9} {'max':>9} "
+          f"{'2x density':>11} {'ratio':>6} {'min clearance':>14}")
+    for path in sorted((REPO / "config" / "scenarios").glob("*.yaml")):
+        scenario = load_scenario(path)
+        vessel = load_vessel(REPO / "config" / "vessels" / f"{scenario.vessel}.yaml")
+        params = {**defaults, **scenario.guidance_overrides}
+        settings = planner_settings(params, vessel.beam_m, "bench", vessel.length_m)
+        times, route = timed(scenario.harbour, scenario, settings, 5)
+        dense = dataclasses.replace(settings, sample_spacing_m=0.5 * settings.sample_spacing_m)
+        dense_times, _ = timed(scenario.harbour, scenario, dense, 3)
+        samples = len(sample_boundaries(scenario.harbour, settings.sample_spacing_m))
+        print(f"{scenario.name:18} {samples:8d} {route.voronoi_vertices:9d} {route.kept_edges:6d} "
+              f"{np.median(times) * 1e3:7.0f} ms {times.max() * 1e3:7.0f} ms {np.median(dense_times) * 1e3:8.0f} ms "
+              f"{np.median(dense_times) / np.median(times):5.1f}x {route.min_clearance_m:11.1f} m")
+
+
+if __name__ == "__main__":
+    main()
