@@ -189,11 +189,7 @@ def node_step_times(backend: str) -> dict[str, str]:
                          120.0, "3000 s")
 
         def latest():
-            for array in reversed(diags.messages):
-                for status in array.status:
-                    if status.name.startswith("mpc"):
-                        return {kv.key: kv.value for kv in status.values}
-            return {}
+            return conv.latest_status_values(diags.messages, "mpc")
         graph.wait_until(lambda: int(latest().get("steps", "0")) >= 300, 30.0, "diagnostics of 300 steps")
         return latest()
 

@@ -160,11 +160,7 @@ def test_mpc_rejects_bad_states_holds_then_zeroes():
         assert np.array_equal(repeat, zero)
 
         def rejected() -> dict:
-            for array in reversed(diags.messages):
-                for status in array.status:
-                    if status.name.startswith("mpc"):
-                        return {kv.key: kv.value for kv in status.values}
-            return {}
+            return conv.latest_status_values(diags.messages, "mpc")
         graph.wait_until(lambda: rejected().get("rejected_stale") == "1", 10.0, "stale rejection in diagnostics")
         assert rejected()["rejected_non_finite"] == "2"
 
@@ -210,10 +206,6 @@ def test_navigation_rejects_non_finite_and_wrong_frame_measurements():
         assert np.allclose(state.reference_b[:2], [50.0, 50.0], atol=1e-9)
 
         def values() -> dict:
-            for array in reversed(diags.messages):
-                for status in array.status:
-                    if status.name.startswith("navigation"):
-                        return {kv.key: kv.value for kv in status.values}
-            return {}
+            return conv.latest_status_values(diags.messages, "navigation")
         graph.wait_until(lambda: values().get("rejected") == "2", 10.0, "two rejections in diagnostics")
         assert values()["rejected_pose_non_finite"] == "1" and values()["rejected_twist_wrong_frame"] == "1"

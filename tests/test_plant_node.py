@@ -54,11 +54,7 @@ def plant(overrides: dict | None = None) -> NodeSpec:
 
 def latest_diagnostics(graph: Graph, recorder, key: str, predicate, timeout_s: float = 10.0) -> dict:
     def values():
-        for array in reversed(recorder.messages):
-            for status in array.status:
-                if status.name.startswith("plant"):
-                    return {kv.key: kv.value for kv in status.values}
-        return {}
+        return conv.latest_status_values(recorder.messages, "plant")
     graph.wait_until(lambda: key in values() and predicate(values()[key]), timeout_s, f"diagnostics {key}")
     return values()
 

@@ -26,6 +26,7 @@ import yaml
 
 from ship_gnc_bringup.bag_read import BagError
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.ros_conversions import latest_status_values
 
 EXIT_DOCKED, EXIT_NOT_DOCKED, EXIT_BAD_INPUT, EXIT_NODE_FAILED = 0, 1, 2, 3
 
@@ -127,13 +128,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 now = time.monotonic()
                 if now - state["last_print"] > args.progress_period:
                     state["last_print"] = now
-                    active = "?"
-                    for array in reversed(diags.messages[-20:]):
-                        for status in array.status:
-                            if status.name.startswith("guidance"):
-                                active = {kv.key: kv.value for kv in status.values}.get("active_index", "?")
-                        if active != "?":
-                            break
+                    active = latest_status_values(diags.messages[-20:], "guidance").get("active_index", "?")
                     rtf = t / max(now - connected, 1e-9)
                     print(f"t = {t:7.0f} s  to berth {math.hypot(px - berth[0], py - berth[1]):7.1f} m "
                           f"{math.degrees(frames.wrap_angle(heading - berth[2])):6.1f} deg  waypoint {active:>2}"
@@ -191,12 +186,8 @@ def _drain_recorder(graph, diags, expected: dict[str, int], timeout_s: float = 3
     """Wait (bounded) until the recorder has written as many messages of each topic in
     ``expected`` as the probe received, so stopping it loses nothing still queued."""
     def behind() -> dict[str, int]:
-        for array in reversed(diags.messages):
-            for status in array.status:
-                if status.name.startswith("recorder"):
-                    values = {kv.key: kv.value for kv in status.values}
-                    return {t: n for t, n in expected.items() if int(values.get(f"recorded {t}", 0)) < n}
-        return dict(expected)
+        values = latest_status_values(diags.messages, "recorder")
+        return {t: n for t, n in expected.items() if int(values.get(f"recorded {t}", 0)) < n}
     recorder = next((p for p in graph.processes if p.spec.label == "recorder"), None)
     deadline = time.monotonic() + timeout_s
     # a node may have died (that is what ended the run): only the recorder has to live

@@ -14,11 +14,12 @@ import importlib
 import sys
 from pathlib import Path
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ship_gnc_bringup.bag_format import BagWriter, QosProfile
+from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
@@ -87,12 +88,10 @@ class RecorderNode(Node):
         self.bag.write(topic, data, self.get_clock().now().nanoseconds)
 
     def _publish_diagnostics(self) -> None:
-        values = [KeyValue(key=f"recorded {name}", value=str(count)) for name, count in self.bag.counts().items()]
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_name()}: bag",
-                                  message=str(self.bag.directory), hardware_id="ship_gnc_bringup", values=values)
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diag_pub.publish(array)
+        values = {f"recorded {name}": str(count) for name, count in self.bag.counts().items()}
+        self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: bag", DiagnosticStatus.OK,
+                                                   str(self.bag.directory), "ship_gnc_bringup", values,
+                                                   self.get_clock().now().to_msg()))
 
     def destroy_node(self) -> None:
         """Finalise the bag (summary, metadata.yaml) before the node goes."""

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -155,3 +156,22 @@ def update_path_msg(msg: Path, etas: np.ndarray, stamp_ns: int, frame_id: str) -
         pose.header.frame_id = frame_id
         _fill_pose(pose.pose, eta)
     return msg
+
+
+def diagnostics_msg(name: str, level: int, message: str, hardware_id: str, values: dict[str, str],
+                    stamp) -> DiagnosticArray:
+    """One-status DiagnosticArray with ``values`` as key/value pairs, stamped ``stamp``."""
+    status = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id,
+                              values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+    array = DiagnosticArray(status=[status])
+    array.header.stamp = stamp
+    return array
+
+
+def latest_status_values(arrays: list, name_prefix: str) -> dict[str, str]:
+    """Key/values of the newest status whose name starts with ``name_prefix`` (or {})."""
+    for array in reversed(arrays):
+        for status in array.status:
+            if status.name.startswith(name_prefix):
+                return {kv.key: kv.value for kv in status.values}
+    return {}

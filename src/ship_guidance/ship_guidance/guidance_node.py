@@ -15,7 +15,7 @@ import sys
 from collections import Counter
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
@@ -148,13 +148,9 @@ class GuidanceNode(Node):
                   "route_min_clearance_m": f"{self.mission.route.min_clearance_m:.2f}",
                   "rejected": str(sum(self.rejected.values()))}
         values.update({f"rejected_{k}": str(v) for k, v in sorted(self.rejected.items())})
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_name()}: waypoints",
-                                  message="docked" if self.switcher.docked else "underway",
-                                  hardware_id="ship_guidance",
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diag_pub.publish(array)
+        message = "docked" if self.switcher.docked else "underway"
+        self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: waypoints", DiagnosticStatus.OK, message,
+                                                   "ship_guidance", values, self.get_clock().now().to_msg()))
 
 
 def main(args: list[str] | None = None) -> int:

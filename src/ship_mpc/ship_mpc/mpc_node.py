@@ -15,7 +15,7 @@ import time
 from collections import Counter, deque
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
@@ -155,12 +155,9 @@ class MpcNode(Node):
             values.update({"status": s.status, "solver_status": s.solver_status, "iterations": str(s.iterations),
                            "solve_time_ms": f"{s.solve_time_s * 1e3:.4f}", "slack": f"{s.slack:.6g}"})
         bad = sum(self.rejected.values()) or values["fallbacks"] != "0"
-        status = DiagnosticStatus(level=DiagnosticStatus.WARN if bad else DiagnosticStatus.OK,
-                                  name=f"{self.get_name()}: controller", message="degraded" if bad else "ok",
-                                  hardware_id="ship_mpc", values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diag_pub.publish(array)
+        level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
+        self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: controller", level, "degraded" if bad else "ok",
+                                                   "ship_mpc", values, self.get_clock().now().to_msg()))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -15,7 +15,7 @@ import sys
 from collections import Counter
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -177,12 +177,9 @@ class NavigationNode(Node):
             values.update({"bias_north_n": f"{b[0]:.1f}", "bias_east_n": f"{b[1]:.1f}",
                            "bias_moment_nm": f"{b[2]:.1f}"})
         level = DiagnosticStatus.WARN if rejected else DiagnosticStatus.OK
-        status = DiagnosticStatus(level=level, name=f"{self.get_name()}: state generator",
-                                  message="inputs rejected" if rejected else "ok", hardware_id="ship_navigation",
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diag_pub.publish(array)
+        message = "inputs rejected" if rejected else "ok"
+        self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: state generator", level, message,
+                                                   "ship_navigation", values, self.get_clock().now().to_msg()))
 
 
 def main(args: list[str] | None = None) -> int:

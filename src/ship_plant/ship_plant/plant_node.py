@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
@@ -207,12 +207,9 @@ class PlantNode(Node):
             "command_timed_out": str(self.hold.timed_out).lower(),
         }
         values.update({f"rejected_{r.value}": str(n) for r, n in sorted(rejected.items())})
-        status = DiagnosticStatus(level=level, name=f"{self.get_name()}: thrust commands",
-                                  message=message, hardware_id="ship_plant",
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diag_pub.publish(array)
+        self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: thrust commands", level, message,
+                                                   "ship_plant", values,
+                                                   self.get_clock().now().to_msg()))
 
 
 def main(args: list[str] | None = None) -> int:
