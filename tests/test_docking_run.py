@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG, REPO
+from ship_gnc_bringup.harness import poll_until
 
 SHIP_GNC = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
 
@@ -172,14 +173,10 @@ def test_sigkill_of_the_recorder_then_recover_keeps_all_but_the_last_second(tmp_
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     proc = subprocess.Popen([str(SHIP_GNC), "run", "south_harbour", "--out", str(out), "--real-time", "100"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    deadline = time.monotonic() + 60
-    recorder = None
-    while time.monotonic() < deadline and recorder is None:
-        recorder = _children(proc.pid).get("recorder_node")
-    assert recorder, "the recorder process did not appear"
+    poll_until(lambda: "recorder_node" in _children(proc.pid), 60.0, "the recorder process")
+    recorder = _children(proc.pid)["recorder_node"]
     bag_file = out / "bag" / "bag_0.mcap"
-    while time.monotonic() < deadline and (not bag_file.exists() or bag_file.stat().st_size < 200_000):
-        time.sleep(0.05)  # the run is paced in real time; this only polls a file's size
+    poll_until(lambda: bag_file.exists() and bag_file.stat().st_size >= 200_000, 60.0, "200 kB of bag")
     os.kill(recorder, signal.SIGKILL)
     killed_at = time.monotonic()
     stdout, _ = proc.communicate(timeout=120)
@@ -229,10 +226,8 @@ def test_a_node_crashing_mid_run_is_named_and_the_bag_stays_readable(tmp_path):
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     proc = subprocess.Popen([str(SHIP_GNC), "run", "south_harbour", "--out", str(out), "--real-time", "100"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    deadline = time.monotonic() + 60
     bag_file = out / "bag" / "bag_0.mcap"
-    while time.monotonic() < deadline and (not bag_file.exists() or bag_file.stat().st_size < 100_000):
-        time.sleep(0.05)  # polls a file; the run is paced in real time
+    poll_until(lambda: bag_file.exists() and bag_file.stat().st_size >= 100_000, 60.0, "100 kB of bag")
     mpc = _children(proc.pid).get("mpc_node")
     assert mpc
     os.kill(mpc, signal.SIGKILL)

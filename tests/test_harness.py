@@ -54,13 +54,13 @@ def test_sigint_stops_a_node_cleanly():
 
 
 STUBBORN = """
-import signal, sys, time
+import signal, sys
 signal.signal(signal.SIGINT, signal.SIG_IGN)
 if sys.argv[1] == 'term':
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
 print('ready', flush=True)
 while True:
-    time.sleep(0.05)
+    signal.pause()
 """
 
 

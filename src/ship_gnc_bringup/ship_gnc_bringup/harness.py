@@ -104,6 +104,15 @@ def ros_args(spec: NodeSpec) -> list[str]:
     return [*spec.extra_args, *args]
 
 
+def poll_until(condition: Callable[[], bool], timeout_s: float, what: str, period_s: float = 0.02) -> None:
+    """Wait for ``condition()`` outside a graph (a file, a process), failing at the deadline."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise HarnessError(f"timed out after {timeout_s} s waiting for {what}")
+        time.sleep(period_s)
+
+
 class DomainLease:
     """Exclusive use of one ROS domain id on this machine, held by a file lock."""
 
