@@ -80,7 +80,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     navigation = {"vessel": scenario.vessel, "reference.match": "latest" if realtime else "exact"}
     started = time.monotonic()
     connected = run_wall = started
-    truth = Recorder()  # replaced by the live recording once the graph is up
+    truth = docked = diags = Recorder()  # replaced by the live recordings once the graph is up
     outcome, code = "time limit", EXIT_NOT_DOCKED
     with Graph(log_dir=run_dir / "logs") as graph:
         try:
@@ -150,9 +150,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         finally:
             # Let the recorder catch up while the publishers still live: a reliable message
             # the recorder has not acknowledged is re-sent only by a publisher that exists.
-            _drain_recorder(graph, diags if "diags" in locals() else Recorder(),
-                            {"/ship/ground_truth": len(truth.messages),
-                             "/guidance/docked": len(docked.messages) if "docked" in locals() else 0})
+            _drain_recorder(graph, diags, {"/ship/ground_truth": len(truth.messages),
+                                           "/guidance/docked": len(docked.messages)})
             graph.stop(only={"plant", "guidance", "navigation", "mpc"})
             report_codes = graph.stop()
     sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0

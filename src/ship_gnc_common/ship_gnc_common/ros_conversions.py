@@ -50,10 +50,7 @@ def twist_to_msg(nu: np.ndarray, stamp_ns: int, frame_id: str) -> TwistStamped:
 
 def wrench_to_msg(tau: np.ndarray, stamp_ns: int, frame_id: str) -> WrenchStamped:
     """Body force ``tau = [X, Y, N]`` (FRD) to a WrenchStamped in FLU."""
-    fx, fy, mz = frames.frd_to_flu(tau)
-    msg = _stamped(WrenchStamped(), stamp_ns, frame_id)
-    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = fx, fy, mz
-    return msg
+    return update_wrench_msg(_stamped(WrenchStamped(), stamp_ns, frame_id), tau, stamp_ns)
 
 
 def update_wrench_msg(msg: WrenchStamped, tau: np.ndarray, stamp_ns: int) -> WrenchStamped:
@@ -139,10 +136,7 @@ def nav_state_from_msg(msg: Float64MultiArray) -> NavState:
 
 def path_to_msg(etas: np.ndarray, stamp_ns: int, frame_id: str) -> Path:
     """A sequence of poses ``[N, E, psi]`` (NED) as a nav_msgs/Path in ENU ``frame_id``."""
-    msg = _stamped(Path(), stamp_ns, frame_id)
-    for eta in etas:
-        msg.poses.append(pose_to_msg(eta, stamp_ns, frame_id))
-    return msg
+    return update_path_msg(Path(), etas, stamp_ns, frame_id)
 
 
 def update_path_msg(msg: Path, etas: np.ndarray, stamp_ns: int, frame_id: str) -> Path:

@@ -6,8 +6,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ship_gnc_common.errors import ConfigError
-from ship_gnc_common.stack_config import ParamValue, check_known, node_defaults
+from ship_gnc_common.stack_config import ParamValue, check_known, coerce, node_defaults
 
 
 def declare_stack_parameters(node: Node, section: str) -> dict[str, ParamValue]:
@@ -34,25 +33,6 @@ def declare_stack_parameters(node: Node, section: str) -> dict[str, ParamValue]:
         value = node.declare_parameter(name, default, descriptor).value
         values[name] = coerce(value, default, source, name)
     return values
-
-
-def coerce(value: object, default: ParamValue, source: str, name: str) -> ParamValue:
-    """Check ``value`` has the type of ``default``; integers are accepted for floats."""
-    if isinstance(default, bool):
-        ok = isinstance(value, bool)
-    elif isinstance(default, float):
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-        value = float(value) if ok else value
-    elif isinstance(default, int):
-        ok = isinstance(value, int) and not isinstance(value, bool)
-    elif isinstance(default, str):
-        ok = isinstance(value, str)
-    else:
-        ok = isinstance(value, (list, tuple)) and len(value) == len(default)
-        value = [float(v) if isinstance(default[0], float) else v for v in value] if ok else value
-    if not ok:
-        raise ConfigError(source, name, f"expected {type(default).__name__} like {default!r}, got {value!r}")
-    return value
 
 
 def wall_clock():

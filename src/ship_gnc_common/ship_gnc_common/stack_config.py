@@ -85,3 +85,22 @@ def resolve_scenario_file(name_or_path: str) -> Path:
     if candidate.suffix in (".yaml", ".yml"):
         return candidate
     return config_dir() / "scenarios" / f"{name_or_path}.yaml"
+
+
+def coerce(value: object, default: ParamValue, source: str, name: str) -> ParamValue:
+    """Check ``value`` has the type of ``default``; integers are accepted for floats."""
+    if isinstance(default, bool):
+        ok = isinstance(value, bool)
+    elif isinstance(default, float):
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        value = float(value) if ok else value
+    elif isinstance(default, int):
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif isinstance(default, str):
+        ok = isinstance(value, str)
+    else:
+        ok = isinstance(value, (list, tuple)) and len(value) == len(default)
+        value = [float(v) if isinstance(default[0], float) else v for v in value] if ok else value
+    if not ok:
+        raise ConfigError(source, name, f"expected {type(default).__name__} like {default!r}, got {value!r}")
+    return value

@@ -6,8 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ship_gnc_common.errors import ConfigError
-from ship_gnc_common.ros_params import coerce
-from ship_gnc_common.stack_config import ParamValue, resolve_scenario_file, resolve_vessel_file
+from ship_gnc_common.stack_config import ParamValue, coerce, resolve_scenario_file, resolve_vessel_file
 from ship_gnc_common.vessel import Vessel, load_vessel
 from ship_guidance.scenario import Scenario, load_scenario
 from ship_guidance.settings import GuidanceSettings, guidance_settings, planner_settings

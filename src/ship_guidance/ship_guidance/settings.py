@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.param_checks import ParamChecks
 from ship_gnc_common.stack_config import ParamValue
 from ship_guidance.switcher import DockingCriterion
 from ship_guidance.voronoi_planner import PlannerSettings
@@ -32,17 +33,8 @@ class GuidanceSettings:
 
 def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, length_m: float = 0.0) -> PlannerSettings:
     """Planner settings for a ship of ``beam_m`` and ``length_m``; errors name the parameter."""
-    def non_negative(name: str) -> float:
-        value = float(p[name])
-        if not (math.isfinite(value) and value >= 0.0):
-            raise ConfigError(source, name, f"must be finite and >= 0, got {value}")
-        return value
-
-    def positive(name: str) -> float:
-        value = non_negative(name)
-        if value == 0.0:
-            raise ConfigError(source, name, "must be > 0")
-        return value
+    checks = ParamChecks(p, source)
+    non_negative, positive = checks.non_negative, checks.positive
 
     if p["yaw_mode"] not in YAW_MODES:
         raise ConfigError(source, "yaw_mode", f"must be one of {YAW_MODES}")

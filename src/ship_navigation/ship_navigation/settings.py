@@ -9,6 +9,7 @@ import numpy as np
 
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.param_checks import ParamChecks
 from ship_gnc_common.stack_config import ParamValue
 from ship_navigation.estimator import EstimatorSettings
 
@@ -41,11 +42,7 @@ def navigation_settings(p: dict[str, ParamValue], source: str) -> NavigationSett
 
 
 def _settings(p: dict[str, ParamValue], source: str) -> NavigationSettings:
-    def positive(name: str) -> float:
-        value = float(p[name])
-        if not (math.isfinite(value) and value > 0.0):
-            raise ConfigError(source, name, f"must be finite and > 0, got {value}")
-        return value
+    positive = ParamChecks(p, source).positive
 
     if p["reference.mode"] not in REFERENCE_MODES:
         raise ConfigError(source, "reference.mode", f"must be one of {REFERENCE_MODES}")

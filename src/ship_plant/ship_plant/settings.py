@@ -9,6 +9,7 @@ import numpy as np
 
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.param_checks import ParamChecks
 from ship_gnc_common.stack_config import ParamValue
 from ship_plant.disturbances import DisturbanceSettings, NoiseSettings
 from ship_plant.model import ModelOptions
@@ -54,24 +55,8 @@ def plant_settings(p: dict[str, ParamValue], source: str) -> PlantSettings:
 
 
 def _plant_settings(p: dict[str, ParamValue], source: str) -> PlantSettings:
-
-    def positive(name: str) -> float:
-        value = float(p[name])
-        if not value > 0.0:
-            raise ConfigError(source, name, f"must be > 0, got {value}")
-        return value
-
-    def non_negative(name: str) -> float:
-        value = float(p[name])
-        if not value >= 0.0:
-            raise ConfigError(source, name, f"must be >= 0, got {value}")
-        return value
-
-    def finite(name: str) -> float:
-        value = float(p[name])
-        if not math.isfinite(value):
-            raise ConfigError(source, name, f"must be finite, got {value}")
-        return value
+    checks = ParamChecks(p, source)
+    positive, non_negative, finite = checks.positive, checks.non_negative, checks.finite
 
     if p["clock_mode"] not in CLOCK_MODES:
         raise ConfigError(source, "clock_mode", f"must be one of {CLOCK_MODES}, got {p['clock_mode']!r}")
