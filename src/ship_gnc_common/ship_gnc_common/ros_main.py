@@ -7,7 +7,9 @@ signal arriving while the executor takes a message or while shutdown runs.
 
 from __future__ import annotations
 
+import os
 import sys
+import threading
 import time
 from collections.abc import Callable
 
@@ -20,6 +22,7 @@ from ship_gnc_common.errors import ConfigError
 EXIT_OK = 0
 EXIT_CONFIG = 2
 SIGNAL_SHUTDOWN_GRACE_S = 1.0  # how long a signal's shutdown may trail the error it caused
+TEARDOWN_TIMEOUT_S = 5.0  # longer than any clean teardown seen (< 0.5 s), shorter than the harness's wait
 
 
 def run_node(label: str, factory: Callable[[], Node],
@@ -52,10 +55,25 @@ def run_node(label: str, factory: Callable[[], Node],
         if rclpy.ok():
             raise
     finally:
+        _teardown_watchdog(label)
         if node is not None:
             node.destroy_node()
         _shutdown()
     return EXIT_OK
+
+
+def _teardown_watchdog(label: str) -> None:
+    """Exit the process if the middleware's teardown hangs (seen once in many runs: a node
+    needed SIGKILL after a clean stop).  The node's own clean-up (a recorder closes its
+    bag first) runs before the middleware's; only the hang is cut short, and it is said."""
+    def expire() -> None:
+        print(f"{label}: middleware teardown did not finish in {TEARDOWN_TIMEOUT_S} s; exiting",
+              file=sys.stderr, flush=True)
+        os._exit(EXIT_OK)
+
+    timer = threading.Timer(TEARDOWN_TIMEOUT_S, expire)
+    timer.daemon = True
+    timer.start()
 
 
 def _shutdown() -> None:

@@ -144,7 +144,8 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
     vor = Voronoi(points)
     vertices = vor.vertices
     inside = (vertices[:, 0] > min_x) & (vertices[:, 0] < max_x) & (vertices[:, 1] > min_y) & (vertices[:, 1] < max_y)
-    ridges = np.array([r for r in vor.ridge_vertices if r[0] >= 0 and r[1] >= 0 and inside[r[0]] and inside[r[1]]])
+    ridges = np.array([r for r in vor.ridge_vertices if r[0] >= 0 and r[1] >= 0 and inside[r[0]] and inside[r[1]]
+                       and not np.array_equal(vertices[r[0]], vertices[r[1]])])  # no zero-length edges
     if not len(ridges):
         raise PlanningError("the Voronoi diagram has no usable edges")
     segments = shapely.linestrings(np.stack([vertices[ridges[:, 0]], vertices[ridges[:, 1]]], axis=1))
