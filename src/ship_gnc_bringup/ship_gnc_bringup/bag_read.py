@@ -8,6 +8,7 @@ every complete chunk before the cut; :class:`BagScan` says what was and was not 
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -89,6 +90,6 @@ def read_bag(path: str | Path, scan: BagScan | None = None,
                     yield channel.topic, record.log_time, message
                 elif isinstance(record, Chunk):
                     continue
-        except (McapError, EOFError, ValueError, OSError, KeyError) as exc:
+        except (McapError, EOFError, ValueError, OSError, KeyError, struct.error) as exc:
             scan.truncated = True
             scan.problem = f"stopped reading at a damaged or truncated record: {type(exc).__name__}: {exc}"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 from mcap.exceptions import McapError
@@ -34,7 +35,7 @@ def recover(bag: str | Path, out: Path) -> tuple[int, BagScan]:
                 elif isinstance(record, Message) and record.channel_id in channels:
                     writer.write(channels[record.channel_id].topic, record.data, record.log_time, record.publish_time)
                     count += 1
-        except (McapError, EOFError, ValueError, OSError, KeyError) as exc:
+        except (McapError, EOFError, ValueError, OSError, KeyError, struct.error) as exc:
             scan.truncated = True
             scan.problem = f"stopped at a damaged or truncated record: {type(exc).__name__}: {exc}"
     writer.close()
