@@ -105,6 +105,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                 graph.wait_until(lambda: not _recorder_missing(graph.probe.node), 60.0, "the recorder on every topic")
             except HarnessError as exc:
                 raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node)}") from None
+            # Guidance latches its docked state from the start: until it arrives this probe
+            # has not matched guidance (Fast DDS may lose a discovery announcement and find
+            # the peer seconds later), and a fast lockstep run would pass docked unseen.
+            graph.wait_until(lambda: bool(docked.messages), 60.0, "guidance's first docked state")
             truth = graph.probe.record("/ship/ground_truth", Odometry)
             graph.wait_until(lambda: bool(truth.messages), 60.0, "the first step")
             connected = time.monotonic()
