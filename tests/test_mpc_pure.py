@@ -209,3 +209,17 @@ def test_bad_thrust_bounds_are_refused(ferry):
         ferry.thrusters, min_force=ferry.thrusters.max_force, max_force=ferry.thrusters.min_force))
     with pytest.raises(ConfigError, match="min must be below max"):
         mpc_settings(node_defaults("mpc"), bad, "params")
+
+
+@pytest.mark.parametrize("overrides", [{}, {"weights_preset": "thesis"}, {"formulation": "plain"}])
+def test_folded_linear_term_equals_the_methods_it_replaces(ferry, overrides):
+    """step() builds f from two constant maps; they must equal initial_state/reference_vector
+    followed by the QP's own linear_term for every output set and formulation."""
+    mpc = MpcController(ferry, controller_settings(ferry, **overrides))
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        state, ref = rng.normal(size=18) * 100.0, rng.normal(size=3) * 50.0
+        expected = mpc.qp.linear_term(mpc.initial_state(state), mpc.reference_vector(state, ref))
+        folded = mpc._f_of_state @ state + mpc._f_of_ref @ ref + mpc.qp.f_const
+        assert np.allclose(folded, expected, rtol=1e-12, atol=1e-9 * np.max(np.abs(expected)))
+        assert np.array_equal(mpc._x0_of_state @ state, mpc.initial_state(state))

@@ -9,6 +9,8 @@ exact in float64).  No rclpy here; ros_conversions builds the message.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +28,7 @@ SIZE = len(LABELS)
 NS_PER_S = 1_000_000_000
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class NavState:
     """One decoded ``navigation/state`` message."""
 
@@ -43,15 +45,15 @@ def pack(nav: NavState) -> list[float]:
             float(sec), float(nanosec)]
 
 
-def unpack(data: list[float] | np.ndarray, labels: list[str] | None = None) -> NavState:
+def unpack(data: Sequence[float] | np.ndarray, labels: list[str] | None = None) -> NavState:
     """Decode ``data``; with ``labels`` (from the layout) they must match :data:`LABELS`."""
     if labels is not None and tuple(labels) != LABELS:
         raise ValueError("navigation/state layout labels do not match ship_gnc_common.nav_state.LABELS")
-    values = np.asarray(data, dtype=float)
+    values = np.array(data, dtype=float)  # one copy (from a buffer such as array.array: no loop)
     if values.shape != (SIZE,):
         raise ValueError(f"navigation/state must have {SIZE} elements, got {values.shape}")
-    sec, nanosec = values[-2], values[-1]
-    if not (np.isfinite(sec) and np.isfinite(nanosec)) or sec < 0 or not 0 <= nanosec < NS_PER_S:
+    sec, nanosec = float(values[-2]), float(values[-1])
+    if not (math.isfinite(sec) and math.isfinite(nanosec)) or sec < 0 or not 0 <= nanosec < NS_PER_S:
         raise ValueError("navigation/state carries an invalid stamp")
-    return NavState(values[:18].copy(), values[18:21].copy(), values[21:24].copy(),
-                    int(sec) * NS_PER_S + int(nanosec))
+    # views into the fresh copy: nothing else holds ``values``
+    return NavState(values[:18], values[18:21], values[21:24], int(sec) * NS_PER_S + int(nanosec))

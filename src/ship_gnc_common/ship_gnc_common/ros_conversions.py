@@ -131,7 +131,7 @@ def nav_state_to_msg(nav: NavState) -> Float64MultiArray:
 def nav_state_from_msg(msg: Float64MultiArray) -> NavState:
     """Decode ``navigation/state``; ValueError on a foreign layout, size or stamp."""
     labels = [d.label for d in msg.layout.dim] if msg.layout.dim else None
-    return unpack_nav_state(list(msg.data), labels)
+    return unpack_nav_state(msg.data, labels)  # array.array: copied through the buffer protocol
 
 
 def path_to_msg(etas: np.ndarray, stamp_ns: int, frame_id: str) -> Path:

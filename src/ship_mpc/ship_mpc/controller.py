@@ -139,6 +139,7 @@ class MpcController:
                                    soft=self.rate_form)
         self.p_terminal = p_terminal
         self.backend: QpBackend = make_backend(s.solver, self.qp, s.solver_settings)
+        self._fold_linear_term()
         self.u_prev = np.zeros(3)
         self._plan: np.ndarray | None = None  # last accepted v sequence (N x 3)
         self.failures = 0
@@ -172,26 +173,43 @@ class MpcController:
     def step(self, state: np.ndarray, eta_ref_b: np.ndarray) -> MpcStep:
         """One control step from the navigation block's 18-element state."""
         state = np.asarray(state, dtype=float)
-        if state.shape != (18,):
-            raise ValueError(f"expected the 18-element augmented state, got shape {state.shape}")
-        x0 = self.initial_state(state)
-        r = self.reference_vector(state, np.asarray(eta_ref_b, dtype=float))
-        if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(r))):
+        eta_ref_b = np.asarray(eta_ref_b, dtype=float)
+        if state.shape != (18,) or eta_ref_b.shape != (3,):
+            raise ValueError(f"expected the 18-element state and a 3-element reference, got shapes "
+                             f"{state.shape} and {eta_ref_b.shape}")
+        x0 = self._x0_of_state @ state
+        # a NaN or Inf anywhere makes the sum non-finite: one check instead of one per element
+        if not math.isfinite(float(state.sum() + eta_ref_b.sum())):
             return self._fallback(x0, "non-finite state or reference", 0, 0.0)
-        f = self.qp.linear_term(x0, r)
-        upper = self.qp.row_upper(self.u_prev)
-        sol = self.backend.solve(f, upper)
+        # f = F x0 + G r + f_c with x0 and r linear in (state, reference): F and G folded into
+        # two constant maps in __init__, so a step costs two products (see _fold_linear_term)
+        f = self._f_of_state @ state + self._f_of_ref @ eta_ref_b + self.qp.f_const
+        sol = self.backend.solve(f, self.qp.row_upper(self.u_prev))
         if not sol.ok:
             return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s)
         plan = self.qp.inputs(sol.z)
         u = self.u_prev + plan[0] if self.rate_form else plan[0]
-        if not np.all(np.isfinite(u)):
+        if not math.isfinite(float(u.sum())):
             return self._fallback(x0, "non-finite solution", sol.iterations, sol.solve_time_s)
         self.failures = 0
         self._plan = plan
         self.u_prev = u
         slack = float(sol.z[-1]) if self.qp.has_slack else 0.0
         return MpcStep(u.copy(), "optimal", sol.status, sol.iterations, sol.solve_time_s, max(slack, 0.0), x0, sol.z)
+
+    def _fold_linear_term(self) -> None:
+        """Constant maps with ``initial_state(s) = X s`` and ``f = Fs s + Fr ref + f_c``.
+
+        Both :meth:`initial_state` and :meth:`reference_vector` are linear in the state and
+        the reference; their matrices are read off by applying them to unit vectors, so the
+        folded maps can never drift from the two methods they replace on the hot path.
+        """
+        eye_s, ref0 = np.eye(18), np.zeros(3)
+        self._x0_of_state = np.column_stack([self.initial_state(e) for e in eye_s])
+        r_of_state = np.column_stack([self.reference_vector(e, ref0) for e in eye_s])
+        r_of_ref = np.column_stack([self.reference_vector(np.zeros(18), e) for e in np.eye(3)])
+        self._f_of_state = self.qp.f_x0 @ self._x0_of_state + self.qp.f_r @ r_of_state
+        self._f_of_ref = self.qp.f_r @ r_of_ref
 
     def _fallback(self, x0: np.ndarray, why: str, iterations: int, solve_time_s: float) -> MpcStep:
         """Previous plan shifted by one step; zero thrust after ``max_failures`` in a row."""

@@ -10,6 +10,7 @@ the predicted poses in ``map``.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections import Counter, deque
@@ -67,6 +68,7 @@ class MpcNode(Node):
         self._path_msg = Path()  # reused: building 20 poses anew costs more than the QP
         self._cmd_msg = conv.wrench_to_msg(np.zeros(3), 0, self.cfg.base_frame)  # reused likewise
 
+        self._clock = self.get_clock()
         qos = QoSProfile(depth=STATE_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.cmd_pub = self.create_publisher(WrenchStamped, SHIP_THRUST_CMD, qos)
         self.path_pub = self.create_publisher(Path, MPC_PREDICTED_PATH, QoSProfile(depth=1))
@@ -90,12 +92,12 @@ class MpcNode(Node):
         if self._last_stamp is not None and nav.stamp_ns < self._last_stamp:
             self._reject("stale", nav.stamp_ns, "older than the last step")
             return
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = self._clock.now().nanoseconds
         if now_ns - nav.stamp_ns > round(self.cfg.state_max_age_s * 1e9):
             self._reject("stale", nav.stamp_ns, f"{(now_ns - nav.stamp_ns) / 1e9:.1f} s old")
             self._answer(nav.stamp_ns, self._unsafe_output(), start)
             return
-        if not np.isfinite(nav.state.sum() + nav.reference_b.sum() + nav.origin_ned.sum()):
+        if not math.isfinite(float(nav.state.sum() + nav.reference_b.sum() + nav.origin_ned.sum())):
             self._reject("non_finite", nav.stamp_ns, "NaN/Inf in state or reference")
             self._answer(nav.stamp_ns, self._unsafe_output(), start)
             return

@@ -66,7 +66,7 @@ class DaqpBackend:
     def solve(self, f: np.ndarray, row_upper: np.ndarray) -> QpSolution:
         start = time.perf_counter()
         self._upper[self._n_box:] = row_upper
-        self._model.update(f=f, bupper=self._upper, blower=self._lower)
+        self._model.update(f=f, bupper=self._upper)  # the lower bounds never change
         z, _, flag, info = self._model.solve()
         elapsed = time.perf_counter() - start
         ok = flag >= 1
