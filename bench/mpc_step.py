@@ -165,8 +165,12 @@ def stats(times):
     return f"median {np.median(ms):8.4f}  p99 {np.percentile(ms, 99):8.4f}  max {np.max(ms):8.4f} ms"
 
 
-def node_step_times(backend: str) -> dict[str, str]:
-    """Run plant + navigation + MPC as processes; the MPC's own step-time diagnostics."""
+def node_step_times(backend: str, low_latency: bool = False, busy_poll_s: float = 0.02) -> dict[str, str]:
+    """Run plant + navigation + MPC as processes; the MPC's own step-time diagnostics.
+
+    ``low_latency``: the MPC alone on the last core, busy polling ``busy_poll_s`` after each command,
+    the other processes (and this one) on the remaining cores - see README "Low latency".
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
 
@@ -176,22 +180,72 @@ def node_step_times(backend: str) -> dict[str, str]:
     params = [REPO / "config" / "ship_gnc.yaml"]
     ref = {"reference.mode": "fixed", "reference.x_east_m": 50.0, "reference.y_north_m": 50.0,
            "reference.yaw_enu_deg": 40.0}
-    with Graph() as graph:
-        graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=params,
-                             overrides={"lockstep_wait_for_subscribers": "ship/ground_truth"}))
-        graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=params,
-                             overrides=ref))
-        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=params,
-                             overrides={"solver": backend, "diagnostics_period_s": 0.1}))
-        diags = graph.probe.record("/diagnostics", DiagnosticArray)
-        truth = graph.probe.record("/ship/ground_truth", Odometry)
-        graph.wait_until(lambda: bool(truth.messages) and conv.stamp_to_ns(truth.messages[-1].header.stamp) >= 3000e9,
-                         120.0, "3000 s")
+    cores = sorted(os.sched_getaffinity(0))
+    own, rest = ((cores[-1],), tuple(cores[:-1])) if low_latency and len(cores) > 1 else ((), ())
+    mpc = {"solver": backend, "diagnostics_period_s": 0.1, "busy_poll_s": busy_poll_s if low_latency else 0.0}
+    saved = os.sched_getaffinity(0)
+    if rest:
+        os.sched_setaffinity(0, rest)  # the probe too stays off the MPC's core
+    try:
+        with Graph() as graph:
+            graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=params, cpu_affinity=rest,
+                                 overrides={"lockstep_wait_for_subscribers": "ship/ground_truth"}))
+            graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=params,
+                                 overrides=ref, cpu_affinity=rest))
+            graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=params, overrides=mpc,
+                                 cpu_affinity=own))
+            diags = graph.probe.record("/diagnostics", DiagnosticArray)
+            truth = graph.probe.record("/ship/ground_truth", Odometry)
+            graph.wait_until(lambda: bool(truth.messages), 60.0, "the first step")
+            started = time.monotonic()
+            graph.wait_until(lambda: conv.stamp_to_ns(truth.messages[-1].header.stamp) >= 3000e9, 120.0, "3000 s")
+            wall = time.monotonic() - started
 
-        def latest():
-            return conv.latest_status_values(diags.messages, "mpc")
-        graph.wait_until(lambda: int(latest().get("steps", "0")) >= 300, 30.0, "diagnostics of 300 steps")
-        return latest()
+            def latest():
+                return conv.latest_status_values(diags.messages, "mpc")
+            graph.wait_until(lambda: int(latest().get("steps", "0")) >= 300, 30.0, "diagnostics of 300 steps")
+            return {**latest(), "real_time_factor": f"{3000.0 / wall:.0f}"}
+    finally:
+        os.sched_setaffinity(0, saved)
+
+
+def callback_after_idle(pauses_s=(0.0, 0.0005)) -> dict[str, float]:
+    """The MPC node's state callback in this process, median ms: back to back, after each
+    pause sleeping, and after each pause busy waiting.  Shows what an idle core costs."""
+    import rclpy
+
+    from ship_gnc_bringup.harness import DomainLease
+    from ship_gnc_common import ros_conversions as conv
+    from ship_gnc_common.nav_state import NavState
+    from ship_mpc.mpc_node import MpcNode
+
+    lease = DomainLease()
+    rclpy.init(domain_id=lease.domain_id, args=[
+        "--ros-args", "--params-file", str(REPO / "config" / "ship_gnc.yaml"),
+        "-p", "use_sim_time:=false", "-p", "state_max_age_s:=1e12"])
+    try:
+        node = MpcNode()
+        msgs = [conv.nav_state_to_msg(NavState(np.r_[np.zeros(9), -50.0 + 0.1 * k, -50.0, np.zeros(7)],
+                                               np.array([50.0, 50.0, 0.7]), np.zeros(3), (k + 1) * 10**10))
+                for k in range(300)]
+        out = {}
+        for pause in pauses_s:
+            for how in ("sleep", "busy") if pause else ("none",):
+                node.step_times_s.clear()
+                for msg in msgs:
+                    node._last_stamp = None  # every message a new step
+                    node._on_state(msg)
+                    end = time.perf_counter() + pause
+                    if how == "sleep":
+                        time.sleep(pause)
+                    while how == "busy" and time.perf_counter() < end:
+                        pass
+                out[f"{how} {pause * 1e3:g} ms"] = float(np.median(node.step_times_s)) * 1e3
+        node.destroy_node()
+        return out
+    finally:
+        rclpy.try_shutdown()
+        lease.release()
 
 
 SAMPLES: list = []
@@ -228,11 +282,14 @@ def main() -> None:
         default = np.median(results["daqp"])
         print(f"  ratio to DAQP (median): cvxpy {np.median(cvx) / default:.0f}x, "
               f"do-mpc {np.median(dmpc) / default:.0f}x, OSQP {np.median(results['osqp']) / default:.1f}x")
-    for backend in ("daqp", "osqp"):
-        d = node_step_times(backend)
-        print(f"== MPC node ({backend}), state callback entry to command publish, 300 steps: median "
-              f"{d.get('step_time_median_ms')} p99 {d.get('step_time_p99_ms')} max {d.get('step_time_max_ms')} ms")
-
+    print("== MPC node callback in this process (median ms), between calls: "
+          + ", ".join(f"{k} {v:.3f}" for k, v in callback_after_idle().items()))
+    for backend, low_latency in (("daqp", False), ("osqp", False), ("daqp", True)):
+        d = node_step_times(backend, low_latency)
+        how = "own core + busy poll" if low_latency else "default placement"
+        print(f"== MPC node ({backend}, {how}), state callback entry to command publish, 300 steps: median "
+              f"{d.get('step_time_median_ms')} p99 {d.get('step_time_p99_ms')} max {d.get('step_time_max_ms')} ms; "
+              f"graph x{d['real_time_factor']} real time")
 
 if __name__ == "__main__":
     main()

@@ -96,6 +96,9 @@ mpc:
     base_frame: base_link
     diagnostics_period_s: 1.0
     log_throttle_s: 5.0
+    busy_poll_s: 0.0                 # after each command, poll for the next state this long instead
+                                     # of sleeping (keeps the core awake: lower step time, one core busy;
+                                     # pair it with a core of its own, see README "Low latency")
     scaled:                          # each weight multiplies a squared, normalised quantity
       position_per_m: 1.0            # (position error / 1 m)^2
       heading_per_deg: 1.0           # (heading error / 1 deg)^2

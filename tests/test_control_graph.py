@@ -8,6 +8,7 @@ judges the ground truth the plant published.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -32,8 +33,10 @@ REFERENCE = {"reference.mode": "fixed", "reference.x_east_m": 50.0, "reference.y
 
 
 def run_graph(duration_s: float, plant: dict | None = None, navigation: dict | None = None,
-              mpc: dict | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(times, eta NED true, commanded thrust FRD) of a lockstep run of ``duration_s``."""
+              mpc: dict | None = None, mpc_cores: tuple[int, ...] = (),
+              mpc_diagnostics: dict | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(times, eta NED true, commanded thrust FRD) of a lockstep run of ``duration_s``;
+    ``mpc_diagnostics``, if given, receives the MPC's last diagnostics values."""
     with Graph() as graph:
         # the plant steps only once the probe subscribes its ground truth, which the probe does
         # after it has discovered the MPC's command publisher: the probe misses nothing
@@ -42,13 +45,20 @@ def run_graph(duration_s: float, plant: dict | None = None, navigation: dict | N
                              overrides={**gate, **(plant or {})}))
         graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=PARAMS,
                              overrides={**REFERENCE, **(navigation or {})}))
-        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS, overrides=mpc or {}))
+        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS, overrides=mpc or {},
+                             cpu_affinity=mpc_cores))
         commands = graph.probe.record("/ship/thrust_cmd", WrenchStamped)
         graph.wait_for_publishers("/ship/thrust_cmd", 1, 30.0)
+        diags = graph.probe.record("/diagnostics", DiagnosticArray)
         truth = graph.probe.record("/ship/ground_truth", Odometry)
         end = round(duration_s * NS)
         graph.wait_until(lambda: bool(truth.messages) and conv.stamp_to_ns(truth.messages[-1].header.stamp) >= end,
                          180.0, f"{duration_s} s of simulated time")
+        if mpc_diagnostics is not None:
+            steps = round(duration_s / 10.0)  # Ts of the config: the MPC has answered every step by now
+            graph.wait_until(lambda: int(conv.latest_status_values(diags.messages, "mpc").get("steps", 0)) >= steps,
+                             30.0, "MPC diagnostics covering the run")
+            mpc_diagnostics.update(conv.latest_status_values(diags.messages, "mpc"))
         report = graph.stop()
         outputs = {p.spec.label: p.output()[-2000:] for p in graph.processes}
     failed = {label: outputs[label] for label, (code, _) in report.items() if code != 0}
@@ -87,6 +97,17 @@ def test_integral_action_converges_and_reproduces_the_single_process_loop(ferry)
     pure = simulate(ferry, controller_settings(ferry), STEP_REFERENCE, 2000.0).array("eta")
     # same blocks, same numbers: only the ENU <-> NED and quaternion round trips differ
     assert np.allclose(eta[: len(pure)], pure[: len(eta)], atol=1e-6)
+
+
+def test_busy_polling_mpc_on_its_own_core_runs_the_same_loop(ferry):
+    """The low-latency placement (README) changes when the MPC runs, never what it computes."""
+    last_core = max(os.sched_getaffinity(0))
+    diagnostics: dict = {}
+    _, eta, _ = run_graph(500.0, mpc={"busy_poll_s": 0.05, "diagnostics_period_s": 0.2}, mpc_cores=(last_core,),
+                          mpc_diagnostics=diagnostics)
+    pure = simulate(ferry, controller_settings(ferry), STEP_REFERENCE, 500.0).array("eta")
+    assert len(eta) >= 50 and np.allclose(eta[: len(pure)], pure[: len(eta)], atol=1e-6)
+    assert int(diagnostics["states_busy_polled"]) > 0  # the polling path, not only the executor, ran
 
 
 def test_plain_mpc_leaves_a_static_error():

@@ -34,9 +34,16 @@ def test_route_is_latched_and_references_carry_the_pose_stamp():
         pose_pub = graph.probe.node.create_publisher(PoseStamped, "/ship/pose", 10)
         refs = graph.probe.record("/guidance/reference", PoseStamped)
         graph.wait_for_subscribers("/ship/pose", 1, 20.0)
-        start = frames.pose_enu_to_ned(150.0, -2200.0, math.radians(100.0))
-        pose_pub.publish(conv.pose_to_msg(start, 70 * conv.NS_PER_S, "map"))
-        graph.wait_until(lambda: len(refs.messages) >= 1, 20.0, "a reference")
+        start = conv.pose_to_msg(frames.pose_enu_to_ned(150.0, -2200.0, math.radians(100.0)),
+                                 70 * conv.NS_PER_S, "map")
+        # guidance may answer before it has matched the reference subscription made just now:
+        # send the pose again until a reference comes back (a repeated stamp gets the same answer)
+        def reference_arrived() -> bool:
+            if not refs.messages:
+                pose_pub.publish(start)
+                graph.probe.spin_once(0.2)
+            return bool(refs.messages)
+        graph.wait_until(reference_arrived, 20.0, "a reference")
         ref = refs.messages[0]
         assert conv.stamp_to_ns(ref.header.stamp) == 70 * conv.NS_PER_S and ref.header.frame_id == "map"
         assert np.all(np.isfinite(conv.pose_from_msg(ref)))

@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ship_gnc_common.realtime import checked_cores, pin_process
+
 DISCOVERY_RANGE = "LOCALHOST"
 DOMAIN_RANGE = range(100, 200)  # Fast DDS allows domain ids up to 232 with default ports
 LOCK_DIR = Path(tempfile.gettempdir()) / "ship_gnc_domains"
@@ -53,6 +55,7 @@ class NodeSpec:
     params_files: tuple[Path, ...] | list[Path] = ()
     overrides: dict[str, Any] = field(default_factory=dict)  # -p name:=value
     extra_args: tuple[str, ...] = ()
+    cpu_affinity: tuple[int, ...] = ()  # cores the process may run on (like `taskset -c`); () = any
 
     @property
     def label(self) -> str:
@@ -193,12 +196,19 @@ class Graph:
         return self._spawn(NodeSpec(package="", executable=label), argv)
 
     def _spawn(self, spec: NodeSpec, argv: list[str]) -> ManagedProcess:
+        if spec.cpu_affinity:
+            try:
+                checked_cores(spec.cpu_affinity)  # refuse before anything starts
+            except ValueError as exc:
+                raise HarnessError(f"{spec.label}: {exc}") from None
         log_path = self.log_dir / f"{spec.label}.log"
         with open(log_path, "w") as log:
             popen = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, env=self.env, start_new_session=True)
         proc = ManagedProcess(spec, popen, log_path)
         self.processes.append(proc)
+        if spec.cpu_affinity:
+            pin_process(popen.pid, spec.cpu_affinity)
         return proc
 
     def check_alive(self) -> None:

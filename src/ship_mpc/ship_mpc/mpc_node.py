@@ -19,12 +19,14 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Path
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
 from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.frames import wrap_angle
+from ship_gnc_common.realtime import spin_busy_polling
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
@@ -65,6 +67,8 @@ class MpcNode(Node):
         self._safe_u = np.zeros(3)
         self._bad_in_a_row = 0
         self._started = False
+        self.states_busy_polled = 0
+        self.last_answer_s = 0.0  # perf_counter() of the last command: the busy-poll window starts there
         self._path_msg = Path()  # reused: building 20 poses anew costs more than the QP
         self._cmd_msg = conv.wrench_to_msg(np.zeros(3), 0, self.cfg.base_frame)  # reused likewise
 
@@ -73,7 +77,7 @@ class MpcNode(Node):
         self.cmd_pub = self.create_publisher(WrenchStamped, SHIP_THRUST_CMD, qos)
         self.path_pub = self.create_publisher(Path, MPC_PREDICTED_PATH, QoSProfile(depth=1))
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
-        self.create_subscription(Float64MultiArray, NAVIGATION_STATE, self._on_state, qos)
+        self._state_sub = self.create_subscription(Float64MultiArray, NAVIGATION_STATE, self._on_state, qos)
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self.get_logger().info(
             f"{settings.formulation}, N = {settings.horizon_steps} at Ts = {settings.sample_time_s} s, "
@@ -118,6 +122,18 @@ class MpcNode(Node):
             self.get_logger().warning(f"QP not solved ({step.solver_status}): {step.status} command",
                                       throttle_duration_sec=self.cfg.log_throttle_s)
 
+    def poll_state(self) -> bool:
+        """Take and handle one waiting state without the executor (the busy-poll path);
+        False when none is waiting."""
+        sub = self._state_sub
+        with sub.handle:
+            taken = sub.handle.take_message(sub.msg_type, sub.raw)
+        if taken is None:
+            return False
+        self.states_busy_polled += 1
+        self._on_state(taken[0])
+        return True
+
     def _unsafe_output(self) -> np.ndarray:
         """Hold the last safe command for one bad step, then zero."""
         self._bad_in_a_row += 1
@@ -131,7 +147,8 @@ class MpcNode(Node):
             u = np.zeros(3)
         cmd = conv.update_wrench_msg(self._cmd_msg, u, stamp_ns)
         self.cmd_pub.publish(cmd)
-        self.step_times_s.append(time.perf_counter() - start)
+        self.last_answer_s = time.perf_counter()
+        self.step_times_s.append(self.last_answer_s - start)
         self._last_stamp, self._last_cmd = stamp_ns, cmd
 
     def _reject(self, reason: str, stamp_ns: int | None, detail: str) -> None:
@@ -144,7 +161,8 @@ class MpcNode(Node):
     def _publish_diagnostics(self) -> None:
         values = {"steps": str(sum(self.status_counts.values())),
                   "rejected": str(sum(self.rejected.values())),
-                  "fallbacks": str(self.status_counts["shifted"] + self.status_counts["zero"])}
+                  "fallbacks": str(self.status_counts["shifted"] + self.status_counts["zero"]),
+                  "states_busy_polled": str(self.states_busy_polled)}
         values.update({f"rejected_{k}": str(v) for k, v in sorted(self.rejected.items())})
         values.update({f"status_{k}": str(v) for k, v in sorted(self.status_counts.items())})
         if self.step_times_s:
@@ -164,7 +182,11 @@ class MpcNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run ship_mpc mpc_node``."""
-    return run_node("mpc", MpcNode, args=args)
+    def spin(node: MpcNode, executor: SingleThreadedExecutor) -> None:
+        spin_busy_polling(executor, executor.context.ok, node.poll_state, lambda: node.last_answer_s,
+                          node.cfg.busy_poll_s)
+
+    return run_node("mpc", MpcNode, spin, args=args)
 
 
 if __name__ == "__main__":

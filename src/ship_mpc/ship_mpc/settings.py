@@ -26,6 +26,7 @@ class MpcNodeSettings:
     base_frame: str
     diagnostics_period_s: float
     log_throttle_s: float
+    busy_poll_s: float  # poll window after each command (0: block as usual)
 
 
 def horizon_steps(p: dict[str, ParamValue]) -> int:
@@ -106,7 +107,9 @@ def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:
     for name in ("state_max_age_s", "diagnostics_period_s"):
         if not float(p[name]) > 0.0:
             raise ConfigError(source, name, "must be > 0")
+    if not float(p["busy_poll_s"]) >= 0.0:
+        raise ConfigError(source, "busy_poll_s", "must be >= 0 (0: no busy polling)")
     return MpcNodeSettings(vessel=str(p["vessel"]), state_max_age_s=float(p["state_max_age_s"]),
                            map_frame=str(p["map_frame"]), base_frame=str(p["base_frame"]),
                            diagnostics_period_s=float(p["diagnostics_period_s"]),
-                           log_throttle_s=float(p["log_throttle_s"]))
+                           log_throttle_s=float(p["log_throttle_s"]), busy_poll_s=float(p["busy_poll_s"]))
