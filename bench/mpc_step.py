@@ -168,8 +168,9 @@ def stats(times):
 def node_step_times(backend: str, low_latency: bool = False, busy_poll_s: float = 0.02) -> dict[str, str]:
     """Run plant + navigation + MPC as processes; the MPC's own step-time diagnostics.
 
-    ``low_latency``: the MPC alone on the last core, busy polling ``busy_poll_s`` after each command,
-    the other processes (and this one) on the remaining cores - see README "Low latency".
+    ``low_latency``: the MPC's control thread alone on the last core (``executor_cpu_core``),
+    busy polling ``busy_poll_s`` after each command; its middleware threads, the other
+    processes and this one on the remaining cores - see README "Low latency".
     """
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
@@ -181,8 +182,9 @@ def node_step_times(backend: str, low_latency: bool = False, busy_poll_s: float 
     ref = {"reference.mode": "fixed", "reference.x_east_m": 50.0, "reference.y_north_m": 50.0,
            "reference.yaw_enu_deg": 40.0}
     cores = sorted(os.sched_getaffinity(0))
-    own, rest = ((cores[-1],), tuple(cores[:-1])) if low_latency and len(cores) > 1 else ((), ())
-    mpc = {"solver": backend, "diagnostics_period_s": 0.1, "busy_poll_s": busy_poll_s if low_latency else 0.0}
+    own, rest = (cores[-1], tuple(cores[:-1])) if low_latency and len(cores) > 1 else (-1, ())
+    mpc = {"solver": backend, "diagnostics_period_s": 0.1, "busy_poll_s": busy_poll_s if low_latency else 0.0,
+           "executor_cpu_core": own}
     saved = os.sched_getaffinity(0)
     if rest:
         os.sched_setaffinity(0, rest)  # the probe too stays off the MPC's core
@@ -192,8 +194,7 @@ def node_step_times(backend: str, low_latency: bool = False, busy_poll_s: float 
                                  overrides={"lockstep_wait_for_subscribers": "ship/ground_truth"}))
             graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=params,
                                  overrides=ref, cpu_affinity=rest))
-            graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=params, overrides=mpc,
-                                 cpu_affinity=own))
+            graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=params, overrides=mpc))
             diags = graph.probe.record("/diagnostics", DiagnosticArray)
             truth = graph.probe.record("/ship/ground_truth", Odometry)
             graph.wait_until(lambda: bool(truth.messages), 60.0, "the first step")

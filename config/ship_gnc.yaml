@@ -98,7 +98,9 @@ mpc:
     log_throttle_s: 5.0
     busy_poll_s: 0.0                 # after each command, poll for the next state this long instead
                                      # of sleeping (keeps the core awake: lower step time, one core busy;
-                                     # pair it with a core of its own, see README "Low latency")
+                                     # pair it with executor_cpu_core, see README "Low latency")
+    executor_cpu_core: -1            # the core the control thread owns (its middleware threads move
+                                     # off it); -1: no pinning
     scaled:                          # each weight multiplies a squared, normalised quantity
       position_per_m: 1.0            # (position error / 1 m)^2
       heading_per_deg: 1.0           # (heading error / 1 deg)^2

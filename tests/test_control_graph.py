@@ -33,7 +33,7 @@ REFERENCE = {"reference.mode": "fixed", "reference.x_east_m": 50.0, "reference.y
 
 
 def run_graph(duration_s: float, plant: dict | None = None, navigation: dict | None = None,
-              mpc: dict | None = None, mpc_cores: tuple[int, ...] = (),
+              mpc: dict | None = None,
               mpc_diagnostics: dict | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(times, eta NED true, commanded thrust FRD) of a lockstep run of ``duration_s``;
     ``mpc_diagnostics``, if given, receives the MPC's last diagnostics values."""
@@ -45,8 +45,7 @@ def run_graph(duration_s: float, plant: dict | None = None, navigation: dict | N
                              overrides={**gate, **(plant or {})}))
         graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=PARAMS,
                              overrides={**REFERENCE, **(navigation or {})}))
-        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS, overrides=mpc or {},
-                             cpu_affinity=mpc_cores))
+        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS, overrides=mpc or {}))
         commands = graph.probe.record("/ship/thrust_cmd", WrenchStamped)
         graph.wait_for_publishers("/ship/thrust_cmd", 1, 30.0)
         diags = graph.probe.record("/diagnostics", DiagnosticArray)
@@ -103,8 +102,8 @@ def test_busy_polling_mpc_on_its_own_core_runs_the_same_loop(ferry):
     """The low-latency placement (README) changes when the MPC runs, never what it computes."""
     last_core = max(os.sched_getaffinity(0))
     diagnostics: dict = {}
-    _, eta, _ = run_graph(500.0, mpc={"busy_poll_s": 0.05, "diagnostics_period_s": 0.2}, mpc_cores=(last_core,),
-                          mpc_diagnostics=diagnostics)
+    _, eta, _ = run_graph(500.0, mpc={"busy_poll_s": 0.05, "diagnostics_period_s": 0.2,
+                                      "executor_cpu_core": last_core}, mpc_diagnostics=diagnostics)
     pure = simulate(ferry, controller_settings(ferry), STEP_REFERENCE, 500.0).array("eta")
     assert len(eta) >= 50 and np.allclose(eta[: len(pure)], pure[: len(eta)], atol=1e-6)
     assert int(diagnostics["states_busy_polled"]) > 0  # the polling path, not only the executor, ran
@@ -192,6 +191,8 @@ def test_mpc_rejects_bad_states_holds_then_zeroes():
     ({"scaled.heading_per_deg": -1.0}, "weights"),
     ({"input_rate_max_per_s": [1.0, -1.0, 1.0]}, "input_rate_max_per_s"),
     ({"formulation": "fuzzy"}, "formulation"),
+    ({"executor_cpu_core": 4096}, "executor_cpu_core"),
+    ({"busy_poll_s": -1.0}, "busy_poll_s"),
 ])
 def test_mpc_refuses_to_start_on_bad_parameters(override, needle):
     with Graph() as graph:

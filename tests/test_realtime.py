@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -11,7 +12,12 @@ from pathlib import Path
 import pytest
 
 from ship_gnc_bringup.harness import Graph, HarnessError, NodeSpec, poll_until
-from ship_gnc_common.realtime import EXECUTOR_SERVICE_PERIOD_S, checked_cores, pin_process, spin_busy_polling
+from ship_gnc_common.realtime import (
+    EXECUTOR_SERVICE_PERIOD_S,
+    checked_cores,
+    pin_process,
+    spin_busy_polling,
+)
 
 
 class FakeExecutor:
@@ -103,3 +109,19 @@ def test_pinning_covers_threads_already_running_and_started_later():
     finally:
         child.kill()
         child.wait()
+
+
+def test_own_core_keeps_the_other_threads_of_the_process_off_it():
+    # run in a child so this test process keeps its affinity
+    core = max(os.sched_getaffinity(0))
+    script = ("import json, os, threading, time\n"
+              "threading.Thread(target=time.sleep, args=(30,), daemon=True).start()\n"
+              "from ship_gnc_common.realtime import own_core\n"
+              f"own_core({core})\n"
+              "me = threading.get_native_id()\n"
+              "print(json.dumps([sorted(os.sched_getaffinity(0)), [sorted(os.sched_getaffinity(int(t)))\n"
+              "      for t in os.listdir('/proc/self/task') if int(t) != me]]))\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=30, check=True)
+    mine, others = json.loads(out.stdout)
+    assert len(os.sched_getaffinity(0)) >= 2, "this test needs two cores to split threads"
+    assert mine == [core] and others and all(o and core not in o for o in others)

@@ -10,7 +10,9 @@ opt-in: they trade CPU for latency.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import threading
 import time
 from collections.abc import Callable, Iterable
 from typing import Protocol
@@ -76,3 +78,19 @@ def pin_process(pid: int, cores: Iterable[int]) -> None:
             pass  # a thread that ended meanwhile
         except OSError as exc:  # e.g. a cpuset that excludes the cores
             raise ValueError(f"cpu cores {sorted(wanted)}: {exc}") from None
+
+
+def own_core(core: int) -> None:
+    """Run the calling thread on ``core`` alone among this process's threads: it is pinned
+    there and every other thread of the process (the middleware's) is moved to the other
+    allowed cores, so message reception never preempts the control thread.  Other
+    processes are kept off ``core`` by whoever starts them (``taskset``, the harness)."""
+    checked_cores([core])
+    others = os.sched_getaffinity(0) - {core} or set(range(os.cpu_count() or 1)) - {core}
+    me = threading.get_native_id()
+    for task in os.listdir("/proc/self/task"):
+        tid = int(task)
+        if tid != me and others:
+            with contextlib.suppress(ProcessLookupError):  # a thread that ended meanwhile
+                os.sched_setaffinity(tid, others)
+    os.sched_setaffinity(0, {core})

@@ -25,8 +25,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
 from ship_gnc_common import ros_conversions as conv
+from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.frames import wrap_angle
-from ship_gnc_common.realtime import spin_busy_polling
+from ship_gnc_common.realtime import own_core, spin_busy_polling
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
@@ -183,6 +184,11 @@ class MpcNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run ship_mpc mpc_node``."""
     def spin(node: MpcNode, executor: SingleThreadedExecutor) -> None:
+        if node.cfg.executor_cpu_core >= 0:
+            try:
+                own_core(node.cfg.executor_cpu_core)
+            except (ValueError, OSError) as exc:  # e.g. a cpuset without that core
+                raise ConfigError(f"parameters of node '{node.get_name()}'", "executor_cpu_core", str(exc)) from None
         spin_busy_polling(executor, executor.context.ok, node.poll_state, lambda: node.last_answer_s,
                           node.cfg.busy_poll_s)
 

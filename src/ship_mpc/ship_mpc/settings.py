@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,7 @@ class MpcNodeSettings:
     diagnostics_period_s: float
     log_throttle_s: float
     busy_poll_s: float  # poll window after each command (0: block as usual)
+    executor_cpu_core: int  # core owned by the control thread (-1: none)
 
 
 def horizon_steps(p: dict[str, ParamValue]) -> int:
@@ -109,7 +111,11 @@ def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:
             raise ConfigError(source, name, "must be > 0")
     if not float(p["busy_poll_s"]) >= 0.0:
         raise ConfigError(source, "busy_poll_s", "must be >= 0 (0: no busy polling)")
+    core, cores = int(p["executor_cpu_core"]), os.cpu_count() or 1
+    if not -1 <= core < cores:
+        raise ConfigError(source, "executor_cpu_core", f"must be -1 (no pinning) or a core 0..{cores - 1}, got {core}")
     return MpcNodeSettings(vessel=str(p["vessel"]), state_max_age_s=float(p["state_max_age_s"]),
                            map_frame=str(p["map_frame"]), base_frame=str(p["base_frame"]),
                            diagnostics_period_s=float(p["diagnostics_period_s"]),
-                           log_throttle_s=float(p["log_throttle_s"]), busy_poll_s=float(p["busy_poll_s"]))
+                           log_throttle_s=float(p["log_throttle_s"]), busy_poll_s=float(p["busy_poll_s"]),
+                           executor_cpu_core=int(p["executor_cpu_core"]))
