@@ -75,6 +75,21 @@ def test_south_harbour_docks_with_the_ferry(south_harbour_run):
         assert (south_harbour_run / name).stat().st_size > 10_000
 
 
+def test_the_bags_mpc_statistics_cover_every_step_of_the_run(south_harbour_run):
+    """The report's MPC step and solve times come from the MPC's last status in the bag;
+    `ship-gnc run` stops the plant and waits for one more, so it counts every step."""
+    from ship_gnc_bringup.bag_read import read_bag
+    from ship_gnc_common.ros_conversions import latest_status_values
+
+    statuses = [m for _, _, m in read_bag(south_harbour_run / "bag", topics={"/diagnostics"})]
+    mpc = latest_status_values(statuses, "mpc")
+    steps = len(np.unique(truth_series(south_harbour_run / "bag")[:, 0]))
+    # the MPC answers every step the plant published except, possibly, the very last one
+    assert int(mpc["steps"]) >= steps - 1 > 200
+    report = json.loads((south_harbour_run / "report.json").read_text())
+    assert report["mpc_solve_time_median_ms"] == float(mpc["solve_time_median_ms"])
+
+
 def test_south_harbour_docks_under_the_thesis_upper_bias(tmp_path):
     scenario = scenario_copy(tmp_path, "south_harbour", replace=(
         "disturbances: {}", "disturbances: {bias: {force_north_n: 1.0e6, force_east_n: 1.0e5, moment_down_nm: 1.0e5}}"))

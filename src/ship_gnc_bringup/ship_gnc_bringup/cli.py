@@ -156,7 +156,15 @@ def cmd_run(args: argparse.Namespace) -> int:
             # the recorder has not acknowledged is re-sent only by a publisher that exists.
             _drain_recorder(graph, diags, {"/ship/ground_truth": len(truth.messages),
                                            "/guidance/docked": len(docked.messages)})
-            graph.stop(only={"plant", "guidance", "navigation", "mpc"})
+            graph.stop(only={"plant"})  # no more steps: what the bag holds now is the run
+            # one more MPC status after its last step, so the bag's step and solve statistics
+            # cover the whole run (the status comes at 1 Hz wall; a fast run is over in seconds)
+            _wait_for_fresh_status(graph, diags, "mpc")
+            # the recorder's last count was reported before that status could be in it: one
+            # more diagnostics message recorded (they keep coming at 1 Hz) includes it
+            recorded = int(latest_status_values(diags.messages, "recorder").get("recorded /diagnostics", 0))
+            _drain_recorder(graph, diags, {"/diagnostics": recorded + 1})
+            graph.stop(only={"guidance", "navigation", "mpc"})
             report_codes = graph.stop()
     sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
     print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
@@ -183,6 +191,18 @@ def _recorder_missing(node) -> list[str]:
     """Topics that must be complete in the bag but the recorder does not subscribe yet."""
     return [topic for topic in RECORDED_BEFORE_START
             if not any(i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(topic))]
+
+
+def _wait_for_fresh_status(graph, diags, name_prefix: str, timeout_s: float = 5.0) -> None:
+    """Wait (bounded) for a status from ``name_prefix`` newer than the ones received so far,
+    while that node lives."""
+    def statuses() -> int:
+        return sum(1 for a in diags.messages for s in a.status if s.name.startswith(name_prefix))
+    before = statuses()
+    node = next((p for p in graph.processes if p.spec.label == name_prefix), None)
+    deadline = time.monotonic() + timeout_s
+    while statuses() == before and node is not None and node.alive and time.monotonic() < deadline:
+        graph.probe.spin_once(0.05)
 
 
 def _drain_recorder(graph, diags, expected: dict[str, int], timeout_s: float = 30.0) -> None:

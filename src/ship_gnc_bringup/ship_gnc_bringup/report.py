@@ -43,7 +43,7 @@ class Report:
     saturated_share: list[float] | None = None
     max_slack: float | None = None
     waypoint_switches: int | None = None
-    mpc_solve_time_median_ms: float | None = None  # over the steps sampled by the diagnostics
+    mpc_solve_time_median_ms: float | None = None  # the MPC's window of steps (else its 1 Hz samples)
     mpc_solve_time_p99_ms: float | None = None
     mpc_step_time_median_ms: float | None = None
     mpc_step_time_p99_ms: float | None = None
@@ -149,6 +149,12 @@ def _diagnostics(rep: Report, arrays: list) -> None:
     if "guidance" in last and "switches" in last["guidance"]:
         rep.waypoint_switches = int(last["guidance"]["switches"])
     mpc = last.get("mpc", {})
+    # the MPC's own statistics over its last steps (every step, not the 1 Hz samples above)
+    if "solve_time_median_ms" in mpc:
+        rep.mpc_solve_time_median_ms = float(mpc["solve_time_median_ms"])
+        rep.mpc_solve_time_p99_ms = float(mpc["solve_time_p99_ms"])
+    if "slack_max" in mpc:
+        rep.max_slack = max(rep.max_slack or 0.0, float(mpc["slack_max"]))
     if "step_time_median_ms" in mpc:
         rep.mpc_step_time_median_ms = float(mpc["step_time_median_ms"])
         rep.mpc_step_time_p99_ms = float(mpc["step_time_p99_ms"])

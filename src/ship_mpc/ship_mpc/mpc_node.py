@@ -62,6 +62,8 @@ class MpcNode(Node):
         self.rejected: Counter = Counter()
         self.status_counts: Counter = Counter()
         self.step_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
+        self.solve_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
+        self.max_slack = 0.0  # over the whole run: a sampled last-step value would miss peaks
         self.last_step: MpcStep | None = None
         self._last_stamp: int | None = None
         self._last_cmd: WrenchStamped | None = None
@@ -111,6 +113,8 @@ class MpcNode(Node):
             self._started = True
         step = self.controller.step(nav.state, nav.reference_b)
         self.last_step = step
+        self.solve_times_s.append(step.solve_time_s)
+        self.max_slack = max(self.max_slack, step.slack)
         self.status_counts[step.status] += 1
         self._bad_in_a_row = 0
         self._safe_u = step.u
@@ -166,11 +170,13 @@ class MpcNode(Node):
                   "states_busy_polled": str(self.states_busy_polled)}
         values.update({f"rejected_{k}": str(v) for k, v in sorted(self.rejected.items())})
         values.update({f"status_{k}": str(v) for k, v in sorted(self.status_counts.items())})
-        if self.step_times_s:
-            times = np.array(self.step_times_s) * 1e3
-            values.update({"step_time_median_ms": f"{np.median(times):.4f}",
-                           "step_time_p99_ms": f"{np.percentile(times, 99):.4f}",
-                           "step_time_max_ms": f"{np.max(times):.4f}"})
+        for name, window in (("step_time", self.step_times_s), ("solve_time", self.solve_times_s)):
+            if window:
+                times = np.array(window) * 1e3
+                values.update({f"{name}_median_ms": f"{np.median(times):.4f}",
+                               f"{name}_p99_ms": f"{np.percentile(times, 99):.4f}",
+                               f"{name}_max_ms": f"{np.max(times):.4f}"})
+        values["slack_max"] = f"{self.max_slack:.6g}"
         if self.last_step is not None:
             s = self.last_step
             values.update({"status": s.status, "solver_status": s.solver_status, "iterations": str(s.iterations),
