@@ -90,6 +90,18 @@ def test_the_bags_mpc_statistics_cover_every_step_of_the_run(south_harbour_run):
     assert report["mpc_solve_time_median_ms"] == float(mpc["solve_time_median_ms"])
 
 
+def test_low_latency_run_docks_with_the_mpc_polling_on_its_own_core(tmp_path):
+    from ship_gnc_bringup.bag_read import read_bag
+    from ship_gnc_common.ros_conversions import latest_status_values
+
+    result = ship_gnc("run", "dogleg_channel", "--low-latency", "--out", str(tmp_path / "run"))
+    assert result.returncode == 0, result.stdout[-3000:]
+    check_docked(tmp_path / "run")
+    statuses = [m for _, _, m in read_bag(tmp_path / "run" / "bag", topics={"/diagnostics"})]
+    mpc = latest_status_values(statuses, "mpc")
+    assert int(mpc["states_busy_polled"]) > 0.5 * int(mpc["steps"])  # it polled, it did not sleep
+
+
 def test_south_harbour_docks_under_the_thesis_upper_bias(tmp_path):
     scenario = scenario_copy(tmp_path, "south_harbour", replace=(
         "disturbances: {}", "disturbances: {bias: {force_north_n: 1.0e6, force_east_n: 1.0e5, moment_down_nm: 1.0e5}}"))

@@ -1,6 +1,6 @@
 """``ship-gnc``: run a docking scenario as a graph of processes, report, recover, replay.
 
-    ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]]   exit 0 only when docked
+    ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]] [--low-latency]   exit 0 only when docked
     ship-gnc report BAG [--json FILE] [--figures DIR]
     ship-gnc recover BAG_OR_MCAP --out DIR                     rebuild a killed recorder's bag
     ship-gnc replay BAG [--rate FACTOR]                        republish with original timing
@@ -29,6 +29,12 @@ from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_conversions import latest_status_values
 
 EXIT_DOCKED, EXIT_NOT_DOCKED, EXIT_BAD_INPUT, EXIT_NODE_FAILED = 0, 1, 2, 3
+# --low-latency: the MPC's busy-poll window, well above the ~2 ms a lockstep step takes in
+# wall time, so the MPC never sleeps between steps while the run goes on
+LOW_LATENCY_POLL_S = 0.02
+# lockstep: recorder and MPC report at this wall period instead of their configured one, so
+# the end of a run (a few wall seconds long) waits only this long for their last counts
+LOCKSTEP_STATUS_PERIOD_S = 0.1
 
 
 def _config_file() -> Path:
@@ -82,17 +88,30 @@ def cmd_run(args: argparse.Namespace) -> int:
     connected = run_wall = started
     truth = docked = diags = Recorder()  # replaced by the live recordings once the graph is up
     outcome, code = "time limit", EXIT_NOT_DOCKED
+    mpc = {"vessel": scenario.vessel}
+    recorder = {"bag_directory": str(bag_dir)}
+    if not realtime:
+        for overrides in (mpc, recorder):
+            overrides["diagnostics_period_s"] = LOCKSTEP_STATUS_PERIOD_S
+    rest: tuple[int, ...] = ()  # cores for everything but the MPC's control thread
+    if args.low_latency:
+        cores = sorted(os.sched_getaffinity(0))
+        if len(cores) < 2:
+            raise ConfigError("--low-latency", "cores", f"needs two cores, this process may use {cores}")
+        rest = tuple(cores[:-1])
+        mpc.update({"executor_cpu_core": cores[-1], "busy_poll_s": LOW_LATENCY_POLL_S})
+        os.sched_setaffinity(0, rest)  # this command's probe too
     with Graph(log_dir=run_dir / "logs") as graph:
         try:
             graph.start(NodeSpec("ship_gnc_bringup", "recorder_node", name="recorder", params_files=[params],
-                                 overrides={"bag_directory": str(bag_dir)}))
-            graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params], overrides=plant))
+                                 overrides=recorder, cpu_affinity=rest))
+            graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params], overrides=plant,
+                                 cpu_affinity=rest))
             graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=[params],
-                                 overrides=guidance))
+                                 overrides=guidance, cpu_affinity=rest))
             graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=[params],
-                                 overrides=navigation))
-            graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=[params],
-                                 overrides={"vessel": scenario.vessel}))
+                                 overrides=navigation, cpu_affinity=rest))
+            graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=[params], overrides=mpc))
             from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
             latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -261,6 +280,8 @@ def main(argv: list[str] | None = None) -> int:
                      help="pace the run to the wall clock (optionally FACTOR times faster)")
     run.add_argument("--progress-period", type=float, default=1.0, help="wall seconds between progress lines")
     run.add_argument("--wall-timeout", type=float, default=3600.0, help="give up after this many wall seconds")
+    run.add_argument("--low-latency", action="store_true",
+                     help="the MPC's control thread alone on the last core, busy polling (README 'Low latency')")
     rep = sub.add_parser("report", help="report on a bag directory or .mcap")
     rep.add_argument("bag")
     rep.add_argument("--json", default=None)
