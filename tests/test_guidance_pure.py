@@ -89,6 +89,19 @@ def test_random_maps_route_keeps_the_clearance_and_makes_progress(islands, berth
     assert all(a > b for a, b in zip(remaining, remaining[1:]))  # every waypoint makes progress
 
 
+def test_vertices_a_denormal_apart_do_not_break_the_clearance():
+    """Found by the property test: an island corner at y = 5e-324 next to one at 0 made
+    GEOS's distance divide by zero; maps are snapped to a millimetre grid when loaded."""
+    import warnings
+
+    islands = [shapely.Polygon([(50, 5e-324), (50, 50), (0, 50), (0, 5e-324)]), box(0, 0, 50, 50)]
+    harbour = map_from_geojson(geojson([land(g, f"i{k}") for k, g in enumerate(islands)]), "denormal")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        route = plan_route(harbour, (-1500.0, -1500.0, 0.0), (1600.0, 1600.0, 0.0), planner(approach_distance_m=100.0))
+    assert route.min_clearance_m >= planner().required_clearance_m
+
+
 def test_enclosed_berth_is_reported_unreachable():
     ring = box(-300, -300, 300, 300).difference(box(-200, -200, 200, 200))
     harbour = map_from_geojson(geojson([land(ring, "lagoon wall")]), "enclosed")

@@ -30,6 +30,7 @@ from shapely.validation import explain_validity
 from ship_gnc_common.errors import ConfigError
 
 SUPPORTED = {"Polygon", "MultiPolygon", "LineString", "MultiLineString", "Point", "MultiPoint"}
+MAP_GRID_M = 1e-3  # map coordinates are snapped to this grid (metres) when a map is loaded
 WGS84_A = 6378137.0  # semi-major axis (m)
 WGS84_E2 = 6.69437999014e-3  # first eccentricity squared
 
@@ -142,7 +143,10 @@ def map_from_geojson(doc: object, source: str, land_property: str = "kind",
         # anything else is not marked as land or quay (e.g. the rest of an OSM export): ignored
     if not land_parts and not quays:
         raise ConfigError(source, "features", f"no land: mark polygons with {land_property}: {list(land_values)}")
-    land = shapely.union_all(land_parts) if land_parts else MultiPolygon()
+    # on a 1 mm grid: vertices closer than that (e.g. 5e-324 apart, found by the property
+    # tests) make GEOS's distance divide by zero; a millimetre is far below map accuracy
+    land = shapely.union_all(land_parts, grid_size=MAP_GRID_M) if land_parts else MultiPolygon()
+    quays = [shapely.set_precision(q, MAP_GRID_M) for q in quays]
     return HarbourMap(land=land, quays=quays, origin=origin, source=source, names=names)
 
 
