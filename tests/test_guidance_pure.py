@@ -72,7 +72,7 @@ def test_random_maps_route_keeps_the_clearance_and_makes_progress(islands, berth
     harbour = map_from_geojson(geojson([land(g, f"i{k}") for k, g in enumerate(islands)]), "random")
     start, berth = (-1500.0, -1500.0, 0.0), (1600.0, 1600.0, berth_yaw)
     s = planner(approach_distance_m=100.0)
-    union = shapely.union_all(islands)
+    union = harbour.land  # as loaded (on the map grid): raw denormal corners upset GEOS
     if union.distance(Point(berth[:2])) < 150 or union.distance(Point(start[:2])) < 150:
         return
     try:

@@ -144,7 +144,8 @@ def map_from_geojson(doc: object, source: str, land_property: str = "kind",
     if not land_parts and not quays:
         raise ConfigError(source, "features", f"no land: mark polygons with {land_property}: {list(land_values)}")
     # on a 1 mm grid: vertices closer than that (e.g. 5e-324 apart, found by the property
-    # tests) make GEOS's distance divide by zero; a millimetre is far below map accuracy
+    # tests) make GEOS's distance and union divide by zero; a millimetre is far below any
+    # map's accuracy
     land = shapely.union_all(land_parts, grid_size=MAP_GRID_M) if land_parts else MultiPolygon()
     quays = [shapely.set_precision(q, MAP_GRID_M) for q in quays]
     return HarbourMap(land=land, quays=quays, origin=origin, source=source, names=names)
