@@ -216,10 +216,7 @@ def write_figures(rep: Report, series: dict, out: Path, hull_every_s: float = 12
         ax.set_ylabel("north (m)")
         ax.legend()
         ax.set_title("Trajectory and hull outlines (cf. thesis Fig. 4.8)")
-        path = out / "trajectory.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
+        written.append(_save(plt, fig, out / "trajectory.png"))
         fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
         for i, (name, unit) in enumerate((("east", "m"), ("north", "m"), ("yaw", "deg"))):
             y = series["xy"][:, i] if i < 2 else np.degrees(series["yaw"])
@@ -229,13 +226,8 @@ def write_figures(rep: Report, series: dict, out: Path, hull_every_s: float = 12
                 axes[i].plot(series["ref_t"], r, "r--", label="reference")
             axes[i].set_ylabel(f"{name} ({unit})")
             axes[i].grid(True)
-        axes[0].legend()
-        axes[-1].set_xlabel("time (s)")
-        fig.suptitle("States and references (cf. thesis Fig. 4.10)")
-        path = out / "states.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
+        written.append(_save_time_panels(plt, fig, axes, "States and references (cf. thesis Fig. 4.10)",
+                                         out / "states.png"))
     if "cmd" in series:
         fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
         for i, name in enumerate(("surge force X (N)", "sway force Y (N)", "yaw moment N (N m)")):
@@ -244,11 +236,21 @@ def write_figures(rep: Report, series: dict, out: Path, hull_every_s: float = 12
                 axes[i].plot(series["t"], series["tau"][:, i], "g-", label="actual")
             axes[i].set_ylabel(name)
             axes[i].grid(True)
-        axes[0].legend()
-        axes[-1].set_xlabel("time (s)")
-        fig.suptitle("Thruster forces, FLU (cf. thesis Fig. 4.9)")
-        path = out / "thrust.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
+        written.append(_save_time_panels(plt, fig, axes, "Thruster forces, FLU (cf. thesis Fig. 4.9)",
+                                         out / "thrust.png"))
     return written
+
+
+def _save_time_panels(plt, fig, axes, title: str, path: Path) -> Path:
+    """Finish a stack of panels over time (legend on top, time axis below) and save it."""
+    axes[0].legend()
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(title)
+    return _save(plt, fig, path)
+
+
+def _save(plt, fig, path: Path) -> Path:
+    """Write ``fig`` as PNG and free it."""
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
