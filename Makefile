@@ -15,7 +15,7 @@ export ROS_DOMAIN_ID ?= 42
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: setup demo test bench lint clean step-experiment experiments
+.PHONY: setup demo test bench lint clean step-experiment experiments study
 
 setup: $(STAMP)
 
@@ -41,6 +41,9 @@ step-experiment: $(STAMP)
 
 experiments: $(STAMP)
 	$(VENV)/lib/ship_gnc_bringup/mpc_experiments --json runs/mpc_experiments.json
+
+study: $(STAMP)
+	$(VENV)/lib/ship_gnc_bringup/docking_study south_harbour_disturbances --out runs/study --json runs/study/study.json
 
 test: $(STAMP)
 	$(VENV)/bin/pytest -q tests

@@ -232,6 +232,10 @@ def _sim_time_at_kill(stdout: str) -> float:
     (("vessel: ropax_ferry", "vessel: ropax_ferry\n  tide_m: 1.0"), "scenario.tide_m"),
     (("helsinki_south_harbour.geojson", "atlantis.geojson"), "does not exist"),
     (("berth: {x_east_m: -1930.0", "berth: {x_east_m: -2500.0"), "on land"),
+    (("disturbances: {}", "disturbances: {}\n  navigation: {estimator.magic: true}"),
+     "scenario.navigation.estimator.magic"),
+    (("disturbances: {}", "disturbances: {}\n  navigation: {estimator.enabled: 1.5}"),
+     "scenario.navigation.estimator.enabled"),
 ])
 def test_bad_scenarios_fail_before_any_node_starts(tmp_path, edit, needle):
     scenario = scenario_copy(tmp_path, "south_harbour", replace=edit)
@@ -301,3 +305,37 @@ def test_replay_republishes_the_bag(south_harbour_run):
     assert proc.returncode == 0 and "replayed" in out
     stamps = [m.header.stamp.sec for m in received.messages]
     assert stamps == sorted(stamps)  # in the original order
+
+
+DOCKING_STUDY = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "docking_study"
+
+
+def test_docking_study_runs_every_case_and_tabulates_it(tmp_path):
+    study = tmp_path / "small.yaml"
+    study.write_text("study:\n  name: small\n  scenario: dogleg_channel\n  cases:\n"
+                     "    - {name: calm, disturbances: {}}\n"
+                     "    - name: noise with the estimator\n"
+                     "      disturbances: {noise: {enabled: true}}\n"
+                     "      navigation: {estimator.enabled: true}\n")
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    done = subprocess.run([str(DOCKING_STUDY), str(study), "--out", str(tmp_path / "out"),
+                           "--json", str(tmp_path / "rows.json")], capture_output=True, text=True, env=env,
+                          timeout=600)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    rows = json.loads((tmp_path / "rows.json").read_text())
+    assert [r["case"] for r in rows] == ["calm", "noise with the estimator"]
+    assert all(r["outcome"] == "docked" and r["final_position_error_m"] < 5.0 for r in rows)
+    # the cases really differ: the noisy one ran with the estimator on its own scenario file
+    scenario = (tmp_path / "out" / "noise_with_the_estimator" / "scenario.yaml").read_text()
+    assert "estimator.enabled: true" in scenario and rows[0]["energy_j"] != rows[1]["energy_j"]
+    print("\n" + done.stdout.split("\n", 2)[-1])
+
+
+def test_docking_study_refuses_a_bad_case_before_anything_runs(tmp_path):
+    study = tmp_path / "bad.yaml"
+    study.write_text("study:\n  scenario: dogleg_channel\n  cases:\n    - {name: calm, disturbances: {}}\n"
+                     "    - {name: gale, disturbances: {wind: {speed_knots: 40.0}}}\n")
+    done = subprocess.run([str(DOCKING_STUDY), str(study), "--out", str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "study.cases[1] ('gale')" in done.stderr and "speed_knots" in done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "out" / "calm" / "run").exists()

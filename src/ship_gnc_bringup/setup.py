@@ -19,6 +19,7 @@ setup(
     description="Multi-process harness for the ship-gnc node graph.",
     license="Apache-2.0",
     entry_points={"console_scripts": [
+        "docking_study = ship_gnc_bringup.study:main",
         "mpc_experiments = ship_gnc_bringup.experiments:main",
         "recorder_node = ship_gnc_bringup.recorder_node:main",
         "ship-gnc = ship_gnc_bringup.cli:main",

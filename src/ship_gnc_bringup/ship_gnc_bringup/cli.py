@@ -59,6 +59,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     params = _config_file()
     mission = build_mission({**node_defaults("guidance"), "scenario": args.scenario}, "ship-gnc run")
     scenario, vessel, route = mission.scenario, mission.vessel, mission.route
+    navigation_overrides = checked_overrides(scenario, "navigation", node_defaults("navigation"))
     stamp = datetime.datetime.now().strftime("%Y%m%d_%H%M%S")
     run_dir = Path(args.out) if args.out else Path("runs") / f"{scenario.name}_{stamp}"
     bag_dir = run_dir / "bag"
@@ -83,7 +84,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if realtime:
         plant.update({"clock_mode": "realtime", "real_time_factor": float(args.real_time)})
     guidance = {"scenario": str(resolve_scenario_file(args.scenario))}
-    navigation = {"vessel": scenario.vessel, "reference.match": "latest" if realtime else "exact"}
+    navigation = {"vessel": scenario.vessel, "reference.match": "latest" if realtime else "exact",
+                  **navigation_overrides}
     started = time.monotonic()
     connected = run_wall = started
     truth = docked = diags = Recorder()  # replaced by the live recordings once the graph is up
@@ -204,6 +206,20 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 RECORDED_BEFORE_START = ("/ship/pose", "/ship/twist", "/ship/thrust", "/ship/ground_truth", "/ship/thrust_cmd",
                          "/guidance/reference", "/navigation/state", "/navigation/odom", "/clock")
+
+
+def checked_overrides(scenario, node_name: str, defaults: dict) -> dict:
+    """The scenario's overrides for ``node_name``, each a known parameter of the right type
+    (refused here, before any node starts, naming the scenario key)."""
+    from ship_gnc_common.stack_config import coerce
+
+    out = {}
+    for name, value in getattr(scenario, f"{node_name}_overrides").items():
+        key = f"scenario.{node_name}.{name}"
+        if name not in defaults:
+            raise ConfigError(scenario.source, key, f"unknown {node_name} parameter (see config/ship_gnc.yaml)")
+        out[name] = coerce(value, defaults[name], scenario.source, key)
+    return out
 
 
 def _recorder_missing(node) -> list[str]:

@@ -10,6 +10,7 @@
       berth: {x_east_m: ..., y_north_m: ..., heading_nautical_deg: ...}
       disturbances: {current: {...}, wind: {...}, bias: {...}, noise: {...}, seed: 0}
       guidance: {safety_margin_m: 10.0}              # any guidance parameter
+      navigation: {estimator.enabled: true}          # any navigation parameter (ship-gnc run)
       limits: {time_s: 3000.0}
 
 Poses are in the map's local frame (metres east and north of its origin), or, for any
@@ -29,7 +30,7 @@ from ship_gnc_common.safe_yaml import load_yaml_file
 from ship_guidance.harbour_map import HarbourMap, load_map, project_wgs84
 
 TOP = {"name", "description", "map", "land_property", "land_values", "vessel", "start", "berth",
-       "disturbances", "guidance", "limits"}
+       "disturbances", "guidance", "navigation", "limits"}
 REQUIRED = {"name", "map", "vessel", "start", "berth"}
 DISTURBANCE_KEYS = {
     "current": {"speed_mps", "set_toward_deg", "variation_sigma_mps", "variation_time_constant_s"},
@@ -52,6 +53,7 @@ class Scenario:
     berth: tuple[float, float, float]
     plant_overrides: dict[str, object] = field(default_factory=dict)
     guidance_overrides: dict[str, object] = field(default_factory=dict)
+    navigation_overrides: dict[str, object] = field(default_factory=dict)  # checked by who starts the node
     time_limit_s: float = 3000.0
     land_property: str = "kind"
     land_values: tuple[str, ...] = ("land", "obstacle")
@@ -76,9 +78,7 @@ def load_scenario(path: str | Path) -> Scenario:
     start = _pose(raw["start"], harbour, source, "scenario.start")
     berth = _pose(raw["berth"], harbour, source, "scenario.berth")
     plant = _disturbances(raw.get("disturbances", {}) or {}, source)
-    guidance = raw.get("guidance", {}) or {}
-    if not isinstance(guidance, dict):
-        raise ConfigError(source, "scenario.guidance", "expected a mapping of guidance parameters")
+    guidance, navigation = (_overrides(raw, section, source) for section in ("guidance", "navigation"))
     limits = raw.get("limits", {}) or {}
     if not isinstance(limits, dict) or set(limits) - {"time_s"}:
         raise ConfigError(source, "scenario.limits", "only 'time_s' is known")
@@ -87,8 +87,16 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(source, "scenario.limits.time_s", "must be > 0")
     return Scenario(name=str(raw["name"]), source=source, map_path=map_path, harbour=harbour,
                     vessel=str(raw["vessel"]), start=start, berth=berth, plant_overrides=plant,
-                    guidance_overrides={str(k): v for k, v in guidance.items()}, time_limit_s=time_limit,
+                    guidance_overrides=guidance, navigation_overrides=navigation, time_limit_s=time_limit,
                     land_property=land_property, land_values=land_values)
+
+
+def _overrides(raw: dict, section: str, source: str) -> dict[str, object]:
+    """The optional ``section`` of parameter overrides (names flat, dotted: ``estimator.enabled``)."""
+    values = raw.get(section, {}) or {}
+    if not isinstance(values, dict):
+        raise ConfigError(source, f"scenario.{section}", f"expected a mapping of {section} parameters")
+    return {str(k): v for k, v in values.items()}
 
 
 def _pose(raw: object, harbour: HarbourMap, source: str, key: str) -> tuple[float, float, float]:
