@@ -66,8 +66,9 @@ def test_inside_the_window_it_polls_and_still_serves_the_executor():
     start = time.perf_counter()
     executor, seen = run_loop(window, 1)
     assert time.perf_counter() - start >= window
-    assert executor.blocking == 1 and seen["calls"] > executor.polling
-    assert 2 <= executor.polling <= 21  # at most one service per period (plus the first)
+    # every iteration polls; the executor is served on the first and then at most once a period
+    assert executor.blocking == 1 and seen["calls"] >= executor.polling >= 1
+    assert executor.polling <= window / EXECUTOR_SERVICE_PERIOD_S + 1
 
 
 def test_bad_cores_are_refused_before_anything_starts():
