@@ -60,6 +60,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     mission = build_mission({**node_defaults("guidance"), "scenario": args.scenario}, "ship-gnc run")
     scenario, vessel, route = mission.scenario, mission.vessel, mission.route
     navigation_overrides = checked_overrides(scenario, "navigation", node_defaults("navigation"))
+    rest: tuple[int, ...] = ()  # with --low-latency: the cores for all but the MPC's control thread
+    if args.low_latency:
+        cores = sorted(os.sched_getaffinity(0))
+        if len(cores) < 2:
+            raise ConfigError("--low-latency", "cores", f"needs two cores, this process may use {cores}")
+        own_core, rest = cores[-1], tuple(cores[:-1])
     stamp = datetime.datetime.now().strftime("%Y%m%d_%H%M%S")
     run_dir = Path(args.out) if args.out else Path("runs") / f"{scenario.name}_{stamp}"
     bag_dir = run_dir / "bag"
@@ -95,13 +101,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not realtime:
         for overrides in (mpc, recorder):
             overrides["diagnostics_period_s"] = LOCKSTEP_STATUS_PERIOD_S
-    rest: tuple[int, ...] = ()  # cores for everything but the MPC's control thread
     if args.low_latency:
-        cores = sorted(os.sched_getaffinity(0))
-        if len(cores) < 2:
-            raise ConfigError("--low-latency", "cores", f"needs two cores, this process may use {cores}")
-        rest = tuple(cores[:-1])
-        mpc.update({"executor_cpu_core": cores[-1], "busy_poll_s": LOW_LATENCY_POLL_S})
+        mpc.update({"executor_cpu_core": own_core, "busy_poll_s": LOW_LATENCY_POLL_S})
         os.sched_setaffinity(0, rest)  # this command's probe too
     with Graph(log_dir=run_dir / "logs") as graph:
         try:
@@ -179,10 +180,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                                            "/guidance/docked": len(docked.messages)})
             graph.stop(only={"plant"})  # no more steps: what the bag holds now is the run
             # one more MPC status after its last step, so the bag's step and solve statistics
-            # cover the whole run (the status comes at 1 Hz wall; a fast run is over in seconds)
+            # cover the whole run (a status comes every diagnostics period of wall time)
             _wait_for_fresh_status(graph, diags, "mpc")
             # the recorder's last count was reported before that status could be in it: one
-            # more diagnostics message recorded (they keep coming at 1 Hz) includes it
+            # more diagnostics message recorded (the other nodes keep publishing) includes it
             recorded = int(latest_status_values(diags.messages, "recorder").get("recorded /diagnostics", 0))
             _drain_recorder(graph, diags, {"/diagnostics": recorded + 1})
             graph.stop(only={"guidance", "navigation", "mpc"})
