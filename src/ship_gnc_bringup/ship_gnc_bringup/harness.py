@@ -208,7 +208,10 @@ class Graph:
         proc = ManagedProcess(spec, popen, log_path)
         self.processes.append(proc)
         if spec.cpu_affinity:
-            pin_process(popen.pid, spec.cpu_affinity)
+            try:
+                pin_process(popen.pid, spec.cpu_affinity)
+            except ValueError as exc:  # e.g. a cpuset without those cores; close() stops the process
+                raise HarnessError(f"{spec.label}: {exc}") from None
         return proc
 
     def check_alive(self) -> None:
