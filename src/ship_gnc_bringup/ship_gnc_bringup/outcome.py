@@ -1,0 +1,175 @@
+"""How a docking run ends: the one table of outcomes and exit codes, and the pure judge of
+hull contact and docked (no rclpy; the graph's ``ship-gnc run`` and the direct simulator
+both use it).
+
+Exit codes of ``ship-gnc run`` (TEAM contract 8)::
+
+    0 docked            within tolerance, and the hull never touched land or a quay
+    1 time limit        the scenario's time limit passed first
+    2 bad input         refused before any node starts (one line naming file, key, range)
+    3 node failed       a node died or froze (named)
+    4 collision         the hull polygon touched land or a quay on some plant step
+    5 aborted           thrust authority too small: guidance held station (reason given)
+    6 recorder failed   disk full, permission (bag finalised as far as possible)
+    7 interference      a foreign publisher or a second clock on the graph's topics
+
+The judge checks the hull polygon (``hull.hull_outline``) on **every** plant step against the
+land and every quay of the map.  Once any contact happened, ``docked`` can never be the
+outcome: a ship that scraped a quay on its way in is not docked.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import shapely
+from shapely.geometry import Point
+from shapely.prepared import prep
+
+from ship_gnc_bringup.hull import hull_outline
+
+DOCKED = "docked"
+TIME_LIMIT = "time limit"
+BAD_INPUT = "bad input"
+NODE_FAILED = "node failed"
+COLLISION = "collision"
+ABORTED = "aborted"
+RECORDER_FAILED = "recorder failed"
+INTERFERENCE = "interference"
+
+EXIT_CODES: dict[str, int] = {
+    DOCKED: 0,
+    TIME_LIMIT: 1,
+    BAD_INPUT: 2,
+    NODE_FAILED: 3,
+    COLLISION: 4,
+    ABORTED: 5,
+    RECORDER_FAILED: 6,
+    INTERFERENCE: 7,
+}
+EXIT_DOCKED, EXIT_TIME_LIMIT, EXIT_BAD_INPUT, EXIT_NODE_FAILED = 0, 1, 2, 3
+EXIT_COLLISION, EXIT_ABORTED, EXIT_RECORDER_FAILED, EXIT_INTERFERENCE = 4, 5, 6, 7
+
+
+def exit_code(outcome: str) -> int:
+    """The exit code of an outcome name (its first words: ``"collision: ..."`` is a collision).
+
+    Raises KeyError for a name outside the table, so a new outcome is added here first.
+    """
+    for name, code in EXIT_CODES.items():
+        if outcome == name or outcome.startswith(name + ":") or outcome.startswith(name + " ("):
+            return code
+    raise KeyError(f"unknown outcome {outcome!r}; known: {sorted(EXIT_CODES)}")
+
+
+@dataclass(frozen=True)
+class Contact:
+    """The first plant step on which the hull touched something."""
+
+    t_s: float
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    obstacle: str  # "land", "quay 3" or "pose not finite"
+
+    def describe(self) -> str:
+        """One line for the outcome: what was touched, where and when (sim time)."""
+        if self.obstacle == "pose not finite":
+            return f"the ship's pose is not finite at t = {self.t_s:.1f} s"
+        return (f"the hull touches {self.obstacle} at t = {self.t_s:.1f} s "
+                f"(x {self.x_m:.1f} m, y {self.y_m:.1f} m)")
+
+
+class HullJudge:
+    """Hull-polygon contact against land and quays, on every step it is given.
+
+    Cheap between contacts without changing the answer: after an exact shapely check the
+    judge knows the hull's clearance ``c``.  Every hull point lies within ``radius`` of the
+    ship's reference point, so a translation by ``d`` and a turn by ``dpsi`` move any hull
+    point by at most ``d + radius * |dpsi|``; while that bound is below ``c`` no contact is
+    possible and the polygon test is skipped.
+    """
+
+    def __init__(self, land: shapely.Geometry, quays, length_m: float, beam_m: float) -> None:
+        self.length_m, self.beam_m = float(length_m), float(beam_m)
+        self._land = land if land is not None and not land.is_empty else None
+        self._land_prep = prep(self._land) if self._land is not None else None
+        self._quays = [q for q in quays if not q.is_empty]
+        self._quays_prep = [prep(q) for q in self._quays]
+        # every hull vertex lies within this distance of (x, y): the bow is at L/2 on the
+        # centre line, the aft corners at hypot(L/2, B/2)
+        self.radius_m = math.hypot(0.5 * self.length_m, 0.5 * self.beam_m)
+        self.contact: Contact | None = None
+        self.min_clearance_m = math.inf
+        self.checks = 0
+        self._anchor: tuple[float, float, float, float] | None = None  # (x, y, yaw, clearance)
+
+    @classmethod
+    def for_map(cls, harbour, length_m: float, beam_m: float) -> HullJudge:
+        """A judge over a :class:`ship_guidance.harbour_map.HarbourMap`."""
+        return cls(harbour.land, harbour.quays, length_m, beam_m)
+
+    def step(self, t_s: float, x: float, y: float, yaw: float) -> Contact | None:
+        """Judge one plant step; returns the first contact (also kept in ``contact``)."""
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
+            if self.contact is None:
+                self.contact = Contact(t_s, x, y, yaw, "pose not finite")
+            return self.contact
+        if self._anchor is not None:
+            ax, ay, ayaw, free = self._anchor
+            turn = abs(math.remainder(yaw - ayaw, math.tau))
+            if math.hypot(x - ax, y - ay) + self.radius_m * turn < free:
+                return self.contact
+        self.checks += 1
+        hull = hull_outline(x, y, yaw, self.length_m, self.beam_m)
+        touched = self._touched(hull)
+        if touched is not None:
+            self.min_clearance_m = 0.0
+            self._anchor = None
+            if self.contact is None:
+                self.contact = Contact(t_s, x, y, yaw, touched)
+            return self.contact
+        clearance = self._clearance(hull)
+        self.min_clearance_m = min(self.min_clearance_m, clearance)
+        self._anchor = (x, y, yaw, clearance) if clearance > 0.0 else None
+        return self.contact
+
+    def _touched(self, hull) -> str | None:
+        if self._land_prep is not None and self._land_prep.intersects(hull):
+            return "land"
+        for i, q in enumerate(self._quays_prep):
+            if q.intersects(hull):
+                return f"quay {i}"
+        return None
+
+    def _clearance(self, hull) -> float:
+        distances = [hull.distance(q) for q in self._quays]
+        if self._land is not None:
+            distances.append(hull.distance(self._land))
+        return float(min(distances)) if distances else math.inf
+
+    @property
+    def touched(self) -> bool:
+        """True once any contact happened (then ``docked`` is never the outcome)."""
+        return self.contact is not None
+
+
+def final_outcome(contact: Contact | None, docked: bool, *, aborted_reason: str | None = None) -> tuple[str, int]:
+    """The outcome line and exit code of a run that reached its end of simulation.
+
+    A contact wins over everything (``docked`` is never reported after a contact); then
+    docked, then aborted; otherwise the time limit.
+    """
+    if contact is not None:
+        return f"{COLLISION}: {contact.describe()}", EXIT_COLLISION
+    if docked:
+        return DOCKED, EXIT_DOCKED
+    if aborted_reason is not None:
+        return f"{ABORTED}: {aborted_reason}", EXIT_ABORTED
+    return TIME_LIMIT, EXIT_TIME_LIMIT
+
+
+def point_clearance(harbour, x: float, y: float) -> float:
+    """Distance (m) from a point to the nearest land or quay (a helper for tests and reports)."""
+    return harbour.clearance(Point(x, y))

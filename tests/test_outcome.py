@@ -1,0 +1,94 @@
+"""The outcome table and the hull judge (pure: no ROS)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from shapely.geometry import LineString, Polygon
+
+from ship_gnc_bringup.hull import hull_outline
+from ship_gnc_bringup.outcome import (
+    EXIT_CODES,
+    Contact,
+    HullJudge,
+    exit_code,
+    final_outcome,
+)
+
+LAND = Polygon([(200, -500), (600, -500), (600, 500), (200, 500)])
+QUAY = LineString([(-300, 100), (-100, 100)])
+L, B = 100.0, 20.0
+
+
+def brute_first_contact(path):
+    for k, (x, y, yaw) in enumerate(path):
+        hull = hull_outline(x, y, yaw, L, B)
+        if hull.intersects(LAND) or hull.intersects(QUAY):
+            return k
+    return None
+
+
+def test_exit_code_table_is_contract_8():
+    assert EXIT_CODES == {"docked": 0, "time limit": 1, "bad input": 2, "node failed": 3, "collision": 4,
+                          "aborted": 5, "recorder failed": 6, "interference": 7}
+    assert exit_code("collision: the hull touches land at t = 3.0 s") == 4
+    assert exit_code("node failed: mpc died") == 3
+    with pytest.raises(KeyError):
+        exit_code("dockedish")
+
+
+def test_contact_with_land_and_with_a_quay_is_found_and_named():
+    judge = HullJudge(LAND, [QUAY], L, B)
+    assert judge.step(0.0, 0.0, 0.0, 0.0) is None
+    contact = judge.step(1.0, 200.0 - 0.5 * L + 0.01, 0.0, 0.0)  # the bow just inside the land
+    assert contact is not None and contact.obstacle == "land" and contact.t_s == 1.0
+    quay_judge = HullJudge(LAND, [QUAY], L, B)
+    assert quay_judge.step(0.0, -200.0, 100.0 - 0.5 * B + 0.001, 0.0) is not None
+    assert quay_judge.contact.obstacle == "quay 0"
+
+
+def test_docked_is_never_the_outcome_after_a_contact():
+    contact = Contact(5.0, 1.0, 2.0, 0.0, "quay 0")
+    outcome, code = final_outcome(contact, docked=True)
+    assert code == 4 and outcome.startswith("collision") and "quay 0" in outcome
+    assert final_outcome(None, docked=True) == ("docked", 0)
+    assert final_outcome(None, docked=False) == ("time limit", 1)
+    assert final_outcome(None, docked=False, aborted_reason="surge need 5 MN > 3.4 MN")[1] == 5
+
+
+def test_a_contact_is_kept_after_the_ship_moves_free_again():
+    judge = HullJudge(LAND, [QUAY], L, B)
+    judge.step(0.0, 180.0, 0.0, 0.0)
+    judge.step(1.0, 0.0, 0.0, 0.0)
+    assert judge.touched and judge.contact.t_s == 0.0
+
+
+def test_a_non_finite_pose_counts_as_contact_never_docked():
+    judge = HullJudge(LAND, [QUAY], L, B)
+    assert judge.step(2.0, math.nan, 0.0, 0.0).obstacle == "pose not finite"
+    assert final_outcome(judge.contact, docked=True)[1] == 4
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), speed=st.floats(0.5, 30.0), turn=st.floats(-0.3, 0.3))
+def test_skipping_exact_checks_never_misses_a_contact(seed, speed, turn):
+    """Random walks towards land and quay: the judge's first contact step equals the brute
+    force polygon test on every step."""
+    rng = np.random.default_rng(seed)
+    x, y, yaw = -150.0, -100.0, float(rng.uniform(-math.pi, math.pi))
+    path = []
+    for _ in range(300):
+        yaw += turn * rng.uniform(0.0, 1.0)
+        x += speed * math.cos(yaw)
+        y += speed * math.sin(yaw)
+        path.append((x, y, yaw))
+    judge = HullJudge(LAND, [QUAY], L, B)
+    first = None
+    for k, (px, py, pyaw) in enumerate(path):
+        if judge.step(float(k), px, py, pyaw) is not None and first is None:
+            first = k
+    assert first == brute_first_contact(path)
