@@ -17,7 +17,8 @@ STATE_QOS_DEPTH = 100  # reliable, keep-last, volatile: room for a recorder that
 GUIDANCE_REFERENCE = "guidance/reference"  # geometry_msgs/PoseStamped, map, stamped t_k
 GUIDANCE_ROUTE = "guidance/route"  # nav_msgs/Path, map, transient local
 GUIDANCE_MARKERS = "guidance/markers"  # visualization_msgs/MarkerArray, map, transient local
-GUIDANCE_DOCKED = "guidance/docked"  # std_msgs/Bool, transient local
+GUIDANCE_MISSION_STATE = "guidance/mission_state"  # diagnostic_msgs/DiagnosticArray, transient local,
+# stamped with the sim time the state was reached (TEAM contract 3)
 
 NAVIGATION_STATE = "navigation/state"  # std_msgs/Float64MultiArray, layout in nav_state.py
 NAVIGATION_ODOM = "navigation/odom"  # nav_msgs/Odometry, map -> base_link, estimate

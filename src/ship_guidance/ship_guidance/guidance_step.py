@@ -1,0 +1,166 @@
+"""Guidance as one pure step object (no rclpy): pose at t_k -> reference at t_k, twist at
+t_k -> mission state.
+
+Per-step rules owned here (the node only converts messages):
+
+* a pose with the stamp already answered gets the same reference again (a lockstep repeat);
+* a pose is rejected and counted when its stamp is outside the ``Time`` range, older than
+  the last step, or newer than the clock by more than the tolerance (it never becomes the
+  last step), when it is not finite, or in the wrong frame;
+* the switcher advances at most once per accepted pose; the reference is the active
+  waypoint or a lookahead point on its leg;
+* the twist of the same step decides docked (thesis 1.3 criterion held ``hold_s``); the
+  mission state (``underway`` -> ``docked``) is stamped with the sim time at which the
+  criterion was met;
+* output guard: a reference that is not finite (a finite but huge pose overflows the
+  lookahead arithmetic) is replaced by the active waypoint itself and counted; diagnostics
+  carry only finite numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ship_gnc_common import frames
+from ship_gnc_common.stamps import NS_PER_S, StampCheck, all_finite, finite_diagnostics
+from ship_guidance.mission import Mission
+from ship_guidance.switcher import lookahead_reference
+
+UNDERWAY, HOLDING, DOCKED, ABORTED = "underway", "holding", "docked", "aborted"
+MISSION_STATES = (UNDERWAY, HOLDING, DOCKED, ABORTED)
+
+
+@dataclass(frozen=True, slots=True)
+class PoseInput:
+    """``ship/pose``: stamp, frame and ``eta = [N, E, psi]`` (NED)."""
+
+    stamp_ns: int
+    frame_id: str
+    eta: np.ndarray
+
+
+@dataclass(frozen=True, slots=True)
+class TwistInput:
+    """``ship/twist``: stamp, frame and ``nu = [u, v, r]`` (FRD)."""
+
+    stamp_ns: int
+    frame_id: str
+    nu: np.ndarray
+
+
+@dataclass(frozen=True, slots=True)
+class MissionState:
+    """TEAM contract 3: the state, the sim time it was reached, why."""
+
+    state: str
+    stamp_ns: int
+    reason: str
+
+    @property
+    def since_s(self) -> float:
+        """Sim time (s) at which the state was reached."""
+        return self.stamp_ns / NS_PER_S
+
+
+@dataclass(frozen=True, slots=True)
+class ReferenceOutput:
+    """``guidance/reference`` for one step: ``eta_ref`` (NED), stamped t_k."""
+
+    stamp_ns: int
+    eta_ref: np.ndarray
+    repeat: bool = False  # the answer to a repeated stamp (nothing advanced)
+    switched: bool = False  # the active waypoint changed on this step
+
+
+@dataclass
+class GuidanceBlock:
+    """Switcher, reference mode and docked judgement behind one ``step`` per input."""
+
+    mission: Mission
+    future_tolerance_ns: int
+    base_frame: str = "base_link"
+    rejected: Counter = field(default_factory=Counter)
+    non_finite_outputs: int = 0
+
+    def __post_init__(self) -> None:
+        self.cfg = self.mission.settings
+        self.switcher = self.mission.switcher()
+        self._stamps = StampCheck(self.future_tolerance_ns, self.rejected)
+        self.last_stamp_ns: int | None = None
+        self.last_reference: ReferenceOutput | None = None
+        start = self.mission.scenario.start
+        self.last_pose: tuple[float, float, float] = (float(start[0]), float(start[1]), float(start[2]))
+        self.mission_state = MissionState(UNDERWAY, 0, "on the route")
+
+    # --- inputs -------------------------------------------------------------------------
+    def step_pose(self, pose: PoseInput, now_ns: int | None) -> ReferenceOutput | None:
+        """The reference for ``pose``'s step, or None when the pose is rejected (counted)."""
+        if pose.stamp_ns == self.last_stamp_ns and self.last_reference is not None:
+            return ReferenceOutput(self.last_reference.stamp_ns, self.last_reference.eta_ref, repeat=True)
+        reason = self._stamps.check(pose.stamp_ns, self.last_stamp_ns, now_ns)
+        if reason is None and not all_finite(pose.eta):
+            reason = "non_finite"
+        if reason is None and pose.frame_id != self.cfg.map_frame:
+            reason = "wrong_frame"
+        if reason is not None:
+            self.rejected[f"pose_{reason}"] += 1
+            return None
+        x, y, yaw = frames.pose_ned_to_enu(pose.eta)
+        switched = self.switcher.advance(x, y, yaw)
+        wp = self.switcher.active_waypoint
+        if self.cfg.reference_mode == "lookahead":
+            rx, ry, ryaw = lookahead_reference(self.switcher.previous_xy, wp, x, y, self.cfg.lookahead_m)
+        else:
+            rx, ry, ryaw = wp.x_m, wp.y_m, wp.yaw_rad
+        eta_ref = frames.pose_enu_to_ned(rx, ry, ryaw)
+        if not all_finite(eta_ref):  # output guard: the waypoint itself is finite by construction
+            self.non_finite_outputs += 1
+            eta_ref = frames.pose_enu_to_ned(wp.x_m, wp.y_m, wp.yaw_rad)
+        out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched)
+        self.last_stamp_ns, self.last_reference, self.last_pose = pose.stamp_ns, out, (x, y, yaw)
+        return out
+
+    def step_twist(self, twist: TwistInput) -> MissionState | None:
+        """Judge docked on the twist of the step just answered; the new mission state when it
+        changed, else None.  A twist of any other step is ignored (not an error: the pose of
+        that step was rejected or has not come yet); a non-finite one is counted."""
+        if twist.stamp_ns != self.last_stamp_ns or self.last_reference is None:
+            return None
+        if not all_finite(twist.nu):
+            self.rejected["twist_non_finite"] += 1
+            return None
+        if twist.frame_id != self.base_frame:
+            self.rejected["twist_wrong_frame"] += 1
+            return None
+        x, y, yaw = self.last_pose
+        was_docked = self.switcher.docked
+        self.switcher.check_docked(twist.stamp_ns / NS_PER_S, x, y, yaw, math.hypot(twist.nu[0], twist.nu[1]))
+        if self.switcher.docked and not was_docked:
+            c = self.switcher.docking
+            self.mission_state = MissionState(
+                DOCKED, twist.stamp_ns,
+                f"within {c.position_m:g} m and {math.degrees(c.heading_rad):g} deg of the berth below "
+                f"{c.speed_mps:g} m/s for {c.hold_s:g} s")
+            return self.mission_state
+        return None
+
+    # --- outputs ------------------------------------------------------------------------
+    def diagnostics(self) -> dict[str, str]:
+        """Counters and progress as diagnostic values, every number finite (output guard)."""
+        x, y, _ = self.last_pose
+        values = {"active_index": str(self.switcher.active), "waypoints": str(len(self.switcher.waypoints)),
+                  "switches": str(self.switcher.switches), "docked": str(self.switcher.docked).lower(),
+                  "mission_state": self.mission_state.state,
+                  "distance_to_go_m": f"{self.switcher.distance_to_go(x, y):.1f}",
+                  "route_min_clearance_m": f"{self.mission.route.min_clearance_m:.2f}",
+                  "rejected": str(sum(self.rejected.values())),
+                  "non_finite_outputs": str(self.non_finite_outputs)}
+        values.update({f"rejected_{k}": str(v) for k, v in sorted(self.rejected.items())})
+        kept, dropped = finite_diagnostics(values)
+        if dropped:
+            kept["non_finite_values_dropped"] = str(dropped)
+        return kept
