@@ -1,19 +1,18 @@
 """ROS 2 node: ``navigation/state`` in, ``ship/thrust_cmd`` out, one QP per step.
 
-The command carries the state's stamp ``t_k`` (lockstep).  A repeated stamp is answered
-with the command already computed.  A malformed, non-finite or stale state is rejected and
-counted; the node then holds its last safe command for one step and commands zero after
-that (still stamped ``t_k`` so the plant can go on).  It never publishes NaN.
+A thin adapter around :class:`ship_mpc.mpc_step.MpcBlock`, which owns the per-step rules
+(repeats, stamps checked at both ends, stale / non-finite / Ts-spacing fallbacks: hold the
+last safe command once, then zero, stamped ``t_k`` so the plant can go on; the output
+guard).  The command carries the state's stamp ``t_k`` (lockstep).
 Diagnostics carry solve time, iterations, status and slack; ``mpc/predicted_path`` shows
 the predicted poses in ``map``.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 import time
-from collections import Counter, deque
+from collections import deque
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -31,9 +30,11 @@ from ship_gnc_common.realtime import own_core, spin_busy_polling
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
+from ship_gnc_common.stamps import finite_diagnostics, future_tolerance_ns, seconds_to_ns
 from ship_gnc_common.topics import DIAGNOSTICS, MPC_PREDICTED_PATH, NAVIGATION_STATE, SHIP_THRUST_CMD, STATE_QOS_DEPTH
 from ship_gnc_common.vessel import load_vessel
-from ship_mpc.controller import MpcController, MpcStep
+from ship_mpc.controller import MpcController
+from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput
 from ship_mpc.settings import mpc_settings, node_settings
 
 TIMING_WINDOW = 1000  # steps kept for the median / p99 in diagnostics
@@ -59,17 +60,11 @@ class MpcNode(Node):
         vessel = load_vessel(resolve_vessel_file(self.cfg.vessel))
         settings = mpc_settings(params, vessel, source)
         self.controller = MpcController(vessel, settings)
-        self.rejected: Counter = Counter()
-        self.status_counts: Counter = Counter()
+        self.block = MpcBlock(self.controller, seconds_to_ns(self.cfg.state_max_age_s),
+                              future_tolerance_ns(params, source))
         self.step_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
         self.solve_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
-        self.max_slack = 0.0  # over the whole run: a sampled last-step value would miss peaks
-        self.last_step: MpcStep | None = None
-        self._last_stamp: int | None = None
-        self._last_cmd: WrenchStamped | None = None
-        self._safe_u = np.zeros(3)
-        self._bad_in_a_row = 0
-        self._started = False
+        self._rejected_logged = 0
         self.states_busy_polled = 0
         self.last_answer_s = 0.0  # perf_counter() of the last command: the busy-poll window starts there
         self._path_msg = Path()  # reused: building 20 poses anew costs more than the QP
@@ -91,38 +86,23 @@ class MpcNode(Node):
         try:
             nav = conv.nav_state_from_msg(msg)
         except ValueError as exc:
-            self._reject("malformed", None, str(exc))
+            self.block.reject_malformed(str(exc))
+            return self._log_rejections()
+        answer = self.block.step(MpcInput(nav), self._clock.now().nanoseconds)
+        if answer is None:
+            return self._log_rejections()
+        self._answer(answer, start)
+        if answer.rejected is not None:
+            return self._log_rejections()
+        step = answer.step
+        if step is None:
             return
-        if nav.stamp_ns == self._last_stamp and self._last_cmd is not None:
-            self.cmd_pub.publish(self._last_cmd)  # a repeat of the step already answered
-            return
-        if self._last_stamp is not None and nav.stamp_ns < self._last_stamp:
-            self._reject("stale", nav.stamp_ns, "older than the last step")
-            return
-        now_ns = self._clock.now().nanoseconds
-        if now_ns - nav.stamp_ns > round(self.cfg.state_max_age_s * 1e9):
-            self._reject("stale", nav.stamp_ns, f"{(now_ns - nav.stamp_ns) / 1e9:.1f} s old")
-            self._answer(nav.stamp_ns, self._unsafe_output(), start)
-            return
-        if not math.isfinite(float(nav.state.sum() + nav.reference_b.sum() + nav.origin_ned.sum())):
-            self._reject("non_finite", nav.stamp_ns, "NaN/Inf in state or reference")
-            self._answer(nav.stamp_ns, self._unsafe_output(), start)
-            return
-        if not self._started:
-            self.controller.reset(nav.state[15:18])  # continue from the thrust the ship has
-            self._started = True
-        step = self.controller.step(nav.state, nav.reference_b)
-        self.last_step = step
         self.solve_times_s.append(step.solve_time_s)
-        self.max_slack = max(self.max_slack, step.slack)
-        self.status_counts[step.status] += 1
-        self._bad_in_a_row = 0
-        self._safe_u = step.u
-        self._answer(nav.stamp_ns, step.u, start)
         predicted = self.controller.predicted_eta(step)  # after the command: off the critical path
         if predicted.size:
             poses = predicted_poses_ned(nav.origin_ned, predicted)
-            self.path_pub.publish(conv.update_path_msg(self._path_msg, poses, nav.stamp_ns, self.cfg.map_frame))
+            if np.all(np.isfinite(poses)):  # output guard
+                self.path_pub.publish(conv.update_path_msg(self._path_msg, poses, nav.stamp_ns, self.cfg.map_frame))
         if step.status != "optimal":
             self.get_logger().warning(f"QP not solved ({step.solver_status}): {step.status} command",
                                       throttle_duration_sec=self.cfg.log_throttle_s)
@@ -139,49 +119,33 @@ class MpcNode(Node):
         self._on_state(taken[0])
         return True
 
-    def _unsafe_output(self) -> np.ndarray:
-        """Hold the last safe command for one bad step, then zero."""
-        self._bad_in_a_row += 1
-        u = self._safe_u if self._bad_in_a_row == 1 else np.zeros(3)
-        self.controller.reset(u)
-        self._started = True
-        return u
-
-    def _answer(self, stamp_ns: int, u: np.ndarray, start: float) -> None:
-        if not np.isfinite(u.sum()):
-            u = np.zeros(3)
-        cmd = conv.update_wrench_msg(self._cmd_msg, u, stamp_ns)
-        self.cmd_pub.publish(cmd)
+    def _answer(self, answer: MpcAnswer, start: float) -> None:
+        """The one place commands leave: the block's guard made ``u`` finite; checked again."""
+        u = answer.u if np.all(np.isfinite(answer.u)) else np.zeros(3)
+        self.cmd_pub.publish(conv.update_wrench_msg(self._cmd_msg, u, answer.stamp_ns))
         self.last_answer_s = time.perf_counter()
-        self.step_times_s.append(self.last_answer_s - start)
-        self._last_stamp, self._last_cmd = stamp_ns, cmd
+        if not answer.repeat:
+            self.step_times_s.append(self.last_answer_s - start)
 
-    def _reject(self, reason: str, stamp_ns: int | None, detail: str) -> None:
-        self.rejected[reason] += 1
-        when = "" if stamp_ns is None else f" stamped {stamp_ns / 1e9:.3f} s"
-        self.get_logger().warning(f"rejected navigation state ({reason}){when}: {detail}; "
-                                  f"rejected so far {dict(self.rejected)}",
-                                  throttle_duration_sec=self.cfg.log_throttle_s)
+    def _log_rejections(self) -> None:
+        total = sum(self.block.rejected.values())
+        if total != self._rejected_logged:
+            self._rejected_logged = total
+            self.get_logger().warning(f"{self.block.last_problem}; rejected so far {dict(self.block.rejected)}",
+                                      throttle_duration_sec=self.cfg.log_throttle_s)
 
     def _publish_diagnostics(self) -> None:
-        values = {"steps": str(sum(self.status_counts.values())),
-                  "rejected": str(sum(self.rejected.values())),
-                  "fallbacks": str(self.status_counts["shifted"] + self.status_counts["zero"]),
-                  "states_busy_polled": str(self.states_busy_polled)}
-        values.update({f"rejected_{k}": str(v) for k, v in sorted(self.rejected.items())})
-        values.update({f"status_{k}": str(v) for k, v in sorted(self.status_counts.items())})
+        """The one place diagnostics leave this node, every number finite."""
+        values = self.block.diagnostics()
+        values["states_busy_polled"] = str(self.states_busy_polled)
         for name, window in (("step_time", self.step_times_s), ("solve_time", self.solve_times_s)):
             if window:
                 times = np.array(window) * 1e3
                 values.update({f"{name}_median_ms": f"{np.median(times):.4f}",
                                f"{name}_p99_ms": f"{np.percentile(times, 99):.4f}",
                                f"{name}_max_ms": f"{np.max(times):.4f}"})
-        values["slack_max"] = f"{self.max_slack:.6g}"
-        if self.last_step is not None:
-            s = self.last_step
-            values.update({"status": s.status, "solver_status": s.solver_status, "iterations": str(s.iterations),
-                           "solve_time_ms": f"{s.solve_time_s * 1e3:.4f}", "slack": f"{s.slack:.6g}"})
-        bad = sum(self.rejected.values()) or values["fallbacks"] != "0"
+        values, _ = finite_diagnostics(values)
+        bad = sum(self.block.rejected.values()) or values["fallbacks"] != "0"
         level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
         self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: controller", level, "degraded" if bad else "ok",
                                                    "ship_mpc", values, self.get_clock().now().to_msg()))
