@@ -1,4 +1,7 @@
-"""ROS 2 node around :class:`PlantSimulator`: publishes measurements and /clock, takes thrust.
+"""ROS 2 node around :class:`ship_plant.plant_step.PlantBlock`: publishes measurements and
+/clock, takes thrust.  The block owns the step bookkeeping (which step is due, command
+acceptance, missed steps, the hold and its timeout, the output guard); this node owns only
+the wall-clock side of lockstep (waiting, re-publishing) and the messages.
 
 Two clock modes:
 
@@ -21,7 +24,6 @@ import math
 import sys
 import time
 
-import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
@@ -47,12 +49,12 @@ from ship_gnc_common.topics import (
     STATE_QOS_DEPTH,
 )
 from ship_gnc_common.vessel import load_vessel
-from ship_plant.command_gate import CommandGate, CommandHold
 from ship_plant.model import ShipModel
+from ship_plant.plant_step import CommandInput, PlantBlock, PlantDiverged
 from ship_plant.settings import PlantSettings, plant_settings
-from ship_plant.simulator import Measurement, PlantSimulator
 
 NS = conv.NS_PER_S
+EXIT_DIVERGED = 4  # the plant's state is no longer finite (the harness names the node)
 
 
 class PlantNode(Node):
@@ -63,17 +65,7 @@ class PlantNode(Node):
         params = declare_stack_parameters(self, "plant")
         self.cfg: PlantSettings = plant_settings(params, f"parameters of node '{self.get_name()}'")
         vessel = load_vessel(resolve_vessel_file(self.cfg.vessel))
-        x0 = np.concatenate([self.cfg.start_eta, np.zeros(6)])
-        self.sim = PlantSimulator(ShipModel(vessel, self.cfg.model), self.cfg.integration_dt_s, x0,
-                                  self.cfg.disturbances, self.cfg.noise, self.cfg.seed)
-        self.step_ns = round(self.cfg.step_period_s * NS)
-        self.dt_ns = round(self.cfg.integration_dt_s * NS)
-        self.sim_ns = 0
-        self.missed_steps = 0
-        self.gate = CommandGate(self.cfg.base_frame)
-        self.hold = CommandHold(round(self.cfg.command_timeout_s * NS))
-        self._step_command_received = False
-        self._measurement: Measurement | None = None
+        self.block = PlantBlock(self.cfg, ShipModel(vessel, self.cfg.model))
 
         qos = QoSProfile(depth=STATE_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.pose_pub = self.create_publisher(PoseStamped, SHIP_POSE, qos)
@@ -86,7 +78,7 @@ class PlantNode(Node):
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
         if self.cfg.clock_mode == "realtime":
             self.create_timer(self.cfg.integration_dt_s / self.cfg.real_time_factor, self._realtime_tick)
-            self._take_measurement()
+            self.block.measure()
             self._publish_measurement()
         self.get_logger().info(
             f"vessel '{vessel.name}', {self.cfg.clock_mode} mode, step {self.cfg.step_period_s} s, "
@@ -94,24 +86,15 @@ class PlantNode(Node):
 
     # --- commands -------------------------------------------------------------------------
     def _on_command(self, msg: WrenchStamped) -> None:
-        stamp_ns = conv.stamp_to_ns(msg.header.stamp)
-        tau = conv.wrench_from_msg(msg)
-        if self.cfg.clock_mode == "lockstep":
-            reason = self.gate.check(msg.header.frame_id, stamp_ns, tau, conv.wrench_is_planar(msg),
-                                     step_ns=self.sim_ns)
-        else:
-            reason = self.gate.check(msg.header.frame_id, stamp_ns, tau, conv.wrench_is_planar(msg),
-                                     now_ns=self.sim_ns,
-                                     max_age_ns=round(self.cfg.command_max_age_s * NS))
+        cmd = CommandInput(conv.stamp_to_ns(msg.header.stamp), msg.header.frame_id, conv.wrench_from_msg(msg),
+                           conv.wrench_is_planar(msg))
+        reason = self.block.offer_command(cmd)
         if reason is not None:
             self.get_logger().warning(
                 f"rejected thrust command ({reason.value}): frame '{msg.header.frame_id}', stamp "
-                f"{stamp_ns / NS:.3f} s at sim time {self.sim_ns / NS:.3f} s; "
-                f"rejected so far {dict(self.gate.rejected)}",
+                f"{cmd.stamp_ns / NS:.3f} s at sim time {self.block.sim_ns / NS:.3f} s; "
+                f"rejected so far {dict(self.block.gate.rejected)}",
                 throttle_duration_sec=self.cfg.log_throttle_s)
-            return
-        self.hold.accept(tau, self.sim_ns)
-        self._step_command_received = True
 
     # --- lockstep -------------------------------------------------------------------------
     def run_lockstep(self, executor: SingleThreadedExecutor) -> None:
@@ -135,15 +118,15 @@ class PlantNode(Node):
             executor.spin_once(timeout_sec=0.05)
         republish_s = self.cfg.lockstep_republish_period_s
         while rclpy.ok():
-            self._take_measurement()
+            self.block.measure()
             self._publish_measurement()
             start = time.monotonic()
             next_republish = start + republish_s
             # Until the first valid command the graph is still connecting (discovery can take
             # seconds): wait as long as it takes, so every run starts from the same step.
-            first = self.gate.accepted == 0
+            first = self.block.first_command_pending
             deadline = math.inf if first else start + self.cfg.lockstep_wait_timeout_s
-            while rclpy.ok() and not self._step_command_received:
+            while rclpy.ok() and not self.block.command_received:
                 now = time.monotonic()
                 if now >= deadline:
                     break
@@ -151,38 +134,29 @@ class PlantNode(Node):
                     self._publish_measurement()
                     next_republish = now + republish_s
                 executor.spin_once(timeout_sec=min(deadline, next_republish) - now)
-            if not self._step_command_received:
-                self.missed_steps += 1
+            if not self.block.command_received:
                 self.get_logger().warning(
-                    f"no valid command for step t = {self.sim_ns / NS:.1f} s within "
+                    f"no valid command for step t = {self.block.sim_ns / NS:.1f} s within "
                     f"{self.cfg.lockstep_wait_timeout_s} s; holding the last one "
-                    f"({self.missed_steps} steps missed)",
+                    f"({self.block.missed_steps + 1} steps missed)",
                     throttle_duration_sec=self.cfg.log_throttle_s)
-            self._advance(self.step_ns)
+            self.block.finish_step()
 
     # --- realtime -------------------------------------------------------------------------
     def _realtime_tick(self) -> None:
-        self._advance(self.dt_ns)
+        out = self.block.tick()
         self._publish_clock()
-        if self.sim_ns % self.step_ns == 0:
-            self._take_measurement()
+        if out is not None:
             self._publish_measurement()
 
     # --- shared ---------------------------------------------------------------------------
-    def _advance(self, duration_ns: int) -> None:
-        command = self.hold.current(self.sim_ns)
-        self.sim.advance(command, duration_ns / NS)
-        self.sim_ns += duration_ns
-        self._step_command_received = False
-
-    def _take_measurement(self) -> None:
-        self._measurement = self.sim.measure()
-
     def _publish_clock(self) -> None:
-        self.clock_pub.publish(Clock(clock=conv.ns_to_stamp(self.sim_ns)))
+        self.clock_pub.publish(Clock(clock=conv.ns_to_stamp(self.block.sim_ns)))
 
     def _publish_measurement(self) -> None:
-        m, t = self._measurement, self.sim_ns
+        """The one place measurements leave: PlantBlock.measure() refused non-finite ones."""
+        out = self.block.output
+        m, t = out.measurement, out.stamp_ns
         if self.cfg.clock_mode == "lockstep":
             self._publish_clock()
         self.pose_pub.publish(conv.pose_to_msg(m.eta, t, self.cfg.map_frame))
@@ -192,33 +166,23 @@ class PlantNode(Node):
             conv.odometry_to_msg(m.eta_true, m.nu_true, t, self.cfg.map_frame, self.cfg.base_frame))
 
     def _publish_diagnostics(self) -> None:
-        rejected = self.gate.rejected
-        level = DiagnosticStatus.OK
-        message = "ok"
-        if self.hold.timed_out:
-            level, message = DiagnosticStatus.WARN, "command timeout: zero thrust"
-        elif sum(rejected.values()):
-            level, message = DiagnosticStatus.WARN, "thrust commands rejected"
-        values = {
-            "sim_time_s": f"{self.sim_ns / NS:.3f}",
-            "commands_accepted": str(self.gate.accepted),
-            "commands_rejected": str(sum(rejected.values())),
-            "missed_steps": str(self.missed_steps),
-            "command_timed_out": str(self.hold.timed_out).lower(),
-        }
-        values.update({f"rejected_{r.value}": str(n) for r, n in sorted(rejected.items())})
+        message, values = self.block.diagnostics()
+        level = DiagnosticStatus.OK if message == "ok" else DiagnosticStatus.WARN
         self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: thrust commands", level, message,
-                                                   "ship_plant", values,
-                                                   self.get_clock().now().to_msg()))
+                                                   "ship_plant", values, self.get_clock().now().to_msg()))
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run ship_plant plant_node``."""
     def spin(node: PlantNode, executor: SingleThreadedExecutor) -> None:
-        if node.cfg.clock_mode == "lockstep":
-            node.run_lockstep(executor)
-        else:
-            executor.spin()
+        try:
+            if node.cfg.clock_mode == "lockstep":
+                node.run_lockstep(executor)
+            else:
+                executor.spin()
+        except PlantDiverged as exc:  # the output guard: nothing non-finite is published
+            print(f"plant: stopping: {exc}", file=sys.stderr, flush=True)
+            raise SystemExit(EXIT_DIVERGED) from None
 
     return run_node("plant", PlantNode, spin, args)
 
