@@ -3,8 +3,8 @@ unusual order with gaps between the starts (each waits for the previous one to b
 
 from __future__ import annotations
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Bool
 
 from conftest import CONFIG
 from ship_gnc_bringup.harness import Graph, NodeSpec
@@ -23,7 +23,8 @@ def test_nodes_started_by_hand_in_real_time_dock():
                              overrides={"real_time_factor": 100.0}))
         graph.wait_for_publishers("/ship/pose", 1, 30.0)  # the ship already drifts in real time
         graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=PARAMS))
-        docked = graph.probe.record("/guidance/docked", Bool, LATCHED)
-        graph.wait_until(lambda: bool(docked.messages) and docked.messages[-1].data, 120.0, "docked in real time")
+        mission = graph.probe.record("/guidance/mission_state", DiagnosticArray, LATCHED)
+        graph.wait_until(lambda: bool(mission.messages) and mission.messages[-1].status[0].message == "docked",
+                         120.0, "docked in real time")
         report = graph.stop()
     assert all(code == 0 for code, _ in report.values()), report

@@ -1,6 +1,6 @@
 """``ship-gnc``: run a docking scenario as a graph of processes, report, recover, replay.
 
-    ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]] [--low-latency]   exit 0 only when docked
+    ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]] [--low-latency] [--direct]   exit 0 only when docked
     ship-gnc report BAG [--json FILE] [--figures DIR]
     ship-gnc recover BAG_OR_MCAP --out DIR                     rebuild a killed recorder's bag
     ship-gnc replay BAG [--rate FACTOR]                        republish with original timing
@@ -25,10 +25,11 @@ from pathlib import Path
 import yaml
 
 from ship_gnc_bringup.bag_read import BagError
+from ship_gnc_bringup.outcome import EXIT_BAD_INPUT, EXIT_NODE_FAILED, EXIT_TIME_LIMIT, NODE_FAILED
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_conversions import latest_status_values
 
-EXIT_DOCKED, EXIT_NOT_DOCKED, EXIT_BAD_INPUT, EXIT_NODE_FAILED = 0, 1, 2, 3
+EXIT_NOT_DOCKED = EXIT_TIME_LIMIT  # an interrupted run ends like one that ran out of time
 # --low-latency: the MPC's busy-poll window, well above the ~2 ms a lockstep step takes in
 # wall time, so the MPC never sleeps between steps while the run goes on
 LOW_LATENCY_POLL_S = 0.02
@@ -45,21 +46,23 @@ def _config_file() -> Path:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Plan, start the graph, run to docked / collision / time limit, stop, report."""
+    if args.direct:
+        return cmd_run_direct(args)
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
-    from std_msgs.msg import Bool
 
+    from ship_gnc_bringup.direct import stack_parameters
     from ship_gnc_bringup.harness import Graph, HarnessError, NodeDied, NodeSpec, Recorder
-    from ship_gnc_bringup.hull import hull_outline
+    from ship_gnc_bringup.outcome import DOCKED, HullJudge, final_outcome
     from ship_gnc_bringup.report import RUN_INFO, build_report, format_report, write_figures
     from ship_gnc_common import frames
-    from ship_gnc_common.stack_config import node_defaults, resolve_scenario_file
-    from ship_guidance.mission import build_mission
+    from ship_gnc_common.stack_config import resolve_scenario_file
 
     params = _config_file()
-    mission = build_mission({**node_defaults("guidance"), "scenario": args.scenario}, "ship-gnc run")
+    realtime = args.real_time is not None
+    stack = stack_parameters(args.scenario, realtime=realtime)  # plans, checks every file and Ts
+    mission = stack.mission
     scenario, vessel, route = mission.scenario, mission.vessel, mission.route
-    navigation_overrides = checked_overrides(scenario, "navigation", node_defaults("navigation"))
     rest: tuple[int, ...] = ()  # with --low-latency: the cores for all but the MPC's control thread
     if args.low_latency:
         cores = sorted(os.sched_getaffinity(0))
@@ -80,23 +83,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"scenario '{scenario.name}': {len(route.waypoints)} waypoints, {route.length_m:.0f} m, minimum route "
           f"clearance {route.min_clearance_m:.1f} m; bag {bag_dir}")
 
-    x, y, yaw = scenario.start
-    realtime = args.real_time is not None
-    plant = {"vessel": scenario.vessel, "start_pose.x_east_m": x, "start_pose.y_north_m": y,
-             "start_pose.yaw_enu_deg": math.degrees(yaw),
-             # the recorder and this command's own probe: the run starts once both listen
-             "lockstep_wait_for_subscribers": "ship/ground_truth:2",
-             **scenario.plant_overrides}
+    # the recorder and this command's own probe: the run starts once both listen
+    plant = {**stack.plant_overrides, "lockstep_wait_for_subscribers": "ship/ground_truth:2"}
     if realtime:
         plant.update({"clock_mode": "realtime", "real_time_factor": float(args.real_time)})
-    guidance = {"scenario": str(resolve_scenario_file(args.scenario))}
-    navigation = {"vessel": scenario.vessel, "reference.match": "latest" if realtime else "exact",
-                  **navigation_overrides}
+    guidance = dict(stack.guidance_overrides)
+    navigation = dict(stack.navigation_overrides)
     started = time.monotonic()
     connected = run_wall = started
-    truth = docked = diags = Recorder()  # replaced by the live recordings once the graph is up
+    truth = mission_states = diags = Recorder()  # replaced by the live recordings once the graph is up
+    judge = HullJudge.for_map(scenario.harbour, vessel.length_m, vessel.beam_m)
     outcome, code = "time limit", EXIT_NOT_DOCKED
-    mpc = {"vessel": scenario.vessel}
+    mpc = dict(stack.mpc_overrides)
     recorder = {"bag_directory": str(bag_dir)}
     if not realtime:
         for overrides in (mpc, recorder):
@@ -119,7 +117,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
             latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            docked = graph.probe.record("/guidance/docked", Bool, latched)  # latched: never misses the change
+            # latched: never misses the change
+            mission_states = graph.probe.record("/guidance/mission_state", DiagnosticArray, latched)
             diags = graph.probe.record("/diagnostics", DiagnosticArray)
             # the plant steps once /ship/ground_truth has two subscribers: the recorder, once
             # it records every topic that has a publisher, and then this probe
@@ -127,19 +126,26 @@ def cmd_run(args: argparse.Namespace) -> int:
                 graph.wait_until(lambda: not _recorder_missing(graph.probe.node), 60.0, "the recorder on every topic")
             except HarnessError as exc:
                 raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node)}") from None
-            # Guidance latches its docked state from the start: until it arrives this probe
+            # Guidance latches its mission state from the start: until it arrives this probe
             # has not matched guidance (Fast DDS may lose a discovery announcement and find
             # the peer seconds later), and a fast lockstep run would pass docked unseen.
-            graph.wait_until(lambda: bool(docked.messages), 60.0, "guidance's first docked state")
+            graph.wait_until(lambda: bool(mission_states.messages), 60.0, "guidance's first mission state")
             truth = graph.probe.record("/ship/ground_truth", Odometry)
             graph.wait_until(lambda: bool(truth.messages), 60.0, "the first step")
             connected = time.monotonic()
             print(f"graph connected in {connected - started:.1f} s")
             berth = scenario.berth
-            state = {"last_print": 0.0, "collision": False}
+            state = {"last_print": 0.0, "judged": 0}
 
             def progress() -> bool:
-                if docked.messages and docked.messages[-1].data:
+                # the hull judge sees EVERY ground truth received, not only the latest one
+                for m in truth.messages[state["judged"]:]:
+                    t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                    q = m.pose.pose.orientation
+                    judge.step(t, m.pose.pose.position.x, m.pose.pose.position.y,
+                               frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w))
+                state["judged"] = len(truth.messages)
+                if judge.touched or _mission_state(mission_states) == DOCKED:
                     return True
                 if not truth.messages:
                     return False
@@ -148,9 +154,6 @@ def cmd_run(args: argparse.Namespace) -> int:
                 px, py = m.pose.pose.position.x, m.pose.pose.position.y
                 q = m.pose.pose.orientation
                 heading = frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w)
-                if scenario.harbour.land.intersects(hull_outline(px, py, heading, vessel.length_m, vessel.beam_m)):
-                    state["collision"] = True
-                    return True
                 now = time.monotonic()
                 if now - state["last_print"] > args.progress_period:
                     state["last_print"] = now
@@ -162,22 +165,21 @@ def cmd_run(args: argparse.Namespace) -> int:
                 return t >= scenario.time_limit_s
 
             graph.wait_until(progress, args.wall_timeout, "docking, a collision or the scenario's time limit")
-            if state["collision"]:
-                outcome, code = "collision: the hull touches land", EXIT_NOT_DOCKED
-            elif docked.messages and docked.messages[-1].data:
-                outcome, code = "docked", EXIT_DOCKED
+            current = _mission_state(mission_states)
+            aborted = _mission_reason(mission_states) if current == "aborted" else None
+            outcome, code = final_outcome(judge.contact, current == DOCKED, aborted_reason=aborted)
             run_wall = time.monotonic() - connected
         except NodeDied as exc:
-            outcome, code = f"a node failed: {exc}", EXIT_NODE_FAILED
+            outcome, code = f"{NODE_FAILED}: {exc}", EXIT_NODE_FAILED
             run_wall = time.monotonic() - started
         except HarnessError as exc:
-            outcome, code = f"harness: {exc}", EXIT_NODE_FAILED
+            outcome, code = f"{NODE_FAILED}: harness: {exc}", EXIT_NODE_FAILED
             run_wall = time.monotonic() - started
         finally:
             # Let the recorder catch up while the publishers still live: a reliable message
             # the recorder has not acknowledged is re-sent only by a publisher that exists.
             _drain_recorder(graph, diags, {"/ship/ground_truth": len(truth.messages),
-                                           "/guidance/docked": len(docked.messages)})
+                                           "/guidance/mission_state": len(mission_states.messages)})
             graph.stop(only={"plant"})  # no more steps: what the bag holds now is the run
             # one more MPC status after its last step, so the bag's step and solve statistics
             # cover the whole run (a status comes every diagnostics period of wall time)
@@ -203,6 +205,52 @@ def cmd_run(args: argparse.Namespace) -> int:
     except BagError as exc:
         print(f"report: {exc}", file=sys.stderr)
     return code
+
+
+def _mission_state(recording) -> str | None:
+    """The latest ``guidance/mission_state`` (contract 3) received, or None."""
+    for array in reversed(recording.messages):
+        for status in array.status:
+            if status.name == "guidance: mission":
+                return status.message
+    return None
+
+
+def _mission_reason(recording) -> str:
+    for array in reversed(recording.messages):
+        for status in array.status:
+            if status.name == "guidance: mission":
+                return {kv.key: kv.value for kv in status.values}.get("reason", "")
+    return ""
+
+
+def cmd_run_direct(args: argparse.Namespace) -> int:
+    """``ship-gnc run SCENARIO --direct``: the same mission, blocks and bag in one process."""
+    from ship_gnc_bringup.direct import run_direct
+    from ship_gnc_bringup.report import build_report, format_report, write_figures
+    from ship_gnc_common.stack_config import resolve_scenario_file
+
+    if args.real_time is not None or args.low_latency:
+        raise ConfigError("--direct", "--real-time/--low-latency", "the direct simulator runs in lockstep only")
+    name = resolve_scenario_file(args.scenario).stem
+    stamp = datetime.datetime.now().strftime("%Y%m%d_%H%M%S")
+    run_dir = Path(args.out) if args.out else Path("runs") / f"{name}_direct_{stamp}"
+    bag_dir = run_dir / "bag"
+    if bag_dir.exists() and any(bag_dir.iterdir()):
+        raise ConfigError(str(bag_dir), "--out", "a bag is already there; choose another --out")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    result = run_direct(args.scenario, bag_dir=bag_dir)
+    print(f"outcome: {result.outcome}; {result.sim_s:.0f} s simulated in {result.wall_s:.2f} s wall "
+          f"(x{result.sim_s / max(result.wall_s, 1e-9):.0f}), direct")
+    try:
+        rep, series = build_report(bag_dir)
+        print(format_report(rep))
+        (run_dir / "report.json").write_text(json.dumps({**asdict(rep), "outcome": result.outcome}, indent=1))
+        for path in write_figures(rep, series, run_dir):
+            print(f"figure: {path}")
+    except (BagError, OSError) as exc:
+        print(f"report: {exc}", file=sys.stderr)
+    return result.exit_code
 
 
 RECORDED_BEFORE_START = ("/ship/pose", "/ship/twist", "/ship/thrust", "/ship/ground_truth", "/ship/thrust_cmd",
@@ -299,6 +347,8 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--wall-timeout", type=float, default=3600.0, help="give up after this many wall seconds")
     run.add_argument("--low-latency", action="store_true",
                      help="the MPC's control thread alone on the last core, busy polling (README 'Low latency')")
+    run.add_argument("--direct", action="store_true",
+                     help="run the same blocks in one process (no ROS graph): same bag, same report")
     rep = sub.add_parser("report", help="report on a bag directory or .mcap")
     rep.add_argument("bag")
     rep.add_argument("--json", default=None)

@@ -62,7 +62,7 @@ def collect(bag: str | Path) -> tuple[BagScan, dict[str, list]]:
     """All messages of the topics the report uses, by topic, in order."""
     scan = BagScan(Path(bag))
     wanted = {"/ship/ground_truth", "/ship/thrust", "/ship/thrust_cmd", "/guidance/route", "/guidance/markers",
-              "/guidance/docked", "/guidance/reference", "/diagnostics"}
+              "/guidance/mission_state", "/guidance/docked", "/guidance/reference", "/diagnostics"}
     out: dict[str, list] = {t: [] for t in wanted}
     for topic, log_time, msg in read_bag(bag, scan, wanted):
         out[topic].append((log_time, msg))
@@ -92,8 +92,14 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
     if berth is not None and truth:
         rep.final_position_error_m = float(math.hypot(*(xy[-1] - berth[:2])))
         rep.final_heading_error_deg = float(abs(math.degrees(frames.wrap_angle(yaw[-1] - berth[2]))))
-    docked = data["/guidance/docked"]
-    if docked:
+    mission = [(m.header.stamp, m.status[0].message) for _, m in data["/guidance/mission_state"] if m.status]
+    docked = data["/guidance/docked"]  # bags written before guidance/mission_state existed
+    if mission:
+        rep.docked = mission[-1][1] == "docked"
+        first = next((stamp for stamp, state in mission if state == "docked"), None)
+        # the sim time at which the docked criterion was met (the state's own stamp)
+        rep.time_to_dock_s = None if first is None else first.sec + 1e-9 * first.nanosec
+    elif docked:
         rep.docked = bool(docked[-1][1].data)
         first = next((lt for lt, m in docked if m.data), None)
         rep.time_to_dock_s = None if first is None else first / 1e9
@@ -107,6 +113,10 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
         land = shapely.union_all(boundaries)
         hulls = [hull_outline(x, y, a, info["length_m"], info["beam_m"]) for (x, y), a in zip(xy, yaw)]
         rep.min_hull_clearance_m = float(min(shapely.distance(np.array(hulls, dtype=object), land)))
+        if rep.min_hull_clearance_m <= 0.0:
+            rep.docked = False  # docked means docked with no contact on the way
+    if str(info.get("outcome", "")).startswith("collision"):
+        rep.docked = False
     thrust = [m for _, m in data["/ship/thrust"]]
     if thrust and truth:
         by_stamp = {_stamp(m): (m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z) for m in thrust}

@@ -1,0 +1,523 @@
+"""The whole docking mission in one process: the graph's step objects wired directly.
+
+Guidance, navigation (with its estimator), MPC and plant (with disturbances and noise) are
+the same pure blocks the four nodes wrap (``*_step.py``), called in the order one lockstep
+step of the graph takes::
+
+    plant.measure(t_k) -> guidance pose -> reference -> navigation (pose, twist, thrust,
+    reference) -> MPC -> command -> plant gate -> guidance twist (mission state) ->
+    plant.finish_step()
+
+Every value crosses the same conversions it crosses on the wire in the graph
+(``map`` ENU / quaternion / ``base_link`` FLU and back, :func:`wire_pose`,
+:func:`wire_body`), so the two transports agree to the last bit.  The hull judge of
+:mod:`ship_gnc_bringup.outcome` sees the ground truth of every step, as ``ship-gnc run``
+does in the graph.  With ``bag_dir`` the run writes the bag the recorder would write
+(same topics, types, QoS, stamps; log time = the sim time, as the recorder's clock under
+``use_sim_time`` gives it) and the report is built from that bag; without it nothing is
+serialised and the report comes from the run's own series (the sweep's fast path).
+
+TEAM contract 2::
+
+    run_direct(scenario, overrides=None, *, bag_dir=None) -> DirectResult
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tempfile
+import time
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ship_gnc_bringup.hull import hull_outline
+from ship_gnc_bringup.outcome import EXIT_NODE_FAILED, NODE_FAILED, HullJudge, final_outcome
+from ship_gnc_common import frames
+from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.safe_yaml import load_yaml_file
+from ship_gnc_common.stack_config import coerce, node_defaults, resolve_scenario_file, resolve_vessel_file
+from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
+from ship_gnc_common.vessel import load_vessel
+from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState, PoseInput, TwistInput
+from ship_guidance.mission import Mission, build_mission
+from ship_mpc.controller import MpcController
+from ship_mpc.mpc_step import MpcBlock, MpcInput
+from ship_mpc.settings import mpc_settings, node_settings
+from ship_navigation.estimator import ShipEkf
+from ship_navigation.navigation_step import NavigationBlock, StampedInput
+from ship_navigation.settings import navigation_settings
+from ship_plant.model import ShipModel
+from ship_plant.plant_step import CommandInput, PlantBlock, PlantDiverged
+from ship_plant.settings import plant_settings
+
+OVERRIDE_SECTIONS = ("disturbances", "guidance", "navigation", "mpc", "plant", "limits", "start", "berth", "vessel")
+PARAMETER_SECTIONS = ("mpc", "plant")  # parameter overrides the scenario file itself does not carry
+DIAGNOSTICS_EVERY_S = 100.0  # sim seconds between the blocks' diagnostics in a direct bag
+
+
+# --- the wire: what a value becomes on its way through a message ----------------------------
+def wire_pose(eta: np.ndarray) -> np.ndarray:
+    """``eta`` (NED) after ``pose_to_msg`` and ``pose_from_msg``: ENU, yaw via a quaternion."""
+    x, y, yaw = frames.pose_ned_to_enu(eta)
+    qx, qy, qz, qw = frames.yaw_to_quaternion_xyzw(yaw)
+    if not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
+        return np.full(3, math.nan)
+    return frames.pose_enu_to_ned(x, y, frames.quaternion_xyzw_to_yaw(qx, qy, qz, qw))
+
+
+def wire_body(vec_frd: np.ndarray) -> np.ndarray:
+    """A body vector (FRD) after a Twist/Wrench message (FLU) and back."""
+    return frames.flu_to_frd(frames.frd_to_flu(vec_frd))
+
+
+def truth_enu(eta_true: np.ndarray) -> tuple[float, float, float]:
+    """The ground truth as ``ship-gnc run`` reads it from the Odometry: x, y, yaw (ENU)."""
+    x, y, yaw = frames.pose_ned_to_enu(eta_true)
+    q = frames.yaw_to_quaternion_xyzw(yaw)
+    return x, y, frames.quaternion_xyzw_to_yaw(*q)
+
+
+# --- parameters: one construction for both transports ---------------------------------------
+@dataclass(frozen=True)
+class StackParameters:
+    """Every node's parameters for one scenario (the defaults with the scenario's overrides)."""
+
+    scenario_file: Path
+    mission: Mission
+    plant: dict
+    navigation: dict
+    mpc: dict
+    guidance: dict
+    # the overrides alone, as ``ship-gnc run`` passes them to the node processes
+    plant_overrides: dict
+    navigation_overrides: dict
+    mpc_overrides: dict
+    guidance_overrides: dict
+
+
+def _flat(values: Mapping, prefix: str = "") -> dict:
+    out = {}
+    for key, value in values.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(_flat(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def _checked(overrides: Mapping, defaults: dict, source: str, section: str) -> dict:
+    out = {}
+    for name, value in _flat(overrides).items():
+        key = f"scenario.{section}.{name}"
+        if name not in defaults:
+            raise ConfigError(source, key, f"unknown {section} parameter (see config/ship_gnc.yaml)")
+        out[name] = coerce(value, defaults[name], source, key)
+    return out
+
+
+def stack_parameters(scenario: str | Path, *, realtime: bool = False,
+                     extra: Mapping[str, Mapping] | None = None) -> StackParameters:
+    """Plan the mission and build every node's parameters, as ``ship-gnc run`` starts them.
+
+    ``extra`` holds parameter overrides for ``mpc`` and ``plant`` (nested or dotted names),
+    checked against config/ship_gnc.yaml like the scenario's own sections.
+    """
+    scenario_file = resolve_scenario_file(str(scenario))
+    mission = build_mission({**node_defaults("guidance"), "scenario": str(scenario_file)}, "ship-gnc run")
+    sc = mission.scenario
+    extra = extra or {}
+    x, y, yaw = sc.start
+    plant_defaults, nav_defaults, mpc_defaults = (node_defaults(n) for n in ("plant", "navigation", "mpc"))
+    plant_over = {"vessel": sc.vessel, "start_pose.x_east_m": x, "start_pose.y_north_m": y,
+                  "start_pose.yaw_enu_deg": math.degrees(yaw), **sc.plant_overrides,
+                  **_checked(extra.get("plant", {}), plant_defaults, sc.source, "plant")}
+    nav_over = {"vessel": sc.vessel, "reference.match": "latest" if realtime else "exact",
+                **_checked(sc.navigation_overrides, nav_defaults, sc.source, "navigation")}
+    mpc_over = {"vessel": sc.vessel, **_checked(extra.get("mpc", {}), mpc_defaults, sc.source, "mpc")}
+    guidance_over = {"scenario": str(scenario_file)}
+    params = StackParameters(scenario_file, mission, {**plant_defaults, **plant_over}, {**nav_defaults, **nav_over},
+                             {**mpc_defaults, **mpc_over}, {**node_defaults("guidance"), **guidance_over},
+                             plant_over, nav_over, mpc_over, guidance_over)
+    check_step_periods(params)
+    return params
+
+
+def check_step_periods(params: StackParameters) -> None:
+    """Start-up check: the plant's control step must be the MPC's Ts (refused by name)."""
+    plant_s, mpc_s = float(params.plant["step_period_s"]), float(params.mpc["sample_time_s"])
+    if seconds_to_ns(plant_s) != seconds_to_ns(mpc_s):
+        raise ConfigError(params.mission.scenario.source, "plant.step_period_s",
+                          f"{plant_s:g} s, but the MPC's sample_time_s is {mpc_s:g} s: they must be equal "
+                          f"(the MPC's model is discretised at its Ts)")
+
+
+def merged_scenario_file(scenario: str | Path, overrides: Mapping | None, workdir: Path) -> tuple[Path, dict]:
+    """The scenario file with ``overrides`` deep-merged into its ``scenario:`` mapping.
+
+    Returns the file to load (the original when nothing is merged) and the parameter
+    sections (``mpc``, ``plant``) that are node parameters rather than scenario keys.
+    """
+    path = resolve_scenario_file(str(scenario))
+    if not overrides:
+        return path, {}
+    for key in overrides:
+        if key not in OVERRIDE_SECTIONS:
+            raise ConfigError(str(path), f"overrides.{key}", f"unknown section (known: {list(OVERRIDE_SECTIONS)})")
+    doc = load_yaml_file(path)
+    if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), dict):
+        raise ConfigError(str(path), "scenario", "expected one top-level mapping 'scenario'")
+    raw = copy.deepcopy(doc["scenario"])
+    extra = {k: dict(v) for k, v in overrides.items() if k in PARAMETER_SECTIONS}
+
+    def merge(into: dict, new: Mapping) -> None:
+        for k, v in new.items():
+            if isinstance(v, Mapping) and isinstance(into.get(k), dict):
+                merge(into[k], v)
+            else:
+                into[k] = copy.deepcopy(dict(v)) if isinstance(v, Mapping) else v
+
+    merge(raw, {k: v for k, v in overrides.items() if k not in PARAMETER_SECTIONS})
+    raw["map"] = str((path.parent / str(raw["map"])).resolve())
+    out = workdir / path.name
+    out.write_text(yaml.safe_dump({"scenario": raw}, sort_keys=False))
+    return out, extra
+
+
+# --- the run ----------------------------------------------------------------------------------
+@dataclass
+class DirectTrace:
+    """Per-step series of a direct run (ENU ground truth as the bag holds it)."""
+
+    t_s: list[float] = field(default_factory=list)
+    truth: list[tuple[float, float, float]] = field(default_factory=list)  # x, y, yaw (ENU)
+    speed_mps: list[tuple[float, float, float]] = field(default_factory=list)  # body FLU u, v, r
+    command: list[np.ndarray] = field(default_factory=list)  # FRD
+    command_t_s: list[float] = field(default_factory=list)
+    switches: list[tuple[float, int]] = field(default_factory=list)  # (t_s, new active index)
+    clearance_m: list[float] = field(default_factory=list)
+
+
+@dataclass
+class DirectResult:
+    """TEAM contract 2."""
+
+    outcome: str
+    exit_code: int
+    report: dict
+    sim_s: float
+    wall_s: float
+    trace: DirectTrace = field(default_factory=DirectTrace)
+
+
+class DirectSimulator:
+    """The four blocks, a hull judge and (optionally) the bag, one lockstep step at a time."""
+
+    def __init__(self, params: StackParameters, bag_dir: Path | None = None) -> None:
+        self.params = params
+        mission = params.mission
+        self.scenario = mission.scenario
+        self.vessel = mission.vessel
+        plant_cfg = plant_settings(params.plant, "plant parameters")
+        if plant_cfg.clock_mode != "lockstep":
+            raise ConfigError(self.scenario.source, "plant.clock_mode", "the direct simulator runs in lockstep")
+        self.plant = PlantBlock(plant_cfg, ShipModel(load_vessel(resolve_vessel_file(plant_cfg.vessel)),
+                                                     plant_cfg.model))
+        nav_cfg = navigation_settings(params.navigation, "navigation parameters")
+        nav_vessel = load_vessel(resolve_vessel_file(nav_cfg.vessel))
+        ekf = ShipEkf(nav_vessel, nav_cfg.estimator) if nav_cfg.estimator_enabled else None
+        self.navigation = NavigationBlock(nav_cfg, ekf, future_tolerance_ns(params.navigation, "navigation"))
+        mpc_node = node_settings(params.mpc, "mpc parameters")
+        mpc_vessel = load_vessel(resolve_vessel_file(mpc_node.vessel))
+        self.controller = MpcController(mpc_vessel, mpc_settings(params.mpc, mpc_vessel, "mpc parameters"))
+        self.mpc = MpcBlock(self.controller, seconds_to_ns(mpc_node.state_max_age_s),
+                            future_tolerance_ns(params.mpc, "mpc"))
+        self.mpc_cfg = mpc_node
+        self.guidance = GuidanceBlock(mission, future_tolerance_ns(params.guidance, "guidance"),
+                                      base_frame=plant_cfg.base_frame)
+        self.map_frame, self.base_frame = plant_cfg.map_frame, plant_cfg.base_frame
+        self.judge = HullJudge.for_map(self.scenario.harbour, self.vessel.length_m, self.vessel.beam_m)
+        self.time_limit_ns = seconds_to_ns(self.scenario.time_limit_s)
+        self.trace = DirectTrace()
+        self.failure: str | None = None
+        self.bag = None if bag_dir is None else _DirectBag(Path(bag_dir), self)
+
+    def run(self) -> None:
+        """Step until docked, a contact, the time limit or a diverged plant."""
+        if self.bag is not None:
+            self.bag.start()
+        try:
+            while not self.step():
+                pass
+        except PlantDiverged as exc:
+            self.failure = f"plant: {exc}"
+        finally:
+            if self.bag is not None:
+                self.bag.finish()
+
+    def step(self) -> bool:
+        """One lockstep step; True when the run ends on it."""
+        bag = self.bag
+        out = self.plant.measure()
+        t, m = out.stamp_ns, out.measurement
+        t_s = t / NS_PER_S
+        eta_w, nu_w, tau_w = wire_pose(m.eta), wire_body(m.nu), wire_body(m.tau)
+        x, y, yaw = truth_enu(m.eta_true)
+        if bag is not None:
+            bag.measurement(t, m)
+        self.trace.t_s.append(t_s)
+        self.trace.truth.append((x, y, yaw))
+        self.trace.speed_mps.append(tuple(frames.frd_to_flu(m.nu_true)))
+        self.judge.step(t_s, x, y, yaw)
+        if self.judge.touched or t >= self.time_limit_ns:
+            return True
+        ref = self.guidance.step_pose(PoseInput(t, self.map_frame, eta_w), t)
+        nav = self.navigation
+        outputs = [nav.on_pose(StampedInput(t, self.map_frame, eta_w), t),
+                   nav.on_twist(StampedInput(t, self.base_frame, nu_w), t),
+                   nav.on_thrust(StampedInput(t, self.base_frame, tau_w), t)]
+        if ref is not None:
+            if bag is not None:
+                bag.reference(ref)
+            if ref.switched:
+                self.trace.switches.append((t_s, self.guidance.switcher.active))
+                if bag is not None:
+                    bag.diagnostics(t)
+            outputs.append(nav.on_reference(StampedInput(t, self.map_frame, wire_pose(ref.eta_ref)), t))
+        for nav_out in outputs:
+            if nav_out is None:
+                continue
+            if bag is not None:
+                bag.navigation(nav_out)
+            answer = self.mpc.step(MpcInput(nav_out.nav), t)
+            if answer is None:
+                continue
+            u_w = wire_body(answer.u)
+            self.trace.command.append(u_w)
+            self.trace.command_t_s.append(t_s)
+            if bag is not None:
+                bag.command(answer, nav_out.nav.origin_ned)
+            self.plant.offer_command(CommandInput(answer.stamp_ns, self.base_frame, u_w))
+        changed = self.guidance.step_twist(TwistInput(t, self.base_frame, nu_w))
+        if bag is not None:
+            if changed is not None:
+                bag.mission_state(changed)
+                bag.diagnostics(t)
+            elif t % seconds_to_ns(DIAGNOSTICS_EVERY_S) == 0:
+                bag.diagnostics(t)
+        if self.guidance.mission_state.state == DOCKED:
+            return True
+        self.plant.finish_step()
+        return False
+
+    @property
+    def sim_s(self) -> float:
+        """Sim time of the last step taken."""
+        return self.trace.t_s[-1] if self.trace.t_s else 0.0
+
+    def outcome(self) -> tuple[str, int]:
+        """The outcome line and exit code (contract 8)."""
+        if self.failure is not None:
+            return f"{NODE_FAILED}: {self.failure}", EXIT_NODE_FAILED
+        state = self.guidance.mission_state
+        aborted = state.reason if state.state == "aborted" else None
+        return final_outcome(self.judge.contact, state.state == DOCKED, aborted_reason=aborted)
+
+    def run_info(self, outcome: str) -> dict:
+        """What ``ship-gnc run`` writes beside the bag (the report reads it)."""
+        return {"scenario": self.scenario.name, "scenario_file": str(self.params.scenario_file),
+                "vessel": self.vessel.name, "length_m": self.vessel.length_m, "beam_m": self.vessel.beam_m,
+                "thrust_max": [float(v) for v in self.vessel.thrusters.max_force],
+                "berth": [float(v) for v in self.scenario.berth], "outcome": outcome, "transport": "direct"}
+
+    def series_report(self, outcome: str) -> dict:
+        """The report's fields from the run's own series (no bag): the same definitions."""
+        from ship_gnc_bringup.report import Report
+
+        rep = Report(bag="", messages_read=0, truncated=False, problem="no bag (direct run without bag_dir)")
+        tr = self.trace
+        berth = self.guidance.switcher.waypoints[-1]
+        state = self.guidance.mission_state
+        rep.docked = state.state == DOCKED and not self.judge.touched
+        rep.time_to_dock_s = state.since_s if state.state == DOCKED else None
+        if tr.t_s:
+            rep.duration_s = tr.t_s[-1] - tr.t_s[0]
+            x, y, yaw = tr.truth[-1]
+            rep.final_position_error_m = float(math.hypot(x - berth.x_m, y - berth.y_m))
+            rep.final_heading_error_deg = float(abs(math.degrees(frames.wrap_angle(yaw - berth.yaw_rad))))
+            hulls = [hull_outline(px, py, a, self.vessel.length_m, self.vessel.beam_m) for px, py, a in tr.truth]
+            rep.min_hull_clearance_m = float(min(self.scenario.harbour.clearance(h) for h in hulls))
+        if tr.command:
+            cmd = np.array([frames.frd_to_flu(u) for u in tr.command])
+            rep.max_thrust = [float(v) for v in np.max(np.abs(cmd), axis=0)]
+            bounds = np.array([float(v) for v in self.vessel.thrusters.max_force])
+            rep.saturated_share = [float(v) for v in np.mean(np.abs(cmd) >= 0.999 * bounds, axis=0)]
+        rep.max_slack = self.mpc.max_slack
+        rep.waypoint_switches = self.guidance.switcher.switches
+        rejected = {f"guidance {k}": v for k, v in self.guidance.rejected.items()}
+        rejected.update({f"navigation {k}": v for k, v in self.navigation.rejected.items()})
+        rejected.update({f"mpc {k}": v for k, v in self.mpc.rejected.items()})
+        rejected.update({f"plant {k.value}": v for k, v in self.plant.gate.rejected.items()})
+        rep.rejected_messages = rejected
+        out = asdict(rep)
+        out["outcome"] = outcome
+        return out
+
+
+def run_direct(scenario: str | Path, overrides: Mapping | None = None, *,
+               bag_dir: Path | None = None) -> DirectResult:
+    """Run one scenario in one process (TEAM contract 2); see the module docstring."""
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="ship_gnc_direct_") as tmp:
+        path, extra = merged_scenario_file(scenario, overrides, Path(tmp))
+        params = stack_parameters(path, extra=extra)
+    sim = DirectSimulator(params, bag_dir)
+    sim.run()
+    outcome, code = sim.outcome()
+    wall = time.perf_counter() - started
+    if bag_dir is not None:
+        from ship_gnc_bringup.report import RUN_INFO, build_report
+
+        info = sim.run_info(outcome)
+        (Path(bag_dir).parent / RUN_INFO).write_text(yaml.safe_dump(info, sort_keys=False))
+        rep, _ = build_report(Path(bag_dir), info)
+        report = {**asdict(rep), "outcome": outcome}
+    else:
+        report = sim.series_report(outcome)
+    return DirectResult(outcome, code, report, sim.sim_s, wall, sim.trace)
+
+
+class _DirectBag:
+    """The recorder's bag, fed directly: the messages each node would publish, serialised."""
+
+    def __init__(self, directory: Path, sim: DirectSimulator) -> None:
+        from ship_gnc_bringup.bag_format import BagWriter
+
+        self.sim = sim
+        self.writer = BagWriter(directory)
+
+    def start(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray  # noqa: F401 - types resolved by name below
+
+        from ship_gnc_bringup.bag_format import QosProfile
+        from ship_gnc_common.topics import STATE_QOS_DEPTH
+
+        state = QosProfile(depth=STATE_QOS_DEPTH)
+        latched = QosProfile(depth=1, durability="transient_local")
+        topics = {
+            "/clock": ("rosgraph_msgs/msg/Clock", QosProfile(depth=1)),
+            "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", state),
+            "/ship/pose": ("geometry_msgs/msg/PoseStamped", state),
+            "/ship/twist": ("geometry_msgs/msg/TwistStamped", state),
+            "/ship/thrust": ("geometry_msgs/msg/WrenchStamped", state),
+            "/ship/ground_truth": ("nav_msgs/msg/Odometry", state),
+            "/ship/thrust_cmd": ("geometry_msgs/msg/WrenchStamped", state),
+            "/guidance/reference": ("geometry_msgs/msg/PoseStamped", state),
+            "/guidance/route": ("nav_msgs/msg/Path", latched),
+            "/guidance/markers": ("visualization_msgs/msg/MarkerArray", latched),
+            "/guidance/mission_state": ("diagnostic_msgs/msg/DiagnosticArray", latched),
+            "/navigation/state": ("std_msgs/msg/Float64MultiArray", state),
+            "/navigation/odom": ("nav_msgs/msg/Odometry", state),
+            "/mpc/predicted_path": ("nav_msgs/msg/Path", QosProfile(depth=1)),
+        }
+        for name, (type_name, qos) in topics.items():
+            self.writer.add_topic(name, type_name, [qos])
+        self._route_and_markers()
+        self.mission_state(self.sim.guidance.mission_state)
+
+    def _write(self, topic: str, msg, t_ns: int) -> None:
+        from rclpy.serialization import serialize_message
+
+        self.writer.write(topic, serialize_message(msg), t_ns)
+
+    def _route_and_markers(self) -> None:
+        from ship_gnc_common import ros_conversions as conv
+        from ship_guidance.guidance_node import waypoint_eta
+        from ship_guidance.markers import map_and_route_markers
+        from ship_guidance.switcher import tolerance_schedule
+
+        mission = self.sim.params.mission
+        wps = mission.route.waypoints
+        etas = np.array([waypoint_eta(w.x_m, w.y_m, w.yaw_rad) for w in wps])
+        frame = self.sim.map_frame
+        self._write("/guidance/route", conv.path_to_msg(etas, 0, frame), 0)
+        cfg = mission.settings
+        tolerances = [*tolerance_schedule(cfg.position_tolerances_m, len(wps) - 1), cfg.docking.position_m]
+        self._write("/guidance/markers", map_and_route_markers(mission.scenario.harbour, mission.route, tolerances,
+                                                                frame), 0)
+
+    def measurement(self, t: int, m) -> None:
+        from rosgraph_msgs.msg import Clock
+
+        from ship_gnc_common import ros_conversions as conv
+
+        sim = self.sim
+        self._write("/clock", Clock(clock=conv.ns_to_stamp(t)), t)
+        self._write("/ship/pose", conv.pose_to_msg(m.eta, t, sim.map_frame), t)
+        self._write("/ship/twist", conv.twist_to_msg(m.nu, t, sim.base_frame), t)
+        self._write("/ship/thrust", conv.wrench_to_msg(m.tau, t, sim.base_frame), t)
+        self._write("/ship/ground_truth", conv.odometry_to_msg(m.eta_true, m.nu_true, t, sim.map_frame,
+                                                               sim.base_frame), t)
+
+    def reference(self, ref) -> None:
+        from ship_gnc_common import ros_conversions as conv
+
+        self._write("/guidance/reference", conv.pose_to_msg(ref.eta_ref, ref.stamp_ns, self.sim.map_frame),
+                    ref.stamp_ns)
+
+    def navigation(self, out) -> None:
+        from ship_gnc_common import ros_conversions as conv
+
+        sim = self.sim
+        self._write("/navigation/state", conv.nav_state_to_msg(out.nav), out.stamp_ns)
+        self._write("/navigation/odom", conv.odometry_to_msg(out.eta, out.nu, out.stamp_ns, sim.map_frame,
+                                                             sim.base_frame), out.stamp_ns)
+
+    def command(self, answer, origin_ned: np.ndarray) -> None:
+        from nav_msgs.msg import Path as PathMsg
+
+        from ship_gnc_common import ros_conversions as conv
+        from ship_mpc.mpc_node import predicted_poses_ned
+
+        sim = self.sim
+        self._write("/ship/thrust_cmd", conv.wrench_to_msg(answer.u, answer.stamp_ns, sim.base_frame), answer.stamp_ns)
+        if answer.step is not None:
+            predicted = sim.controller.predicted_eta(answer.step)
+            if predicted.size:
+                poses = predicted_poses_ned(origin_ned, predicted)
+                if np.all(np.isfinite(poses)):
+                    self._write("/mpc/predicted_path", conv.update_path_msg(PathMsg(), poses, answer.stamp_ns,
+                                                                            sim.map_frame), answer.stamp_ns)
+
+    def mission_state(self, state: MissionState) -> None:
+        from ship_guidance.guidance_node import mission_state_msg
+
+        self._write("/guidance/mission_state", mission_state_msg(state), state.stamp_ns)
+
+    def diagnostics(self, t: int) -> None:
+        from diagnostic_msgs.msg import DiagnosticStatus
+
+        from ship_gnc_common import ros_conversions as conv
+
+        sim = self.sim
+        stamp = conv.ns_to_stamp(t)
+        guidance = sim.guidance.diagnostics()
+        self._write("/diagnostics", conv.diagnostics_msg("guidance: waypoints", DiagnosticStatus.OK,
+                                                         sim.guidance.mission_state.state, "ship_guidance",
+                                                         guidance, stamp), t)
+        self._write("/diagnostics", conv.diagnostics_msg("navigation: state generator", DiagnosticStatus.OK, "ok",
+                                                         "ship_navigation", sim.navigation.diagnostics(), stamp), t)
+        self._write("/diagnostics", conv.diagnostics_msg("mpc: controller", DiagnosticStatus.OK, "ok", "ship_mpc",
+                                                         sim.mpc.diagnostics(), stamp), t)
+        message, values = sim.plant.diagnostics()
+        self._write("/diagnostics", conv.diagnostics_msg("plant: thrust commands", DiagnosticStatus.OK, message,
+                                                         "ship_plant", values, stamp), t)
+
+    def finish(self) -> None:
+        self.diagnostics(self.sim.plant.sim_ns)
+        self.writer.close()
