@@ -29,7 +29,7 @@ import math
 import tempfile
 import time
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -375,7 +375,15 @@ def run_direct(scenario: str | Path, overrides: Mapping | None = None, *,
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="ship_gnc_direct_") as tmp:
         path, extra = merged_scenario_file(scenario, overrides, Path(tmp))
-        params = stack_parameters(path, extra=extra)
+        try:
+            params = stack_parameters(path, extra=extra)
+        except ConfigError as exc:
+            if path == resolve_scenario_file(str(scenario)):
+                raise
+            # name the user's file, not the merged copy
+            raise ConfigError(f"{resolve_scenario_file(str(scenario))} (with overrides)", exc.key,
+                              exc.problem) from None
+    params = replace(params, scenario_file=resolve_scenario_file(str(scenario)))
     sim = DirectSimulator(params, bag_dir)
     sim.run()
     outcome, code = sim.outcome()

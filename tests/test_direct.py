@@ -1,0 +1,107 @@
+"""The direct simulator: the graph's step objects in one process, identical to the graph."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from test_docking_run import scenario_copy, ship_gnc
+
+from ship_gnc_bringup.bag_read import read_bag
+from ship_gnc_bringup.direct import run_direct
+from ship_gnc_common.errors import ConfigError
+
+# noise, a current and the estimator on; short enough for a test, long enough for two switches
+HARD = """  navigation: {estimator.enabled: true}
+"""
+HARD_DISTURBANCES = ("disturbances: {}", "disturbances: {seed: 7, current: {speed_mps: 0.3, set_toward_deg: 60.0}, "
+                     "noise: {enabled: true}}")
+LIMIT = ("limits: {time_s: 4000.0}", "limits: {time_s: 1000.0}")
+
+
+def stamped(bag, topic, fields):
+    rows = {}
+    for _, _, m in read_bag(bag, topics={topic}):
+        rows[m.header.stamp.sec * 10**9 + m.header.stamp.nanosec] = fields(m)
+    return rows
+
+
+def truth(m):
+    p, q, v = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
+    return (p.x, p.y, q.z, q.w, v.linear.x, v.linear.y, v.angular.z)
+
+
+def command(m):
+    return (m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z)
+
+
+def reference(m):
+    return (m.pose.position.x, m.pose.position.y, m.pose.orientation.z, m.pose.orientation.w)
+
+
+def scenario_file(tmp_path):
+    path = scenario_copy(tmp_path, "south_harbour", replace=HARD_DISTURBANCES)
+    text = path.read_text().replace(*LIMIT) + HARD
+    path.write_text(text)
+    return path
+
+
+def test_direct_and_lockstep_graph_give_the_same_run(tmp_path):
+    scenario = scenario_file(tmp_path)
+    graph = ship_gnc("run", str(scenario), "--out", str(tmp_path / "graph"), "--progress-period", "30")
+    assert graph.returncode == 1 and "outcome: time limit" in graph.stdout, graph.stdout[-2000:] + graph.stderr
+    direct = run_direct(scenario, bag_dir=tmp_path / "direct" / "bag")
+    assert direct.outcome == "time limit" and direct.exit_code == 1 and direct.sim_s == 1000.0
+    for topic, fields in (("/ship/ground_truth", truth), ("/ship/thrust_cmd", command),
+                          ("/guidance/reference", reference)):
+        a = stamped(tmp_path / "direct" / "bag", topic, fields)
+        b = stamped(tmp_path / "graph" / "bag", topic, fields)
+        common = sorted(set(a) & set(b))
+        assert len(common) >= 100 and common == sorted(a)[:len(common)], topic  # the same steps, from t = 0
+        x, y = np.array([a[k] for k in common]), np.array([b[k] for k in common])
+        assert np.allclose(x, y, rtol=1e-9, atol=1e-9), (topic, float(np.max(np.abs(x - y))))
+    log = (tmp_path / "graph" / "logs" / "guidance.log").read_text()
+    graph_switches = [(float(t), int(i)) for t, i in re.findall(r"t = (\d+) s: waypoint (\d+)", log)]
+    assert len(direct.trace.switches) >= 2
+    assert graph_switches == direct.trace.switches
+    # the same report from the same kind of bag
+    assert direct.report["waypoint_switches"] == len(direct.trace.switches)
+
+
+def test_run_direct_docks_south_harbour_and_reports_without_a_bag():
+    result = run_direct("south_harbour")
+    assert result.outcome == "docked" and result.exit_code == 0
+    rep = result.report
+    assert rep["docked"] is True and rep["time_to_dock_s"] == result.sim_s
+    assert rep["final_position_error_m"] < 5.0 and rep["min_hull_clearance_m"] > 0.0
+    assert rep["waypoint_switches"] == 4 and result.wall_s > 0.0
+
+
+def test_overrides_are_deep_merged_and_checked():
+    result = run_direct("south_harbour", {"limits": {"time_s": 200.0}, "mpc": {"horizon_steps": 15}})
+    assert result.outcome == "time limit" and result.sim_s == 200.0
+    with pytest.raises(ConfigError, match="unknown section"):
+        run_direct("south_harbour", {"weather": {}})
+    with pytest.raises(ConfigError, match="scenario.mpc.no_such"):
+        run_direct("south_harbour", {"mpc": {"no_such": 1.0}})
+
+
+def test_a_plant_step_other_than_the_mpc_ts_is_refused_at_start_up():
+    with pytest.raises(ConfigError, match=r"step_period_s.*1 s, but the MPC's sample_time_s is 10 s"):
+        run_direct("south_harbour", {"plant": {"step_period_s": 1.0}})
+
+
+def test_a_current_pushing_the_ship_onto_the_quay_is_a_collision_exit_4():
+    result = run_direct("south_harbour", {
+        "start": {"x_east_m": -1900.0, "y_north_m": 1850.0, "heading_nautical_deg": 180.0},
+        "disturbances": {"current": {"speed_mps": 2.5, "set_toward_deg": 270.0}}, "limits": {"time_s": 600.0}})
+    assert result.exit_code == 4 and result.outcome.startswith("collision: the hull touches")
+    assert result.report["docked"] is False and result.report["min_hull_clearance_m"] == 0.0
+    assert result.sim_s < 600.0  # the run ends on the step of the contact
+
+
+def test_an_override_error_names_the_scenario_file():
+    with pytest.raises(ConfigError, match=r"south_harbour.yaml \(with overrides\)"):
+        run_direct("south_harbour", {"start": {"x_east_m": -1940.0, "y_north_m": 1850.0,
+                                               "heading_nautical_deg": 180.0}})
