@@ -185,6 +185,28 @@ def test_mpc_rejects_bad_states_holds_then_zeroes():
         assert rejected()["rejected_non_finite"] == "2"
 
 
+def test_mpc_keeps_answering_real_steps_after_a_future_stamped_state():
+    """Issue 11: one state stamped 1000 s ahead of the node's clock must not stall the MPC."""
+    import time
+
+    with Graph() as graph:
+        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS,
+                             overrides={"use_sim_time": False, "diagnostics_period_s": 0.2}))
+        pub = graph.probe.node.create_publisher(Float64MultiArray, "/navigation/state", 10)
+        cmds = graph.probe.record("/ship/thrust_cmd", WrenchStamped)
+        diags = graph.probe.record("/diagnostics", DiagnosticArray)
+        graph.wait_for_subscribers("/navigation/state", 1, 20.0)
+        graph.wait_for_publishers("/ship/thrust_cmd", 1, 20.0)
+        t0 = time.time_ns() // NS * NS  # the node's clock is the wall clock here
+        pub.publish(nav_msg(np.zeros(18), t0 + 1000 * NS))
+        for k in range(3):
+            pub.publish(nav_msg(np.zeros(18), t0 + 10 * k * NS))
+        graph.wait_until(lambda: len(cmds.messages) >= 3, 20.0, "three commands")
+        assert [conv.stamp_to_ns(m.header.stamp) for m in cmds.messages] == [t0, t0 + 10 * NS, t0 + 20 * NS]
+        graph.wait_until(lambda: conv.latest_status_values(diags.messages, "mpc").get("rejected_future") == "1",
+                         10.0, "the future state counted")
+
+
 @pytest.mark.parametrize(("override", "needle"), [
     ({"horizon_steps": 0, "min_horizon_s": 0.0}, "horizon_steps"),
     ({"sample_time_s": 0.0}, "sample_time_s"),

@@ -69,3 +69,44 @@ def test_unreachable_berth_refuses_to_start_naming_the_cause(tmp_path):
                                     overrides={"scenario": str(scenario)}))
         code = graph.wait_exit(proc, 30.0)
     assert code == 2 and "unreachable" in proc.output() and "Traceback" not in proc.output()
+
+
+def test_mission_state_is_latched_and_no_non_finite_value_leaves_guidance():
+    """Transport of the rules: the latched mission state, a future stamp refused against the
+    node's own clock, a huge pose answered with a finite reference, finite diagnostics."""
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    with Graph() as graph:
+        graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=PARAMS,
+                             overrides={"use_sim_time": False, "diagnostics_period_s": 0.2}))
+        graph.wait_for_publishers("/guidance/mission_state", 1, 30.0)
+        got = graph.wait_for_messages({"/guidance/mission_state": DiagnosticArray}, 20.0, LATCHED)
+        status = got["/guidance/mission_state"].status[0]
+        assert status.name == "guidance: mission" and status.message == "underway"
+        assert {kv.key: kv.value for kv in status.values}["since_s"] == "0.000"
+        diags = graph.probe.record("/diagnostics", DiagnosticArray)
+        refs = graph.probe.record("/guidance/reference", PoseStamped)
+        pose_pub = graph.probe.node.create_publisher(PoseStamped, "/ship/pose", 10)
+        graph.wait_for_subscribers("/ship/pose", 1, 20.0)
+        now_ns = time.time_ns()  # the node's clock without sim time is the wall clock
+        future = conv.pose_to_msg(frames.pose_enu_to_ned(150.0, -2200.0, 1.0), now_ns + 1000 * conv.NS_PER_S, "map")
+        huge = conv.pose_to_msg(np.array([1e308, 1e308, 0.0]), now_ns, "map")
+
+        def answered(msg, count) -> bool:
+            if len(refs.messages) < count:
+                pose_pub.publish(msg)
+                graph.probe.spin_once(0.2)
+            return len(refs.messages) >= count
+        pose_pub.publish(future)
+        graph.wait_until(lambda: answered(huge, 1), 20.0, "a reference to the huge pose")
+        assert conv.stamp_to_ns(refs.messages[0].header.stamp) == now_ns  # the future stamp never answered
+        assert np.all(np.isfinite(conv.pose_from_msg(refs.messages[0])))
+
+        def values() -> dict:
+            return conv.latest_status_values(diags.messages, "guidance")
+        graph.wait_until(lambda: values().get("rejected_pose_future") == "1", 10.0, "the future pose counted")
+        for array in diags.messages:
+            for kv in (kv for s in array.status for kv in s.values):
+                assert kv.value.lower() not in ("nan", "inf", "-inf"), kv
