@@ -31,33 +31,30 @@ REPO = Path(__file__).resolve().parent.parent
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
+from ship_gnc_bringup.closed_loop import fixed_reference_loop  # noqa: E402
 from ship_gnc_bringup.experiments import STEP_REFERENCE, controller_settings  # noqa: E402
 from ship_gnc_common.vessel import load_vessel  # noqa: E402
 from ship_mpc.controller import MpcController  # noqa: E402
 from ship_mpc.qp_backends import solve_exact  # noqa: E402
-from ship_navigation.state_generator import StateGenerator, reference_in_vessel_frame  # noqa: E402
-from ship_plant.model import ShipModel  # noqa: E402
-from ship_plant.simulator import PlantSimulator  # noqa: E402
 
 DEG = math.pi / 180.0
 
 
 def record_run(vessel, references, steps_per_reference):
-    """(state, eta_ref_b, u_prev) of every step of a closed loop with the default MPC."""
-    mpc = MpcController(vessel, controller_settings(vessel))
-    sim = PlantSimulator(ShipModel(vessel), 0.1, np.zeros(9))
-    gen = StateGenerator()
-    mpc.reset(np.zeros(3))
+    """(state, eta_ref_b, u_prev) of every step of the one closed loop with the default MPC."""
+    from dataclasses import replace
+
+    loop = fixed_reference_loop(vessel, controller_settings(vessel), references[0])
+    mpc = loop.mpc.controller
     out = []
-    k = 0
     for ref in references:
+        loop.navigation.settings = replace(loop.navigation.settings, fixed_reference_ned=np.asarray(ref, dtype=float))
         for _ in range(steps_per_reference):
-            m = sim.measure()
-            state = gen.update(k, m.eta, m.nu, m.tau)
-            ref_b = reference_in_vessel_frame(ref, m.eta)
-            out.append((state, ref_b, mpc.u_prev.copy()))
-            sim.advance(mpc.step(state, ref_b).u, 10.0)
-            k += 1
+            u_prev = mpc.u_prev.copy()
+            rec = loop.respond(loop.measure())
+            nav = rec.answers[-1][1].nav
+            out.append((nav.state, nav.reference_b, u_prev))
+            loop.finish_step()
     return out
 
 
@@ -234,7 +231,7 @@ def callback_after_idle(pauses_s=(0.0, 0.0005)) -> dict[str, float]:
             for how in ("sleep", "busy") if pause else ("none",):
                 node.step_times_s.clear()
                 for msg in msgs:
-                    node._last_stamp = None  # every message a new step
+                    node.block.last_stamp_ns = node.block.last_answer = None  # every message a new step
                     node._on_state(msg)
                     end = time.perf_counter() + pause
                     if how == "sleep":

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from ship_gnc_bringup.closed_loop import converged, simulate
+from ship_gnc_bringup.closed_loop import converged, fixed_reference_loop, simulate
 from ship_gnc_bringup.experiments import STEP_REFERENCE, controller_settings
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import node_defaults
@@ -16,7 +16,7 @@ from ship_mpc.controller import MpcController
 from ship_mpc.linear_model import integral_action, thruster_model
 from ship_mpc.qp_backends import solve_exact
 from ship_mpc.settings import mpc_settings
-from ship_navigation.state_generator import StateGenerator, reference_in_vessel_frame
+from ship_navigation.state_generator import StateGenerator
 from ship_plant.disturbances import DisturbanceSettings
 from ship_plant.model import ShipModel
 from ship_plant.simulator import PlantSimulator
@@ -74,26 +74,23 @@ def test_unconstrained_mpc_with_riccati_terminal_is_the_lqr_gain(ferry):
 
 
 def recorded_qps(ferry, solver):
-    """Every QP of a whole closed-loop step run under the thesis's bias.
+    """Every QP of a whole closed-loop step run under the thesis's bias (the one closed loop).
 
     Returns the controller and, per step, (f, row upper bounds, first move of the backend).
     """
-    mpc = MpcController(ferry, controller_settings(ferry, solver=solver))
-    sim = PlantSimulator(ShipModel(ferry), 0.1, np.zeros(9), DisturbanceSettings(bias_ned=np.array([1e6, 1e5, 1e5])))
-    gen = StateGenerator()
-    mpc.reset(np.zeros(3))
+    loop = fixed_reference_loop(ferry, controller_settings(ferry, solver=solver), FAR_REFERENCE,
+                                disturbances=DisturbanceSettings(bias_ned=np.array([1e6, 1e5, 1e5])))
+    mpc = loop.mpc.controller
     out = []
-    for k in range(120):
-        m = sim.measure()
-        state = gen.update(k, m.eta, m.nu, m.tau)
-        ref = reference_in_vessel_frame(FAR_REFERENCE, m.eta)
-        f = mpc.qp.linear_term(mpc.initial_state(state), mpc.reference_vector(state, ref))
-        upper = mpc.qp.row_upper(mpc.u_prev)
+    for _ in range(120):
         u_before = mpc.u_prev.copy()
-        step = mpc.step(state, ref)
-        assert step.status == "optimal", step.solver_status
-        out.append((f, upper, step.u - u_before))
-        sim.advance(step.u, 10.0)
+        rec = loop.respond(loop.measure())
+        (answer, nav_out), = rec.answers
+        assert answer.step is not None and answer.step.status == "optimal", answer
+        state, ref = nav_out.nav.state, nav_out.nav.reference_b
+        f = mpc.qp.linear_term(mpc.initial_state(state), mpc.reference_vector(state, ref))
+        out.append((f, mpc.qp.row_upper(u_before), answer.u - u_before))
+        loop.finish_step()
     return mpc, out
 
 

@@ -1,27 +1,128 @@
-"""The control loop in one process, without ROS: plant -> navigation -> MPC -> plant.
+"""The control loop in one process, written once: plant -> (guidance) -> navigation -> MPC -> plant.
 
-The same pure blocks the nodes wrap (PlantSimulator, ShipEkf, StateGenerator,
-MpcController), stepped at the control period.  Used for parameter studies that need
-many runs (the bias bisection), for benchmarks, and as the reference the multi-process
-graph must reproduce.
+:class:`ControlLoop` wires the step objects the nodes wrap (:class:`PlantBlock`,
+:class:`GuidanceBlock`, :class:`NavigationBlock`, :class:`MpcBlock`) in the order one
+lockstep step of the graph takes, with every value crossing the conversions it crosses on
+the wire (:func:`wire_pose`, :func:`wire_body`).  The direct simulator
+(:mod:`ship_gnc_bringup.direct`) runs whole missions with it; :func:`simulate` runs it
+towards a fixed reference (no guidance) for the thesis's control experiments, parameter
+studies and benchmarks.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ship_gnc_common import frames
+from ship_gnc_common.stack_config import node_defaults
+from ship_gnc_common.stamps import NS_PER_S, TIME_MAX_NS
 from ship_gnc_common.vessel import Vessel
+from ship_guidance.guidance_step import GuidanceBlock, MissionState, PoseInput, ReferenceOutput, TwistInput
 from ship_mpc.controller import MpcController, MpcSettings
+from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput
 from ship_navigation.estimator import EstimatorSettings, ShipEkf
-from ship_navigation.state_generator import StateGenerator, reference_in_vessel_frame
+from ship_navigation.navigation_step import NavigationBlock, NavigationOutput, StampedInput
+from ship_navigation.settings import navigation_settings
 from ship_plant.disturbances import DisturbanceSettings, NoiseSettings
 from ship_plant.model import ModelOptions, ShipModel
-from ship_plant.simulator import PlantSimulator
+from ship_plant.plant_step import CommandInput, PlantBlock, PlantOutput
+from ship_plant.settings import plant_settings
 
-NS = 1_000_000_000
+NS = NS_PER_S
+
+
+# --- the wire: what a value becomes on its way through a message ----------------------------
+def wire_pose(eta: np.ndarray) -> np.ndarray:
+    """``eta`` (NED) after ``pose_to_msg`` and ``pose_from_msg``: ENU, yaw via a quaternion."""
+    x, y, yaw = frames.pose_ned_to_enu(eta)
+    qx, qy, qz, qw = frames.yaw_to_quaternion_xyzw(yaw)
+    if not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
+        return np.full(3, math.nan)
+    return frames.pose_enu_to_ned(x, y, frames.quaternion_xyzw_to_yaw(qx, qy, qz, qw))
+
+
+def wire_body(vec_frd: np.ndarray) -> np.ndarray:
+    """A body vector (FRD) after a Twist/Wrench message (FLU) and back."""
+    return frames.flu_to_frd(frames.frd_to_flu(vec_frd))
+
+
+@dataclass
+class StepRecord:
+    """Everything the blocks answered to one plant measurement."""
+
+    reference: ReferenceOutput | None = None
+    navigation: list[NavigationOutput] = field(default_factory=list)
+    answers: list[tuple[MpcAnswer, NavigationOutput]] = field(default_factory=list)
+    mission_change: MissionState | None = None
+
+
+class ControlLoop:
+    """The blocks of one graph, stepped in the graph's lockstep order."""
+
+    def __init__(self, plant: PlantBlock, navigation: NavigationBlock, mpc: MpcBlock,
+                 guidance: GuidanceBlock | None = None, map_frame: str = "map", base_frame: str = "base_link") -> None:
+        self.plant, self.navigation, self.mpc, self.guidance = plant, navigation, mpc, guidance
+        self.map_frame, self.base_frame = map_frame, base_frame
+
+    def measure(self) -> PlantOutput:
+        """The plant's measurement of the due step (raises PlantDiverged when not finite)."""
+        return self.plant.measure()
+
+    def respond(self, out: PlantOutput) -> StepRecord:
+        """Guidance, navigation and MPC answer the measurement; the command goes to the plant."""
+        t, m = out.stamp_ns, out.measurement
+        eta_w, nu_w, tau_w = wire_pose(m.eta), wire_body(m.nu), wire_body(m.tau)
+        rec = StepRecord()
+        nav = self.navigation
+        outputs = [nav.on_pose(StampedInput(t, self.map_frame, eta_w), t),
+                   nav.on_twist(StampedInput(t, self.base_frame, nu_w), t),
+                   nav.on_thrust(StampedInput(t, self.base_frame, tau_w), t)]
+        if self.guidance is not None:
+            rec.reference = self.guidance.step_pose(PoseInput(t, self.map_frame, eta_w), t)
+            if rec.reference is not None:
+                outputs.append(nav.on_reference(StampedInput(t, self.map_frame, wire_pose(rec.reference.eta_ref)), t))
+        for nav_out in outputs:
+            if nav_out is None:
+                continue
+            rec.navigation.append(nav_out)
+            answer = self.mpc.step(MpcInput(nav_out.nav), t)
+            if answer is None:
+                continue
+            rec.answers.append((answer, nav_out))
+            self.plant.offer_command(CommandInput(answer.stamp_ns, self.base_frame, wire_body(answer.u)))
+        if self.guidance is not None:
+            rec.mission_change = self.guidance.step_twist(TwistInput(t, self.base_frame, nu_w))
+        return rec
+
+    def finish_step(self) -> None:
+        """Integrate the step with the command the plant accepted (or holds)."""
+        self.plant.finish_step()
+
+
+def fixed_reference_loop(vessel: Vessel, settings: MpcSettings, reference_ned: np.ndarray, *,
+                         x0: np.ndarray | None = None, disturbances: DisturbanceSettings | None = None,
+                         noise: NoiseSettings | None = None, estimator: EstimatorSettings | None = None,
+                         model_options: ModelOptions | None = None, dt_s: float = 0.1,
+                         seed: int = 0) -> ControlLoop:
+    """Plant, navigation (fixed reference) and MPC blocks as the graph's nodes would build them
+    from config/ship_gnc.yaml with these values in place of the defaults."""
+    ts = settings.sample_time_s
+    x0 = np.zeros(9) if x0 is None else np.asarray(x0, dtype=float)
+    plant_cfg = replace(plant_settings(node_defaults("plant"), "closed loop"), step_period_s=ts,
+                        integration_dt_s=min(dt_s, ts), start_eta=x0[:3].copy(),
+                        model=model_options or ModelOptions(), disturbances=disturbances or DisturbanceSettings(),
+                        noise=noise or NoiseSettings(), seed=seed, command_timeout_s=1e9)
+    plant = PlantBlock(plant_cfg, ShipModel(vessel, model_options), x0=x0)
+    nav_cfg = navigation_settings(node_defaults("navigation"), "closed loop")
+    nav_cfg = replace(nav_cfg, reference_mode="fixed", fixed_reference_ned=np.asarray(reference_ned, dtype=float),
+                      estimator_enabled=estimator is not None, estimator=estimator or nav_cfg.estimator)
+    ekf = ShipEkf(vessel, estimator) if estimator is not None else None
+    navigation = NavigationBlock(nav_cfg, ekf, TIME_MAX_NS)
+    mpc = MpcBlock(MpcController(vessel, settings), TIME_MAX_NS, TIME_MAX_NS)
+    return ControlLoop(plant, navigation, mpc, None, plant_cfg.map_frame, plant_cfg.base_frame)
 
 
 @dataclass
@@ -47,32 +148,24 @@ def simulate(vessel: Vessel, settings: MpcSettings, reference_ned: np.ndarray, d
              noise: NoiseSettings | None = None, estimator: EstimatorSettings | None = None,
              model_options: ModelOptions | None = None, dt_s: float = 0.1, seed: int = 0) -> ClosedLoopRun:
     """Run the loop for ``duration_s`` towards a fixed reference pose ``[N, E, psi]``."""
-    ts = settings.sample_time_s
-    sim = PlantSimulator(ShipModel(vessel, model_options), min(dt_s, ts), np.zeros(9) if x0 is None else x0,
-                         disturbances, noise, seed)
-    mpc = MpcController(vessel, settings)
-    generator = StateGenerator()
-    ekf = ShipEkf(vessel, estimator) if estimator is not None else None
+    loop = fixed_reference_loop(vessel, settings, reference_ned, x0=x0, disturbances=disturbances, noise=noise,
+                                estimator=estimator, model_options=model_options, dt_s=dt_s, seed=seed)
     run = ClosedLoopRun()
-    started = False
-    for k in range(int(round(duration_s / ts))):
-        m = sim.measure()
-        stamp = k * round(ts * NS)
-        eta, nu = (ekf.update(stamp, m.eta, m.nu, m.tau) if ekf else (m.eta, m.nu))
-        state = generator.update(stamp, eta, nu, m.tau)
-        if not started:
-            mpc.reset(m.tau)
-            started = True
-        step = mpc.step(state, reference_in_vessel_frame(reference_ned, eta))
-        run.times_s.append(sim.time_s)
+    for _ in range(int(round(duration_s / settings.sample_time_s))):
+        out = loop.measure()
+        rec = loop.respond(out)
+        m = out.measurement
+        run.times_s.append(out.stamp_ns / NS)
         run.eta.append(m.eta_true)
         run.nu.append(m.nu_true)
         run.tau.append(m.tau)
-        run.tau_cmd.append(step.u)
-        run.solve_times_s.append(step.solve_time_s)
-        run.statuses.append(step.status)
-        run.slack.append(step.slack)
-        sim.advance(step.u, ts)
+        answer = rec.answers[-1][0] if rec.answers else None
+        step = answer.step if answer is not None else None
+        run.tau_cmd.append(answer.u if answer is not None else np.zeros(3))
+        run.solve_times_s.append(step.solve_time_s if step is not None else 0.0)
+        run.statuses.append(step.status if step is not None else (answer.rejected or "none") if answer else "none")
+        run.slack.append(step.slack if step is not None else 0.0)
+        loop.finish_step()
     return run
 
 

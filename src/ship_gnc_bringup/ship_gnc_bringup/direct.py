@@ -8,9 +8,9 @@ step of the graph takes::
     reference) -> MPC -> command -> plant gate -> guidance twist (mission state) ->
     plant.finish_step()
 
-Every value crosses the same conversions it crosses on the wire in the graph
-(``map`` ENU / quaternion / ``base_link`` FLU and back, :func:`wire_pose`,
-:func:`wire_body`), so the two transports agree to the last bit.  The hull judge of
+The loop is :class:`ship_gnc_bringup.closed_loop.ControlLoop`: every value crosses the
+conversions it crosses on the wire in the graph (``map`` ENU / quaternion / ``base_link``
+FLU and back), so the two transports agree to the last bit.  The hull judge of
 :mod:`ship_gnc_bringup.outcome` sees the ground truth of every step, as ``ship-gnc run``
 does in the graph.  With ``bag_dir`` the run writes the bag the recorder would write
 (same topics, types, QoS, stamps; log time = the sim time, as the recorder's clock under
@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ship_gnc_bringup.closed_loop import ControlLoop
 from ship_gnc_bringup.hull import hull_outline
 from ship_gnc_bringup.outcome import EXIT_NODE_FAILED, NODE_FAILED, HullJudge, final_outcome
 from ship_gnc_common import frames
@@ -43,36 +44,21 @@ from ship_gnc_common.safe_yaml import load_yaml_file
 from ship_gnc_common.stack_config import coerce, node_defaults, resolve_scenario_file, resolve_vessel_file
 from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
 from ship_gnc_common.vessel import load_vessel
-from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState, PoseInput, TwistInput
+from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState
 from ship_guidance.mission import Mission, build_mission
 from ship_mpc.controller import MpcController
-from ship_mpc.mpc_step import MpcBlock, MpcInput
+from ship_mpc.mpc_step import MpcBlock
 from ship_mpc.settings import mpc_settings, node_settings
 from ship_navigation.estimator import ShipEkf
-from ship_navigation.navigation_step import NavigationBlock, StampedInput
+from ship_navigation.navigation_step import NavigationBlock
 from ship_navigation.settings import navigation_settings
 from ship_plant.model import ShipModel
-from ship_plant.plant_step import CommandInput, PlantBlock, PlantDiverged
+from ship_plant.plant_step import PlantBlock, PlantDiverged
 from ship_plant.settings import plant_settings
 
 OVERRIDE_SECTIONS = ("disturbances", "guidance", "navigation", "mpc", "plant", "limits", "start", "berth", "vessel")
 PARAMETER_SECTIONS = ("mpc", "plant")  # parameter overrides the scenario file itself does not carry
 DIAGNOSTICS_EVERY_S = 100.0  # sim seconds between the blocks' diagnostics in a direct bag
-
-
-# --- the wire: what a value becomes on its way through a message ----------------------------
-def wire_pose(eta: np.ndarray) -> np.ndarray:
-    """``eta`` (NED) after ``pose_to_msg`` and ``pose_from_msg``: ENU, yaw via a quaternion."""
-    x, y, yaw = frames.pose_ned_to_enu(eta)
-    qx, qy, qz, qw = frames.yaw_to_quaternion_xyzw(yaw)
-    if not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
-        return np.full(3, math.nan)
-    return frames.pose_enu_to_ned(x, y, frames.quaternion_xyzw_to_yaw(qx, qy, qz, qw))
-
-
-def wire_body(vec_frd: np.ndarray) -> np.ndarray:
-    """A body vector (FRD) after a Twist/Wrench message (FLU) and back."""
-    return frames.flu_to_frd(frames.frd_to_flu(vec_frd))
 
 
 def truth_enu(eta_true: np.ndarray) -> tuple[float, float, float]:
@@ -241,6 +227,7 @@ class DirectSimulator:
         self.guidance = GuidanceBlock(mission, future_tolerance_ns(params.guidance, "guidance"),
                                       base_frame=plant_cfg.base_frame)
         self.map_frame, self.base_frame = plant_cfg.map_frame, plant_cfg.base_frame
+        self.loop = ControlLoop(self.plant, self.navigation, self.mpc, self.guidance, self.map_frame, self.base_frame)
         self.judge = HullJudge.for_map(self.scenario.harbour, self.vessel.length_m, self.vessel.beam_m)
         self.time_limit_ns = seconds_to_ns(self.scenario.time_limit_s)
         self.trace = DirectTrace()
@@ -263,10 +250,9 @@ class DirectSimulator:
     def step(self) -> bool:
         """One lockstep step; True when the run ends on it."""
         bag = self.bag
-        out = self.plant.measure()
+        out = self.loop.measure()
         t, m = out.stamp_ns, out.measurement
         t_s = t / NS_PER_S
-        eta_w, nu_w, tau_w = wire_pose(m.eta), wire_body(m.nu), wire_body(m.tau)
         x, y, yaw = truth_enu(m.eta_true)
         if bag is not None:
             bag.measurement(t, m)
@@ -276,43 +262,31 @@ class DirectSimulator:
         self.judge.step(t_s, x, y, yaw)
         if self.judge.touched or t >= self.time_limit_ns:
             return True
-        ref = self.guidance.step_pose(PoseInput(t, self.map_frame, eta_w), t)
-        nav = self.navigation
-        outputs = [nav.on_pose(StampedInput(t, self.map_frame, eta_w), t),
-                   nav.on_twist(StampedInput(t, self.base_frame, nu_w), t),
-                   nav.on_thrust(StampedInput(t, self.base_frame, tau_w), t)]
-        if ref is not None:
+        rec = self.loop.respond(out)
+        if rec.reference is not None:
             if bag is not None:
-                bag.reference(ref)
-            if ref.switched:
+                bag.reference(rec.reference)
+            if rec.reference.switched:
                 self.trace.switches.append((t_s, self.guidance.switcher.active))
                 if bag is not None:
                     bag.diagnostics(t)
-            outputs.append(nav.on_reference(StampedInput(t, self.map_frame, wire_pose(ref.eta_ref)), t))
-        for nav_out in outputs:
-            if nav_out is None:
-                continue
+        for nav_out in rec.navigation:
             if bag is not None:
                 bag.navigation(nav_out)
-            answer = self.mpc.step(MpcInput(nav_out.nav), t)
-            if answer is None:
-                continue
-            u_w = wire_body(answer.u)
-            self.trace.command.append(u_w)
+        for answer, nav_out in rec.answers:
+            self.trace.command.append(answer.u)
             self.trace.command_t_s.append(t_s)
             if bag is not None:
                 bag.command(answer, nav_out.nav.origin_ned)
-            self.plant.offer_command(CommandInput(answer.stamp_ns, self.base_frame, u_w))
-        changed = self.guidance.step_twist(TwistInput(t, self.base_frame, nu_w))
         if bag is not None:
-            if changed is not None:
-                bag.mission_state(changed)
+            if rec.mission_change is not None:
+                bag.mission_state(rec.mission_change)
                 bag.diagnostics(t)
             elif t % seconds_to_ns(DIAGNOSTICS_EVERY_S) == 0:
                 bag.diagnostics(t)
         if self.guidance.mission_state.state == DOCKED:
             return True
-        self.plant.finish_step()
+        self.loop.finish_step()
         return False
 
     @property
