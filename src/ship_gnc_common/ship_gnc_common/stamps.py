@@ -96,7 +96,16 @@ def finite_diagnostics(values: Mapping[str, str]) -> tuple[dict[str, str], int]:
 
 
 def all_finite(*values) -> bool:
-    """True when every number in the given floats / arrays is finite."""
+    """True when every number in the given floats / sequences / arrays is finite."""
     import numpy as np
 
-    return all(bool(np.all(np.isfinite(np.asarray(v, dtype=float)))) for v in values)
+    for v in values:
+        if isinstance(v, np.ndarray):
+            if not np.isfinite(v).all():
+                return False
+        elif isinstance(v, int | float):
+            if not math.isfinite(v):
+                return False
+        elif not all(map(math.isfinite, v)):
+            return False
+    return True

@@ -14,6 +14,7 @@ from ship_plant.disturbances import (
     MeasurementNoise,
     NoiseSettings,
 )
+from ship_plant.fused_rk4 import fused_rk4_steps, fused_supported
 from ship_plant.model import STATE_SIZE, ShipModel
 
 
@@ -65,11 +66,16 @@ class PlantSimulator:
             return
         h = duration_s / steps
         x = [float(v) for v in self.x]
-        f = self.model.derivative_fast
-        for _ in range(steps):
-            env = self._disturbances.environment()
-            x = rk4_step_floats(lambda y, env=env: f(y, command, env), x, h)
-            self._disturbances.advance(h)
+        process = self._disturbances
+        if fused_supported(self.model, process.environment()):  # the same arithmetic, fewer allocations
+            x = fused_rk4_steps(self.model, x, command, h, steps, process.environment, process.advance,
+                                process.settings.current_variation_sigma_mps > 0.0)
+        else:
+            f = self.model.derivative_fast
+            for _ in range(steps):
+                env = process.environment()
+                x = rk4_step_floats(lambda y, env=env: f(y, command, env), x, h)
+                process.advance(h)
         x[2] = wrap_angle(x[2])
         self.x = np.array(x)
         self.time_s += duration_s
