@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from ship_gnc_common.integrators import rk4_step_floats
 from ship_plant.disturbances import DisturbanceProcess, DisturbanceSettings
-from ship_plant.fused_rk4 import fused_rk4_steps, fused_supported
+from ship_plant.fused_rk4 import compiled_rk4_steps, fused_rk4_steps, fused_supported
 from ship_plant.model import Environment, ModelOptions, ShipModel
 from ship_plant.simulator import PlantSimulator
 
@@ -56,3 +56,30 @@ def test_wind_and_rate_limits_keep_the_generic_path(ferry):
     sim = PlantSimulator(ShipModel(ferry), 0.1, np.zeros(9), DisturbanceSettings(wind_speed_mps=10.0))
     sim.advance(np.array([1e6, 0.0, 0.0]), 10.0)
     assert np.all(np.isfinite(sim.x))
+
+
+@settings(max_examples=100, deadline=None)
+@given(psi=st.floats(-7.0, 7.0), nu=st.tuples(speed, speed, st.floats(-0.1, 0.1)),
+       tau=st.tuples(*(st.floats(-5e8, 5e8),) * 3), cmd=st.tuples(*(st.floats(-5e8, 5e8),) * 3),
+       current=st.tuples(st.floats(-3, 3), st.floats(-3, 3)), bias=st.tuples(*(st.floats(-1e6, 1e6),) * 3),
+       coriolis=st.booleans(), steps=st.integers(1, 120))
+def test_the_compiled_kernel_equals_the_python_loop_bit_for_bit(ferry, psi, nu, tau, cmd, current, bias, coriolis,
+                                                               steps):
+    model = ShipModel(ferry, ModelOptions(coriolis=coriolis))
+    env = Environment(current_ned_mps=current, bias_ned=bias)
+    x = [10.0, -20.0, psi, *nu, *tau]
+    python = fused_rk4_steps(model, list(x), list(cmd), 0.1, steps, lambda: env, lambda dt: None, False)
+    compiled = compiled_rk4_steps(model, list(x), list(cmd), 0.1, steps, env)
+    assert compiled is not None, "numba is a dependency (requirements.txt)"
+    assert all(np.isfinite(python)) and compiled == python
+
+
+def test_a_compiled_plant_gives_the_plant_nodes_run(ferry):
+    runs = []
+    for compiled in (False, True):
+        sim = PlantSimulator(ShipModel(ferry), 0.1, np.zeros(9), DisturbanceSettings(current_speed_mps=0.4),
+                             compiled=compiled)
+        for k in range(30):
+            sim.advance(np.array([2e6, 1e5 * (k % 3), 1e7]), 10.0)
+        runs.append(sim.x)
+    assert np.array_equal(runs[0], runs[1])

@@ -212,8 +212,9 @@ class DirectSimulator:
         plant_cfg = plant_settings(params.plant, "plant parameters")
         if plant_cfg.clock_mode != "lockstep":
             raise ConfigError(self.scenario.source, "plant.clock_mode", "the direct simulator runs in lockstep")
+        # compiled RK4 where it applies: the same bits as the plant node's (tested), ~20x faster
         self.plant = PlantBlock(plant_cfg, ShipModel(load_vessel(resolve_vessel_file(plant_cfg.vessel)),
-                                                     plant_cfg.model))
+                                                     plant_cfg.model), compiled=True)
         nav_cfg = navigation_settings(params.navigation, "navigation parameters")
         nav_vessel = load_vessel(resolve_vessel_file(nav_cfg.vessel))
         ekf = ShipEkf(nav_vessel, nav_cfg.estimator) if nav_cfg.estimator_enabled else None

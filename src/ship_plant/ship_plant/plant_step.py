@@ -52,10 +52,12 @@ class PlantOutput:
 class PlantBlock:
     """Simulator + command gate + hold + the step bookkeeping of either clock mode."""
 
-    def __init__(self, cfg: PlantSettings, model: ShipModel, x0: np.ndarray | None = None) -> None:
+    def __init__(self, cfg: PlantSettings, model: ShipModel, x0: np.ndarray | None = None,
+                 compiled: bool = False) -> None:
         self.cfg = cfg
         x0 = np.concatenate([cfg.start_eta, np.zeros(6)]) if x0 is None else np.asarray(x0, dtype=float)
-        self.sim = PlantSimulator(model, cfg.integration_dt_s, x0, cfg.disturbances, cfg.noise, cfg.seed)
+        self.sim = PlantSimulator(model, cfg.integration_dt_s, x0, cfg.disturbances, cfg.noise, cfg.seed,
+                                  compiled=compiled)
         self.lockstep = cfg.clock_mode == "lockstep"
         self.step_ns = seconds_to_ns(cfg.step_period_s)
         self.dt_ns = seconds_to_ns(cfg.integration_dt_s)

@@ -14,7 +14,7 @@ from ship_plant.disturbances import (
     MeasurementNoise,
     NoiseSettings,
 )
-from ship_plant.fused_rk4 import fused_rk4_steps, fused_supported
+from ship_plant.fused_rk4 import compiled_rk4_steps, fused_rk4_steps, fused_supported
 from ship_plant.model import STATE_SIZE, ShipModel
 
 
@@ -40,7 +40,7 @@ class PlantSimulator:
 
     def __init__(self, model: ShipModel, dt_s: float, x0: np.ndarray,
                  disturbances: DisturbanceSettings | None = None,
-                 noise: NoiseSettings | None = None, seed: int = 0) -> None:
+                 noise: NoiseSettings | None = None, seed: int = 0, compiled: bool = False) -> None:
         if dt_s <= 0.0:
             raise ValueError(f"integration step dt must be > 0 s, got {dt_s}")
         x0 = np.asarray(x0, dtype=float)
@@ -48,6 +48,7 @@ class PlantSimulator:
             raise ValueError(f"initial state must be {STATE_SIZE} finite numbers, got {x0}")
         self.model = model
         self.dt_s = dt_s
+        self.compiled = compiled  # numba's RK4 where it applies (same results; compiling costs ~2 s once)
         self.x = x0.copy()
         self.x[2] = wrap_angle(float(self.x[2]))
         self.time_s = 0.0
@@ -67,9 +68,14 @@ class PlantSimulator:
         h = duration_s / steps
         x = [float(v) for v in self.x]
         process = self._disturbances
-        if fused_supported(self.model, process.environment()):  # the same arithmetic, fewer allocations
-            x = fused_rk4_steps(self.model, x, command, h, steps, process.environment, process.advance,
-                                process.settings.current_variation_sigma_mps > 0.0)
+        varying = process.settings.current_variation_sigma_mps > 0.0
+        compiled = None
+        if self.compiled and not varying and fused_supported(self.model, process.environment()):
+            compiled = compiled_rk4_steps(self.model, x, command, h, steps, process.environment())
+        if compiled is not None:
+            x = compiled
+        elif fused_supported(self.model, process.environment()):  # the same arithmetic, fewer allocations
+            x = fused_rk4_steps(self.model, x, command, h, steps, process.environment, process.advance, varying)
         else:
             f = self.model.derivative_fast
             for _ in range(steps):
