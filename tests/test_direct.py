@@ -105,3 +105,19 @@ def test_an_override_error_names_the_scenario_file():
     with pytest.raises(ConfigError, match=r"south_harbour.yaml \(with overrides\)"):
         run_direct("south_harbour", {"start": {"x_east_m": -1940.0, "y_north_m": 1850.0,
                                                "heading_nautical_deg": 180.0}})
+
+
+def test_the_planning_cache_is_keyed_by_what_planning_reads(tmp_path):
+    from ship_gnc_bringup.direct import cached_defaults, cached_mission, merged_scenario_file
+
+    params = cached_defaults("guidance")
+    base, _ = merged_scenario_file("south_harbour", {"disturbances": {"current": {"speed_mps": 0.2}}}, tmp_path)
+    first = cached_mission(base, params)
+    (tmp_path / "other").mkdir()
+    moved, _ = merged_scenario_file("south_harbour", {"start": {"x_east_m": 300.0, "y_north_m": -2300.0,
+                                                                "heading_nautical_deg": 350.0}}, tmp_path / "other")
+    second = cached_mission(moved, params)
+    assert second.route is not first.route and second.scenario.start != first.scenario.start
+    again = cached_mission(base, params)
+    assert again.route is first.route  # the same map, start, berth, vessel and parameters: planned once
+    assert again.scenario.plant_overrides == {"current.speed_mps": 0.2}  # the case's own disturbances

@@ -41,11 +41,18 @@ from ship_gnc_bringup.outcome import EXIT_NODE_FAILED, NODE_FAILED, HullJudge, f
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
-from ship_gnc_common.stack_config import coerce, node_defaults, resolve_scenario_file, resolve_vessel_file
+from ship_gnc_common.stack_config import (
+    coerce,
+    default_stack_file,
+    node_defaults,
+    resolve_scenario_file,
+    resolve_vessel_file,
+)
 from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
 from ship_gnc_common.vessel import load_vessel
 from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState
 from ship_guidance.mission import Mission, build_mission
+from ship_guidance.scenario import load_scenario
 from ship_mpc.controller import MpcController
 from ship_mpc.mpc_step import MpcBlock
 from ship_mpc.settings import mpc_settings, node_settings
@@ -107,6 +114,54 @@ def _checked(overrides: Mapping, defaults: dict, source: str, section: str) -> d
     return out
 
 
+def _file_key(path: str | Path) -> tuple:
+    """Identity of a file's content for the caches below: path, modification time, size."""
+    p = Path(path).resolve()
+    st = p.stat()
+    return (str(p), st.st_mtime_ns, st.st_size)
+
+
+_DEFAULTS: dict[tuple, dict] = {}
+_VESSELS: dict[tuple, object] = {}
+_MISSIONS: dict[tuple, Mission] = {}
+CACHE_LIMIT = 16  # missions kept (a sweep over start poses plans each one once)
+
+
+def cached_defaults(node: str) -> dict:
+    """``node_defaults(node)`` read once per version of the stack file (a copy each call)."""
+    key = (node, _file_key(default_stack_file()))
+    if key not in _DEFAULTS:
+        _DEFAULTS[key] = node_defaults(node)
+    return dict(_DEFAULTS[key])
+
+
+def cached_vessel(name_or_path: str):
+    """``load_vessel`` once per version of the vessel file (vessels are frozen)."""
+    key = _file_key(resolve_vessel_file(name_or_path))
+    if key not in _VESSELS:
+        _VESSELS[key] = load_vessel(resolve_vessel_file(name_or_path))
+    return _VESSELS[key]
+
+
+def cached_mission(scenario_file: Path, guidance_params: dict) -> Mission:
+    """The planned mission; the route is planned once per map, start, berth, vessel and
+    guidance parameters (what planning reads).  The scenario itself is loaded and checked
+    every time, so a case's disturbances, limits and navigation overrides are its own."""
+    scenario = load_scenario(scenario_file)
+    key = (_file_key(scenario.map_path), scenario.start, scenario.berth, scenario.land_property,
+           scenario.land_values, _file_key(resolve_vessel_file(scenario.vessel)),
+           tuple(sorted((k, repr(v)) for k, v in scenario.guidance_overrides.items())),
+           tuple(sorted((k, repr(v)) for k, v in guidance_params.items() if k != "scenario")))
+    hit = _MISSIONS.get(key)
+    if hit is not None:
+        return replace(hit, scenario=scenario)
+    mission = build_mission({**guidance_params, "scenario": str(scenario_file)}, "ship-gnc run")
+    if len(_MISSIONS) >= CACHE_LIMIT:
+        _MISSIONS.pop(next(iter(_MISSIONS)))
+    _MISSIONS[key] = mission
+    return mission
+
+
 def stack_parameters(scenario: str | Path, *, realtime: bool = False,
                      extra: Mapping[str, Mapping] | None = None) -> StackParameters:
     """Plan the mission and build every node's parameters, as ``ship-gnc run`` starts them.
@@ -115,11 +170,12 @@ def stack_parameters(scenario: str | Path, *, realtime: bool = False,
     checked against config/ship_gnc.yaml like the scenario's own sections.
     """
     scenario_file = resolve_scenario_file(str(scenario))
-    mission = build_mission({**node_defaults("guidance"), "scenario": str(scenario_file)}, "ship-gnc run")
+    guidance_defaults = cached_defaults("guidance")
+    mission = cached_mission(scenario_file, guidance_defaults)
     sc = mission.scenario
     extra = extra or {}
     x, y, yaw = sc.start
-    plant_defaults, nav_defaults, mpc_defaults = (node_defaults(n) for n in ("plant", "navigation", "mpc"))
+    plant_defaults, nav_defaults, mpc_defaults = (cached_defaults(n) for n in ("plant", "navigation", "mpc"))
     plant_over = {"vessel": sc.vessel, "start_pose.x_east_m": x, "start_pose.y_north_m": y,
                   "start_pose.yaw_enu_deg": math.degrees(yaw), **sc.plant_overrides,
                   **_checked(extra.get("plant", {}), plant_defaults, sc.source, "plant")}
@@ -128,7 +184,7 @@ def stack_parameters(scenario: str | Path, *, realtime: bool = False,
     mpc_over = {"vessel": sc.vessel, **_checked(extra.get("mpc", {}), mpc_defaults, sc.source, "mpc")}
     guidance_over = {"scenario": str(scenario_file)}
     params = StackParameters(scenario_file, mission, {**plant_defaults, **plant_over}, {**nav_defaults, **nav_over},
-                             {**mpc_defaults, **mpc_over}, {**node_defaults("guidance"), **guidance_over},
+                             {**mpc_defaults, **mpc_over}, {**guidance_defaults, **guidance_over},
                              plant_over, nav_over, mpc_over, guidance_over)
     check_step_periods(params)
     return params
@@ -213,14 +269,13 @@ class DirectSimulator:
         if plant_cfg.clock_mode != "lockstep":
             raise ConfigError(self.scenario.source, "plant.clock_mode", "the direct simulator runs in lockstep")
         # compiled RK4 where it applies: the same bits as the plant node's (tested), ~20x faster
-        self.plant = PlantBlock(plant_cfg, ShipModel(load_vessel(resolve_vessel_file(plant_cfg.vessel)),
-                                                     plant_cfg.model), compiled=True)
+        self.plant = PlantBlock(plant_cfg, ShipModel(cached_vessel(plant_cfg.vessel), plant_cfg.model), compiled=True)
         nav_cfg = navigation_settings(params.navigation, "navigation parameters")
-        nav_vessel = load_vessel(resolve_vessel_file(nav_cfg.vessel))
+        nav_vessel = cached_vessel(nav_cfg.vessel)
         ekf = ShipEkf(nav_vessel, nav_cfg.estimator) if nav_cfg.estimator_enabled else None
         self.navigation = NavigationBlock(nav_cfg, ekf, future_tolerance_ns(params.navigation, "navigation"))
         mpc_node = node_settings(params.mpc, "mpc parameters")
-        mpc_vessel = load_vessel(resolve_vessel_file(mpc_node.vessel))
+        mpc_vessel = cached_vessel(mpc_node.vessel)
         self.controller = MpcController(mpc_vessel, mpc_settings(params.mpc, mpc_vessel, "mpc parameters"))
         self.mpc = MpcBlock(self.controller, seconds_to_ns(mpc_node.state_max_age_s),
                             future_tolerance_ns(params.mpc, "mpc"))
