@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 
 import numpy as np
@@ -99,6 +100,21 @@ def test_a_current_pushing_the_ship_onto_the_quay_is_a_collision_exit_4():
     assert result.exit_code == 4 and result.outcome.startswith("collision: the hull touches")
     assert result.report["docked"] is False and result.report["min_hull_clearance_m"] == 0.0
     assert result.sim_s < 600.0  # the run ends on the step of the contact
+
+
+def test_the_graph_names_the_same_collision_at_the_same_step(tmp_path):
+    """ship-gnc run judges every ground truth it receives against land and quays."""
+    scenario = scenario_copy(tmp_path, "south_harbour", replace=(
+        "start: {x_east_m: 150.0, y_north_m: -2200.0, heading_nautical_deg: 350.0}",
+        "start: {x_east_m: -1900.0, y_north_m: 1850.0, heading_nautical_deg: 180.0}"))
+    scenario.write_text(scenario.read_text().replace(
+        "disturbances: {}", "disturbances: {current: {speed_mps: 2.5, set_toward_deg: 270.0}}"))
+    direct = run_direct(scenario)
+    graph = ship_gnc("run", str(scenario), "--out", str(tmp_path / "graph"))
+    assert direct.exit_code == graph.returncode == 4, graph.stdout[-2000:] + graph.stderr[-2000:]
+    assert f"outcome: {direct.outcome};" in graph.stdout
+    report = json.loads((tmp_path / "graph" / "report.json").read_text())
+    assert report["docked"] is False
 
 
 def test_an_override_error_names_the_scenario_file():
