@@ -38,6 +38,13 @@ def clamp_ns(stamp_ns: int) -> int:
     return min(max(int(stamp_ns), TIME_MIN_NS), TIME_MAX_NS)
 
 
+def clock_reading(now_ns: int) -> int | None:
+    """A node clock's reading for the future-stamp check: None while it reads 0 (under
+    ``use_sim_time`` before the first ``/clock``; ROS's "time not started"), so the first
+    steps of a node that joins a running graph are not refused against a clock at zero."""
+    return now_ns if now_ns > 0 else None
+
+
 def seconds_to_ns(seconds: float) -> int:
     """Seconds to integer nanoseconds, clamped to the ``Time`` range (NaN refused)."""
     if math.isnan(seconds):

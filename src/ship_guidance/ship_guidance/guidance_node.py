@@ -25,7 +25,7 @@ from ship_gnc_common import frames
 from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
-from ship_gnc_common.stamps import future_tolerance_ns
+from ship_gnc_common.stamps import clock_reading, future_tolerance_ns
 from ship_gnc_common.topics import (
     DIAGNOSTICS,
     GUIDANCE_MARKERS,
@@ -105,7 +105,7 @@ class GuidanceNode(Node):
 
     def _on_pose(self, msg: PoseStamped) -> None:
         pose = PoseInput(conv.stamp_to_ns(msg.header.stamp), msg.header.frame_id, conv.pose_from_msg(msg))
-        out = self.block.step_pose(pose, self.get_clock().now().nanoseconds)
+        out = self.block.step_pose(pose, clock_reading(self.get_clock().now().nanoseconds))
         if out is None:
             return self._warn_rejections()
         self.reference_pub.publish(conv.pose_to_msg(out.eta_ref, out.stamp_ns, self.cfg.map_frame))

@@ -30,7 +30,7 @@ from ship_gnc_common.realtime import own_core, spin_busy_polling
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
-from ship_gnc_common.stamps import finite_diagnostics, future_tolerance_ns, seconds_to_ns
+from ship_gnc_common.stamps import clock_reading, finite_diagnostics, future_tolerance_ns, seconds_to_ns
 from ship_gnc_common.topics import DIAGNOSTICS, MPC_PREDICTED_PATH, NAVIGATION_STATE, SHIP_THRUST_CMD, STATE_QOS_DEPTH
 from ship_gnc_common.vessel import load_vessel
 from ship_mpc.controller import MpcController
@@ -88,7 +88,7 @@ class MpcNode(Node):
         except ValueError as exc:
             self.block.reject_malformed(str(exc))
             return self._log_rejections()
-        answer = self.block.step(MpcInput(nav), self._clock.now().nanoseconds)
+        answer = self.block.step(MpcInput(nav), clock_reading(self._clock.now().nanoseconds))
         if answer is None:
             return self._log_rejections()
         self._answer(answer, start)

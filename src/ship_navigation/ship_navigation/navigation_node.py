@@ -22,7 +22,7 @@ from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
-from ship_gnc_common.stamps import future_tolerance_ns
+from ship_gnc_common.stamps import clock_reading, future_tolerance_ns
 from ship_gnc_common.topics import (
     DIAGNOSTICS,
     GUIDANCE_REFERENCE,
@@ -66,8 +66,8 @@ class NavigationNode(Node):
         self.get_logger().info(f"reference {self.cfg.reference_mode}/{self.cfg.reference_match}, "
                                f"estimator {'on' if ekf else 'off'}")
 
-    def _now(self) -> int:
-        return self.get_clock().now().nanoseconds
+    def _now(self) -> int | None:
+        return clock_reading(self.get_clock().now().nanoseconds)
 
     def _on_pose(self, msg: PoseStamped) -> None:
         m = StampedInput(conv.stamp_to_ns(msg.header.stamp), msg.header.frame_id, conv.pose_from_msg(msg))
