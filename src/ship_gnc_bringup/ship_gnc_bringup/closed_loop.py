@@ -39,7 +39,7 @@ def wire_pose(eta: np.ndarray) -> np.ndarray:
     """``eta`` (NED) after ``pose_to_msg`` and ``pose_from_msg``: ENU, yaw via a quaternion."""
     x, y, yaw = frames.pose_ned_to_enu(eta)
     qx, qy, qz, qw = frames.yaw_to_quaternion_xyzw(yaw)
-    if not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
+    if not all(map(math.isfinite, (x, y, qx, qy, qz, qw))):  # as pose_from_msg refuses it
         return np.full(3, math.nan)
     return frames.pose_enu_to_ned(x, y, frames.quaternion_xyzw_to_yaw(qx, qy, qz, qw))
 
