@@ -77,3 +77,12 @@ def test_realtime_ticks_measure_when_a_step_falls_due_and_gate_by_age(ferry):
     assert out is not None and out.stamp_ns == S
     assert block.offer_command(CommandInput(2 * S, "base_link", np.zeros(3))) is Rejection.FUTURE
     assert block.offer_command(CommandInput(0, "base_link", np.zeros(3))) is None  # 1 s old: within max age
+
+
+def test_sim_time_never_passes_the_time_range(ferry):
+    from ship_gnc_common.stamps import TIME_MAX_NS
+
+    block = block_with(ferry)
+    block.sim_ns = TIME_MAX_NS - 5 * S
+    with pytest.raises(PlantDiverged, match="Time range"):
+        block.finish_step()

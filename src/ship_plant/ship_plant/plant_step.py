@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ship_gnc_common.stamps import NS_PER_S, seconds_to_ns
+from ship_gnc_common.stamps import NS_PER_S, TIME_MAX_NS, seconds_to_ns
 from ship_plant.command_gate import CommandGate, CommandHold, Rejection
 from ship_plant.model import ShipModel
 from ship_plant.settings import PlantSettings
@@ -110,6 +110,9 @@ class PlantBlock:
         return None
 
     def _advance(self, duration_ns: int) -> None:
+        if self.sim_ns + duration_ns > TIME_MAX_NS:  # stamps must stay builtin_interfaces/Time
+            raise PlantDiverged(f"sim time would pass the builtin_interfaces/Time range at "
+                                f"t = {self.sim_ns / NS_PER_S:.0f} s")
         command = self.hold.current(self.sim_ns)
         self.sim.advance(command, duration_ns / NS_PER_S)
         self.sim_ns += duration_ns
