@@ -41,6 +41,11 @@ vessel:
     min: {value: [-4.0, -1.0, -400.0], unit: [MN, MN, MN*m]}
     max: {value: [4.0, 1.0, 400.0], unit: [MN, MN, MN*m]}
     max_rate: {value: [200.0, 50.0, 20.0], unit: [kN/s, kN/s, MN*m/s]}   # full range in 40 s
+    # Estimate: the largest surge force astern (N), 65 % of the 4 MN ahead limit. Derivation: a
+    # propeller run astern gives roughly 60-70 % of its ahead bollard pull (blade sections work
+    # with the trailing edge leading); the thesis's symmetric +-4 MN surge bound (the MPC's
+    # bound in 'min') is kept for comparison with it, this is the limit sailing stern first.
+    astern_max_force_n: 2.6e6
   windage:
     frontal_area: {value: 840.0, unit: m^2}    # estimate: beam x 30 m superstructure
     lateral_area: {value: 4500.0, unit: m^2}   # estimate: 180 m x 25 m

@@ -41,6 +41,9 @@ vessel:
     min: {value: [-0.96, -0.24, -40.6], unit: [MN, MN, MN*m]}
     max: {value: [0.96, 0.24, 40.6], unit: [MN, MN, MN*m]}
     max_rate: {value: [48.0, 12.0, 2.03], unit: [kN/s, kN/s, MN*m/s]}
+    # Estimate: the largest surge force astern (N), 65 % of the 0.96 MN ahead limit (a propeller
+    # run astern gives roughly 60-70 % of its ahead bollard pull); see ropax_ferry.yaml.
+    astern_max_force_n: 6.24e5
   # Fossen (2021) sec. 10.1 simple wind model, mid-range coefficients; areas are estimates.
   windage:
     frontal_area: {value: 225.0, unit: m^2}

@@ -7,6 +7,7 @@ user's file that the defaults do not know is an error, not a silent no-op.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from pathlib import Path
@@ -87,12 +88,18 @@ def resolve_scenario_file(name_or_path: str) -> Path:
     return config_dir() / "scenarios" / f"{name_or_path}.yaml"
 
 
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def coerce(value: object, default: ParamValue, source: str, name: str) -> ParamValue:
-    """Check ``value`` has the type of ``default``; integers are accepted for floats."""
+    """Check ``value`` has the type of ``default`` (strictly: no bool for a number, no float
+    for an integer, finite floats, list elements of the default's element type); integers
+    are accepted for floats."""
     if isinstance(default, bool):
         ok = isinstance(value, bool)
     elif isinstance(default, float):
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        ok = _is_number(value) and math.isfinite(float(value))
         value = float(value) if ok else value
     elif isinstance(default, int):
         ok = isinstance(value, int) and not isinstance(value, bool)
@@ -100,7 +107,15 @@ def coerce(value: object, default: ParamValue, source: str, name: str) -> ParamV
         ok = isinstance(value, str)
     else:
         ok = isinstance(value, (list, tuple)) and len(value) == len(default)
-        value = [float(v) if isinstance(default[0], float) else v for v in value] if ok else value
+        if ok and default and isinstance(default[0], float):
+            ok = all(_is_number(v) and math.isfinite(float(v)) for v in value)
+            value = [float(v) for v in value] if ok else value
+        elif ok and default:
+            kind = type(default[0])
+            ok = all(type(v) is kind for v in value)
     if not ok:
-        raise ConfigError(source, name, f"expected {type(default).__name__} like {default!r}, got {value!r}")
+        shown = repr(value)
+        shown = shown if len(shown) <= 60 else shown[:57] + "..."
+        raise ConfigError(source, name, f"expected {type(default).__name__} like {default!r}, got {shown}"
+                          + (" (finite)" if isinstance(default, float) else ""))
     return value

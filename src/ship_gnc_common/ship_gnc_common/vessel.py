@@ -21,6 +21,7 @@ import numpy as np
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
+from ship_gnc_common.schemas import VesselFile, number_check, validate
 from ship_gnc_common.units import Where, to_si
 
 _TOP_KEYS = {
@@ -42,6 +43,7 @@ class ThrusterLimits:
     min_force: np.ndarray  # [N, N, N*m]
     max_force: np.ndarray  # [N, N, N*m]
     max_rate: np.ndarray  # [N/s, N/s, N*m/s]
+    astern_max_force_n: float  # the largest surge force astern, a magnitude (N)
 
 
 @dataclass(frozen=True)
@@ -75,10 +77,40 @@ class Vessel:
     windage: Windage
 
     @property
+    def astern_max_force_n(self) -> float:
+        """The largest surge force astern (N, a magnitude): what sailing stern first may use."""
+        return self.thrusters.astern_max_force_n
+
+    @property
     def linear_time_constants_s(self) -> np.ndarray:
-        """1/|lambda| of the eigenvalues of M^-1 D, sorted fastest first."""
-        eig = np.linalg.eigvals(np.linalg.solve(self.mass_matrix, self.damping_matrix))
-        return np.sort(1.0 / np.abs(eig.real))
+        """1/|lambda| of the eigenvalues of M^-1 D, sorted fastest first (inf: undamped)."""
+        return _time_constants(self.mass_matrix, self.damping_matrix)
+
+
+def _time_constants(mass_matrix: np.ndarray, damping_matrix: np.ndarray) -> np.ndarray:
+    eig = np.abs(np.linalg.eigvals(np.linalg.solve(mass_matrix, damping_matrix)).real)
+    with np.errstate(divide="ignore"):
+        return np.sort(np.where(eig > 0.0, 1.0 / np.where(eig > 0.0, eig, 1.0), np.inf))
+
+
+# Physical ranges of the SI values (estimates, generous on purpose: a tug to the largest
+# ships afloat, ~460 m and ~6e8 kg).  MIN_TIME_CONSTANT_S: the fastest linear mode of
+# M^-1 D; a ship's are tens of seconds, and one below half a second (e.g. a damping of
+# 1e300) makes the plant's fixed-step RK4 diverge to NaN.  QUADRATIC_PER_MASS: X_|u|u / M11
+# and Y_|v|v / M22 in 1/m (a ship's are 1e-4 to 1e-1: S C_T / 2V and C_D / 2B) and
+# N_|r|r / M33 (dimensionless; the ferry's is 0.9).
+VESSEL_RANGES = {
+    "length": (1.0, 500.0, "m"), "beam": (0.5, 100.0, "m"), "draft": (0.1, 40.0, "m"),
+    "mass": (1.0e3, 1.0e9, "kg"), "gravity": (9.7, 9.9, "m/s^2"),
+}
+BIS_ENTRY_MAX = 100.0  # a non-dimensional M'' or D'' entry; supply.m's are below 2
+MIN_TIME_CONSTANT_S = 0.5
+QUADRATIC_PER_MASS = (0.5, 0.5, 100.0)
+THRUST_MAX = (1.0e8, 1.0e8, 1.0e11)  # |min|, |max| per DOF: N, N, N*m
+THRUST_RATE_MAX = (1.0e9, 1.0e9, 1.0e12)  # N/s, N/s, N*m/s
+THRUSTER_TIME_CONSTANT_S = (0.1, 600.0)
+WIND_AREA_MAX_M2 = 1.0e5
+WIND_COEFFICIENT_MAX = 5.0
 
 
 def load_vessel(path: str | Path) -> Vessel:
@@ -90,25 +122,45 @@ def load_vessel(path: str | Path) -> Vessel:
     return vessel_from_dict(doc["vessel"], source)
 
 
+def _in_range(value: float, where: Where, lo: float, hi: float, unit: str = "", **open_ends: bool) -> float:
+    try:
+        return number_check(lo, hi, unit, **open_ends)(value)
+    except ValueError as exc:
+        raise ConfigError(where.source, where.key, str(exc)) from None
+
+
 def vessel_from_dict(raw: object, source: str) -> Vessel:
     """Build a :class:`Vessel` from the mapping under ``vessel:``; see :func:`load_vessel`."""
     root = Where(source, "vessel")
-    data = _mapping(raw, root, required=_REQUIRED_TOP, allowed=_TOP_KEYS)
-    length = _positive(to_si(data["length"], "length", root.child("length")), root.child("length"))
-    beam = _positive(to_si(data["beam"], "length", root.child("beam")), root.child("beam"))
-    draft = _positive(to_si(data["draft"], "length", root.child("draft")), root.child("draft"))
-    mass = _positive(to_si(data["mass"], "mass", root.child("mass")), root.child("mass"))
-    gravity = _positive(
-        to_si(data["gravity"], "acceleration", root.child("gravity")), root.child("gravity")
-    )
+    validate(VesselFile, {"vessel": raw}, source)  # structure and strict types, one line
+    data = _mapping(raw, root, required=_REQUIRED_TOP, allowed=_TOP_KEYS | {"description"})
+    si = {}
+    for key, dim in (("length", "length"), ("beam", "length"), ("draft", "length"), ("mass", "mass"),
+                     ("gravity", "acceleration")):
+        where = root.child(key)
+        si[key] = _positive(to_si(data[key], dim, where), where)
+        _in_range(si[key], where, *VESSEL_RANGES[key])
+    length, beam, draft, mass, gravity = (si[k] for k in ("length", "beam", "draft", "mass", "gravity"))
+    if beam >= length:
+        raise ConfigError(source, root.child("beam").key, f"must be less than the length ({length:g} m), got {beam:g}")
 
     rb_where = root.child("rigid_body")
     rb = _mapping(data["rigid_body"], rb_where, required={"x_g", "radius_of_gyration_z"})
-    x_g = float(to_si(rb["x_g"], "length", rb_where.child("x_g")))
+    x_g = _in_range(float(to_si(rb["x_g"], "length", rb_where.child("x_g"))), rb_where.child("x_g"),
+                    -0.5 * length, 0.5 * length, "m (half the length either side)")
     r_z = _positive(
         to_si(rb["radius_of_gyration_z"], "length", rb_where.child("radius_of_gyration_z")),
         rb_where.child("radius_of_gyration_z"),
     )
+    _in_range(r_z, rb_where.child("radius_of_gyration_z"), 0.0, length, "m (up to the length)", lo_open=True)
+    for key in ("mass_matrix_bis", "damping_matrix_bis"):
+        if key in data:
+            entries = np.abs(np.array(data[key], dtype=float))
+            if np.max(entries) > BIS_ENTRY_MAX:
+                i, j = np.unravel_index(int(np.argmax(entries)), entries.shape)
+                raise ConfigError(source, f"{root.child(key).key}[{i}][{j}]",
+                                  f"{data[key][i][j]!r} is outside the accepted range "
+                                  f"[-{BIS_ENTRY_MAX:g}, {BIS_ENTRY_MAX:g}] (non-dimensional)")
 
     bis_scale = np.diag([1.0, 1.0, length])
     mass_matrix = _matrix_choice(data, root, "mass_matrix", mass * bis_scale, bis_scale)
@@ -129,6 +181,12 @@ def vessel_from_dict(raw: object, source: str) -> Vessel:
             d_where.source, d_where.key, "damping is not dissipative (D + D^T not positive semidefinite)"
         )
 
+    fastest = float(_time_constants(mass_matrix, damping_matrix)[0])
+    if fastest < MIN_TIME_CONSTANT_S:
+        raise ConfigError(d_where.source, d_where.key,
+                          f"the fastest time constant of M^-1 D is {fastest:.3g} s, accepted >= "
+                          f"{MIN_TIME_CONSTANT_S} s (a ship's are tens of seconds)")
+
     inertia_z = mass * r_z**2
     rigid = np.array([[mass, 0.0, 0.0], [0.0, mass, mass * x_g], [0.0, mass * x_g, inertia_z]])
     added = mass_matrix - rigid
@@ -146,6 +204,10 @@ def vessel_from_dict(raw: object, source: str) -> Vessel:
         _non_negative(to_si(qd["sway"], "mass_per_length", qd_where.child("sway")), qd_where.child("sway")),
         _non_negative(to_si(qd["yaw"], "inertia", qd_where.child("yaw")), qd_where.child("yaw")),
     ])
+    for i, (dof, unit) in enumerate((("surge", "kg/m"), ("sway", "kg/m"), ("yaw", "kg*m^2"))):
+        bound = QUADRATIC_PER_MASS[i] * mass_matrix[i, i]
+        _in_range(float(quadratic[i]), qd_where.child(dof), 0.0, bound,
+                  f"{unit} ({QUADRATIC_PER_MASS[i]:g} x the mass matrix's diagonal)")
 
     return Vessel(
         name=_string(data["name"], root.child("name")),
@@ -159,7 +221,8 @@ def vessel_from_dict(raw: object, source: str) -> Vessel:
 
 
 def _thrusters(raw: object, where: Where) -> ThrusterLimits:
-    data = _mapping(raw, where, required={"time_constants", "min", "max", "max_rate"})
+    data = _mapping(raw, where, required={"time_constants", "min", "max", "max_rate"},
+                    allowed={"time_constants", "min", "max", "max_rate", "astern_max_force_n"})
     tc = np.array(to_si(data["time_constants"], ["time"] * 3, where.child("time_constants")))
     lo = np.array(to_si(data["min"], _FORCE3, where.child("min")))
     hi = np.array(to_si(data["max"], _FORCE3, where.child("max")))
@@ -170,14 +233,31 @@ def _thrusters(raw: object, where: Where) -> ThrusterLimits:
         raise ConfigError(where.source, where.child("min").key, "min must be below max in every DOF")
     if np.any(rate <= 0.0):
         raise ConfigError(where.source, where.child("max_rate").key, "rate limits must be > 0")
-    return ThrusterLimits(time_constants_s=tc, min_force=lo, max_force=hi, max_rate=rate)
+    units = ("N", "N", "N*m")
+    for i in range(3):
+        _in_range(float(tc[i]), where.child("time_constants").child(i), *THRUSTER_TIME_CONSTANT_S, "s")
+        for key, values in (("min", lo), ("max", hi)):
+            _in_range(float(values[i]), where.child(key).child(i), -THRUST_MAX[i], THRUST_MAX[i], units[i])
+        _in_range(float(rate[i]), where.child("max_rate").child(i), 0.0, THRUST_RATE_MAX[i], f"{units[i]}/s",
+                  lo_open=True)
+    astern_where = where.child("astern_max_force_n")
+    astern_limit = max(-float(lo[0]), 0.0)
+    astern = data.get("astern_max_force_n")
+    astern = astern_limit if astern is None else float(astern)
+    if astern > astern_limit or astern <= 0.0:
+        raise ConfigError(where.source, astern_where.key,
+                          f"{astern:g} is outside the accepted range (0, {astern_limit:g}] N "
+                          "(up to the surge bound of 'min', which must be negative)")
+    return ThrusterLimits(time_constants_s=tc, min_force=lo, max_force=hi, max_rate=rate, astern_max_force_n=astern)
 
 
 def _windage(raw: object, where: Where) -> Windage:
     data = _mapping(raw, where, required={"frontal_area", "lateral_area", "cx", "cy", "cn"})
-    areas = {k: _non_negative(to_si(data[k], "area", where.child(k)), where.child(k))
+    areas = {k: _in_range(to_si(data[k], "area", where.child(k)), where.child(k), 0.0, WIND_AREA_MAX_M2, "m^2")
              for k in ("frontal_area", "lateral_area")}
-    coeff = {k: float(to_si(data[k], "dimensionless", where.child(k))) for k in ("cx", "cy", "cn")}
+    coeff = {k: _in_range(to_si(data[k], "dimensionless", where.child(k)), where.child(k),
+                          -WIND_COEFFICIENT_MAX, WIND_COEFFICIENT_MAX)
+             for k in ("cx", "cy", "cn")}
     return Windage(areas["frontal_area"], areas["lateral_area"], coeff["cx"], coeff["cy"], coeff["cn"])
 
 

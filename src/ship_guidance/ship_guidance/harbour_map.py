@@ -12,8 +12,13 @@ radii of curvature; good to about 1e-4 of the distance over a harbour's few km).
 Land and fixed obstacles are Polygons/MultiPolygons whose ``properties[land_property]``
 is one of ``land_values`` (default ``kind: land | obstacle``), so an OpenStreetMap export
 loads once its land features are marked.  Quays are LineStrings with ``kind: quay``.
-Every bad feature is refused by index and name: unclosed or self-intersecting rings,
-unknown geometry, an empty map.
+Speed zones are Polygons/MultiPolygons with a numeric ``max_speed_mps`` property (m/s).
+
+The document is validated by :mod:`ship_guidance.file_schemas` first (strict types, every
+coordinate a finite number in range, rings closed with 4 or more positions, no empty
+geometry, size limits); then every bad feature is refused by index and name:
+self-intersecting rings, unknown geometry, an empty map.  NaN and Infinity (which
+Python's json would read) are refused.
 """
 
 from __future__ import annotations
@@ -28,6 +33,17 @@ from shapely.geometry import LineString, MultiPolygon, Polygon, shape
 from shapely.validation import explain_validity
 
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.safe_yaml import read_text_bounded
+from ship_gnc_common.schemas import StrictModel, validate
+from ship_guidance.file_schemas import (
+    GEOMETRIES,
+    MAX_COORDINATE_M,
+    MAX_MAP_BYTES,
+    MAX_MAP_VERTICES,
+    Feature,
+    FeatureCollection,
+    SpeedLimit,
+)
 
 SUPPORTED = {"Polygon", "MultiPolygon", "LineString", "MultiLineString", "Point", "MultiPoint"}
 MAP_GRID_M = 1e-3  # map coordinates are snapped to this grid (metres) when a map is loaded
@@ -52,6 +68,8 @@ class HarbourMap:
     origin: Origin
     source: str
     names: list[str] = field(default_factory=list)
+    # (zone, its max_speed_mps): the map's speed limits, in the order of the features
+    speed_zones: tuple[tuple[Polygon, float], ...] = ()
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -85,13 +103,33 @@ def load_map(path: str | Path, land_property: str = "kind",
     """Load and validate a GeoJSON harbour map (JSON only: nothing is evaluated)."""
     path = Path(path)
     source = str(path)
-    if not path.is_file():
-        raise ConfigError(source, "", "map file does not exist")
+    text = read_text_bounded(path, MAX_MAP_BYTES, "map file")
     try:
-        doc = json.loads(path.read_text())
+        doc = json.loads(text, parse_constant=_refuse_constant)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(source, "", f"not valid GeoJSON (JSON error: {exc})") from None
+    except RecursionError:
+        raise ConfigError(source, "", "not valid GeoJSON: nested too deeply") from None
+    except ValueError as exc:  # NaN/Infinity (below), an integer of thousands of digits
+        raise ConfigError(source, "", f"not valid GeoJSON: {exc}") from None
     return map_from_geojson(doc, source, land_property, land_values)
+
+
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a JSON number (coordinates must be finite)")
+
+
+def _count_positions(coordinates: object) -> int:
+    """Positions in a nested coordinate list (iterative: no recursion on hostile nesting)."""
+    count, stack = 0, [coordinates]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, list):
+            if item and not isinstance(item[0], list):
+                count += 1
+            else:
+                stack.extend(item)
+    return count
 
 
 def map_from_geojson(doc: object, source: str, land_property: str = "kind",
@@ -99,41 +137,57 @@ def map_from_geojson(doc: object, source: str, land_property: str = "kind",
     """Build a :class:`HarbourMap` from a parsed GeoJSON document."""
     if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
         raise ConfigError(source, "type", "a map must be a GeoJSON FeatureCollection")
-    meta = doc.get("ship_gnc")
-    if not isinstance(meta, dict) or meta.get("frame") not in ("local", "wgs84"):
+    if not isinstance(doc.get("ship_gnc"), dict) or doc["ship_gnc"].get("frame") not in ("local", "wgs84"):
         raise ConfigError(source, "ship_gnc.frame", "declare the frame: \"local\" (metres) or \"wgs84\"")
-    origin_raw = meta.get("origin")
-    try:
-        origin = Origin(float(origin_raw["lat_deg"]), float(origin_raw["lon_deg"]))
-    except (TypeError, KeyError, ValueError):
-        raise ConfigError(source, "ship_gnc.origin", "needs lat_deg and lon_deg (numbers)") from None
-    features = doc.get("features")
-    if not isinstance(features, list) or not features:
+    collection = validate(FeatureCollection, doc, source)
+    meta = collection.ship_gnc
+    origin = Origin(meta.origin.lat_deg, meta.origin.lon_deg)
+    features = collection.features
+    if not features:
         raise ConfigError(source, "features", "the map is empty: no features")
-    wgs84 = meta["frame"] == "wgs84"
-    land_parts, quays, names = [], [], []
-    for index, feature in enumerate(features):
+    wgs84 = meta.frame == "wgs84"
+    land_parts, quays, names, zones = [], [], [], []
+    vertices = 0
+    for index, raw_feature in enumerate(features):
         where = f"features[{index}]"
-        if not isinstance(feature, dict) or not isinstance(feature.get("geometry"), dict):
+        if not isinstance(raw_feature, dict) or not isinstance(raw_feature.get("geometry"), dict):
             raise ConfigError(source, where, "not a GeoJSON Feature with a geometry")
-        props = feature.get("properties") or {}
-        name = str(props.get("name", f"#{index}"))
-        where = f"{where} ('{name}')"
-        kind = props.get(land_property)
-        geometry = feature["geometry"]
+        props = raw_feature.get("properties") or {}
+        name = str(props.get("name", f"#{index}")) if isinstance(props, dict) else f"#{index}"
+        where = f"{where} ('{name[:80]}')"
+        validate(Feature, raw_feature, source, where)
+        geometry = raw_feature["geometry"]
         gtype = geometry.get("type")
         if gtype not in SUPPORTED:
-            raise ConfigError(source, where, f"unsupported geometry type {gtype!r} (supported: {sorted(SUPPORTED)})")
-        _check_rings(geometry, source, where)
+            raise ConfigError(source, where,
+                              f"unsupported geometry type {gtype!r:.40} (supported: {sorted(SUPPORTED)})")
+        validate(GEOMETRIES[gtype], geometry, source, f"{where}.geometry")
+        vertices += _count_positions(geometry["coordinates"])
+        if vertices > MAX_MAP_VERTICES:
+            raise ConfigError(source, where, f"the map has more than {MAX_MAP_VERTICES} positions (the limit)")
+        kind = props.get(land_property)
         if wgs84:
-            geometry = _projected(geometry, origin)
+            _check_degrees(geometry["coordinates"], source, where)
+            geometry = _projected(geometry, origin, source, where)
         try:
             geom = shape(geometry)
         except (ValueError, TypeError, AttributeError, shapely.errors.GeometryTypeError) as exc:
             raise ConfigError(source, where, f"invalid geometry: {exc}") from None
-        if gtype in ("Polygon", "MultiPolygon") and kind in land_values:
+        polygonal = gtype in ("Polygon", "MultiPolygon")
+        if "max_speed_mps" in props:
+            limit = validate(_SpeedZoneProps, {"max_speed_mps": props["max_speed_mps"]}, source,
+                             f"{where}.properties").max_speed_mps
+            if not polygonal:
+                raise ConfigError(source, f"{where}.properties.max_speed_mps",
+                                  f"a speed zone must be a Polygon or MultiPolygon, not a {gtype}")
+            if not geom.is_valid:
+                raise ConfigError(source, where, f"invalid speed zone polygon: {explain_validity(geom)}")
+            zones.extend((shapely.set_precision(p, MAP_GRID_M), limit) for p in as_polygons(geom))
+        if polygonal and kind in land_values:
             if not geom.is_valid:
                 raise ConfigError(source, where, f"invalid polygon: {explain_validity(geom)}")
+            if geom.is_empty or geom.area <= 0.0:
+                raise ConfigError(source, where, "a land polygon with no area")
             land_parts.append(geom)
             names.append(name)
         elif gtype == "LineString" and kind == "quay":
@@ -148,25 +202,38 @@ def map_from_geojson(doc: object, source: str, land_property: str = "kind",
     # map's accuracy
     land = shapely.union_all(land_parts, grid_size=MAP_GRID_M) if land_parts else MultiPolygon()
     quays = [shapely.set_precision(q, MAP_GRID_M) for q in quays]
-    return HarbourMap(land=land, quays=quays, origin=origin, source=source, names=names)
+    return HarbourMap(land=land, quays=quays, origin=origin, source=source, names=names,
+                      speed_zones=tuple(zones))
 
 
-def _check_rings(geometry: dict, source: str, where: str) -> None:
-    """Polygon rings must be closed (first == last) with at least 4 positions."""
-    gtype = geometry.get("type")
-    coords = geometry.get("coordinates")
-    polygons = [coords] if gtype == "Polygon" else coords if gtype == "MultiPolygon" else []
-    for p_index, rings in enumerate(polygons or []):
-        for r_index, ring in enumerate(rings or []):
-            if not isinstance(ring, (list, tuple)) or len(ring) < 4 or list(ring[0]) != list(ring[-1]):
-                raise ConfigError(source, where, f"polygon {p_index} ring {r_index} is not closed "
-                                                 "(GeoJSON rings repeat their first position last)")
+class _SpeedZoneProps(StrictModel):
+    max_speed_mps: SpeedLimit
 
 
-def _projected(geometry: dict, origin: Origin) -> dict:
+def _check_degrees(coordinates: object, source: str, where: str) -> None:
+    """wgs84 positions are [lon, lat] in degrees: lon in [-180, 180], lat in [-90, 90]."""
+    stack = [coordinates]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, list) and item and not isinstance(item[0], list):
+            lon, lat = item[0], item[1]
+            if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
+                raise ConfigError(source, f"{where}.geometry.coordinates",
+                                  f"position {item!r:.60} is not [lon, lat] in degrees "
+                                  "(lon in [-180, 180], lat in [-90, 90])")
+        elif isinstance(item, list):
+            stack.extend(item)
+
+
+def _projected(geometry: dict, origin: Origin, source: str, where: str) -> dict:
     def walk(node):
         if isinstance(node, list) and node and isinstance(node[0], (int, float)):
-            return list(project_wgs84(float(node[0]), float(node[1]), origin))
+            x, y = project_wgs84(float(node[0]), float(node[1]), origin)
+            if max(abs(x), abs(y)) > MAX_COORDINATE_M:
+                raise ConfigError(source, f"{where}.geometry.coordinates",
+                                  f"position {node!r:.60} is {max(abs(x), abs(y)):.0f} m from the origin, more than "
+                                  f"the {MAX_COORDINATE_M:.0f} m the tangent-plane projection is used for")
+            return [x, y]
         return [walk(child) for child in node]
 
     return {"type": geometry["type"], "coordinates": walk(geometry["coordinates"])}

@@ -11,7 +11,18 @@
       disturbances: {current: {...}, wind: {...}, bias: {...}, noise: {...}, seed: 0}
       guidance: {safety_margin_m: 10.0}              # any guidance parameter
       navigation: {estimator.enabled: true}          # any navigation parameter (ship-gnc run)
+      mpc: {weights_preset: thesis}                  # any MPC parameter
+      plant: {model.thruster_rate_limit: true}       # any plant parameter but vessel/start_pose
       limits: {time_s: 3000.0}
+
+The berth may say how it is approached: ``approach: ahead | astern`` (astern: the last leg
+is sailed stern first, as ro-pax ferries berth at a ramp) and ``approach_length_m`` (the
+length of that leg; default from the guidance parameters).
+
+Every key is validated by :class:`ship_guidance.file_schemas.ScenarioFile` (strict types,
+finite values in physical ranges); the override sections against the parameters of
+``config/ship_gnc.yaml`` (names and types); start and berth must lie within the map's
+extent.  Errors are one line naming the file and the key.
 
 Poses are in the map's local frame (metres east and north of its origin), or, for any
 map, as ``lat_deg``/``lon_deg``.  **Headings are nautical**: degrees clockwise from north
@@ -27,17 +38,15 @@ from pathlib import Path
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
+from ship_gnc_common.schemas import validate
+from ship_gnc_common.stack_config import coerce, flatten
+from ship_guidance.file_schemas import EXTENT_MARGIN_M, Pose, ScenarioFile
 from ship_guidance.harbour_map import HarbourMap, load_map, project_wgs84
 
-TOP = {"name", "description", "map", "land_property", "land_values", "vessel", "start", "berth",
-       "disturbances", "guidance", "navigation", "limits"}
-REQUIRED = {"name", "map", "vessel", "start", "berth"}
-DISTURBANCE_KEYS = {
-    "current": {"speed_mps", "set_toward_deg", "variation_sigma_mps", "variation_time_constant_s"},
-    "wind": {"speed_mps", "from_deg", "air_density_kg_m3"},
-    "bias": {"force_north_n", "force_east_n", "moment_down_nm"},
-    "noise": {"enabled", "position_sigma_m", "heading_sigma_deg", "velocity_sigma_mps", "yaw_rate_sigma_degps"},
-}
+OVERRIDE_SECTIONS = ("guidance", "navigation", "mpc", "plant")
+# set by the scenario's own keys (vessel, start), so an override section may not set them
+RESERVED = {"guidance": {"scenario"}, "navigation": {"vessel"}, "mpc": {"vessel"},
+            "plant": {"vessel", "start_pose.x_east_m", "start_pose.y_north_m", "start_pose.yaw_enu_deg"}}
 
 
 @dataclass(frozen=True)
@@ -51,12 +60,15 @@ class Scenario:
     vessel: str
     start: tuple[float, float, float]
     berth: tuple[float, float, float]
-    plant_overrides: dict[str, object] = field(default_factory=dict)
+    plant_overrides: dict[str, object] = field(default_factory=dict)  # disturbances + the plant section
     guidance_overrides: dict[str, object] = field(default_factory=dict)
-    navigation_overrides: dict[str, object] = field(default_factory=dict)  # checked by who starts the node
+    navigation_overrides: dict[str, object] = field(default_factory=dict)
+    mpc_overrides: dict[str, object] = field(default_factory=dict)
     time_limit_s: float = 3000.0
     land_property: str = "kind"
     land_values: tuple[str, ...] = ("land", "obstacle")
+    berth_approach: str = "ahead"  # ahead | astern: how the last leg onto the berth is sailed
+    approach_length_m: float | None = None  # that leg's length; None: the guidance parameter
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -66,81 +78,55 @@ def load_scenario(path: str | Path) -> Scenario:
     doc = load_yaml_file(path)
     if not isinstance(doc, dict) or set(doc) != {"scenario"} or not isinstance(doc["scenario"], dict):
         raise ConfigError(source, "", "expected one top-level mapping 'scenario'")
-    raw = doc["scenario"]
-    for key in sorted(set(raw) - TOP):
-        raise ConfigError(source, f"scenario.{key}", f"unknown key (known: {sorted(TOP)})")
-    for key in sorted(REQUIRED - set(raw)):
-        raise ConfigError(source, f"scenario.{key}", "missing key")
-    map_path = (path.parent / str(raw["map"])).resolve()
-    land_property = str(raw.get("land_property", "kind"))
-    land_values = tuple(str(v) for v in raw.get("land_values", ["land", "obstacle"]))
-    harbour = load_map(map_path, land_property, land_values)
-    start = _pose(raw["start"], harbour, source, "scenario.start")
-    berth = _pose(raw["berth"], harbour, source, "scenario.berth")
-    plant = _disturbances(raw.get("disturbances", {}) or {}, source)
-    guidance, navigation = (_overrides(raw, section, source) for section in ("guidance", "navigation"))
-    limits = raw.get("limits", {}) or {}
-    if not isinstance(limits, dict) or set(limits) - {"time_s"}:
-        raise ConfigError(source, "scenario.limits", "only 'time_s' is known")
-    time_limit = float(limits.get("time_s", 3000.0))
-    if not time_limit > 0.0:
-        raise ConfigError(source, "scenario.limits.time_s", "must be > 0")
-    return Scenario(name=str(raw["name"]), source=source, map_path=map_path, harbour=harbour,
-                    vessel=str(raw["vessel"]), start=start, berth=berth, plant_overrides=plant,
-                    guidance_overrides=guidance, navigation_overrides=navigation, time_limit_s=time_limit,
-                    land_property=land_property, land_values=land_values)
+    body = validate(ScenarioFile, doc, source).scenario
+    map_path = (path.parent / body.map).resolve()
+    harbour = load_map(map_path, body.land_property, tuple(body.land_values))
+    start = _pose(body.start, harbour, source, "scenario.start")
+    berth = _pose(body.berth, harbour, source, "scenario.berth")
+    overrides = {section: _overrides(getattr(body, section), section, source) for section in OVERRIDE_SECTIONS}
+    plant = {**body.disturbances.plant_parameters(), **overrides["plant"]}
+    return Scenario(name=body.name, source=source, map_path=map_path, harbour=harbour, vessel=body.vessel,
+                    start=start, berth=berth, plant_overrides=plant, guidance_overrides=overrides["guidance"],
+                    navigation_overrides=overrides["navigation"], mpc_overrides=overrides["mpc"],
+                    time_limit_s=body.limits.time_s, land_property=body.land_property,
+                    land_values=tuple(body.land_values), berth_approach=body.berth.approach,
+                    approach_length_m=body.berth.approach_length_m)
 
 
-def _overrides(raw: dict, section: str, source: str) -> dict[str, object]:
-    """The optional ``section`` of parameter overrides (names flat, dotted: ``estimator.enabled``)."""
-    values = raw.get(section, {}) or {}
-    if not isinstance(values, dict):
-        raise ConfigError(source, f"scenario.{section}", f"expected a mapping of {section} parameters")
-    return {str(k): v for k, v in values.items()}
+def _overrides(values: dict, section: str, source: str) -> dict[str, object]:
+    """A section of parameter overrides, names flat and dotted (``estimator.enabled``; nested
+    mappings are flattened), each a known parameter of ``section`` in config/ship_gnc.yaml
+    with a value of its type."""
+    from ship_gnc_common.stack_config import node_defaults
 
-
-def _pose(raw: object, harbour: HarbourMap, source: str, key: str) -> tuple[float, float, float]:
-    if not isinstance(raw, dict):
-        raise ConfigError(source, key, "expected a mapping")
-    allowed = {"x_east_m", "y_north_m", "lat_deg", "lon_deg", "heading_nautical_deg"}
-    for name in sorted(set(raw) - allowed):
-        hint = " (headings here are nautical: heading_nautical_deg)" if "yaw" in name or "heading" in name else ""
-        raise ConfigError(source, f"{key}.{name}", f"unknown key{hint}")
-    if "heading_nautical_deg" not in raw:
-        raise ConfigError(source, f"{key}.heading_nautical_deg", "missing key (degrees clockwise from north)")
-    local = {"x_east_m", "y_north_m"} <= set(raw)
-    geodetic = {"lat_deg", "lon_deg"} <= set(raw)
-    if local == geodetic:
-        raise ConfigError(source, key, "give either x_east_m and y_north_m or lat_deg and lon_deg")
-    try:
-        values = {k: float(v) for k, v in raw.items()}
-    except (TypeError, ValueError):
-        raise ConfigError(source, key, "positions and heading must be numbers") from None
-    if not all(math.isfinite(v) for v in values.values()):
-        raise ConfigError(source, key, "positions and heading must be finite")
-    if local:
-        x, y = values["x_east_m"], values["y_north_m"]
-    else:
-        x, y = project_wgs84(values["lon_deg"], values["lat_deg"], harbour.origin)
-    yaw = frames.ned_heading_to_enu_yaw(math.radians(values["heading_nautical_deg"]))
-    return (x, y, yaw)
-
-
-def _disturbances(raw: object, source: str) -> dict[str, object]:
-    """Plant parameter overrides (names as in config/ship_gnc.yaml) from the scenario."""
-    if not isinstance(raw, dict):
-        raise ConfigError(source, "scenario.disturbances", "expected a mapping")
+    if not values:
+        return {}
+    defaults = node_defaults(section)
     out: dict[str, object] = {}
-    for group, values in raw.items():
-        if group == "seed":
-            out["seed"] = int(values)
-            continue
-        if group not in DISTURBANCE_KEYS:
-            raise ConfigError(source, f"scenario.disturbances.{group}", f"unknown (known: {sorted(DISTURBANCE_KEYS)})")
-        if not isinstance(values, dict):
-            raise ConfigError(source, f"scenario.disturbances.{group}", "expected a mapping")
-        for name, value in values.items():
-            if name not in DISTURBANCE_KEYS[group]:
-                raise ConfigError(source, f"scenario.disturbances.{group}.{name}", "unknown key")
-            out[f"{group}.{name}"] = value if isinstance(value, bool) else float(value)
+    for name, value in flatten(values).items():
+        key = f"scenario.{section}.{name}"
+        if name in RESERVED[section]:
+            raise ConfigError(source, key, "set by the scenario itself (scenario.vessel, scenario.start), not here")
+        if name not in defaults or name == "use_sim_time":
+            raise ConfigError(source, key, f"unknown {section} parameter (see config/ship_gnc.yaml)")
+        out[name] = coerce(value, defaults[name], source, key)
     return out
+
+
+def _pose(pose: Pose, harbour: HarbourMap, source: str, key: str) -> tuple[float, float, float]:
+    """The pose in the map frame (ROS yaw), refused outside the map's extent."""
+    if pose.x_east_m is not None and pose.y_north_m is not None:
+        x, y = pose.x_east_m, pose.y_north_m
+        names = ("x_east_m", "y_north_m")
+    else:
+        x, y = project_wgs84(pose.lon_deg, pose.lat_deg, harbour.origin)
+        names = ("lon_deg", "lat_deg")
+    min_x, min_y, max_x, max_y = harbour.bounds
+    m = EXTENT_MARGIN_M
+    for name, value, lo, hi in ((names[0], x, min_x - m, max_x + m), (names[1], y, min_y - m, max_y + m)):
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise ConfigError(source, f"{key}.{name}",
+                              f"{value:.6g} m is outside the map's extent [{lo:.0f}, {hi:.0f}] m "
+                              f"(the bounds of its land and quays, {m:.0f} m more on every side)")
+    yaw = frames.ned_heading_to_enu_yaw(math.radians(pose.heading_nautical_deg))
+    return (x, y, yaw)
