@@ -51,15 +51,16 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     from ship_gnc_bringup.harness import Graph, HarnessError, NodeDied, NodeSpec, Recorder
     from ship_gnc_bringup.hull import hull_outline
+    from ship_gnc_bringup.input_check import check_run_inputs
     from ship_gnc_bringup.report import RUN_INFO, build_report, format_report, write_figures
     from ship_gnc_common import frames
-    from ship_gnc_common.stack_config import node_defaults, resolve_scenario_file
-    from ship_guidance.mission import build_mission
+    from ship_gnc_common.stack_config import resolve_scenario_file
 
     params = _config_file()
-    mission = build_mission({**node_defaults("guidance"), "scenario": args.scenario}, "ship-gnc run")
+    checked = check_run_inputs(args.scenario)  # every file and node parameter, before any node starts
+    mission = checked.mission
     scenario, vessel, route = mission.scenario, mission.vessel, mission.route
-    navigation_overrides = checked_overrides(scenario, "navigation", node_defaults("navigation"))
+    navigation_overrides = checked.navigation
     rest: tuple[int, ...] = ()  # with --low-latency: the cores for all but the MPC's control thread
     if args.low_latency:
         cores = sorted(os.sched_getaffinity(0))
@@ -96,7 +97,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     connected = run_wall = started
     truth = docked = diags = Recorder()  # replaced by the live recordings once the graph is up
     outcome, code = "time limit", EXIT_NOT_DOCKED
-    mpc = {"vessel": scenario.vessel}
+    mpc = {"vessel": scenario.vessel, **checked.mpc}
     recorder = {"bag_directory": str(bag_dir)}
     if not realtime:
         for overrides in (mpc, recorder):

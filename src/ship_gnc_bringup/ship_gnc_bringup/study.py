@@ -1,7 +1,8 @@
 """``docking_study STUDY``: one scenario docked under a list of disturbance cases, as a table.
 
-A study file (YAML, strict keys) names a base scenario and cases; each case replaces any of
-the scenario's ``disturbances``, ``navigation``, ``guidance`` and ``limits`` sections::
+A study file (YAML, validated by :class:`StudyFile`: strict keys and types) names a base
+scenario and cases; each case replaces any of the scenario's ``disturbances``,
+``navigation``, ``guidance``, ``mpc``, ``plant`` and ``limits`` sections::
 
     study:
       name: south_harbour_disturbances
@@ -25,14 +26,54 @@ import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated, Any
 
 import yaml
+from pydantic import BeforeValidator, Field
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
+from ship_gnc_common.schemas import StrictModel, Text, validate
 
-CASE_SECTIONS = ("disturbances", "navigation", "guidance", "limits")
+CASE_SECTIONS = ("disturbances", "navigation", "guidance", "mpc", "plant", "limits")
 DEFAULT_STUDY = "south_harbour_disturbances"
+MAX_CASES = 500
+
+
+def _section(value: object) -> object:
+    """A case's section: a mapping (its keys are checked as the case's scenario)."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ValueError(f"expected a mapping, got {value!r:.60}")
+    return value
+
+
+Section = Annotated[dict[str, Any], BeforeValidator(_section)]
+
+
+class StudyCase(StrictModel):
+    """One case: a name and the scenario sections it replaces (checked as its scenario)."""
+
+    name: Text(200)
+    disturbances: Section | None = None
+    navigation: Section | None = None
+    guidance: Section | None = None
+    mpc: Section | None = None
+    plant: Section | None = None
+    limits: Section | None = None
+
+
+class StudyBody(StrictModel):
+    name: Text(200) | None = None
+    scenario: Text(4096)
+    cases: Annotated[list[StudyCase], Field(min_length=1, max_length=MAX_CASES)]
+
+
+class StudyFile(StrictModel):
+    """A study file: ``study: {name, scenario, cases: [...]}``."""
+
+    study: StudyBody
 
 
 @dataclass(frozen=True)
@@ -55,21 +96,16 @@ def resolve_study_file(name_or_path: str) -> Path:
 def prepare_cases(study_file: Path, out: Path) -> list[Case]:
     """Write one scenario file per case under ``out`` and check each as ``ship-gnc run``
     would before it starts a node; ConfigError names the study file and the case."""
-    from ship_gnc_bringup.cli import checked_overrides
-    from ship_gnc_common.stack_config import node_defaults, resolve_scenario_file
-    from ship_guidance.mission import build_mission
+    from ship_gnc_bringup.input_check import check_run_inputs
+    from ship_gnc_common.stack_config import resolve_scenario_file
 
     source = str(study_file)
     doc = load_yaml_file(study_file)
     if not isinstance(doc, dict) or set(doc) != {"study"} or not isinstance(doc["study"], dict):
         raise ConfigError(source, "", "expected one top-level mapping 'study'")
-    raw = doc["study"]
-    for key in sorted(set(raw) - {"name", "scenario", "cases"}):
-        raise ConfigError(source, f"study.{key}", "unknown key (known: name, scenario, cases)")
-    cases = raw.get("cases")
-    if not isinstance(cases, list) or not cases:
-        raise ConfigError(source, "study.cases", "expected a non-empty list of cases")
-    base_file = resolve_scenario_file(str(raw.get("scenario", "")))
+    study = validate(StudyFile, doc, source).study
+    cases = [case.model_dump(exclude_none=True) for case in study.cases]
+    base_file = resolve_scenario_file(study.scenario)
     base = load_yaml_file(base_file)
     if not isinstance(base, dict) or not isinstance(base.get("scenario"), dict):
         raise ConfigError(str(base_file), "", "expected one top-level mapping 'scenario'")
@@ -77,10 +113,6 @@ def prepare_cases(study_file: Path, out: Path) -> list[Case]:
     prepared, slugs = [], set()
     for index, case in enumerate(cases):
         where = f"study.cases[{index}]"
-        if not isinstance(case, dict) or not isinstance(case.get("name"), str):
-            raise ConfigError(source, where, "a case is a mapping with a 'name'")
-        for key in sorted(set(case) - {"name", *CASE_SECTIONS}):
-            raise ConfigError(source, f"{where}.{key}", f"unknown key (known: name, {', '.join(CASE_SECTIONS)})")
         slug = re.sub(r"[^a-z0-9]+", "_", case["name"].lower()).strip("_") or f"case{index}"
         if slug in slugs:
             raise ConfigError(source, f"{where}.name", f"two cases are both named like '{slug}'")
@@ -93,8 +125,7 @@ def prepare_cases(study_file: Path, out: Path) -> list[Case]:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(yaml.safe_dump({"scenario": scenario}, sort_keys=False))
         try:
-            mission = build_mission({**node_defaults("guidance"), "scenario": str(path)}, "docking_study")
-            checked_overrides(mission.scenario, "navigation", node_defaults("navigation"))
+            check_run_inputs(path)
         except ConfigError as exc:
             raise ConfigError(source, f"{where} ('{case['name']}')", str(exc)) from None
         prepared.append(Case(case["name"], slug, path))

@@ -148,7 +148,7 @@ def _optional_mapping(value: object) -> object:
 
 
 class ScenarioBody(StrictModel):
-    name: Text(100)
+    name: Text(300)
     description: Text(1000) | None = None
     map: Text(4096)
     land_property: Text(100) = "kind"

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, coerce, resolve_scenario_file, resolve_vessel_file
 from ship_gnc_common.vessel import Vessel, load_vessel
+from ship_guidance.planner_limits import check_planner_work
 from ship_guidance.scenario import Scenario, load_scenario
 from ship_guidance.settings import GuidanceSettings, guidance_settings, planner_settings
 from ship_guidance.switcher import WaypointSwitcher, tolerance_schedule
@@ -48,6 +49,10 @@ def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     settings = guidance_settings(merged, source)
     vessel = load_vessel(resolve_vessel_file(scenario.vessel))
     planner = planner_settings(merged, vessel.beam_m, source, vessel.length_m)
+    overridden = "sample_spacing_m" in scenario.guidance_overrides or "frame_padding_m" in scenario.guidance_overrides
+    check_planner_work(scenario.harbour, scenario.start, scenario.berth, planner.sample_spacing_m,
+                       planner.frame_padding_m, scenario.source if overridden else source,
+                       "scenario.guidance.sample_spacing_m" if overridden else "sample_spacing_m")
     try:
         route = plan_route(scenario.harbour, scenario.start, scenario.berth, planner)
     except PlanningError as exc:

@@ -10,6 +10,7 @@ import numpy as np
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.param_checks import ParamChecks
+from ship_gnc_common.schemas import check_plant_ranges
 from ship_gnc_common.stack_config import ParamValue
 from ship_plant.disturbances import DisturbanceSettings, NoiseSettings
 from ship_plant.model import ModelOptions
@@ -49,7 +50,9 @@ def plant_settings(p: dict[str, ParamValue], source: str) -> PlantSettings:
     A parameter missing from ``p`` (a stack file without it) is a :class:`ConfigError`.
     """
     try:
-        return _plant_settings(p, source)
+        settings = _plant_settings(p, source)
+        check_plant_ranges(p, source)  # disturbances and seed: the physical ranges a scenario has
+        return settings
     except KeyError as exc:
         raise ConfigError(source, str(exc.args[0]), "missing parameter") from None
 
