@@ -33,11 +33,16 @@ class CheckedRun:
 
 def check_run_inputs(scenario: str | Path, stack_file: Path | None = None) -> CheckedRun:
     """Load and check everything a run of ``scenario`` (a name or a path) needs."""
+    from ship_gnc_common.stack_config import resolve_scenario_file
+    from ship_guidance.scenario import load_scenario
     from ship_mpc.settings import mpc_settings, node_settings
     from ship_navigation.settings import navigation_settings
     from ship_plant.settings import plant_settings
 
-    mission = build_mission({**node_defaults("guidance", stack_file), "scenario": str(scenario)}, "ship-gnc run")
+    # loaded once here so that an error about a guidance override names the scenario's key
+    # (build_mission loads it again: a few ms)
+    with _named(load_scenario(resolve_scenario_file(str(scenario))), "guidance"):
+        mission = build_mission({**node_defaults("guidance", stack_file), "scenario": str(scenario)}, "ship-gnc run")
     sc = mission.scenario
     x, y, yaw = sc.start
     start = {"start_pose.x_east_m": x, "start_pose.y_north_m": y, "start_pose.yaw_enu_deg": math.degrees(yaw)}

@@ -56,16 +56,16 @@ class StudyCase(StrictModel):
     """One case: a name and the scenario sections it replaces (checked as its scenario)."""
 
     name: Text(200)
-    disturbances: Section | None = None
-    navigation: Section | None = None
-    guidance: Section | None = None
-    mpc: Section | None = None
-    plant: Section | None = None
-    limits: Section | None = None
+    disturbances: Section = None
+    navigation: Section = None
+    guidance: Section = None
+    mpc: Section = None
+    plant: Section = None
+    limits: Section = None
 
 
 class StudyBody(StrictModel):
-    name: Text(200) | None = None
+    name: Text(200) = None
     scenario: Text(4096)
     cases: Annotated[list[StudyCase], Field(min_length=1, max_length=MAX_CASES)]
 
@@ -106,9 +106,12 @@ def prepare_cases(study_file: Path, out: Path) -> list[Case]:
     study = validate(StudyFile, doc, source).study
     cases = [case.model_dump(exclude_none=True) for case in study.cases]
     base_file = resolve_scenario_file(study.scenario)
-    base = load_yaml_file(base_file)
+    try:
+        base = load_yaml_file(base_file)
+    except ConfigError as exc:
+        raise ConfigError(source, "study.scenario", str(exc)) from None
     if not isinstance(base, dict) or not isinstance(base.get("scenario"), dict):
-        raise ConfigError(str(base_file), "", "expected one top-level mapping 'scenario'")
+        raise ConfigError(source, "study.scenario", f"{base_file}: expected one top-level mapping 'scenario'")
     out.mkdir(parents=True, exist_ok=True)
     prepared, slugs = [], set()
     for index, case in enumerate(cases):

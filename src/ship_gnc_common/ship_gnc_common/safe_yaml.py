@@ -5,7 +5,8 @@ strings; YAML 1.2, ROS 2 parameter files and most humans read them as floats.  T
 loader adds the YAML 1.2 float pattern to ``yaml.SafeLoader``.
 
 It is also bounded, so that a hostile or broken file fails fast instead of exhausting
-the machine: a file larger than ``max_bytes`` is refused before it is read, at most
+the machine: a file larger than ``max_bytes`` is refused before it is read (so is one
+that is not UTF-8 text), a key given twice in a mapping is refused, at most
 :data:`MAX_ALIASES` aliases are allowed, and the document, with every alias expanded,
 may hold at most :data:`MAX_NODES` nodes (a 769-byte "billion laughs" alias bomb expands
 to ~10^9 nodes; it is refused while it is composed, in milliseconds).  Every error is one
@@ -46,6 +47,25 @@ class _Loader(yaml.SafeLoader):
         node = super().compose_node(parent, index)
         self._count(node)
         return node
+
+    def construct_mapping(self, node: Node, deep: bool = False) -> dict:  # noqa: D102 - PyYAML hook
+        # a key given twice is a mistake (PyYAML would silently keep the last one)
+        if isinstance(node, MappingNode):
+            seen: set = set()
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=deep)
+                try:
+                    duplicate = key in seen
+                except TypeError:
+                    continue  # unhashable: the base class refuses it with its own message
+                if duplicate:
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping", node.start_mark,
+                        f"found the key {key!r:.40} twice", key_node.start_mark)
+                seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
     def _count(self, node: Node) -> None:
         """Expanded size of ``node`` (children are complete when it is), refused over budget."""

@@ -294,7 +294,7 @@ class ThrustersFile(StrictModel):
     max: Quantity
     max_rate: Quantity
     # the largest surge force astern (N, a magnitude); default: the surge bound of ``min``
-    astern_max_force_n: Number(0.0, 1.0e8, "N", lo_open=True) | None = None
+    astern_max_force_n: Number(0.0, 1.0e8, "N", lo_open=True) = None
 
 
 class WindageFile(StrictModel):
@@ -307,7 +307,7 @@ class WindageFile(StrictModel):
 
 class VesselBody(StrictModel):
     name: Text(100)
-    description: Text(500) | None = None
+    description: Text(500) = None
     source: Text(1000)
     length: Quantity
     beam: Quantity
@@ -315,10 +315,10 @@ class VesselBody(StrictModel):
     mass: Quantity
     gravity: Quantity
     rigid_body: RigidBodyFile
-    mass_matrix_bis: Matrix3 | None = None
-    damping_matrix_bis: Matrix3 | None = None
-    mass_matrix_si: Matrix3 | None = None
-    damping_matrix_si: Matrix3 | None = None
+    mass_matrix_bis: Matrix3 = None  # absent: None; an explicit null is refused
+    damping_matrix_bis: Matrix3 = None
+    mass_matrix_si: Matrix3 = None
+    damping_matrix_si: Matrix3 = None
     quadratic_damping: QuadraticDampingFile
     thrusters: ThrustersFile
     windage: WindageFile

@@ -41,39 +41,43 @@ def _range(name: str) -> Any:
     return Number(lo, hi, unit)
 
 
+# Optional keys are ``= None`` without ``| None``: an absent key is None, an explicit null is
+# refused like any other wrong type (a null that silently means "default" hides mistakes).
+
+
 class Current(StrictModel):
-    speed_mps: _range("current.speed_mps") | None = None
-    set_toward_deg: _range("current.set_toward_deg") | None = None
-    variation_sigma_mps: _range("current.variation_sigma_mps") | None = None
-    variation_time_constant_s: _range("current.variation_time_constant_s") | None = None
+    speed_mps: _range("current.speed_mps") = None
+    set_toward_deg: _range("current.set_toward_deg") = None
+    variation_sigma_mps: _range("current.variation_sigma_mps") = None
+    variation_time_constant_s: _range("current.variation_time_constant_s") = None
 
 
 class Wind(StrictModel):
-    speed_mps: _range("wind.speed_mps") | None = None
-    from_deg: _range("wind.from_deg") | None = None
-    air_density_kg_m3: _range("wind.air_density_kg_m3") | None = None
+    speed_mps: _range("wind.speed_mps") = None
+    from_deg: _range("wind.from_deg") = None
+    air_density_kg_m3: _range("wind.air_density_kg_m3") = None
 
 
 class Bias(StrictModel):
-    force_north_n: _range("bias.force_north_n") | None = None
-    force_east_n: _range("bias.force_east_n") | None = None
-    moment_down_nm: _range("bias.moment_down_nm") | None = None
+    force_north_n: _range("bias.force_north_n") = None
+    force_east_n: _range("bias.force_east_n") = None
+    moment_down_nm: _range("bias.moment_down_nm") = None
 
 
 class Noise(StrictModel):
-    enabled: Flag() | None = None
-    position_sigma_m: _range("noise.position_sigma_m") | None = None
-    heading_sigma_deg: _range("noise.heading_sigma_deg") | None = None
-    velocity_sigma_mps: _range("noise.velocity_sigma_mps") | None = None
-    yaw_rate_sigma_degps: _range("noise.yaw_rate_sigma_degps") | None = None
+    enabled: Flag() = None
+    position_sigma_m: _range("noise.position_sigma_m") = None
+    heading_sigma_deg: _range("noise.heading_sigma_deg") = None
+    velocity_sigma_mps: _range("noise.velocity_sigma_mps") = None
+    yaw_rate_sigma_degps: _range("noise.yaw_rate_sigma_degps") = None
 
 
 class Disturbances(StrictModel):
-    current: Current | None = None
-    wind: Wind | None = None
-    bias: Bias | None = None
-    noise: Noise | None = None
-    seed: Integer(*SEED_RANGE) | None = None
+    current: Current = None
+    wind: Wind = None
+    bias: Bias = None
+    noise: Noise = None
+    seed: Integer(*SEED_RANGE) = None
 
     def plant_parameters(self) -> dict[str, object]:
         """As flat plant parameter names (``current.speed_mps``), only what the file sets."""
@@ -94,10 +98,10 @@ Heading = Number(*ANGLE_DEG)
 class Pose(StrictModel):
     """Local metres or geodetic degrees, and a nautical heading."""
 
-    x_east_m: Coordinate | None = None
-    y_north_m: Coordinate | None = None
-    lat_deg: Number(-90.0, 90.0, "deg") | None = None
-    lon_deg: Number(-180.0, 180.0, "deg") | None = None
+    x_east_m: Coordinate = None
+    y_north_m: Coordinate = None
+    lat_deg: Number(-90.0, 90.0, "deg") = None
+    lon_deg: Number(-180.0, 180.0, "deg") = None
     heading_nautical_deg: Heading
 
     @model_validator(mode="before")
@@ -121,7 +125,7 @@ class Pose(StrictModel):
 
 class Berth(Pose):
     approach: Literal["ahead", "astern"] = "ahead"  # astern: the last leg is sailed stern first
-    approach_length_m: Number(0.0, MAX_APPROACH_LENGTH_M, "m", lo_open=True) | None = None
+    approach_length_m: Number(0.0, MAX_APPROACH_LENGTH_M, "m", lo_open=True) = None
 
 
 class Limits(StrictModel):
@@ -149,7 +153,7 @@ def _optional_mapping(value: object) -> object:
 
 class ScenarioBody(StrictModel):
     name: Text(300)
-    description: Text(1000) | None = None
+    description: Text(1000) = None
     map: Text(4096)
     land_property: Text(100) = "kind"
     land_values: Annotated[list[Text(100)], Field(min_length=1, max_length=50)] = ["land", "obstacle"]
@@ -260,10 +264,10 @@ class MapMeta(StrictModel):
 
     frame: Literal["local", "wgs84"]
     origin: Origin
-    description: Text(2000) | None = None
-    note: Text(2000) | None = None
-    source: Text(2000) | None = None
-    name: Text(200) | None = None
+    description: Text(2000) = None
+    note: Text(2000) = None
+    source: Text(2000) = None
+    name: Text(200) = None
 
 
 class Feature(BaseModel):

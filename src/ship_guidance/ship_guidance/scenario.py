@@ -39,7 +39,7 @@ from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
 from ship_gnc_common.schemas import validate
-from ship_gnc_common.stack_config import coerce, flatten
+from ship_gnc_common.stack_config import coerce, flatten, resolve_vessel_file
 from ship_guidance.file_schemas import EXTENT_MARGIN_M, Pose, ScenarioFile
 from ship_guidance.harbour_map import HarbourMap, load_map, project_wgs84
 
@@ -80,6 +80,13 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(source, "", "expected one top-level mapping 'scenario'")
     body = validate(ScenarioFile, doc, source).scenario
     map_path = (path.parent / body.map).resolve()
+    if not map_path.is_file():
+        raise ConfigError(source, "scenario.map", f"map file {map_path} does not exist (paths are relative to "
+                                                  "the scenario file)")
+    vessel_file = resolve_vessel_file(body.vessel)
+    if not vessel_file.is_file():
+        raise ConfigError(source, "scenario.vessel", f"vessel file {vessel_file} does not exist (a name in "
+                                                     "config/vessels or a path to a vessel YAML)")
     harbour = load_map(map_path, body.land_property, tuple(body.land_values))
     start = _pose(body.start, harbour, source, "scenario.start")
     berth = _pose(body.berth, harbour, source, "scenario.berth")

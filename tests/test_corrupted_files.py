@@ -1,0 +1,173 @@
+"""Corrupted scenario, map, vessel and study files: refused before any node starts, in one
+line naming the file, the key and the accepted range; never a traceback, a hang, or a wrong
+acceptance.  The corpus (tests/file_corpus.py) is generated here from the repository's
+files; most cases run through ``ship-gnc run``'s check path in process (one worker, bounded
+time per case), a few through the real command and a node's own start-up."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from file_corpus import (
+    ALIAS_BOMB,
+    BASE_MAP_FILE,
+    CONFIG,
+    Counts,
+    _base_scenario,
+    _yaml_text,
+    build_corpus,
+    format_counts,
+    run_corpus,
+)
+
+from ship_gnc_common.errors import ConfigError
+
+SHIP_GNC = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
+MIN_CASES = 170
+
+
+def test_the_corrupted_file_corpus_is_refused_cleanly(tmp_path):
+    cases = build_corpus()
+    damaged = [c for c in cases if not c.valid]
+    assert len(damaged) >= MIN_CASES
+    assert {c.kind for c in damaged} == {"scenario", "map", "vessel", "study"}
+    results = run_corpus(cases, tmp_path)
+    counts = Counts.of(results)
+    print("\n" + format_counts("corrupted files", counts))
+    wrong = [f"{r.case.name}: {r.wrong}: {r.message[-300:]}" for r in results if r.wrong]
+    assert not wrong, "\n".join(wrong)
+    assert counts.tracebacks == counts.hangs == counts.accepted_wrongly == counts.multi_line == 0
+    # every refusal is one line that names the damaged file
+    assert all(r.outcome == "refused" for r in results if not r.case.valid)
+    assert all(r.outcome == "accepted" for r in results if r.case.valid)
+
+
+def _write(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _scenario(tmp_path: Path, **edits) -> Path:
+    doc = _base_scenario(BASE_MAP_FILE)
+    for dotted, value in edits.items():
+        node = doc["scenario"]
+        *head, last = dotted.split("__")
+        for part in head:
+            node = node.setdefault(part, {})
+        node[last] = value
+    return _write(tmp_path, "scenario.yaml", _yaml_text(doc))
+
+
+def _bad_map(tmp_path: Path) -> Path:
+    doc = json.loads(Path(BASE_MAP_FILE).read_text())
+    island = next(f for f in doc["features"] if f["geometry"]["type"] == "Polygon")
+    island["geometry"]["coordinates"] = None  # must not make the island vanish
+    path = _write(tmp_path, "map.geojson", json.dumps(doc))
+    return _write(tmp_path, "scenario.yaml", _yaml_text(_base_scenario(str(path))))
+
+
+@pytest.mark.parametrize(("make", "needle"), [
+    (lambda t: _write(t, "scenario.yaml", ALIAS_BOMB), "aliases"),
+    (lambda t: _scenario(t, disturbances__seed=1.5), "scenario.disturbances.seed"),
+    (lambda t: _scenario(t, start__x_east_m=1.0e7), "200000"),
+    (lambda t: _scenario(t, guidance={"sample_spacing_m": 1.0e-6}), "limit of 100000"),
+    (lambda t: _scenario(t, disturbances__current={"speed_mps": float("nan")}), "[0, 10] m/s"),
+    (_bad_map, "coordinates"),
+])
+def test_the_real_command_refuses_in_one_line_before_any_node_starts(tmp_path, make, needle):
+    scenario = make(tmp_path)
+    started = time.monotonic()
+    done = subprocess.run([str(SHIP_GNC), "run", str(scenario), "--out", str(tmp_path / "run")],
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    assert done.returncode == 2, done.stdout + done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], done.stderr
+    assert "Traceback" not in done.stdout + done.stderr
+    assert not (tmp_path / "run").exists()  # nothing was started, not even the run directory
+    assert time.monotonic() - started < 60.0
+
+
+def test_a_node_refuses_the_same_files_at_its_own_start_up(tmp_path):
+    """The guidance node loads the scenario itself; the plant checks its own disturbances."""
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "41"}
+    scenario = _scenario(tmp_path, limits={"time_s": True})
+    lib = Path(sys.prefix) / "lib"
+    for argv, needle in (
+            ([str(lib / "ship_guidance" / "guidance_node"), "--ros-args", "-p", f"scenario:={scenario}"],
+             "scenario.limits.time_s"),
+            ([str(lib / "ship_plant" / "plant_node"), "--ros-args", "-p", "current.speed_mps:=1.0e30"],
+             "current.speed_mps")):
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=120, env=env)
+        assert done.returncode == 2, done.stderr
+        lines = [line for line in done.stderr.strip().splitlines() if "refusing to start" in line]
+        assert len(lines) == 1 and needle in lines[0], done.stderr
+        assert "Traceback" not in done.stderr
+
+
+def test_an_alias_bomb_is_refused_while_it_is_composed():
+    from ship_gnc_common.safe_yaml import load_yaml_text
+
+    assert len(ALIAS_BOMB) < 800  # ~10^9 values once expanded
+    started = time.monotonic()
+    with pytest.raises(ConfigError, match="aliases"):
+        load_yaml_text(ALIAS_BOMB, "bomb.yaml")
+    assert time.monotonic() - started < 5.0
+    assert load_yaml_text("a: &a [1, 2]\nb: *a\n", "small.yaml") == {"a": [1, 2], "b": [1, 2]}  # a few are fine
+
+
+def test_map_speed_zones_are_polygons_with_their_limit(tmp_path):
+    from shapely.geometry import Polygon
+
+    from ship_guidance.harbour_map import load_map
+
+    doc = json.loads(Path(BASE_MAP_FILE).read_text())
+    ring = [[-3000, -3000], [3000, -3000], [3000, 3000], [-3000, 3000], [-3000, -3000]]
+    doc["features"] += [
+        {"type": "Feature", "properties": {"name": "harbour", "max_speed_mps": 3},
+         "geometry": {"type": "Polygon", "coordinates": [ring]}},
+        {"type": "Feature", "properties": {"name": "basins", "max_speed_mps": 1.5},
+         "geometry": {"type": "MultiPolygon", "coordinates": [[[[0, 0], [10, 0], [10, 10], [0, 0]]],
+                                                              [[[20, 0], [30, 0], [30, 10], [20, 0]]]]}}]
+    harbour = load_map(_write(tmp_path, "zones.geojson", json.dumps(doc)))
+    assert [limit for _, limit in harbour.speed_zones] == [3.0, 1.5, 1.5]
+    assert all(isinstance(zone, Polygon) and isinstance(limit, float) for zone, limit in harbour.speed_zones)
+    assert harbour.speed_zones[0][0].area == pytest.approx(6000.0**2)
+    assert load_map(BASE_MAP_FILE).speed_zones == ()
+
+
+def test_berth_approach_overrides_and_astern_thrust_are_loaded(tmp_path):
+    from ship_gnc_common.vessel import load_vessel
+    from ship_guidance.scenario import load_scenario
+
+    scenario = load_scenario(_scenario(tmp_path, berth__approach="astern", berth__approach_length_m=400,
+                                       mpc={"weights_preset": "thesis", "thesis": {"stage_factor": 1}},
+                                       plant={"model.thruster_rate_limit": True}))
+    assert (scenario.berth_approach, scenario.approach_length_m) == ("astern", 400.0)
+    assert scenario.mpc_overrides == {"weights_preset": "thesis", "thesis.stage_factor": 1.0}
+    assert scenario.plant_overrides == {"model.thruster_rate_limit": True}
+    default = load_scenario(CONFIG / "scenarios" / "south_harbour.yaml")
+    assert (default.berth_approach, default.approach_length_m) == ("ahead", None)
+    ferry = load_vessel(CONFIG / "vessels" / "ropax_ferry.yaml")
+    assert 0.0 < ferry.astern_max_force_n <= -ferry.thrusters.min_force[0]
+    assert ferry.astern_max_force_n == pytest.approx(2.6e6)
+
+
+def test_the_run_check_names_the_scenario_key_of_a_bad_override(tmp_path):
+    from ship_gnc_bringup.input_check import check_run_inputs
+
+    with pytest.raises(ConfigError) as info:
+        check_run_inputs(_scenario(tmp_path, plant={"integration_dt_s": 0.0}))
+    assert info.value.key == "scenario.plant.integration_dt_s" and "scenario.yaml" in info.value.source
+    with pytest.raises(ConfigError) as info:
+        check_run_inputs(_scenario(tmp_path, guidance={"safety_margin_m": -1.0}))
+    assert info.value.key == "scenario.guidance.safety_margin_m"
+    checked = check_run_inputs(_scenario(tmp_path, mpc={"horizon_steps": 25}))
+    assert checked.mpc == {"horizon_steps": 25}
