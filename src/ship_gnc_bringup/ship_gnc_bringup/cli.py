@@ -267,6 +267,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     if args.figures:
         for path in write_figures(rep, series, Path(args.figures)):
             print(f"figure: {path}")
+    if not rep.messages_read:
+        print(f"ship-gnc report: {rep.bag}: no message of the ship-gnc topics could be read"
+              f" ({rep.problem or 'none in this bag'})", file=sys.stderr)
     return 0 if rep.messages_read else EXIT_BAD_INPUT
 
 

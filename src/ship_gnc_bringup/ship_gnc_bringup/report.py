@@ -74,6 +74,8 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
     scan, data = collect(bag)
     rep = Report(bag=str(bag), messages_read=scan.messages, truncated=scan.truncated, problem=scan.problem)
     info = run_info if run_info is not None else _run_info(bag)
+    if not info.get("length_m") or not info.get("beam_m"):
+        info = {k: v for k, v in info.items() if k not in ("length_m", "beam_m")}
     truth = [m for _, m in data["/ship/ground_truth"]]
     series: dict = {"truth": truth, "info": info}
     if truth:
@@ -130,6 +132,15 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
     return rep, series
 
 
+def _number(value: object) -> float | None:
+    """A diagnostics value as a finite float, or None (a foreign or damaged bag's text)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) else None
+
+
 def _diagnostics(rep: Report, arrays: list) -> None:
     last: dict[str, dict[str, str]] = {}
     slack, solve = [], []
@@ -137,47 +148,67 @@ def _diagnostics(rep: Report, arrays: list) -> None:
         for status in array.status:
             values = {kv.key: kv.value for kv in status.values}
             last[status.name.split(":")[0]] = values
-            if "slack" in values:
-                slack.append(float(values["slack"]))
-            if status.name.startswith("mpc") and "solve_time_ms" in values:
-                solve.append(float(values["solve_time_ms"]))
+            if _number(values.get("slack")) is not None:
+                slack.append(_number(values["slack"]))
+            if status.name.startswith("mpc") and _number(values.get("solve_time_ms")) is not None:
+                solve.append(_number(values["solve_time_ms"]))
     if slack:
         rep.max_slack = max(slack)
     if solve:
         rep.mpc_solve_time_median_ms = float(np.median(solve))
         rep.mpc_solve_time_p99_ms = float(np.percentile(solve, 99))
-    if "guidance" in last and "switches" in last["guidance"]:
-        rep.waypoint_switches = int(last["guidance"]["switches"])
+    switches = _number(last.get("guidance", {}).get("switches"))
+    if switches is not None:
+        rep.waypoint_switches = int(switches)
     mpc = last.get("mpc", {})
     # the MPC's own statistics over its last steps (every step, not the 1 Hz samples above)
-    if "solve_time_median_ms" in mpc:
-        rep.mpc_solve_time_median_ms = float(mpc["solve_time_median_ms"])
-        rep.mpc_solve_time_p99_ms = float(mpc["solve_time_p99_ms"])
-    if "slack_max" in mpc:
-        rep.max_slack = max(rep.max_slack or 0.0, float(mpc["slack_max"]))
-    if "step_time_median_ms" in mpc:
-        rep.mpc_step_time_median_ms = float(mpc["step_time_median_ms"])
-        rep.mpc_step_time_p99_ms = float(mpc["step_time_p99_ms"])
+    median, p99 = _number(mpc.get("solve_time_median_ms")), _number(mpc.get("solve_time_p99_ms"))
+    if median is not None and p99 is not None:
+        rep.mpc_solve_time_median_ms, rep.mpc_solve_time_p99_ms = median, p99
+    slack_max = _number(mpc.get("slack_max"))
+    if slack_max is not None:
+        rep.max_slack = max(rep.max_slack or 0.0, slack_max)
+    median, p99 = _number(mpc.get("step_time_median_ms")), _number(mpc.get("step_time_p99_ms"))
+    if median is not None and p99 is not None:
+        rep.mpc_step_time_median_ms, rep.mpc_step_time_p99_ms = median, p99
     rejected = {}
     for node, values in last.items():
         for key in ("rejected", "commands_rejected"):
-            if key in values:
-                rejected[node] = int(values[key])
+            count = _number(values.get(key))
+            if count is not None:
+                rejected[node] = int(count)
     rep.rejected_messages = rejected or None
 
 
 def _run_info(bag: str | Path) -> dict:
+    """``ship_gnc_run.yaml`` beside the bag, keeping only values of the types the report uses
+    (a damaged or hand-edited file must not break the report of a good bag)."""
     path = Path(bag)
     for candidate in (path / RUN_INFO, path.parent / RUN_INFO):
         if candidate.is_file():
             info = load_yaml_file(candidate)
-            return info if isinstance(info, dict) else {}
+            return _checked_info(info) if isinstance(info, dict) else {}
     return {}
+
+
+def _checked_info(info: dict) -> dict:
+    def positive(value: object) -> bool:
+        return _number(value) is not None and not isinstance(value, bool) and float(value) > 0.0
+
+    out = {k: v for k, v in info.items() if k not in ("length_m", "beam_m", "thrust_max")}
+    for key in ("length_m", "beam_m"):
+        if positive(info.get(key)):
+            out[key] = float(info[key])
+    bounds = info.get("thrust_max")
+    if isinstance(bounds, list) and len(bounds) == 3 and all(positive(b) for b in bounds):
+        out["thrust_max"] = [float(b) for b in bounds]
+    return out
 
 
 def format_report(rep: Report) -> str:
     """Human-readable lines."""
-    lines = [f"bag {rep.bag}: {rep.messages_read} messages read" + (" (TRUNCATED: " + rep.problem + ")"
+    lines = [f"bag {rep.bag}: {rep.messages_read} messages read" + (" (TRUNCATED or DAMAGED: only what was "
+                                                                   "readable is reported: " + rep.problem + ")"
                                                                    if rep.truncated else "")]
     for name, value in asdict(rep).items():
         if name in ("bag", "messages_read", "truncated", "problem"):
