@@ -286,7 +286,7 @@ def test_report_on_truncated_foreign_and_garbage_files(tmp_path, south_harbour_r
     garbage = tmp_path / "garbage.mcap"
     garbage.write_bytes(b"this is not an mcap file at all" * 10)
     result = ship_gnc("report", str(garbage))
-    assert result.returncode == 2 and "Traceback" not in result.stderr and "garbage.mcap" in result.stdout
+    assert result.returncode == 2 and "Traceback" not in result.stderr and "garbage.mcap" in result.stderr
     result = ship_gnc("report", str(tmp_path / "nothing_here"))
     assert result.returncode == 2 and "does not exist" in result.stderr
 
