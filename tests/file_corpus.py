@@ -40,7 +40,7 @@ class Case:
     damaged: str  # file name of the damaged file inside the case directory
     write: Callable[[Path], None]  # writes the case's files into the directory
     needle: str = ""  # must appear in the error (a key or a phrase)
-    valid: bool = False  # a control: must be accepted
+    valid: bool | None = False  # True: a control, must be accepted; None: a random edit, either
 
 
 @dataclass
@@ -58,7 +58,7 @@ class Result:
         if self.case.valid:
             return "" if self.outcome == "accepted" else "refused wrongly"
         if self.outcome == "accepted":
-            return "accepted wrongly"
+            return "" if self.case.valid is None else "accepted wrongly"
         if "\n" in self.message:
             return "multi-line error"
         if self.case.damaged not in self.message:
@@ -75,6 +75,7 @@ class Counts:
     hangs: int = 0
     accepted_wrongly: int = 0
     refused_wrongly: int = 0
+    random_edits: int = 0
     multi_line: int = 0
     unnamed: int = 0
     slowest_s: float = 0.0
@@ -85,6 +86,7 @@ class Counts:
         c = cls(cases=len(results))
         for r in results:
             c.by_kind[r.case.kind] = c.by_kind.get(r.case.kind, 0) + 1
+            c.random_edits += r.case.valid is None
             c.slowest_s = max(c.slowest_s, r.seconds)
             why = r.wrong
             c.tracebacks += why == "traceback"
@@ -474,6 +476,8 @@ def _vessel_cases() -> list[Case]:
             ("thrusters.time_constants.value", [8.0, 8.0], "vessel.thrusters.time_constants"),
             ("thrusters.max.value", [1e30, 1.0, 400.0], "vessel.thrusters.max"),
             ("thrusters.min.value", [4.0, -1.0, -400.0], "vessel.thrusters.min"),
+            ("thrusters.max.value", [-1.0, 1.0, 400.0], "vessel.thrusters.max"),
+            ("thrusters.min.value", [-4.0, 0.5, -400.0], "vessel.thrusters.min"),
             ("thrusters.max_rate.value", [0.0, 50.0, 20.0], "vessel.thrusters.max_rate"),
             ("thrusters.astern_max_force_n", True, "vessel.thrusters.astern_max_force_n"),
             ("thrusters.astern_max_force_n", -1.0, "vessel.thrusters.astern_max_force_n"),
@@ -533,9 +537,64 @@ def _study_cases() -> list[Case]:
     return cases
 
 
+# ---- seeded random edits: any outcome but a traceback, a hang or a bad error ------------------
+
+HOSTILE = [None, True, False, 0, -1, 1.5, 1e308, -1e308, math.nan, math.inf, -math.inf, "", "x", [], {},
+           [1, 2, 3], {"a": 1}, 2**70, 5e-324, -0.0, "1e3", [[0, 0]], [None, None]]
+
+
+def _paths(node: object, prefix: str = "") -> list[str]:
+    """Dotted paths of every value in a document (containers and leaves)."""
+    out = []
+    if isinstance(node, dict):
+        for key, value in node.items():
+            path = f"{prefix}.{key}" if prefix else str(key)
+            out += [path, *_paths(value, path)]
+    elif isinstance(node, list):
+        for index, value in enumerate(node):
+            path = f"{prefix}[{index}]"
+            out += [path, *_paths(value, path)]
+    return out
+
+
+def _random_cases(seed: int = 11, per_kind: int = 20) -> list[Case]:
+    import random
+
+    rng = random.Random(seed)
+    scenario = _base_scenario(BASE_MAP_FILE)
+    vessel = yaml.safe_load(FERRY_TEXT)
+    cases = []
+    for kind, doc in (("scenario", scenario), ("vessel", vessel), ("map", BASE_MAP)):
+        paths = _paths(doc)
+        for _ in range(per_kind):
+            edits = [(rng.choice(paths), rng.choice(HOSTILE)) for _ in range(rng.randint(1, 3))]
+            mutated = doc
+            for path, value in edits:
+                try:
+                    mutated = _set(mutated, path, value)
+                except (KeyError, IndexError, TypeError):
+                    continue  # an earlier edit replaced a parent: this one does not apply
+            label = "; ".join(f"{p} = {v!r:.20}" for p, v in edits)
+            if kind == "map":
+                case = _map_case(f"random: {label}", mutated)
+            elif kind == "vessel":
+                text = _yaml_text(mutated)
+
+                def write(d: Path, text: str = text) -> None:
+                    (d / "vessel.yaml").write_text(text)
+                    (d / "scenario.yaml").write_text(_yaml_text(_base_scenario(BASE_MAP_FILE, str(d / "vessel.yaml"))))
+                case = Case(f"vessel: random: {label}", "vessel", "vessel.yaml", write)
+            else:
+                case = Case(f"scenario: random: {label}", "scenario", "scenario.yaml",
+                            _text_writer("scenario.yaml", _yaml_text(mutated)))
+            case.valid = None
+            cases.append(case)
+    return cases
+
+
 def build_corpus() -> list[Case]:
-    """Every case, in a fixed order (deterministic: the corpus is generated, not random)."""
-    return _scenario_cases() + _map_cases() + _vessel_cases() + _study_cases()
+    """Every case, in a fixed order (deterministic: the corpus is generated, random edits seeded)."""
+    return _scenario_cases() + _map_cases() + _vessel_cases() + _study_cases() + _random_cases()
 
 
 # ---- running ---------------------------------------------------------------------------------
@@ -622,7 +681,8 @@ def run_corpus(cases: list[Case], root: Path, timeout_s: float = CASE_TIMEOUT_S)
 
 
 def format_counts(label: str, counts: Counts) -> str:
-    return (f"{label}: {counts.cases} cases ({', '.join(f'{k} {v}' for k, v in counts.by_kind.items())}): "
+    return (f"{label}: {counts.cases} cases ({', '.join(f'{k} {v}' for k, v in counts.by_kind.items())}; "
+            f"{counts.random_edits} of them seeded random edits): "
             f"{counts.tracebacks} tracebacks, {counts.hangs} hangs, {counts.accepted_wrongly} accepted wrongly, "
             f"{counts.refused_wrongly} refused wrongly, {counts.multi_line} multi-line errors, "
             f"{counts.unnamed} errors not naming file/key; slowest {counts.slowest_s:.2f} s")

@@ -34,7 +34,7 @@ MIN_CASES = 170
 
 def test_the_corrupted_file_corpus_is_refused_cleanly(tmp_path):
     cases = build_corpus()
-    damaged = [c for c in cases if not c.valid]
+    damaged = [c for c in cases if c.valid is False]
     assert len(damaged) >= MIN_CASES
     assert {c.kind for c in damaged} == {"scenario", "map", "vessel", "study"}
     results = run_corpus(cases, tmp_path)
@@ -44,7 +44,7 @@ def test_the_corrupted_file_corpus_is_refused_cleanly(tmp_path):
     assert not wrong, "\n".join(wrong)
     assert counts.tracebacks == counts.hangs == counts.accepted_wrongly == counts.multi_line == 0
     # every refusal is one line that names the damaged file
-    assert all(r.outcome == "refused" for r in results if not r.case.valid)
+    assert all(r.outcome == "refused" for r in results if r.case.valid is False)
     assert all(r.outcome == "accepted" for r in results if r.case.valid)
 
 

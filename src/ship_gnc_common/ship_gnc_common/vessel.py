@@ -231,6 +231,11 @@ def _thrusters(raw: object, where: Where) -> ThrusterLimits:
         raise ConfigError(where.source, where.child("time_constants").key, "time constants must be > 0")
     if np.any(lo >= hi):
         raise ConfigError(where.source, where.child("min").key, "min must be below max in every DOF")
+    for i in range(3):  # zero thrust is the safe state every node falls back to: it must be allowed
+        if not lo[i] < 0.0 < hi[i]:
+            raise ConfigError(where.source, where.child("min" if lo[i] >= 0.0 else "max").child(i).key,
+                              f"min < 0 < max in every DOF (zero thrust must be possible), got min {lo[i]:g}, "
+                              f"max {hi[i]:g}")
     if np.any(rate <= 0.0):
         raise ConfigError(where.source, where.child("max_rate").key, "rate limits must be > 0")
     units = ("N", "N", "N*m")
