@@ -169,5 +169,5 @@ def test_the_run_check_names_the_scenario_key_of_a_bad_override(tmp_path):
     with pytest.raises(ConfigError) as info:
         check_run_inputs(_scenario(tmp_path, guidance={"safety_margin_m": -1.0}))
     assert info.value.key == "scenario.guidance.safety_margin_m"
-    checked = check_run_inputs(_scenario(tmp_path, mpc={"horizon_steps": 25}))
-    assert checked.mpc == {"horizon_steps": 25}
+    stack = check_run_inputs(_scenario(tmp_path, mpc={"horizon_steps": 25}))
+    assert stack.mpc_overrides["horizon_steps"] == 25 and stack.mpc["horizon_steps"] == 25
