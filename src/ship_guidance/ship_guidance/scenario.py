@@ -65,6 +65,7 @@ class Scenario:
     navigation_overrides: dict[str, object] = field(default_factory=dict)
     mpc_overrides: dict[str, object] = field(default_factory=dict)
     time_limit_s: float = 3000.0
+    time_limit_given: bool = True  # False: no limits.time_s; the mission may derive one from the route
     land_property: str = "kind"
     land_values: tuple[str, ...] = ("land", "obstacle")
     berth_approach: str = "ahead"  # ahead | astern: how the last leg onto the berth is sailed
@@ -95,7 +96,8 @@ def load_scenario(path: str | Path) -> Scenario:
     return Scenario(name=body.name, source=source, map_path=map_path, harbour=harbour, vessel=body.vessel,
                     start=start, berth=berth, plant_overrides=plant, guidance_overrides=overrides["guidance"],
                     navigation_overrides=overrides["navigation"], mpc_overrides=overrides["mpc"],
-                    time_limit_s=body.limits.time_s, land_property=body.land_property,
+                    time_limit_s=body.limits.time_s, time_limit_given="time_s" in body.limits.model_fields_set,
+                    land_property=body.land_property,
                     land_values=tuple(body.land_values), berth_approach=body.berth.approach,
                     approach_length_m=body.berth.approach_length_m)
 
