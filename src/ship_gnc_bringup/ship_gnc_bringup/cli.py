@@ -51,8 +51,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
 
-    from ship_gnc_bringup.direct import stack_parameters
     from ship_gnc_bringup.harness import Graph, HarnessError, NodeDied, NodeSpec, Recorder
+    from ship_gnc_bringup.input_check import check_run_inputs
     from ship_gnc_bringup.outcome import DOCKED, HullJudge, final_outcome
     from ship_gnc_bringup.report import RUN_INFO, build_report, format_report, write_figures
     from ship_gnc_common import frames
@@ -60,7 +60,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     params = _config_file()
     realtime = args.real_time is not None
-    stack = stack_parameters(args.scenario, realtime=realtime)  # plans, checks every file and Ts
+    stack = check_run_inputs(args.scenario, realtime=realtime)  # plans, checks every file and node setting
     mission = stack.mission
     scenario, vessel, route = mission.scenario, mission.vessel, mission.route
     rest: tuple[int, ...] = ()  # with --low-latency: the cores for all but the MPC's control thread
@@ -314,6 +314,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     if args.figures:
         for path in write_figures(rep, series, Path(args.figures)):
             print(f"figure: {path}")
+    if not rep.messages_read:
+        print(f"ship-gnc report: {rep.bag}: no message of the ship-gnc topics could be read"
+              f" ({rep.problem or 'none in this bag'})", file=sys.stderr)
     return 0 if rep.messages_read else EXIT_BAD_INPUT
 
 

@@ -37,6 +37,7 @@ import yaml
 
 from ship_gnc_bringup.closed_loop import ControlLoop
 from ship_gnc_bringup.hull import hull_outline
+from ship_gnc_bringup.input_check import check_node_settings
 from ship_gnc_bringup.outcome import EXIT_NODE_FAILED, NODE_FAILED, HullJudge, final_outcome
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
@@ -181,12 +182,14 @@ def stack_parameters(scenario: str | Path, *, realtime: bool = False,
                   **_checked(extra.get("plant", {}), plant_defaults, sc.source, "plant")}
     nav_over = {"vessel": sc.vessel, "reference.match": "latest" if realtime else "exact",
                 **_checked(sc.navigation_overrides, nav_defaults, sc.source, "navigation")}
-    mpc_over = {"vessel": sc.vessel, **_checked(extra.get("mpc", {}), mpc_defaults, sc.source, "mpc")}
+    mpc_over = {"vessel": sc.vessel, **sc.mpc_overrides,  # the scenario's own mpc section (checked on load)
+                **_checked(extra.get("mpc", {}), mpc_defaults, sc.source, "mpc")}
     guidance_over = {"scenario": str(scenario_file)}
     params = StackParameters(scenario_file, mission, {**plant_defaults, **plant_over}, {**nav_defaults, **nav_over},
                              {**mpc_defaults, **mpc_over}, {**guidance_defaults, **guidance_over},
                              plant_over, nav_over, mpc_over, guidance_over)
     check_step_periods(params)
+    check_node_settings(params)  # every node's settings as it will build them: ranges refused here
     return params
 
 
