@@ -1,17 +1,25 @@
-"""rosbag2-compatible MCAP bags without rosbag2: definitions, hashes, QoS text, writer. No rclpy.
+"""rosbag2-compatible MCAP bags without rosbag2: definitions, hashes, QoS, writer. No rclpy.
 
-What Jazzy's rosbag2 MCAP storage writes, and what this writer reproduces:
+What Jazzy's rosbag2 MCAP storage writes (rosbag2_storage ``yaml.hpp``/``qos.cpp``,
+rosbag2_storage_mcap ``mcap_storage.cpp``), and what this writer reproduces:
 
 * a directory with ``metadata.yaml`` (``rosbag2_bagfile_information``, version 9) and
   ``<name>_0.mcap`` with header profile ``ros2``;
 * one schema per type, named ``pkg/msg/Type``, encoding ``ros2msg``, its text the type's
   ``.msg`` file followed by each dependency after a line of 80 ``=`` and ``MSG: pkg/Type``;
-* channels with message encoding ``cdr`` and metadata ``offered_qos_profiles`` (a YAML
-  string) and ``topic_type_hash`` (``RIHS01_...``, from the type's installed ``.json``);
-* a ``rosbag2`` metadata record holding the serialized metadata.
+* channels with message encoding ``cdr`` and metadata ``offered_qos_profiles`` (the QoS
+  list dumped to a YAML *string*, MCAP metadata being a string map) and ``topic_type_hash``
+  (``RIHS01_...``, from the type's installed ``.json``);
+* in version 9, ``offered_qos_profiles`` of metadata.yaml and of the ``rosbag2`` metadata
+  record (the serialized metadata, written when the bag closes) is a YAML *sequence* of QoS
+  maps with named policies (``reliable``, ``transient_local``, ``unknown``, ...); versions
+  4-8 held a string there, which a version-9 reader refuses;
+* the offered QoS as DDS discovery reports it: history ``unknown`` with depth 0 (discovery
+  carries neither; ``ros2 bag play`` then publishes with its default history, keep_last 10).
 
 The writer flushes a chunk on :meth:`BagWriter.flush` (the recorder calls it on a timer),
 so a killed recorder leaves every chunk written before the last flush readable.
+metadata.yaml is written atomically (a temporary file renamed over it).
 """
 
 from __future__ import annotations
@@ -29,7 +37,6 @@ from mcap.writer import CompressionType, Writer
 SEPARATOR = "=" * 80
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
               "int64", "uint64", "string", "wstring"}
-DEFAULT_DURATION = {"sec": 9223372036, "nsec": 854775807}  # "infinite", as rosbag2 writes it
 ROS_DISTRO = "jazzy"
 
 
@@ -103,33 +110,94 @@ def type_hash(type_name: str) -> str:
     raise KeyError(f"{type_name} has no hash in its type description")
 
 
+Duration = tuple[int, int]  # (sec, nsec) as rmw_time_t
+INFINITE: Duration = (9223372036, 854775807)  # RMW_DURATION_INFINITE
+# rmw's names (rmw_qos_*_policy_to_str; rosbag2 writes "unknown" for UNKNOWN) by the
+# enumeration values that versions 4-8 stored
+HISTORY_NAMES = {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"}
+RELIABILITY_NAMES = {0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown", 4: "best_available"}
+DURABILITY_NAMES = {0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown", 4: "best_available"}
+LIVELINESS_NAMES = {0: "system_default", 1: "automatic", 3: "manual_by_topic", 4: "unknown", 5: "best_available"}
+POLICY_NAMES = {"history": HISTORY_NAMES, "reliability": RELIABILITY_NAMES, "durability": DURABILITY_NAMES,
+                "liveliness": LIVELINESS_NAMES}
+
+
 @dataclass(frozen=True)
 class QosProfile:
-    """The QoS fields rosbag2 stores, with Jazzy's named values."""
+    """One offered QoS profile as rosbag2 stores it, with rmw's policy names.
 
-    history: str = "keep_last"
-    depth: int = 10
+    The defaults are what DDS discovery reports for a publisher created with rclpy's
+    defaults: history and depth are not part of discovery (``unknown``, 0).
+    """
+
+    history: str = "unknown"
+    depth: int = 0
     reliability: str = "reliable"
     durability: str = "volatile"
+    deadline: Duration = INFINITE
+    lifespan: Duration = INFINITE
     liveliness: str = "automatic"
+    liveliness_lease_duration: Duration = INFINITE
+    avoid_ros_namespace_conventions: bool = False
+
+    def __post_init__(self) -> None:
+        for policy, names in POLICY_NAMES.items():
+            if getattr(self, policy) not in names.values():
+                raise ValueError(f"QoS {policy} {getattr(self, policy)!r} is not one of {sorted(names.values())}")
 
     def as_dict(self) -> dict:
-        return {"history": self.history, "depth": self.depth, "reliability": self.reliability,
-                "durability": self.durability, "deadline": dict(DEFAULT_DURATION),
-                "lifespan": dict(DEFAULT_DURATION), "liveliness": self.liveliness,
-                "liveliness_lease_duration": dict(DEFAULT_DURATION), "avoid_ros_namespace_conventions": False}
+        """The version-9 QoS map (``convert<rclcpp::QoS>::encode``), in rosbag2's key order."""
+        def duration(d: Duration) -> dict:
+            return {"sec": int(d[0]), "nsec": int(d[1])}
+
+        return {"history": self.history, "depth": int(self.depth), "reliability": self.reliability,
+                "durability": self.durability, "deadline": duration(self.deadline),
+                "lifespan": duration(self.lifespan), "liveliness": self.liveliness,
+                "liveliness_lease_duration": duration(self.liveliness_lease_duration),
+                "avoid_ros_namespace_conventions": bool(self.avoid_ros_namespace_conventions)}
+
+    @classmethod
+    def from_dict(cls, qos: dict) -> QosProfile:
+        """A QoS map of any metadata version (4-8: policies as numbers; 9: names)."""
+        def name(policy: str) -> str:
+            value = qos[policy]
+            return POLICY_NAMES[policy][value] if isinstance(value, int) else str(value)
+
+        def duration(key: str) -> Duration:
+            d = qos.get(key) or {"sec": INFINITE[0], "nsec": INFINITE[1]}
+            return int(d["sec"]), int(d["nsec"])
+
+        return cls(history=name("history"), depth=int(qos.get("depth", 0)), reliability=name("reliability"),
+                   durability=name("durability"), deadline=duration("deadline"), lifespan=duration("lifespan"),
+                   liveliness=name("liveliness"), liveliness_lease_duration=duration("liveliness_lease_duration"),
+                   avoid_ros_namespace_conventions=bool(qos.get("avoid_ros_namespace_conventions", False)))
+
+
+def duration_from_ns(nanoseconds: int) -> Duration:
+    """(sec, nsec) of a duration in ns; rclpy's infinite (2^63 - 1 ns) is rmw's infinite."""
+    return divmod(int(nanoseconds), 1_000_000_000)
 
 
 def qos_yaml(profiles: list[QosProfile]) -> str:
-    """``offered_qos_profiles`` as rosbag2 writes it: a YAML list in a string."""
+    """A channel's ``offered_qos_profiles``: the version-9 QoS sequence dumped to a string."""
     return yaml.safe_dump([p.as_dict() for p in profiles], sort_keys=False, default_flow_style=False).rstrip("\n")
+
+
+def parse_qos_yaml(text: str) -> list[QosProfile]:
+    """The profiles of a channel's ``offered_qos_profiles`` string (any version; '' = none)."""
+    if not text.strip():
+        return []
+    doc = yaml.safe_load(text)
+    if not isinstance(doc, list) or not all(isinstance(q, dict) for q in doc):
+        raise ValueError(f"offered_qos_profiles is not a list of QoS maps: {text[:80]!r}")
+    return [QosProfile.from_dict(q) for q in doc]
 
 
 @dataclass
 class _Topic:
     name: str
     type_name: str
-    qos_text: str
+    qos: list[QosProfile]
     hash: str
     channel_id: int
     count: int = 0
@@ -159,19 +227,19 @@ class BagWriter:
 
     def add_topic(self, name: str, type_name: str, qos: list[QosProfile]) -> None:
         """Register a topic (once) with the QoS its publishers offer."""
-        self.add_topic_as(name, type_name, message_definition(type_name), qos_yaml(qos), type_hash(type_name))
+        self.add_topic_as(name, type_name, message_definition(type_name), qos, type_hash(type_name))
 
-    def add_topic_as(self, name: str, type_name: str, definition: str, qos_text: str, digest: str) -> None:
-        """Register a topic with its schema text, QoS string and hash given (e.g. copied from a bag)."""
+    def add_topic_as(self, name: str, type_name: str, definition: str, qos: list[QosProfile], digest: str) -> None:
+        """Register a topic with its schema text, offered QoS and hash given (e.g. copied from a bag)."""
         if name in self._topics:
             return
         if type_name not in self._schemas:
             self._schemas[type_name] = self._writer.register_schema(name=type_name, encoding="ros2msg",
                                                                     data=definition.encode())
         channel = self._writer.register_channel(topic=name, message_encoding="cdr", schema_id=self._schemas[type_name],
-                                                metadata={"offered_qos_profiles": qos_text,
+                                                metadata={"offered_qos_profiles": qos_yaml(qos),
                                                           "topic_type_hash": digest})
-        self._topics[name] = _Topic(name, type_name, qos_text, digest, channel)
+        self._topics[name] = _Topic(name, type_name, list(qos), digest, channel)
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """One serialized (CDR) message."""
@@ -198,7 +266,7 @@ class BagWriter:
         duration = max(self._end_ns - start, 0)
         total = sum(t.count for t in self._topics.values())
         topics = [{"topic_metadata": {"name": t.name, "type": t.type_name, "serialization_format": "cdr",
-                                      "offered_qos_profiles": t.qos_text, "type_description_hash": t.hash},
+                                      "offered_qos_profiles": [q.as_dict() for q in t.qos], "type_description_hash": t.hash},
                    "message_count": t.count} for t in self._topics.values()]
         return {"version": 9, "storage_identifier": "mcap", "duration": {"nanoseconds": duration},
                 "starting_time": {"nanoseconds_since_epoch": start}, "message_count": total,
@@ -221,6 +289,18 @@ class BagWriter:
 
 
 def write_metadata_yaml(directory: Path, info: dict) -> None:
-    """``metadata.yaml`` as ``ros2 bag info`` reads it."""
+    """``metadata.yaml`` as ``ros2 bag info`` reads it, written atomically: a temporary
+    file in the same directory, synced, then renamed over the old one, so an interrupted
+    writer leaves the old file or the new one, never half of either."""
     text = yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False, default_flow_style=False)
-    (Path(directory) / "metadata.yaml").write_text(text)
+    target = Path(directory) / "metadata.yaml"
+    temporary = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+    try:
+        with open(temporary, "w") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temporary, target)
+    finally:
+        if temporary.exists():
+            temporary.unlink()

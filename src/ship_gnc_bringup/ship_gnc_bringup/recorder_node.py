@@ -5,7 +5,9 @@ is subscribed once a publisher is seen, with QoS adapted to what the publishers 
 reliable, or transient local, only when every publisher offers it (as rosbag2 does).
 Messages are stored as received (CDR, no decode), stamped with the node's clock (sim
 time under ``use_sim_time``).  A timer flushes the open chunk every ``flush_period_s``
-(wall), so SIGKILL loses at most that much; SIGINT/SIGTERM finalise the bag.
+(wall), so SIGKILL loses at most that much; SIGINT/SIGTERM finalise the bag (footer,
+summary, ``rosbag2`` record, then metadata.yaml written atomically), and a second SIGINT or
+SIGTERM meanwhile does not interrupt that (see ``ros_main``).
 """
 
 from __future__ import annotations
@@ -16,9 +18,9 @@ from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from ship_gnc_bringup.bag_format import BagWriter, QosProfile
+from ship_gnc_bringup.bag_format import BagWriter, QosProfile, duration_from_ns
 from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_main import run_node
@@ -33,10 +35,14 @@ def message_class(type_name: str) -> type:
 
 
 def _offered(info) -> QosProfile:
+    """A publisher's QoS as discovery reports it, stored as rosbag2 stores it (rmw's policy
+    names are the enumerations' names in lower case; history is ``unknown``, depth 0)."""
     q = info.qos_profile
-    return QosProfile(history="keep_last" if q.history != HistoryPolicy.KEEP_ALL else "keep_all", depth=q.depth,
-                      reliability="reliable" if q.reliability == ReliabilityPolicy.RELIABLE else "best_effort",
-                      durability="transient_local" if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile")
+    return QosProfile(history=q.history.name.lower(), depth=int(q.depth), reliability=q.reliability.name.lower(),
+                      durability=q.durability.name.lower(), deadline=duration_from_ns(q.deadline.nanoseconds),
+                      lifespan=duration_from_ns(q.lifespan.nanoseconds), liveliness=q.liveliness.name.lower(),
+                      liveliness_lease_duration=duration_from_ns(q.liveliness_lease_duration.nanoseconds),
+                      avoid_ros_namespace_conventions=bool(q.avoid_ros_namespace_conventions))
 
 
 class RecorderNode(Node):

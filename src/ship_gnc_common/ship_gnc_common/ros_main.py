@@ -3,11 +3,20 @@
 It turns a :class:`ConfigError` into one line on stderr and exit code 2 (the node refuses
 to start), and treats SIGINT/SIGTERM as a clean stop (exit 0), including the races of a
 signal arriving while the executor takes a message or while shutdown runs.
+
+Signals: rclpy's handler shuts the context down on the first SIGINT or SIGTERM (the spin
+ends) and then calls the Python handler that was installed before ``rclpy.init``.  That
+handler is this module's :func:`_note_signal`, not Python's default (which raises
+KeyboardInterrupt wherever the main thread happens to be, e.g. half way through a
+recorder writing its bag's footer).  So a second signal -- a terminal's Ctrl-C under
+``ros2 launch`` delivers two SIGINTs, the shell's and launch's; a supervisor escalates to
+SIGTERM -- only lets the teardown finish, which the watchdog bounds.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import threading
 import time
@@ -29,6 +38,7 @@ def run_node(label: str, factory: Callable[[], Node],
              spin: Callable[[Node, SingleThreadedExecutor], None] | None = None,
              args: list[str] | None = None) -> int:
     """Create the node with ``factory`` and spin it (or run ``spin(node, executor)``)."""
+    install_stop_signal_handlers()
     rclpy.init(args=args)
     node = None
     try:
@@ -54,12 +64,34 @@ def run_node(label: str, factory: Callable[[], Node],
             time.sleep(0.01)
         if rclpy.ok():
             raise
+    except Exception:
+        # a signal during start-up: building the node on a context the signal already
+        # shut down fails; that is the requested stop, not an error
+        if rclpy.ok():
+            raise
     finally:
         _teardown_watchdog(label)
         if node is not None:
             node.destroy_node()
         _shutdown()
     return EXIT_OK
+
+
+STOP_SIGNALS: list[str] = []  # the stop signals received, in order
+
+
+def _note_signal(signum: int, _frame: object) -> None:
+    """Python-level SIGINT/SIGTERM handler: remember, never raise (rclpy stops the spin)."""
+    name = signal.Signals(signum).name
+    STOP_SIGNALS.append(name)
+    if len(STOP_SIGNALS) > 1:
+        os.write(2, f"{name} again: still stopping cleanly\n".encode())
+
+
+def install_stop_signal_handlers() -> None:
+    """Put :func:`_note_signal` behind rclpy's handlers (call before ``rclpy.init``)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _note_signal)
 
 
 def _teardown_watchdog(label: str) -> None:
