@@ -266,7 +266,8 @@ class BagWriter:
         duration = max(self._end_ns - start, 0)
         total = sum(t.count for t in self._topics.values())
         topics = [{"topic_metadata": {"name": t.name, "type": t.type_name, "serialization_format": "cdr",
-                                      "offered_qos_profiles": [q.as_dict() for q in t.qos], "type_description_hash": t.hash},
+                                      "offered_qos_profiles": [q.as_dict() for q in t.qos],
+                                      "type_description_hash": t.hash},
                    "message_count": t.count} for t in self._topics.values()]
         return {"version": 9, "storage_identifier": "mcap", "duration": {"nanoseconds": duration},
                 "starting_time": {"nanoseconds_since_epoch": start}, "message_count": total,
