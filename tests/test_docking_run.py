@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -16,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import CONFIG, REPO
+from conftest import CONFIG
 from ship_gnc_bringup.harness import poll_until
 
 SHIP_GNC = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
@@ -279,8 +278,8 @@ def test_report_on_truncated_foreign_and_garbage_files(tmp_path, south_harbour_r
     cut.write_bytes(whole.read_bytes()[: whole.stat().st_size // 2])
     result = ship_gnc("report", str(cut))
     assert result.returncode == 0 and "TRUNCATED" in result.stdout and "Traceback" not in result.stderr
-    foreign = tmp_path / "foreign"  # written by rosbag2 itself, with none of our topics
-    shutil.copytree(REPO.parent / "shared" / "reference-bags" / "rosbag2-jazzy-only-topics", foreign)
+    foreign = tmp_path / "foreign"  # a ros2 bag written by another program, with none of our topics
+    _write_foreign_bag(foreign)
     result = ship_gnc("report", str(foreign))
     assert "not in this bag" in result.stdout and "Traceback" not in result.stderr
     garbage = tmp_path / "garbage.mcap"
@@ -289,6 +288,25 @@ def test_report_on_truncated_foreign_and_garbage_files(tmp_path, south_harbour_r
     assert result.returncode == 2 and "Traceback" not in result.stderr and "garbage.mcap" in result.stdout
     result = ship_gnc("report", str(tmp_path / "nothing_here"))
     assert result.returncode == 2 and "does not exist" in result.stderr
+
+
+def _write_foreign_bag(directory: Path) -> None:
+    """A rosbag2-style bag directory written with the mcap library's own writer (not ours):
+    two std_msgs/String messages on /chatter, CDR-serialized by rclpy."""
+    from mcap.writer import Writer
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    directory.mkdir()
+    with open(directory / "chatter_0.mcap", "wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2", library="a foreign recorder")
+        schema = writer.register_schema(name="std_msgs/msg/String", encoding="ros2msg", data=b"string data\n")
+        channel = writer.register_channel(topic="/chatter", message_encoding="cdr", schema_id=schema)
+        for i, text in enumerate(("hello", "world")):
+            writer.add_message(channel_id=channel, log_time=i * 10**9, publish_time=i * 10**9, sequence=i,
+                               data=serialize_message(String(data=text)))
+        writer.finish()
 
 
 def test_replay_republishes_the_bag(south_harbour_run):

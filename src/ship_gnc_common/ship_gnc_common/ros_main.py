@@ -74,6 +74,11 @@ def run_node(label: str, factory: Callable[[], Node],
         if node is not None:
             node.destroy_node()
         _shutdown()
+        # the work is done: a signal still arriving while the interpreter exits (which
+        # resets Python-handled signals to their default, fatal action) must not turn
+        # the clean stop into a death by signal
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
     return EXIT_OK
 
 
