@@ -3,6 +3,8 @@
 #
 # Every process that touches DDS stays on loopback and on its own domain: the harness gives
 # each graph a fresh ROS_DOMAIN_ID; the variables below are the default for anything else.
+# `make demo` runs on the user's ROS_DOMAIN_ID when one is set (environment or command
+# line), so `ros2 topic echo` in another terminal on that domain watches the demo.
 
 PYTHON ?= python3.11
 VENV := .venv
@@ -11,13 +13,14 @@ STAMP := $(VENV)/.ship-gnc-installed
 SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg') $(shell find config -type f)
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+DEMO_DOMAIN := $(if $(filter environment command%,$(origin ROS_DOMAIN_ID)),--domain-id $(ROS_DOMAIN_ID))
 export ROS_DOMAIN_ID ?= 42
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: setup demo test bench lint clean step-experiment experiments study
+.PHONY: setup demo test bench lint clean step-experiment experiments study interop
 
-setup: $(STAMP)
+setup: $(STAMP) $(VENV)/bin/ship-gnc
 
 $(VENV)/.deps-installed: requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -33,8 +36,13 @@ $(STAMP): $(VENV)/.deps-installed $(SOURCES)
 		--build-base $(VENV)/colcon-build --install-base $(VENV) --merge-install
 	touch $@
 
-demo: $(STAMP)
-	$(VENV)/lib/ship_gnc_bringup/ship-gnc run south_harbour --out runs/demo_south_harbour_$$(date +%Y%m%d_%H%M%S)
+# `ship-gnc` on PATH in the activated venv: the console script colcon installs where
+# `ros2 run ship_gnc_bringup ship-gnc` finds it (lib/ship_gnc_bringup/), linked into bin/
+$(VENV)/bin/ship-gnc: $(STAMP)
+	ln -sf ../lib/ship_gnc_bringup/ship-gnc $@
+
+demo: setup
+	$(VENV)/bin/ship-gnc run south_harbour $(DEMO_DOMAIN) --out runs/demo_south_harbour_$$(date +%Y%m%d_%H%M%S)
 
 step-experiment: $(STAMP)
 	$(VENV)/lib/ship_plant/step_experiment --vessel ropax_ferry --out runs/step_experiment
@@ -45,8 +53,13 @@ experiments: $(STAMP)
 study: $(STAMP)
 	$(VENV)/lib/ship_gnc_bringup/docking_study south_harbour_disturbances --out runs/study --json runs/study/study.json
 
-test: $(STAMP)
+test: setup
 	$(VENV)/bin/pytest -q tests
+
+# against the real ROS 2 tools: whatever `ros2` is on PATH (a Jazzy install, or the build of
+# ../shared/ros-tools, see README "Interop"); fails when there is none
+interop: setup
+	$(VENV)/bin/pytest -q -p no:cacheprovider interop
 
 bench: $(STAMP)
 	$(PY) bench/run_all.py

@@ -1,6 +1,7 @@
 """``ship-gnc``: run a docking scenario as a graph of processes, report, recover, replay.
 
-    ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]] [--low-latency]   exit 0 only when docked
+    ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]] [--low-latency] [--domain-id N]
+                                                               exit 0 only when docked
     ship-gnc report BAG [--json FILE] [--figures DIR]
     ship-gnc recover BAG_OR_MCAP --out DIR                     rebuild a killed recorder's bag
     ship-gnc replay BAG [--rate FACTOR]                        republish with original timing
@@ -104,7 +105,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.low_latency:
         mpc.update({"executor_cpu_core": own_core, "busy_poll_s": LOW_LATENCY_POLL_S})
         os.sched_setaffinity(0, rest)  # this command's probe too
-    with Graph(log_dir=run_dir / "logs") as graph:
+    try:
+        graph = Graph(log_dir=run_dir / "logs", domain_id=args.domain_id)
+    except HarnessError as exc:  # that domain is leased by another graph on this machine
+        raise ConfigError("ship-gnc run", "--domain-id", str(exc)) from None
+    with graph:
         try:
             graph.start(NodeSpec("ship_gnc_bringup", "recorder_node", name="recorder", params_files=[params],
                                  overrides=recorder, cpu_affinity=rest))
@@ -285,6 +290,17 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _domain_id(text: str) -> int:
+    """``--domain-id``: an integer Fast DDS accepts with its default ports (0-232)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 232:
+        raise argparse.ArgumentTypeError(f"ROS domain id must be an integer in 0..232, got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ship-gnc``."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -297,6 +313,9 @@ def main(argv: list[str] | None = None) -> int:
                      help="pace the run to the wall clock (optionally FACTOR times faster)")
     run.add_argument("--progress-period", type=float, default=1.0, help="wall seconds between progress lines")
     run.add_argument("--wall-timeout", type=float, default=3600.0, help="give up after this many wall seconds")
+    run.add_argument("--domain-id", type=_domain_id, default=None, metavar="N",
+                     help="run the graph on ROS domain N (e.g. to watch it with ros2 topic echo; "
+                          "default: a free domain leased among 100-199)")
     run.add_argument("--low-latency", action="store_true",
                      help="the MPC's control thread alone on the last core, busy polling (README 'Low latency')")
     rep = sub.add_parser("report", help="report on a bag directory or .mcap")
