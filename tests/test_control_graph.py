@@ -188,7 +188,7 @@ def test_mpc_rejects_bad_states_holds_then_zeroes():
 @pytest.mark.parametrize(("override", "needle"), [
     ({"horizon_steps": 0, "min_horizon_s": 0.0}, "horizon_steps"),
     ({"sample_time_s": 0.0}, "sample_time_s"),
-    ({"scaled.heading_per_deg": -1.0}, "weights"),
+    ({"scaled.heading_per_deg": -1.0}, "scaled.heading_per_deg"),
     ({"input_rate_max_per_s": [1.0, -1.0, 1.0]}, "input_rate_max_per_s"),
     ({"formulation": "fuzzy"}, "formulation"),
     ({"executor_cpu_core": 4096}, "executor_cpu_core"),

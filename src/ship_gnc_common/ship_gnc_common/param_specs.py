@@ -1,0 +1,309 @@
+"""What every stack parameter is: type, unit, range, live or read once, meaning (no rclpy).
+
+One table keyed by node section (``config/ship_gnc.yaml``'s keys); a test checks that the
+file and the table name the same parameters.  ``ros_params`` turns a spec into a typed
+``ParameterDescriptor`` (``ros2 param describe`` shows unit, range and whether a set takes
+effect) and refuses values outside it, at start-up and on a set.  A *live* parameter is
+applied by its node at its next step; every other one is read once at start-up and
+declared ``read_only``, so ``ros2 param set`` on it fails with the reason instead of
+reporting a success that changes nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+KINDS = ("bool", "int", "float", "str", "float[]")
+ROS_OWNED = frozenset({"use_sim_time"})  # declared by rclpy itself, with its own descriptor
+INT64 = (-(2**63), 2**63 - 1)
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: ``kind`` (see KINDS), SI ``unit`` ('' when none), inclusive range
+    ``low``..``high`` (per element for arrays; None: unbounded), ``above``: an exclusive
+    lower bound instead, ``choices`` for enumerated strings, ``live``: applied at the next
+    step when set at run time."""
+
+    kind: str
+    unit: str
+    text: str
+    low: float | None = None
+    high: float | None = None
+    above: float | None = None
+    choices: tuple[str, ...] = ()
+    live: bool = False
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"unknown parameter kind {self.kind!r}")
+        if self.low is not None and self.above is not None:
+            raise ValueError("give low or above, not both")
+
+    def problem(self, value: object) -> str | None:
+        """Why ``value`` is not acceptable, or None (type, finiteness, range, choices)."""
+        if self.kind == "bool":
+            return None if isinstance(value, bool) else f"expected a bool, got {value!r}"
+        if self.kind == "str":
+            if not isinstance(value, str):
+                return f"expected a string, got {value!r}"
+            if self.choices and value not in self.choices:
+                return f"must be one of {list(self.choices)}, got {value!r}"
+            return None
+        if self.kind == "float[]":
+            if not isinstance(value, (list, tuple)) or not all(_is_number(v) for v in value):
+                return f"expected a list of numbers, got {value!r}"
+            for i, v in enumerate(value):
+                why = self._number_problem(float(v))
+                if why:
+                    return f"element {i}: {why}"
+            return None
+        if self.kind == "int" and not (isinstance(value, int) and not isinstance(value, bool)):
+            return f"expected an integer, got {value!r}"
+        if self.kind == "float" and not _is_number(value):
+            return f"expected a number, got {value!r}"
+        return self._number_problem(value)
+
+    def _number_problem(self, value: float) -> str | None:
+        if not math.isfinite(value):
+            return f"must be finite, got {value}"
+        if self.above is not None and not value > self.above:
+            return f"must be > {self.above:g}{self._unit()}, got {value:g}"
+        if self.low is not None and value < self.low:
+            return f"must be >= {self.low:g}{self._unit()}, got {value:g}"
+        if self.high is not None and value > self.high:
+            return f"must be <= {self.high:g}{self._unit()}, got {value:g}"
+        return None
+
+    def _unit(self) -> str:
+        return f" {self.unit}" if self.unit else ""
+
+    def range_text(self) -> str:
+        """The accepted values in words (for the descriptor's additional_constraints)."""
+        parts = []
+        if self.choices:
+            parts.append("one of " + ", ".join(self.choices))
+        if self.above is not None:
+            parts.append(f"> {self.above:g}")
+        if self.low is not None:
+            parts.append(f">= {self.low:g}")
+        if self.high is not None:
+            parts.append(f"<= {self.high:g}")
+        if self.kind in ("int", "float", "float[]"):
+            parts.append("finite")
+        where = " (each element)" if self.kind == "float[]" else ""
+        return (", ".join(parts) + where) if parts else ""
+
+    def description(self) -> str:
+        """Meaning, unit and when a change takes effect, as ``ros2 param describe`` shows it."""
+        unit = f" [{self.unit}]" if self.unit else ""
+        when = "live: a set is checked and applied at the node's next step" if self.live else \
+            "read once at start-up (read-only)"
+        return f"{self.text}{unit}; {when}"
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _f(unit: str, text: str, low: float | None = None, high: float | None = None, *, above: float | None = None,
+       live: bool = False) -> ParamSpec:
+    return ParamSpec("float", unit, text, low, high, above, live=live)
+
+
+def _pos(unit: str, text: str, high: float | None = None, *, live: bool = False) -> ParamSpec:
+    return ParamSpec("float", unit, text, None, high, 0.0, live=live)
+
+
+def _nonneg(unit: str, text: str, high: float | None = None, *, live: bool = False) -> ParamSpec:
+    return ParamSpec("float", unit, text, 0.0, high, live=live)
+
+
+def _i(text: str, low: int, high: int, unit: str = "") -> ParamSpec:
+    return ParamSpec("int", unit, text, low, high)
+
+
+def _b(text: str) -> ParamSpec:
+    return ParamSpec("bool", "", text)
+
+
+def _s(text: str, *choices: str) -> ParamSpec:
+    return ParamSpec("str", "", text, choices=tuple(choices))
+
+
+def _arr(unit: str, text: str, low: float | None = None, *, above: float | None = None,
+         live: bool = False) -> ParamSpec:
+    return ParamSpec("float[]", unit, text, low, None, above, live=live)
+
+
+_PERIOD = "wall seconds between /diagnostics messages"
+_THROTTLE = "wall seconds between repeated warnings"
+
+SPECS: dict[str, dict[str, ParamSpec]] = {
+    "plant": {
+        "vessel": _s("a vessel name in config/vessels/ or a path to a vessel YAML file"),
+        "clock_mode": _s("lockstep: one step per command, as fast as possible; realtime: paced by the wall clock",
+                         "lockstep", "realtime"),
+        "step_period_s": _pos("s", "control period: one state message and one command per step (= the MPC's Ts)"),
+        "integration_dt_s": _pos("s", "RK4 step; step_period_s must be a whole multiple of it"),
+        "real_time_factor": _pos("-", "realtime mode: simulated seconds per wall second", 1e6, live=True),
+        "lockstep_wait_timeout_s": _pos("s", "lockstep: wall seconds to wait for a step's command"),
+        "lockstep_republish_period_s": _pos("s", "lockstep: wall period of re-sending an unanswered measurement"),
+        "lockstep_wait_for_commander": _b("lockstep: start stepping once a command publisher exists"),
+        "lockstep_wait_for_subscribers": _s("lockstep: also wait for subscribers, 'topic[:count]' comma-separated"),
+        "command_timeout_s": _pos("s", "simulated seconds without a valid command before zero thrust"),
+        "command_max_age_s": _pos("s", "realtime: a command older than this (simulated) is stale"),
+        "diagnostics_period_s": _pos("s", _PERIOD),
+        "log_throttle_s": _nonneg("s", _THROTTLE),
+        "map_frame": _s("frame of poses (REP-105 map, ENU)"),
+        "base_frame": _s("body frame of twists and wrenches (REP-103 base_link, FLU)"),
+        "seed": _i("seed of the current variation and the measurement noise", 0, INT64[1]),
+        "start_pose.x_east_m": _f("m", "start position east in map"),
+        "start_pose.y_north_m": _f("m", "start position north in map"),
+        "start_pose.yaw_enu_deg": _f("deg", "start heading, ROS yaw (counter-clockwise from east)"),
+        "model.coriolis": _b("include C_RB(nu) and C_A(nu_r) (thesis 2.28)"),
+        "model.quadratic_damping": _b("include quadratic damping (physical top speed)"),
+        "model.thruster_rate_limit": _b("limit d(tau)/dt to the vessel's max_rate"),
+        "current.speed_mps": _nonneg("m/s", "current speed"),
+        "current.set_toward_deg": _f("deg", "direction the current flows toward, clockwise from north"),
+        "current.variation_sigma_mps": _nonneg("m/s", "std of a Gauss-Markov current speed variation (0: constant)"),
+        "current.variation_time_constant_s": _pos("s", "time constant of the current variation"),
+        "wind.speed_mps": _nonneg("m/s", "wind speed"),
+        "wind.from_deg": _f("deg", "direction the wind blows from, clockwise from north"),
+        "wind.air_density_kg_m3": _pos("kg/m^3", "air density"),
+        "bias.force_north_n": _f("N", "the thesis's constant bias b (2.30), north force"),
+        "bias.force_east_n": _f("N", "the thesis's constant bias b (2.30), east force"),
+        "bias.moment_down_nm": _f("N*m", "the thesis's constant bias b (2.30), yaw moment about down"),
+        "noise.enabled": _b("add seeded Gaussian measurement noise"),
+        "noise.position_sigma_m": _nonneg("m", "std of the position noise"),
+        "noise.heading_sigma_deg": _nonneg("deg", "std of the heading noise"),
+        "noise.velocity_sigma_mps": _nonneg("m/s", "std of the velocity noise"),
+        "noise.yaw_rate_sigma_degps": _nonneg("deg/s", "std of the yaw-rate noise"),
+    },
+    "navigation": {
+        "vessel": _s("a vessel name in config/vessels/ or a path (the estimator's model)"),
+        "map_frame": _s("frame of the reference and odometry (map, ENU)"),
+        "base_frame": _s("body frame (base_link, FLU)"),
+        "diagnostics_period_s": _pos("s", _PERIOD),
+        "log_throttle_s": _nonneg("s", _THROTTLE),
+        "reference.mode": _s("topic: guidance/reference; fixed: the pose below", "topic", "fixed"),
+        "reference.match": _s("exact: wait for the reference stamped t_k (lockstep); latest: the newest one",
+                              "exact", "latest"),
+        "reference.x_east_m": _f("m", "fixed mode: reference position east in map"),
+        "reference.y_north_m": _f("m", "fixed mode: reference position north in map"),
+        "reference.yaw_enu_deg": _f("deg", "fixed mode: reference heading, ROS yaw"),
+        "estimator.enabled": _b("run the EKF (off: measurements pass straight through, thesis 3.1)"),
+        "estimator.integration_dt_s": _pos("s", "EKF prediction sub-step"),
+        "estimator.position_sigma_m": _pos("m", "position measurement noise assumed by the filter"),
+        "estimator.heading_sigma_deg": _pos("deg", "heading measurement noise assumed by the filter"),
+        "estimator.velocity_sigma_mps": _pos("m/s", "velocity measurement noise assumed by the filter"),
+        "estimator.yaw_rate_sigma_degps": _pos("deg/s", "yaw-rate measurement noise assumed by the filter"),
+        "estimator.acceleration_sigma_mps2": _pos("m/s^2", "process noise: white acceleration on u and v"),
+        "estimator.yaw_acceleration_sigma_degps2": _pos("deg/s^2", "process noise: white yaw acceleration"),
+        "estimator.bias_force_sigma_n_per_sqrt_s": _pos("N/sqrt(s)", "random walk of the earth-fixed bias force"),
+        "estimator.bias_moment_sigma_nm_per_sqrt_s": _pos("N*m/sqrt(s)", "random walk of the bias moment"),
+        "estimator.initial_bias_sigma_n": _pos("N", "initial std of the bias force"),
+        "estimator.initial_bias_moment_sigma_nm": _pos("N*m", "initial std of the bias moment"),
+    },
+    "mpc": {
+        "vessel": _s("a vessel name in config/vessels/ or a path (the prediction model)"),
+        "formulation": _s("integral_action (thesis 4.3, model 2.37) or plain (thesis 4.2, model 2.36)",
+                          "integral_action", "plain"),
+        "sample_time_s": _pos("s", "Ts of the prediction model; must equal the plant's step_period_s"),
+        "horizon_steps": _i("prediction horizon N (raised to cover min_horizon_s)", 1, 10_000, "steps"),
+        "min_horizon_s": _nonneg("s", "the horizon covers at least this (braking under the rate bounds)"),
+        "terminal_cost": _s("riccati (DARE) or weight", "riccati", "weight"),
+        "weights_preset": _s("scaled (the weights below) or thesis (raw SI, thesis 4.3 / appendix A)",
+                             "scaled", "thesis"),
+        "solver": _s("QP solver", "daqp", "osqp"),
+        "input_rate_max_per_s": _arr("N/s, N/s, N*m/s", "hard bound on d(u)/dt per DOF (surge, sway, yaw)",
+                                     above=0.0),
+        "max_consecutive_failures": _i("QP failures in a row before zero thrust", 0, 1_000_000),
+        "state_max_age_s": _pos("s", "a state older than this against /clock is stale"),
+        "map_frame": _s("frame of the predicted path (map, ENU)"),
+        "base_frame": _s("frame of the thrust command (base_link, FLU)"),
+        "diagnostics_period_s": _pos("s", _PERIOD),
+        "log_throttle_s": _nonneg("s", _THROTTLE),
+        "busy_poll_s": _nonneg("s", "after each command poll for the next state this long instead of sleeping", 10.0),
+        "executor_cpu_core": _i("the core the control thread owns; -1: no pinning", -1, 4095),
+        "scaled.position_per_m": _nonneg("1/m^2", "weight of (position error / 1 m)^2", live=True),
+        "scaled.heading_per_deg": _nonneg("1/deg^2", "weight of (heading error / 1 deg)^2", live=True),
+        "scaled.speed_per_mps": _nonneg("s^2/m^2", "weight of (speed / 1 m/s)^2, speed from d_eta / Ts", live=True),
+        "scaled.yaw_rate_per_degps": _nonneg("s^2/deg^2", "weight of (yaw rate / 1 deg/s)^2", live=True),
+        "scaled.thrust_change_per_bound": _nonneg("-", "weight of (d_tau / thrust bound)^2", live=True),
+        "scaled.input_rate_per_bound": _nonneg("-", "weight of (du / (input_rate_max * Ts))^2", live=True),
+        "scaled.slack_quadratic": _nonneg("-", "weight of eps^2, eps = bound violation as a share", live=True),
+        "scaled.slack_linear": _nonneg("-", "weight of eps (exact penalty)", live=True),
+        "thesis.q_terminal": _arr("SI", "Q_f of the thesis (raw SI, 9 states)", 0.0, live=True),
+        "thesis.stage_factor": _nonneg("-", "Q1 = stage_factor * Q_f", live=True),
+        "thesis.q_input_rate": _arr("SI", "Q2 of the thesis (input rate weights)", 0.0, live=True),
+        "thesis.slack": _nonneg("SI", "S of the thesis (slack weight)", live=True),
+        "plain.q_state": _arr("SI", "Q1 on [eta, nu] of thesis 4.2", 0.0, live=True),
+        "plain.q_input": _arr("SI", "input weights of thesis 4.2", 0.0, live=True),
+        "osqp.eps_abs": _pos("-", "OSQP absolute tolerance", 1.0),
+        "osqp.eps_rel": _pos("-", "OSQP relative tolerance", 1.0),
+        "osqp.polish": _b("OSQP solution polishing"),
+        "osqp.max_iter": _i("OSQP iteration limit", 1, 2**31 - 1),
+        "osqp.adaptive_rho_interval": _i("iterations between rho updates (0: OSQP's choice)", 0, 2**31 - 1),
+        "daqp.iter_limit": _i("DAQP iteration limit", 1, 2**31 - 1),
+        "daqp.primal_tol": _pos("-", "DAQP primal feasibility tolerance", 1.0),
+    },
+    "guidance": {
+        "scenario": _s("a scenario name in config/scenarios/ or a path to a scenario YAML file"),
+        "map_frame": _s("frame of the route, reference and markers (map, ENU)"),
+        "diagnostics_period_s": _pos("s", _PERIOD),
+        "log_throttle_s": _nonneg("s", _THROTTLE),
+        "safety_margin_m": _nonneg("m", "route clearance = half beam + this"),
+        "berth_margin_m": _nonneg("m", "clearance at start, berth and on the approach leg = half beam + this"),
+        "sample_spacing_m": _pos("m", "boundary sampling for the Voronoi diagram"),
+        "frame_padding_m": _pos("m", "bounding frame around the scene (bounds the diagram only)"),
+        "clearance_penalty": _nonneg("-", "edge cost = length * (1 + penalty * required / clearance)"),
+        "connect_neighbours": _i("Voronoi vertices tried when linking start and approach", 1, 100_000),
+        "approach_distance_m": _nonneg("m", "approach waypoint astern of the berth on its heading (0: none)"),
+        "narrow_passage_clearance_m": _nonneg("m", "passages narrower than this get an alignment waypoint"),
+        "alignment_distance_m": _pos("m", "distance of the alignment waypoint before a narrow passage"),
+        "thin_waypoints": _b("drop waypoints the straight leg past them does not need"),
+        "yaw_mode": _s("tangent: heading along the path; bound: slope of the nearest bound (thesis)",
+                       "tangent", "bound"),
+        "reference_mode": _s("waypoint: the active waypoint (thesis); lookahead: a point ahead on the leg",
+                             "waypoint", "lookahead"),
+        "lookahead_m": _nonneg("m", "lookahead mode: distance of the reference point ahead on the leg", live=True),
+        "tolerance_preset": ParamSpec("str", "", "waypoint switching tolerances: cv1, cv2, cv3 (thesis appendix A) "
+                                      "or custom", choices=("cv1", "cv2", "cv3", "custom"), live=True),
+        "tolerance.custom_position_m": _arr("m", "custom: position switching tolerances over the route", above=0.0,
+                                            live=True),
+        "tolerance.custom_yaw_deg": _arr("deg", "custom: yaw switching tolerances over the route", above=0.0,
+                                         live=True),
+        "tolerance.cv1_position_m": _arr("m", "cv1 position switching tolerances", above=0.0, live=True),
+        "tolerance.cv1_yaw_deg": _arr("deg", "cv1 yaw switching tolerances", above=0.0, live=True),
+        "tolerance.cv2_position_m": _arr("m", "cv2 position switching tolerances", above=0.0, live=True),
+        "tolerance.cv2_yaw_deg": _arr("deg", "cv2 yaw switching tolerances", above=0.0, live=True),
+        "tolerance.cv3_position_m": _arr("m", "cv3 position switching tolerances", above=0.0, live=True),
+        "tolerance.cv3_yaw_deg": _arr("deg", "cv3 yaw switching tolerances", above=0.0, live=True),
+        "docked.position_m": _pos("m", "docked: within this distance of the berth (thesis 1.3)"),
+        "docked.heading_deg": _pos("deg", "docked: within this heading of the berth (thesis 1.3)"),
+        "docked.speed_mps": _pos("m/s", "docked: slower than this"),
+        "docked.hold_s": _nonneg("s", "docked: all of the above for this long (simulated)"),
+    },
+    "recorder": {
+        "bag_directory": _s("bag directory to create (must not exist or be empty)"),
+        "topics": _s("topics to record, comma-separated; * records every topic discovered"),
+        "flush_period_s": _pos("s", "wall seconds between chunk flushes (what a SIGKILL can lose)"),
+        "discovery_period_s": _pos("s", "wall seconds between topic discovery passes"),
+        "diagnostics_period_s": _pos("s", "wall seconds between its per-topic counts on /diagnostics"),
+    },
+}
+
+
+def section_specs(section: str) -> dict[str, ParamSpec]:
+    """The specs of one node section (KeyError naming the section when unknown)."""
+    try:
+        return SPECS[section]
+    except KeyError:
+        raise KeyError(f"no parameter specs for node section {section!r} (known: {sorted(SPECS)})") from None
+
+
+def live_names(section: str) -> list[str]:
+    """The parameters of ``section`` a node applies at run time."""
+    return sorted(name for name, spec in section_specs(section).items() if spec.live)
