@@ -23,8 +23,9 @@ from visualization_msgs.msg import MarkerArray
 
 from ship_gnc_common import frames
 from ship_gnc_common import ros_conversions as conv
+from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_main import run_node
-from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
+from ship_gnc_common.ros_params import declare_live_parameters, wall_clock
 from ship_gnc_common.stamps import future_tolerance_ns
 from ship_gnc_common.topics import (
     DIAGNOSTICS,
@@ -39,6 +40,7 @@ from ship_gnc_common.topics import (
 from ship_guidance.guidance_step import GuidanceBlock, MissionState, PoseInput, TwistInput
 from ship_guidance.markers import map_and_route_markers
 from ship_guidance.mission import build_mission
+from ship_guidance.settings import guidance_settings
 from ship_guidance.switcher import tolerance_schedule
 
 MISSION_STATUS_NAME = "guidance: mission"
@@ -57,14 +59,24 @@ def mission_state_msg(state: MissionState) -> DiagnosticArray:
                                 conv.ns_to_stamp(state.stamp_ns))
 
 
+def _settings_problem(candidate: dict, source: str) -> str | None:
+    """Why a candidate parameter set is not valid guidance settings, or None."""
+    try:
+        guidance_settings(candidate, source)
+    except ConfigError as exc:
+        return str(exc)
+    return None
+
+
 class GuidanceNode(Node):
     """Waypoint guidance over a Voronoi route (adapter around :class:`GuidanceBlock`)."""
 
     def __init__(self) -> None:
         super().__init__("guidance")
-        params = declare_stack_parameters(self, "guidance")
         source = f"parameters of node '{self.get_name()}'"
+        params, self.live = declare_live_parameters(self, "guidance", lambda p: _settings_problem(p, source))
         self.mission = build_mission(params, source)
+        self._effective = {**params, **self.mission.scenario.guidance_overrides}  # as build_mission merged them
         self.cfg = self.mission.settings
         self.block = GuidanceBlock(self.mission, future_tolerance_ns(params, source))
         self._warned = 0
@@ -103,7 +115,21 @@ class GuidanceNode(Node):
             self.get_logger().warning(f"rejected inputs so far {dict(self.block.rejected)}",
                                       throttle_duration_sec=self.cfg.log_throttle_s)
 
+    def _apply_live_changes(self) -> None:
+        """Lookahead and switching tolerances set at run time (checked when set) take effect now."""
+        changes = self.live.take_changes()
+        if not changes:
+            return
+        self._effective.update(changes)
+        self.cfg = self.block.cfg = guidance_settings(self._effective, f"parameters of node '{self.get_name()}'")
+        n, sw = len(self.mission.route.waypoints) - 1, self.block.switcher
+        sw.position_tol = [*tolerance_schedule(self.cfg.position_tolerances_m, n), self.cfg.docking.position_m]
+        sw.yaw_tol = [*tolerance_schedule(self.cfg.yaw_tolerances_rad, n), self.cfg.docking.heading_rad]
+        self._publish_route()  # the markers show the new tolerances
+        self.get_logger().info(f"applied {changes}")
+
     def _on_pose(self, msg: PoseStamped) -> None:
+        self._apply_live_changes()
         pose = PoseInput(conv.stamp_to_ns(msg.header.stamp), msg.header.frame_id, conv.pose_from_msg(msg))
         out = self.block.step_pose(pose, self.get_clock().now().nanoseconds)
         if out is None:

@@ -28,7 +28,7 @@ from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.frames import wrap_angle
 from ship_gnc_common.realtime import own_core, spin_busy_polling
 from ship_gnc_common.ros_main import run_node
-from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
+from ship_gnc_common.ros_params import declare_live_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
 from ship_gnc_common.stamps import finite_diagnostics, future_tolerance_ns, seconds_to_ns
 from ship_gnc_common.topics import DIAGNOSTICS, MPC_PREDICTED_PATH, NAVIGATION_STATE, SHIP_THRUST_CMD, STATE_QOS_DEPTH
@@ -54,10 +54,10 @@ class MpcNode(Node):
 
     def __init__(self) -> None:
         super().__init__("mpc")
-        params = declare_stack_parameters(self, "mpc")
         source = f"parameters of node '{self.get_name()}'"
+        params, self.live = declare_live_parameters(self, "mpc", lambda p: self._weights_problem(p, source))
         self.cfg = node_settings(params, source)
-        vessel = load_vessel(resolve_vessel_file(self.cfg.vessel))
+        self.vessel = vessel = load_vessel(resolve_vessel_file(self.cfg.vessel))
         settings = mpc_settings(params, vessel, source)
         self.controller = MpcController(vessel, settings)
         self.block = MpcBlock(self.controller, seconds_to_ns(self.cfg.state_max_age_s),
@@ -81,8 +81,35 @@ class MpcNode(Node):
             f"{settings.formulation}, N = {settings.horizon_steps} at Ts = {settings.sample_time_s} s, "
             f"{settings.terminal_cost} terminal cost, solver {settings.solver}, {self.controller.qp.nz} variables")
 
+    def _weights_problem(self, candidate: dict, source: str) -> str | None:
+        """Weights set at run time: refused when this run's preset does not use them, or when
+        the controller cannot be built with them (named); None when they can be applied."""
+        integral = candidate["formulation"] == "integral_action"
+        group = {"scaled": integral and candidate["weights_preset"] == "scaled",
+                 "thesis": integral and candidate["weights_preset"] == "thesis", "plain": not integral}
+        for name, value in self.live.values.items():
+            prefix = name.split(".")[0]
+            if candidate[name] != value and not group.get(prefix, True):
+                return (f"{name} has no effect in this run (weights_preset {candidate['weights_preset']}, "
+                        f"formulation {candidate['formulation']}); both are read once at start-up")
+        try:
+            MpcController(self.vessel, mpc_settings(candidate, self.vessel, source))
+        except Exception as exc:  # noqa: BLE001 - any failure to build refuses the set, with its reason
+            return f"the controller cannot be built with these weights: {exc}"
+        return None
+
+    def _apply_live_changes(self) -> None:
+        """Weights set at run time (checked when set): a controller rebuilt with them takes
+        over from the last command."""
+        if not self.live.take_changes():
+            return
+        controller = MpcController(self.vessel, mpc_settings(self.live.values, self.vessel, self.get_name()))
+        controller.reset(self.controller.u_prev)
+        self.controller = self.block.controller = controller
+
     def _on_state(self, msg: Float64MultiArray) -> None:
         start = time.perf_counter()
+        self._apply_live_changes()
         try:
             nav = conv.nav_state_from_msg(msg)
         except ValueError as exc:

@@ -36,7 +36,7 @@ from rosgraph_msgs.msg import Clock
 from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_main import run_node
-from ship_gnc_common.ros_params import declare_stack_parameters
+from ship_gnc_common.ros_params import declare_live_parameters
 from ship_gnc_common.stack_config import resolve_vessel_file
 from ship_gnc_common.topics import (
     CLOCK,
@@ -57,12 +57,19 @@ NS = conv.NS_PER_S
 EXIT_DIVERGED = 4  # the plant's state is no longer finite (the harness names the node)
 
 
+def _live_check(candidate: dict) -> str | None:
+    """Live sets the plant would not apply are refused: the pace exists only in realtime mode."""
+    if candidate["clock_mode"] != "realtime":
+        return "real_time_factor applies in clock_mode realtime; this plant runs lockstep (as fast as it can)"
+    return None
+
+
 class PlantNode(Node):
     """The ship plant simulator node (thin adapter: parameters and messages only)."""
 
     def __init__(self) -> None:
         super().__init__("plant")
-        params = declare_stack_parameters(self, "plant")
+        params, self.live = declare_live_parameters(self, "plant", _live_check)
         self.cfg: PlantSettings = plant_settings(params, f"parameters of node '{self.get_name()}'")
         vessel = load_vessel(resolve_vessel_file(self.cfg.vessel))
         self.block = PlantBlock(self.cfg, ShipModel(vessel, self.cfg.model))
@@ -77,7 +84,8 @@ class PlantNode(Node):
         self.cmd_sub = self.create_subscription(WrenchStamped, SHIP_THRUST_CMD, self._on_command, qos)
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
         if self.cfg.clock_mode == "realtime":
-            self.create_timer(self.cfg.integration_dt_s / self.cfg.real_time_factor, self._realtime_tick)
+            self._tick_timer = self.create_timer(self.cfg.integration_dt_s / self.cfg.real_time_factor,
+                                                 self._realtime_tick)
             self.block.measure()
             self._publish_measurement()
         self.get_logger().info(
@@ -144,6 +152,8 @@ class PlantNode(Node):
 
     # --- realtime -------------------------------------------------------------------------
     def _realtime_tick(self) -> None:
+        if "real_time_factor" in self.live.take_changes():  # a live set: pace the next ticks by it
+            self._tick_timer.timer_period_ns = self.cfg.integration_dt_s / self.live.values["real_time_factor"] * 1e9
         out = self.block.tick()
         self._publish_clock()
         if out is not None:
