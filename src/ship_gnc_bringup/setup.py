@@ -11,6 +11,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/launch", ["launch/docking.launch.py"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -20,6 +21,7 @@ setup(
     license="Apache-2.0",
     entry_points={"console_scripts": [
         "docking_study = ship_gnc_bringup.study:main",
+        "launch_parameters = ship_gnc_bringup.launch_graph:main",
         "mpc_experiments = ship_gnc_bringup.experiments:main",
         "recorder_node = ship_gnc_bringup.recorder_node:main",
         "ship-gnc = ship_gnc_bringup.cli:main",
