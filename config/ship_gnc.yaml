@@ -141,14 +141,32 @@ guidance:
     frame_padding_m: 1000.0          # bounding frame around the scene (only bounds the diagram)
     clearance_penalty: 1.0           # edge cost = length * (1 + penalty * required / clearance)
     connect_neighbours: 12           # Voronoi vertices tried when linking start and approach
-    approach_distance_m: 350.0       # approach waypoint astern of the berth on its heading (0: none);
-                                     # it needs half a ship length + margin of room to turn
-    narrow_passage_clearance_m: 60.0 # passages narrower than this get an alignment waypoint
-    alignment_distance_m: 300.0      # ... this far before them
+    approach_distance_m: 360.0       # approach leg along the berth heading, checked with the berth margin
+                                     # (2 ferry lengths; 0: none); a berth's approach_length_m overrides it
+    entry_extension_ship_lengths: 4.0  # the berth line is extended this far behind the approach point
+                                     # (steps of half a ship length) for entry points needing no turn
+    turning_candidates: 8            # open-water turning points tried when no direct route fits the hull
+    planning_time_budget_s: 5.0      # route planning refuses (naming this) when it takes longer (wall s)
     thin_waypoints: true
+    thin_keep_clearance_share: 0.75  # a thinned leg keeps this share of the skipped path's hull clearance
+    thin_clearance_cap_m: 40.0       # ... up to safety margin + this (open water corners may be cut)
     yaw_mode: tangent                # tangent (path) | bound (slope of the nearest bound, thesis)
     reference_mode: lookahead        # waypoint: the active waypoint itself (thesis) | lookahead:
     lookahead_m: 80.0                #   a point this far ahead on the leg, the waypoint at its end
+    reference_lead_s: 33.0           # lookahead: the carrot is min(lookahead_m, speed limit * this) ahead;
+                                     # measured: the MPC closes an error e at ~e / 33 s (80 m -> 2.4 m/s)
+    time_limit_factor: 1.5           # no limits.time_s in the scenario: limit = factor * (schedule time + hold)
+    speed:                           # the speed schedule along the route (guidance/speed_limit)
+      cruise_mps: 2.5                # open water (the ferry's cruise so far: 2.4 m/s)
+      near_berth_mps: 1.0            # within near_berth_ship_lengths of the berth, along the route
+      near_berth_ship_lengths: 3.0
+      final_mps: 0.3                 # in the last final_distance_m
+      final_distance_m: 50.0
+      arrival_mps: 0.15              # at the berth (berthing below ~0.15 m/s, fender design practice)
+      deceleration_mps2: 0.01        # the schedule is reachable braking at this (ferry: ~0.14 at full astern)
+      sway_max_mps: 0.5              # largest |sway| (guidance/speed_limit twist.linear.y)
+      preview_s: 60.0                # guidance/speed_limit: least limit over this much sailing ahead
+      grid_m: 5.0                    # resolution of the schedule along the route
     tolerance_preset: cv2            # cv1 | cv2 | cv3 (thesis appendix A) | custom
     tolerance:
       custom_position_m: [40.0, 30.0, 20.0]

@@ -7,7 +7,7 @@ import math
 
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, box
 
@@ -51,8 +51,8 @@ def test_south_harbour_route_threads_kustaanmiekka_with_margin():
     print(f"\nSouth Harbour: minimum route clearance {route.min_clearance_m:.1f} m, in the Kustaanmiekka strait "
           f"{passage:.1f} m; needed {required:.1f} m (half beam {0.5 * FERRY_BEAM:.0f} m + margin)")
     assert route.min_clearance_m >= required and passage >= required
+    assert route.hull_clearance_m >= PARAMS["safety_margin_m"]  # the hull's sweeps, not only the centreline
     assert [w.kind for w in route.waypoints][-2:] == ["approach", "berth"]
-    assert "alignment" in [w.kind for w in route.waypoints]
 
 
 @st.composite
@@ -73,8 +73,7 @@ def test_random_maps_route_keeps_the_clearance_and_makes_progress(islands, berth
     start, berth = (-1500.0, -1500.0, 0.0), (1600.0, 1600.0, berth_yaw)
     s = planner(approach_distance_m=100.0)
     union = harbour.land  # as loaded (on the map grid): raw denormal corners upset GEOS
-    if union.distance(Point(berth[:2])) < 150 or union.distance(Point(start[:2])) < 150:
-        return
+    assume(union.distance(Point(berth[:2])) >= 150 and union.distance(Point(start[:2])) >= 150)
     try:
         route = plan_route(harbour, start, berth, s)
     except PlanningError as exc:

@@ -1,17 +1,19 @@
-"""Scenario + parameters -> the planned route and a switcher: one function, used by the
-guidance node and by ``ship-gnc run`` (which checks everything before any node starts)."""
+"""Scenario + parameters -> the planned route, its speed schedule and a switcher: one function,
+used by the guidance node and by ``ship-gnc run`` (which checks everything before any node starts)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+from dataclasses import dataclass, field
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, coerce, resolve_scenario_file, resolve_vessel_file
 from ship_gnc_common.vessel import Vessel, load_vessel
 from ship_guidance.scenario import Scenario, load_scenario
 from ship_guidance.settings import GuidanceSettings, guidance_settings, planner_settings
+from ship_guidance.speed_schedule import SpeedSchedule, SpeedZone
 from ship_guidance.switcher import WaypointSwitcher, tolerance_schedule
-from ship_guidance.voronoi_planner import PlanningError, Route, plan_route
+from ship_guidance.voronoi_planner import PlannerSettings, PlanningError, Route, plan_route
 
 
 @dataclass(frozen=True)
@@ -22,6 +24,9 @@ class Mission:
     vessel: Vessel
     route: Route
     settings: GuidanceSettings
+    speed_schedule: SpeedSchedule
+    time_limit_s: float  # the scenario's limits.time_s, or what the route and schedule need
+    warnings: list[str] = field(default_factory=list)  # e.g. a given time limit shorter than the route needs
 
     def switcher(self) -> WaypointSwitcher:
         """A fresh switcher over the route with the preset's tolerance schedule."""
@@ -31,13 +36,50 @@ class Mission:
                                 tolerance_schedule(self.settings.yaw_tolerances_rad, n), self.settings.docking)
 
 
+def speed_zones(scenario: Scenario) -> tuple[SpeedZone, ...]:
+    """The map's speed zones (contract 4: ``HarbourMap.speed_zones``, parsed by the map loader)."""
+    return tuple(getattr(scenario.harbour, "speed_zones", ()) or ())
+
+
+def required_time_s(schedule: SpeedSchedule, settings: GuidanceSettings) -> float:
+    """Sim seconds the mission needs: sailing the route at the schedule, then the docking hold."""
+    return schedule.time_needed_s() + settings.docking.hold_s
+
+
+def time_limit(scenario: Scenario, schedule: SpeedSchedule, settings: GuidanceSettings) -> tuple[float, list[str]]:
+    """The run's time limit and warnings: the scenario's ``limits.time_s`` when it gives one (a
+    warning when that is shorter than the schedule needs), else ``time_limit_factor`` x the need."""
+    need = required_time_s(schedule, settings)
+    if getattr(scenario, "time_limit_given", True):
+        warnings = []
+        if scenario.time_limit_s < need:
+            warnings.append(f"{scenario.source}: scenario.limits.time_s = {scenario.time_limit_s:.0f} s is shorter than "
+                            f"the {need:.0f} s the route needs at the speed schedule ({schedule.total_m:.0f} m; "
+                            "guidance speed.*): the run will likely end on the time limit")
+        return float(scenario.time_limit_s), warnings
+    return settings.time_limit_factor * need, []
+
+
+def berth_planner_settings(scenario: Scenario, planner: PlannerSettings) -> PlannerSettings:
+    """The berth's own approach (contract 7: ``approach: ahead | astern``, ``approach_length_m``) over the
+    guidance parameters, when the scenario gives them."""
+    changes: dict[str, object] = {}
+    approach = getattr(scenario, "berth_approach", None)
+    if approach is not None:
+        changes["approach"] = str(approach)
+    length = getattr(scenario, "berth_approach_length_m", None)
+    if length is not None:
+        changes["approach_distance_m"] = float(length)
+    return dataclasses.replace(planner, **changes) if changes else planner
+
+
 def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     """Load the scenario named by ``params['scenario']``, apply its ``guidance`` section over
     the parameters (the scenario is the file a user edits for a harbour, so it wins), load
-    the vessel and plan the route.
+    the vessel, plan the route and its speed schedule.
 
     Raises ConfigError for bad files or values and for a route that cannot be planned
-    (the message names the cause: start or berth on land, berth unreachable, ...).
+    (the message names the cause and place: start or berth on land, a turn without room, ...).
     """
     scenario = load_scenario(resolve_scenario_file(str(params["scenario"])))
     merged = dict(params)
@@ -47,9 +89,11 @@ def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
         merged[name] = coerce(value, params[name], scenario.source, f"scenario.guidance.{name}")
     settings = guidance_settings(merged, source)
     vessel = load_vessel(resolve_vessel_file(scenario.vessel))
-    planner = planner_settings(merged, vessel.beam_m, source, vessel.length_m)
+    planner = berth_planner_settings(scenario, planner_settings(merged, vessel.beam_m, source, vessel.length_m))
     try:
         route = plan_route(scenario.harbour, scenario.start, scenario.berth, planner)
     except PlanningError as exc:
         raise ConfigError(scenario.source, "scenario", str(exc)) from None
-    return Mission(scenario, vessel, route, settings)
+    schedule = SpeedSchedule(route.points, settings.speed, vessel.length_m, speed_zones(scenario))
+    limit, warnings = time_limit(scenario, schedule, settings)
+    return Mission(scenario, vessel, route, settings, schedule, limit, warnings)

@@ -55,6 +55,7 @@ class Scenario:
     guidance_overrides: dict[str, object] = field(default_factory=dict)
     navigation_overrides: dict[str, object] = field(default_factory=dict)  # checked by who starts the node
     time_limit_s: float = 3000.0
+    time_limit_given: bool = True  # False: no limits.time_s; the mission derives one from route and schedule
     land_property: str = "kind"
     land_values: tuple[str, ...] = ("land", "obstacle")
 
@@ -88,6 +89,7 @@ def load_scenario(path: str | Path) -> Scenario:
     return Scenario(name=str(raw["name"]), source=source, map_path=map_path, harbour=harbour,
                     vessel=str(raw["vessel"]), start=start, berth=berth, plant_overrides=plant,
                     guidance_overrides=guidance, navigation_overrides=navigation, time_limit_s=time_limit,
+                    time_limit_given="time_s" in limits,
                     land_property=land_property, land_values=land_values)
 
 

@@ -8,8 +8,9 @@ from dataclasses import dataclass
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.param_checks import ParamChecks
 from ship_gnc_common.stack_config import ParamValue
+from ship_guidance.speed_schedule import SpeedScheduleSettings
 from ship_guidance.switcher import DockingCriterion
-from ship_guidance.voronoi_planner import PlannerSettings
+from ship_guidance.voronoi_planner import APPROACH_MODES, PlannerSettings
 
 PRESETS = ("cv1", "cv2", "cv3", "custom")
 YAW_MODES = ("tangent", "bound")
@@ -29,6 +30,9 @@ class GuidanceSettings:
     position_tolerances_m: list[float]
     yaw_tolerances_rad: list[float]
     docking: DockingCriterion
+    speed: SpeedScheduleSettings = SpeedScheduleSettings()
+    reference_lead_s: float = 33.0
+    time_limit_factor: float = 1.5
 
 
 def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, length_m: float = 0.0) -> PlannerSettings:
@@ -40,15 +44,43 @@ def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, lengt
         raise ConfigError(source, "yaw_mode", f"must be one of {YAW_MODES}")
     if int(p["connect_neighbours"]) < 1:
         raise ConfigError(source, "connect_neighbours", "must be >= 1")
+    if int(p["turning_candidates"]) < 0:
+        raise ConfigError(source, "turning_candidates", "must be >= 0")
+    def share(name: str) -> float:
+        value = non_negative(name)
+        if value > 1.0:
+            raise ConfigError(source, name, "must be within [0, 1]")
+        return value
+
+    approach = str(p.get("approach", "ahead"))
+    if approach not in APPROACH_MODES:
+        raise ConfigError(source, "approach", f"must be one of {APPROACH_MODES}")
     return PlannerSettings(
         beam_m=beam_m, length_m=length_m, safety_margin_m=non_negative("safety_margin_m"),
         berth_margin_m=non_negative("berth_margin_m"),
         sample_spacing_m=positive("sample_spacing_m"), frame_padding_m=positive("frame_padding_m"),
         clearance_penalty=non_negative("clearance_penalty"), connect_neighbours=int(p["connect_neighbours"]),
-        approach_distance_m=non_negative("approach_distance_m"),
-        narrow_passage_clearance_m=non_negative("narrow_passage_clearance_m"),
-        alignment_distance_m=positive("alignment_distance_m"), thin_waypoints=bool(p["thin_waypoints"]),
-        yaw_mode=str(p["yaw_mode"]))
+        approach_distance_m=non_negative("approach_distance_m"), thin_waypoints=bool(p["thin_waypoints"]),
+        yaw_mode=str(p["yaw_mode"]), approach=approach,
+        entry_extension_ship_lengths=non_negative("entry_extension_ship_lengths"),
+        turning_candidates=int(p["turning_candidates"]), planning_time_budget_s=positive("planning_time_budget_s"),
+        thin_keep_clearance_share=share("thin_keep_clearance_share"),
+        thin_clearance_cap_m=non_negative("thin_clearance_cap_m"))
+
+
+def speed_settings(checks: ParamChecks) -> SpeedScheduleSettings:
+    """The speed schedule's parameters (``speed.*``); each speed > 0, the approach speeds not rising."""
+    positive, non_negative = checks.positive, checks.non_negative
+    out = SpeedScheduleSettings(
+        cruise_mps=positive("speed.cruise_mps"), near_berth_mps=positive("speed.near_berth_mps"),
+        near_berth_ship_lengths=non_negative("speed.near_berth_ship_lengths"), final_mps=positive("speed.final_mps"),
+        final_distance_m=non_negative("speed.final_distance_m"), arrival_mps=positive("speed.arrival_mps"),
+        deceleration_mps2=positive("speed.deceleration_mps2"), sway_max_mps=positive("speed.sway_max_mps"),
+        preview_s=non_negative("speed.preview_s"), grid_m=positive("speed.grid_m"))
+    if not out.arrival_mps <= out.final_mps <= out.near_berth_mps:
+        raise ConfigError(checks.source, "speed.arrival_mps",
+                          "needs arrival_mps <= final_mps <= near_berth_mps (the approach slows down)")
+    return out
 
 
 def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings:
@@ -69,7 +101,13 @@ def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings
             raise ConfigError(source, "reference_mode", f"must be one of {REFERENCE_MODES}")
         if not float(p["lookahead_m"]) >= 0.0:
             raise ConfigError(source, "lookahead_m", "must be >= 0")
+        checks = ParamChecks(p, source)
+        speed = speed_settings(checks)
+        if not checks.positive("time_limit_factor") >= 1.0:
+            raise ConfigError(source, "time_limit_factor", "must be >= 1 (the limit covers the schedule's time)")
         return GuidanceSettings(scenario=str(p["scenario"]), map_frame=str(p["map_frame"]),
+                                speed=speed, reference_lead_s=checks.non_negative("reference_lead_s"),
+                                time_limit_factor=checks.positive("time_limit_factor"),
                                 reference_mode=str(p["reference_mode"]), lookahead_m=float(p["lookahead_m"]),
                                 diagnostics_period_s=float(p["diagnostics_period_s"]),
                                 log_throttle_s=float(p["log_throttle_s"]), position_tolerances_m=position,

@@ -136,20 +136,30 @@ class WaypointSwitcher:
 
 
 def lookahead_reference(previous_xy: tuple[float, float], waypoint: Waypoint, x: float, y: float,
-                        lookahead_m: float) -> tuple[float, float, float]:
-    """A carrot ``lookahead_m`` ahead of the ship's projection on the leg to ``waypoint``.
+                        lookahead_m: float, speed_limit_mps: float | None = None,
+                        lead_s: float = 0.0) -> tuple[float, float, float]:
+    """A carrot ahead of the ship's projection on the leg to ``waypoint``.
 
-    Yaw along the leg; once the waypoint is within the lookahead, the waypoint itself with
-    its own yaw.  Tracking the carrot keeps the ship on the planned (clear) leg instead of
-    cutting across, which a pure point-to-point reference does on long legs.
+    The carrot is ``lookahead_m`` ahead, or, with a speed limit, ``min(lookahead_m,
+    speed_limit_mps * lead_s)``: the MPC closes a position error ``e`` at about ``e / lead_s``
+    (``reference_lead_s``: measured, 80 m ahead gave the ferry 2.4 m/s, 33 s), so the ship
+    following the carrot keeps the schedule; the MPC's own speed rows (contract 4) bound it
+    exactly.  Yaw along the leg, or the leg's held heading (the approach leg: the berth's,
+    also stern first); once the waypoint is within the carrot distance, the waypoint itself
+    with its own yaw.  Tracking the carrot keeps the ship on the planned (clear) leg instead
+    of cutting across, which a pure point-to-point reference does on long legs.
     """
     ax, ay = previous_xy
     dx, dy = waypoint.x_m - ax, waypoint.y_m - ay
     length = math.hypot(dx, dy)
-    if length < 1e-9 or lookahead_m <= 0.0:
+    ahead = lookahead_m
+    if speed_limit_mps is not None and lead_s > 0.0:
+        ahead = min(lookahead_m, max(speed_limit_mps, 0.0) * lead_s)
+    if length < 1e-9 or ahead <= 0.0:
         return waypoint.x_m, waypoint.y_m, waypoint.yaw_rad
     along = ((x - ax) * dx + (y - ay) * dy) / length
-    carrot = max(along, 0.0) + lookahead_m
+    carrot = max(along, 0.0) + ahead
     if carrot >= length:
         return waypoint.x_m, waypoint.y_m, waypoint.yaw_rad
-    return ax + dx * carrot / length, ay + dy * carrot / length, math.atan2(dy, dx)
+    yaw = waypoint.leg_yaw_rad if waypoint.leg_yaw_rad is not None else math.atan2(dy, dx)
+    return ax + dx * carrot / length, ay + dy * carrot / length, yaw

@@ -1,18 +1,30 @@
-"""Waypoints from a Voronoi diagram of the obstacle boundaries (thesis 3.2). No ROS.
+"""Waypoints from a Voronoi diagram of the obstacle boundaries (thesis 3.2), checked for the hull. No ROS.
 
 1. Sample every land and quay boundary every ``sample_spacing_m`` (plus a frame around the
    scene, only to bound the diagram) and build ``scipy.spatial.Voronoi`` of the samples:
    its edges run at maximum clearance between obstacles.
-2. Keep the finite edges that lie in free water with clearance >= ``required`` =
-   half beam + safety margin, the clearance measured exactly against the polygons.
-3. Connect the start and the berth approach point (``approach_distance_m`` astern of the
-   berth pose along the berth heading) to nearby kept vertices by free segments, and run
-   Dijkstra with cost ``length * (1 + clearance_penalty * required / clearance)``.
-4. Waypoints are the midpoints of consecutive Voronoi vertices of the path (3.1),
-   optionally thinned while the clearance holds; an alignment waypoint is added before the
-   narrowest passage (thesis: "two extra bounds before the narrow path") and the approach
-   point and the berth close the list (thesis: "we append the designed point").
-5. Yaw per waypoint: the path tangent, or the slope of the nearest bound (thesis).
+2. Keep the finite edges whose centreline clearance is at least half beam + safety margin
+   (a hull cannot pass where its centreline does not fit), measured exactly.
+3. The berth: the hull at the berth pose, and the **approach leg** of ``approach_distance_m``
+   along the berth heading (sailed ahead, or stern first with ``approach: astern``: then the
+   approach point lies *ahead* of the berth), checked with the berth margin.  Behind the
+   approach point the berth line is extended in steps of half a ship length while it stays
+   clear: entry points from which a ship already on the berth heading needs no turn at all
+   (this is how berths alongside walls and at the end of basins, and berths that need a
+   turn of up to 180 deg, plan).
+4. Start, entry points and approach point are linked to nearby kept vertices; Dijkstra with
+   cost ``length * (1 + clearance_penalty * required / clearance)``; the path's points are
+   the midpoints of consecutive Voronoi vertices (3.1).
+5. **Hull-aware thinning** (:mod:`ship_guidance.hull_sweep`): from each waypoint the next is
+   the farthest path point such that the leg's hull sweep and the turn about the waypoint
+   (from the heading of the leg before to the leg after) keep the safety margin; the last
+   turn onto the berth heading, at the approach or an entry point, keeps its margin too.
+   Where a turn does not fit, the search backs off to nearer points (an *alignment*
+   waypoint that splits the turn) and, failing that, to other points; if the path still
+   fails, the route is planned through a *turning* point in open water where any turn fits.
+   A refusal names the point or leg, the room it has, the room it needs and the parameter.
+6. Yaw per waypoint: the path tangent (or the slope of the nearest bound, thesis), the
+   outgoing heading after turns over 45 deg (the ship turns at the pivot before it leaves).
 
 All in the ENU ``map`` frame; yaw is ROS yaw (counter-clockwise from east), radians.
 """
@@ -21,7 +33,8 @@ from __future__ import annotations
 
 import heapq
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
@@ -30,15 +43,20 @@ from shapely.geometry import LineString, Point
 
 from ship_gnc_common.frames import wrap_angle
 from ship_guidance.harbour_map import HarbourMap, as_polygons
+from ship_guidance.hull_sweep import HullShape, ObstacleIndex, describe, hull_at, leg_sweeps, turn_sweep_parts
+
+APPROACH_MODES = ("ahead", "astern")
+TANGENT_TURN_LIMIT_RAD = math.radians(45.0)  # larger turns: the waypoint takes the outgoing heading
+TURN_BATCH = 12  # turn sweeps evaluated together while searching the next waypoint
 
 
 class PlanningError(ValueError):
-    """No route: names why (start or berth not in free water, berth unreachable)."""
+    """No route: names why and where (start or berth not in free water, a turn or leg without room, ...)."""
 
 
 @dataclass(frozen=True)
 class PlannerSettings:
-    """Geometry of the ship and the planner's tunables (m)."""
+    """Geometry of the ship and the planner's tunables (m, s)."""
 
     beam_m: float
     length_m: float
@@ -49,30 +67,41 @@ class PlannerSettings:
     clearance_penalty: float
     connect_neighbours: int
     approach_distance_m: float
-    narrow_passage_clearance_m: float
-    alignment_distance_m: float
     thin_waypoints: bool
     yaw_mode: str  # tangent | bound
+    approach: str = "ahead"  # ahead | astern (contract 7)
+    entry_extension_ship_lengths: float = 4.0
+    turning_candidates: int = 8
+    planning_time_budget_s: float = 5.0
+    thin_keep_clearance_share: float = 0.75
+    thin_clearance_cap_m: float = 40.0
 
     @property
     def required_clearance_m(self) -> float:
-        """Half beam plus the safety margin: the least distance of the route to any obstacle."""
+        """Half beam plus the safety margin: the least centreline distance of a route leg to any obstacle."""
         return 0.5 * self.beam_m + self.safety_margin_m
 
     @property
     def berth_clearance_m(self) -> float:
-        """Half beam plus the berth margin: the least clearance at start, berth and approach leg."""
+        """Half beam plus the berth margin: the least centreline clearance near start and berth."""
         return 0.5 * self.beam_m + self.berth_margin_m
+
+    @property
+    def hull(self) -> HullShape:
+        """The hull outline used for the sweeps."""
+        return HullShape(max(self.length_m, self.beam_m), self.beam_m)
 
 
 @dataclass(frozen=True)
 class Waypoint:
-    """One reference pose (ENU map frame)."""
+    """One reference pose (ENU map frame). ``leg_yaw_rad``: the heading held on the leg that
+    ends here (the approach leg: the berth heading, also stern first); None: along the leg."""
 
     x_m: float
     y_m: float
     yaw_rad: float
-    kind: str  # voronoi | alignment | approach | berth
+    kind: str  # voronoi | alignment | turning | entry | approach | berth
+    leg_yaw_rad: float | None = None
 
 
 @dataclass(frozen=True)
@@ -80,16 +109,30 @@ class Route:
     """The plan and what was measured of it."""
 
     waypoints: list[Waypoint]
-    min_clearance_m: float  # along start -> ... -> approach (measured)
-    approach_clearance_m: float  # along approach -> berth (measured)
-    narrowest_xy: tuple[float, float]
+    min_clearance_m: float  # centreline, along start -> ... -> approach (measured)
+    approach_clearance_m: float  # centreline, along approach -> berth (measured)
+    narrowest_xy: tuple[float, float]  # where the hull comes closest to an obstacle
     voronoi_vertices: int
     kept_edges: int
+    start_xy: tuple[float, float] = (math.nan, math.nan)
+    start_yaw_rad: float = math.nan
+    hull_clearance_m: float = math.nan  # hull sweeps of the legs and turns up to the approach point
+    approach_hull_clearance_m: float = math.nan  # approach leg, the turn onto it and the berth pose
+    planning_time_s: float = math.nan
+    approach: str = "ahead"
+
+    @property
+    def points(self) -> np.ndarray:
+        """Start and every waypoint (k x 2)."""
+        pts = [(w.x_m, w.y_m) for w in self.waypoints]
+        if math.isfinite(self.start_xy[0]):
+            pts.insert(0, self.start_xy)
+        return np.array(pts, dtype=float)
 
     @property
     def length_m(self) -> float:
-        """Length of the polyline through the waypoints (from the first waypoint)."""
-        pts = np.array([(w.x_m, w.y_m) for w in self.waypoints])
+        """Length sailed: from the start through every waypoint to the berth (the first leg included)."""
+        pts = self.points
         return float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) if len(pts) > 1 else 0.0
 
 
@@ -108,115 +151,445 @@ def sample_boundaries(harbour: HarbourMap, spacing_m: float) -> np.ndarray:
     return np.array(points)
 
 
+def _heading(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    d = np.atleast_2d(b) - np.atleast_2d(a)
+    return np.arctan2(d[:, 1], d[:, 0])
+
+
+@dataclass
+class _Miss:
+    """The closest a failed search came: reported when nothing fits."""
+
+    progress_m: float = -math.inf
+    text: str = ""
+
+
+@dataclass
+class _Context:
+    harbour: HarbourMap
+    s: PlannerSettings
+    index: ObstacleIndex
+    hull: HullShape
+    deadline: float
+    started: float
+    miss: _Miss = field(default_factory=_Miss)
+
+    def check_time(self, stage: str) -> None:
+        if time.perf_counter() > self.deadline:
+            raise PlanningError(f"route planning exceeded planning_time_budget_s = {self.s.planning_time_budget_s:g} s "
+                                f"({stage}): raise planning_time_budget_s or sample_spacing_m")
+
+    def leg_clear(self, a: np.ndarray, b: np.ndarray, yaw: np.ndarray | None = None) -> np.ndarray:
+        """Hull-sweep clearance of legs a -> b (vectorised over b), heading along the leg unless given."""
+        b = np.atleast_2d(b)
+        a = np.broadcast_to(a, b.shape)
+        yaw = _heading(a, b) if yaw is None else yaw
+        return self.index.distances(leg_sweeps(self.hull, a, b, yaw))
+
+    def turn_clear(self, pivots: np.ndarray, yaw_from: np.ndarray, yaw_to: np.ndarray) -> np.ndarray:
+        """Hull-sweep clearance of turns about ``pivots`` (vectorised)."""
+        pivots = np.atleast_2d(pivots)
+        parts, owner = turn_sweep_parts(self.hull, pivots, yaw_from, yaw_to)
+        out = np.full(len(pivots), math.inf)
+        np.minimum.at(out, owner, self.index.distances(parts))
+        return out
+
+    def where(self, area) -> str:
+        near = self.index.nearest(area)
+        return f"the obstacle at {describe(near.obstacle_xy)}"
+
+
+@dataclass(frozen=True)
+class _Terminal:
+    """A point where the route may end: the approach point or an entry point on the berth line."""
+
+    xy: np.ndarray
+    final_yaw: float | None  # heading it must turn onto (None: any, e.g. a turning point)
+    margin_m: float
+    margin_name: str
+    kind: str
+
+
 def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tuple[float, float, float],
                settings: PlannerSettings) -> Route:
     """Plan from ``start`` to ``berth`` (x, y, yaw in the ENU map frame); see the module doc."""
     s = settings
-    required = s.required_clearance_m
-    start_pt, berth_pt = Point(start[0], start[1]), Point(berth[0], berth[1])
+    if s.approach not in APPROACH_MODES:
+        raise PlanningError(f"berth approach must be one of {APPROACH_MODES}, not {s.approach!r}")
+    started = time.perf_counter()
+    ctx = _Context(harbour, s, ObstacleIndex(harbour), s.hull, started + s.planning_time_budget_s, started)
+    start_xy, berth_xy = np.array(start[:2], dtype=float), np.array(berth[:2], dtype=float)
     heading = np.array([math.cos(berth[2]), math.sin(berth[2])])
-    approach_xy = np.array(berth[:2]) - s.approach_distance_m * heading
-    approach_pt = Point(*approach_xy)
-    for name, point, need in (("start", start_pt, s.berth_clearance_m), ("berth", berth_pt, s.berth_clearance_m),
-                              ("berth approach point", approach_pt, s.berth_clearance_m)):
-        if harbour.is_on_land(point.x, point.y):
-            raise PlanningError(f"the {name} ({point.x:.0f}, {point.y:.0f}) is on land")
-        clearance = harbour.clearance(point)
-        if clearance < need:
-            raise PlanningError(f"the {name} ({point.x:.0f}, {point.y:.0f}) is {clearance:.1f} m from an obstacle, "
-                                f"less than the {need:.1f} m the hull needs")
-    approach_leg = LineString([approach_xy, berth[:2]])
-    approach_clearance = harbour.clearance(approach_leg)
-    if approach_clearance < s.berth_clearance_m:
-        raise PlanningError(f"the berth approach leg comes {approach_clearance:.1f} m from an obstacle "
-                            f"(needs {s.berth_clearance_m:.1f} m): change approach_distance_m or the berth")
+    sign = 1.0 if s.approach == "astern" else -1.0  # astern: the approach point lies ahead of the berth
+    approach_xy = berth_xy + sign * s.approach_distance_m * heading
+    has_approach = s.approach_distance_m > 0.0
+    _check_poses(ctx, start, berth, approach_xy if has_approach else None)
 
-    samples = sample_boundaries(harbour, s.sample_spacing_m)
-    min_x, min_y, max_x, max_y = harbour.bounds
-    pad = s.frame_padding_m
-    min_x, max_x = min(min_x, start[0], berth[0]) - pad, max(max_x, start[0], berth[0]) + pad
-    min_y, max_y = min(min_y, start[1], berth[1]) - pad, max(max_y, start[1], berth[1]) + pad
-    frame = LineString([(min_x, min_y), (max_x, min_y), (max_x, max_y), (min_x, max_y), (min_x, min_y)])
-    n_frame = max(int(frame.length / (4.0 * s.sample_spacing_m)), 8)
-    frame_pts = [(p.x, p.y) for p in shapely.line_interpolate_point(frame, np.linspace(0, frame.length, n_frame,
-                                                                                         endpoint=False))]
-    points = np.vstack([samples, np.array(frame_pts)]) if len(samples) else np.array(frame_pts)
-    vor = Voronoi(points)
-    vertices = vor.vertices
-    inside = (vertices[:, 0] > min_x) & (vertices[:, 0] < max_x) & (vertices[:, 1] > min_y) & (vertices[:, 1] < max_y)
-    ridges = np.array([r for r in vor.ridge_vertices if r[0] >= 0 and r[1] >= 0 and inside[r[0]] and inside[r[1]]
-                       and not np.array_equal(vertices[r[0]], vertices[r[1]])])  # no zero-length edges
-    if not len(ridges):
-        raise PlanningError("the Voronoi diagram has no usable edges")
-    segments = shapely.linestrings(np.stack([vertices[ridges[:, 0]], vertices[ridges[:, 1]]], axis=1))
-    clearance = _clearances(harbour, segments)
-    keep = clearance >= required
-    kept, kept_clear = ridges[keep], clearance[keep]
+    approach_clearance = approach_hull = math.inf
+    terminals: list[_Terminal] = []
+    if has_approach:
+        approach_clearance = harbour.clearance(LineString([approach_xy, berth_xy]))
+        approach_hull = _check_approach_leg(ctx, approach_xy, berth_xy, berth[2])
+        terminals.append(_Terminal(approach_xy, berth[2], s.berth_margin_m, "berth_margin_m", "approach"))
+        if s.approach == "ahead":
+            terminals.extend(_entry_points(ctx, approach_xy, heading, berth[2]))
+    else:
+        terminals.append(_Terminal(berth_xy, berth[2], s.berth_margin_m, "berth_margin_m", "berth"))
+        approach_clearance = approach_hull = math.nan  # no approach leg
 
-    graph: dict[int, list[tuple[int, float]]] = {}
-    for (a, b), c in zip(kept, kept_clear):
-        length = float(np.hypot(*(vertices[a] - vertices[b])))
-        cost = length * (1.0 + s.clearance_penalty * required / max(c, 1e-9))
-        graph.setdefault(int(a), []).append((int(b), cost))
-        graph.setdefault(int(b), []).append((int(a), cost))
-    nodes = np.array(sorted(graph))
-    if not len(nodes):
-        raise PlanningError(f"berth unreachable: no free-water passage is {required:.1f} m clear "
-                            f"(half beam {0.5 * s.beam_m:.1f} m + margin {s.safety_margin_m:.1f} m)")
-    start_id, goal_id = -1, -2
-    tree = cKDTree(vertices[nodes])
-    coords = {start_id: np.array(start[:2]), goal_id: approach_xy}
-    for special in (start_id, goal_id):
-        k = min(s.connect_neighbours, len(nodes))
-        _, idx = tree.query(coords[special], k=k)
-        for j in np.atleast_1d(idx):
-            v = int(nodes[j])
-            link = LineString([coords[special], vertices[v]])
-            c = harbour.clearance(link)
-            if c >= required:
-                cost = link.length * (1.0 + s.clearance_penalty * required / c)
-                graph.setdefault(special, []).append((v, cost))
-                graph.setdefault(v, []).append((special, cost))
-    path = _dijkstra(graph, start_id, goal_id)
-    if path is None:
-        raise PlanningError(f"berth unreachable: no route with clearance >= {required:.1f} m "
-                            f"(half beam {0.5 * s.beam_m:.1f} m + margin {s.safety_margin_m:.1f} m) "
-                            "connects the start to the berth approach")
-    vertex_path = [vertices[v] for v in path[1:-1]]
-    midpoints = [0.5 * (a + b) for a, b in zip(vertex_path, vertex_path[1:])]  # thesis (3.1)
-    pts = [np.array(start[:2]), *midpoints, approach_xy]
-    if s.thin_waypoints:
-        pts = _thin(harbour, pts, required)
-    pts, narrowest, alignment_index = _add_alignment(harbour, pts, required, s)
-    _check_turn_room(harbour, pts, berth, s)
-    clearances = [harbour.clearance(LineString([a, b])) for a, b in zip(pts, pts[1:])]
-    waypoints = _with_yaw(harbour, pts, berth, s, alignment_index)
-    return Route(waypoints=waypoints, min_clearance_m=float(min(clearances)),
-                 approach_clearance_m=float(approach_clearance), narrowest_xy=narrowest,
-                 voronoi_vertices=len(vertices), kept_edges=int(keep.sum()))
+    graph = _VoronoiGraph(ctx, start, berth)
+    ctx.check_time("Voronoi diagram")
+    points, kinds = _plan_segment(ctx, graph, start_xy, start[2], s.berth_margin_m, terminals)
+    if points is None:
+        points, kinds = _via_turning_point(ctx, graph, start_xy, start[2], terminals)
+    if points is None:
+        raise PlanningError(_refusal(ctx, graph))
+
+    # points: start, inner waypoints..., the terminal (approach point, entry point or berth)
+    if has_approach and kinds[-1] == "entry":
+        points, kinds = [*points, approach_xy], [*kinds, "approach"]
+    route_pts = points  # start ... approach point (or berth when there is no approach leg)
+    centre = [harbour.clearance(LineString([a, b])) for a, b in zip(route_pts, route_pts[1:])]
+    hull_clear, narrowest = _measure(ctx, route_pts, start[2], berth[2], has_approach)
+    last_turn = float(ctx.turn_clear(route_pts[-1], _heading(route_pts[-2], route_pts[-1])[0], berth[2])[0])
+    approach_hull = min(approach_hull, last_turn) if has_approach else last_turn
+    waypoints = _with_yaw(harbour, route_pts, kinds, berth, s, has_approach)
+    return Route(waypoints=waypoints, min_clearance_m=float(min(centre)), approach_clearance_m=float(approach_clearance),
+                 narrowest_xy=narrowest, voronoi_vertices=graph.n_vertices, kept_edges=graph.kept_edges,
+                 start_xy=(float(start[0]), float(start[1])), start_yaw_rad=float(start[2]),
+                 hull_clearance_m=hull_clear, approach_hull_clearance_m=float(approach_hull),
+                 planning_time_s=time.perf_counter() - started, approach=s.approach)
 
 
-def _check_turn_room(harbour: HarbourMap, pts: list[np.ndarray], berth: tuple[float, float, float],
-                     s: PlannerSettings) -> None:
-    """At the approach point the ship turns from the last leg onto the berth heading; the
-    bow and stern sweep up to ``0.5 L |sin(turn)|`` sideways (the whole half length for
-    more than 90 degrees), so that much room beyond the berth clearance must be free."""
-    if s.approach_distance_m <= 0.0 or len(pts) < 2:
-        return
-    leg = pts[-1] - pts[-2]
-    turn = abs(wrap_angle(berth[2] - math.atan2(leg[1], leg[0])))
-    sweep = 0.5 * s.length_m * (1.0 if turn > math.pi / 2 else math.sin(turn))
-    need = s.berth_clearance_m + sweep
-    room = harbour.clearance(Point(*pts[-1]))
-    if room < need:
-        raise PlanningError(f"the berth approach point ({pts[-1][0]:.0f}, {pts[-1][1]:.0f}) has {room:.1f} m of room "
-                            f"but turning {math.degrees(turn):.0f} deg onto the berth heading needs {need:.1f} m: "
-                            "move it into open water (approach_distance_m or the berth)")
+def _check_poses(ctx: _Context, start, berth, approach_xy: np.ndarray | None) -> None:
+    """Start, berth and approach point in free water; the hull at start and berth clear by the berth margin."""
+    s, harbour = ctx.s, ctx.harbour
+    named = [("start", start[:2]), ("berth", berth[:2])]
+    if approach_xy is not None:
+        named.append(("berth approach point", approach_xy))
+    for name, xy in named:
+        if harbour.is_on_land(float(xy[0]), float(xy[1])):
+            if name == "berth approach point":
+                side = "ahead of" if s.approach == "astern" else "astern of"
+                raise PlanningError(f"the berth approach point {describe(xy)} ({s.approach_distance_m:.0f} m {side} the "
+                                    "berth on its heading) is on land: shorten approach_distance_m (or the berth's "
+                                    "approach_length_m) or change the berth's approach")
+            raise PlanningError(f"the {name} {describe(xy)} is on land")
+    for name, pose in (("start", start), ("berth", berth)):
+        area = hull_at(ctx.hull, pose[0], pose[1], pose[2])
+        near = ctx.index.nearest(area)
+        if near.distance_m < s.berth_margin_m:
+            raise PlanningError(
+                f"the {name} ({pose[0]:.0f}, {pose[1]:.0f}): the hull there is {near.distance_m:.1f} m from "
+                f"the obstacle at {describe(near.obstacle_xy)}, less than the berth margin {s.berth_margin_m:.1f} m "
+                f"(half beam {0.5 * s.beam_m:.1f} m + berth_margin_m from its side): move the {name} or lower "
+                "berth_margin_m")
 
 
-def _clearances(harbour: HarbourMap, segments: np.ndarray) -> np.ndarray:
-    obstacles = [g for g in (harbour.land, *harbour.quays) if not g.is_empty]
-    return np.min(np.vstack([shapely.distance(segments, o) for o in obstacles]), axis=0)
+def _check_approach_leg(ctx: _Context, approach_xy: np.ndarray, berth_xy: np.ndarray, berth_yaw: float) -> float:
+    s = ctx.s
+    area = leg_sweeps(ctx.hull, approach_xy, berth_xy, np.array([berth_yaw]))[0]
+    clear = float(ctx.index.distances(np.array([area]))[0])
+    if clear < s.berth_margin_m:
+        how = "stern first" if s.approach == "astern" else "ahead"
+        raise PlanningError(
+            f"the berth approach leg from {describe(approach_xy)} to the berth {describe(berth_xy)} "
+            f"({s.approach_distance_m:.0f} m on the berth heading, sailed {how}) leaves the hull {clear:.1f} m from "
+            f"{ctx.where(area)}; it needs {s.berth_margin_m:.1f} m (berth_margin_m): change approach_distance_m "
+            "(or the berth's approach_length_m / approach) or the berth")
+    return clear
+
+
+def _entry_points(ctx: _Context, approach_xy: np.ndarray, heading: np.ndarray, berth_yaw: float) -> list[_Terminal]:
+    """Points further back on the berth line from which the leg to the approach point is clear."""
+    s = ctx.s
+    step = 0.5 * s.length_m
+    n = int(s.entry_extension_ship_lengths * s.length_m / step) if step > 0 else 0
+    out = []
+    for k in range(1, n + 1):
+        xy = approach_xy - k * step * heading
+        if ctx.harbour.is_on_land(float(xy[0]), float(xy[1])):
+            break
+        if ctx.leg_clear(xy, approach_xy[None, :], np.array([berth_yaw]))[0] < s.safety_margin_m:
+            break
+        out.append(_Terminal(xy, berth_yaw, s.safety_margin_m, "safety_margin_m", "entry"))
+    return out
+
+
+class _VoronoiGraph:
+    """Kept Voronoi edges as a graph; points are linked to it on demand."""
+
+    def __init__(self, ctx: _Context, start, berth) -> None:
+        s, harbour = ctx.s, ctx.harbour
+        self.ctx = ctx
+        required = s.required_clearance_m
+        samples = sample_boundaries(harbour, s.sample_spacing_m)
+        min_x, min_y, max_x, max_y = harbour.bounds
+        pad = s.frame_padding_m
+        min_x, max_x = min(min_x, start[0], berth[0]) - pad, max(max_x, start[0], berth[0]) + pad
+        min_y, max_y = min(min_y, start[1], berth[1]) - pad, max(max_y, start[1], berth[1]) + pad
+        frame = LineString([(min_x, min_y), (max_x, min_y), (max_x, max_y), (min_x, max_y), (min_x, min_y)])
+        n_frame = max(int(frame.length / (4.0 * s.sample_spacing_m)), 8)
+        frame_pts = shapely.get_coordinates(shapely.line_interpolate_point(
+            frame, np.linspace(0, frame.length, n_frame, endpoint=False)))
+        points = np.vstack([samples, frame_pts]) if len(samples) else frame_pts
+        vor = Voronoi(points)
+        vertices = vor.vertices
+        inside = ((vertices[:, 0] > min_x) & (vertices[:, 0] < max_x) & (vertices[:, 1] > min_y)
+                  & (vertices[:, 1] < max_y))
+        ridges = np.array([r for r in vor.ridge_vertices if r[0] >= 0 and r[1] >= 0 and inside[r[0]] and inside[r[1]]
+                           and not np.array_equal(vertices[r[0]], vertices[r[1]])])  # no zero-length edges
+        if not len(ridges):
+            raise PlanningError("the Voronoi diagram has no usable edges")
+        segments = shapely.linestrings(np.stack([vertices[ridges[:, 0]], vertices[ridges[:, 1]]], axis=1))
+        clearance = ctx.index.distances(segments)
+        keep = clearance >= required
+        self.vertices, self.n_vertices, self.kept_edges = vertices, len(vertices), int(keep.sum())
+        self.edges: dict[int, list[tuple[int, float]]] = {}
+        for (a, b), c in zip(ridges[keep], clearance[keep]):
+            cost = float(np.hypot(*(vertices[a] - vertices[b]))) * (1.0 + s.clearance_penalty * required / max(c, 1e-9))
+            self.edges.setdefault(int(a), []).append((int(b), cost))
+            self.edges.setdefault(int(b), []).append((int(a), cost))
+        self.nodes = np.array(sorted(self.edges), dtype=int)
+        self.tree = cKDTree(vertices[self.nodes]) if len(self.nodes) else None
+        self.node_clearance = (ctx.index.distances(shapely.points(vertices[self.nodes])) if len(self.nodes)
+                               else np.zeros(0))
+
+    def links(self, xy: np.ndarray, need_m: float) -> list[tuple[int, float]]:
+        """(vertex, cost) of free centreline links from ``xy`` to its nearest kept vertices."""
+        if self.tree is None:
+            return []
+        s = self.ctx.s
+        k = min(s.connect_neighbours, len(self.nodes))
+        _, idx = self.tree.query(xy, k=k)
+        vs = self.nodes[np.atleast_1d(idx)]
+        segs = shapely.linestrings(np.stack([np.broadcast_to(xy, (len(vs), 2)), self.vertices[vs]], axis=1))
+        clear = self.ctx.index.distances(segs)
+        out = []
+        for v, c, seg in zip(vs, clear, segs):
+            if c >= need_m:
+                out.append((int(v), seg.length * (1.0 + s.clearance_penalty * s.required_clearance_m / max(c, 1e-9))))
+        return out
+
+    def path(self, from_xy: np.ndarray, goals: list[np.ndarray]) -> list[np.ndarray] | None:
+        """Vertex midpoints of the cheapest path from ``from_xy`` to one of ``goals`` (any), ends included."""
+        need = self.ctx.s.berth_clearance_m
+        source, target = -1, -2
+        graph = dict(self.edges)
+        graph[source] = self.links(from_xy, need)
+        goal_of: dict[int, int] = {}
+        extra: dict[int, list[tuple[int, float]]] = {}
+        for gi, g in enumerate(goals):
+            if np.linalg.norm(g - from_xy) < 1e-6:
+                return [from_xy, g]
+            for v, cost in self.links(g, need):
+                extra.setdefault(v, []).append((-(gi + 3), cost))
+            goal_of[-(gi + 3)] = gi
+            extra.setdefault(-(gi + 3), []).append((target, 0.0))
+            direct = LineString([from_xy, g])
+            c = self.ctx.harbour.clearance(direct)
+            if c >= need:
+                graph[source] = [*graph[source], (-(gi + 3), direct.length)]
+        for v, more in extra.items():
+            graph[v] = [*graph.get(v, []), *more]
+        nodes = _dijkstra(graph, source, target)
+        if nodes is None:
+            return None
+        goal = goals[goal_of[nodes[-2]]]
+        vertex_path = [self.vertices[v] for v in nodes[1:-2]]
+        if not vertex_path:
+            return [from_xy, goal]
+        midpoints = [0.5 * (a + b) for a, b in zip(vertex_path, vertex_path[1:])]  # thesis (3.1)
+        return [from_xy, vertex_path[0], *midpoints, vertex_path[-1], goal]
+
+
+def _plan_segment(ctx: _Context, graph: _VoronoiGraph, from_xy: np.ndarray, from_yaw: float | None,
+                  from_margin: float, terminals: list[_Terminal]) -> tuple[list, list] | tuple[None, None]:
+    """Dijkstra path to the terminals, thinned with the hull sweeps; (points, kinds) or (None, None)."""
+    dense = graph.path(from_xy, [t.xy for t in terminals])
+    if dense is None:
+        return None, None
+    pts = np.array(dense)
+    result = _thin(ctx, pts, from_yaw, from_margin, terminals)
+    if result is None:
+        return None, None
+    return result
+
+
+def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: float,
+          terminals: list[_Terminal]) -> tuple[list, list] | None:
+    """Depth-first search for the fewest-waypoint chain along ``pts`` whose legs and turns fit.
+
+    From a waypoint the candidates are the terminals and the path points ahead, farthest
+    first; a candidate is taken when the leg's sweep keeps the safety margin, the turn at the
+    waypoint keeps its margin and (for a terminal) the turn onto the berth heading keeps the
+    terminal's.  Dead ends are remembered; a nearer candidate taken because a farther one's
+    turn did not fit is an alignment waypoint."""
+    s = ctx.s
+    n = len(pts)
+    term_xy = np.array([t.xy for t in terminals])
+    failed: set[tuple[int, int]] = set()
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    # hull clearance of the unthinned path around each point (its centreline clearance less half beam)
+    own = ctx.index.distances(shapely.points(pts)) - 0.5 * s.beam_m
+
+    def search(i: int, prev: int, yaw_in: float | None, margin_i: float, margin_name: str, depth: int):
+        ctx.check_time("hull-aware thinning")
+        if (i, prev) in failed or depth > 4 * n:
+            return None
+        last = n - 2 if s.thin_waypoints else min(i + 1, n - 2)
+        inner = np.arange(last, i, -1)  # path points ahead, farthest first (pts[-1] is a terminal)
+        cand_xy = np.vstack([term_xy, pts[inner]]) if len(inner) else term_xy
+        n_term = len(term_xy)
+        leg = ctx.leg_clear(pts[i], cand_xy)
+        headings = _heading(pts[i], cand_xy)
+        # a leg that skips path points keeps a share of their clearance (up to the cap): thinning
+        # may cut corners in open water but not pull the route to the side of a narrow passage
+        skipped = np.array([own[i:j + 1].min() for j in inner]) if len(inner) else np.zeros(0)
+        keep = np.minimum(s.thin_keep_clearance_share * skipped, s.safety_margin_m + s.thin_clearance_cap_m)
+        need = np.concatenate([np.full(n_term, s.safety_margin_m), np.maximum(keep, s.safety_margin_m)])
+        ok = leg >= need
+        order = np.nonzero(ok)[0]
+        best_fail, fail_text = -math.inf, ""
+        if not ok.any():
+            c = int(np.argmax(leg))
+            best_fail, fail_text = leg[c] - s.safety_margin_m, _leg_text(ctx, pts[i], cand_xy[c], leg[c])
+        farthest_ok = None
+        for batch_start in range(0, len(order), TURN_BATCH):
+            batch = order[batch_start:batch_start + TURN_BATCH]
+            if yaw_in is None:
+                turn = np.full(len(batch), math.inf)
+            else:
+                turn = ctx.turn_clear(np.broadcast_to(pts[i], (len(batch), 2)), yaw_in, headings[batch])
+            for c, tc in zip(batch, turn):
+                if tc < margin_i:
+                    if tc - margin_i > best_fail:
+                        best_fail = tc - margin_i
+                        fail_text = _turn_text(ctx, pts[i], yaw_in, cand_xy[c], tc, margin_i, margin_name)
+                    continue
+                if c < n_term:
+                    t = terminals[c]
+                    if t.final_yaw is None:
+                        return [(t.xy, t.kind)]
+                    fc = float(ctx.turn_clear(t.xy, headings[c], t.final_yaw)[0])
+                    if fc >= t.margin_m:
+                        return [(t.xy, t.kind)]
+                    if fc - t.margin_m > best_fail:
+                        best_fail = fc - t.margin_m
+                        fail_text = _turn_text(ctx, t.xy, headings[c], None, fc, t.margin_m, t.margin_name,
+                                               final_yaw=t.final_yaw, what=f"the {t.kind} point")
+                    continue
+                j = int(inner[c - n_term])
+                farthest_ok = j if farthest_ok is None else farthest_ok
+                rest = search(j, i, float(headings[c]), s.safety_margin_m, "safety_margin_m", depth + 1)
+                if rest is not None:
+                    kind = "voronoi" if j == farthest_ok else "alignment"
+                    return [(pts[j], kind), *rest]
+        failed.add((i, prev))
+        progress = along[i]
+        if fail_text and progress >= ctx.miss.progress_m:
+            ctx.miss.progress_m, ctx.miss.text = progress, fail_text
+        return None
+
+    chain = search(0, -1, from_yaw, from_margin, "berth_margin_m", 0)
+    if chain is None:
+        return None
+    return [pts[0], *[p for p, _ in chain]], ["start", *[k for _, k in chain]]
+
+
+def _leg_text(ctx: _Context, a: np.ndarray, b: np.ndarray, clear: float) -> str:
+    area = leg_sweeps(ctx.hull, a, b, _heading(a, b))[0]
+    return (f"the leg from {describe(a)} to {describe(b)} leaves the hull {clear:.1f} m from {ctx.where(area)}; "
+            f"it needs {ctx.s.safety_margin_m:.1f} m (safety_margin_m)")
+
+
+def _turn_text(ctx: _Context, pivot: np.ndarray, yaw_in: float, to_xy: np.ndarray | None, clear: float,
+               need: float, margin_name: str, final_yaw: float | None = None, what: str | None = None) -> str:
+    yaw_out = float(_heading(pivot, to_xy)[0]) if to_xy is not None else float(final_yaw)
+    turn = math.degrees(abs(wrap_angle(yaw_out - yaw_in)))
+    parts, _ = turn_sweep_parts(ctx.hull, pivot, yaw_in, yaw_out)
+    area = shapely.union_all(parts)
+    onto = f"onto the leg to {describe(to_xy)}" if to_xy is not None else "onto the berth heading"
+    where = what or "waypoint"
+    return (f"the turn of {turn:.0f} deg at the {where} {describe(pivot)} {onto} sweeps the hull to {clear:.1f} m "
+            f"from {ctx.where(area)}; it needs {need:.1f} m ({margin_name}; a full turn there needs "
+            f"{ctx.hull.turn_radius_m + need:.0f} m of room around the pivot)")
+
+
+def _via_turning_point(ctx: _Context, graph: _VoronoiGraph, start_xy: np.ndarray, start_yaw: float,
+                       terminals: list[_Terminal]) -> tuple[list, list] | tuple[None, None]:
+    """Route through an open-water point where any turn fits: start -> T (any heading) -> terminals."""
+    s = ctx.s
+    room = ctx.hull.turn_radius_m + s.safety_margin_m
+    big = np.nonzero(graph.node_clearance >= room)[0]
+    if not len(big):
+        return None, None
+    xy = graph.vertices[graph.nodes[big]]
+    goal = np.mean([t.xy for t in terminals], axis=0)
+    detour = np.hypot(*(xy - start_xy).T) + np.hypot(*(xy - goal).T)
+    tried: list[np.ndarray] = []
+    for c in np.argsort(detour):
+        if len(tried) >= s.turning_candidates:
+            break
+        t = xy[c]
+        if any(np.linalg.norm(t - p) < 0.5 * s.length_m for p in tried):
+            continue  # candidates at least half a ship length apart
+        tried.append(t)
+        ctx.check_time("search for a turning point")
+        pivot = _Terminal(t, None, s.safety_margin_m, "safety_margin_m", "turning")
+        first, k1 = _plan_segment(ctx, graph, start_xy, start_yaw, s.berth_margin_m, [pivot])
+        if first is None:
+            continue
+        second, k2 = _plan_segment(ctx, graph, t, None, s.safety_margin_m, terminals)
+        if second is None:
+            continue
+        return [*first, *second[1:]], [*k1, *k2[1:]]
+    return None, None
+
+
+def _refusal(ctx: _Context, graph: _VoronoiGraph) -> str:
+    s = ctx.s
+    if ctx.miss.text:
+        return (f"no route fits the hull: {ctx.miss.text}; no alignment waypoint, other route or turning point "
+                "fits either: move the start or berth, lower the margin named, change approach_distance_m "
+                "(or the berth's approach)")
+    return (f"berth unreachable: no route with clearance >= {s.required_clearance_m:.1f} m (half beam "
+            f"{0.5 * s.beam_m:.1f} m + safety_margin_m {s.safety_margin_m:.1f} m) connects the start to the berth "
+            f"approach ({graph.kept_edges} Voronoi edges are that clear)")
+
+
+def _measure(ctx: _Context, pts: list[np.ndarray], start_yaw: float, berth_yaw: float,
+             has_approach: bool) -> tuple[float, tuple[float, float]]:
+    """Least hull-sweep clearance of the route's legs and turns (start turn included) and where."""
+    p = np.array(pts)
+    yaws = _heading(p[:-1], p[1:])
+    legs = leg_sweeps(ctx.hull, p[:-1], p[1:], yaws)
+    yaw_before = np.concatenate([[start_yaw], yaws[:-1]])
+    parts, owner = turn_sweep_parts(ctx.hull, p[:-1], yaw_before, yaws)
+    areas = np.concatenate([legs, parts])
+    d = ctx.index.distances(areas)
+    k = int(np.argmin(d))
+    where = ctx.index.nearest(areas[k]).obstacle_xy
+    return float(d[k]), where
+
+
+def route_sweep_areas(route: Route, settings: PlannerSettings) -> list[tuple[str, shapely.Geometry]]:
+    """(kind, area) of every leg and turn of a planned route, approach included, for figures."""
+    hull = settings.hull
+    p = route.points
+    yaws = [float(v) for v in _heading(p[:-1], p[1:])]
+    for i, w in enumerate(route.waypoints):
+        if w.leg_yaw_rad is not None:
+            yaws[i] = w.leg_yaw_rad
+    out: list[tuple[str, shapely.Geometry]] = []
+    before = route.start_yaw_rad
+    for i in range(len(p) - 1):
+        parts, _ = turn_sweep_parts(hull, p[i], before, yaws[i])
+        out.append(("turn", shapely.union_all(parts)))
+        out.append(("leg", leg_sweeps(hull, p[i], p[i + 1], np.array([yaws[i]]))[0]))
+        before = yaws[i]
+    out.append(("berth", hull_at(hull, p[-1][0], p[-1][1], route.waypoints[-1].yaw_rad)))
+    return out
 
 
 def _dijkstra(graph: dict[int, list[tuple[int, float]]], source: int, target: int) -> list[int] | None:
@@ -241,58 +614,27 @@ def _dijkstra(graph: dict[int, list[tuple[int, float]]], source: int, target: in
     return None
 
 
-def _thin(harbour: HarbourMap, pts: list[np.ndarray], required: float) -> list[np.ndarray]:
-    """Greedy string pulling: skip waypoints while the straight segment stays clear."""
-    out = [pts[0]]
-    i = 0
-    while i < len(pts) - 1:
-        j = len(pts) - 1
-        while j > i + 1 and harbour.clearance(LineString([pts[i], pts[j]])) < required:
-            j -= 1
-        out.append(pts[j])
-        i = j
-    return out
-
-
-def _add_alignment(harbour: HarbourMap, pts: list[np.ndarray], required: float,
-                   s: PlannerSettings) -> tuple[list[np.ndarray], tuple[float, float], int | None]:
-    """Insert an alignment waypoint before the narrowest passage when it is narrow.
-
-    Returns the points, the narrowest waypoint and the index of the inserted one (or None).
-    """
-    inner = list(range(1, len(pts) - 1))
-    if not inner:
-        return pts, (float(pts[0][0]), float(pts[0][1])), None
-    clear = [harbour.clearance(Point(*pts[i])) for i in inner]
-    k = inner[int(np.argmin(clear))]
-    narrowest = (float(pts[k][0]), float(pts[k][1]))
-    if min(clear) >= s.narrow_passage_clearance_m:
-        return pts, narrowest, None
-    direction = pts[k + 1] - pts[k - 1]
-    direction = direction / max(np.linalg.norm(direction), 1e-9)
-    candidate = pts[k] - s.alignment_distance_m * direction
-    ok = (harbour.clearance(LineString([pts[k - 1], candidate])) >= required
-          and harbour.clearance(LineString([candidate, pts[k]])) >= required)
-    if ok and np.linalg.norm(candidate - pts[k - 1]) > 0.1 * s.alignment_distance_m:
-        return [*pts[:k], candidate, *pts[k:]], narrowest, k
-    return pts, narrowest, None
-
-
-def _with_yaw(harbour: HarbourMap, pts: list[np.ndarray], berth: tuple[float, float, float],
-              s: PlannerSettings, alignment_index: int | None) -> list[Waypoint]:
-    """Waypoints after the start, each with its yaw; the approach and berth take the berth's."""
+def _with_yaw(harbour: HarbourMap, pts: list[np.ndarray], kinds: list[str], berth: tuple[float, float, float],
+              s: PlannerSettings, has_approach: bool) -> list[Waypoint]:
+    """Waypoints after the start, each with its yaw; the approach point and the berth take the berth's."""
     waypoints = []
-    inner = pts[1:-1]
-    for i, p in enumerate(inner, start=1):
-        into = pts[i] - pts[i - 1]
-        out = pts[i + 1] - pts[i]
-        tangent = math.atan2(into[1] + out[1], into[0] + out[0]) if np.any(into + out) else math.atan2(out[1], out[0])
-        yaw = tangent if s.yaw_mode == "tangent" else _bound_slope(harbour, p, tangent)
-        kind = "alignment" if i == alignment_index else "voronoi"
-        waypoints.append(Waypoint(float(p[0]), float(p[1]), wrap_angle(yaw), kind))
-    if s.approach_distance_m > 0.0:
+    for i in range(1, len(pts) - 1):
+        into, out = pts[i] - pts[i - 1], pts[i + 1] - pts[i]
+        yaw_in, yaw_out = math.atan2(into[1], into[0]), math.atan2(out[1], out[0])
+        if kinds[i] in ("entry", "turning") or abs(wrap_angle(yaw_out - yaw_in)) > TANGENT_TURN_LIMIT_RAD:
+            yaw = yaw_out  # turned at the pivot before the next leg
+        else:
+            tangent = math.atan2(into[1] + out[1], into[0] + out[0])
+            yaw = tangent if s.yaw_mode == "tangent" else _bound_slope(harbour, pts[i], tangent)
+        if kinds[i] == "entry":
+            yaw = berth[2]
+        waypoints.append(Waypoint(float(pts[i][0]), float(pts[i][1]), wrap_angle(yaw), kinds[i]))
+    if has_approach:
         waypoints.append(Waypoint(float(pts[-1][0]), float(pts[-1][1]), wrap_angle(berth[2]), "approach"))
-    waypoints.append(Waypoint(float(berth[0]), float(berth[1]), wrap_angle(berth[2]), "berth"))
+        waypoints.append(Waypoint(float(berth[0]), float(berth[1]), wrap_angle(berth[2]), "berth",
+                                  leg_yaw_rad=wrap_angle(berth[2])))
+    else:
+        waypoints.append(Waypoint(float(berth[0]), float(berth[1]), wrap_angle(berth[2]), "berth"))
     return waypoints
 
 

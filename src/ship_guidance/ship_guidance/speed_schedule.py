@@ -1,0 +1,122 @@
+"""The speed schedule along a planned route: map speed zones plus an approach profile. No ROS.
+
+The hard limit at a point of the route is the least of
+
+* ``cruise_mps`` (open water),
+* ``near_berth_mps`` within ``near_berth_ship_lengths`` ship lengths of the berth (along the route),
+* ``final_mps`` in the last ``final_distance_m``,
+* ``arrival_mps`` at the berth itself (fender design practice: berthing below ~0.15 m/s),
+* the ``max_speed_mps`` of every map speed zone (a polygon) the route point lies in.
+
+A ship cannot drop its speed at a step, so the schedule is that limit made reachable: going
+backwards from the berth ``v(s) = min(limit(s), sqrt(v(s + ds)^2 + 2 a ds))`` with the braking
+deceleration ``a`` (``deceleration_mps2``), on a grid of ``grid_m``.  Distances are along the
+route polyline from the start (the first leg included).
+
+Used twice: guidance publishes the limit ahead of the ship (``guidance/speed_limit``, contract
+4: the least over ``preview_s`` of sailing at the limit) and places its lookahead reference so
+that the ship following it keeps the schedule (:func:`ship_guidance.switcher.lookahead_reference`);
+``time_needed_s`` is the sailing time at the schedule, from which the time limit follows.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+SpeedZone = tuple[shapely.Geometry, float]  # (polygon, max_speed_mps), contract 4
+
+
+@dataclass(frozen=True)
+class SpeedScheduleSettings:
+    """Defaults in config/ship_gnc.yaml (guidance, ``speed.*``); m/s, m, m/s^2, s."""
+
+    cruise_mps: float = 2.5
+    near_berth_mps: float = 1.0
+    near_berth_ship_lengths: float = 3.0
+    final_mps: float = 0.3
+    final_distance_m: float = 50.0
+    arrival_mps: float = 0.15
+    deceleration_mps2: float = 0.01
+    sway_max_mps: float = 0.5
+    preview_s: float = 60.0
+    grid_m: float = 5.0
+
+
+class SpeedSchedule:
+    """The schedule of one route (``points``: start, waypoints..., berth, k x 2, ENU m)."""
+
+    def __init__(self, points: np.ndarray, settings: SpeedScheduleSettings, length_m: float,
+                 zones: Sequence[SpeedZone] = ()) -> None:
+        pts = np.asarray(points, dtype=float)
+        if pts.ndim != 2 or len(pts) < 2:
+            raise ValueError("a route needs at least a start and a berth")
+        self.settings = settings
+        seg = np.hypot(*np.diff(pts, axis=0).T)
+        self.points = pts
+        self.cumulative_m = np.concatenate([[0.0], np.cumsum(seg)])
+        self.total_m = float(self.cumulative_m[-1])
+        n = max(int(math.ceil(self.total_m / settings.grid_m)), 1)
+        self.s_grid = np.linspace(0.0, self.total_m, n + 1)
+        to_go = self.total_m - self.s_grid
+        limit = np.full(len(self.s_grid), settings.cruise_mps)
+        limit = np.where(to_go <= settings.near_berth_ship_lengths * length_m,
+                         np.minimum(limit, settings.near_berth_mps), limit)
+        limit = np.where(to_go <= settings.final_distance_m, np.minimum(limit, settings.final_mps), limit)
+        limit[-1] = min(limit[-1], settings.arrival_mps)
+        xy = self.position(self.s_grid)
+        for polygon, max_speed in zones:
+            inside = shapely.contains_xy(polygon, xy[:, 0], xy[:, 1]) | shapely.intersects_xy(polygon, xy[:, 0],
+                                                                                            xy[:, 1])
+            limit = np.where(inside, np.minimum(limit, float(max_speed)), limit)
+        self.hard_limit = limit
+        v = limit.copy()
+        ds = np.diff(self.s_grid)
+        a = settings.deceleration_mps2
+        for i in range(len(v) - 2, -1, -1):
+            v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + 2.0 * a * ds[i]))
+        self.limit = v
+
+    def position(self, s_m: np.ndarray) -> np.ndarray:
+        """Points at distances ``s_m`` along the route."""
+        s_m = np.clip(np.atleast_1d(s_m), 0.0, self.total_m)
+        x = np.interp(s_m, self.cumulative_m, self.points[:, 0])
+        y = np.interp(s_m, self.cumulative_m, self.points[:, 1])
+        return np.stack([x, y], axis=-1)
+
+    def along(self, x: float, y: float, leg: int) -> float:
+        """Distance along the route of the ship's projection on leg ``leg`` (points[leg] -> points[leg+1])."""
+        leg = int(np.clip(leg, 0, len(self.points) - 2))
+        a, b = self.points[leg], self.points[leg + 1]
+        d = b - a
+        length = float(np.hypot(*d))
+        t = 0.0 if length < 1e-9 else float(np.clip(((x - a[0]) * d[0] + (y - a[1]) * d[1]) / length, 0.0, length))
+        return float(self.cumulative_m[leg] + t)
+
+    def limit_at(self, s_m: float) -> float:
+        """The schedule (m/s) at distance ``s_m``: the lower of the two grid values around it."""
+        i = int(np.searchsorted(self.s_grid, np.clip(s_m, 0.0, self.total_m), side="right"))
+        lo, hi = max(i - 1, 0), min(i, len(self.limit) - 1)
+        return float(min(self.limit[lo], self.limit[hi]))
+
+    def preview_limit(self, s_m: float) -> float:
+        """The least schedule over the stretch the ship covers in ``preview_s`` at the limit (contract 4)."""
+        reach = s_m + self.limit_at(s_m) * self.settings.preview_s
+        lo = int(np.searchsorted(self.s_grid, s_m, side="right")) - 1
+        hi = int(np.searchsorted(self.s_grid, reach, side="right"))
+        window = self.limit[max(lo, 0):max(hi, lo + 1) + 1]
+        return float(min(window.min(), self.limit_at(s_m)))
+
+    def sway_limit(self, surge_limit_mps: float) -> float:
+        """Largest allowed |sway| (m/s): the sway cap, never above the surge limit."""
+        return float(min(self.settings.sway_max_mps, surge_limit_mps))
+
+    def time_needed_s(self) -> float:
+        """Sailing time (s) from start to berth at the schedule (trapezoidal over the grid)."""
+        v = np.maximum(self.limit, 1e-3)
+        ds = np.diff(self.s_grid)
+        return float(np.sum(ds * 0.5 * (1.0 / v[:-1] + 1.0 / v[1:])))
