@@ -53,8 +53,8 @@ def time_limit(scenario: Scenario, schedule: SpeedSchedule, settings: GuidanceSe
     if getattr(scenario, "time_limit_given", True):
         warnings = []
         if scenario.time_limit_s < need:
-            warnings.append(f"{scenario.source}: scenario.limits.time_s = {scenario.time_limit_s:.0f} s is shorter than "
-                            f"the {need:.0f} s the route needs at the speed schedule ({schedule.total_m:.0f} m; "
+            warnings.append(f"{scenario.source}: scenario.limits.time_s = {scenario.time_limit_s:.0f} s is shorter "
+                            f"than the {need:.0f} s the route needs at the speed schedule ({schedule.total_m:.0f} m; "
                             "guidance speed.*): the run will likely end on the time limit")
         return float(scenario.time_limit_s), warnings
     return settings.time_limit_factor * need, []

@@ -65,7 +65,8 @@ def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, lengt
         entry_extension_ship_lengths=non_negative("entry_extension_ship_lengths"),
         turning_candidates=int(p["turning_candidates"]), planning_time_budget_s=positive("planning_time_budget_s"),
         thin_keep_clearance_share=share("thin_keep_clearance_share"),
-        thin_clearance_cap_m=non_negative("thin_clearance_cap_m"))
+        thin_clearance_cap_m=non_negative("thin_clearance_cap_m"),
+        slow_zone_m=non_negative("speed.near_berth_ship_lengths") * length_m)
 
 
 def speed_settings(checks: ParamChecks) -> SpeedScheduleSettings:

@@ -48,6 +48,7 @@ from ship_guidance.hull_sweep import HullShape, ObstacleIndex, describe, hull_at
 APPROACH_MODES = ("ahead", "astern")
 TANGENT_TURN_LIMIT_RAD = math.radians(45.0)  # larger turns: the waypoint takes the outgoing heading
 TURN_BATCH = 12  # turn sweeps evaluated together while searching the next waypoint
+BRANCHES = 3  # path points tried from one waypoint before it counts as a dead end
 
 
 class PlanningError(ValueError):
@@ -75,6 +76,7 @@ class PlannerSettings:
     planning_time_budget_s: float = 5.0
     thin_keep_clearance_share: float = 0.75
     thin_clearance_cap_m: float = 40.0
+    slow_zone_m: float = 0.0  # within this of the berth (along the route) the ship is slow: berth margin
 
     @property
     def required_clearance_m(self) -> float:
@@ -160,7 +162,8 @@ def _heading(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 class _Miss:
     """The closest a failed search came: reported when nothing fits."""
 
-    progress_m: float = -math.inf
+    progress_m: float = -math.inf  # minus the distance of the failing place from the berth
+    shortfall_m: float = -math.inf  # room less need there (< 0)
     text: str = ""
 
 
@@ -208,6 +211,7 @@ class _Terminal:
     margin_m: float
     margin_name: str
     kind: str
+    to_berth_m: float = math.inf  # along the route from here to the berth
 
 
 def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tuple[float, float, float],
@@ -230,11 +234,14 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
     if has_approach:
         approach_clearance = harbour.clearance(LineString([approach_xy, berth_xy]))
         approach_hull = _check_approach_leg(ctx, approach_xy, berth_xy, berth[2])
-        terminals.append(_Terminal(approach_xy, berth[2], s.berth_margin_m, "berth_margin_m", "approach"))
+        slow = s.approach_distance_m <= s.slow_zone_m
+        terminals.append(_Terminal(approach_xy, berth[2], s.berth_margin_m if slow else s.safety_margin_m,
+                                   "berth_margin_m" if slow else "safety_margin_m", "approach",
+                                   s.approach_distance_m))
         if s.approach == "ahead":
             terminals.extend(_entry_points(ctx, approach_xy, heading, berth[2]))
     else:
-        terminals.append(_Terminal(berth_xy, berth[2], s.berth_margin_m, "berth_margin_m", "berth"))
+        terminals.append(_Terminal(berth_xy, berth[2], s.berth_margin_m, "berth_margin_m", "berth", 0.0))
         approach_clearance = approach_hull = math.nan  # no approach leg
 
     graph = _VoronoiGraph(ctx, start, berth)
@@ -245,6 +252,7 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
     if points is None:
         raise PlanningError(_refusal(ctx, graph))
 
+    points, kinds = _merge_collinear(ctx, points, kinds)
     # points: start, inner waypoints..., the terminal (approach point, entry point or berth)
     if has_approach and kinds[-1] == "entry":
         points, kinds = [*points, approach_xy], [*kinds, "approach"]
@@ -254,8 +262,9 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
     last_turn = float(ctx.turn_clear(route_pts[-1], _heading(route_pts[-2], route_pts[-1])[0], berth[2])[0])
     approach_hull = min(approach_hull, last_turn) if has_approach else last_turn
     waypoints = _with_yaw(harbour, route_pts, kinds, berth, s, has_approach)
-    return Route(waypoints=waypoints, min_clearance_m=float(min(centre)), approach_clearance_m=float(approach_clearance),
-                 narrowest_xy=narrowest, voronoi_vertices=graph.n_vertices, kept_edges=graph.kept_edges,
+    return Route(waypoints=waypoints, min_clearance_m=float(min(centre)),
+                 approach_clearance_m=float(approach_clearance), narrowest_xy=narrowest,
+                 voronoi_vertices=graph.n_vertices, kept_edges=graph.kept_edges,
                  start_xy=(float(start[0]), float(start[1])), start_yaw_rad=float(start[2]),
                  hull_clearance_m=hull_clear, approach_hull_clearance_m=float(approach_hull),
                  planning_time_s=time.perf_counter() - started, approach=s.approach)
@@ -271,8 +280,8 @@ def _check_poses(ctx: _Context, start, berth, approach_xy: np.ndarray | None) ->
         if harbour.is_on_land(float(xy[0]), float(xy[1])):
             if name == "berth approach point":
                 side = "ahead of" if s.approach == "astern" else "astern of"
-                raise PlanningError(f"the berth approach point {describe(xy)} ({s.approach_distance_m:.0f} m {side} the "
-                                    "berth on its heading) is on land: shorten approach_distance_m (or the berth's "
+                raise PlanningError(f"the berth approach point {describe(xy)} ({s.approach_distance_m:.0f} m {side} "
+                                    "the berth on its heading) is on land: shorten approach_distance_m (or the berth's "
                                     "approach_length_m) or change the berth's approach")
             raise PlanningError(f"the {name} {describe(xy)} is on land")
     for name, pose in (("start", start), ("berth", berth)):
@@ -301,18 +310,24 @@ def _check_approach_leg(ctx: _Context, approach_xy: np.ndarray, berth_xy: np.nda
 
 
 def _entry_points(ctx: _Context, approach_xy: np.ndarray, heading: np.ndarray, berth_yaw: float) -> list[_Terminal]:
-    """Points further back on the berth line from which the leg to the approach point is clear."""
+    """Points further back on the berth line from which the leg to the approach point is clear
+    (the berth margin within ``slow_zone_m`` of the berth, the safety margin beyond)."""
     s = ctx.s
     step = 0.5 * s.length_m
     n = int(s.entry_extension_ship_lengths * s.length_m / step) if step > 0 else 0
-    out = []
+    out: list[_Terminal] = []
+    q = _Terminal(approach_xy, berth_yaw, s.berth_margin_m, "berth_margin_m", "approach", s.approach_distance_m)
     for k in range(1, n + 1):
         xy = approach_xy - k * step * heading
         if ctx.harbour.is_on_land(float(xy[0]), float(xy[1])):
             break
-        if ctx.leg_clear(xy, approach_xy[None, :], np.array([berth_yaw]))[0] < s.safety_margin_m:
+        clear, need = _terminal_leg_clear(ctx, xy, q)
+        if clear < need:
             break
-        out.append(_Terminal(xy, berth_yaw, s.safety_margin_m, "safety_margin_m", "entry"))
+        to_berth = s.approach_distance_m + k * step
+        slow = to_berth <= s.slow_zone_m
+        out.append(_Terminal(xy, berth_yaw, s.berth_margin_m if slow else s.safety_margin_m,
+                             "berth_margin_m" if slow else "safety_margin_m", "entry", to_berth))
     return out
 
 
@@ -337,8 +352,10 @@ class _VoronoiGraph:
         vertices = vor.vertices
         inside = ((vertices[:, 0] > min_x) & (vertices[:, 0] < max_x) & (vertices[:, 1] > min_y)
                   & (vertices[:, 1] < max_y))
-        ridges = np.array([r for r in vor.ridge_vertices if r[0] >= 0 and r[1] >= 0 and inside[r[0]] and inside[r[1]]
-                           and not np.array_equal(vertices[r[0]], vertices[r[1]])])  # no zero-length edges
+        ridges = np.array([r for r in vor.ridge_vertices if len(r) == 2], dtype=int).reshape(-1, 2)
+        ridges = ridges[(ridges >= 0).all(axis=1)]
+        ridges = ridges[inside[ridges[:, 0]] & inside[ridges[:, 1]]
+                        & np.any(vertices[ridges[:, 0]] != vertices[ridges[:, 1]], axis=1)]  # no zero-length edges
         if not len(ridges):
             raise PlanningError("the Voronoi diagram has no usable edges")
         segments = shapely.linestrings(np.stack([vertices[ridges[:, 0]], vertices[ridges[:, 1]]], axis=1))
@@ -416,56 +433,97 @@ def _plan_segment(ctx: _Context, graph: _VoronoiGraph, from_xy: np.ndarray, from
     return result
 
 
+def _resample(pts: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Keep path points at least ``spacing_m`` apart (ends kept): fewer candidates, same path."""
+    out = [pts[0]]
+    for p in pts[1:-1]:
+        if np.hypot(*(p - out[-1])) >= spacing_m:
+            out.append(p)
+    out.append(pts[-1])
+    return np.array(out)
+
+
+def _terminal_leg_clear(ctx: _Context, a: np.ndarray, t: _Terminal) -> tuple[float, float]:
+    """(clearance, need) of the leg a -> terminal: the stretch within ``slow_zone_m`` of the
+    berth (along the route) keeps the berth margin, the rest the safety margin."""
+    s = ctx.s
+    length = float(np.hypot(*(t.xy - a)))
+    inside = s.slow_zone_m - t.to_berth_m  # how much of the leg's far end lies in the slow zone
+    if inside <= 0.0 or length < 1e-9:
+        return float(ctx.leg_clear(a, t.xy)[0]), s.safety_margin_m
+    if inside >= length:
+        return float(ctx.leg_clear(a, t.xy)[0]), s.berth_margin_m
+    split = t.xy + (a - t.xy) * inside / length
+    far, near = float(ctx.leg_clear(a, split)[0]), float(ctx.leg_clear(split, t.xy)[0])
+    if far - s.safety_margin_m < near - s.berth_margin_m:
+        return far, s.safety_margin_m
+    return near, s.berth_margin_m
+
+
 def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: float,
           terminals: list[_Terminal]) -> tuple[list, list] | None:
-    """Depth-first search for the fewest-waypoint chain along ``pts`` whose legs and turns fit.
+    """Depth-first search for a chain of few waypoints along ``pts`` whose legs and turns fit.
 
     From a waypoint the candidates are the terminals and the path points ahead, farthest
     first; a candidate is taken when the leg's sweep keeps the safety margin, the turn at the
     waypoint keeps its margin and (for a terminal) the turn onto the berth heading keeps the
-    terminal's.  Dead ends are remembered; a nearer candidate taken because a farther one's
-    turn did not fit is an alignment waypoint."""
+    terminal's.  At most ``BRANCHES`` path points are tried from each waypoint (the farthest
+    that fits, then ones half and a quarter as far); dead ends are remembered by point and
+    incoming heading (10 deg bins).  A nearer point taken because a farther one's turn did not
+    fit is an alignment waypoint."""
     s = ctx.s
+    pts = _resample(pts, 0.1 * s.length_m)
     n = len(pts)
     term_xy = np.array([t.xy for t in terminals])
-    failed: set[tuple[int, int]] = set()
-    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    n_term = len(terminals)
+    failed: set[tuple[int, int | None]] = set()
     # hull clearance of the unthinned path around each point (its centreline clearance less half beam)
     own = ctx.index.distances(shapely.points(pts)) - 0.5 * s.beam_m
+    berth_xy = terminals[0].xy
 
-    def search(i: int, prev: int, yaw_in: float | None, margin_i: float, margin_name: str, depth: int):
+    def note(xy: np.ndarray, shortfall: float, text: str) -> None:
+        progress = -float(np.hypot(*(xy - berth_xy)))
+        key = (round(progress, -1), shortfall)
+        if text and key >= (round(ctx.miss.progress_m, -1), ctx.miss.shortfall_m):
+            ctx.miss.progress_m, ctx.miss.shortfall_m, ctx.miss.text = progress, shortfall, text
+
+    def search(i: int, yaw_in: float | None, margin_i: float, margin_name: str):
         ctx.check_time("hull-aware thinning")
-        if (i, prev) in failed or depth > 4 * n:
+        key = (i, None if yaw_in is None else int(round(math.degrees(wrap_angle(yaw_in)) / 10.0)))
+        if key in failed:
             return None
         last = n - 2 if s.thin_waypoints else min(i + 1, n - 2)
         inner = np.arange(last, i, -1)  # path points ahead, farthest first (pts[-1] is a terminal)
         cand_xy = np.vstack([term_xy, pts[inner]]) if len(inner) else term_xy
-        n_term = len(term_xy)
-        leg = ctx.leg_clear(pts[i], cand_xy)
         headings = _heading(pts[i], cand_xy)
-        # a leg that skips path points keeps a share of their clearance (up to the cap): thinning
-        # may cut corners in open water but not pull the route to the side of a narrow passage
-        skipped = np.array([own[i:j + 1].min() for j in inner]) if len(inner) else np.zeros(0)
-        keep = np.minimum(s.thin_keep_clearance_share * skipped, s.safety_margin_m + s.thin_clearance_cap_m)
-        need = np.concatenate([np.full(n_term, s.safety_margin_m), np.maximum(keep, s.safety_margin_m)])
+        leg = np.empty(len(cand_xy))
+        need = np.empty(len(cand_xy))
+        for c, t in enumerate(terminals):
+            leg[c], need[c] = _terminal_leg_clear(ctx, pts[i], t)
+        if len(inner):
+            leg[n_term:] = ctx.leg_clear(pts[i], pts[inner])
+            # a leg that skips path points keeps a share of their clearance (up to the cap): thinning
+            # may cut corners in open water but not pull the route to the side of a narrow passage
+            skipped = np.minimum.accumulate(own[i + 1:last + 1])[::-1] if last > i else np.zeros(0)
+            skipped = np.minimum(skipped, own[i])
+            keep = np.minimum(s.thin_keep_clearance_share * skipped, s.safety_margin_m + s.thin_clearance_cap_m)
+            need[n_term:] = np.maximum(keep, s.safety_margin_m)
         ok = leg >= need
-        order = np.nonzero(ok)[0]
-        best_fail, fail_text = -math.inf, ""
         if not ok.any():
-            c = int(np.argmax(leg))
-            best_fail, fail_text = leg[c] - s.safety_margin_m, _leg_text(ctx, pts[i], cand_xy[c], leg[c])
-        farthest_ok = None
-        for batch_start in range(0, len(order), TURN_BATCH):
-            batch = order[batch_start:batch_start + TURN_BATCH]
+            c = int(np.argmax(leg - need))
+            note(pts[i], leg[c] - need[c], _leg_text(ctx, pts[i], cand_xy[c], leg[c], need[c]))
+        order = list(np.nonzero(ok)[0])
+        tried_inner: list[int] = []
+        farthest_ok: int | None = None
+        while order:
+            batch, order = order[:TURN_BATCH], order[TURN_BATCH:]
             if yaw_in is None:
                 turn = np.full(len(batch), math.inf)
             else:
                 turn = ctx.turn_clear(np.broadcast_to(pts[i], (len(batch), 2)), yaw_in, headings[batch])
             for c, tc in zip(batch, turn):
                 if tc < margin_i:
-                    if tc - margin_i > best_fail:
-                        best_fail = tc - margin_i
-                        fail_text = _turn_text(ctx, pts[i], yaw_in, cand_xy[c], tc, margin_i, margin_name)
+                    note(pts[i], tc - margin_i, _turn_text(ctx, pts[i], yaw_in, cand_xy[c], tc, margin_i, margin_name))
                     continue
                 if c < n_term:
                     t = terminals[c]
@@ -474,33 +532,56 @@ def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: f
                     fc = float(ctx.turn_clear(t.xy, headings[c], t.final_yaw)[0])
                     if fc >= t.margin_m:
                         return [(t.xy, t.kind)]
-                    if fc - t.margin_m > best_fail:
-                        best_fail = fc - t.margin_m
-                        fail_text = _turn_text(ctx, t.xy, headings[c], None, fc, t.margin_m, t.margin_name,
-                                               final_yaw=t.final_yaw, what=f"the {t.kind} point")
+                    note(t.xy, fc - t.margin_m, _turn_text(ctx, t.xy, headings[c], None, fc, t.margin_m,
+                                                           t.margin_name, final_yaw=t.final_yaw,
+                                                           what=f"{t.kind} point"))
                     continue
                 j = int(inner[c - n_term])
-                farthest_ok = j if farthest_ok is None else farthest_ok
-                rest = search(j, i, float(headings[c]), s.safety_margin_m, "safety_margin_m", depth + 1)
+                if farthest_ok is None:
+                    farthest_ok = j
+                elif len(tried_inner) >= BRANCHES or j - i > (farthest_ok - i) / (2 ** len(tried_inner)):
+                    continue  # after the farthest, only ones about half and a quarter as far
+                tried_inner.append(j)
+                rest = search(j, float(headings[c]), s.safety_margin_m, "safety_margin_m")
                 if rest is not None:
                     kind = "voronoi" if j == farthest_ok else "alignment"
                     return [(pts[j], kind), *rest]
-        failed.add((i, prev))
-        progress = along[i]
-        if fail_text and progress >= ctx.miss.progress_m:
-            ctx.miss.progress_m, ctx.miss.text = progress, fail_text
+        failed.add(key)
         return None
 
-    chain = search(0, -1, from_yaw, from_margin, "berth_margin_m", 0)
+    chain = search(0, from_yaw, from_margin, "berth_margin_m")
     if chain is None:
         return None
     return [pts[0], *[p for p, _ in chain]], ["start", *[k for _, k in chain]]
 
 
-def _leg_text(ctx: _Context, a: np.ndarray, b: np.ndarray, clear: float) -> str:
+def _merge_collinear(ctx: _Context, points: list, kinds: list) -> tuple[list, list]:
+    """Drop inner waypoints where the route goes straight on (under 1 deg), when the merged leg
+    keeps the safety margin: the same water, fewer places to slow down for."""
+    pts, ks = list(points), list(kinds)
+    k = 1
+    while k < len(pts) - 1:
+        if ks[k] in ("voronoi", "alignment"):
+            a, b = _heading(pts[k - 1], pts[k])[0], _heading(pts[k], pts[k + 1])[0]
+            if abs(wrap_angle(float(b - a))) < math.radians(1.0) and \
+                    float(ctx.leg_clear(pts[k - 1], pts[k + 1])[0]) >= ctx.s.safety_margin_m:
+                del pts[k], ks[k]
+                continue
+        k += 1
+    return pts, ks
+
+
+def _leg_text(ctx: _Context, a: np.ndarray, b: np.ndarray, clear: float, need: float) -> str:
     area = leg_sweeps(ctx.hull, a, b, _heading(a, b))[0]
+    s = ctx.s
+    if abs(need - s.berth_margin_m) < 1e-9:
+        why = "berth_margin_m: within slow_zone_m of the berth"
+    elif abs(need - s.safety_margin_m) < 1e-9:
+        why = "safety_margin_m"
+    else:
+        why = "safety_margin_m, and thin_keep_clearance_share of the clearance of the path it shortens"
     return (f"the leg from {describe(a)} to {describe(b)} leaves the hull {clear:.1f} m from {ctx.where(area)}; "
-            f"it needs {ctx.s.safety_margin_m:.1f} m (safety_margin_m)")
+            f"it needs {need:.1f} m ({why})")
 
 
 def _turn_text(ctx: _Context, pivot: np.ndarray, yaw_in: float, to_xy: np.ndarray | None, clear: float,
