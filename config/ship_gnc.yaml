@@ -146,6 +146,8 @@ guidance:
     connect_neighbours: 12           # Voronoi vertices tried when linking start and approach
     approach_distance_m: 360.0       # approach leg along the berth heading, checked with the berth margin
                                      # (2 ferry lengths; 0: none); a berth's approach_length_m overrides it
+    approach: ahead                  # ahead | astern (the last leg stern first; the approach point then
+                                     # lies ahead of the berth); a berth's own approach overrides it
     entry_extension_ship_lengths: 4.0  # the berth line is extended this far behind the approach point
                                      # (steps of half a ship length) for entry points needing no turn
     turning_candidates: 8            # open-water turning points tried when no direct route fits the hull
@@ -190,7 +192,7 @@ recorder:
   ros__parameters:
     use_sim_time: true
     bag_directory: runs/bag          # must not exist yet (or be empty); ship-gnc run sets it per run
-    topics: "/clock,/diagnostics,/ship/pose,/ship/twist,/ship/thrust,/ship/ground_truth,/ship/thrust_cmd,/guidance/reference,/guidance/route,/guidance/markers,/guidance/mission_state,/navigation/state,/navigation/odom,/mpc/predicted_path"
+    topics: "/clock,/diagnostics,/ship/pose,/ship/twist,/ship/thrust,/ship/ground_truth,/ship/thrust_cmd,/guidance/reference,/guidance/speed_limit,/guidance/route,/guidance/markers,/guidance/mission_state,/navigation/state,/navigation/odom,/mpc/predicted_path"
     flush_period_s: 0.5              # wall seconds between chunk flushes (what SIGKILL can lose)
     discovery_period_s: 0.2          # wall seconds between topic discovery passes
     diagnostics_period_s: 0.5        # wall seconds between its per-topic counts on /diagnostics

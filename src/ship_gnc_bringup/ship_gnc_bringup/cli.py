@@ -80,8 +80,12 @@ def cmd_run(args: argparse.Namespace) -> int:
             "thrust_max": [float(v) for v in vessel.thrusters.max_force],
             "berth": [float(v) for v in scenario.berth], "outcome": "running"}
     (run_dir / RUN_INFO).write_text(yaml.safe_dump(info, sort_keys=False))
-    print(f"scenario '{scenario.name}': {len(route.waypoints)} waypoints, {route.length_m:.0f} m, minimum route "
-          f"clearance {route.min_clearance_m:.1f} m; bag {bag_dir}")
+    print(f"scenario '{scenario.name}': {len(route.waypoints)} waypoints, {route.length_m:.0f} m from the start, "
+          f"hull clearance of the route {route.hull_clearance_m:.1f} m "
+          f"(approach {route.approach_hull_clearance_m:.1f} m), "
+          f"time limit {mission.time_limit_s:.0f} s; bag {bag_dir}")
+    for warning in mission.warnings:
+        print(f"warning: {warning}")
 
     # the recorder and this command's own probe: the run starts once both listen
     plant = {**stack.plant_overrides, "lockstep_wait_for_subscribers": "ship/ground_truth:2"}
@@ -162,7 +166,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                     print(f"t = {t:7.0f} s  to berth {math.hypot(px - berth[0], py - berth[1]):7.1f} m "
                           f"{math.degrees(frames.wrap_angle(heading - berth[2])):6.1f} deg  waypoint {active:>2}"
                           f"  x{rtf:6.0f} real time", flush=True)
-                return t >= scenario.time_limit_s
+                return t >= mission.time_limit_s
 
             graph.wait_until(progress, args.wall_timeout, "docking, a collision or the scenario's time limit")
             current = _mission_state(mission_states)

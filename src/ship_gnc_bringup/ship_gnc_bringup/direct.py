@@ -242,7 +242,7 @@ class DirectSimulator:
                                       base_frame=plant_cfg.base_frame)
         self.map_frame, self.base_frame = plant_cfg.map_frame, plant_cfg.base_frame
         self.judge = HullJudge.for_map(self.scenario.harbour, self.vessel.length_m, self.vessel.beam_m)
-        self.time_limit_ns = seconds_to_ns(self.scenario.time_limit_s)
+        self.time_limit_ns = seconds_to_ns(mission.time_limit_s)  # given, or what route and schedule need
         self.trace = DirectTrace()
         self.failure: str | None = None
         self.bag = None if bag_dir is None else _DirectBag(Path(bag_dir), self)
@@ -426,6 +426,7 @@ class _DirectBag:
             "/ship/ground_truth": ("nav_msgs/msg/Odometry", state),
             "/ship/thrust_cmd": ("geometry_msgs/msg/WrenchStamped", state),
             "/guidance/reference": ("geometry_msgs/msg/PoseStamped", state),
+            "/guidance/speed_limit": ("geometry_msgs/msg/TwistStamped", state),
             "/guidance/route": ("nav_msgs/msg/Path", latched),
             "/guidance/markers": ("visualization_msgs/msg/MarkerArray", latched),
             "/guidance/mission_state": ("diagnostic_msgs/msg/DiagnosticArray", latched),
@@ -475,7 +476,11 @@ class _DirectBag:
     def reference(self, ref) -> None:
         from ship_gnc_common import ros_conversions as conv
 
+        from ship_guidance.guidance_node import speed_limit_msg
+
         self._write("/guidance/reference", conv.pose_to_msg(ref.eta_ref, ref.stamp_ns, self.sim.map_frame),
+                    ref.stamp_ns)
+        self._write("/guidance/speed_limit", speed_limit_msg(ref.speed_limit_mps, ref.stamp_ns, self.sim.base_frame),
                     ref.stamp_ns)
 
     def navigation(self, out) -> None:

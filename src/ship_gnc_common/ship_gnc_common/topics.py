@@ -19,6 +19,8 @@ GUIDANCE_ROUTE = "guidance/route"  # nav_msgs/Path, map, transient local
 GUIDANCE_MARKERS = "guidance/markers"  # visualization_msgs/MarkerArray, map, transient local
 GUIDANCE_MISSION_STATE = "guidance/mission_state"  # diagnostic_msgs/DiagnosticArray, transient local,
 # stamped with the sim time the state was reached (TEAM contract 3)
+GUIDANCE_SPEED_LIMIT = "guidance/speed_limit"  # geometry_msgs/TwistStamped, base_link, stamped t_k:
+# linear.x / linear.y = largest allowed |surge| / |sway| (m/s) ahead (TEAM contract 4)
 
 NAVIGATION_STATE = "navigation/state"  # std_msgs/Float64MultiArray, layout in nav_state.py
 NAVIGATION_ODOM = "navigation/odom"  # nav_msgs/Odometry, map -> base_link, estimate

@@ -32,6 +32,7 @@ from ship_gnc_common.topics import (
     GUIDANCE_MISSION_STATE,
     GUIDANCE_REFERENCE,
     GUIDANCE_ROUTE,
+    GUIDANCE_SPEED_LIMIT,
     SHIP_POSE,
     SHIP_TWIST,
     STATE_QOS_DEPTH,
@@ -57,6 +58,15 @@ def mission_state_msg(state: MissionState) -> DiagnosticArray:
                                 conv.ns_to_stamp(state.stamp_ns))
 
 
+def speed_limit_msg(limit_mps: tuple[float, float], stamp_ns: int, frame: str) -> TwistStamped:
+    """TEAM contract 4: twist.linear.x = largest |surge|, linear.y = largest |sway| (m/s), base_link."""
+    msg = TwistStamped()
+    msg.header.stamp = conv.ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame
+    msg.twist.linear.x, msg.twist.linear.y = float(limit_mps[0]), float(limit_mps[1])
+    return msg
+
+
 class GuidanceNode(Node):
     """Waypoint guidance over a Voronoi route (adapter around :class:`GuidanceBlock`)."""
 
@@ -73,6 +83,7 @@ class GuidanceNode(Node):
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.reference_pub = self.create_publisher(PoseStamped, GUIDANCE_REFERENCE, qos)
+        self.speed_limit_pub = self.create_publisher(TwistStamped, GUIDANCE_SPEED_LIMIT, qos)
         self.route_pub = self.create_publisher(Path, GUIDANCE_ROUTE, latched)
         self.markers_pub = self.create_publisher(MarkerArray, GUIDANCE_MARKERS, latched)
         self.mission_pub = self.create_publisher(DiagnosticArray, GUIDANCE_MISSION_STATE, latched)
@@ -109,6 +120,7 @@ class GuidanceNode(Node):
         if out is None:
             return self._warn_rejections()
         self.reference_pub.publish(conv.pose_to_msg(out.eta_ref, out.stamp_ns, self.cfg.map_frame))
+        self.speed_limit_pub.publish(speed_limit_msg(out.speed_limit_mps, out.stamp_ns, self.block.base_frame))
         if out.switched:
             wp = self.block.switcher.active_waypoint
             self.get_logger().info(f"t = {out.stamp_ns / 1e9:.0f} s: waypoint {self.block.switcher.active} "

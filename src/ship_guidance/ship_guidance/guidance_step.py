@@ -14,7 +14,11 @@ Per-step rules owned here (the node only converts messages):
   criterion was met;
 * output guard: a reference that is not finite (a finite but huge pose overflows the
   lookahead arithmetic) is replaced by the active waypoint itself and counted; diagnostics
-  carry only finite numbers.
+  carry only finite numbers;
+* the speed schedule (:mod:`ship_guidance.speed_schedule`) at the ship's distance along the
+  route places the lookahead point (the ship following it keeps the schedule) and gives the
+  step's ``guidance/speed_limit`` (contract 4: surge the least limit over the preview, sway
+  capped by it).
 """
 
 from __future__ import annotations
@@ -74,6 +78,7 @@ class ReferenceOutput:
     eta_ref: np.ndarray
     repeat: bool = False  # the answer to a repeated stamp (nothing advanced)
     switched: bool = False  # the active waypoint changed on this step
+    speed_limit_mps: tuple[float, float] = (math.inf, math.inf)  # |surge|, |sway| (contract 4)
 
 
 @dataclass
@@ -100,7 +105,8 @@ class GuidanceBlock:
     def step_pose(self, pose: PoseInput, now_ns: int | None) -> ReferenceOutput | None:
         """The reference for ``pose``'s step, or None when the pose is rejected (counted)."""
         if pose.stamp_ns == self.last_stamp_ns and self.last_reference is not None:
-            return ReferenceOutput(self.last_reference.stamp_ns, self.last_reference.eta_ref, repeat=True)
+            return ReferenceOutput(self.last_reference.stamp_ns, self.last_reference.eta_ref, repeat=True,
+                                   speed_limit_mps=self.last_reference.speed_limit_mps)
         reason = self._stamps.check(pose.stamp_ns, self.last_stamp_ns, now_ns)
         if reason is None and not all_finite(pose.eta):
             reason = "non_finite"
@@ -112,15 +118,24 @@ class GuidanceBlock:
         x, y, yaw = frames.pose_ned_to_enu(pose.eta)
         switched = self.switcher.advance(x, y, yaw)
         wp = self.switcher.active_waypoint
+        schedule = self.mission.speed_schedule
+        along = schedule.along(x, y, self.switcher.active)  # leg k of the route runs to waypoint k
+        here = schedule.limit_at(along)
+        surge = schedule.preview_limit(along)
+        speed_limit = (surge, schedule.sway_limit(surge))
         if self.cfg.reference_mode == "lookahead":
-            rx, ry, ryaw = lookahead_reference(self.switcher.previous_xy, wp, x, y, self.cfg.lookahead_m)
+            rx, ry, ryaw = lookahead_reference(self.switcher.previous_xy, wp, x, y, self.cfg.lookahead_m,
+                                               speed_limit_mps=here, lead_s=self.cfg.reference_lead_s)
         else:
             rx, ry, ryaw = wp.x_m, wp.y_m, wp.yaw_rad
         eta_ref = frames.pose_enu_to_ned(rx, ry, ryaw)
         if not all_finite(eta_ref):  # output guard: the waypoint itself is finite by construction
             self.non_finite_outputs += 1
             eta_ref = frames.pose_enu_to_ned(wp.x_m, wp.y_m, wp.yaw_rad)
-        out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched)
+        if not all_finite(np.array(speed_limit)):  # output guard: the schedule is finite by construction
+            self.non_finite_outputs += 1
+            speed_limit = (self.cfg.speed.arrival_mps, self.cfg.speed.arrival_mps)
+        out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched, speed_limit_mps=speed_limit)
         self.last_stamp_ns, self.last_reference, self.last_pose = pose.stamp_ns, out, (x, y, yaw)
         return out
 

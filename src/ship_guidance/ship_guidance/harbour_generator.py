@@ -77,13 +77,10 @@ class GeneratedHarbour:
             return {"x_east_m": round(p[0], 3), "y_north_m": round(p[1], 3),
                     "heading_nautical_deg": round(math.degrees(frames.enu_yaw_to_ned_heading(p[2])) % 360.0, 4)}
 
-        berth = pose(self.berth)
-        if self.approach != "ahead":
-            berth["approach"] = self.approach
-        if self.approach_length_m is not None:
-            berth["approach_length_m"] = round(self.approach_length_m, 3)
         body = {"name": f"generated_{self.seed}_{self.kind}", "map": map_file, "vessel": vessel,
-                "start": pose(self.start), "berth": berth}
+                "start": pose(self.start), "berth": pose(self.berth)}
+        if self.approach != "ahead":  # the guidance parameters (a berth's own keys: contract 7)
+            body["guidance"] = {"approach": self.approach, "approach_distance_m": round(self.approach_length_m, 3)}
         if time_limit_s is not None:
             body["limits"] = {"time_s": float(time_limit_s)}
         return {"scenario": body}

@@ -52,7 +52,7 @@ def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, lengt
             raise ConfigError(source, name, "must be within [0, 1]")
         return value
 
-    approach = str(p.get("approach", "ahead"))
+    approach = str(p["approach"])
     if approach not in APPROACH_MODES:
         raise ConfigError(source, "approach", f"must be one of {APPROACH_MODES}")
     return PlannerSettings(
