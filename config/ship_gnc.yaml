@@ -158,8 +158,9 @@ guidance:
     yaw_mode: tangent                # tangent (path) | bound (slope of the nearest bound, thesis)
     reference_mode: lookahead        # waypoint: the active waypoint itself (thesis) | lookahead:
     lookahead_m: 80.0                #   a point this far ahead on the leg, the waypoint at its end
-    reference_lead_s: 33.0           # lookahead: the carrot is min(lookahead_m, speed limit * this) ahead;
-                                     # measured: the MPC closes an error e at ~e / 33 s (80 m -> 2.4 m/s)
+    reference_lead_s: 30.0           # lookahead: the carrot is min(lookahead_m, speed limit * this) ahead;
+                                     # measured: the MPC closes an error e at ~e / 33 s (80 m -> 2.4 m/s);
+                                     # 30 s keeps the ship ~10 % under the limit
     time_limit_factor: 1.5           # no limits.time_s in the scenario: limit = factor * (schedule time + hold)
     speed:                           # the speed schedule along the route (guidance/speed_limit)
       cruise_mps: 2.5                # open water (the ferry's cruise so far: 2.4 m/s)
@@ -168,7 +169,8 @@ guidance:
       final_mps: 0.3                 # in the last final_distance_m
       final_distance_m: 50.0
       arrival_mps: 0.15              # at the berth (berthing below ~0.15 m/s, fender design practice)
-      deceleration_mps2: 0.01        # the schedule is reachable braking at this (ferry: ~0.14 at full astern)
+      deceleration_mps2: 0.005       # the schedule is reachable braking at this (measured: the MPC brakes
+                                     # the ferry at ~0.008; full astern thrust would give ~0.14)
       sway_max_mps: 0.5              # largest |sway| (guidance/speed_limit twist.linear.y)
       preview_s: 60.0                # guidance/speed_limit: least limit over this much sailing ahead
       grid_m: 5.0                    # resolution of the schedule along the route

@@ -475,7 +475,6 @@ class _DirectBag:
 
     def reference(self, ref) -> None:
         from ship_gnc_common import ros_conversions as conv
-
         from ship_guidance.guidance_node import speed_limit_msg
 
         self._write("/guidance/reference", conv.pose_to_msg(ref.eta_ref, ref.stamp_ns, self.sim.map_frame),

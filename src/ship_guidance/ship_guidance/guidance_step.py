@@ -120,12 +120,11 @@ class GuidanceBlock:
         wp = self.switcher.active_waypoint
         schedule = self.mission.speed_schedule
         along = schedule.along(x, y, self.switcher.active)  # leg k of the route runs to waypoint k
-        here = schedule.limit_at(along)
         surge = schedule.preview_limit(along)
         speed_limit = (surge, schedule.sway_limit(surge))
         if self.cfg.reference_mode == "lookahead":
             rx, ry, ryaw = lookahead_reference(self.switcher.previous_xy, wp, x, y, self.cfg.lookahead_m,
-                                               speed_limit_mps=here, lead_s=self.cfg.reference_lead_s)
+                                               speed_limit_mps=surge, lead_s=self.cfg.reference_lead_s)
         else:
             rx, ry, ryaw = wp.x_m, wp.y_m, wp.yaw_rad
         eta_ref = frames.pose_enu_to_ned(rx, ry, ryaw)

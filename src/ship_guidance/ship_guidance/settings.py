@@ -31,7 +31,7 @@ class GuidanceSettings:
     yaw_tolerances_rad: list[float]
     docking: DockingCriterion
     speed: SpeedScheduleSettings = SpeedScheduleSettings()
-    reference_lead_s: float = 33.0
+    reference_lead_s: float = 30.0
     time_limit_factor: float = 1.5
 
 

@@ -41,7 +41,7 @@ class SpeedScheduleSettings:
     final_mps: float = 0.3
     final_distance_m: float = 50.0
     arrival_mps: float = 0.15
-    deceleration_mps2: float = 0.01
+    deceleration_mps2: float = 0.005
     sway_max_mps: float = 0.5
     preview_s: float = 60.0
     grid_m: float = 5.0

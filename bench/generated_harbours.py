@@ -1,0 +1,124 @@
+"""Benchmark: docking in generated harbours (issue 8), every scenario run to the end.
+
+Each seed of :mod:`ship_guidance.harbour_generator` gives a harbour (islands, a wall, a basin,
+a pier, quays, a harbour speed zone) with a berth whose feasibility is known by construction,
+a random start and heading.  Every scenario is checked and, when it plans, run to its end
+with the direct simulator (``ship_gnc_bringup.direct.run_direct``, the same step objects and
+hull judge as the graph; TEAM contract 2), lockstep, calm.  Printed per scenario and in sum:
+
+* **docked safely**: outcome ``docked`` (the judge never saw the hull touch land or a quay);
+* **refused correctly**: an infeasible berth refused before anything runs, the refusal
+  naming the place (the berth); a feasible one refused counts as a failure;
+* **underway clearance**: least hull clearance from land and quays over the steps faster
+  than 1 m/s (target >= 5 m);
+* **last 50 m**: highest speed within 50 m of the berth (target <= 0.3 m/s).
+
+Targets: 100 % docked safely or refused correctly, refused <= 10 %.
+Run: .venv/bin/python bench/generated_harbours.py [--seeds N] [--first K]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+
+from ship_gnc_bringup.direct import run_direct  # noqa: E402
+from ship_gnc_common.errors import ConfigError  # noqa: E402
+from ship_guidance.harbour_generator import HullSpec, generate  # noqa: E402
+from ship_guidance.harbour_map import map_from_geojson  # noqa: E402
+from ship_guidance.hull_sweep import HullShape, ObstacleIndex, hull_at  # noqa: E402
+
+HULL = HullSpec()  # the ferry (config/vessels/ropax_ferry.yaml) and the default margins
+
+UNDERWAY_MPS = 1.0
+FINAL_M = 50.0
+
+
+def metrics(result, berth: tuple[float, float, float], index: ObstacleIndex,
+            hull: HullShape) -> tuple[float, float]:
+    """(least hull clearance while faster than 1 m/s, highest speed within 50 m of the berth),
+    from the ground truth of every step."""
+    tr = result.trace
+    n = min(len(tr.speed_mps), len(tr.truth))
+    speed = np.array([math.hypot(u, v) for u, v, _ in tr.speed_mps[:n]])
+    truth = np.array(tr.truth[:n])
+    fast = np.nonzero(speed > UNDERWAY_MPS)[0]
+    underway = math.inf
+    if len(fast):
+        hulls = np.array([hull_at(hull, *truth[k]) for k in fast], dtype=object)
+        underway = float(index.distances(hulls).min())
+    near = np.hypot(truth[:, 0] - berth[0], truth[:, 1] - berth[1]) <= FINAL_M
+    final = float(speed[near].max()) if near.any() else math.nan
+    return underway, final
+
+
+def run_seed(seed: int, tmp: Path) -> dict:
+    g = generate(seed)
+    map_file = tmp / f"harbour_{seed}.geojson"
+    map_file.write_text(json.dumps(g.geojson))
+    scenario_file = tmp / f"scenario_{seed}.yaml"
+    scenario_file.write_text(yaml.safe_dump(g.scenario(map_file.name), sort_keys=False))
+    row = {"seed": seed, "kind": g.kind, "feasible": g.feasible}
+    started = time.perf_counter()
+    try:
+        result = run_direct(scenario_file)
+    except ConfigError as exc:
+        text = str(exc)
+        row.update(outcome="refused", ok=(not g.feasible) and g.expected_refusal in text, wall_s=0.0,
+                   underway_m=math.nan, final_mps=math.nan, note=text.split(": ", 1)[-1][:110])
+        return row
+    harbour = map_from_geojson(g.geojson, str(map_file))
+    underway, final = metrics(result, g.berth, ObstacleIndex(harbour), HullShape(HULL.length_m, HULL.beam_m))
+    docked = result.outcome == "docked"
+    row.update(outcome=result.outcome, ok=docked and g.feasible, underway_m=underway, final_mps=final,
+               sim_s=result.sim_s, wall_s=time.perf_counter() - started,
+               dock_s=result.report.get("time_to_dock_s"), note="")
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=55)
+    parser.add_argument("--first", type=int, default=0)
+    args = parser.parse_args()
+    rows = []
+    print(f"{'seed':>4} {'berth':17} {'outcome':10} {'right':5} {'underway >1 m/s':>16} {'last 50 m':>10} "
+          f"{'docked at':>9} {'wall':>6}  note")
+    with tempfile.TemporaryDirectory(prefix="generated_harbours_") as tmp:
+        for seed in range(args.first, args.first + args.seeds):
+            row = run_seed(seed, Path(tmp))
+            rows.append(row)
+            dock = f"{row['dock_s']:.0f} s" if row.get("dock_s") is not None else "-"
+            print(f"{seed:4d} {row['kind']:17} {row['outcome']:10} {'yes' if row['ok'] else 'NO':5} "
+                  f"{row['underway_m']:14.1f} m {row['final_mps']:8.2f} m/s {dock:>9} {row['wall_s']:5.1f}s  "
+                  f"{row['note']}", flush=True)
+    n = len(rows)
+    docked = [r for r in rows if r["outcome"] == "docked"]
+    refused = [r for r in rows if r["outcome"] == "refused"]
+    right = sum(r["ok"] for r in rows)
+    under = [r["underway_m"] for r in docked if math.isfinite(r["underway_m"])]
+    final = [r["final_mps"] for r in docked if math.isfinite(r["final_mps"])]
+    print(f"\n{n} generated scenarios: docked safely {len(docked)}, refused {len(refused)} "
+          f"({100.0 * len(refused) / n:.0f} %, target <= 10 %), right (docked safely or refused correctly) "
+          f"{right} = {100.0 * right / n:.0f} % (target 100 %)")
+    if under:
+        print(f"underway hull clearance (> 1 m/s) over docked runs: min {min(under):.1f} m, median "
+              f"{np.median(under):.1f} m; runs below 5 m: {sum(u < 5.0 for u in under)} (target 0)")
+    if final:
+        print(f"speed within 50 m of the berth: max {max(final):.2f} m/s, median {np.median(final):.2f} m/s; "
+              f"runs above 0.3 m/s: {sum(f > 0.3 for f in final)} (target 0)")
+
+
+if __name__ == "__main__":
+    main()
