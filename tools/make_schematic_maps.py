@@ -40,12 +40,16 @@ def south_harbour() -> dict:
                         (-200, 2600), (0, 3600), (-4000, 3600)])
     luoto = Polygon([(-1560, 990), (-1460, 990), (-1460, 1080), (-1560, 1080)])
     quay = LineString([(-1950, 1650), (-1950, 2050)])
+    # harbour speed limit north of the strait (schematic, an estimate: 3 kn ~ 1.5 m/s in the inner
+    # harbour, as ports commonly post; not the Port of Helsinki's actual rule)
+    inner_harbour = Polygon([(-4000, 800), (1300, 800), (1300, 3600), (-4000, 3600)])
     features = [
         feature(suomenlinna, kind="land", name="Suomenlinna (Kustaanmiekka, Susisaari, Iso Mustasaari)"),
         feature(vallisaari, kind="land", name="Vallisaari"),
         feature(mainland, kind="land", name="Helsinki mainland (Kaivopuisto, Eira, city centre, Katajanokka)"),
         feature(luoto, kind="land", name="Luoto"),
         feature(quay, kind="quay", name="Olympia quay (Olympiaranta)"),
+        feature(inner_harbour, kind="speed_zone", name="South Harbour speed limit (schematic)", max_speed_mps=1.5),
     ]
     return collection("helsinki_south_harbour", (60.1435, 24.9870), features,
                       "Approach from the sea through the Kustaanmiekka strait (~80 m) to the Olympia quay")

@@ -10,8 +10,9 @@ pentagon: a rectangle aft tapering to the bow over one beam, as the run's collis
   leg's heading, i.e. the hull stretched by the leg length (the convex hull of the two end
   poses).  A leg sailed stern first (``approach: astern``) is the same area.
 * **turn**: the union of the hull rotated about the pivot through the turn, covered by
-  convex parts between poses at most 5 deg apart (see :func:`turn_sweep_parts`;
-  conservative by under 0.1 m for a 180 m ship).
+  convex parts between poses at most 2.5 deg apart (see :func:`turn_sweep_parts`;
+  conservative: the parts also fill the notches between two poses' bows and sterns, at most
+  ~2 m for a 180 m ship, measured in the tests).
 
 Clearances are exact shapely distances to every obstacle part (land polygons and quay
 lines) through an STRtree; an area that overlaps land has clearance 0.
@@ -29,7 +30,8 @@ from shapely.ops import nearest_points
 
 from ship_guidance.harbour_map import HarbourMap, as_polygons
 
-TURN_STEP_RAD = math.radians(5.0)  # largest rotation between two poses of a turn sweep
+TURN_STEP_RAD = math.radians(2.5)  # largest rotation between two poses of a turn sweep
+AMBIGUOUS_TURN_RAD = math.radians(175.0)  # turns this large are checked both ways round
 
 
 @dataclass(frozen=True)
@@ -80,18 +82,22 @@ def leg_sweeps(hull: HullShape, starts: np.ndarray, ends: np.ndarray, yaws: np.n
 def turn_sweep_parts(hull: HullShape, pivots: np.ndarray, yaw_from: np.ndarray, yaw_to: np.ndarray,
                      max_step_rad: float = TURN_STEP_RAD) -> tuple[np.ndarray, np.ndarray]:
     """The areas swept by the hull turning about ``pivots`` (k x 2) from ``yaw_from`` to
-    ``yaw_to`` (k), the shorter way round, as convex parts: returns (parts, owner index).
+    ``yaw_to`` (k), the shorter way round (both ways from 175 deg on), as convex parts:
+    returns (parts, owner index).
 
     Each part is the convex hull of two poses ``step <= max_step_rad`` apart, with the
     outline scaled by ``1 / cos(step / 2)`` about the pivot: the chord between the scaled
     positions of a point is tangent to the arc that point traces, so the parts together
-    cover the swept area (conservative by at most ``r (1 / cos(step / 2) - 1)``, 9 cm for
-    r = 91 m at 5 deg).  Their union is the turn's area; its distance is their least one."""
+    cover the swept area (the scaling adds ``r (1 / cos(step / 2) - 1)``, 2 cm for r = 91 m at
+    2.5 deg; the convex hulls fill the notch between two poses' bows, under 2 m for the
+    ferry).  Their union is the turn's area; its distance is their least one."""
     pivots = np.atleast_2d(np.asarray(pivots, dtype=float))
     k = len(pivots)
     yaw_from = np.broadcast_to(np.asarray(yaw_from, dtype=float), (k,))
     yaw_to = np.broadcast_to(np.asarray(yaw_to, dtype=float), (k,))
     turn = np.remainder(yaw_to - yaw_from + math.pi, 2.0 * math.pi) - math.pi
+    # near 180 deg either way round is as short (the controller may take either): a full turn
+    turn = np.where(np.abs(turn) >= AMBIGUOUS_TURN_RAD, 2.0 * math.pi, turn)
     n_steps = np.maximum(np.ceil(np.abs(turn) / max_step_rad).astype(int), 1)
     owner = np.repeat(np.arange(k), n_steps)
     first = np.cumsum(n_steps) - n_steps

@@ -37,8 +37,30 @@ class Mission:
 
 
 def speed_zones(scenario: Scenario) -> tuple[SpeedZone, ...]:
-    """The map's speed zones (contract 4: ``HarbourMap.speed_zones``, parsed by the map loader)."""
-    return tuple(getattr(scenario.harbour, "speed_zones", ()) or ())
+    """The map's speed zones (contract 4: ``HarbourMap.speed_zones``, parsed by the map loader);
+    until the loader has them, read here from the map file (polygons with ``max_speed_mps``)."""
+    zones = getattr(scenario.harbour, "speed_zones", None)
+    if zones is not None:
+        return tuple(zones)
+    import json
+
+    from shapely.geometry import shape
+
+    from ship_guidance.harbour_map import _projected
+
+    doc = json.loads(scenario.map_path.read_text())
+    wgs84 = (doc.get("ship_gnc") or {}).get("frame") == "wgs84"
+    out = []
+    for index, feature in enumerate(doc.get("features") or []):
+        value = (feature.get("properties") or {}).get("max_speed_mps")
+        geometry = feature.get("geometry") or {}
+        if value is None or geometry.get("type") not in ("Polygon", "MultiPolygon"):
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0.0:
+            raise ConfigError(str(scenario.map_path), f"features[{index}].properties.max_speed_mps",
+                              "must be a number > 0 (m/s)")
+        out.append((shape(_projected(geometry, scenario.harbour.origin) if wgs84 else geometry), float(value)))
+    return tuple(out)
 
 
 def required_time_s(schedule: SpeedSchedule, settings: GuidanceSettings) -> float:

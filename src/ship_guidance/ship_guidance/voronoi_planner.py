@@ -34,6 +34,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,9 +47,13 @@ from ship_guidance.harbour_map import HarbourMap, as_polygons
 from ship_guidance.hull_sweep import HullShape, ObstacleIndex, describe, hull_at, leg_sweeps, turn_sweep_parts
 
 APPROACH_MODES = ("ahead", "astern")
+STRAIGHT_ON_RAD = math.radians(1.0)  # smaller heading changes are no turn: the legs' sweeps cover them
 TANGENT_TURN_LIMIT_RAD = math.radians(45.0)  # larger turns: the waypoint takes the outgoing heading
 TURN_BATCH = 12  # turn sweeps evaluated together while searching the next waypoint
 BRANCHES = 3  # path points tried from one waypoint before it counts as a dead end
+MAX_EXPANSIONS = 250  # waypoints expanded per search before it gives up (then the closest miss is named)
+MAX_EXPANSIONS_TOTAL = 600  # ... and over all searches of one plan (turning points included)
+RESAMPLE_SHIP_LENGTHS = 0.2  # path points kept this far apart as waypoint candidates
 
 
 class PlanningError(ValueError):
@@ -72,7 +77,7 @@ class PlannerSettings:
     yaw_mode: str  # tangent | bound
     approach: str = "ahead"  # ahead | astern (contract 7)
     entry_extension_ship_lengths: float = 4.0
-    turning_candidates: int = 8
+    turning_candidates: int = 4
     planning_time_budget_s: float = 5.0
     thin_keep_clearance_share: float = 0.75
     thin_clearance_cap_m: float = 40.0
@@ -164,7 +169,7 @@ class _Miss:
 
     progress_m: float = -math.inf  # minus the distance of the failing place from the berth
     shortfall_m: float = -math.inf  # room less need there (< 0)
-    text: str = ""
+    text: Callable[[], str] | None = None  # builds the message (only for a refusal)
 
 
 @dataclass
@@ -176,6 +181,8 @@ class _Context:
     deadline: float
     started: float
     miss: _Miss = field(default_factory=_Miss)
+    final_turn_limits: dict = field(default_factory=dict)
+    expansions_left: int = MAX_EXPANSIONS_TOTAL
 
     def check_time(self, stage: str) -> None:
         if time.perf_counter() > self.deadline:
@@ -234,14 +241,14 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
     if has_approach:
         approach_clearance = harbour.clearance(LineString([approach_xy, berth_xy]))
         approach_hull = _check_approach_leg(ctx, approach_xy, berth_xy, berth[2])
-        slow = s.approach_distance_m <= s.slow_zone_m
-        terminals.append(_Terminal(approach_xy, berth[2], s.berth_margin_m if slow else s.safety_margin_m,
-                                   "berth_margin_m" if slow else "safety_margin_m", "approach",
+        # turns keep the safety margin wherever they are (a long hull swings most when it turns);
+        # straight legs within the slow zone keep the berth margin
+        terminals.append(_Terminal(approach_xy, berth[2], s.safety_margin_m, "safety_margin_m", "approach",
                                    s.approach_distance_m))
         if s.approach == "ahead":
             terminals.extend(_entry_points(ctx, approach_xy, heading, berth[2]))
     else:
-        terminals.append(_Terminal(berth_xy, berth[2], s.berth_margin_m, "berth_margin_m", "berth", 0.0))
+        terminals.append(_Terminal(berth_xy, berth[2], s.safety_margin_m, "safety_margin_m", "berth", 0.0))
         approach_clearance = approach_hull = math.nan  # no approach leg
 
     graph = _VoronoiGraph(ctx, start, berth)
@@ -325,9 +332,7 @@ def _entry_points(ctx: _Context, approach_xy: np.ndarray, heading: np.ndarray, b
         if clear < need:
             break
         to_berth = s.approach_distance_m + k * step
-        slow = to_berth <= s.slow_zone_m
-        out.append(_Terminal(xy, berth_yaw, s.berth_margin_m if slow else s.safety_margin_m,
-                             "berth_margin_m" if slow else "safety_margin_m", "entry", to_berth))
+        out.append(_Terminal(xy, berth_yaw, s.safety_margin_m, "safety_margin_m", "entry", to_berth))
     return out
 
 
@@ -443,6 +448,56 @@ def _resample(pts: np.ndarray, spacing_m: float) -> np.ndarray:
     return np.array(out)
 
 
+def _turns_that_fit(ctx: _Context, pivot: np.ndarray, yaw_in: float | None, yaw_out: np.ndarray,
+                    margin_m: float) -> np.ndarray:
+    """Which turns from ``yaw_in`` onto each of ``yaw_out`` about ``pivot`` keep ``margin_m``.
+
+    On each side a larger turn sweeps a superset of a smaller one (and from 175 deg on the
+    sweep is the full circle), so the clearance falls with the turn: a binary search per side
+    finds the largest turn that fits with a few sweeps instead of one per candidate."""
+    if yaw_in is None or not len(yaw_out):
+        return np.ones(len(yaw_out), dtype=bool)
+    turn = np.remainder(np.asarray(yaw_out) - yaw_in + math.pi, 2.0 * math.pi) - math.pi
+    out = np.abs(turn) < STRAIGHT_ON_RAD  # the legs before and after cover the hull's end poses
+    for side in (1.0, -1.0):
+        mine = np.nonzero(side * turn >= 0.0)[0]
+        if not len(mine):
+            continue
+        angles = np.unique(side * turn[mine])  # ascending, >= 0
+        lo, hi = -1, len(angles) - 1  # angles[:lo + 1] fit; find the last that does
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if ctx.turn_clear(pivot, yaw_in, yaw_in + side * angles[mid])[0] >= margin_m:
+                lo = mid
+            else:
+                hi = mid - 1
+        if lo >= 0:
+            out[mine] |= side * turn[mine] <= angles[lo] + 1e-12
+    return out
+
+
+def _final_turn_fits(ctx: _Context, t: _Terminal, yaw_in: float) -> bool:
+    """Whether the turn at terminal ``t`` from ``yaw_in`` onto its final heading keeps its margin.
+
+    Per terminal and side the largest fitting turn is found once on a 1-degree grid (the
+    clearance falls with the turn, see :func:`_turns_that_fit`); a turn fits when it is no
+    larger than that grid angle."""
+    key = (float(t.xy[0]), float(t.xy[1]), float(t.final_yaw))
+    limits = ctx.final_turn_limits.get(key)
+    if limits is None:
+        grid = np.radians(np.arange(0.0, 181.0, 1.0))
+        limits = []
+        for side in (1.0, -1.0):
+            fits = _turns_that_fit(ctx, t.xy, t.final_yaw, t.final_yaw + side * grid, t.margin_m)
+            limits.append(float(grid[fits].max()) if fits.any() else -1.0)
+        ctx.final_turn_limits[key] = limits
+    # the turn as the ship makes it: from yaw_in onto the final heading
+    turn = float(np.remainder(t.final_yaw - yaw_in + math.pi, 2.0 * math.pi) - math.pi)
+    # the same sweep as turning back from the final heading by -turn
+    side_limit = limits[1] if turn >= 0.0 else limits[0]
+    return abs(turn) < STRAIGHT_ON_RAD or abs(turn) <= side_limit + 1e-12
+
+
 def _terminal_leg_clear(ctx: _Context, a: np.ndarray, t: _Terminal) -> tuple[float, float]:
     """(clearance, need) of the leg a -> terminal: the stretch within ``slow_zone_m`` of the
     berth (along the route) keeps the berth margin, the rest the safety margin."""
@@ -472,7 +527,8 @@ def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: f
     incoming heading (10 deg bins).  A nearer point taken because a farther one's turn did not
     fit is an alignment waypoint."""
     s = ctx.s
-    pts = _resample(pts, 0.1 * s.length_m)
+    pts = _resample(pts, RESAMPLE_SHIP_LENGTHS * s.length_m)
+    budget = [MAX_EXPANSIONS]
     n = len(pts)
     term_xy = np.array([t.xy for t in terminals])
     n_term = len(terminals)
@@ -481,10 +537,11 @@ def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: f
     own = ctx.index.distances(shapely.points(pts)) - 0.5 * s.beam_m
     berth_xy = terminals[0].xy
 
-    def note(xy: np.ndarray, shortfall: float, text: str) -> None:
+    def note(xy: np.ndarray, shortfall: float, text) -> None:
+        """Keep the closest miss; ``text`` builds its message only if a refusal needs it."""
         progress = -float(np.hypot(*(xy - berth_xy)))
         key = (round(progress, -1), shortfall)
-        if text and key >= (round(ctx.miss.progress_m, -1), ctx.miss.shortfall_m):
+        if key >= (round(ctx.miss.progress_m, -1), ctx.miss.shortfall_m):
             ctx.miss.progress_m, ctx.miss.shortfall_m, ctx.miss.text = progress, shortfall, text
 
     def search(i: int, yaw_in: float | None, margin_i: float, margin_name: str):
@@ -511,41 +568,44 @@ def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: f
         ok = leg >= need
         if not ok.any():
             c = int(np.argmax(leg - need))
-            note(pts[i], leg[c] - need[c], _leg_text(ctx, pts[i], cand_xy[c], leg[c], need[c]))
-        order = list(np.nonzero(ok)[0])
+            a_xy, b_xy, room, want = pts[i], cand_xy[c], leg[c], need[c]
+            note(pts[i], room - want, lambda: _leg_text(ctx, a_xy, b_xy, room, want))
+        order = np.nonzero(ok)[0]
+        fits = _turns_that_fit(ctx, pts[i], yaw_in, headings[order], margin_i)
+        missed = order[~fits]
+        if len(missed) and -float(np.hypot(*(pts[i] - berth_xy))) >= ctx.miss.progress_m - 10.0:
+            c = missed[0]  # the nearest miss, for the refusal
+            tc = float(ctx.turn_clear(pts[i], yaw_in, headings[c])[0])
+            args = (pts[i], yaw_in, cand_xy[c], tc, margin_i, margin_name)
+            note(pts[i], tc - margin_i, lambda args=args: _turn_text(ctx, *args))
         tried_inner: list[int] = []
         farthest_ok: int | None = None
-        while order:
-            batch, order = order[:TURN_BATCH], order[TURN_BATCH:]
-            if yaw_in is None:
-                turn = np.full(len(batch), math.inf)
-            else:
-                turn = ctx.turn_clear(np.broadcast_to(pts[i], (len(batch), 2)), yaw_in, headings[batch])
-            for c, tc in zip(batch, turn):
-                if tc < margin_i:
-                    note(pts[i], tc - margin_i, _turn_text(ctx, pts[i], yaw_in, cand_xy[c], tc, margin_i, margin_name))
-                    continue
-                if c < n_term:
-                    t = terminals[c]
-                    if t.final_yaw is None:
-                        return [(t.xy, t.kind)]
-                    fc = float(ctx.turn_clear(t.xy, headings[c], t.final_yaw)[0])
-                    if fc >= t.margin_m:
-                        return [(t.xy, t.kind)]
-                    note(t.xy, fc - t.margin_m, _turn_text(ctx, t.xy, headings[c], None, fc, t.margin_m,
-                                                           t.margin_name, final_yaw=t.final_yaw,
-                                                           what=f"{t.kind} point"))
-                    continue
-                j = int(inner[c - n_term])
-                if farthest_ok is None:
-                    farthest_ok = j
-                elif len(tried_inner) >= BRANCHES or j - i > (farthest_ok - i) / (2 ** len(tried_inner)):
-                    continue  # after the farthest, only ones about half and a quarter as far
-                tried_inner.append(j)
-                rest = search(j, float(headings[c]), s.safety_margin_m, "safety_margin_m")
-                if rest is not None:
-                    kind = "voronoi" if j == farthest_ok else "alignment"
-                    return [(pts[j], kind), *rest]
+        for c in order[fits]:
+            if c < n_term:
+                t = terminals[c]
+                if t.final_yaw is None:
+                    return [(t.xy, t.kind)]
+                if _final_turn_fits(ctx, t, float(headings[c])):
+                    return [(t.xy, t.kind)]
+                fc = float(ctx.turn_clear(t.xy, headings[c], t.final_yaw)[0])
+                args = (t.xy, float(headings[c]), None, fc, t.margin_m, t.margin_name)
+                note(t.xy, fc - t.margin_m, lambda args=args, t=t: _turn_text(ctx, *args, final_yaw=t.final_yaw,
+                                                                              what=f"{t.kind} point"))
+                continue
+            j = int(inner[c - n_term])
+            if farthest_ok is None:
+                farthest_ok = j
+            elif len(tried_inner) >= BRANCHES or j - i > (farthest_ok - i) / (2 ** len(tried_inner)):
+                continue  # after the farthest, only ones about half and a quarter as far
+            if budget[0] <= 0 or ctx.expansions_left <= 0:
+                break
+            budget[0] -= 1
+            ctx.expansions_left -= 1
+            tried_inner.append(j)
+            rest = search(j, float(headings[c]), s.safety_margin_m, "safety_margin_m")
+            if rest is not None:
+                kind = "voronoi" if j == farthest_ok else "alignment"
+                return [(pts[j], kind), *rest]
         failed.add(key)
         return None
 
@@ -630,8 +690,8 @@ def _via_turning_point(ctx: _Context, graph: _VoronoiGraph, start_xy: np.ndarray
 
 def _refusal(ctx: _Context, graph: _VoronoiGraph) -> str:
     s = ctx.s
-    if ctx.miss.text:
-        return (f"no route fits the hull: {ctx.miss.text}; no alignment waypoint, other route or turning point "
+    if ctx.miss.text is not None:
+        return (f"no route fits the hull: {ctx.miss.text()}; no alignment waypoint, other route or turning point "
                 "fits either: move the start or berth, lower the margin named, change approach_distance_m "
                 "(or the berth's approach)")
     return (f"berth unreachable: no route with clearance >= {s.required_clearance_m:.1f} m (half beam "
@@ -654,22 +714,23 @@ def _measure(ctx: _Context, pts: list[np.ndarray], start_yaw: float, berth_yaw: 
     return float(d[k]), where
 
 
-def route_sweep_areas(route: Route, settings: PlannerSettings) -> list[tuple[str, shapely.Geometry]]:
-    """(kind, area) of every leg and turn of a planned route, approach included, for figures."""
+def route_sweep_areas(route: Route, settings: PlannerSettings) -> list[tuple[str, shapely.Geometry, float]]:
+    """(kind, area, turn in rad) of every turn and leg of a planned route, approach included,
+    then the hull at the berth: for figures and for checking a plan independently."""
     hull = settings.hull
     p = route.points
     yaws = [float(v) for v in _heading(p[:-1], p[1:])]
     for i, w in enumerate(route.waypoints):
         if w.leg_yaw_rad is not None:
             yaws[i] = w.leg_yaw_rad
-    out: list[tuple[str, shapely.Geometry]] = []
+    out: list[tuple[str, shapely.Geometry, float]] = []
     before = route.start_yaw_rad
     for i in range(len(p) - 1):
         parts, _ = turn_sweep_parts(hull, p[i], before, yaws[i])
-        out.append(("turn", shapely.union_all(parts)))
-        out.append(("leg", leg_sweeps(hull, p[i], p[i + 1], np.array([yaws[i]]))[0]))
+        out.append(("turn", shapely.union_all(parts), wrap_angle(yaws[i] - before)))
+        out.append(("leg", leg_sweeps(hull, p[i], p[i + 1], np.array([yaws[i]]))[0], 0.0))
         before = yaws[i]
-    out.append(("berth", hull_at(hull, p[-1][0], p[-1][1], route.waypoints[-1].yaw_rad)))
+    out.append(("berth", hull_at(hull, p[-1][0], p[-1][1], route.waypoints[-1].yaw_rad), 0.0))
     return out
 
 
