@@ -174,6 +174,8 @@ guidance:
       sway_max_mps: 0.5              # largest |sway| (guidance/speed_limit twist.linear.y)
       preview_s: 60.0                # guidance/speed_limit: least limit over this much sailing ahead
       grid_m: 5.0                    # resolution of the schedule along the route
+    line_up_position_tolerance_m: 5.0  # entry and approach points (onto the berth line): reached only
+    line_up_yaw_tolerance_deg: 3.0   #   this close and this aligned, whatever the preset says
     tolerance_preset: cv2            # cv1 | cv2 | cv3 (thesis appendix A) | custom
     tolerance:
       custom_position_m: [40.0, 30.0, 20.0]

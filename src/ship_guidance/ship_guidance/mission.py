@@ -15,6 +15,8 @@ from ship_guidance.speed_schedule import SpeedSchedule, SpeedZone
 from ship_guidance.switcher import WaypointSwitcher, tolerance_schedule
 from ship_guidance.voronoi_planner import PlannerSettings, PlanningError, Route, plan_route
 
+LINE_UP_KINDS = ("entry", "approach")  # waypoints where the ship turns onto the berth line
+
 
 @dataclass(frozen=True)
 class Mission:
@@ -29,11 +31,18 @@ class Mission:
     warnings: list[str] = field(default_factory=list)  # e.g. a given time limit shorter than the route needs
 
     def switcher(self) -> WaypointSwitcher:
-        """A fresh switcher over the route with the preset's tolerance schedule."""
-        n = len(self.route.waypoints) - 1
-        return WaypointSwitcher(self.route.waypoints, self.scenario.start[:2],
-                                tolerance_schedule(self.settings.position_tolerances_m, n),
-                                tolerance_schedule(self.settings.yaw_tolerances_rad, n), self.settings.docking)
+        """A fresh switcher over the route with the preset's tolerance schedule; the points where
+        the ship lines up on the berth line (entry and approach) take the tighter line-up
+        tolerances, so the ship starts the run along a wall or into a basin aligned."""
+        wps = self.route.waypoints
+        n = len(wps) - 1
+        position = tolerance_schedule(self.settings.position_tolerances_m, n)
+        yaw = tolerance_schedule(self.settings.yaw_tolerances_rad, n)
+        for i, w in enumerate(wps[:-1]):
+            if w.kind in LINE_UP_KINDS:
+                position[i] = min(position[i], self.settings.line_up_position_tolerance_m)
+                yaw[i] = min(yaw[i], self.settings.line_up_yaw_tolerance_rad)
+        return WaypointSwitcher(wps, self.scenario.start[:2], position, yaw, self.settings.docking)
 
 
 def speed_zones(scenario: Scenario) -> tuple[SpeedZone, ...]:

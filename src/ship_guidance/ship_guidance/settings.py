@@ -33,6 +33,8 @@ class GuidanceSettings:
     speed: SpeedScheduleSettings = SpeedScheduleSettings()
     reference_lead_s: float = 30.0
     time_limit_factor: float = 1.5
+    line_up_position_tolerance_m: float = 5.0
+    line_up_yaw_tolerance_rad: float = math.radians(3.0)
 
 
 def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, length_m: float = 0.0) -> PlannerSettings:
@@ -109,6 +111,8 @@ def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings
         return GuidanceSettings(scenario=str(p["scenario"]), map_frame=str(p["map_frame"]),
                                 speed=speed, reference_lead_s=checks.non_negative("reference_lead_s"),
                                 time_limit_factor=checks.positive("time_limit_factor"),
+                                line_up_position_tolerance_m=checks.positive("line_up_position_tolerance_m"),
+                                line_up_yaw_tolerance_rad=math.radians(checks.positive("line_up_yaw_tolerance_deg")),
                                 reference_mode=str(p["reference_mode"]), lookahead_m=float(p["lookahead_m"]),
                                 diagnostics_period_s=float(p["diagnostics_period_s"]),
                                 log_throttle_s=float(p["log_throttle_s"]), position_tolerances_m=position,
