@@ -17,7 +17,7 @@ HARD = """  navigation: {estimator.enabled: true}
 """
 HARD_DISTURBANCES = ("disturbances: {}", "disturbances: {seed: 7, current: {speed_mps: 0.3, set_toward_deg: 60.0}, "
                      "noise: {enabled: true}}")
-LIMIT = ("limits: {time_s: 4000.0}", "limits: {time_s: 1000.0}")
+LIMIT = ("limits: {time_s: 6000.0}", "limits: {time_s: 1000.0}")
 
 
 def stamped(bag, topic, fields):

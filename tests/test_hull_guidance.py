@@ -220,11 +220,11 @@ def test_south_harbour_mission_schedule_zone_and_time_limit(tmp_path):
     text = (CONFIG / "scenarios" / "south_harbour.yaml").read_text().replace(
         "../maps/", str(CONFIG / "maps") + "/")
     short = tmp_path / "short.yaml"
-    short.write_text(text.replace("time_s: 4000.0", "time_s: 600.0"))
+    short.write_text(text.replace("time_s: 6000.0", "time_s: 600.0"))
     m = build_mission({**PARAMS, "scenario": str(short)}, "test")
     assert m.time_limit_s == 600.0 and any("shorter" in w and "limits.time_s" in w for w in m.warnings)
     free = tmp_path / "free.yaml"
-    free.write_text(text.replace("  limits: {time_s: 4000.0}\n", ""))
+    free.write_text(text.replace("  limits: {time_s: 6000.0}\n", ""))
     m = build_mission({**PARAMS, "scenario": str(free)}, "test")
     settings_ = guidance_settings(PARAMS, "test")
     need = m.speed_schedule.time_needed_s() + settings_.docking.hold_s

@@ -9,4 +9,4 @@ scenario:
   start: {x_east_m: 150.0, y_north_m: -2200.0, heading_nautical_deg: 350.0}
   berth: {x_east_m: -1930.0, y_north_m: 1850.0, heading_nautical_deg: 180.0}
   disturbances: {}
-  limits: {time_s: 4000.0}
+  limits: {time_s: 6000.0}
