@@ -261,3 +261,27 @@ def test_generator_is_seeded_and_keeps_islands_off_the_berth_line():
     berth = shapely.Point(g.berth[:2])
     assert all(i.distance(berth) > 2 * HullSpec().turn_room_m for i in islands)
     assert not harbour.is_on_land(*g.start[:2]) and isinstance(harbour.land, (Polygon, shapely.MultiPolygon))
+
+
+def test_guidance_step_gives_the_speed_limit_with_the_reference():
+    from ship_gnc_common import frames
+    from ship_guidance.guidance_step import GuidanceBlock, PoseInput
+
+    mission = build_mission({**PARAMS, "scenario": str(CONFIG / "scenarios" / "south_harbour.yaml")}, "test")
+    block = GuidanceBlock(mission, future_tolerance_ns=10**9)
+    x, y, yaw = mission.scenario.start
+    out = block.step_pose(PoseInput(0, "map", frames.pose_enu_to_ned(x, y, yaw)), 0)
+    surge, sway = out.speed_limit_mps
+    cfg = mission.settings
+    assert surge == pytest.approx(mission.speed_schedule.preview_limit(0.0)) and surge <= cfg.speed.cruise_mps
+    assert sway == pytest.approx(min(cfg.speed.sway_max_mps, surge))
+    rx, ry, _ = frames.pose_ned_to_enu(out.eta_ref)
+    assert math.dist((rx, ry), (x, y)) <= min(cfg.lookahead_m, surge * cfg.reference_lead_s) + 1.0
+    again = block.step_pose(PoseInput(0, "map", frames.pose_enu_to_ned(x, y, yaw)), 0)
+    assert again.repeat and again.speed_limit_mps == out.speed_limit_mps
+    # near the berth, on the approach leg: the limit is the slow one
+    berth = mission.route.waypoints[-1]
+    block.switcher.active = len(mission.route.waypoints) - 1
+    out = block.step_pose(PoseInput(10**10, "map", frames.pose_enu_to_ned(berth.x_m, berth.y_m + 40.0,
+                                                                          berth.yaw_rad)), 10**10)
+    assert out.speed_limit_mps[0] <= cfg.speed.final_mps + 1e-9
