@@ -92,13 +92,16 @@ def time_limit(scenario: Scenario, schedule: SpeedSchedule, settings: GuidanceSe
 
 
 def berth_planner_settings(scenario: Scenario, planner: PlannerSettings) -> PlannerSettings:
-    """The berth's own approach (contract 7: ``approach: ahead | astern``, ``approach_length_m``) over the
-    guidance parameters, when the scenario gives them."""
+    """The berth's own approach (contract 7: ``approach: ahead | astern``, ``approach_length_m``)
+    over the guidance parameters, when the scenario's berth gives them (an ``ahead`` berth, the
+    loader's default, leaves the guidance parameter ``approach`` as it is)."""
     changes: dict[str, object] = {}
     approach = getattr(scenario, "berth_approach", None)
-    if approach is not None:
+    if approach is not None and str(approach) != "ahead":
         changes["approach"] = str(approach)
-    length = getattr(scenario, "berth_approach_length_m", None)
+    length = getattr(scenario, "approach_length_m", None)
+    if length is None:
+        length = getattr(scenario, "berth_approach_length_m", None)
     if length is not None:
         changes["approach_distance_m"] = float(length)
     return dataclasses.replace(planner, **changes) if changes else planner
