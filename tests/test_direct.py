@@ -17,7 +17,7 @@ HARD = """  navigation: {estimator.enabled: true}
 """
 HARD_DISTURBANCES = ("disturbances: {}", "disturbances: {seed: 7, current: {speed_mps: 0.3, set_toward_deg: 60.0}, "
                      "noise: {enabled: true}}")
-LIMIT = ("limits: {time_s: 6000.0}", "limits: {time_s: 1000.0}")
+LIMIT = ("limits: {time_s: 6000.0}", "limits: {time_s: 1800.0}")
 
 
 def stamped(bag, topic, fields):
@@ -52,7 +52,7 @@ def test_direct_and_lockstep_graph_give_the_same_run(tmp_path):
     graph = ship_gnc("run", str(scenario), "--out", str(tmp_path / "graph"), "--progress-period", "30")
     assert graph.returncode == 1 and "outcome: time limit" in graph.stdout, graph.stdout[-2000:] + graph.stderr
     direct = run_direct(scenario, bag_dir=tmp_path / "direct" / "bag")
-    assert direct.outcome == "time limit" and direct.exit_code == 1 and direct.sim_s == 1000.0
+    assert direct.outcome == "time limit" and direct.exit_code == 1 and direct.sim_s == 1800.0
     for topic, fields in (("/ship/ground_truth", truth), ("/ship/thrust_cmd", command),
                           ("/guidance/reference", reference)):
         a = stamped(tmp_path / "direct" / "bag", topic, fields)
@@ -75,7 +75,8 @@ def test_run_direct_docks_south_harbour_and_reports_without_a_bag():
     rep = result.report
     assert rep["docked"] is True and rep["time_to_dock_s"] == result.sim_s
     assert rep["final_position_error_m"] < 5.0 and rep["min_hull_clearance_m"] > 0.0
-    assert rep["waypoint_switches"] == 4 and result.wall_s > 0.0
+    # the hull-aware route: the strait, the inner harbour, the approach point, the berth
+    assert rep["waypoint_switches"] == 3 and result.wall_s > 0.0
 
 
 def test_overrides_are_deep_merged_and_checked():
@@ -94,7 +95,9 @@ def test_a_plant_step_other_than_the_mpc_ts_is_refused_at_start_up():
 
 def test_a_current_pushing_the_ship_onto_the_quay_is_a_collision_exit_4():
     result = run_direct("south_harbour", {
-        "start": {"x_east_m": -1900.0, "y_north_m": 1850.0, "heading_nautical_deg": 180.0},
+        # heading north: a start turned the other way would have to turn 180 deg 50 m off the quay,
+        # which the hull-aware planner refuses
+        "start": {"x_east_m": -1900.0, "y_north_m": 1850.0, "heading_nautical_deg": 0.0},
         "disturbances": {"current": {"speed_mps": 2.5, "set_toward_deg": 270.0}}, "limits": {"time_s": 600.0}})
     assert result.exit_code == 4 and result.outcome.startswith("collision: the hull touches")
     assert result.report["docked"] is False and result.report["min_hull_clearance_m"] == 0.0
