@@ -19,7 +19,10 @@ from ship_plant.model import ShipModel
 from ship_plant.simulator import PlantSimulator
 
 NS = conv.NS_PER_S
-FAST = {"lockstep_wait_timeout_s": 0.3, "lockstep_republish_period_s": 0.1, "diagnostics_period_s": 0.2}
+# The commander answers each step within milliseconds; the wait window only has to be far
+# longer than a loaded CI machine can delay that answer (a late answer would be a missed step
+# and change the trajectory), never short enough to be a deadline a test depends on.
+FAST = {"lockstep_wait_timeout_s": 10.0, "lockstep_republish_period_s": 0.1, "diagnostics_period_s": 0.2}
 
 
 class Commander:
@@ -127,7 +130,9 @@ def test_bad_commands_are_rejected_counted_and_never_integrated():
 
 def test_command_timeout_drops_thrust_to_zero():
     with Graph() as graph:
-        graph.start(plant({"command_timeout_s": 30.0, "lockstep_wait_timeout_s": 0.05}))
+        # each unanswered step costs one wait window (1 s of wall time): long enough that the
+        # three answered steps are never missed on a loaded machine
+        graph.start(plant({"command_timeout_s": 30.0, "lockstep_wait_timeout_s": 1.0}))
         diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)
         thrust = graph.probe.record("/ship/thrust", WrenchStamped)
         Commander(graph, lambda k, stamp: [command([4e6, 0.0, 0.0], stamp)] if k < 3 else [])
@@ -142,8 +147,10 @@ def test_command_timeout_drops_thrust_to_zero():
 
 
 def test_realtime_mode_accepts_fresh_commands_and_paces_the_clock():
+    # command_max_age_s is sim time: 30 s at 20x is 1.5 s of wall time for the answer to come
+    # back (1 s of sim time would be a 50 ms wall deadline)
     overrides = {"clock_mode": "realtime", "real_time_factor": 20.0, "step_period_s": 1.0,
-                 "integration_dt_s": 0.1}
+                 "integration_dt_s": 0.1, "command_max_age_s": 30.0}
     with Graph() as graph:
         graph.start(plant(overrides))
         diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)

@@ -35,6 +35,9 @@ from ship_gnc_common.realtime import checked_cores, pin_process
 DISCOVERY_RANGE = "LOCALHOST"
 DOMAIN_RANGE = range(100, 200)  # Fast DDS allows domain ids up to 232 with default ports
 LOCK_DIR = Path(tempfile.gettempdir()) / "ship_gnc_domains"
+# set to a domain id to put a graph on that domain even if another graph holds it (e.g. to
+# watch it with ros2cli, or to test that two graphs on one domain notice each other)
+FORCE_DOMAIN_ENV = "SHIP_GNC_FORCE_DOMAIN_ID"
 
 
 class HarnessError(RuntimeError):
@@ -117,15 +120,20 @@ def poll_until(condition: Callable[[], bool], timeout_s: float, what: str, perio
 
 
 class DomainLease:
-    """Exclusive use of one ROS domain id on this machine, held by a file lock."""
+    """Exclusive use of one ROS domain id on this machine, held by a file lock.
 
-    def __init__(self, domain_id: int | None = None) -> None:
+    ``shared=True`` (a forced domain) takes the lock shared: other forced graphs may join the
+    domain, automatic leases never pick it while it is held.
+    """
+
+    def __init__(self, domain_id: int | None = None, shared: bool = False) -> None:
         LOCK_DIR.mkdir(parents=True, exist_ok=True)
+        mode = fcntl.LOCK_SH if shared else fcntl.LOCK_EX
         candidates = [domain_id] if domain_id is not None else random.sample(list(DOMAIN_RANGE), len(DOMAIN_RANGE))
         for candidate in candidates:
             handle = open(LOCK_DIR / f"{candidate}.lock", "w")  # noqa: SIM115 - held until release
             try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                fcntl.flock(handle, mode | fcntl.LOCK_NB)
             except BlockingIOError:
                 handle.close()
                 continue
@@ -173,7 +181,13 @@ class Graph:
 
     def __init__(self, log_dir: str | Path | None = None, domain_id: int | None = None,
                  env: dict[str, str] | None = None) -> None:
-        self._lease = DomainLease(domain_id)
+        forced = os.environ.get(FORCE_DOMAIN_ENV, "").strip()
+        if domain_id is None and forced:
+            if not forced.isdigit() or int(forced) > 232:
+                raise HarnessError(f"{FORCE_DOMAIN_ENV}={forced!r}: a ROS domain id is an integer 0..232")
+            self._lease = DomainLease(int(forced), shared=True)
+        else:
+            self._lease = DomainLease(domain_id)
         self.domain_id = self._lease.domain_id
         self.log_dir = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix="ship_gnc_graph_"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -184,6 +198,9 @@ class Graph:
         self.processes: list[ManagedProcess] = []
         self.stop_report: dict[str, tuple[int | None, str | None]] = {}
         self._probe: Probe | None = None
+        # called on every wait_until iteration before the liveness check; raises to end the
+        # wait (ship-gnc run installs a RunMonitor's check here)
+        self.watch: Callable[[], None] | None = None
 
     # --- processes ------------------------------------------------------------------------
     def start(self, spec: NodeSpec) -> ManagedProcess:
@@ -245,6 +262,8 @@ class Graph:
                 proc.stop_signal = sig.name
                 with contextlib.suppress(ProcessLookupError):
                     proc.popen.send_signal(sig)
+                    # a process stopped by SIGSTOP only handles the signal once continued
+                    os.kill(proc.popen.pid, signal.SIGCONT)
             deadline = time.monotonic() + wait_s
             for proc in running:
                 with contextlib.suppress(subprocess.TimeoutExpired):
@@ -266,10 +285,13 @@ class Graph:
     def wait_until(self, condition: Callable[[], bool], timeout_s: float, what: str) -> None:
         """Spin the probe until ``condition()`` holds; fail naming ``what`` at the deadline.
 
-        Fails at once, with the node's output, if any node process dies meanwhile.
+        Fails at once, with the node's output, if any node process dies meanwhile, and with
+        whatever ``self.watch`` raises.
         """
         deadline = time.monotonic() + timeout_s
         while not condition():
+            if self.watch is not None:
+                self.watch()
             self.check_alive()
             if time.monotonic() > deadline:
                 raise HarnessError(f"timed out after {timeout_s} s waiting for {what}")

@@ -1,0 +1,317 @@
+"""Watch a running graph for runtime faults and name the first one as the run's outcome.
+
+What ``ship-gnc run`` checks on every wait (``Graph.watch``):
+
+* **process liveness**: a node process that exited (code and signal named), or one the
+  kernel holds stopped (``SIGSTOP``, state ``T`` in ``/proc/<pid>/stat``);
+* **heartbeats**: every node publishes its diagnostics on a wall-clock timer
+  (:data:`HEARTBEAT_PERIOD_S` under ``ship-gnc run``); a node whose last status is older
+  than the freeze limit, while other nodes' statuses still arrive, stopped answering;
+* **recorder health**: a recorder status at level ERROR (disk full, permission), or a
+  recorder that exited with :data:`RECORDER_EXIT_CODE`;
+* **interference**: a publisher on one of the graph's topics that is not one of its own
+  nodes, or one of its node names with two publishers on one topic (a second graph on the
+  same ROS domain), including a second ``/clock``.
+
+The first fault raises :class:`RunStopped` carrying the outcome (from ``outcome.py``'s table)
+and its exit code.  The decisions live in small functions of plain data (ages, states,
+endpoint lists), tested without ROS; :class:`RunMonitor` only feeds them from the probe.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ship_gnc_bringup.harness import HarnessError
+from ship_gnc_bringup.outcome import INTERFERENCE, NODE_FAILED, RECORDER_FAILED, exit_code
+
+# every node's diagnostics period (wall s) under ship-gnc run: its heartbeat
+HEARTBEAT_PERIOD_S = 0.5
+# a node is named within max(2 control steps, this) of wall time after it stops answering
+MIN_FREEZE_DEADLINE_S = 3.0
+# detection happens this long before the deadline (the probe polls every 20 ms, a status
+# takes milliseconds to arrive: the margin covers a loaded machine)
+FREEZE_MARGIN_S = 1.0
+# a process the kernel keeps stopped this long is frozen (a debugger's brief stop is not)
+STOPPED_FOR_S = 0.5
+# a suspicious publisher must still be there after this long (discovery transients, such as
+# an endpoint seen before its node's name, last milliseconds)
+INTERFERENCE_CONFIRM_S = 1.0
+# wall seconds between two scans of the graph's publishers
+INTERFERENCE_PERIOD_S = 0.25
+# the recorder's exit code when it could not create or write its bag (before it could say so
+# on /diagnostics)
+RECORDER_EXIT_CODE = 6
+# topics every node has; other programs on the domain (ros2cli, a viewer) publish there too
+INFRASTRUCTURE_TOPICS = frozenset({"/rosout", "/parameter_events"})
+DIAGNOSTICS_TOPIC = "/diagnostics"
+ERROR_LEVEL = 2  # diagnostic_msgs/DiagnosticStatus.ERROR
+
+
+class RunStopped(HarnessError):
+    """A runtime fault ended the run: ``outcome`` (an ``outcome.py`` name with its reason),
+    ``exit_code`` from the one table, ``node`` the process to blame (or None)."""
+
+    def __init__(self, outcome: str, node: str | None = None, details: str = "") -> None:
+        super().__init__(outcome)
+        self.outcome = outcome
+        self.exit_code = exit_code(outcome)
+        self.node = node
+        self.details = details  # e.g. the last lines of the node's log (not part of the outcome)
+
+
+def freeze_limit_s(step_wall_s: float) -> float:
+    """Heartbeat age (wall s) at which a node is declared frozen: the deadline
+    max(2 control steps, 3 s) less the detection margin."""
+    return max(2.0 * max(step_wall_s, 0.0), MIN_FREEZE_DEADLINE_S) - FREEZE_MARGIN_S
+
+
+def process_state(pid: int) -> str | None:
+    """The kernel's one-letter state of ``pid`` (``R``, ``S``, ``T`` stopped, ...), or None
+    where ``/proc`` does not tell (the process is gone, or not Linux)."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = text.rsplit(")", 1)[-1].split()
+    return fields[0] if fields else None
+
+
+def is_stopped(state: str | None) -> bool:
+    """True for a process stopped by a signal or a tracer."""
+    return state in ("T", "t")
+
+
+def stale_nodes(last_beat_s: Mapping[str, float], now_s: float, limit_s: float) -> list[tuple[str, float]]:
+    """Nodes whose newest heartbeat is older than ``limit_s``, oldest first, as (name, age).
+
+    Only while some other node's heartbeat is fresh (younger than ``limit_s / 2``): when every
+    heartbeat is old at once, it is the watcher that fell behind, not every node.
+    """
+    ages = {name: now_s - t for name, t in last_beat_s.items()}
+    stale = sorted(((n, a) for n, a in ages.items() if a > limit_s), key=lambda item: -item[1])
+    fresh = [n for n, a in ages.items() if a <= limit_s / 2.0]
+    return stale if fresh else []
+
+
+def describe_exit(label: str, code: int) -> str:
+    """``'mpc' exited early with code -9 (SIGKILL)``."""
+    text = f"'{label}' exited early with code {code}"
+    if code < 0:
+        import signal
+
+        with contextlib.suppress(ValueError):
+            text += f" ({signal.Signals(-code).name})"
+    return text
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """One publisher as discovery reports it: node (namespace/name) and endpoint GID."""
+
+    node: str
+    gid: tuple[int, ...]
+
+
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # Fast DDS: an endpoint seen before its participant's names
+
+
+def suspicious_publishers(publishers: Mapping[str, Iterable[Endpoint]], own_nodes: set[str]
+                          ) -> dict[tuple[str, tuple[int, ...]], str]:
+    """Publishers on the graph's topics that are not the graph's own, keyed (topic, GID),
+    each with one line saying why.
+
+    ``publishers`` maps each of the graph's topics to its publishers; ``own_nodes`` are the
+    fully qualified names of the graph's nodes (``/plant``).  A publisher is foreign when its
+    node is not one of them, or when one of them has more than one publisher on the topic
+    (every node of this graph has at most one per topic: a second one with the same name is a
+    second graph on the same domain; both are named).
+    """
+    found: dict[tuple[str, tuple[int, ...]], str] = {}
+    for topic, endpoints in publishers.items():
+        if topic in INFRASTRUCTURE_TOPICS:
+            continue
+        endpoints = list(endpoints)
+        by_node: dict[str, list[Endpoint]] = {}
+        for e in endpoints:
+            by_node.setdefault(e.node, []).append(e)
+        for node, group in by_node.items():
+            if node not in own_nodes:
+                who = "a node whose name is not known yet" if UNKNOWN_NODE in node else f"node '{node}'"
+                for e in group:
+                    found[(topic, e.gid)] = f"{topic} has a publisher from {who}, not from this graph"
+            elif len(group) > 1:
+                what = "clock" if topic == "/clock" else "publisher"
+                for e in group:
+                    found[(topic, e.gid)] = (f"{topic} has {len(group)} publishers from node '{node}' (a second "
+                                             f"{what} on the graph's topics: another graph on this ROS domain)")
+    return found
+
+
+@dataclass
+class InterferenceWatch:
+    """Confirms suspicious publishers: one is reported once it persisted for
+    :data:`INTERFERENCE_CONFIRM_S` (same topic and GID in scans that far apart)."""
+
+    confirm_s: float = INTERFERENCE_CONFIRM_S
+    first_seen_s: dict[tuple[str, tuple[int, ...]], float] = field(default_factory=dict)
+
+    def update(self, suspicious: Mapping[tuple[str, tuple[int, ...]], str], now_s: float) -> str | None:
+        """Record one scan; the reason of the oldest suspect persisting long enough, else None."""
+        self.first_seen_s = {key: self.first_seen_s.get(key, now_s) for key in suspicious}
+        confirmed = [(t, key) for key, t in self.first_seen_s.items() if now_s - t >= self.confirm_s]
+        if not confirmed:
+            return None
+        return suspicious[min(confirmed)[1]]
+
+
+def recorder_problem(statuses: Iterable[tuple[str, int, str]]) -> str | None:
+    """The first recorder status at level ERROR among (name, level, message), else None."""
+    for name, level, message in statuses:
+        if name.split(":", 1)[0] == "recorder" and level >= ERROR_LEVEL:
+            return message
+    return None
+
+
+def safe_write_text(path: Path, text: str, what: str) -> bool:
+    """Write ``text`` to ``path``; on a full disk or a refused write say so in one line on
+    stderr and return False instead of raising (the run's outcome must still be printed)."""
+    try:
+        Path(path).write_text(text)
+    except OSError as exc:
+        print(f"could not write {what} {path}: {exc.strerror or exc}", file=sys.stderr)
+        return False
+    return True
+
+
+def _level(value: Any) -> int:
+    return value[0] if isinstance(value, (bytes, bytearray)) else int(value)
+
+
+class RunMonitor:
+    """Feeds the fault checks above from a :class:`~ship_gnc_bringup.harness.Graph`.
+
+    Create it once the node processes started; it subscribes to /diagnostics on the graph's
+    probe and installs itself as ``graph.watch``, so every ``graph.wait_until`` checks it.
+    Heartbeat ages count only after :meth:`arm` (start-up, e.g. route planning, is not a
+    freeze).  ``clock`` is injectable for tests.
+    """
+
+    def __init__(self, graph: Any, step_wall_s: float = 0.0, clock: Callable[[], float] = time.monotonic) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        self.graph = graph
+        self.clock = clock
+        self.limit_s = freeze_limit_s(step_wall_s)
+        self.armed_at: float | None = None
+        self.last_beat: dict[str, float] = {}
+        self.stopped_since: dict[str, float] = {}
+        self.recorder_error: str | None = None
+        self.interference = InterferenceWatch()
+        self._next_scan = 0.0
+        self.failure: RunStopped | None = None
+        graph.probe.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        graph.watch = self.check
+
+    @property
+    def node_labels(self) -> list[str]:
+        """The graph's node processes (their labels are their node names)."""
+        return [p.spec.label for p in self.graph.processes]
+
+    def arm(self) -> None:
+        """Start counting heartbeat ages (call once the graph runs)."""
+        now = self.clock()
+        self.armed_at = now
+        for label in self.node_labels:
+            self.last_beat[label] = max(self.last_beat.get(label, now), now)
+
+    def _on_diagnostics(self, msg: Any) -> None:
+        now = self.clock()
+        for status in msg.status:
+            node = status.name.split(":", 1)[0]
+            self.last_beat[node] = now
+            if self.recorder_error is None:
+                self.recorder_error = recorder_problem([(status.name, _level(status.level), status.message)])
+
+    # --- the checks, in order of precedence ----------------------------------------------
+    def check(self) -> None:
+        """Raise :class:`RunStopped` for the first fault found (and keep it as ``failure``)."""
+        if self.failure is None:
+            self.failure = self._find()
+        if self.failure is not None:
+            raise self.failure
+
+    def _find(self) -> RunStopped | None:
+        now = self.clock()
+        if self.recorder_error is not None:
+            return RunStopped(f"{RECORDER_FAILED}: {self.recorder_error}", "recorder")
+        for proc in self.graph.processes:
+            code = proc.popen.poll()
+            if code is not None:
+                return self._exited(proc, code)
+        for proc in self.graph.processes:
+            label = proc.spec.label
+            if is_stopped(process_state(proc.popen.pid)):
+                since = self.stopped_since.setdefault(label, now)
+                if now - since >= STOPPED_FOR_S:
+                    age = now - self.last_beat[label] if label in self.last_beat else math.nan
+                    return RunStopped(f"{NODE_FAILED}: '{label}' froze (its process is stopped, e.g. by SIGSTOP; "
+                                      f"last heartbeat {age:.1f} s ago)", label)
+            else:
+                self.stopped_since.pop(label, None)
+        if self.armed_at is not None:
+            beats = {label: self.last_beat.get(label, self.armed_at) for label in self.node_labels}
+            stale = stale_nodes(beats, now, self.limit_s)
+            if stale:
+                label, age = stale[0]
+                return RunStopped(f"{NODE_FAILED}: '{label}' stopped answering (no heartbeat for {age:.1f} s, "
+                                  f"limit {self.limit_s:.1f} s)", label)
+        if now >= self._next_scan:
+            self._next_scan = now + INTERFERENCE_PERIOD_S
+            reason = self.interference.update(self._suspicious(), now)
+            if reason is not None:
+                return RunStopped(f"{INTERFERENCE}: {reason} (ROS_DOMAIN_ID {self.graph.domain_id})")
+        return None
+
+    def _exited(self, proc: Any, code: int) -> RunStopped:
+        label = proc.spec.label
+        tail = "\n".join(proc.output().splitlines()[-20:])
+        if label == "recorder" and code == RECORDER_EXIT_CODE:
+            lines = [ln for ln in proc.output().splitlines() if RECORDER_FAILED in ln]
+            why = lines[-1].split(f"{RECORDER_FAILED}:", 1)[-1].strip() if lines else f"exit code {code}"
+            return RunStopped(f"{RECORDER_FAILED}: {why}", label, tail)
+        return RunStopped(f"{NODE_FAILED}: {describe_exit(label, code)}", label, tail)
+
+    def _suspicious(self) -> dict[tuple[str, tuple[int, ...]], str]:
+        node = self.graph.probe.node
+        own = {f"/{label}" for label in self.node_labels}
+        publishers: dict[str, list[Endpoint]] = {}
+        for topic, _types in node.get_topic_names_and_types():
+            if topic in INFRASTRUCTURE_TOPICS:
+                continue
+            pubs = node.get_publishers_info_by_topic(topic)
+            subs = node.get_subscriptions_info_by_topic(topic)
+            if not any(_qualified(i) in own for i in (*pubs, *subs)):
+                continue  # not one of this graph's topics
+            publishers[topic] = [Endpoint(_qualified(i), tuple(i.endpoint_gid)) for i in pubs]
+        return suspicious_publishers(publishers, own)
+
+
+def _qualified(info: Any) -> str:
+    namespace = info.node_namespace.rstrip("/")
+    return f"{namespace}/{info.node_name}"
+
+
+def heartbeat_overrides() -> dict[str, float]:
+    """The parameter override that makes a node's diagnostics its heartbeat."""
+    return {"diagnostics_period_s": HEARTBEAT_PERIOD_S}
+
