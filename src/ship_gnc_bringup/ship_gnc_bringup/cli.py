@@ -29,12 +29,15 @@ from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_conversions import latest_status_values
 
 EXIT_DOCKED, EXIT_NOT_DOCKED, EXIT_BAD_INPUT, EXIT_NODE_FAILED = 0, 1, 2, 3
+EXIT_RECORDER_FAILED = 6  # ship_gnc_bringup.outcome's table
 # --low-latency: the MPC's busy-poll window, well above the ~2 ms a lockstep step takes in
 # wall time, so the MPC never sleeps between steps while the run goes on
 LOW_LATENCY_POLL_S = 0.02
 # lockstep: recorder and MPC report at this wall period instead of their configured one, so
 # the end of a run (a few wall seconds long) waits only this long for their last counts
 LOCKSTEP_STATUS_PERIOD_S = 0.1
+# after a runtime fault: the outcome is known, stop every node at once (within ~2 s)
+FAILURE_STOP_SIGINT_S = 1.5
 
 
 def _config_file() -> Path:
@@ -49,9 +52,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from nav_msgs.msg import Odometry
     from std_msgs.msg import Bool
 
-    from ship_gnc_bringup.harness import Graph, HarnessError, NodeDied, NodeSpec, Recorder
+    from ship_gnc_bringup.harness import Graph, HarnessError, NodeDied, NodeSpec, Recorder, StopTimeouts
     from ship_gnc_bringup.hull import hull_outline
     from ship_gnc_bringup.report import RUN_INFO, build_report, format_report, write_figures
+    from ship_gnc_bringup.run_monitor import RunMonitor, RunStopped, heartbeat_overrides, safe_write_text
     from ship_gnc_common import frames
     from ship_gnc_common.stack_config import node_defaults, resolve_scenario_file
     from ship_guidance.mission import build_mission
@@ -76,7 +80,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             "vessel": vessel.name, "length_m": vessel.length_m, "beam_m": vessel.beam_m,
             "thrust_max": [float(v) for v in vessel.thrusters.max_force],
             "berth": [float(v) for v in scenario.berth], "outcome": "running"}
-    (run_dir / RUN_INFO).write_text(yaml.safe_dump(info, sort_keys=False))
+    safe_write_text(run_dir / RUN_INFO, yaml.safe_dump(info, sort_keys=False), "the run information")
     print(f"scenario '{scenario.name}': {len(route.waypoints)} waypoints, {route.length_m:.0f} m, minimum route "
           f"clearance {route.min_clearance_m:.1f} m; bag {bag_dir}")
 
@@ -98,6 +102,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     outcome, code = "time limit", EXIT_NOT_DOCKED
     mpc = {"vessel": scenario.vessel}
     recorder = {"bag_directory": str(bag_dir)}
+    for overrides in (plant, guidance, navigation, mpc, recorder):  # diagnostics are the heartbeat
+        overrides.update(heartbeat_overrides())
+    step_s = float({**node_defaults("plant"), **plant}["step_period_s"])
+    step_wall_s = step_s / float(args.real_time) if realtime else 0.0  # lockstep: as fast as the graph
+    failure = None
     if not realtime:
         for overrides in (mpc, recorder):
             overrides["diagnostics_period_s"] = LOCKSTEP_STATUS_PERIOD_S
@@ -115,6 +124,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=[params],
                                  overrides=navigation, cpu_affinity=rest))
             graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=[params], overrides=mpc))
+            monitor = RunMonitor(graph, step_wall_s)  # every wait below checks liveness and interference
             from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
             latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -134,6 +144,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             truth = graph.probe.record("/ship/ground_truth", Odometry)
             graph.wait_until(lambda: bool(truth.messages), 60.0, "the first step")
             connected = time.monotonic()
+            monitor.arm()
             print(f"graph connected in {connected - started:.1f} s")
             berth = scenario.berth
             state = {"last_print": 0.0, "collision": False}
@@ -167,6 +178,15 @@ def cmd_run(args: argparse.Namespace) -> int:
             elif docked.messages and docked.messages[-1].data:
                 outcome, code = "docked", EXIT_DOCKED
             run_wall = time.monotonic() - connected
+        except RunStopped as exc:  # a node died or froze, the recorder failed, interference
+            failure, outcome, code = exc, exc.outcome, exc.exit_code
+            run_wall = time.monotonic() - started
+            sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
+            print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall", flush=True)
+            if exc.details:
+                print(exc.details, file=sys.stderr)
+            # stop at once; the orderly stop below then finds nothing left to wait for
+            graph.stop(StopTimeouts(sigint_s=FAILURE_STOP_SIGINT_S, sigterm_s=0.5))
         except NodeDied as exc:
             outcome, code = f"a node failed: {exc}", EXIT_NODE_FAILED
             run_wall = time.monotonic() - started
@@ -189,19 +209,23 @@ def cmd_run(args: argparse.Namespace) -> int:
             graph.stop(only={"guidance", "navigation", "mpc"})
             report_codes = graph.stop()
     sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
-    print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
-          f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {connected - started:.1f} s")
+    if failure is None:  # a failure's outcome line came as soon as it was found
+        print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
+              f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {connected - started:.1f} s")
     print("node exit codes: " + ", ".join(f"{k} {v[0]}" for k, v in report_codes.items()))
     info["outcome"] = outcome
-    (run_dir / RUN_INFO).write_text(yaml.safe_dump(info, sort_keys=False))
+    safe_write_text(run_dir / RUN_INFO, yaml.safe_dump(info, sort_keys=False), "the run information")
+    if args.no_report:
+        return code
     try:
         rep, series = build_report(bag_dir, info)
         print(format_report(rep))
-        (run_dir / "report.json").write_text(json.dumps(asdict(rep), indent=1))
-        for path in write_figures(rep, series, run_dir):
-            print(f"figure: {path}")
-    except BagError as exc:
-        print(f"report: {exc}", file=sys.stderr)
+        if safe_write_text(run_dir / "report.json", json.dumps(asdict(rep), indent=1), "the report"):
+            for path in write_figures(rep, series, run_dir):
+                print(f"figure: {path}")
+    except (BagError, OSError) as exc:
+        print(f"report: {exc}" + (f"; try ship-gnc recover {bag_dir}" if failure is not None else ""),
+              file=sys.stderr)
     return code
 
 
@@ -297,6 +321,8 @@ def main(argv: list[str] | None = None) -> int:
                      help="pace the run to the wall clock (optionally FACTOR times faster)")
     run.add_argument("--progress-period", type=float, default=1.0, help="wall seconds between progress lines")
     run.add_argument("--wall-timeout", type=float, default=3600.0, help="give up after this many wall seconds")
+    run.add_argument("--no-report", action="store_true",
+                     help="after the run, skip the report and figures (exit as soon as the graph stopped)")
     run.add_argument("--low-latency", action="store_true",
                      help="the MPC's control thread alone on the last core, busy polling (README 'Low latency')")
     rep = sub.add_parser("report", help="report on a bag directory or .mcap")
@@ -318,6 +344,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, BagError, FileNotFoundError, FileExistsError) as exc:
         print(f"ship-gnc {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OSError as exc:  # the run directory cannot be made or written: a full disk, permission
+        print(f"ship-gnc {args.command}: recorder failed: {exc}", file=sys.stderr)
+        return EXIT_RECORDER_FAILED
     except KeyboardInterrupt:
         return EXIT_NOT_DOCKED
 

@@ -6,10 +6,18 @@ reliable, or transient local, only when every publisher offers it (as rosbag2 do
 Messages are stored as received (CDR, no decode), stamped with the node's clock (sim
 time under ``use_sim_time``).  A timer flushes the open chunk every ``flush_period_s``
 (wall), so SIGKILL loses at most that much; SIGINT/SIGTERM finalise the bag.
+
+A write that fails (disk full, permission, file size limit) stops the recording: the status
+on /diagnostics turns ERROR with ``recorder failed: ...`` (``ship-gnc run`` ends the run with
+that outcome), the bag is finalised as far as the disk allows (``ship-gnc recover`` rebuilds
+it from the records written before the failure), and the node keeps running until stopped.
+A bag that cannot even be created ends the node with exit code 6 and that line on stderr.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import importlib
 import sys
 from pathlib import Path
@@ -19,11 +27,14 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ship_gnc_bringup.bag_format import BagWriter, QosProfile
+from ship_gnc_bringup.outcome import EXIT_CODES, RECORDER_FAILED
 from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.topics import DIAGNOSTICS
+
+RECORDER_EXIT_CODE = EXIT_CODES[RECORDER_FAILED]  # the bag could not be created
 
 
 def message_class(type_name: str) -> type:
@@ -58,9 +69,15 @@ class RecorderNode(Node):
             self.bag = BagWriter(Path(str(p["bag_directory"])))
         except FileExistsError as exc:
             raise ConfigError(source, "bag_directory", str(exc)) from None
+        except OSError as exc:  # permission, read-only or full file system
+            print(f"recorder: {RECORDER_FAILED}: cannot create the bag in {p['bag_directory']}: "
+                  f"{describe_os_error(exc)}", file=sys.stderr, flush=True)
+            raise SystemExit(RECORDER_EXIT_CODE) from None
+        self.failure: str | None = None  # set once a write failed: nothing more is recorded
+        self.dropped = 0  # messages received after the failure
         self._recording: dict[str, object] = {}
         self.create_timer(float(p["discovery_period_s"]), self._discover, clock=wall_clock())
-        self.create_timer(float(p["flush_period_s"]), self.bag.flush, clock=wall_clock())
+        self.create_timer(float(p["flush_period_s"]), self._flush, clock=wall_clock())
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         self.create_timer(float(p["diagnostics_period_s"]), self._publish_diagnostics, clock=wall_clock())
         self._discover()
@@ -85,18 +102,72 @@ class RecorderNode(Node):
                 message_class(types[0]), topic, lambda data, topic=topic: self._store(topic, data), qos, raw=True)
 
     def _store(self, topic: str, data: bytes) -> None:
-        self.bag.write(topic, data, self.get_clock().now().nanoseconds)
+        if self.failure is not None:
+            self.dropped += 1
+            return
+        try:
+            self.bag.write(topic, data, self.get_clock().now().nanoseconds)
+        except OSError as exc:
+            self._fail(exc)
+
+    def _flush(self) -> None:
+        if self.failure is None:
+            try:
+                self.bag.flush()
+            except OSError as exc:
+                self._fail(exc)
+
+    def _fail(self, exc: OSError) -> None:
+        """Stop recording after a failed write, say so at once, finalise what the disk allows."""
+        written = sum(self.bag.counts().values())
+        self.failure = (f"{describe_os_error(exc)} writing {self.bag.directory} after {written} messages; "
+                        f"ship-gnc recover rebuilds the bag from what was written")
+        self.get_logger().error(f"{RECORDER_FAILED}: {self.failure}")
+        self._publish_diagnostics()
+        self._finalise()
+
+    def _finalise(self) -> None:
+        """Close the bag; on a failing disk keep what is already in the file (one log line)."""
+        try:
+            self.bag.close()
+        except OSError as exc:
+            self.get_logger().error(f"could not finalise the bag ({describe_os_error(exc)}); "
+                                    "the records written before the failure stay readable")
+            close_quietly(self.bag)
 
     def _publish_diagnostics(self) -> None:
         values = {f"recorded {name}": str(count) for name, count in self.bag.counts().items()}
-        self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: bag", DiagnosticStatus.OK,
-                                                   str(self.bag.directory), "ship_gnc_bringup", values,
-                                                   self.get_clock().now().to_msg()))
+        level, message = DiagnosticStatus.OK, str(self.bag.directory)
+        if self.failure is not None:
+            level, message = DiagnosticStatus.ERROR, f"{RECORDER_FAILED}: {self.failure}"
+            values["dropped after the failure"] = str(self.dropped)
+        self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: bag", level, message,
+                                                   "ship_gnc_bringup", values, self.get_clock().now().to_msg()))
 
     def destroy_node(self) -> None:
         """Finalise the bag (summary, metadata.yaml) before the node goes."""
-        self.bag.close()
+        if self.failure is None:
+            self._finalise()
         super().destroy_node()
+
+
+def describe_os_error(exc: OSError) -> str:
+    """``disk full (ENOSPC)``, ``permission denied (EACCES)``, ... for a failed write."""
+    names = {errno.ENOSPC: "disk full", errno.EDQUOT: "disk quota exceeded", errno.EACCES: "permission denied",
+             errno.EPERM: "operation not permitted", errno.EROFS: "read-only file system",
+             errno.EFBIG: "file size limit reached"}
+    code = errno.errorcode.get(exc.errno or 0, "")
+    what = names.get(exc.errno or 0, exc.strerror or str(exc))
+    return f"{what} ({code})" if code else what
+
+
+def close_quietly(bag: BagWriter) -> None:
+    """Release the bag's file after a failed close (the OS may refuse the buffered rest)."""
+    stream = getattr(bag, "_stream", None)
+    if stream is not None:
+        with contextlib.suppress(OSError):
+            stream.close()
+    bag._closed = True  # noqa: SLF001 - nothing more can be written to this file
 
 
 def main(args: list[str] | None = None) -> int:

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from ship_gnc_bringup.harness import HarnessError
-from ship_gnc_bringup.outcome import INTERFERENCE, NODE_FAILED, RECORDER_FAILED, exit_code
+from ship_gnc_bringup.outcome import EXIT_CODES, INTERFERENCE, NODE_FAILED, RECORDER_FAILED, exit_code
 
 # every node's diagnostics period (wall s) under ship-gnc run: its heartbeat
 HEARTBEAT_PERIOD_S = 0.5
@@ -48,7 +48,7 @@ INTERFERENCE_CONFIRM_S = 1.0
 INTERFERENCE_PERIOD_S = 0.25
 # the recorder's exit code when it could not create or write its bag (before it could say so
 # on /diagnostics)
-RECORDER_EXIT_CODE = 6
+RECORDER_EXIT_CODE = EXIT_CODES[RECORDER_FAILED]
 # topics every node has; other programs on the domain (ros2cli, a viewer) publish there too
 INFRASTRUCTURE_TOPICS = frozenset({"/rosout", "/parameter_events"})
 DIAGNOSTICS_TOPIC = "/diagnostics"
@@ -173,20 +173,24 @@ class InterferenceWatch:
 
 
 def recorder_problem(statuses: Iterable[tuple[str, int, str]]) -> str | None:
-    """The first recorder status at level ERROR among (name, level, message), else None."""
+    """What went wrong, from the first recorder status at level ERROR among (name, level,
+    message), without the recorder's own ``recorder failed:`` prefix; else None."""
     for name, level, message in statuses:
         if name.split(":", 1)[0] == "recorder" and level >= ERROR_LEVEL:
-            return message
+            return message.removeprefix(f"{RECORDER_FAILED}:").strip() or "error status without a reason"
     return None
 
 
 def safe_write_text(path: Path, text: str, what: str) -> bool:
     """Write ``text`` to ``path``; on a full disk or a refused write say so in one line on
-    stderr and return False instead of raising (the run's outcome must still be printed)."""
+    stderr, remove what part of the file got written, and return False instead of raising
+    (the run's outcome must still be printed and its exit code returned)."""
     try:
         Path(path).write_text(text)
     except OSError as exc:
         print(f"could not write {what} {path}: {exc.strerror or exc}", file=sys.stderr)
+        with contextlib.suppress(OSError):
+            Path(path).unlink()
         return False
     return True
 
