@@ -344,8 +344,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, BagError, FileNotFoundError, FileExistsError) as exc:
         print(f"ship-gnc {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except OSError as exc:  # the run directory cannot be made or written: a full disk, permission
-        print(f"ship-gnc {args.command}: recorder failed: {exc}", file=sys.stderr)
+    except OSError as exc:  # run: the run directory cannot be made or written (full disk, permission)
+        if args.command != "run":
+            print(f"ship-gnc {args.command}: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        print(f"ship-gnc run: recorder failed: {exc}", file=sys.stderr)
         return EXIT_RECORDER_FAILED
     except KeyboardInterrupt:
         return EXIT_NOT_DOCKED
