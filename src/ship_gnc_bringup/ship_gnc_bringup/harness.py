@@ -122,20 +122,26 @@ def poll_until(condition: Callable[[], bool], timeout_s: float, what: str, perio
 class DomainLease:
     """Exclusive use of one ROS domain id on this machine, held by a file lock.
 
-    ``shared=True`` (a forced domain) takes the lock shared: other forced graphs may join the
-    domain, automatic leases never pick it while it is held.
+    ``shared=True`` (a forced domain) never fails: it takes the lock shared where it can, so
+    automatic leases do not pick the id while a forced graph uses it, and joins the domain
+    anyway where someone holds it exclusively (a test that leased it to share it on purpose,
+    or another graph, which the run's interference check then names).
     """
 
     def __init__(self, domain_id: int | None = None, shared: bool = False) -> None:
         LOCK_DIR.mkdir(parents=True, exist_ok=True)
         mode = fcntl.LOCK_SH if shared else fcntl.LOCK_EX
         candidates = [domain_id] if domain_id is not None else random.sample(list(DOMAIN_RANGE), len(DOMAIN_RANGE))
+        self._handle = None
         for candidate in candidates:
             handle = open(LOCK_DIR / f"{candidate}.lock", "w")  # noqa: SIM115 - held until release
             try:
                 fcntl.flock(handle, mode | fcntl.LOCK_NB)
             except BlockingIOError:
                 handle.close()
+                if shared:
+                    self.domain_id = candidate
+                    return
                 continue
             self.domain_id, self._handle = candidate, handle
             return
@@ -143,8 +149,10 @@ class DomainLease:
 
     def release(self) -> None:
         """Give the domain id back."""
-        fcntl.flock(self._handle, fcntl.LOCK_UN)
-        self._handle.close()
+        if self._handle is not None:
+            fcntl.flock(self._handle, fcntl.LOCK_UN)
+            self._handle.close()
+            self._handle = None
 
 
 @dataclass

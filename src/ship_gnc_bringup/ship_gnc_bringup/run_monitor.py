@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping
@@ -119,57 +120,84 @@ class Endpoint:
     node: str
     gid: tuple[int, ...]
 
+    @property
+    def pid16(self) -> int | None:
+        """The low 16 bits of the publishing process's id, where the GID carries it (Fast DDS
+        GUID prefix: vendor 01.0f, host id, then the process id little-endian), else None."""
+        if len(self.gid) >= 6 and tuple(self.gid[:2]) == FASTDDS_VENDOR:
+            return self.gid[4] | (self.gid[5] << 8)
+        return None
 
+
+FASTDDS_VENDOR = (0x01, 0x0F)
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # Fast DDS: an endpoint seen before its participant's names
 
 
-def suspicious_publishers(publishers: Mapping[str, Iterable[Endpoint]], own_nodes: set[str]
-                          ) -> dict[tuple[str, tuple[int, ...]], str]:
-    """Publishers on the graph's topics that are not the graph's own, keyed (topic, GID),
-    each with one line saying why.
+@dataclass(frozen=True)
+class Suspect:
+    """A publisher that is not the graph's: why, and whether that is certain (the GID names
+    another process) or only likely (a name rule, confirmed by persistence)."""
+
+    reason: str
+    certain: bool
+
+
+def suspicious_publishers(publishers: Mapping[str, Iterable[Endpoint]], own_nodes: set[str],
+                          own_pids: Iterable[int] = ()) -> dict[tuple[str, tuple[int, ...]], Suspect]:
+    """Publishers on the graph's topics that are not the graph's own, keyed (topic, GID).
 
     ``publishers`` maps each of the graph's topics to its publishers; ``own_nodes`` are the
-    fully qualified names of the graph's nodes (``/plant``).  A publisher is foreign when its
-    node is not one of them, or when one of them has more than one publisher on the topic
-    (every node of this graph has at most one per topic: a second one with the same name is a
-    second graph on the same domain; both are named).
+    fully qualified names of the graph's nodes (``/plant``) and ``own_pids`` the process ids
+    of its nodes and of the watcher.  Where the GID carries the process id, a publisher is
+    foreign exactly when that process is not one of the graph's (certain).  Otherwise, by
+    name: a node that is not one of the graph's, or one of its names with more than one
+    publisher on the topic (a second graph with the same node names on the same domain).
     """
-    found: dict[tuple[str, tuple[int, ...]], str] = {}
+    pids16 = {pid & 0xFFFF for pid in own_pids}
+    found: dict[tuple[str, tuple[int, ...]], Suspect] = {}
     for topic, endpoints in publishers.items():
         if topic in INFRASTRUCTURE_TOPICS:
             continue
-        endpoints = list(endpoints)
         by_node: dict[str, list[Endpoint]] = {}
         for e in endpoints:
+            if e.pid16 is not None and pids16:
+                if e.pid16 not in pids16:
+                    found[(topic, e.gid)] = Suspect(
+                        f"{topic} has a publisher in another process (node '{e.node}', not one of this graph's "
+                        f"processes{'; a second clock' if topic == '/clock' else ''})", True)
+                continue
             by_node.setdefault(e.node, []).append(e)
         for node, group in by_node.items():
             if node not in own_nodes:
                 who = "a node whose name is not known yet" if UNKNOWN_NODE in node else f"node '{node}'"
                 for e in group:
-                    found[(topic, e.gid)] = f"{topic} has a publisher from {who}, not from this graph"
+                    found[(topic, e.gid)] = Suspect(f"{topic} has a publisher from {who}, not from this graph",
+                                                    False)
             elif len(group) > 1:
-                what = "clock" if topic == "/clock" else "publisher"
                 for e in group:
-                    found[(topic, e.gid)] = (f"{topic} has {len(group)} publishers from node '{node}' (a second "
-                                             f"{what} on the graph's topics: another graph on this ROS domain)")
+                    found[(topic, e.gid)] = Suspect(f"{topic} has {len(group)} publishers from node '{node}' "
+                                                    "(another graph on this ROS domain?)", False)
     return found
 
 
 @dataclass
 class InterferenceWatch:
-    """Confirms suspicious publishers: one is reported once it persisted for
+    """Reports a certain suspect at once, a likely one once it persisted for
     :data:`INTERFERENCE_CONFIRM_S` (same topic and GID in scans that far apart)."""
 
     confirm_s: float = INTERFERENCE_CONFIRM_S
     first_seen_s: dict[tuple[str, tuple[int, ...]], float] = field(default_factory=dict)
 
-    def update(self, suspicious: Mapping[tuple[str, tuple[int, ...]], str], now_s: float) -> str | None:
-        """Record one scan; the reason of the oldest suspect persisting long enough, else None."""
-        self.first_seen_s = {key: self.first_seen_s.get(key, now_s) for key in suspicious}
+    def update(self, suspects: Mapping[tuple[str, tuple[int, ...]], Suspect], now_s: float) -> str | None:
+        """Record one scan; the reason to stop, or None."""
+        self.first_seen_s = {key: self.first_seen_s.get(key, now_s) for key in suspects}
+        for key in sorted(suspects):
+            if suspects[key].certain:
+                return suspects[key].reason
         confirmed = [(t, key) for key, t in self.first_seen_s.items() if now_s - t >= self.confirm_s]
         if not confirmed:
             return None
-        return suspicious[min(confirmed)[1]]
+        return suspects[min(confirmed)[1]].reason
 
 
 def recorder_problem(statuses: Iterable[tuple[str, int, str]]) -> str | None:
@@ -295,19 +323,26 @@ class RunMonitor:
             return RunStopped(f"{RECORDER_FAILED}: {why}", label, tail)
         return RunStopped(f"{NODE_FAILED}: {describe_exit(label, code)}", label, tail)
 
-    def _suspicious(self) -> dict[tuple[str, tuple[int, ...]], str]:
+    def _suspicious(self) -> dict[tuple[str, tuple[int, ...]], Suspect]:
         node = self.graph.probe.node
         own = {f"/{label}" for label in self.node_labels}
+        pids = [p.popen.pid for p in self.graph.processes] + [os.getpid()]
+        pids16 = {pid & 0xFFFF for pid in pids}
+
+        def ours(info: Any) -> bool:
+            pid16 = Endpoint(_qualified(info), tuple(info.endpoint_gid)).pid16
+            return pid16 in pids16 if pid16 is not None else _qualified(info) in own
+
         publishers: dict[str, list[Endpoint]] = {}
         for topic, _types in node.get_topic_names_and_types():
             if topic in INFRASTRUCTURE_TOPICS:
                 continue
             pubs = node.get_publishers_info_by_topic(topic)
             subs = node.get_subscriptions_info_by_topic(topic)
-            if not any(_qualified(i) in own for i in (*pubs, *subs)):
-                continue  # not one of this graph's topics
+            if not any(ours(i) for i in (*pubs, *subs) if _qualified(i) != f"/{node.get_name()}"):
+                continue  # not one of this graph's topics (the watcher's own subscriptions aside)
             publishers[topic] = [Endpoint(_qualified(i), tuple(i.endpoint_gid)) for i in pubs]
-        return suspicious_publishers(publishers, own)
+        return suspicious_publishers(publishers, own, pids)
 
 
 def _qualified(info: Any) -> str:
