@@ -1,0 +1,237 @@
+"""The run monitor's decisions on plain data: heartbeat ages, process states, recorder
+statuses, foreign publishers (no ROS; the graph is a stand-in with an injected clock)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+from ship_gnc_bringup.outcome import EXIT_CODES, INTERFERENCE, NODE_FAILED, RECORDER_FAILED
+from ship_gnc_bringup.run_monitor import (
+    Endpoint,
+    InterferenceWatch,
+    RunMonitor,
+    RunStopped,
+    freeze_limit_s,
+    is_stopped,
+    process_state,
+    recorder_problem,
+    safe_write_text,
+    stale_nodes,
+    suspicious_publishers,
+)
+
+
+def gid(pid: int, entity: int = 1) -> tuple[int, ...]:
+    """A Fast DDS endpoint GID of process ``pid`` (vendor 01.0f, host 78.fd, pid LE, ...)."""
+    return (0x01, 0x0F, 0x78, 0xFD, pid & 0xFF, (pid >> 8) & 0xFF, 0x12, 0x34, 0, 0, 0, 0, 0, 0, 0x13, entity)
+
+
+def test_freeze_limit_is_the_deadline_less_the_margin():
+    assert freeze_limit_s(0.0) == 2.0  # lockstep: the 3 s floor
+    assert freeze_limit_s(1.0) == 2.0
+    assert freeze_limit_s(10.0) == 19.0  # real time, 10 s steps: 2 steps
+
+
+def test_stale_nodes_only_while_someone_else_still_beats():
+    beats = {"plant": 10.0, "mpc": 7.5, "guidance": 9.9}
+    assert stale_nodes(beats, now_s=10.1, limit_s=2.0) == [("mpc", pytest.approx(2.6))]
+    assert stale_nodes(beats, now_s=9.0, limit_s=2.0) == []
+    # every heartbeat old at once: the watcher fell behind, nobody is named
+    assert stale_nodes({"plant": 1.0, "mpc": 1.0}, now_s=10.0, limit_s=2.0) == []
+
+
+def test_process_state_sees_a_stopped_process():
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        assert not is_stopped(process_state(child.pid))
+        os.kill(child.pid, signal.SIGSTOP)
+        # the kernel marks it stopped once the signal is delivered (milliseconds)
+        deadline = time.monotonic() + 10.0
+        while not is_stopped(process_state(child.pid)) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert is_stopped(process_state(child.pid))
+    finally:
+        child.kill()
+        child.wait()
+    assert process_state(child.pid) is None  # reaped: gone from /proc
+
+
+def test_recorder_problem_reads_error_statuses_of_the_recorder_only():
+    ok = ("recorder: bag", 0, "runs/x/bag")
+    other = ("mpc: control", 2, "solver failed")
+    bad = ("recorder: bag", 2, "recorder failed: disk full (ENOSPC) writing runs/x/bag after 10 messages")
+    assert recorder_problem([ok, other]) is None
+    assert recorder_problem([ok, bad]) == "disk full (ENOSPC) writing runs/x/bag after 10 messages"
+
+
+def test_a_publisher_from_another_process_is_foreign_at_once():
+    own = {"/plant", "/mpc"}
+    pubs = {"/ship/pose": [Endpoint("/plant", gid(100))],
+            "/clock": [Endpoint("/plant", gid(100)), Endpoint("/plant", gid(4242))]}
+    found = suspicious_publishers(pubs, own, own_pids=[100, 200])
+    assert list(found) == [("/clock", gid(4242))]
+    assert found[("/clock", gid(4242))].certain and "second clock" in found[("/clock", gid(4242))].reason
+    # infrastructure topics never count (every ros2cli process publishes there)
+    assert not suspicious_publishers({"/rosout": [Endpoint("/x", gid(9))]}, own, [100])
+
+
+def test_without_pids_in_the_gid_names_decide_and_need_confirmation():
+    own = {"/plant", "/mpc"}
+    opaque = (7,) * 16  # another middleware's GID layout
+    pubs = {"/ship/thrust_cmd": [Endpoint("/mpc", opaque), Endpoint("/mpc", (8,) * 16)],
+            "/ship/pose": [Endpoint("/plant", (9,) * 16), Endpoint("/intruder", (10,) * 16)]}
+    found = suspicious_publishers(pubs, own, own_pids=[100])
+    assert set(found) == {("/ship/thrust_cmd", (7,) * 16), ("/ship/thrust_cmd", (8,) * 16),
+                          ("/ship/pose", (10,) * 16)}
+    assert not any(s.certain for s in found.values())
+    watch = InterferenceWatch(confirm_s=1.0)
+    assert watch.update(found, 0.0) is None
+    assert watch.update(found, 0.5) is None
+    assert watch.update(found, 1.0) in {s.reason for s in found.values()}
+    assert "2 publishers from node '/mpc'" in found[("/ship/thrust_cmd", (7,) * 16)].reason
+    # a transient (gone at the next scan) is forgotten
+    watch = InterferenceWatch(confirm_s=1.0)
+    watch.update(found, 0.0)
+    assert watch.update({}, 0.6) is None and watch.update(found, 1.2) is None
+
+
+def test_safe_write_text_reports_a_refused_write_in_one_line(tmp_path, capsys):
+    target = tmp_path / "not_a_dir" / "report.json"
+    (tmp_path / "not_a_dir").write_text("a file where a directory should be")
+    assert safe_write_text(target, "{}", "the report") is False
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "could not write the report" in err
+
+
+# --- RunMonitor on a stand-in graph ----------------------------------------------------------
+@dataclass
+class FakeProc:
+    label: str
+    pid: int
+    code: int | None = None
+    log: str = ""
+
+    def __post_init__(self) -> None:
+        self.spec = SimpleNamespace(label=self.label)
+        self.popen = SimpleNamespace(pid=self.pid, poll=lambda: self.code)
+
+    def output(self) -> str:
+        return self.log
+
+
+@dataclass
+class FakeNode:
+    publishers: dict = field(default_factory=dict)
+    callbacks: list = field(default_factory=list)
+
+    def create_subscription(self, _type, _topic, callback, _qos):
+        self.callbacks.append(callback)
+
+    def get_name(self):
+        return "harness_probe_1"
+
+    def get_topic_names_and_types(self):
+        return [(t, ["x/msg/Y"]) for t in self.publishers]
+
+    def get_publishers_info_by_topic(self, topic):
+        return self.publishers[topic]
+
+    def get_subscriptions_info_by_topic(self, topic):
+        return []
+
+
+def info(node: str, pid: int):
+    return SimpleNamespace(node_name=node, node_namespace="/", endpoint_gid=list(gid(pid)))
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def monitor_on(procs, publishers=None):
+    node = FakeNode(publishers or {})
+    graph = SimpleNamespace(processes=procs, probe=SimpleNamespace(node=node), domain_id=150, watch=None)
+    clock = Clock()
+    monitor = RunMonitor(graph, step_wall_s=0.0, clock=clock)
+    return monitor, graph, node, clock
+
+
+def beat(node: FakeNode, name: str, level: int = 0, message: str = "ok") -> None:
+    msg = DiagnosticArray(status=[DiagnosticStatus(name=f"{name}: status", level=bytes([level]), message=message)])
+    for callback in node.callbacks:
+        callback(msg)
+
+
+def test_monitor_names_the_node_whose_heartbeat_stopped():
+    procs = [FakeProc("plant", os.getpid()), FakeProc("mpc", os.getpid())]  # live pids, never stopped
+    monitor, graph, node, clock = monitor_on(procs)
+    assert graph.watch == monitor.check
+    monitor.arm()
+    for _ in range(10):  # both beat every 0.5 s for 5 s
+        clock.t += 0.5
+        beat(node, "plant")
+        beat(node, "mpc")
+        monitor.check()
+    for _ in range(4):  # then only the plant: the mpc is 2.0 s old, not yet over the limit
+        clock.t += 0.5
+        beat(node, "plant")
+        monitor.check()
+    clock.t += 0.5
+    beat(node, "plant")
+    with pytest.raises(RunStopped) as stopped:
+        monitor.check()
+    assert stopped.value.outcome.startswith(f"{NODE_FAILED}: 'mpc' stopped answering (no heartbeat for 2.5 s")
+    assert stopped.value.exit_code == EXIT_CODES[NODE_FAILED] and stopped.value.node == "mpc"
+
+
+def test_monitor_ignores_heartbeats_until_armed_and_names_exits():
+    procs = [FakeProc("plant", os.getpid()), FakeProc("recorder", os.getpid())]
+    monitor, _, node, clock = monitor_on(procs)
+    clock.t += 60.0  # start-up: no heartbeat for a minute is not a freeze
+    monitor.check()
+    procs[0].code = -9
+    with pytest.raises(RunStopped, match=r"node failed: 'plant' exited early with code -9 \(SIGKILL\)"):
+        monitor.check()
+
+
+def test_monitor_turns_a_recorder_error_or_exit_6_into_recorder_failed():
+    procs = [FakeProc("plant", os.getpid()), FakeProc("recorder", os.getpid())]
+    monitor, _, node, _ = monitor_on(procs)
+    beat(node, "recorder", level=2, message="recorder failed: disk full (ENOSPC) writing b after 3 messages")
+    with pytest.raises(RunStopped) as stopped:
+        monitor.check()
+    assert stopped.value.outcome == f"{RECORDER_FAILED}: disk full (ENOSPC) writing b after 3 messages"
+    assert stopped.value.exit_code == 6
+    procs = [FakeProc("recorder", os.getpid(), code=6,
+                      log="recorder: recorder failed: cannot create the bag in b: read-only file system (EROFS)\n")]
+    monitor, *_ = monitor_on(procs)
+    with pytest.raises(RunStopped) as stopped:
+        monitor.check()
+    assert stopped.value.outcome == f"{RECORDER_FAILED}: cannot create the bag in b: read-only file system (EROFS)"
+
+
+def test_monitor_stops_on_a_publisher_from_another_process():
+    me = os.getpid()
+    procs = [FakeProc("plant", me)]
+    publishers = {"/ship/pose": [info("plant", me)], "/clock": [info("plant", me)]}
+    monitor, _, node, clock = monitor_on(procs, publishers)
+    monitor.check()
+    publishers["/clock"].append(info("plant", me + 1))  # a second graph's plant
+    clock.t += 1.0
+    with pytest.raises(RunStopped) as stopped:
+        monitor.check()
+    assert stopped.value.outcome.startswith(f"{INTERFERENCE}: /clock has a publisher in another process")
+    assert "ROS_DOMAIN_ID 150" in stopped.value.outcome and stopped.value.exit_code == 7
