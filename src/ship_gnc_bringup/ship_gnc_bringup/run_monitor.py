@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ship_gnc_bringup.harness import HarnessError
 from ship_gnc_bringup.outcome import EXIT_CODES, INTERFERENCE, NODE_FAILED, RECORDER_FAILED, exit_code
 
 # every node's diagnostics period (wall s) under ship-gnc run: its heartbeat
@@ -56,9 +55,10 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 ERROR_LEVEL = 2  # diagnostic_msgs/DiagnosticStatus.ERROR
 
 
-class RunStopped(HarnessError):
+class RunStopped(RuntimeError):
     """A runtime fault ended the run: ``outcome`` (an ``outcome.py`` name with its reason),
-    ``exit_code`` from the one table, ``node`` the process to blame (or None)."""
+    ``exit_code`` from the one table, ``node`` the process to blame (or None).  Not a
+    HarnessError: code that rewraps harness errors (timeouts) passes it through unchanged."""
 
     def __init__(self, outcome: str, node: str | None = None, details: str = "") -> None:
         super().__init__(outcome)
