@@ -61,6 +61,25 @@ def wild_float(rng: random.Random, typical: float = 100.0) -> float:
     return rng.gauss(0.0, typical)
 
 
+class Fields:
+    """Draws one message's numbers: each is wild (:func:`wild_float`) with the message's own
+    probability (none, one in twenty, a third, or all), else an ordinary value.  Messages that
+    are valid but for one field or their stamp are what reach a node's state; all-wild ones
+    test the rejections."""
+
+    def __init__(self, rng: random.Random) -> None:
+        self.rng = rng
+        self.p_wild = rng.choice((0.0, 0.05, 0.3, 1.0))
+
+    def num(self, typical: float) -> float:
+        if self.rng.random() < self.p_wild:
+            return wild_float(self.rng, typical)
+        return self.rng.gauss(0.0, typical)
+
+    def random(self) -> float:
+        return self.rng.random()
+
+
 def wild_stamp(rng: random.Random, now_ns: int, step_ns: int) -> tuple[int, int]:
     """(sec, nanosec) for a header: the current step, its neighbours, 1000 s ahead, the far
     future, zero, negative, the past, or nanoseconds beyond one second."""
@@ -106,18 +125,19 @@ def _header(msg: Any, rng: random.Random, now_ns: int, step_ns: int, frame: str)
     msg.header.frame_id = wild_frame(rng, frame)
 
 
-def _vector(vec: Any, rng: random.Random, typical: float) -> None:
-    vec.x, vec.y, vec.z = (wild_float(rng, typical) for _ in range(3))
+def _vector(vec: Any, f: Fields, typical: float, planar: bool = False) -> None:
+    vec.x, vec.y = f.num(typical), f.num(typical)
+    vec.z = f.num(typical) if not planar or f.random() < 0.2 else 0.0
 
 
-def _pose(pose: Any, rng: random.Random) -> None:
-    _vector(pose.position, rng, 2000.0)
+def _pose(pose: Any, f: Fields) -> None:
+    _vector(pose.position, f, 2000.0, planar=True)
     q = pose.orientation
-    if rng.random() < 0.5:  # a proper rotation about z
-        yaw = rng.uniform(-math.pi, math.pi)
+    if f.random() < 0.6:  # a proper rotation about z
+        yaw = f.rng.uniform(-math.pi, math.pi)
         q.x, q.y, q.z, q.w = 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
     else:
-        q.x, q.y, q.z, q.w = (wild_float(rng, 1.0) for _ in range(4))
+        q.x, q.y, q.z, q.w = (wild_float(f.rng, 1.0) for _ in range(4))
 
 
 def pose_stamped(rng: random.Random, now_ns: int, step_ns: int) -> Any:
@@ -125,7 +145,7 @@ def pose_stamped(rng: random.Random, now_ns: int, step_ns: int) -> Any:
 
     msg = PoseStamped()
     _header(msg, rng, now_ns, step_ns, "map")
-    _pose(msg.pose, rng)
+    _pose(msg.pose, Fields(rng))
     return msg
 
 
@@ -134,8 +154,10 @@ def twist_stamped(rng: random.Random, now_ns: int, step_ns: int) -> Any:
 
     msg = TwistStamped()
     _header(msg, rng, now_ns, step_ns, "base_link")
-    _vector(msg.twist.linear, rng, 3.0)
-    _vector(msg.twist.angular, rng, 0.05)
+    f = Fields(rng)
+    _vector(msg.twist.linear, f, 3.0, planar=True)
+    msg.twist.angular.x, msg.twist.angular.y = (f.num(0.05) if f.random() < 0.2 else 0.0 for _ in range(2))
+    msg.twist.angular.z = f.num(0.05)
     return msg
 
 
@@ -144,8 +166,10 @@ def wrench_stamped(rng: random.Random, now_ns: int, step_ns: int) -> Any:
 
     msg = WrenchStamped()
     _header(msg, rng, now_ns, step_ns, "base_link")
-    _vector(msg.wrench.force, rng, 2e6)
-    _vector(msg.wrench.torque, rng, 2e8)
+    f = Fields(rng)
+    _vector(msg.wrench.force, f, 2e6, planar=True)
+    msg.wrench.torque.x, msg.wrench.torque.y = (f.num(2e8) if f.random() < 0.2 else 0.0 for _ in range(2))
+    msg.wrench.torque.z = f.num(2e8)
     return msg
 
 
@@ -154,9 +178,10 @@ def polygon_stamped(rng: random.Random, now_ns: int, step_ns: int) -> Any:
 
     msg = PolygonStamped()
     _header(msg, rng, now_ns, step_ns, "map")
+    f = Fields(rng)
     points = []
     for _ in range(rng.choice((0, 1, 2, 3, 4, 6, 12, 200))):
-        points.append(Point32(x=_float32(wild_float(rng, 2000.0)), y=_float32(wild_float(rng, 2000.0)), z=0.0))
+        points.append(Point32(x=_float32(f.num(2000.0)), y=_float32(f.num(2000.0)), z=0.0))
     msg.polygon.points = points
     return msg
 
@@ -181,7 +206,8 @@ def nav_state_array(rng: random.Random, now_ns: int, step_ns: int) -> Any:
     labels = list(LABELS) if size == len(LABELS) and rng.random() < 0.9 else [f"x{i}" for i in range(size)]
     if rng.random() < 0.95:
         msg.layout.dim = [MultiArrayDimension(label=label, size=1, stride=1) for label in labels]
-    data = [wild_float(rng, 100.0) for _ in range(size)]
+    f = Fields(rng)
+    data = [f.num(100.0) for _ in range(size)]
     if size == len(LABELS):
         sec, nanosec = wild_stamp(rng, now_ns, step_ns)
         data[-2:] = [float(sec), float(nanosec)]
@@ -265,6 +291,7 @@ class CaseResult:
     stalled: bool = False
     flow_s: float = math.nan  # wall s from the case's end to the next command answering a real step
     thrust_violations: int = 0
+    thrust_example: str = ""
 
     def line(self) -> str:
         """One line of counts for the printed table."""
@@ -273,7 +300,8 @@ class CaseResult:
         return (f"{self.topic:<22} sent {self.sent:5d} in {self.wall_s:5.2f} s: crashes {len(self.crashed)}"
                 f"{' ' + str(self.crashed) if self.crashed else ''}, non-finite outputs {nf}{where}, "
                 f"stalls {int(self.stalled)} (next command {self.flow_s:.2f} s after), "
-                f"thrust outside limits {self.thrust_violations}")
+                f"thrust outside limits {self.thrust_violations}"
+                + (f" e.g. {self.thrust_example}" if self.thrust_violations else ""))
 
 
 class Observer:
@@ -290,6 +318,7 @@ class Observer:
         self.non_finite: dict[str, int] = {}
         self.non_finite_example = ""
         self.thrust_violations = 0
+        self.thrust_example = ""
         self.commands: list[tuple[float, int]] = []  # (wall arrival, stamp ns) of real commands
         self.truth: list[tuple[float, int]] = []
         self._stop = threading.Event()
@@ -327,8 +356,14 @@ class Observer:
         if bad:
             self.non_finite[topic] = self.non_finite.get(topic, 0) + 1
             self.non_finite_example = self.non_finite_example or f"{topic}: {', '.join(bad[:3])}"
-        if topic in (COMMAND_TOPIC, THRUST_TOPIC) and thrust_excess(msg, self.limits) > 1e-6:
-            self.thrust_violations += 1
+        if topic in (COMMAND_TOPIC, THRUST_TOPIC):
+            excess = thrust_excess(msg, self.limits)
+            if excess > 1e-6:
+                self.thrust_violations += 1
+                if not self.thrust_example:
+                    w = msg.wrench
+                    self.thrust_example = (f"{topic} at t = {msg.header.stamp.sec} s: {excess:.2%} over, "
+                                           f"[{w.force.x:.4g}, {w.force.y:.4g}, {w.torque.z:.4g}]")
         stamp = getattr(getattr(msg, "header", None), "stamp", None)
         if stamp is not None and topic == COMMAND_TOPIC:
             self.commands.append((now, stamp.sec * NS + stamp.nanosec))
@@ -428,6 +463,7 @@ class FuzzCampaign:
         before_nf = dict(observer.non_finite)
         before_thrust = observer.thrust_violations
         observer.non_finite_example = ""
+        observer.thrust_example = ""
         period = 1.0 / self.rate_hz
         start = time.monotonic()
         for k in range(self.count):
@@ -456,6 +492,7 @@ class FuzzCampaign:
                              if n > before_nf.get(t, 0)}
         result.non_finite_example = observer.non_finite_example
         result.thrust_violations = observer.thrust_violations - before_thrust
+        result.thrust_example = observer.thrust_example
         return result
 
     @staticmethod
