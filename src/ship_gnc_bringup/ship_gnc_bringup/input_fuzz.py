@@ -39,6 +39,8 @@ COMMAND_TOPIC = "/ship/thrust_cmd"
 TRUTH_TOPIC = "/ship/ground_truth"
 THRUST_TOPIC = "/ship/thrust"
 FRAMES = ("map", "base_link")
+# a thrust beyond its bound by less than this share is the QP solver's tolerance, not a violation
+THRUST_TOLERANCE = 1e-4
 
 
 # --- random values -------------------------------------------------------------------------------
@@ -290,7 +292,8 @@ class CaseResult:
     non_finite_example: str = ""
     stalled: bool = False
     flow_s: float = math.nan  # wall s from the case's end to the next command answering a real step
-    thrust_violations: int = 0
+    thrust_commanded: int = 0  # thrust commands (the MPC's) outside the vessel's limits
+    thrust_actual: int = 0  # the plant's actual thrust outside them
     thrust_example: str = ""
 
     def line(self) -> str:
@@ -300,8 +303,8 @@ class CaseResult:
         return (f"{self.topic:<22} sent {self.sent:5d} in {self.wall_s:5.2f} s: crashes {len(self.crashed)}"
                 f"{' ' + str(self.crashed) if self.crashed else ''}, non-finite outputs {nf}{where}, "
                 f"stalls {int(self.stalled)} (next command {self.flow_s:.2f} s after), "
-                f"thrust outside limits {self.thrust_violations}"
-                + (f" e.g. {self.thrust_example}" if self.thrust_violations else ""))
+                f"thrust outside limits: actual {self.thrust_actual}, commanded {self.thrust_commanded}"
+                + (f" e.g. {self.thrust_example}" if self.thrust_actual + self.thrust_commanded else ""))
 
 
 class Observer:
@@ -317,7 +320,8 @@ class Observer:
         self.subscribed: dict[str, str] = {}
         self.non_finite: dict[str, int] = {}
         self.non_finite_example = ""
-        self.thrust_violations = 0
+        self.thrust_violations: dict[str, int] = {}  # topic -> messages outside the limits
+        self.max_excess: dict[str, float] = {}
         self.thrust_example = ""
         self.commands: list[tuple[float, int]] = []  # (wall arrival, stamp ns) of real commands
         self.truth: list[tuple[float, int]] = []
@@ -358,8 +362,9 @@ class Observer:
             self.non_finite_example = self.non_finite_example or f"{topic}: {', '.join(bad[:3])}"
         if topic in (COMMAND_TOPIC, THRUST_TOPIC):
             excess = thrust_excess(msg, self.limits)
-            if excess > 1e-6:
-                self.thrust_violations += 1
+            self.max_excess[topic] = max(self.max_excess.get(topic, 0.0), excess)
+            if excess > THRUST_TOLERANCE:
+                self.thrust_violations[topic] = self.thrust_violations.get(topic, 0) + 1
                 if not self.thrust_example:
                     w = msg.wrench
                     self.thrust_example = (f"{topic} at t = {msg.header.stamp.sec} s: {excess:.2%} over, "
@@ -393,6 +398,7 @@ class FuzzCampaign:
     step_ns: int = 10 * NS
     results: list[CaseResult] = field(default_factory=list)
     not_fuzzed: dict[str, str] = field(default_factory=dict)  # input topic -> type without a generator
+    max_excess: dict[str, float] = field(default_factory=dict)  # thrust topic -> largest share over the bound
 
     def graph_topics(self) -> tuple[dict[str, str], dict[str, str]]:
         """({input topic: type}, {output topic: type}) of the graph's nodes, from discovery."""
@@ -452,6 +458,7 @@ class FuzzCampaign:
             if publisher_probe is not None:
                 publisher_probe.shutdown()
             observer.close()
+            self.max_excess = dict(observer.max_excess)
         return self.results
 
     def _case(self, topic: str, generator: Callable, pub: Any, observer: Observer, serialize: Callable) -> CaseResult:
@@ -461,7 +468,7 @@ class FuzzCampaign:
         echoes = observer.echoes.setdefault(topic, set())
         cls = type(generator(random.Random(0), 0, self.step_ns))
         before_nf = dict(observer.non_finite)
-        before_thrust = observer.thrust_violations
+        before_thrust = dict(observer.thrust_violations)
         observer.non_finite_example = ""
         observer.thrust_example = ""
         period = 1.0 / self.rate_hz
@@ -491,7 +498,9 @@ class FuzzCampaign:
         result.non_finite = {t: n - before_nf.get(t, 0) for t, n in observer.non_finite.items()
                              if n > before_nf.get(t, 0)}
         result.non_finite_example = observer.non_finite_example
-        result.thrust_violations = observer.thrust_violations - before_thrust
+        after = observer.thrust_violations
+        result.thrust_commanded = after.get(COMMAND_TOPIC, 0) - before_thrust.get(COMMAND_TOPIC, 0)
+        result.thrust_actual = after.get(THRUST_TOPIC, 0) - before_thrust.get(THRUST_TOPIC, 0)
         result.thrust_example = observer.thrust_example
         return result
 
@@ -504,12 +513,14 @@ class FuzzCampaign:
             time.sleep(0.02)
 
     def totals(self) -> dict[str, int]:
-        """Counts over all cases: crashes, non-finite outputs, stalls, thrust outside limits."""
+        """Counts over all cases: crashes, non-finite outputs, stalls, thrust outside limits
+        (the plant's actual thrust, and the commands)."""
         return {"messages": sum(r.sent for r in self.results),
                 "crashes": len({c for r in self.results for c in r.crashed}),
                 "non_finite_outputs": sum(sum(r.non_finite.values()) for r in self.results),
                 "stalls": sum(r.stalled for r in self.results),
-                "thrust_outside_limits": sum(r.thrust_violations for r in self.results)}
+                "thrust_actual_outside_limits": sum(r.thrust_actual for r in self.results),
+                "thrust_commanded_outside_limits": sum(r.thrust_commanded for r in self.results)}
 
 
 def start_fuzz_graph(graph: Any, scenario: str = "south_harbour",
