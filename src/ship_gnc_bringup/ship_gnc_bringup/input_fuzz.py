@@ -302,7 +302,8 @@ class CaseResult:
         where = f" {dict(self.non_finite)} e.g. {self.non_finite_example}" if nf else ""
         return (f"{self.topic:<22} sent {self.sent:5d} in {self.wall_s:5.2f} s: crashes {len(self.crashed)}"
                 f"{' ' + str(self.crashed) if self.crashed else ''}, non-finite outputs {nf}{where}, "
-                f"stalls {int(self.stalled)} (next command {self.flow_s:.2f} s after), "
+                f"stalls {int(self.stalled)} (next command {self.flow_s:.2f} s after"
+                f"{', never within the recovery wait' if math.isnan(self.flow_s) else ''}), "
                 f"thrust outside limits: actual {self.thrust_actual}, commanded {self.thrust_commanded}"
                 + (f" e.g. {self.thrust_example}" if self.thrust_actual + self.thrust_commanded else ""))
 
@@ -396,6 +397,8 @@ class FuzzCampaign:
     rate_hz: float = 1000.0
     flow_timeout_s: float = 3.0
     step_ns: int = 10 * NS
+    recovery_timeout_s: float = 20.0  # how long a stalled graph is watched for commands to return
+    only: frozenset[str] | None = None  # fuzz just these input topics (default: every one)
     results: list[CaseResult] = field(default_factory=list)
     not_fuzzed: dict[str, str] = field(default_factory=dict)  # input topic -> type without a generator
     max_excess: dict[str, float] = field(default_factory=dict)  # thrust topic -> largest share over the bound
@@ -445,6 +448,8 @@ class FuzzCampaign:
             publisher_probe = Probe(self.graph.domain_id)
             qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
             for topic, type_name in sorted(inputs.items()):
+                if self.only is not None and topic not in self.only:
+                    continue
                 generator = GENERATORS.get(type_name)
                 if generator is None:
                     self.not_fuzzed[topic] = type_name
@@ -482,8 +487,9 @@ class FuzzCampaign:
                 time.sleep(delay)
         end = time.monotonic()
         result = CaseResult(topic, self.count, end - start)
-        # flow: a command answering a real step (ground truth) that the plant published after the case
-        deadline = end + self.flow_timeout_s
+        # flow: a command answering a real step (ground truth) that the plant published after the
+        # case; a stall is waited out up to ``recovery_timeout_s`` to tell a slow one from one for good
+        deadline = end + max(self.recovery_timeout_s, self.flow_timeout_s)
         while time.monotonic() < deadline:
             later = [s for t, s in observer.truth if t > end]
             if later and any(t > end and s >= later[0] for t, s in observer.commands):
@@ -491,8 +497,7 @@ class FuzzCampaign:
                 result.flow_s = first - end
                 break
             time.sleep(0.01)
-        else:
-            result.stalled = True
+        result.stalled = not result.flow_s <= self.flow_timeout_s
         result.crashed = [f"{p.spec.label} (exit {p.popen.poll()})" for p in self.graph.processes
                           if p.popen.poll() is not None]
         result.non_finite = {t: n - before_nf.get(t, 0) for t, n in observer.non_finite.items()
@@ -523,14 +528,16 @@ class FuzzCampaign:
                 "thrust_commanded_outside_limits": sum(r.thrust_commanded for r in self.results)}
 
 
-def start_fuzz_graph(graph: Any, scenario: str = "south_harbour",
-                     realtime_factor: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def start_fuzz_graph(graph: Any, scenario: str = "south_harbour", realtime_factor: float | None = None,
+                     overrides: dict[str, dict[str, Any]] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Start plant, guidance, navigation and MPC for ``scenario`` on ``graph`` as ``ship-gnc run``
-    configures them (no recorder); the vessel's thrust limits (min, max), FRD."""
+    configures them (no recorder), plus ``overrides`` per node name; the vessel's thrust limits
+    (min, max), FRD."""
     from ship_gnc_bringup.direct import stack_parameters
     from ship_gnc_bringup.harness import NodeSpec
     from ship_gnc_common.stack_config import default_stack_file
 
+    overrides_by_node = overrides
     stack = stack_parameters(scenario, realtime=realtime_factor is not None)
     params = [default_stack_file()]
     plant = dict(stack.plant_overrides)
@@ -541,6 +548,7 @@ def start_fuzz_graph(graph: Any, scenario: str = "south_harbour",
                                           ("ship_navigation", "navigation_node", "navigation",
                                            stack.navigation_overrides),
                                           ("ship_mpc", "mpc_node", "mpc", stack.mpc_overrides)):
-        graph.start(NodeSpec(package, exe, name=name, params_files=params, overrides=dict(overrides)))
+        extra = (overrides_by_node or {}).get(name, {})
+        graph.start(NodeSpec(package, exe, name=name, params_files=params, overrides={**overrides, **extra}))
     thrusters = stack.mission.vessel.thrusters
     return np.asarray(thrusters.min_force, dtype=float), np.asarray(thrusters.max_force, dtype=float)
