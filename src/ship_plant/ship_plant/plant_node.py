@@ -36,7 +36,7 @@ from rosgraph_msgs.msg import Clock
 from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_main import run_node
-from ship_gnc_common.ros_params import declare_stack_parameters
+from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
 from ship_gnc_common.topics import (
     CLOCK,
@@ -75,7 +75,7 @@ class PlantNode(Node):
         self.clock_pub = self.create_publisher(Clock, CLOCK, QoSProfile(depth=1))
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
         self.cmd_sub = self.create_subscription(WrenchStamped, SHIP_THRUST_CMD, self._on_command, qos)
-        self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
+        self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())  # heartbeat
         if self.cfg.clock_mode == "realtime":
             self.create_timer(self.cfg.integration_dt_s / self.cfg.real_time_factor, self._realtime_tick)
             self.block.measure()
