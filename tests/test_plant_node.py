@@ -136,7 +136,9 @@ def test_command_timeout_drops_thrust_to_zero():
         diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)
         thrust = graph.probe.record("/ship/thrust", WrenchStamped)
         Commander(graph, lambda k, stamp: [command([4e6, 0.0, 0.0], stamp)] if k < 3 else [])
-        graph.wait_until(lambda: len(thrust.messages) >= 12, 30.0, "12 steps, most unanswered")
+        # unanswered steps are re-published (same stamp) while the plant waits: wait on the stamp
+        graph.wait_until(lambda: any(conv.stamp_to_ns(m.header.stamp) >= 110 * NS for m in thrust.messages), 60.0,
+                         "the step at t = 110 s, most steps unanswered")
         values = latest_diagnostics(graph, diagnostics, "command_timed_out", lambda v: v == "true")
     assert int(values["missed_steps"]) >= 2  # steps 3 and 4 went unanswered before the timeout
     by_stamp = {conv.stamp_to_ns(m.header.stamp): m.wrench.force.x for m in thrust.messages}
