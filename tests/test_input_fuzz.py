@@ -1,6 +1,7 @@
 """Seeded fuzzing of every subscription of the running graph (bench/fuzz_inputs.py does 2000
-per topic; here a small count): no node crashes, nothing non-finite leaves any node, commands
-keep answering the plant's real steps, the ship's thrust stays within the vessel's limits."""
+per topic at 1 kHz against the 3 s target; here a small count): no node crashes, nothing
+non-finite leaves any node, commands answer the plant's real steps again within the bound the
+stamp rules allow, the ship's thrust stays within the vessel's limits."""
 
 from __future__ import annotations
 
@@ -55,12 +56,26 @@ def test_checks_see_non_finite_and_out_of_limit_values():
     assert thrust_excess(w, limits) == math.inf
 
 
+def recovery_bound_s() -> float:
+    """Wall seconds within which commands must answer real steps again after a case.
+
+    What the stamp rules allow by design: a message stamped up to ``stamp_future_tolerance_s``
+    ahead is accepted, and until sim time passes it every real step goes unanswered, each
+    costing the plant its ``lockstep_wait_timeout_s``; plus 3 s (the target of the bench,
+    which holds the 3 s itself).  A node that stalls for good (issue 11, item 1) never comes back.
+    """
+    from ship_gnc_common.stack_config import node_defaults
+
+    plant = node_defaults("plant")
+    steps = max(math.ceil(float(node_defaults(n)["stamp_future_tolerance_s"]) / float(plant["step_period_s"]))
+                for n in ("navigation", "guidance", "mpc"))
+    return steps * float(plant["lockstep_wait_timeout_s"]) + 3.0
+
+
 def test_fuzzing_every_subscription_leaves_the_graph_running_finite_and_within_limits():
     with Graph() as graph:
         limits = start_fuzz_graph(graph)
-        # a stall for good (the bug this catches) never recovers; 5 s leaves a loaded machine room
-        # for the one missed lockstep step (2 s) a fuzzed stamp may cost; the bench holds 3 s
-        campaign = FuzzCampaign(graph, limits, seed=11, count=150, rate_hz=1000.0, flow_timeout_s=5.0)
+        campaign = FuzzCampaign(graph, limits, seed=11, count=150, rate_hz=1000.0, flow_timeout_s=recovery_bound_s())
         campaign.run()
     print()
     for result in campaign.results:

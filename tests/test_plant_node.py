@@ -81,7 +81,9 @@ def test_lockstep_steps_exactly_and_matches_the_model():
         graph.start(plant({"start_pose.yaw_enu_deg": 90.0}))
         cmd = Commander(graph, lambda k, stamp: [command(taus[k], stamp)] if k < steps else [])
         clock = graph.probe.record("/clock", Clock)
-        graph.wait_until(lambda: len(cmd.stamps) > steps and len(cmd.truth) > steps, 30.0, "25 lockstep steps")
+        # by stamp: a measurement the plant re-publishes while it waits is a second message
+        graph.wait_until(lambda: any(conv.stamp_to_ns(o.header.stamp) == steps * 10 * NS for o in cmd.truth)
+                         and len(cmd.stamps) > steps, 30.0, "25 lockstep steps")
         report = graph.stop()
     assert report["plant"][0] == 0, "plant must exit cleanly on SIGINT"
     assert cmd.stamps[: steps + 1] == [k * 10 * NS for k in range(steps + 1)]

@@ -41,6 +41,7 @@ THRUST_TOPIC = "/ship/thrust"
 FRAMES = ("map", "base_link")
 # a thrust beyond its bound by less than this share is the QP solver's tolerance, not a violation
 THRUST_TOLERANCE = 1e-4
+DISCOVERY_SETTLE_S = 1.0  # wall s of discovery kept after every node showed a subscription
 
 
 # --- random values -------------------------------------------------------------------------------
@@ -440,7 +441,13 @@ class FuzzCampaign:
                 found["topics"] = self.graph_topics()
                 return self.nodes_with_inputs(found["topics"][0]) >= {p.spec.label for p in self.graph.processes}
             self._wait(every_node_seen, 30.0, "every node's subscriptions in discovery")
+            # endpoints of one node are announced one by one: keep the union over a second more
             inputs, outputs = found["topics"]
+            settle = time.monotonic() + DISCOVERY_SETTLE_S
+            while time.monotonic() < settle:
+                more_inputs, more_outputs = self.graph_topics()
+                inputs, outputs = {**inputs, **more_inputs}, {**outputs, **more_outputs}
+                time.sleep(0.05)
             for topic, type_name in sorted({**outputs, **inputs}.items()):
                 observer.subscribe(topic, type_name)
             from ship_gnc_bringup.harness import Probe
