@@ -35,6 +35,9 @@ from ship_gnc_common.realtime import checked_cores, pin_process
 DISCOVERY_RANGE = "LOCALHOST"
 DOMAIN_RANGE = range(100, 200)  # Fast DDS allows domain ids up to 232 with default ports
 LOCK_DIR = Path(tempfile.gettempdir()) / "ship_gnc_domains"
+# set to a domain id to put a graph on that domain even if another graph holds it (e.g. to
+# watch it with ros2cli, or to test that two graphs on one domain notice each other)
+FORCE_DOMAIN_ENV = "SHIP_GNC_FORCE_DOMAIN_ID"
 
 
 class HarnessError(RuntimeError):
@@ -117,17 +120,28 @@ def poll_until(condition: Callable[[], bool], timeout_s: float, what: str, perio
 
 
 class DomainLease:
-    """Exclusive use of one ROS domain id on this machine, held by a file lock."""
+    """Exclusive use of one ROS domain id on this machine, held by a file lock.
 
-    def __init__(self, domain_id: int | None = None) -> None:
+    ``shared=True`` (a forced domain) never fails: it takes the lock shared where it can, so
+    automatic leases do not pick the id while a forced graph uses it, and joins the domain
+    anyway where someone holds it exclusively (a test that leased it to share it on purpose,
+    or another graph, which the run's interference check then names).
+    """
+
+    def __init__(self, domain_id: int | None = None, shared: bool = False) -> None:
         LOCK_DIR.mkdir(parents=True, exist_ok=True)
+        mode = fcntl.LOCK_SH if shared else fcntl.LOCK_EX
         candidates = [domain_id] if domain_id is not None else random.sample(list(DOMAIN_RANGE), len(DOMAIN_RANGE))
+        self._handle = None
         for candidate in candidates:
             handle = open(LOCK_DIR / f"{candidate}.lock", "w")  # noqa: SIM115 - held until release
             try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                fcntl.flock(handle, mode | fcntl.LOCK_NB)
             except BlockingIOError:
                 handle.close()
+                if shared:
+                    self.domain_id = candidate
+                    return
                 continue
             self.domain_id, self._handle = candidate, handle
             return
@@ -135,8 +149,10 @@ class DomainLease:
 
     def release(self) -> None:
         """Give the domain id back."""
-        fcntl.flock(self._handle, fcntl.LOCK_UN)
-        self._handle.close()
+        if self._handle is not None:
+            fcntl.flock(self._handle, fcntl.LOCK_UN)
+            self._handle.close()
+            self._handle = None
 
 
 @dataclass
@@ -173,7 +189,13 @@ class Graph:
 
     def __init__(self, log_dir: str | Path | None = None, domain_id: int | None = None,
                  env: dict[str, str] | None = None) -> None:
-        self._lease = DomainLease(domain_id)
+        forced = os.environ.get(FORCE_DOMAIN_ENV, "").strip()
+        if domain_id is None and forced:
+            if not forced.isdigit() or int(forced) > 232:
+                raise HarnessError(f"{FORCE_DOMAIN_ENV}={forced!r}: a ROS domain id is an integer 0..232")
+            self._lease = DomainLease(int(forced), shared=True)
+        else:
+            self._lease = DomainLease(domain_id)
         self.domain_id = self._lease.domain_id
         self.log_dir = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix="ship_gnc_graph_"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -184,6 +206,9 @@ class Graph:
         self.processes: list[ManagedProcess] = []
         self.stop_report: dict[str, tuple[int | None, str | None]] = {}
         self._probe: Probe | None = None
+        # called on every wait_until iteration before the liveness check; raises to end the
+        # wait (ship-gnc run installs a RunMonitor's check here)
+        self.watch: Callable[[], None] | None = None
 
     # --- processes ------------------------------------------------------------------------
     def start(self, spec: NodeSpec) -> ManagedProcess:
@@ -245,6 +270,8 @@ class Graph:
                 proc.stop_signal = sig.name
                 with contextlib.suppress(ProcessLookupError):
                     proc.popen.send_signal(sig)
+                    # a process stopped by SIGSTOP only handles the signal once continued
+                    os.kill(proc.popen.pid, signal.SIGCONT)
             deadline = time.monotonic() + wait_s
             for proc in running:
                 with contextlib.suppress(subprocess.TimeoutExpired):
@@ -266,10 +293,13 @@ class Graph:
     def wait_until(self, condition: Callable[[], bool], timeout_s: float, what: str) -> None:
         """Spin the probe until ``condition()`` holds; fail naming ``what`` at the deadline.
 
-        Fails at once, with the node's output, if any node process dies meanwhile.
+        Fails at once, with the node's output, if any node process dies meanwhile, and with
+        whatever ``self.watch`` raises.
         """
         deadline = time.monotonic() + timeout_s
         while not condition():
+            if self.watch is not None:
+                self.watch()
             self.check_alive()
             if time.monotonic() > deadline:
                 raise HarnessError(f"timed out after {timeout_s} s waiting for {what}")
