@@ -24,6 +24,7 @@ from pathlib import Path
 
 import yaml
 
+from ship_gnc_bringup import sweep_cli
 from ship_gnc_bringup.bag_read import BagError
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_conversions import latest_status_values
@@ -311,8 +312,10 @@ def main(argv: list[str] | None = None) -> int:
     rpl.add_argument("--rate", type=float, default=1.0, help="speed factor")
     rpl.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="SECONDS",
                      help="first wait up to this long for a subscriber of the ship's pose and ground truth")
+    sweep_cli.add_arguments(sub.add_parser("sweep", help="run a sweep study of many cases, resumable (README Sweeps)"))
     args = parser.parse_args(argv)
     handlers = {"run": cmd_run, "report": cmd_report, "recover": cmd_recover, "replay": cmd_replay}
+    handlers["sweep"] = sweep_cli.cmd_sweep
     try:
         return handlers[args.command](args)
     except (ConfigError, BagError, FileNotFoundError, FileExistsError) as exc:
