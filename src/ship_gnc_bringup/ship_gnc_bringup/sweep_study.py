@@ -187,7 +187,7 @@ class SweepSpec(_Strict):
     base: dict[str, Any] = {}
     presets: dict[str, dict[str, dict[str, Any]]] = {}
     cases: list[dict[str, Any]] = []
-    grid: dict[str, list[Any] | RangeSpec] = {}
+    grid: dict[str, Any] = {}  # per axis a list of values or a RangeSpec mapping
     random: RandomSpec | None = None
 
 
@@ -305,6 +305,16 @@ def _draws(spec: RandomSpec | None) -> tuple[list[str], list[tuple]]:
     return names, rows
 
 
+def _validated(model: type[BaseModel], raw: object, source: str, prefix: str) -> Any:
+    """``model`` from ``raw``, or ConfigError naming the first bad key (one line)."""
+    try:
+        return model.model_validate(raw)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in (prefix, *err["loc"]))
+        raise ConfigError(source, where, err["msg"].removeprefix("Value error, ")) from None
+
+
 def _named_cases(raw: list[dict[str, Any]], source: str) -> list[tuple[str, dict]]:
     """Named cases: each a ``name`` and override sections (crossed with the grid and draws)."""
     out, names = [], set()
@@ -337,12 +347,13 @@ def load_study(path: str | Path, presets_file: Path | None = None) -> Study:
     doc = load_yaml_file(path)
     if not isinstance(doc, dict) or set(doc) != {"sweep"}:
         raise ConfigError(source, "", "expected one top-level mapping 'sweep'")
-    try:
-        spec = SweepSpec.model_validate(doc["sweep"])
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(p) for p in ("sweep", *err["loc"]))
-        raise ConfigError(source, where, err["msg"].removeprefix("Value error, ")) from None
+    spec = _validated(SweepSpec, doc["sweep"], source, "sweep")
+    for axis, values in spec.grid.items():
+        if isinstance(values, dict):
+            spec.grid[axis] = _validated(RangeSpec, values, source, f"sweep.grid.{axis}")
+        elif not isinstance(values, list) or not values:
+            raise ConfigError(source, f"sweep.grid.{axis}", "a non-empty list of values or "
+                              "{start, stop, step | num}")
     for key in spec.base:
         if key not in SECTIONS:
             raise ConfigError(source, f"sweep.base.{key}", f"unknown section (known: {', '.join(SECTIONS)})")

@@ -1,0 +1,226 @@
+"""Running sweeps: the result table and resume, the executors (serial, process pool, Dask
+LocalCluster) giving the same rows, the checks before the first case, the progress line and
+the envelope grids."""
+
+from __future__ import annotations
+
+import io
+import sys
+from pathlib import Path
+
+import cloudpickle
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from ship_gnc_bringup.sweep import (
+    Progress,
+    ResultTable,
+    check_cases,
+    result_row,
+    run_dask,
+    run_pool,
+    run_sweep,
+    table_columns,
+)
+from ship_gnc_bringup.sweep_report import envelope_grids, per_axis, write_envelope_figures
+from ship_gnc_bringup.sweep_study import load_study
+from ship_gnc_common.errors import ConfigError
+
+# Dask workers are separate processes that cannot import this test module: ship its runners
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+REPO = Path(__file__).resolve().parent.parent
+PRESETS = REPO / "config" / "studies" / "presets.yaml"
+
+
+def study_file(tmp_path: Path, body: dict, scenario: str = "open_water_step") -> Path:
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump({"sweep": {"name": "t", "scenario": str(REPO / "config" / "scenarios" /
+                                                                          f"{scenario}.yaml"), **body}},
+                                   sort_keys=False))
+    return path
+
+
+def formula_runner(case):
+    """A case runner whose row is a known function of the case (no simulation): what the
+    executors and the table must carry unchanged."""
+    speed = float(case.values.get("current_speed_mps", 0.0))
+    seed = int(case.values.get("noise_seed", 0))
+    outcome = "docked" if speed < 0.6 else "time limit"
+    report = {"min_hull_clearance_m": 10.0 - 5.0 * speed + 0.001 * seed, "time_to_dock_s": 100.0 + seed}
+    return result_row(case, outcome, 0 if outcome == "docked" else 1, report, 600.0, 0.0)
+
+
+def small_study(tmp_path):
+    return load_study(study_file(tmp_path, {"grid": {"current_speed_mps": [0.0, 0.5, 1.0],
+                                                     "current_toward_deg": [0.0, 90.0, 180.0, 270.0],
+                                                     "noise_seed": [1, 2]}}), PRESETS)
+
+
+def comparable(table: Path) -> pd.DataFrame:
+    frame = pd.read_csv(table).drop(columns=["worker_pid", "worker_cases", "worker_rss_mb", "worker_peak_rss_mb",
+                                             "wall_s"])
+    return frame.sort_values("index").reset_index(drop=True)
+
+
+def test_serial_pool_and_dask_give_the_same_table(tmp_path):
+    study = small_study(tmp_path)
+    tables = {}
+    for name, options in (("serial", {"workers": 1}), ("pool", {"workers": 2}),
+                          ("dask", {"workers": 2, "dask": "local"})):
+        done = run_sweep(study, tmp_path / name, formula_runner, **options)
+        assert (done.total, done.resumed, done.ran) == (24, 0, 24)
+        tables[name] = comparable(done.table)
+    assert list(tables["serial"]["index"]) == list(range(24))
+    assert set(tables["serial"]["case_id"]) == {c.case_id for c in study.cases}
+    pd.testing.assert_frame_equal(tables["serial"], tables["pool"])
+    pd.testing.assert_frame_equal(tables["serial"], tables["dask"])
+    row = tables["serial"].set_index("case_id").loc[study.cases[5].case_id]
+    assert row["min_hull_clearance_m"] == pytest.approx(10.0 - 5.0 * study.cases[5].values["current_speed_mps"]
+                                                        + 0.001 * study.cases[5].values["noise_seed"])
+    pids = pd.read_csv(tmp_path / "pool" / "results.csv")["worker_pid"]
+    assert pids.nunique() >= 1 and pids.iloc[0] != __import__("os").getpid()
+
+
+def test_pool_and_dask_yield_rows_as_cases_finish(tmp_path):
+    study = small_study(tmp_path)
+    seen = [row["case_id"] for row in run_pool(study.cases[:6], formula_runner, 2)]
+    assert sorted(seen) == sorted(c.case_id for c in study.cases[:6])
+    seen = [row["case_id"] for row in run_dask(study.cases[:4], formula_runner, "local", 1)]
+    assert sorted(seen) == sorted(c.case_id for c in study.cases[:4])
+
+
+def raising_runner(case):
+    if case.index == 2:
+        raise ValueError("case two is broken")
+    return formula_runner(case)
+
+
+def test_a_runner_that_raises_makes_an_error_row_and_the_rest_run(tmp_path):
+    study = small_study(tmp_path)
+    rows = {r["index"]: r for r in run_pool(study.cases[:5], raising_runner, 2)}
+    assert sorted(rows) == [0, 1, 2, 3, 4]
+    assert rows[2]["outcome"] == "error" and "case two is broken" in rows[2]["error"]
+    assert all(rows[i]["outcome"] == "docked" for i in (0, 1, 3, 4))
+
+
+def test_resume_runs_only_what_the_table_lacks_and_a_cut_last_line_runs_again(tmp_path):
+    study = small_study(tmp_path)
+    out = tmp_path / "out"
+    first = run_sweep(study, out, formula_runner, workers=1)
+    text = first.table.read_text()
+    lines = text.splitlines(keepends=True)
+    kept = 1 + 10  # the header and ten rows, then half of the eleventh, as a kill would leave it
+    first.table.write_text("".join(lines[:kept]) + lines[kept][: len(lines[kept]) // 2])
+    calls = []
+
+    def counting(case):
+        calls.append(case.index)
+        return formula_runner(case)
+
+    again = run_sweep(study, out, counting, workers=1)
+    assert (again.resumed, again.ran) == (10, 14)
+    done_before = set(pd.read_csv(io.StringIO("".join(lines[:kept])))["index"])
+    assert set(calls) == set(range(24)) - done_before
+    table = pd.read_csv(first.table)
+    assert len(table) == 24 and table["case_id"].is_unique
+    third = run_sweep(study, out, counting, workers=1)
+    assert (third.resumed, third.ran) == (24, 0)
+
+
+def test_a_table_from_another_study_is_refused(tmp_path):
+    study = small_study(tmp_path)
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "results.csv").write_text("index,case_id,wind\n0,abc,1\n")
+    with pytest.raises(ConfigError, match="results.csv: key 'header': the table has other columns"):
+        run_sweep(study, tmp_path / "out", formula_runner, workers=1)
+    assert run_sweep(study, tmp_path / "out", formula_runner, workers=1, restart=True).ran == 24
+
+
+def test_table_rows_are_on_disk_as_soon_as_appended(tmp_path):
+    table = ResultTable(tmp_path / "r.csv", ["index", "case_id", "outcome", "x"])
+    assert table.open() == set()
+    table.append({"index": 0, "case_id": "a", "outcome": "docked", "x": 0.1})
+    assert (tmp_path / "r.csv").read_text() == "index,case_id,outcome,x\n0,a,docked,0.1\n"
+    table.append({"index": 1, "case_id": "b", "outcome": "collision: quay 2", "x": float("nan")})
+    assert (tmp_path / "r.csv").read_text().splitlines()[-1] == "1,b,collision: quay 2,"
+    table.close()
+    assert ResultTable(tmp_path / "r.csv", ["index", "case_id", "outcome", "x"]).open() == {"a", "b"}
+
+
+def test_cases_are_checked_before_the_first_runs(tmp_path):
+    ok = load_study(study_file(tmp_path, {"grid": {"current_speed_mps": [0.0, 0.5]}}), PRESETS)
+    check_cases(ok)
+    from ship_guidance.harbour_map import load_map
+
+    land = load_map(REPO / "config" / "maps" / "helsinki_south_harbour.geojson").land.representative_point()
+    on_land = load_study(study_file(tmp_path, {"grid": {"start": [
+        {"x_east_m": 150.0, "y_north_m": -2200.0, "heading_nautical_deg": 350.0},
+        {"x_east_m": land.x, "y_north_m": land.y, "heading_nautical_deg": 0.0}]}}, "south_harbour"), PRESETS)
+    with pytest.raises(ConfigError) as err:
+        check_cases(on_land)
+    assert str(err.value).startswith(f"{on_land.source}: key 'case 1 (")
+    assert "\n" not in str(err.value)
+    unknown = load_study(study_file(tmp_path, {"grid": {"mpc.horizon_step": [10]}}), PRESETS)
+    with pytest.raises(ConfigError, match=r"case 0 .*mpc.horizon_step': unknown mpc parameter"):
+        check_cases(unknown)
+    wrong_type = load_study(study_file(tmp_path, {"grid": {"mpc.horizon_steps": ["ten"]}}), PRESETS)
+    with pytest.raises(ConfigError, match="horizon_steps"):
+        check_cases(wrong_type)
+
+
+def test_progress_line_counts_rate_eta_and_outcomes():
+    stream = io.StringIO()
+    progress = Progress(10, 4, stream, period_s=0.0)
+    progress.update({"outcome": "docked"})
+    progress.update({"outcome": "collision: the hull touches quay 1"})
+    line = stream.getvalue().splitlines()[-1]
+    assert "6/10 cases, 4 from before" in line
+    assert "/s" in line and "ETA" in line
+    assert "collision 1" in line and "docked 1" in line
+
+
+def test_envelope_cells_hold_the_share_docked_and_the_smallest_clearance(tmp_path):
+    frame = pd.DataFrame({
+        "current_speed_mps": [0.0, 0.0, 0.5, 0.5, 0.5, 1.0],
+        "current_toward_deg": [0.0, 90.0, 90.0, 90.0, 270.0, 90.0],
+        "outcome": ["docked", "docked", "docked", "collision", "time limit", "docked"],
+        "min_hull_clearance_m": [5.0, 4.0, 3.0, -0.0, 2.5, np.nan],
+        "time_to_dock_s": [100.0, 110.0, 120.0, np.nan, np.nan, 130.0], "wall_s": [0.1] * 6,
+        "current": ["a", "b", "c", "d", "e", "f"]})
+    grids = envelope_grids(frame)
+    assert grids["speed_edges"].tolist() == [0.0, 0.25, 0.75, 1.25]
+    directions = [0.0, 90.0, 270.0]
+    j = {d: directions.index(d) for d in directions}
+    assert grids["cases"][1, j[90.0]] == 2 and grids["docked_share"][1, j[90.0]] == 0.5
+    assert grids["min_hull_clearance_m"][1, j[90.0]] == 0.0 and grids["collisions"][1, j[90.0]] == 1
+    assert grids["docked_share"][1, j[270.0]] == 0.0
+    assert np.isnan(grids["docked_share"][0, j[270.0]]) and grids["cases"][0, j[270.0]] == 0
+    assert np.isnan(grids["min_hull_clearance_m"][2, j[90.0]]) and grids["docked_share"][2, j[90.0]] == 1.0
+    paths = write_envelope_figures(frame, tmp_path, "t")
+    assert [p.name for p in paths] == ["envelope_outcome.png", "envelope_clearance.png"]
+    assert all(p.stat().st_size > 10_000 for p in paths)
+    by_speed = per_axis(frame, ["current_speed_mps"]).set_index("value")
+    assert by_speed.loc[0.5, "cases"] == 3 and by_speed.loc[0.5, "collisions"] == 1
+    assert by_speed.loc[0.5, "docked_share"] == pytest.approx(1 / 3, abs=1e-3)
+
+
+def test_many_random_directions_are_binned_around_the_circle(tmp_path):
+    rng = np.random.default_rng(3)
+    frame = pd.DataFrame({"current_speed_mps": rng.uniform(0, 1, 300), "current_toward_deg": rng.uniform(0, 360, 300),
+                          "outcome": ["docked"] * 300, "min_hull_clearance_m": rng.uniform(1, 9, 300)})
+    grids = envelope_grids(frame)
+    assert grids["toward_edges"][0] == 0.0 and grids["toward_edges"][-1] == 360.0
+    assert grids["cases"].sum() == 300
+
+
+def test_table_columns_put_the_axes_before_the_results(tmp_path):
+    study = small_study(tmp_path)
+    columns = table_columns(study)
+    assert columns[:5] == ["index", "case_id", "current_speed_mps", "current_toward_deg", "noise_seed"]
+    assert columns.count("current_speed_mps") == 1 and columns[-1] == "error"
+    named = load_study(study_file(tmp_path, {"grid": {"wind_speed_mps": [1.0]}}), PRESETS)
+    assert table_columns(named)[:5] == ["index", "case_id", "wind_speed_mps", "current_speed_mps",
+                                        "current_toward_deg"]
