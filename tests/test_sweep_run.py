@@ -5,7 +5,11 @@ the envelope grids."""
 from __future__ import annotations
 
 import io
+import os
+import signal
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import cloudpickle
@@ -15,10 +19,12 @@ import pytest
 import yaml
 
 from ship_gnc_bringup.sweep import (
+    GraphRunner,
     Progress,
     ResultTable,
     check_cases,
     result_row,
+    run_case_direct,
     run_dask,
     run_pool,
     run_sweep,
@@ -65,23 +71,28 @@ def comparable(table: Path) -> pd.DataFrame:
     return frame.sort_values("index").reset_index(drop=True)
 
 
-def test_serial_pool_and_dask_give_the_same_table(tmp_path):
-    study = small_study(tmp_path)
+def test_serial_pool_and_dask_run_the_same_cases_to_the_same_table(tmp_path):
+    """Real direct runs (short open-water dockings under current and noise): the process
+    pool and a Dask LocalCluster give exactly the rows of running them one by one here."""
+    study = load_study(study_file(tmp_path, {"base": {"limits": {"time_s": 300.0}},
+                                             "grid": {"current_speed_mps": [0.2, 0.4],
+                                                      "current_toward_deg": [90.0, 270.0],
+                                                      "noise_seed": [1]}}), PRESETS)
     tables = {}
     for name, options in (("serial", {"workers": 1}), ("pool", {"workers": 2}),
                           ("dask", {"workers": 2, "dask": "local"})):
-        done = run_sweep(study, tmp_path / name, formula_runner, **options)
-        assert (done.total, done.resumed, done.ran) == (24, 0, 24)
+        done = run_sweep(study, tmp_path / name, run_case_direct, **options)
+        assert (done.total, done.resumed, done.ran) == (4, 0, 4)
         tables[name] = comparable(done.table)
-    assert list(tables["serial"]["index"]) == list(range(24))
-    assert set(tables["serial"]["case_id"]) == {c.case_id for c in study.cases}
-    pd.testing.assert_frame_equal(tables["serial"], tables["pool"])
-    pd.testing.assert_frame_equal(tables["serial"], tables["dask"])
-    row = tables["serial"].set_index("case_id").loc[study.cases[5].case_id]
-    assert row["min_hull_clearance_m"] == pytest.approx(10.0 - 5.0 * study.cases[5].values["current_speed_mps"]
-                                                        + 0.001 * study.cases[5].values["noise_seed"])
+    serial = tables["serial"]
+    assert list(serial["index"]) == [0, 1, 2, 3]
+    assert set(serial["outcome"]) <= {"docked", "time limit", "collision"}
+    assert serial["sim_s"].notna().all() and serial["min_hull_clearance_m"].notna().all()
+    assert serial["final_position_error_m"].nunique() == 4  # the cases really differ
+    pd.testing.assert_frame_equal(serial, tables["pool"])
+    pd.testing.assert_frame_equal(serial, tables["dask"])
     pids = pd.read_csv(tmp_path / "pool" / "results.csv")["worker_pid"]
-    assert pids.nunique() >= 1 and pids.iloc[0] != __import__("os").getpid()
+    assert os.getpid() not in set(pids)
 
 
 def test_pool_and_dask_yield_rows_as_cases_finish(tmp_path):
@@ -164,7 +175,7 @@ def test_cases_are_checked_before_the_first_runs(tmp_path):
     assert str(err.value).startswith(f"{on_land.source}: key 'case 1 (")
     assert "\n" not in str(err.value)
     unknown = load_study(study_file(tmp_path, {"grid": {"mpc.horizon_step": [10]}}), PRESETS)
-    with pytest.raises(ConfigError, match=r"case 0 .*mpc.horizon_step': unknown mpc parameter"):
+    with pytest.raises(ConfigError, match=r"key 'case 0 .*mpc.horizon_step: unknown mpc parameter"):
         check_cases(unknown)
     wrong_type = load_study(study_file(tmp_path, {"grid": {"mpc.horizon_steps": ["ten"]}}), PRESETS)
     with pytest.raises(ConfigError, match="horizon_steps"):
@@ -224,3 +235,81 @@ def test_table_columns_put_the_axes_before_the_results(tmp_path):
     named = load_study(study_file(tmp_path, {"grid": {"wind_speed_mps": [1.0]}}), PRESETS)
     assert table_columns(named)[:5] == ["index", "case_id", "wind_speed_mps", "current_speed_mps",
                                         "current_toward_deg"]
+
+
+def sweep_command(*args: str) -> list[str]:
+    from ship_gnc_bringup.harness import executable_path
+
+    return [str(executable_path("ship_gnc_bringup", "ship-gnc")), "sweep", *args]
+
+
+def data_rows(table: Path) -> int:
+    return max(table.read_text().count("\n") - 1, 0) if table.is_file() else 0
+
+
+def test_a_sweep_killed_mid_way_resumes_where_it_stopped(tmp_path):
+    study = load_study(REPO / "config" / "studies" / "open_water_quick.yaml", PRESETS)
+    out = tmp_path / "out"
+    table = out / "results.csv"
+    proc = subprocess.Popen(sweep_command("open_water_quick", "--out", str(out), "--workers", "2",
+                                          "--no-figures"),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120.0
+        while data_rows(table) < 3 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert proc.poll() is None, "the sweep ended before it could be killed"
+        os.killpg(proc.pid, signal.SIGKILL)  # the command, its fork server and its workers
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    before = pd.read_csv(io.StringIO(table.read_text()[: table.read_text().rfind("\n") + 1]))
+    assert 3 <= len(before) < len(study.cases)
+    done = subprocess.run(sweep_command("open_water_quick", "--out", str(out)), capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    after = pd.read_csv(table)
+    assert len(after) == len(study.cases) and after["case_id"].is_unique
+    assert set(after["case_id"]) == {c.case_id for c in study.cases}
+    kept = after[after["case_id"].isin(before["case_id"])]
+    # the rows of the first run stay as they were, run by its workers; the rest are new
+    pd.testing.assert_frame_equal(kept.reset_index(drop=True), before.reset_index(drop=True))
+    assert set(after.loc[~after["case_id"].isin(before["case_id"]), "worker_pid"]).isdisjoint(before["worker_pid"])
+    assert f"{len(before)} were already in the table" in done.stdout
+    assert (out / "envelope_outcome.png").is_file() and (out / "envelope_clearance.png").is_file()
+    summary = (out / "summary.txt").read_text()
+    assert f"{len(study.cases)} cases" in summary
+
+
+def test_a_bad_study_file_stops_the_command_before_any_case(tmp_path):
+    path = study_file(tmp_path, {"grid": {"current_speed_mps": [0.1, 9.0]}})
+    done = subprocess.run(sweep_command(str(path), "--out", str(tmp_path / "out")), capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "sweep.grid.current_speed_mps" in lines[0] and "[0, 5] m/s" in lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_graph_runs_a_case_as_the_direct_simulator_does(tmp_path):
+    """--graph: the case through ship-gnc run's processes; outcome and figures from its
+    report.json, equal to the direct run of the same case."""
+    study = load_study(study_file(tmp_path, {"base": {"limits": {"time_s": 400.0}},
+                                             "grid": {"current_speed_mps": [0.3], "current_toward_deg": [90.0]}}),
+                       PRESETS)
+    check_cases(study, graph=True)
+    case = study.cases[0]
+    runner = GraphRunner(str(tmp_path / "graph"))
+    graph = runner(case)
+    direct = run_case_direct(case)
+    report = runner.case_dir(case) / "run" / "report.json"
+    assert report.is_file() and graph["error"] == ""
+    assert graph["outcome"] == direct["outcome"] == "docked"
+    assert graph["exit_code"] == direct["exit_code"] == 0
+    for key in ("time_to_dock_s", "waypoint_switches"):
+        assert graph[key] == direct[key], key
+    # the graph's bag goes on for a few steps after docking (its report reads the bag's end):
+    # sim time and final error move with that stop, the clearance of the berth area does not
+    assert graph["sim_s"] >= direct["sim_s"] >= graph["time_to_dock_s"]
+    assert graph["min_hull_clearance_m"] == pytest.approx(direct["min_hull_clearance_m"], rel=1e-3)

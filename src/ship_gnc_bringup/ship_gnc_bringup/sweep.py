@@ -31,7 +31,7 @@ from typing import Any, TextIO
 
 import yaml
 
-from ship_gnc_bringup.sweep_study import AXES, PARAMETER_SECTIONS, Case, Study, merged_scenario
+from ship_gnc_bringup.sweep_study import AXES, Case, Study, merged_scenario
 from ship_gnc_common.errors import ConfigError
 
 CaseRunner = Callable[[Case], dict]
@@ -320,40 +320,37 @@ def _clock(seconds: float) -> str:
     return f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
 
 
-def check_cases(study: Study) -> None:
-    """Everything checkable before the first case: each case's parameter overrides against
-    the stack's defaults (name and type), and each distinct scenario variant (vessel, start,
-    berth, map, guidance: everything but the range-checked disturbance axes) planned as
-    ``ship-gnc run`` would.  ConfigError names the study file and the case."""
-    from ship_gnc_common.stack_config import coerce, node_defaults
-    from ship_guidance.mission import build_mission
+def check_cases(study: Study, graph: bool = False) -> None:
+    """Everything checkable before the first case, by the code the cases will run: each
+    distinct scenario variant (everything but the range-checked disturbance axes: vessel,
+    start, berth, guidance, navigation, MPC and plant parameters) is merged, planned and
+    turned into every node's parameters as ``run_direct`` (or, with ``graph``,
+    ``ship-gnc run`` on the case's scenario file) will do it.  ConfigError names the study
+    file and the first case of the variant."""
+    from ship_gnc_bringup.direct import merged_scenario_file, stack_parameters
 
-    defaults = {section: node_defaults(section) for section in PARAMETER_SECTIONS}
     ranged = {n for n, a in AXES.items() if a.kind in ("float", "int")}
-    disturbance_axes_ranged = all(a in ranged or not a.startswith("disturbances.") for a in study.axes)
-    variants: dict[str, tuple[Case, dict]] = {}
+    disturbances_ranged = all(a in ranged or not a.startswith("disturbances.") for a in study.axes)
+    variants: dict[str, Case] = {}
     for case in study.cases:
-        where = f"case {case.index} ({case.values})"
-        for section in PARAMETER_SECTIONS:
-            for name, value in (case.overrides.get(section) or {}).items():
-                if name not in defaults[section]:
-                    raise ConfigError(study.source, f"{where}: {section}.{name}",
-                                      f"unknown {section} parameter (see config/ship_gnc.yaml)")
-                coerce(value, defaults[section][name], study.source, f"{where}: {section}.{name}")
-        scenario = merged_scenario(case)
-        structural = {k: v for k, v in scenario.items() if k not in PARAMETER_SECTIONS or k == "guidance"}
-        key = dict(structural)
-        if disturbance_axes_ranged:
+        key = dict(case.overrides)
+        if disturbances_ranged:
             key.pop("disturbances", None)
-        variants.setdefault(json.dumps(key, sort_keys=True, default=str), (case, structural))
+        variants.setdefault(json.dumps(key, sort_keys=True, default=str), case)
     with tempfile.TemporaryDirectory(prefix="ship_gnc_sweep_check_") as tmp:
-        for number, (case, structural) in enumerate(variants.values()):
-            path = Path(tmp) / f"variant_{number}.yaml"
-            path.write_text(yaml.safe_dump({"scenario": structural}, sort_keys=False))
+        for number, case in enumerate(variants.values()):
+            workdir = Path(tmp) / str(number)
+            workdir.mkdir()
             try:
-                build_mission({**node_defaults("guidance"), "scenario": str(path)}, "ship-gnc sweep")
+                if graph:
+                    path = workdir / "scenario.yaml"
+                    path.write_text(yaml.safe_dump({"scenario": merged_scenario(case)}, sort_keys=False))
+                    stack_parameters(path)
+                else:
+                    path, extra = merged_scenario_file(case.scenario, case.overrides, workdir)
+                    stack_parameters(path, extra=extra)
             except ConfigError as exc:
-                problem = f"{exc.key}: {exc.problem}" if exc.source == str(path) else str(exc)
+                problem = f"{exc.key}: {exc.problem}" if exc.source.startswith(tmp) else str(exc)
                 raise ConfigError(study.source, f"case {case.index} ({case.values})", problem) from None
 
 

@@ -52,7 +52,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise ConfigError("--workers", "workers", f"must be >= 1, got {args.workers}")
     if args.graph and args.dask:
         raise ConfigError("--graph", "graph", "runs cases as local processes; it does not combine with --dask")
-    check_cases(study)
+    check_cases(study, graph=args.graph)
     out = Path(args.out) if args.out else Path("runs") / f"sweep_{study.name}"
     workers = args.workers or (1 if args.graph else len(os.sched_getaffinity(0)))
     runner = GraphRunner(str(out.resolve())) if args.graph else run_case_direct

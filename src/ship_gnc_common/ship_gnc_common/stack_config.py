@@ -7,6 +7,8 @@ user's file that the defaults do not know is an error, not a silent no-op.
 
 from __future__ import annotations
 
+import copy
+import functools
 import os
 import sys
 from pathlib import Path
@@ -63,13 +65,21 @@ def flatten(tree: dict, prefix: str = "") -> dict[str, ParamValue]:
 def node_defaults(node_name: str, path: str | Path | None = None) -> dict[str, ParamValue]:
     """Flat defaults of ``node_name`` from the stack file (the installed one by default)."""
     path = Path(path) if path is not None else default_stack_file()
-    doc = load_yaml_file(path)
+    stat = path.stat() if path.is_file() else None
+    key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size) if stat else None
+    # a sweep builds every node's defaults per case: parse the file once per version of it
+    doc = copy.deepcopy(_parsed_stack_file(*key)) if key else load_yaml_file(path)
     if not isinstance(doc, dict):
         raise ConfigError(str(path), "", "expected a mapping of node names")
     section = doc.get(node_name)
     if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
         raise ConfigError(str(path), f"{node_name}.ros__parameters", "missing")
     return flatten(section["ros__parameters"])
+
+
+@functools.lru_cache(maxsize=8)
+def _parsed_stack_file(path: str, mtime_ns: int, size: int) -> object:
+    return load_yaml_file(path)
 
 
 def check_known(given: dict[str, object], known: dict[str, ParamValue], source: str) -> None:
