@@ -43,7 +43,7 @@ experiments: $(STAMP)
 	$(VENV)/lib/ship_gnc_bringup/mpc_experiments --json runs/mpc_experiments.json
 
 study: $(STAMP)
-	$(VENV)/lib/ship_gnc_bringup/docking_study south_harbour_disturbances --out runs/study --json runs/study/study.json
+	$(VENV)/lib/ship_gnc_bringup/ship-gnc sweep south_harbour_envelope --out runs/study
 
 test: $(STAMP)
 	$(VENV)/bin/pytest -q tests

@@ -170,3 +170,12 @@ def test_deep_merge_replaces_poses_whole():
     assert deep_merge({"disturbances": {"current": {"speed_mps": 1.0}}},
                       {"disturbances": {"current": {"set_toward_deg": 90.0}}}) == \
         {"disturbances": {"current": {"speed_mps": 1.0, "set_toward_deg": 90.0}}}
+
+
+def test_every_shipped_sweep_study_loads():
+    shipped = [p for p in sorted((REPO / "config" / "studies").glob("*.yaml"))
+               if "sweep" in (yaml.safe_load(p.read_text()) or {})]
+    assert {p.stem for p in shipped} >= {"south_harbour_envelope", "south_harbour_cases", "open_water_quick"}
+    for path in shipped:
+        study = load_study(path, PRESETS)
+        assert study.cases and len({c.case_id for c in study.cases}) == len(study.cases)
