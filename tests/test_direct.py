@@ -7,10 +7,13 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from test_docking_run import scenario_copy, ship_gnc
 
 from ship_gnc_bringup.bag_read import read_bag
 from ship_gnc_bringup.direct import run_direct
+from ship_gnc_bringup.outcome import exit_code
 from ship_gnc_common.errors import ConfigError
 
 # noise, a current and the estimator on; short enough for a test, long enough for two switches
@@ -137,3 +140,23 @@ def test_the_planning_cache_is_keyed_by_what_planning_reads(tmp_path):
     again = cached_mission(base, params)
     assert again.route is first.route  # the same map, start, berth, vessel and parameters: planned once
     assert again.scenario.plant_overrides == {"current.speed_mps": 0.2}  # the case's own disturbances
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(current=st.floats(0.0, 1.5), toward=st.floats(0.0, 360.0), wind=st.floats(0.0, 15.0),
+       wind_from=st.floats(0.0, 360.0), seed=st.integers(0, 2**16), noise=st.booleans())
+def test_random_disturbances_give_a_consistent_finite_outcome(current, toward, wind, wind_from, seed, noise):
+    result = run_direct("south_harbour", {
+        "disturbances": {"seed": seed, "current": {"speed_mps": current, "set_toward_deg": toward},
+                         "wind": {"speed_mps": wind, "from_deg": wind_from}, "noise": {"enabled": noise}},
+        "limits": {"time_s": 800.0}})
+    assert result.exit_code in (0, 1, 4) and exit_code(result.outcome) == result.exit_code
+    rep = result.report
+    assert rep["docked"] is (result.exit_code == 0)
+    if result.exit_code == 4:
+        assert rep["min_hull_clearance_m"] == 0.0
+    else:
+        assert rep["min_hull_clearance_m"] > 0.0
+    numbers = [v for v in rep.values() if isinstance(v, float)]
+    numbers += [x for v in rep.values() if isinstance(v, list) for x in v]
+    assert all(np.isfinite(numbers)) and np.all(np.isfinite(np.array(result.trace.truth)))
