@@ -18,7 +18,7 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray
 
 from conftest import CONFIG
-from ship_gnc_bringup.closed_loop import simulate, step_metrics
+from ship_gnc_bringup.closed_loop import simulate, step_metrics, wire_pose
 from ship_gnc_bringup.experiments import STEP_REFERENCE, THESIS_FIGURES, controller_settings
 from ship_gnc_bringup.harness import Graph, NodeSpec
 from ship_gnc_common import frames
@@ -93,9 +93,10 @@ def test_integral_action_converges_and_reproduces_the_single_process_loop(ferry)
           + "/".join(f"{m.overshoot_pct:.2f}" for m in metrics) + " %, rise "
           + "/".join(f"{m.rise_time_s:.0f}" for m in metrics) + " s; thesis 4.3: "
           + THESIS_FIGURES["integral action (thesis 4.3)"])
-    pure = simulate(ferry, controller_settings(ferry), STEP_REFERENCE, 2000.0).array("eta")
-    # same blocks, same numbers: only the ENU <-> NED and quaternion round trips differ
-    assert np.allclose(eta[: len(pure)], pure[: len(eta)], atol=1e-6)
+    pure = np.array([wire_pose(e) for e in simulate(ferry, controller_settings(ferry), STEP_REFERENCE, 2000.0).eta])
+    # the same blocks in the same order with the same wire conversions: the same numbers
+    n = min(len(eta), len(pure))
+    assert n >= 190 and np.array_equal(eta[:n], pure[:n])
 
 
 def test_busy_polling_mpc_on_its_own_core_runs_the_same_loop(ferry):
@@ -104,8 +105,9 @@ def test_busy_polling_mpc_on_its_own_core_runs_the_same_loop(ferry):
     diagnostics: dict = {}
     _, eta, _ = run_graph(500.0, mpc={"busy_poll_s": 0.05, "diagnostics_period_s": 0.2,
                                       "executor_cpu_core": last_core}, mpc_diagnostics=diagnostics)
-    pure = simulate(ferry, controller_settings(ferry), STEP_REFERENCE, 500.0).array("eta")
-    assert len(eta) >= 50 and np.allclose(eta[: len(pure)], pure[: len(eta)], atol=1e-6)
+    pure = np.array([wire_pose(e) for e in simulate(ferry, controller_settings(ferry), STEP_REFERENCE, 500.0).eta])
+    n = min(len(eta), len(pure))
+    assert n >= 50 and np.array_equal(eta[:n], pure[:n])
     assert int(diagnostics["states_busy_polled"]) > 0  # the polling path, not only the executor, ran
 
 
