@@ -160,3 +160,14 @@ def test_random_disturbances_give_a_consistent_finite_outcome(current, toward, w
     numbers = [v for v in rep.values() if isinstance(v, float)]
     numbers += [x for v in rep.values() if isinstance(v, list) for x in v]
     assert all(np.isfinite(numbers)) and np.all(np.isfinite(np.array(result.trace.truth)))
+
+
+def test_ship_gnc_run_direct_writes_the_bag_report_and_figures(tmp_path):
+    out = tmp_path / "run"
+    result = ship_gnc("run", "south_harbour", "--direct", "--out", str(out))
+    assert result.returncode == 0 and "outcome: docked;" in result.stdout, result.stdout[-2000:] + result.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["docked"] is True and report["outcome"] == "docked" and report["waypoint_switches"] == 4
+    assert (out / "bag" / "metadata.yaml").is_file() and (out / "trajectory.png").is_file()
+    again = ship_gnc("run", "south_harbour", "--direct", "--out", str(out))
+    assert again.returncode == 2 and "a bag is already there" in again.stderr

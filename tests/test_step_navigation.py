@@ -96,6 +96,7 @@ def test_incomplete_steps_are_bounded_in_memory():
 def test_a_huge_state_is_guarded_not_published():
     block = block_with()
     feed(block, 0, eta=(0.0, 0.0, 0.0))
-    outs = feed(block, 10 * S, eta=(1.7e308, 1.7e308, 0.3))  # finite in, overflows inside
+    with np.errstate(over="ignore"):  # the overflow is the point: finite in, infinite inside
+        outs = feed(block, 10 * S, eta=(1.7e308, 1.7e308, 0.3))
     assert outs == [] and block.non_finite_outputs == 1
     assert all(math.isfinite(float(v)) for k, v in block.diagnostics().items() if k != "estimator")
