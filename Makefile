@@ -13,6 +13,7 @@ STAMP := $(VENV)/.ship-gnc-installed
 SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg') $(shell find config -type f)
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+USER_AMENT_PREFIX_PATH := $(AMENT_PREFIX_PATH)  # as the caller had it (a sourced ROS install), for interop
 DEMO_DOMAIN := $(if $(filter environment command%,$(origin ROS_DOMAIN_ID)),--domain-id $(ROS_DOMAIN_ID))
 export ROS_DOMAIN_ID ?= 42
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
@@ -59,13 +60,14 @@ test: setup
 # against the real ROS 2 tools: whatever `ros2` is on PATH (a Jazzy install, or the build of
 # ../shared/ros-tools, see README "Interop"); fails when there is none
 interop: setup
-	$(VENV)/bin/pytest -q -p no:cacheprovider interop
+	AMENT_PREFIX_PATH=$(CURDIR)/$(VENV)$(if $(strip $(USER_AMENT_PREFIX_PATH)),:$(strip $(USER_AMENT_PREFIX_PATH))) \
+		$(VENV)/bin/pytest -q -p no:cacheprovider interop
 
 bench: $(STAMP)
 	$(PY) bench/run_all.py
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests bench
+	$(VENV)/bin/ruff check src tests bench interop
 
 clean:
 	rm -rf $(VENV) runs

@@ -1,0 +1,52 @@
+"""The interop suite runs the real ROS 2 tools (whatever ``ros2`` is on PATH) against this
+project's install in ``.venv``.  It fails, loudly, when there is no ``ros2``."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+VENV = Path(sys.prefix)
+
+
+@pytest.fixture(scope="session")
+def ros2() -> str:
+    """Path of ``ros2``; every test fails (not skips) without it."""
+    path = shutil.which("ros2")
+    if path is None:
+        pytest.fail("no `ros2` on PATH: source a ROS 2 Jazzy install (e.g. `source /opt/ros/jazzy/setup.bash`, "
+                    "or `source ../shared/ros-tools/env.sh PREFIX` for the tools built from source) and rerun "
+                    "`make interop`", pytrace=False)
+    return path
+
+
+@pytest.fixture(scope="session")
+def domain():
+    """A ROS domain of our own for the whole session (leased as the harness leases them)."""
+    from ship_gnc_bringup.harness import DomainLease
+
+    lease = DomainLease()
+    yield lease.domain_id
+    lease.release()
+
+
+@pytest.fixture(scope="session")
+def ros_env(ros2, domain) -> dict[str, str]:
+    """The tools' environment: this venv in front of the ament prefixes, loopback only."""
+    prefixes = [str(VENV), *[p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]]
+    env = {**os.environ, "AMENT_PREFIX_PATH": os.pathsep.join(prefixes), "ROS_DOMAIN_ID": str(domain),
+           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "PYTHONUNBUFFERED": "1"}
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+def run_tool(env: dict[str, str], *argv: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+    """One ``ros2 ...`` command, output captured (stderr folded into stdout)."""
+    return subprocess.run(list(argv), env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          timeout=timeout, check=False)
