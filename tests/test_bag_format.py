@@ -146,3 +146,36 @@ def test_the_recorder_finishes_its_bag_through_repeated_stop_signals(tmp_path, s
     with open(bag_dir / "bag_0.mcap", "rb") as stream:
         summary = make_reader(stream).get_summary()  # None without a footer and summary
     assert summary is not None and summary.statistics.message_count == info["message_count"]
+
+
+def test_recover_rebuilds_a_complete_bag_with_metadata_from_a_cut_file(tmp_path):
+    from mcap.writer import Writer
+
+    from ship_gnc_bringup.recovery import recover
+
+    bag = _small_bag(tmp_path / "bag")
+    bag.close()
+    whole = (tmp_path / "bag" / "bag_0.mcap").read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(whole[: len(whole) - 200])  # the footer, summary and rosbag2 record gone
+    count, scan = recover(cut, tmp_path / "recovered")
+    info = yaml.safe_load((tmp_path / "recovered" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert count == 3 and info["message_count"] == 3 and scan.truncated
+    docked = next(t for t in info["topics_with_message_count"] if t["topic_metadata"]["name"] == "/guidance/docked")
+    assert docked["topic_metadata"]["offered_qos_profiles"][0]["durability"] == "transient_local"
+    # a bag of the recorder before version 9: keep_last with depth 0 in a channel's string
+    old = tmp_path / "old.mcap"
+    with open(old, "wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2", library="ship-gnc recorder (old)")
+        schema = writer.register_schema(name="std_msgs/msg/Bool", encoding="ros2msg", data=b"bool data\n")
+        text = V8_QOS.replace("history: 3", "history: keep_last").replace("reliability: 1", "reliability: reliable")
+        text = text.replace("durability: 1", "durability: volatile").replace("liveliness: 1", "liveliness: automatic")
+        channel = writer.register_channel(topic="/x", message_encoding="cdr", schema_id=schema,
+                                          metadata={"offered_qos_profiles": text, "topic_type_hash": ""})
+        writer.add_message(channel_id=channel, log_time=1, publish_time=1, data=b"\x00\x01\x00\x00\x01")
+        writer.finish()
+    recover(old, tmp_path / "from_old")
+    info = yaml.safe_load((tmp_path / "from_old" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    (qos,) = info["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"]
+    assert qos["history"] == "unknown" and qos["depth"] == 0 and qos["lifespan"] == {"sec": 10, "nsec": 0}
