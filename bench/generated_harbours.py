@@ -13,8 +13,9 @@ hull judge as the graph; TEAM contract 2), lockstep, calm.  Printed per scenario
   than 1 m/s (target >= 5 m);
 * **last 50 m**: highest speed within 50 m of the berth (target <= 0.3 m/s).
 
-Targets: 100 % docked safely or refused correctly, refused <= 10 %.
-Run: .venv/bin/python bench/generated_harbours.py [--seeds N] [--first K]
+Targets: 100 % docked safely or refused correctly, refused <= 10 %.  Then South Harbour from
+random starts and headings (issue 8: one start in eight hit land).
+Run: .venv/bin/python bench/generated_harbours.py [--seeds N] [--first K] [--south-harbour-starts M]
 """
 
 from __future__ import annotations
@@ -87,10 +88,44 @@ def run_seed(seed: int, tmp: Path) -> dict:
     return row
 
 
+def south_harbour_starts(count: int) -> None:
+    """Issue 8 saw one start in eight in South Harbour hit land: random starts and headings south
+    of Suomenlinna, each run to the end."""
+    from ship_gnc_common.stack_config import resolve_scenario_file
+    from ship_guidance.scenario import load_scenario
+
+    scenario = load_scenario(resolve_scenario_file("south_harbour"))
+    index = ObstacleIndex(scenario.harbour)
+    hull = HullShape(HULL.length_m, HULL.beam_m)
+    rng = np.random.default_rng(2026)
+    print(f"\nSouth Harbour, {count} random starts (x -1500..1500 m, y -3000..-1200 m, any heading):")
+    rows = []
+    for _ in range(count):
+        x, y = float(rng.uniform(-1500.0, 1500.0)), float(rng.uniform(-3000.0, -1200.0))
+        heading = float(rng.uniform(0.0, 360.0))
+        start = {"x_east_m": x, "y_north_m": y, "heading_nautical_deg": heading}
+        try:
+            result = run_direct("south_harbour", {"start": start})
+        except ConfigError as exc:
+            print(f"  start ({x:6.0f}, {y:6.0f}) {heading:5.1f} deg: refused: {exc}")
+            rows.append(("refused", math.nan, math.nan))
+            continue
+        underway, final = metrics(result, scenario.berth, index, hull)
+        dock = result.report.get("time_to_dock_s")
+        print(f"  start ({x:6.0f}, {y:6.0f}) {heading:5.1f} deg: {result.outcome}, underway clearance "
+              f"{underway:.1f} m, last 50 m {final:.2f} m/s, docked at {dock if dock is None else round(dock)} s",
+              flush=True)
+        rows.append((result.outcome, underway, final))
+    docked = [r for r in rows if r[0] == "docked"]
+    print(f"  docked {len(docked)} of {count}; least underway clearance "
+          f"{min((r[1] for r in docked), default=math.nan):.1f} m (target >= 5 m)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=55)
     parser.add_argument("--first", type=int, default=0)
+    parser.add_argument("--south-harbour-starts", type=int, default=8)
     args = parser.parse_args()
     rows = []
     print(f"{'seed':>4} {'berth':17} {'outcome':10} {'right':5} {'underway >1 m/s':>16} {'last 50 m':>10} "
@@ -103,6 +138,15 @@ def main() -> None:
             print(f"{seed:4d} {row['kind']:17} {row['outcome']:10} {'yes' if row['ok'] else 'NO':5} "
                   f"{row['underway_m']:14.1f} m {row['final_mps']:8.2f} m/s {dock:>9} {row['wall_s']:5.1f}s  "
                   f"{row['note']}", flush=True)
+    n = len(rows)
+    if n:
+        summary(rows)
+    if args.south_harbour_starts:
+        south_harbour_starts(args.south_harbour_starts)
+
+
+def summary(rows: list[dict]) -> None:
+    """The generated scenarios in sum, beside the targets."""
     n = len(rows)
     docked = [r for r in rows if r["outcome"] == "docked"]
     refused = [r for r in rows if r["outcome"] == "refused"]
