@@ -40,10 +40,13 @@ def run_node(label: str, factory: Callable[[], Node],
     """Create the node with ``factory`` and spin it (or run ``spin(node, executor)``)."""
     install_stop_signal_handlers()
     rclpy.init(args=args)
+    # built before the node: a stop signal while the node is built (guidance plans for
+    # seconds) shuts the context down, and an executor made after that would fail half
+    # way through its constructor (rclpy then prints a traceback from its __del__)
+    executor = SingleThreadedExecutor()
     node = None
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
         executor.add_node(node)
         if spin is None:
             executor.spin()
