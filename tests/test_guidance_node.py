@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Path
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
@@ -33,20 +33,25 @@ def test_route_is_latched_and_references_carry_the_pose_stamp():
         assert (berth.x, berth.y) == (-1930.0, 1850.0)  # the scenario berth, ENU on the wire
         pose_pub = graph.probe.node.create_publisher(PoseStamped, "/ship/pose", 10)
         refs = graph.probe.record("/guidance/reference", PoseStamped)
+        limits = graph.probe.record("/guidance/speed_limit", TwistStamped)
         graph.wait_for_subscribers("/ship/pose", 1, 20.0)
         start = conv.pose_to_msg(frames.pose_enu_to_ned(150.0, -2200.0, math.radians(100.0)),
                                  70 * conv.NS_PER_S, "map")
         # guidance may answer before it has matched the reference subscription made just now:
         # send the pose again until a reference comes back (a repeated stamp gets the same answer)
         def reference_arrived() -> bool:
-            if not refs.messages:
+            if not refs.messages or not limits.messages:
                 pose_pub.publish(start)
                 graph.probe.spin_once(0.2)
-            return bool(refs.messages)
+            return bool(refs.messages) and bool(limits.messages)
         graph.wait_until(reference_arrived, 20.0, "a reference")
         ref = refs.messages[0]
         assert conv.stamp_to_ns(ref.header.stamp) == 70 * conv.NS_PER_S and ref.header.frame_id == "map"
         assert np.all(np.isfinite(conv.pose_from_msg(ref)))
+        # the speed schedule with the reference (contract 4): same stamp, base_link, |surge| >= |sway| > 0
+        limit = limits.messages[0]
+        assert conv.stamp_to_ns(limit.header.stamp) == 70 * conv.NS_PER_S and limit.header.frame_id == "base_link"
+        assert 0.0 < limit.twist.linear.y <= limit.twist.linear.x <= 2.5
 
 
 def test_unreachable_berth_refuses_to_start_naming_the_cause(tmp_path):

@@ -285,3 +285,6 @@ def test_guidance_step_gives_the_speed_limit_with_the_reference():
     out = block.step_pose(PoseInput(10**10, "map", frames.pose_enu_to_ned(berth.x_m, berth.y_m + 40.0,
                                                                           berth.yaw_rad)), 10**10)
     assert out.speed_limit_mps[0] <= cfg.speed.final_mps + 1e-9
+    # a finite but huge pose still gets a finite limit (nothing non-finite leaves guidance)
+    huge = block.step_pose(PoseInput(2 * 10**10, "map", np.array([1e308, -1e308, 0.0])), 2 * 10**10)
+    assert all(math.isfinite(v) and v > 0.0 for v in huge.speed_limit_mps)

@@ -94,7 +94,11 @@ class SpeedSchedule:
         a, b = self.points[leg], self.points[leg + 1]
         d = b - a
         length = float(np.hypot(*d))
-        t = 0.0 if length < 1e-9 else float(np.clip(((x - a[0]) * d[0] + (y - a[1]) * d[1]) / length, 0.0, length))
+        if length < 1e-9:
+            return float(self.cumulative_m[leg])
+        with np.errstate(all="ignore"):  # a huge pose overflows: it is then at one end of the leg
+            t = ((x - a[0]) * d[0] + (y - a[1]) * d[1]) / length
+        t = 0.0 if math.isnan(t) else min(max(float(t), 0.0), length)  # NaN (inf - inf): the leg start
         return float(self.cumulative_m[leg] + t)
 
     def limit_at(self, s_m: float) -> float:
