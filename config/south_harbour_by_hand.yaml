@@ -6,7 +6,7 @@
 plant:
   ros__parameters:
     clock_mode: realtime
-    real_time_factor: 50.0           # 50 sim seconds per wall second: about a minute to dock
+    real_time_factor: 50.0           # 50 sim seconds per wall second: about 85 s to dock (4200 s sim)
     command_max_age_s: 5.0           # sim seconds: a few ms of wall latency at this factor
     start_pose:
       x_east_m: 150.0

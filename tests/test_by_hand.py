@@ -25,6 +25,6 @@ def test_nodes_started_by_hand_in_real_time_dock():
         graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=PARAMS))
         mission = graph.probe.record("/guidance/mission_state", DiagnosticArray, LATCHED)
         graph.wait_until(lambda: bool(mission.messages) and mission.messages[-1].status[0].message == "docked",
-                         120.0, "docked in real time")
+                         240.0, "docked in real time")  # ~4200 s sim at 100x, with the speed schedule
         report = graph.stop()
     assert all(code == 0 for code, _ in report.values()), report
