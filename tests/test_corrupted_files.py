@@ -137,10 +137,11 @@ def test_map_speed_zones_are_polygons_with_their_limit(tmp_path):
          "geometry": {"type": "MultiPolygon", "coordinates": [[[[0, 0], [10, 0], [10, 10], [0, 0]]],
                                                               [[[20, 0], [30, 0], [30, 10], [20, 0]]]]}}]
     harbour = load_map(_write(tmp_path, "zones.geojson", json.dumps(doc)))
-    assert [limit for _, limit in harbour.speed_zones] == [3.0, 1.5, 1.5]
+    before = len(load_map(BASE_MAP_FILE).speed_zones)  # the map's own zones come first, in file order
+    assert [limit for _, limit in harbour.speed_zones[before:]] == [3.0, 1.5, 1.5]
     assert all(isinstance(zone, Polygon) and isinstance(limit, float) for zone, limit in harbour.speed_zones)
-    assert harbour.speed_zones[0][0].area == pytest.approx(6000.0**2)
-    assert load_map(BASE_MAP_FILE).speed_zones == ()
+    assert harbour.speed_zones[before][0].area == pytest.approx(6000.0**2)
+    assert load_map(CONFIG / "maps" / "open_water.geojson").speed_zones == ()
 
 
 def test_berth_approach_overrides_and_astern_thrust_are_loaded(tmp_path):

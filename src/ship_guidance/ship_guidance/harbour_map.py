@@ -112,7 +112,7 @@ def load_map(path: str | Path, land_property: str = "kind",
         raise ConfigError(source, "", "not valid GeoJSON: nested too deeply") from None
     except ValueError as exc:  # NaN/Infinity (below), an integer of thousands of digits
         raise ConfigError(source, "", f"not valid GeoJSON: {exc}") from None
-    return map_from_geojson(doc, source, land_property, land_values)
+    return _map_from_json(doc, source, land_property, land_values)
 
 
 def _refuse_constant(name: str) -> float:
@@ -134,7 +134,20 @@ def _count_positions(coordinates: object) -> int:
 
 def map_from_geojson(doc: object, source: str, land_property: str = "kind",
                      land_values: tuple[str, ...] = ("land", "obstacle")) -> HarbourMap:
-    """Build a :class:`HarbourMap` from a parsed GeoJSON document."""
+    """Build a :class:`HarbourMap` from a GeoJSON document built in memory (e.g. shapely's
+    ``mapping()``, whose coordinates are tuples): normalised to what JSON holds, then as
+    :func:`load_map` (NaN and infinities refused the same way)."""
+    try:
+        doc = json.loads(json.dumps(doc), parse_constant=_refuse_constant)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(source, "", f"not a GeoJSON document: {exc}") from None
+    except RecursionError:
+        raise ConfigError(source, "", "not valid GeoJSON: nested too deeply") from None
+    return _map_from_json(doc, source, land_property, land_values)
+
+
+def _map_from_json(doc: object, source: str, land_property: str, land_values: tuple[str, ...]) -> HarbourMap:
+    """Build a :class:`HarbourMap` from a document as ``json`` parses it (lists, not tuples)."""
     if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
         raise ConfigError(source, "type", "a map must be a GeoJSON FeatureCollection")
     if not isinstance(doc.get("ship_gnc"), dict) or doc["ship_gnc"].get("frame") not in ("local", "wgs84"):
