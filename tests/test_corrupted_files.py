@@ -96,15 +96,20 @@ def test_the_real_command_refuses_in_one_line_before_any_node_starts(tmp_path, m
 
 
 def test_a_node_refuses_the_same_files_at_its_own_start_up(tmp_path):
-    """The guidance node loads the scenario itself; the plant checks its own disturbances."""
+    """The guidance node loads the scenario itself, the plant checks its own disturbances, the
+    MPC loads its vessel: each refuses at its own start-up, in one line, exit 2."""
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "41"}
     scenario = _scenario(tmp_path, limits={"time_s": True})
+    ferry = (CONFIG / "vessels" / "ropax_ferry.yaml").read_text()
+    vessel = _write(tmp_path, "vessel.yaml", ferry.replace("- [0.0358, 0.0, 0.0]", "- [1.0e300, 0.0, 0.0]", 1))
     lib = Path(sys.prefix) / "lib"
     for argv, needle in (
             ([str(lib / "ship_guidance" / "guidance_node"), "--ros-args", "-p", f"scenario:={scenario}"],
              "scenario.limits.time_s"),
             ([str(lib / "ship_plant" / "plant_node"), "--ros-args", "-p", "current.speed_mps:=1.0e30"],
-             "current.speed_mps")):
+             "current.speed_mps"),
+            ([str(lib / "ship_mpc" / "mpc_node"), "--ros-args", "-p", f"vessel:={vessel}"],
+             "vessel.damping_matrix_bis[0][0]")):
         done = subprocess.run(argv, capture_output=True, text=True, timeout=120, env=env)
         assert done.returncode == 2, done.stderr
         lines = [line for line in done.stderr.strip().splitlines() if "refusing to start" in line]
