@@ -4,7 +4,7 @@ Generates both corpora (tests/file_corpus.py: scenario, map, vessel and study fi
 tests/bag_corpus.py: bags made from a small bag written here), puts every case through the
 check path with a per-case wall bound, and prints the counts the targets name: cases,
 tracebacks, hangs, accepted wrongly, multi-line errors (target: 0 of each but cases).
-Times are put beside the check of the valid base scenario in the same run (the baseline):
+Times are put beside the checks of the valid controls in the same run (the baseline):
 no refusal should cost much more than accepting a good file.
 Run: make bench  (or .venv/bin/python bench/corrupted_files.py)
 """
@@ -33,10 +33,10 @@ def main() -> None:
         for r in results:
             if r.wrong:
                 print(f"  WRONG {r.wrong}: {r.case.name}: {r.message[-200:]}")
-        base = next(r.seconds for r in results if r.case.valid and r.case.kind == "scenario")
+        base = statistics.median(r.seconds for r in results if r.case.valid)  # the valid controls
         refused = [r.seconds for r in results if r.outcome == "refused"]
         slowest = max(results, key=lambda r: r.seconds if not r.case.valid else 0.0)
-        print(f"  check time: valid base scenario {1e3 * base:.0f} ms (baseline); refusals median "
+        print(f"  check time: valid controls median {1e3 * base:.0f} ms (baseline); refusals median "
               f"{1e3 * statistics.median(refused):.1f} ms = {statistics.median(refused) / base:.2f}x, slowest "
               f"{1e3 * slowest.seconds:.0f} ms = {slowest.seconds / base:.2f}x ({slowest.case.name})")
         bags = run_bag_corpus(Path(tmp) / "bags")

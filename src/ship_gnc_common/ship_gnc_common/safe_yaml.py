@@ -125,8 +125,35 @@ def _depth_ok(value: object, limit: int = MAX_DEPTH) -> bool:
     return True
 
 
+def _flow_depth_ok(text: str, limit: int = MAX_DEPTH) -> bool:
+    """False when flow collections (``[``/``{``) nest deeper than ``limit`` outside quotes and
+    comments: PyYAML's scanner takes quadratic time on such nesting (2 s for 2000 ``[``)."""
+    if text.count("[") + text.count("{") <= limit:
+        return True
+    depth, quote, comment, previous = 0, "", False, "\n"
+    for char in text:
+        if comment:
+            comment = char != "\n"
+        elif quote:
+            quote = "" if char == quote else quote
+        elif char in "'\"":
+            quote = char
+        elif char == "#" and previous in " \t\n":
+            comment = True
+        elif char in "[{":
+            depth += 1
+            if depth > limit:
+                return False
+        elif char in "]}":
+            depth = max(depth - 1, 0)
+        previous = char
+    return True
+
+
 def load_yaml_text(text: str, source: str) -> object:
     """Parse YAML text; a syntax error or an exceeded budget is a :class:`ConfigError`."""
+    if not _flow_depth_ok(text):
+        raise ConfigError(source, "", f"not valid YAML: nested deeper than {MAX_DEPTH} levels")
     loader = _Loader(text)
     try:
         value = loader.get_single_data()
