@@ -159,6 +159,13 @@ def build_bag_corpus(root: Path) -> tuple[list[BagCase], list[tuple[str, int, by
     (empty_mcap / "pristine_0.mcap").write_bytes(b"")
     cases.append(BagCase("a bag directory with an empty .mcap", empty_mcap.name))
     cases.append(BagCase("a path that does not exist", "no_such_bag"))
+    for name, text in (("garbage", b"\xff\xfe" * 100), ("wrong types", b"length_m: true\nbeam_m: [1]\nthrust_max: x\n"),
+                       ("an alias bomb", b"a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + b"".join(
+                           f"a{i}: &a{i} [*a, *a, *a, *a, *a, *a, *a, *a, *a]\n".encode() for i in range(40)))):
+        directory = root / f"case{len(cases):03d}"
+        shutil.copytree(pristine, directory)
+        (directory / "ship_gnc_run.yaml").write_bytes(text)
+        cases.append(BagCase(f"intact bag, run info beside it: {name} (control)", directory.name, damaged=False))
     return cases, written
 
 

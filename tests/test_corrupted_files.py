@@ -7,6 +7,7 @@ time per case), a few through the real command and a node's own start-up."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -25,6 +26,8 @@ from file_corpus import (
     format_counts,
     run_corpus,
 )
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from ship_gnc_common.errors import ConfigError
 
@@ -177,3 +180,43 @@ def test_the_run_check_names_the_scenario_key_of_a_bad_override(tmp_path):
     assert info.value.key == "scenario.guidance.safety_margin_m"
     stack = check_run_inputs(_scenario(tmp_path, mpc={"horizon_steps": 25}))
     assert stack.mpc_overrides["horizon_steps"] == 25 and stack.mpc["horizon_steps"] == 25
+
+
+# strings from letters that no YAML resolver reads as a number, bool or null (a written
+# "1e3" is the number 1000 to YAML 1.2, which this loader follows)
+ANY_VALUE = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**30, 10**30), st.booleans(),
+                      st.none(), st.text(alphabet="xyz", max_size=5), st.lists(st.integers(), max_size=2))
+
+
+@settings(max_examples=300, deadline=None)
+@given(ANY_VALUE, st.floats(-1e6, 1e6), st.floats(0.0, 1e6))
+def test_a_number_field_accepts_exactly_the_finite_numbers_in_its_range(value, lo, width):
+    from ship_gnc_common.schemas import number_check
+
+    hi = lo + width
+    is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    expected = is_number and math.isfinite(float(value)) and lo <= float(value) <= hi
+    try:
+        got = number_check(lo, hi, "m")(value)
+    except ValueError as exc:
+        assert not expected, f"{value!r} refused in [{lo}, {hi}]: {exc}"
+        assert "\n" not in str(exc) and "m" in str(exc)  # one line, naming the range and unit
+    else:
+        assert expected and got == float(value) and isinstance(got, float)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(value=ANY_VALUE)
+def test_a_scenario_current_is_accepted_exactly_in_its_range(tmp_path, value):
+    from ship_guidance.scenario import load_scenario
+
+    is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    expected = is_number and math.isfinite(float(value)) and 0.0 <= float(value) <= 10.0
+    path = _scenario(tmp_path, disturbances__current={"speed_mps": value})
+    try:
+        scenario = load_scenario(path)
+    except ConfigError as exc:
+        assert not expected, str(exc)
+        assert exc.key == "scenario.disturbances.current.speed_mps" and "[0, 10] m/s" in exc.problem
+    else:
+        assert expected and scenario.plant_overrides["current.speed_mps"] == float(value)

@@ -19,6 +19,7 @@ from shapely.geometry import LineString
 from ship_gnc_bringup.bag_read import BagScan, read_bag
 from ship_gnc_bringup.hull import hull_outline
 from ship_gnc_common import frames
+from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
 
 RUN_INFO = "ship_gnc_run.yaml"  # written beside the bag by ship-gnc run: vessel and berth
@@ -196,7 +197,10 @@ def _run_info(bag: str | Path) -> dict:
     path = Path(bag)
     for candidate in (path / RUN_INFO, path.parent / RUN_INFO):
         if candidate.is_file():
-            info = load_yaml_file(candidate)
+            try:
+                info = load_yaml_file(candidate)
+            except ConfigError:  # damaged: the bag is still reported, without what the file adds
+                return {}
             return _checked_info(info) if isinstance(info, dict) else {}
     return {}
 
