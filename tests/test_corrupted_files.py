@@ -7,6 +7,7 @@ time per case), a few through the real command and a node's own start-up."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -25,6 +26,8 @@ from file_corpus import (
     format_counts,
     run_corpus,
 )
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from ship_gnc_common.errors import ConfigError
 
@@ -96,15 +99,20 @@ def test_the_real_command_refuses_in_one_line_before_any_node_starts(tmp_path, m
 
 
 def test_a_node_refuses_the_same_files_at_its_own_start_up(tmp_path):
-    """The guidance node loads the scenario itself; the plant checks its own disturbances."""
+    """The guidance node loads the scenario itself, the plant checks its own disturbances, the
+    MPC loads its vessel: each refuses at its own start-up, in one line, exit 2."""
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "41"}
     scenario = _scenario(tmp_path, limits={"time_s": True})
+    ferry = (CONFIG / "vessels" / "ropax_ferry.yaml").read_text()
+    vessel = _write(tmp_path, "vessel.yaml", ferry.replace("- [0.0358, 0.0, 0.0]", "- [1.0e300, 0.0, 0.0]", 1))
     lib = Path(sys.prefix) / "lib"
     for argv, needle in (
             ([str(lib / "ship_guidance" / "guidance_node"), "--ros-args", "-p", f"scenario:={scenario}"],
              "scenario.limits.time_s"),
             ([str(lib / "ship_plant" / "plant_node"), "--ros-args", "-p", "current.speed_mps:=1.0e30"],
-             "current.speed_mps")):
+             "current.speed_mps"),
+            ([str(lib / "ship_mpc" / "mpc_node"), "--ros-args", "-p", f"vessel:={vessel}"],
+             "vessel.damping_matrix_bis[0][0]")):
         done = subprocess.run(argv, capture_output=True, text=True, timeout=120, env=env)
         assert done.returncode == 2, done.stderr
         lines = [line for line in done.stderr.strip().splitlines() if "refusing to start" in line]
@@ -137,10 +145,11 @@ def test_map_speed_zones_are_polygons_with_their_limit(tmp_path):
          "geometry": {"type": "MultiPolygon", "coordinates": [[[[0, 0], [10, 0], [10, 10], [0, 0]]],
                                                               [[[20, 0], [30, 0], [30, 10], [20, 0]]]]}}]
     harbour = load_map(_write(tmp_path, "zones.geojson", json.dumps(doc)))
-    assert [limit for _, limit in harbour.speed_zones] == [3.0, 1.5, 1.5]
+    before = len(load_map(BASE_MAP_FILE).speed_zones)  # the map's own zones come first, in file order
+    assert [limit for _, limit in harbour.speed_zones[before:]] == [3.0, 1.5, 1.5]
     assert all(isinstance(zone, Polygon) and isinstance(limit, float) for zone, limit in harbour.speed_zones)
-    assert harbour.speed_zones[0][0].area == pytest.approx(6000.0**2)
-    assert load_map(BASE_MAP_FILE).speed_zones == ()
+    assert harbour.speed_zones[before][0].area == pytest.approx(6000.0**2)
+    assert load_map(CONFIG / "maps" / "open_water.geojson").speed_zones == ()
 
 
 def test_berth_approach_overrides_and_astern_thrust_are_loaded(tmp_path):
@@ -171,3 +180,43 @@ def test_the_run_check_names_the_scenario_key_of_a_bad_override(tmp_path):
     assert info.value.key == "scenario.guidance.safety_margin_m"
     stack = check_run_inputs(_scenario(tmp_path, mpc={"horizon_steps": 25}))
     assert stack.mpc_overrides["horizon_steps"] == 25 and stack.mpc["horizon_steps"] == 25
+
+
+# strings from letters that no YAML resolver reads as a number, bool or null (a written
+# "1e3" is the number 1000 to YAML 1.2, which this loader follows)
+ANY_VALUE = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**30, 10**30), st.booleans(),
+                      st.none(), st.text(alphabet="xyz", max_size=5), st.lists(st.integers(), max_size=2))
+
+
+@settings(max_examples=300, deadline=None)
+@given(ANY_VALUE, st.floats(-1e6, 1e6), st.floats(0.0, 1e6))
+def test_a_number_field_accepts_exactly_the_finite_numbers_in_its_range(value, lo, width):
+    from ship_gnc_common.schemas import number_check
+
+    hi = lo + width
+    is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    expected = is_number and math.isfinite(float(value)) and lo <= float(value) <= hi
+    try:
+        got = number_check(lo, hi, "m")(value)
+    except ValueError as exc:
+        assert not expected, f"{value!r} refused in [{lo}, {hi}]: {exc}"
+        assert "\n" not in str(exc) and "m" in str(exc)  # one line, naming the range and unit
+    else:
+        assert expected and got == float(value) and isinstance(got, float)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(value=ANY_VALUE)
+def test_a_scenario_current_is_accepted_exactly_in_its_range(tmp_path, value):
+    from ship_guidance.scenario import load_scenario
+
+    is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    expected = is_number and math.isfinite(float(value)) and 0.0 <= float(value) <= 10.0
+    path = _scenario(tmp_path, disturbances__current={"speed_mps": value})
+    try:
+        scenario = load_scenario(path)
+    except ConfigError as exc:
+        assert not expected, str(exc)
+        assert exc.key == "scenario.disturbances.current.speed_mps" and "[0, 10] m/s" in exc.problem
+    else:
+        assert expected and scenario.plant_overrides["current.speed_mps"] == float(value)

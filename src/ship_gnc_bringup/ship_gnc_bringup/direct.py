@@ -155,7 +155,11 @@ def cached_mission(scenario_file: Path, guidance_params: dict) -> Mission:
            tuple(sorted((k, repr(v)) for k, v in guidance_params.items() if k != "scenario")))
     hit = _MISSIONS.get(key)
     if hit is not None:
-        return replace(hit, scenario=scenario)
+        # the time limit follows the case's own limits (and the cached route and schedule)
+        from ship_guidance.mission import time_limit
+
+        limit, warnings = time_limit(scenario, hit.speed_schedule, hit.settings)
+        return replace(hit, scenario=scenario, time_limit_s=limit, warnings=warnings)
     mission = build_mission({**guidance_params, "scenario": str(scenario_file)}, "ship-gnc run")
     if len(_MISSIONS) >= CACHE_LIMIT:
         _MISSIONS.pop(next(iter(_MISSIONS)))
