@@ -36,9 +36,9 @@ def gid(pid: int, entity: int = 1) -> tuple[int, ...]:
 
 
 def test_freeze_limit_is_the_deadline_less_the_margin():
-    assert freeze_limit_s(0.0) == 2.0  # lockstep: the 3 s floor
-    assert freeze_limit_s(1.0) == 2.0
-    assert freeze_limit_s(10.0) == 19.0  # real time, 10 s steps: 2 steps
+    assert freeze_limit_s(0.0) == 2.5  # lockstep: the 3 s floor
+    assert freeze_limit_s(1.0) == 2.5
+    assert freeze_limit_s(10.0) == 19.5  # real time, 10 s steps: 2 steps
 
 
 def test_stale_nodes_only_while_someone_else_still_beats():
@@ -185,7 +185,7 @@ def test_monitor_names_the_node_whose_heartbeat_stopped():
         beat(node, "plant")
         beat(node, "mpc")
         monitor.check()
-    for _ in range(4):  # then only the plant: the mpc is 2.0 s old, not yet over the limit
+    for _ in range(5):  # then only the plant: the mpc is 2.5 s old, not yet over the limit
         clock.t += 0.5
         beat(node, "plant")
         monitor.check()
@@ -193,7 +193,7 @@ def test_monitor_names_the_node_whose_heartbeat_stopped():
     beat(node, "plant")
     with pytest.raises(RunStopped) as stopped:
         monitor.check()
-    assert stopped.value.outcome.startswith(f"{NODE_FAILED}: 'mpc' stopped answering (no heartbeat for 2.5 s")
+    assert stopped.value.outcome.startswith(f"{NODE_FAILED}: 'mpc' stopped answering (no heartbeat for 3.0 s")
     assert stopped.value.exit_code == EXIT_CODES[NODE_FAILED] and stopped.value.node == "mpc"
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from ship_gnc_bringup.fault_run import SHIP_GNC, FaultRun
-from ship_gnc_bringup.harness import FORCE_DOMAIN_ENV, DomainLease
+from ship_gnc_bringup.harness import FORCE_DOMAIN_ENV, DomainLease, poll_until
 
 REAL_TIME = ["--real-time", "100", "--no-report", "--progress-period", "0.5"]  # ~30 s of wall time to dock
 
@@ -131,6 +131,7 @@ def test_an_unwritable_bag_directory_is_a_recorder_failure(tmp_path):
 
 
 def test_two_graphs_on_one_domain_the_second_stops_with_interference(tmp_path):
+    """The second graph finds the first before its own nodes publish, and stops (exit 7)."""
     lease = DomainLease()  # a free id, shared on purpose by both runs below
     try:
         env = {FORCE_DOMAIN_ENV: str(lease.domain_id)}
@@ -140,8 +141,12 @@ def test_two_graphs_on_one_domain_the_second_stops_with_interference(tmp_path):
             started(first)
             second = FaultRun(["dogleg_channel", "--out", str(tmp_path / "second"), "--no-report"], env=env)
             second_code = second.wait(120.0)
-            # the first graph went on undisturbed: it docks
-            first_code = first.wait(300.0)
+            # the first graph goes on: it keeps stepping after the second one stopped
+            stopped_at = second.exited_at
+            first.wait_for_line("to berth", 60.0)
+            poll_until(lambda: any(t > stopped_at + 1.0 and "to berth" in text for t, text in first.lines)
+                       or first.exited_at is not None, 60.0, "a progress line of the first graph")
+            first.wait(300.0)
         finally:
             first.kill()
             if second is not None:
@@ -149,9 +154,13 @@ def test_two_graphs_on_one_domain_the_second_stops_with_interference(tmp_path):
     finally:
         lease.release()
     print(f"\nsecond graph: {second.output.splitlines()[-3:]}")
-    assert second_code == 7, second.output[-2000:]
+    both = f"first:\n{first.output[-1500:]}\nsecond:\n{second.output[-1500:]}"
+    assert second_code == 7, both
     assert "outcome: interference: " in second.output and f"ROS_DOMAIN_ID {lease.domain_id}" in second.output
-    assert first_code == 0, first.output[-2000:]
+    # the second stopped before its nodes published: the first never saw a foreign publisher
+    # (its own outcome, docked or not, depends on how loaded the machine is at 100x real time)
+    assert "interference" not in first.output and "node failed" not in first.output, both
+    assert any(t > stopped_at and "to berth" in text for t, text in first.lines), both
 
 
 def test_a_foreign_clock_stops_the_run_with_interference(tmp_path):

@@ -36,9 +36,9 @@ from ship_gnc_bringup.outcome import EXIT_CODES, INTERFERENCE, NODE_FAILED, RECO
 HEARTBEAT_PERIOD_S = 0.5
 # a node is named within max(2 control steps, this) of wall time after it stops answering
 MIN_FREEZE_DEADLINE_S = 3.0
-# detection happens this long before the deadline (the probe polls every 20 ms, a status
-# takes milliseconds to arrive: the margin covers a loaded machine)
-FREEZE_MARGIN_S = 1.0
+# detection happens this long before the deadline: the freeze came after the last heartbeat,
+# the probe polls every 20 ms and a status takes milliseconds to arrive
+FREEZE_MARGIN_S = 0.5
 # a process the kernel keeps stopped this long is frozen (a debugger's brief stop is not)
 STOPPED_FOR_S = 0.5
 # a suspicious publisher must still be there after this long (discovery transients, such as
@@ -162,8 +162,9 @@ def suspicious_publishers(publishers: Mapping[str, Iterable[Endpoint]], own_node
         for e in endpoints:
             if e.pid16 is not None and pids16:
                 if e.pid16 not in pids16:
+                    who = "a node whose name is not known yet" if UNKNOWN_NODE in e.node else f"node '{e.node}'"
                     found[(topic, e.gid)] = Suspect(
-                        f"{topic} has a publisher in another process (node '{e.node}', not one of this graph's "
+                        f"{topic} has a publisher in another process ({who}, not one of this graph's "
                         f"processes{'; a second clock' if topic == '/clock' else ''})", True)
                 continue
             by_node.setdefault(e.node, []).append(e)
@@ -223,6 +224,16 @@ def safe_write_text(path: Path, text: str, what: str) -> bool:
     return True
 
 
+def known_topics() -> frozenset[str]:
+    """The graph's topic names from ``ship_gnc_common.topics`` (absolute, as discovery lists
+    them): watched from before the first node starts, so a graph that finds another one on
+    its domain stops before its own nodes publish anything into it."""
+    from ship_gnc_common import topics
+
+    names = [v for k, v in vars(topics).items() if k.isupper() and isinstance(v, str) and not k.endswith("_QOS")]
+    return frozenset(n if n.startswith("/") else f"/{n}" for n in names)
+
+
 def _level(value: Any) -> int:
     return value[0] if isinstance(value, (bytes, bytearray)) else int(value)
 
@@ -230,8 +241,10 @@ def _level(value: Any) -> int:
 class RunMonitor:
     """Feeds the fault checks above from a :class:`~ship_gnc_bringup.harness.Graph`.
 
-    Create it once the node processes started; it subscribes to /diagnostics on the graph's
-    probe and installs itself as ``graph.watch``, so every ``graph.wait_until`` checks it.
+    Create it before the node processes start; it subscribes to /diagnostics on the graph's
+    probe and installs itself as ``graph.watch``, so every ``graph.wait_until`` checks it
+    (call :meth:`check` between starts too: a foreign graph is then found before this one's
+    nodes publish).
     Heartbeat ages count only after :meth:`arm` (start-up, e.g. route planning, is not a
     freeze).  ``clock`` is injectable for tests.
     """
@@ -250,6 +263,7 @@ class RunMonitor:
         self.interference = InterferenceWatch()
         self._next_scan = 0.0
         self.failure: RunStopped | None = None
+        self.topics = known_topics()
         graph.probe.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
                                              QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         graph.watch = self.check
@@ -339,7 +353,8 @@ class RunMonitor:
                 continue
             pubs = node.get_publishers_info_by_topic(topic)
             subs = node.get_subscriptions_info_by_topic(topic)
-            if not any(ours(i) for i in (*pubs, *subs) if _qualified(i) != f"/{node.get_name()}"):
+            if topic not in self.topics and not any(ours(i) for i in (*pubs, *subs)
+                                                    if _qualified(i) != f"/{node.get_name()}"):
                 continue  # not one of this graph's topics (the watcher's own subscriptions aside)
             publishers[topic] = [Endpoint(_qualified(i), tuple(i.endpoint_gid)) for i in pubs]
         return suspicious_publishers(publishers, own, pids)
