@@ -8,7 +8,10 @@
 3. A 1000-case sweep of short cases (100 s limit): each worker's peak RSS at its first and
    at its last case (target: flat).
 
-Timings depend on what else the machine runs: compare the ratios, not the seconds.
+Timings depend on what else the machine runs: compare the ratios, not the seconds.  Each
+row also holds the case's CPU seconds, which do not grow with the machine's load: their sum
+over the cores is the wall time the sweep takes on idle cores (printed as such, derived),
+and CPU over wall x workers is the share of the cores the workers actually got.
 Run: make bench  (or .venv/bin/python bench/sweep.py [--cases 200] [--memory-cases 1000])
 """
 
@@ -59,11 +62,16 @@ def main() -> None:
         pool_s, table = timed(cases, tmp / "pool", workers=cores)
         one_s, _ = timed(cases, tmp / "one", workers=1)
         dask_s, dask_table = timed(cases, tmp / "dask", workers=cores, dask="local")
+        load = os.getloadavg()[0]
         outcomes = ", ".join(f"{k} {v}" for k, v in table["outcome"].value_counts().items())
         print(f"{args.cases} direct cases (open water, 600 s limit; {outcomes}; case median "
               f"{table['wall_s'].median():.2f} s):")
         print(f"  process pool, {cores} workers: {pool_s:.1f} s = {args.cases / pool_s:.1f} cases/s"
               f"  (target < 60 s for 200: {'met' if pool_s * 200 / args.cases < 60 else 'NOT met'})")
+        cpu = table["cpu_s"].sum()
+        print(f"  CPU: median {table['cpu_s'].median():.3f} s a case, {cpu:.1f} s in all = {cpu / cores:.1f} s on "
+              f"{cores} idle cores (derived); the workers got {cpu / (pool_s * cores):.0%} of {cores} cores "
+              f"(1-min load average at the end: {load:.1f})")
         speedup = one_s / pool_s
         print(f"  one worker (in process): {one_s:.1f} s; {cores} workers are {speedup:.2f}x faster"
               f"  (target >= 1.8x: {'met' if speedup >= 1.8 else 'NOT met'})")
@@ -74,7 +82,8 @@ def main() -> None:
         print(f"  same outcomes on both executors: {same}")
         memory = study(tmp, args.memory_cases, 100.0)
         memory_s, rows = timed(memory, tmp / "memory", workers=cores)
-        print(f"{args.memory_cases} short cases (100 s limit) on {cores} workers in {memory_s:.1f} s; "
+        print(f"{args.memory_cases} short cases (100 s limit) on {cores} workers in {memory_s:.1f} s "
+              f"(CPU {rows['cpu_s'].sum():.0f} s); "
               "peak RSS per worker, first case -> last case:")
         for pid, group in rows.sort_values("worker_cases").groupby("worker_pid"):
             first, last = group.iloc[0], group.iloc[-1]

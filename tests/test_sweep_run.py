@@ -67,7 +67,7 @@ def small_study(tmp_path):
 
 def comparable(table: Path) -> pd.DataFrame:
     frame = pd.read_csv(table).drop(columns=["worker_pid", "worker_cases", "worker_rss_mb", "worker_peak_rss_mb",
-                                             "wall_s"])
+                                             "wall_s", "cpu_s"])
     return frame.sort_values("index").reset_index(drop=True)
 
 
@@ -88,6 +88,7 @@ def test_serial_pool_and_dask_run_the_same_cases_to_the_same_table(tmp_path):
     assert list(serial["index"]) == [0, 1, 2, 3]
     assert set(serial["outcome"]) <= {"docked", "time limit", "collision"}
     assert serial["sim_s"].notna().all() and serial["min_hull_clearance_m"].notna().all()
+    assert (pd.read_csv(tmp_path / "pool" / "results.csv")["cpu_s"] > 0).all()
     assert serial["final_position_error_m"].nunique() == 4  # the cases really differ
     pd.testing.assert_frame_equal(serial, tables["pool"])
     pd.testing.assert_frame_equal(serial, tables["dask"])
@@ -101,6 +102,17 @@ def test_pool_and_dask_yield_rows_as_cases_finish(tmp_path):
     assert sorted(seen) == sorted(c.case_id for c in study.cases[:6])
     seen = [row["case_id"] for row in run_dask(study.cases[:4], formula_runner, "local", 1)]
     assert sorted(seen) == sorted(c.case_id for c in study.cases[:4])
+
+
+def test_dask_by_scheduler_address_runs_on_that_cluster(tmp_path):
+    from distributed import LocalCluster
+
+    study = small_study(tmp_path)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        rows = list(run_dask(study.cases[:3], formula_runner, cluster.scheduler_address, 1))
+        worker_pids = {w.pid for w in cluster.workers.values() if getattr(w, "pid", None)}
+    assert sorted(r["index"] for r in rows) == [0, 1, 2]
+    assert {r["worker_pid"] for r in rows} <= worker_pids and os.getpid() not in {r["worker_pid"] for r in rows}
 
 
 def raising_runner(case):

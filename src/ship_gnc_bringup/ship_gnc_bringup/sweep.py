@@ -38,7 +38,7 @@ CaseRunner = Callable[[Case], dict]
 
 ERROR = "error"  # the runner raised: not an outcome of the run, the message is in 'error'
 RESULT_COLUMNS = (
-    "outcome", "exit_code", "sim_s", "wall_s", "time_to_dock_s", "final_position_error_m",
+    "outcome", "exit_code", "sim_s", "wall_s", "cpu_s", "time_to_dock_s", "final_position_error_m",
     "final_heading_error_deg", "min_hull_clearance_m", "energy_j", "saturated_surge", "saturated_sway",
     "saturated_yaw", "max_slack", "waypoint_switches", "worker_pid", "worker_cases", "worker_rss_mb",
     "worker_peak_rss_mb", "error",
@@ -68,15 +68,17 @@ def _worker_memory() -> dict:
 
 
 def result_row(case: Case, outcome: str, exit_code: int, report: Mapping | None, sim_s: float | None,
-               wall_s: float | None, error: str = "") -> dict:
-    """One table row from what a run produced (report fields absent in the report stay empty)."""
+               wall_s: float | None, error: str = "", cpu_s: float | None = None) -> dict:
+    """One table row from what a run produced (report fields absent in the report stay empty).
+    ``cpu_s``: the CPU seconds the case took (all its processes), which unlike its wall time
+    does not grow with what else the machine runs."""
     report = dict(report or {})
     current = (merged_scenario(case).get("disturbances") or {}).get("current") or {}
     row: dict[str, Any] = {"index": case.index, "case_id": case.case_id, **case.values}
     row.setdefault("current_speed_mps", float(current.get("speed_mps", 0.0)))
     row.setdefault("current_toward_deg", float(current.get("set_toward_deg", 0.0)))
     saturated = report.get("saturated_share") or [None, None, None]
-    row.update({"outcome": outcome, "exit_code": exit_code, "sim_s": sim_s, "wall_s": wall_s,
+    row.update({"outcome": outcome, "exit_code": exit_code, "sim_s": sim_s, "wall_s": wall_s, "cpu_s": cpu_s,
                 **{k: report.get(k) for k in REPORT_FIELDS},
                 "saturated_surge": saturated[0], "saturated_sway": saturated[1], "saturated_yaw": saturated[2],
                 "error": error.replace("\n", " ")[:300]})
@@ -89,14 +91,17 @@ def run_case_direct(case: Case) -> dict:
     from ship_gnc_bringup.direct import run_direct
     from ship_gnc_bringup.outcome import BAD_INPUT, EXIT_CODES
 
-    started = time.monotonic()
+    started, cpu = time.monotonic(), time.process_time()
     try:
         result = run_direct(case.scenario, case.overrides)
     except ConfigError as exc:
-        return result_row(case, BAD_INPUT, EXIT_CODES[BAD_INPUT], None, None, time.monotonic() - started, str(exc))
+        return result_row(case, BAD_INPUT, EXIT_CODES[BAD_INPUT], None, None, time.monotonic() - started, str(exc),
+                          time.process_time() - cpu)
     except Exception as exc:  # noqa: BLE001 - one case's failure is a row, not the end of the sweep
-        return result_row(case, ERROR, -1, None, None, time.monotonic() - started, f"{type(exc).__name__}: {exc}")
-    return result_row(case, result.outcome, result.exit_code, result.report, result.sim_s, result.wall_s)
+        return result_row(case, ERROR, -1, None, None, time.monotonic() - started, f"{type(exc).__name__}: {exc}",
+                          time.process_time() - cpu)
+    return result_row(case, result.outcome, result.exit_code, result.report, result.sim_s, result.wall_s,
+                      cpu_s=time.process_time() - cpu)
 
 
 def _outcome_of_exit(code: int) -> str:
@@ -141,14 +146,17 @@ class GraphRunner:
                 str(run_dir), "--progress-period", "3600", "--wall-timeout", str(self.wall_timeout_s),
                 *self.extra_args]
         env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+        children = resource.getrusage(resource.RUSAGE_CHILDREN)
         with open(case_dir / "run.log", "w") as log:
             code = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT, env=env).returncode
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)  # ship-gnc run and the nodes it waited for
+        cpu_s = after.ru_utime + after.ru_stime - children.ru_utime - children.ru_stime
         report_file = run_dir / "report.json"
         report = json.loads(report_file.read_text()) if report_file.is_file() else {}
         outcome = report.get("outcome") or _outcome_of_exit(code)
         sim_s = report.get("duration_s")
         error = "" if report_file.is_file() else f"no report.json (see {case_dir / 'run.log'})"
-        return result_row(case, str(outcome), code, report, sim_s, time.monotonic() - started, error)
+        return result_row(case, str(outcome), code, report, sim_s, time.monotonic() - started, error, cpu_s)
 
 
 def run_pool(cases: Iterable[Case], runner: CaseRunner, workers: int) -> Iterator[dict]:

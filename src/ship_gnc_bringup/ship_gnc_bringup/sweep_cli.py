@@ -56,7 +56,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"sweep_{study.name}"
     workers = args.workers or (1 if args.graph else len(os.sched_getaffinity(0)))
     runner = GraphRunner(str(out.resolve())) if args.graph else run_case_direct
-    where = f"Dask at {args.dask}" if args.dask else (f"{workers} local workers" if workers > 1 else "this process")
+    where = (f"a Dask LocalCluster of {workers} workers" if args.dask == "local" else f"the Dask cluster at {args.dask}"
+             if args.dask else f"{workers} local workers" if workers > 1 else "this process")
     print(f"sweep '{study.name}': {len(study.cases)} cases ({', '.join(study.axes)}), "
           f"{'graph' if args.graph else 'direct'} mode on {where}; table {out / 'results.csv'}", flush=True)
     progress = Progress(len(study.cases), 0)
@@ -67,6 +68,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"\ninterrupted: the finished cases are in {out / 'results.csv'}; run the same command to resume",
               file=sys.stderr)
         return EXIT_INTERRUPTED
+    except RuntimeError as exc:  # a worker process died (the pool is broken)
+        print(f"ship-gnc sweep: {exc}", file=sys.stderr)
+        return EXIT_CASE_FAILED
     print(f"{done.ran} cases run in {done.wall_s:.1f} s"
           + (f", {done.resumed} were already in the table" if done.resumed else ""))
     frame = read_table(done.table)
