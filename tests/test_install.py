@@ -32,6 +32,7 @@ THIRD_PARTY = {
     "dask": ("dask", "python3-dask"),
     "distributed": ("distributed", "python3-distributed"),
     "psutil": ("psutil", "python3-psutil"),
+    "pandas": ("pandas", "python3-pandas"),
     "numba": ("numba", "python3-numba"),
     "daqp": ("daqp", "python3-daqp-pip"),
     "osqp": ("osqp", "python3-osqp-pip"),
