@@ -5,10 +5,22 @@ navigation block (thesis 3.4.2, vessel-parallel frame) and the reference pose in
 frame, solves the QP and returns ``u = u_prev + du_0`` (3.20) - or, for the plain form, the
 first input.  Failures fall back to the previous solution shifted by one step, then, after
 ``max_failures`` in a row, to zero thrust.  The output is always finite.
+
+Optional per-step limits (:class:`StepLimits`): a convex corridor of free water (half-planes
+in the vessel-parallel frame) that the predicted hull corners must keep inside, and a speed
+limit on predicted surge and sway; both soft with their own slack.
+
+Exact penalty, checked every step: a slack is only allowed when the hard problem (all
+slacks zero) is infeasible.  When a solve returns a slack, the hard problem is solved too;
+if it is feasible, its solution is used, the step is counted as ``penalty_inexact`` and the
+offending group's linear weight is raised above twice the l1 norm of the hard problem's
+multipliers of its rows (the exact-penalty threshold, computed); if not, the soft solution
+stands and the step counts as ``infeasible``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -16,9 +28,9 @@ import numpy as np
 import scipy.linalg
 
 from ship_gnc_common.vessel import Vessel
-from ship_mpc.condensed_qp import QpData, build_qp
+from ship_mpc.condensed_qp import INACTIVE_ROW, QpData, build_qp
 from ship_mpc.linear_model import DiscreteModel, integral_action, plain_model, thruster_model
-from ship_mpc.qp_backends import QpBackend, make_backend
+from ship_mpc.qp_backends import QpBackend, QpSolution, make_backend
 
 FORMULATIONS = ("integral_action", "plain")
 TERMINAL_COSTS = ("riccati", "weight")
@@ -47,6 +59,28 @@ class MpcSettings:
     solver: str
     solver_settings: dict[str, float] = field(default_factory=dict)
     max_failures: int = 3
+    speed_rows: bool = False  # rows |u_k|, |v_k| <= speed limit over the horizon
+    speed_slack: tuple[float, float] = (1.0e4, 1.0e9)  # (quadratic per (m/s)^2, linear per m/s)
+    obstacle_rows_per_step: int = 0  # corridor half-planes kept per predicted step (0: none)
+    obstacle_slack: tuple[float, float] = (1.0e4, 1.0e9)  # (quadratic per m^2, linear per m)
+    obstacle_margin_m: float = 0.0  # hull corners keep this far inside the corridor
+    hull_points_body: np.ndarray | None = None  # (P, 2) FRD points whose predictions the rows keep inside
+    slack_tolerance: float = 1e-9  # a slack above this is a violation to be checked
+
+
+@dataclass(frozen=True)
+class StepLimits:
+    """Per-step constraints from guidance, in the MPC's vessel-parallel frame (NED axes
+    turned by the ship's heading, origin at the ship).
+
+    ``normals`` (M, 2) unit outward normals and ``offsets`` (M,) of the corridor's
+    half-planes ``n' p <= d`` (free water itself; the controller subtracts its margin);
+    ``speed_limit_mps`` the largest |surge| and |sway| over the horizon.  None: no rows.
+    """
+
+    normals: np.ndarray | None = None
+    offsets: np.ndarray | None = None
+    speed_limit_mps: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -61,6 +95,9 @@ class MpcStep:
     slack: float  # share of the thrust bound by which the soft bounds were exceeded
     x0: np.ndarray | None = None  # the QP's initial state and solution, for predicted_eta()
     z: np.ndarray | None = None
+    slacks: dict[str, float] = field(default_factory=dict)  # every soft group's slack
+    penalty_inexact: bool = False  # a slack came back although the hard problem was feasible
+    hard_infeasible: bool = False  # the hard problem had no solution: the slack stands
 
 
 def validate(settings: MpcSettings) -> list[tuple[str, str]]:
@@ -97,6 +134,15 @@ def validate(settings: MpcSettings) -> list[tuple[str, str]]:
         problems.append(("du_max", "input-rate bounds must be > 0 (min < max)"))
     if s.max_failures < 1:
         problems.append(("max_failures", "must be >= 1"))
+    for name in ("speed_slack", "obstacle_slack"):
+        if not all(math.isfinite(w) and w >= 0.0 for w in getattr(s, name)):
+            problems.append((name, "slack weights must be finite and >= 0"))
+    if s.obstacle_rows_per_step < 0:
+        problems.append(("obstacle_rows_per_step", "must be >= 0 (0: no obstacle rows)"))
+    if not (math.isfinite(s.obstacle_margin_m) and s.obstacle_margin_m >= 0.0):
+        problems.append(("obstacle_margin_m", "must be finite and >= 0"))
+    if s.obstacle_rows_per_step > 0 and (s.hull_points_body is None or np.asarray(s.hull_points_body).ndim != 2):
+        problems.append(("hull_points_body", "obstacle rows need the hull points (P x 2, FRD)"))
     return problems
 
 
@@ -136,18 +182,30 @@ class MpcController:
                                    rate_form=self.rate_form, v_bound=np.asarray(v_bound, dtype=float),
                                    u_min=np.asarray(s.u_min, dtype=float), u_max=np.asarray(s.u_max, dtype=float),
                                    slack_quadratic=s.slack_quadratic, slack_linear=s.slack_linear,
-                                   soft=self.rate_form)
+                                   soft=self.rate_form, speed_rows=s.speed_rows, speed_slack=s.speed_slack,
+                                   obstacle_rows_per_step=s.obstacle_rows_per_step,
+                                   obstacle_slack=s.obstacle_slack, pose_index=self.model.nx - ny,
+                                   nu_index=3)
         self.p_terminal = p_terminal
         self.backend: QpBackend = make_backend(s.solver, self.qp, s.solver_settings)
         self._fold_linear_term()
+        self.f_const = self.qp.f_const.copy()  # slack weights; raised when a penalty proves inexact
         self.u_prev = np.zeros(3)
         self._plan: np.ndarray | None = None  # last accepted v sequence (N x 3)
+        self._plan_eta: np.ndarray | None = None  # its predicted poses (N x 3), vessel-parallel
         self.failures = 0
+        self.obstacle_rows = None
+        if self.qp.obstacle_rows_per_step > 0:
+            from ship_mpc.obstacle_rows import ObstacleRows
+            self.obstacle_rows = ObstacleRows(self.qp, np.asarray(s.hull_points_body, dtype=float),
+                                              s.obstacle_margin_m)
+        self._upper = np.zeros(self.qp.a.shape[0])
 
     def reset(self, u_prev: np.ndarray) -> None:
         """Start from the command ``u_prev`` (e.g. the measured thrust) with no plan."""
         self.u_prev = np.asarray(u_prev, dtype=float).copy()
         self._plan = None
+        self._plan_eta = None
         self.failures = 0
 
     def reference_vector(self, state: np.ndarray, eta_ref_b: np.ndarray) -> np.ndarray:
@@ -170,7 +228,7 @@ class MpcController:
             return np.concatenate([state[:9], OUTPUT_MATRICES[self.settings.output_set] @ state[9:18]])
         return state[9:15]
 
-    def step(self, state: np.ndarray, eta_ref_b: np.ndarray) -> MpcStep:
+    def step(self, state: np.ndarray, eta_ref_b: np.ndarray, limits: StepLimits | None = None) -> MpcStep:
         """One control step from the navigation block's 18-element state."""
         state = np.asarray(state, dtype=float)
         eta_ref_b = np.asarray(eta_ref_b, dtype=float)
@@ -183,10 +241,21 @@ class MpcController:
             return self._fallback(x0, "non-finite state or reference", 0, 0.0)
         # f = F x0 + G r + f_c with x0 and r linear in (state, reference): F and G folded into
         # two constant maps in __init__, so a step costs two products (see _fold_linear_term)
-        f = self._f_of_state @ state + self._f_of_ref @ eta_ref_b + self.qp.f_const
-        sol = self.backend.solve(f, self.qp.row_upper(self.u_prev))
+        f = self._f_of_state @ state + self._f_of_ref @ eta_ref_b + self.f_const
+        upper, a_rows = self._row_bounds(state, x0, limits)
+        sol = self.backend.solve(f, upper, a_rows)
         if not sol.ok:
             return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s)
+        inexact = infeasible = False
+        if self.qp.groups and max(float(sol.z[g.slack_index]) for g in self.qp.groups) > self.settings.slack_tolerance:
+            hard = self.backend.solve(f, upper, None, hard=True)
+            if hard.ok:
+                inexact = True
+                self._raise_penalties(hard)
+                sol = dataclasses.replace(hard, iterations=hard.iterations + sol.iterations,
+                                          solve_time_s=hard.solve_time_s + sol.solve_time_s)
+            else:
+                infeasible = True
         plan = self.qp.inputs(sol.z)
         u = self.u_prev + plan[0] if self.rate_form else plan[0]
         if not math.isfinite(float(u.sum())):
@@ -194,8 +263,59 @@ class MpcController:
         self.failures = 0
         self._plan = plan
         self.u_prev = u
-        slack = float(sol.z[-1]) if self.qp.has_slack else 0.0
-        return MpcStep(u.copy(), "optimal", sol.status, sol.iterations, sol.solve_time_s, max(slack, 0.0), x0, sol.z)
+        slacks = {g.name: max(float(sol.z[g.slack_index]), 0.0) for g in self.qp.groups}
+        step = MpcStep(u.copy(), "optimal", sol.status, sol.iterations, sol.solve_time_s,
+                       slacks.get("thrust", 0.0), x0, sol.z, slacks, inexact, infeasible)
+        if self.obstacle_rows is not None:
+            self._plan_eta = self.predicted_eta(step)
+        return step
+
+    def _row_bounds(self, state: np.ndarray, x0: np.ndarray,
+                    limits: StepLimits | None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Upper bounds of every general row, and the obstacle block when it changed."""
+        qp = self.qp
+        upper = self._upper
+        np.matmul(qp.upper_u_prev, self.u_prev, out=upper)
+        upper += qp.upper_const
+        speed = qp.group("speed")
+        if speed is not None and limits is not None and limits.speed_limit_mps is not None:
+            lim = np.asarray(limits.speed_limit_mps, dtype=float)
+            n = qp.horizon
+            nu_pred = (qp.nu_x0 @ x0).reshape(n, 3)[:, :2] + state[12:14]  # free response
+            rows = speed.rows
+            upper[rows.start:rows.start + 2 * n] = (lim - nu_pred).ravel()
+            upper[rows.start + 2 * n:rows.stop] = (lim + nu_pred).ravel()
+        a_rows = None
+        obstacle = qp.group("obstacle")
+        if obstacle is not None and self.obstacle_rows is not None:
+            if limits is not None and limits.normals is not None and len(limits.normals):
+                a_rows, upper[obstacle.rows] = self.obstacle_rows.rows(
+                    limits.normals, limits.offsets, x0, self._previous_poses(state))
+            else:
+                upper[obstacle.rows] = INACTIVE_ROW
+        return upper, a_rows
+
+    def _previous_poses(self, state: np.ndarray) -> np.ndarray | None:
+        """The last plan's predicted poses moved into this step's frame and shifted by one
+        step (N x 3), or None without a plan: their headings keep the obstacle rows linear."""
+        if self._plan_eta is None or not len(self._plan_eta):
+            return None
+        d_xy, d_psi = state[0:2], float(state[2])  # the ship's motion since the last step, this frame
+        c, s_ = math.cos(d_psi), math.sin(d_psi)
+        prev = np.vstack([self._plan_eta[1:], self._plan_eta[-1:]])
+        x = c * prev[:, 0] + s_ * prev[:, 1] - d_xy[0]
+        y = -s_ * prev[:, 0] + c * prev[:, 1] - d_xy[1]
+        return np.column_stack([x, y, prev[:, 2] - d_psi])
+
+    def _raise_penalties(self, hard: QpSolution) -> None:
+        """Lift each group's linear weight above twice its rows' multipliers in the hard solution."""
+        if hard.duals is None:
+            return
+        row_duals = np.abs(hard.duals[self.qp.nz:])
+        for g in self.qp.groups:
+            needed = 2.0 * float(np.sum(row_duals[g.rows]))
+            if needed > self.f_const[g.slack_index]:
+                self.f_const[g.slack_index] = needed
 
     def _fold_linear_term(self) -> None:
         """Constant maps with ``initial_state(s) = X s`` and ``f = Fs s + Fr ref + f_c``.
@@ -214,6 +334,7 @@ class MpcController:
     def _fallback(self, x0: np.ndarray, why: str, iterations: int, solve_time_s: float) -> MpcStep:
         """Previous plan shifted by one step; zero thrust after ``max_failures`` in a row."""
         self.failures += 1
+        self._plan_eta = None
         if self._plan is not None and self.failures < self.settings.max_failures:
             self._plan = np.vstack([self._plan[1:], np.zeros((1, 3)) if self.rate_form else self._plan[-1:]])
             u = self.u_prev + self._plan[0] if self.rate_form else self._plan[0]

@@ -7,6 +7,8 @@
   in config are eps 1e-6 with polishing.
 
 Both solve ``min 0.5 z'Hz + f'z  s.t.  box_lower <= z <= box_upper,  A z <= upper``.
+Per solve the linear term, the row bounds and, when given, the obstacle block of ``A``
+change; ``hard=True`` fixes every slack at zero (the hard problem, for the exact-penalty check).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ class QpSolution:
     status: str
     iterations: int
     solve_time_s: float
+    duals: np.ndarray | None = None  # multipliers: nz box bounds, then the general rows
 
 
 class QpBackend(Protocol):
@@ -37,9 +40,25 @@ class QpBackend(Protocol):
 
     name: str
 
-    def solve(self, f: np.ndarray, row_upper: np.ndarray) -> QpSolution:
-        """Solve with the linear term ``f`` and general-row upper bounds ``row_upper``."""
+    def solve(self, f: np.ndarray, row_upper: np.ndarray, obstacle_rows: np.ndarray | None = None,
+              hard: bool = False) -> QpSolution:
+        """Solve with the linear term ``f`` and general-row upper bounds ``row_upper``;
+        ``obstacle_rows`` replaces the obstacle block of ``A``; ``hard`` zeroes the slacks."""
         ...
+
+
+def obstacle_block(qp: QpData) -> slice:
+    """Rows of ``A`` that change per step (empty when there are none)."""
+    g = qp.group("obstacle")
+    return g.rows if g is not None else slice(0, 0)
+
+
+def hard_box_upper(qp: QpData) -> np.ndarray:
+    """The box upper bounds with every slack fixed at zero."""
+    upper = qp.box_upper.copy()
+    for g in qp.groups:
+        upper[g.slack_index] = 0.0
+    return upper
 
 
 class DaqpBackend:
@@ -59,18 +78,29 @@ class DaqpBackend:
         self._lower[np.isneginf(self._lower)] = -1e30
         self._upper[np.isposinf(self._upper)] = 1e30
         self._n_box = n_box
-        flag, _ = self._model.setup(qp.h, np.zeros(qp.nz), qp.a, self._upper.copy(), self._lower.copy())
+        self._a = np.ascontiguousarray(qp.a, dtype=float)
+        self._block = obstacle_block(qp)
+        self._soft_box = self._upper[:n_box].copy()
+        self._hard_box = np.minimum(hard_box_upper(qp), 1e30)
+        flag, _ = self._model.setup(qp.h, np.zeros(qp.nz), self._a, self._upper.copy(), self._lower.copy())
         if flag < 0:
             raise RuntimeError(f"DAQP setup failed with exit flag {flag}")
 
-    def solve(self, f: np.ndarray, row_upper: np.ndarray) -> QpSolution:
+    def solve(self, f: np.ndarray, row_upper: np.ndarray, obstacle_rows: np.ndarray | None = None,
+              hard: bool = False) -> QpSolution:
         start = time.perf_counter()
         self._upper[self._n_box:] = row_upper
-        self._model.update(f=f, bupper=self._upper)  # the lower bounds never change
-        z, _, flag, info = self._model.solve()
+        self._upper[:self._n_box] = self._hard_box if hard else self._soft_box
+        if obstacle_rows is not None:
+            self._a[self._block] = obstacle_rows
+            self._model.update(f=f, A=self._a, bupper=self._upper)
+        else:
+            self._model.update(f=f, bupper=self._upper)  # the lower bounds never change
+        z, lam, flag, info = self._model.solve()
         elapsed = time.perf_counter() - start
         ok = flag >= 1
-        return QpSolution(np.asarray(z, dtype=float), ok, f"exitflag {flag}", int(info["iterations"]), elapsed)
+        return QpSolution(np.asarray(z, dtype=float), ok, f"exitflag {flag}", int(info["iterations"]), elapsed,
+                          np.asarray(lam, dtype=float))
 
 
 class OsqpBackend:
@@ -83,9 +113,22 @@ class OsqpBackend:
         import osqp
 
         self._qp = qp
-        a = sp.vstack([sp.identity(qp.nz, format="csc"), sp.csc_matrix(qp.a)], format="csc")
-        self._lower = np.concatenate([qp.box_lower, np.full(qp.a.shape[0], -np.inf)])
+        # the identity (box rows) above the general rows, every general entry kept in the
+        # pattern, so that a new obstacle block is an update of the values, not of the structure
+        nz, m = qp.nz, qp.a.shape[0]
+        dense = np.vstack([np.eye(nz), qp.a])
+        pattern = np.vstack([np.eye(nz), np.ones((m, nz))]) != 0.0
+        rows_idx, cols_idx = np.nonzero(pattern.T)  # column-major: CSC order
+        a = sp.csc_matrix((dense.T[rows_idx, cols_idx], (cols_idx, rows_idx)), shape=(nz + m, nz))
+        a.sort_indices()
+        self._dense = dense
+        self._pattern_t = (rows_idx, cols_idx)
+        self._block = obstacle_block(qp)
+        self._lower = np.concatenate([qp.box_lower, np.full(m, -np.inf)])
         self._upper = np.concatenate([qp.box_upper, qp.upper_const])
+        self._upper[self._upper >= 1e30] = np.inf
+        self._soft_box = qp.box_upper.copy()
+        self._hard_box = hard_box_upper(qp)
         self._n_box = qp.nz
         self._solver = osqp.OSQP()
         self._solver.setup(P=sp.triu(sp.csc_matrix(qp.h), format="csc"), q=np.zeros(qp.nz), A=a,
@@ -93,15 +136,22 @@ class OsqpBackend:
                            polishing=polish, max_iter=int(max_iter), warm_starting=True, verbose=False,
                            adaptive_rho_interval=int(adaptive_rho_interval))
 
-    def solve(self, f: np.ndarray, row_upper: np.ndarray) -> QpSolution:
+    def solve(self, f: np.ndarray, row_upper: np.ndarray, obstacle_rows: np.ndarray | None = None,
+              hard: bool = False) -> QpSolution:
         start = time.perf_counter()
-        self._upper[self._n_box:] = row_upper
-        self._solver.update(q=f, u=self._upper)
+        self._upper[self._n_box:] = np.where(row_upper >= 1e30, np.inf, row_upper)
+        self._upper[:self._n_box] = self._hard_box if hard else self._soft_box
+        if obstacle_rows is not None:
+            self._dense[self._n_box + self._block.start:self._n_box + self._block.stop] = obstacle_rows
+            self._solver.update(q=f, u=self._upper, Ax=self._dense.T[self._pattern_t])
+        else:
+            self._solver.update(q=f, u=self._upper)
         result = self._solver.solve(raise_error=False)
         elapsed = time.perf_counter() - start
         ok = result.info.status_val == 1 and result.x is not None and np.all(np.isfinite(result.x))
         z = np.asarray(result.x, dtype=float) if result.x is not None else np.full(self._qp.nz, np.nan)
-        return QpSolution(z, bool(ok), str(result.info.status), int(result.info.iter), elapsed)
+        duals = np.asarray(result.y, dtype=float) if ok and result.y is not None else None
+        return QpSolution(z, bool(ok), str(result.info.status), int(result.info.iter), elapsed, duals)
 
 
 def make_backend(name: str, qp: QpData, settings: dict[str, float]) -> QpBackend:
@@ -114,17 +164,26 @@ def make_backend(name: str, qp: QpData, settings: dict[str, float]) -> QpBackend
     raise ValueError(f"unknown QP backend {name!r} (daqp or osqp)")
 
 
-def solve_exact(qp: QpData, f: np.ndarray, row_upper: np.ndarray) -> np.ndarray:
-    """Reference solution by quadprog (Goldfarb-Idnani, exact); for tests and benchmarks."""
+def solve_exact(qp: QpData, f: np.ndarray, row_upper: np.ndarray, a: np.ndarray | None = None,
+                box_upper: np.ndarray | None = None) -> np.ndarray:
+    """Reference solution by quadprog (Goldfarb-Idnani, exact); for tests and benchmarks.
+
+    ``a`` replaces the general rows (e.g. with this step's obstacle block), ``box_upper``
+    the box (e.g. :func:`hard_box_upper`); rows with an inactive bound are left out.
+    Raises ValueError when the problem is infeasible.
+    """
     import quadprog
 
-    rows = [-qp.a]
-    bounds = [-row_upper]
+    a = qp.a if a is None else a
+    box_upper = qp.box_upper if box_upper is None else box_upper
+    active = row_upper < 1e29
+    rows = [-a[active]]
+    bounds = [-row_upper[active]]
     finite_lo = np.isfinite(qp.box_lower)
-    finite_hi = np.isfinite(qp.box_upper)
+    finite_hi = np.isfinite(box_upper)
     eye = np.eye(qp.nz)
     rows += [eye[finite_lo], -eye[finite_hi]]
-    bounds += [qp.box_lower[finite_lo], -qp.box_upper[finite_hi]]
+    bounds += [qp.box_lower[finite_lo], -box_upper[finite_hi]]
     c = np.vstack(rows).T
     b = np.concatenate(bounds)
     return quadprog.solve_qp(qp.h, -f, c, b, 0)[0]

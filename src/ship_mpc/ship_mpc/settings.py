@@ -60,7 +60,7 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
     if rate.shape != (3,) or np.any(~np.isfinite(rate)) or np.any(rate <= 0.0):
         raise ConfigError(source, "input_rate_max_per_s", "needs 3 finite rates > 0 (min < max)")
     du_max = rate * ts
-    lo, hi = vessel.thrusters.min_force, vessel.thrusters.max_force
+    lo, hi = thrust_bounds(vessel)
     bound = 0.5 * (hi - lo)
     deg = math.radians(1.0)
     formulation = str(p["formulation"])
@@ -91,17 +91,47 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
     solver_settings["osqp.polish"] = float(bool(p["osqp.polish"]))
     # The thesis's presets come with their own terminal weight (Q_f; zero for the plain form).
     terminal = "weight" if formulation == "plain" or p["weights_preset"] == "thesis" else str(p["terminal_cost"])
+    rows = constraint_settings(p, vessel) if formulation == "integral_action" else {}
     result = MpcSettings(formulation=formulation, sample_time_s=ts, horizon_steps=horizon_steps(p),
                          terminal_cost=terminal, u_min=lo, u_max=hi, du_max=du_max,
                          solver=str(p["solver"]), solver_settings=solver_settings,
-                         max_failures=int(p["max_consecutive_failures"]), **settings)
-    key_of = {"q_output": "scaled/thesis/plain weights", "q_terminal": "thesis.q_terminal",
+                         max_failures=int(p["max_consecutive_failures"]), **settings, **rows)
+    key_of = {"speed_slack": "constraints.speed slack weights", "obstacle_slack": "constraints.obstacle slack weights",
+              "obstacle_rows_per_step": "constraints.obstacle.rows_per_step",
+              "obstacle_margin_m": "constraints.obstacle.margin_m",
+              "q_output": "scaled/thesis/plain weights", "q_terminal": "thesis.q_terminal",
               "q_input": "scaled.input_rate_per_bound / thesis.q_input_rate / plain.q_input",
               "q_delta": "scaled weights", "du_max": "input_rate_max_per_s", "u_min": "vessel thrusters",
               "max_failures": "max_consecutive_failures", "horizon_steps": "horizon_steps"}
     for name, message in validate(result):
         raise ConfigError(source, key_of.get(name, name), message)
     return result
+
+
+def thrust_bounds(vessel: Vessel) -> tuple[np.ndarray, np.ndarray]:
+    """(min, max) thrust per DOF; surge astern limited by ``thrusters.astern_max_force_n``
+    when the vessel file gives it (contract 7), else the symmetric bound of the file."""
+    lo = np.array(vessel.thrusters.min_force, dtype=float)
+    hi = np.array(vessel.thrusters.max_force, dtype=float)
+    astern = getattr(vessel.thrusters, "astern_max_force_n", None)
+    if astern is not None and math.isfinite(float(astern)) and float(astern) > 0.0:
+        lo[0] = max(lo[0], -float(astern))
+    return lo, hi
+
+
+def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, object]:
+    """The speed and obstacle rows' settings (``constraints.*``) as MpcSettings fields."""
+    from ship_mpc.obstacle_rows import hull_corners_frd
+
+    rows = int(p["constraints.obstacle.rows_per_step"]) if bool(p["constraints.obstacle.enabled"]) else 0
+    return dict(speed_rows=bool(p["constraints.speed.enabled"]),
+                speed_slack=(float(p["constraints.speed.slack_quadratic_per_mps2"]),
+                             float(p["constraints.speed.slack_linear_per_mps"])),
+                obstacle_rows_per_step=rows,
+                obstacle_slack=(float(p["constraints.obstacle.slack_quadratic_per_m2"]),
+                                float(p["constraints.obstacle.slack_linear_per_m"])),
+                obstacle_margin_m=float(p["constraints.obstacle.margin_m"]),
+                hull_points_body=hull_corners_frd(vessel.length_m, vessel.beam_m))
 
 
 def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:

@@ -1,0 +1,125 @@
+"""A convex polygon of free water around the ship and its path ahead (contract 5). No ROS.
+
+Published as ``guidance/corridor``; the MPC keeps its predicted hull corners inside it.
+Grown IRIS-like (Deits & Tedrake 2014, in 2-D and without the ellipsoid): the seed is the
+convex hull of the ship's outline and the route over the next ``lookahead_m``, shortened
+until it is itself free water; then, repeatedly, the obstacle point nearest to the seed
+inside the current region gives a half-plane through that point, perpendicular to the
+distance, which keeps the whole seed (it separates the point from a convex set) and
+drops the obstacle beyond it.  It stops when no obstacle is left inside.  The result is
+free water itself, not shrunk: obstacles may touch its boundary, never enter it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, MultiPoint, Point, Polygon, box
+from shapely.ops import nearest_points
+
+INSIDE_TOLERANCE_M = 1e-3  # an obstacle closer than this to the inside of a cut counts as touching
+
+
+@dataclass(frozen=True)
+class CorridorSettings:
+    """How far ahead and how wide the corridor may grow (m)."""
+
+    lookahead_m: float = 800.0  # route length covered ahead of the ship
+    max_half_width_m: float = 600.0  # the region never reaches further than this from the seed
+    sample_spacing_m: float = 20.0  # route samples for the seed
+    max_cuts: int = 64  # half-planes at most (then the remaining obstacles are cut in one pass)
+
+
+def obstacles_of(land: shapely.Geometry, quays: list[LineString]) -> shapely.Geometry:
+    """Land and quays as one geometry (built once per map)."""
+    parts = [g for g in [land, *quays] if g is not None and not g.is_empty]
+    return shapely.union_all(parts) if parts else shapely.GeometryCollection()
+
+
+def route_ahead(position: np.ndarray, waypoints: np.ndarray, length_m: float, spacing_m: float) -> np.ndarray:
+    """Points along ``position -> waypoints[0] -> ...`` up to ``length_m`` (K, 2), spaced ``spacing_m``."""
+    pts = np.vstack([np.asarray(position, dtype=float)[None, :2], np.asarray(waypoints, dtype=float).reshape(-1, 2)])
+    if len(pts) == 1 or length_m <= 0.0:
+        return pts[:1]
+    line = LineString(pts)
+    total = min(float(line.length), length_m)
+    steps = max(1, math.ceil(total / spacing_m))
+    return np.array([line.interpolate(total * i / steps).coords[0] for i in range(steps + 1)])
+
+
+def free_seed(hull: Polygon, path: np.ndarray, obstacles: shapely.Geometry) -> Polygon:
+    """The convex hull of the ship outline and the longest free prefix of ``path``.
+
+    The hull of a prefix grows with the prefix, so a binary search finds the longest
+    prefix whose hull touches no obstacle's interior; without one, the ship outline alone
+    (or, touching, its centre) seeds the region.
+    """
+    def seed(count: int) -> Polygon:
+        return MultiPoint([*hull.exterior.coords, *map(tuple, path[:count])]).convex_hull
+
+    def free(geom: shapely.Geometry) -> bool:
+        return not geom.buffer(-INSIDE_TOLERANCE_M).intersects(obstacles) if geom.area > 0 else \
+            not geom.intersects(obstacles)
+
+    lo, hi = 1, len(path)
+    if not free(seed(1)):
+        return Point(path[0]).buffer(INSIDE_TOLERANCE_M)
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if free(seed(mid)):
+            lo = mid
+        else:
+            hi = mid - 1
+    return seed(lo)
+
+
+def cut(region: Polygon, point: np.ndarray, normal: np.ndarray, extent: float) -> Polygon:
+    """``region`` intersected with the half-plane ``normal' (p - point) <= 0``."""
+    n = normal / np.linalg.norm(normal)
+    t = np.array([-n[1], n[0]])
+    big = 4.0 * extent
+    p = np.asarray(point, dtype=float)
+    half = Polygon([p + t * big, p + t * big - n * big, p - t * big - n * big, p - t * big])
+    out = region.intersection(half)
+    return out if isinstance(out, Polygon) else Polygon()
+
+
+def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
+             settings: CorridorSettings = CorridorSettings()) -> np.ndarray:
+    """Vertices (M, 2), counter-clockwise, of a convex free-water polygon containing the ship
+    outline ``hull`` and as much of ``path`` (ship position first) as a convex free region can.
+
+    All in the ``map`` frame (ENU, m).  Raises ValueError when the ship's centre is inside an
+    obstacle (no free water to grow from).
+    """
+    path = np.asarray(path, dtype=float).reshape(-1, 2)
+    if not np.all(np.isfinite(path)) or not hull.is_valid:
+        raise ValueError("corridor: non-finite path or invalid hull")
+    if obstacles.contains(Point(path[0])):
+        raise ValueError("corridor: the ship's position is inside an obstacle")
+    seed = free_seed(hull, path, obstacles)
+    minx, miny, maxx, maxy = seed.bounds
+    w = settings.max_half_width_m
+    region = box(minx - w, miny - w, maxx + w, maxy + w)
+    extent = max(maxx - minx, maxy - miny) + 2.0 * w
+    local = obstacles.intersection(region)
+    for _ in range(settings.max_cuts):
+        inside = local.intersection(region.buffer(-INSIDE_TOLERANCE_M))
+        if inside.is_empty:
+            break
+        on_seed, q = nearest_points(seed, inside)
+        normal = np.array(q.coords[0]) - np.array(on_seed.coords[0])
+        if not np.linalg.norm(normal) > 0.0:
+            raise ValueError("corridor: an obstacle reaches into the seed")
+        region = cut(region, np.array(q.coords[0]), normal, extent)
+        if region.is_empty:
+            raise ValueError("corridor: no free region around the seed")
+    else:
+        # a ragged coast used up the cuts: take the seed itself, which is free water
+        region = seed
+    region = shapely.geometry.polygon.orient(region.simplify(0.0), sign=1.0)
+    coords = np.array(region.exterior.coords[:-1])
+    return coords

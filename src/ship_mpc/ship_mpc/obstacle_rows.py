@@ -1,0 +1,135 @@
+"""Corridor half-planes as linear rows of the MPC's QP: hull points stay in free water. No ROS.
+
+Guidance publishes a convex polygon of free water around the ship and its path (contract 5,
+``guidance/corridor``, ``map`` frame).  Here it becomes, for every predicted step ``k`` and
+the ``K`` edges nearest to the predicted hull, one row ``n_j' p_k <= d_j - margin`` on the
+hull point ``p_k`` that leans furthest across that edge.
+
+A predicted hull point is ``p_k = [x_k, y_k] + R(psi_k) c`` (vessel-parallel frame, ``c``
+in FRD body axes).  It is not linear in the heading, so the rotation is linearised about
+the heading of the previous plan ``psi_bar_k`` (shifted by one step):
+``R(psi_k) c ~ R(psi_bar_k) c + (psi_k - psi_bar_k) R'(psi_bar_k) c``, which is exact at the
+planned heading and linear in the decision variables.  For a fixed heading the hull point
+with the largest ``n_j' R c`` binds first; the others are implied, so one row per edge and
+step suffices (the hull polygon is convex and the corners are its vertices).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ship_gnc_common.frames import rotation_3dof, vector_enu_to_ned
+from ship_mpc.condensed_qp import INACTIVE_ROW, QpData
+
+MIN_EDGE_M = 1e-6  # shorter polygon edges carry no direction and are dropped
+
+
+def hull_corners_frd(length_m: float, beam_m: float) -> np.ndarray:
+    """The vertices (5 x 2, FRD: forward, starboard) of the pentagon hull that the outcome
+    judge also uses: a rectangle aft tapering to the bow over one beam."""
+    half_l, half_b = 0.5 * length_m, 0.5 * beam_m
+    return np.array([[half_l, 0.0], [half_l - beam_m, half_b], [-half_l, half_b], [-half_l, -half_b],
+                     [half_l - beam_m, -half_b]])
+
+
+def half_planes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outward unit normals (M, 2) and offsets (M,) with ``n' p <= d`` inside a convex polygon.
+
+    Either orientation; a repeated closing vertex and zero-length edges are dropped.
+    Raises ValueError for fewer than three distinct vertices, non-finite or non-convex input.
+    """
+    pts = np.asarray(vertices, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
+        raise ValueError("corridor vertices must be finite (x, y) pairs")
+    keep = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1) > MIN_EDGE_M
+    pts = pts[keep]
+    if len(pts) < 3:
+        raise ValueError(f"corridor needs at least 3 distinct vertices, got {len(pts)}")
+    edges = np.roll(pts, -1, axis=0) - pts
+    cross = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+    scale = float(np.max(np.abs(edges))) ** 2
+    if not (np.all(cross >= -1e-9 * scale) or np.all(cross <= 1e-9 * scale)) or abs(float(np.sum(cross))) == 0.0:
+        raise ValueError("corridor polygon is not convex")
+    sign = 1.0 if np.sum(cross) > 0 else -1.0  # counter-clockwise: outward normal is the edge turned right
+    normals = sign * np.column_stack([edges[:, 1], -edges[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    offsets = np.einsum("ij,ij->i", normals, pts)
+    return normals, offsets
+
+
+def corridor_in_vessel_frame(vertices_enu: np.ndarray, origin_ned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Half-planes of a ``map`` (ENU) polygon in the vessel-parallel frame at ``origin_ned``
+    (``[N, E, psi]``: the ship's pose that the navigation state is taken about)."""
+    pts = np.asarray(vertices_enu, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError("corridor vertices must be (x east, y north) pairs")
+    ned = np.array([vector_enu_to_ned(p) for p in pts]) - np.asarray(origin_ned[:2], dtype=float)
+    rot = rotation_3dof(float(origin_ned[2]))[:2, :2]
+    return half_planes(ned @ rot)  # rows: R(psi)^T (p - o)
+
+
+class ObstacleRows:
+    """Builds the obstacle block of ``A`` and its bounds each step."""
+
+    def __init__(self, qp: QpData, hull_points_frd: np.ndarray, margin_m: float) -> None:
+        if qp.pose_w is None or qp.obstacle_rows_per_step <= 0:
+            raise ValueError("the QP has no obstacle rows or no pose prediction maps")
+        self.qp = qp
+        self.points = np.asarray(hull_points_frd, dtype=float)
+        if self.points.ndim != 2 or self.points.shape[1] != 2 or not len(self.points):
+            raise ValueError("hull points must be a (P, 2) array in FRD")
+        self.margin_m = float(margin_m)
+        self.k = qp.obstacle_rows_per_step
+        n = qp.horizon
+        # the predicted pose rows [x_k, y_k, psi_k] of the decision variables, per step
+        self._pose_w = qp.pose_w.reshape(n, 3, qp.nz)
+        self._block = np.zeros((n * self.k, qp.nz))
+        self._slack = qp.group("obstacle").slack_index
+        self._block[:, self._slack] = -1.0
+        self._upper = np.empty(n * self.k)
+
+    def rows(self, normals: np.ndarray, offsets: np.ndarray, x0: np.ndarray,
+             previous: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """(obstacle block of A, its upper bounds) for half-planes ``n' p <= d`` in the
+        vessel-parallel frame, the QP's initial state ``x0`` and the previous plan's poses
+        (N x 3, this frame; None: the free response stands in)."""
+        qp, n, k = self.qp, self.qp.horizon, self.k
+        normals = np.asarray(normals, dtype=float)
+        offsets = np.asarray(offsets, dtype=float) - self.margin_m
+        free = (qp.pose_x0 @ x0).reshape(n, 3)  # the prediction with zero input changes
+        guide = free if previous is None else previous
+        psi_bar = guide[:, 2]
+        c, s = np.cos(psi_bar), np.sin(psi_bar)
+        px, py = self.points[:, 0], self.points[:, 1]
+        # R(psi_bar) c and dR/dpsi c for every step (n) and hull point (P): (n, P, 2)
+        rc = np.stack([c[:, None] * px - s[:, None] * py, s[:, None] * px + c[:, None] * py], axis=2)
+        drc = np.stack([-s[:, None] * px - c[:, None] * py, c[:, None] * px - s[:, None] * py], axis=2)
+        lean = np.einsum("npd,md->nmp", rc, normals)  # (n, M, P): n_j' R c
+        worst = np.argmax(lean, axis=2)  # (n, M): the point that binds first per edge
+        steps = np.arange(n)[:, None]
+        lean_max = np.take_along_axis(lean, worst[..., None], axis=2)[..., 0]
+        slope = np.einsum("nmd,md->nm", drc[steps, worst], normals)  # n_j' R'(psi_bar) c
+        clearance = offsets[None, :] - guide[:, :2] @ normals.T - lean_max  # (n, M) at the guide poses
+        take = min(k, len(normals))
+        nearest = np.argsort(clearance, axis=1)[:, :take]  # (n, take): the K nearest edges per step
+        g = np.concatenate([normals[nearest], slope[steps, nearest][..., None]], axis=2)  # (n, take, 3)
+        out_a = self._block.reshape(n, k, qp.nz)
+        out_u = self._upper.reshape(n, k)
+        out_a[:, :take] = np.einsum("ntc,ncz->ntz", g, self._pose_w)
+        out_a[:, :, self._slack] = -1.0
+        out_u[:, :take] = (offsets[nearest] - lean_max[steps, nearest] + psi_bar[:, None] * g[..., 2]
+                           - np.einsum("ntc,nc->nt", g, free))
+        if take < k:  # fewer edges than rows: the spare rows are switched off
+            out_a[:, take:, :self._slack] = 0.0
+            out_u[:, take:] = INACTIVE_ROW
+        return self._block, self._upper
+
+
+def hull_points_prediction(qp: QpData, x0: np.ndarray, z: np.ndarray, hull_points_frd: np.ndarray) -> np.ndarray:
+    """Predicted hull points (N, P, 2) of a solution, in the vessel-parallel frame (exact rotation)."""
+    pose = (qp.pose_x0 @ x0 + qp.pose_w @ z).reshape(qp.horizon, 3)
+    c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+    pts = np.asarray(hull_points_frd, dtype=float)
+    x = pose[:, 0, None] + c[:, None] * pts[:, 0] - s[:, None] * pts[:, 1]
+    y = pose[:, 1, None] + s[:, None] * pts[:, 0] + c[:, None] * pts[:, 1]
+    return np.stack([x, y], axis=2)
