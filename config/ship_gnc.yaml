@@ -111,7 +111,7 @@ mpc:
       thrust_change_per_bound: 0.01  # (d_tau / thrust bound)^2
       input_rate_per_bound: 100.0    # (du / (input_rate_max * Ts))^2: sets the gain, hence noise
       slack_quadratic: 1.0e8         # eps^2, eps = bound violation as a share of the bound
-      slack_linear: 1.0e9            # eps: exact penalty, above the largest l1 norm of the thrust rows'
+      slack_linear: 1.0e12           # eps: exact penalty, above the largest l1 norm of the thrust rows'
                                      # multipliers measured over bench/mpc_step.py's runs (2.2e7 in
                                      # these units); a step where it is not is detected and re-solved
     constraints:                     # rows inside the QP (integral action only), each group soft
@@ -122,13 +122,18 @@ mpc:
       obstacle:
         enabled: true                # hull corners inside guidance/corridor over the horizon
         rows_per_step: 4             # corridor edges kept per predicted step (the nearest ones)
-        margin_m: 3.0                # hull corners keep this far inside the corridor (m)
+        margin_m: 1.0                # hull corners keep this far inside the corridor at rest (m) ...
+        margin_per_mps: 5.0          # ... plus this per m/s of the planned speed (m per m/s) ...
+        margin_max_m: 8.0            # ... up to this (m)
         slack_quadratic_per_m2: 1.0e4
         slack_linear_per_m: 1.0e9
       corridor_max_age_s: 30.0       # a corridor or speed limit older than the state by more (sim s)
                                      # is stale: counted, and the step falls back (see mpc_step)
     thrust_need:                     # mpc/thrust_need: thrust to hold the berth against the disturbance
       filter_time_constant_s: 120.0  # first-order low-pass of the estimate (s)
+      steady_yaw_rate_degps: 0.05    # the estimate is updated only on steps turning slower than this
+      steady_accel_mps2: 0.002       # ... and accelerating less than this (surge and sway)
+      min_samples: 10                # steady steps before a need is published
     thesis:                          # thesis (4.2) and appendix A, raw SI units, y = all 9 states
       q_terminal: [1.0, 1.0, 1.0e10, 0.0, 0.0, 0.0, 1.0e8, 1.0e8, 1.0e8]   # Q_f2
       stage_factor: 0.05             # Q1 = 0.05 Q_f
@@ -179,6 +184,19 @@ guidance:
       cv2_yaw_deg: [25.0, 25.0, 25.0]
       cv3_position_m: [35.0, 30.0, 25.0, 20.0]
       cv3_yaw_deg: [15.0, 15.0, 15.0]
+    corridor:                        # guidance/corridor: convex free water around ship and route ahead
+      enabled: true
+      lookahead_m: 800.0             # route length ahead covered (m)
+      max_half_width_m: 600.0        # the region reaches at most this far from ship and route (m)
+      sample_spacing_m: 20.0         # route samples of the seed (m)
+      max_cuts: 64                   # half-planes at most
+    abort:                           # thrust authority (contract 6), before and on the final approach
+      enabled: true
+      share: 0.85                    # abort when mpc/thrust_need exceeds this share of a limit
+      hold_s: 600.0                  # the run ends after holding the stand-off point this long (s)
+      search_back_m: 1500.0          # stand-off: the clearest route point this far behind the ship
+      current_heading_mps: 0.2       # hold bow into an estimated current of at least this (m/s)
+      legs_checked: 100              # legs before the berth on which the need is checked (1: berth leg)
     docked:                          # thesis 1.3: within 5 m and 5 deg of the berth
       position_m: 5.0
       heading_deg: 5.0

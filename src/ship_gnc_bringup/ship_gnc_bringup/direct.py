@@ -45,9 +45,10 @@ from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
 from ship_gnc_common.vessel import load_vessel
 from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState, PoseInput, TwistInput
 from ship_guidance.mission import Mission, build_mission
+from ship_guidance.safety import SafetyMonitor, safety_settings
 from ship_mpc.controller import MpcController
-from ship_mpc.mpc_step import MpcBlock, MpcInput
-from ship_mpc.settings import mpc_settings, node_settings
+from ship_mpc.mpc_step import MpcBlock, MpcInput, Stamped
+from ship_mpc.settings import mpc_settings, node_settings, thrust_authority, thrust_bounds
 from ship_navigation.estimator import ShipEkf
 from ship_navigation.navigation_step import NavigationBlock, StampedInput
 from ship_navigation.settings import navigation_settings
@@ -235,16 +236,25 @@ class DirectSimulator:
         mpc_node = node_settings(params.mpc, "mpc parameters")
         mpc_vessel = load_vessel(resolve_vessel_file(mpc_node.vessel))
         self.controller = MpcController(mpc_vessel, mpc_settings(params.mpc, mpc_vessel, "mpc parameters"))
+        s = self.controller.settings
         self.mpc = MpcBlock(self.controller, seconds_to_ns(mpc_node.state_max_age_s),
-                            future_tolerance_ns(params.mpc, "mpc"))
+                            future_tolerance_ns(params.mpc, "mpc"),
+                            corridor_max_age_ns=seconds_to_ns(float(params.mpc["constraints.corridor_max_age_s"])),
+                            authority=thrust_authority(params.mpc, mpc_vessel, s))
         self.mpc_cfg = mpc_node
+        safety = SafetyMonitor(safety_settings(params.guidance, "guidance parameters"), self.scenario.harbour,
+                               mission.route.waypoints, mission.vessel.length_m, mission.vessel.beam_m,
+                               *thrust_bounds(mission.vessel))
         self.guidance = GuidanceBlock(mission, future_tolerance_ns(params.guidance, "guidance"),
-                                      base_frame=plant_cfg.base_frame)
+                                      base_frame=plant_cfg.base_frame, safety=safety)
+        berth = mission.route.waypoints[-1]
+        self.berth_psi_ned = float(frames.pose_enu_to_ned(berth.x_m, berth.y_m, berth.yaw_rad)[2])
         self.map_frame, self.base_frame = plant_cfg.map_frame, plant_cfg.base_frame
         self.judge = HullJudge.for_map(self.scenario.harbour, self.vessel.length_m, self.vessel.beam_m)
         self.time_limit_ns = seconds_to_ns(self.scenario.time_limit_s)
         self.trace = DirectTrace()
         self.failure: str | None = None
+        self._corridor: Stamped | None = None
         self.bag = None if bag_dir is None else _DirectBag(Path(bag_dir), self)
 
     def run(self) -> None:
@@ -276,7 +286,14 @@ class DirectSimulator:
         self.judge.step(t_s, x, y, yaw)
         if self.judge.touched or t >= self.time_limit_ns:
             return True
+        need = self.mpc.last_need  # mpc/thrust_need of the last step, as guidance has it now
+        if need is not None:
+            aborted = self.guidance.step_thrust_need(wire_body(need.need), t, need.current_ned_mps)
+            if aborted is not None and bag is not None:
+                bag.mission_state(aborted)
         ref = self.guidance.step_pose(PoseInput(t, self.map_frame, eta_w), t)
+        if ref is not None and not ref.repeat and self.guidance.last_corridor is not None:
+            self._corridor = Stamped(t, self.guidance.last_corridor)
         nav = self.navigation
         outputs = [nav.on_pose(StampedInput(t, self.map_frame, eta_w), t),
                    nav.on_twist(StampedInput(t, self.base_frame, nu_w), t),
@@ -294,7 +311,7 @@ class DirectSimulator:
                 continue
             if bag is not None:
                 bag.navigation(nav_out)
-            answer = self.mpc.step(MpcInput(nav_out.nav), t)
+            answer = self.mpc.step(MpcInput(nav_out.nav, self._corridor, None, self.berth_psi_ned), t)
             if answer is None:
                 continue
             u_w = wire_body(answer.u)
@@ -310,7 +327,7 @@ class DirectSimulator:
                 bag.diagnostics(t)
             elif t % seconds_to_ns(DIAGNOSTICS_EVERY_S) == 0:
                 bag.diagnostics(t)
-        if self.guidance.mission_state.state == DOCKED:
+        if self.guidance.mission_state.state == DOCKED or self.guidance.abort_held(t):
             return True
         self.plant.finish_step()
         return False

@@ -28,6 +28,7 @@ import numpy as np
 from ship_gnc_common import frames
 from ship_gnc_common.stamps import NS_PER_S, StampCheck, all_finite, finite_diagnostics
 from ship_guidance.mission import Mission
+from ship_guidance.safety import SafetyMonitor
 from ship_guidance.switcher import lookahead_reference
 
 UNDERWAY, HOLDING, DOCKED, ABORTED = "underway", "holding", "docked", "aborted"
@@ -85,6 +86,7 @@ class GuidanceBlock:
     base_frame: str = "base_link"
     rejected: Counter = field(default_factory=Counter)
     non_finite_outputs: int = 0
+    safety: SafetyMonitor | None = None  # corridor each step and the thrust-authority abort
 
     def __post_init__(self) -> None:
         self.cfg = self.mission.settings
@@ -95,6 +97,7 @@ class GuidanceBlock:
         start = self.mission.scenario.start
         self.last_pose: tuple[float, float, float] = (float(start[0]), float(start[1]), float(start[2]))
         self.mission_state = MissionState(UNDERWAY, 0, "on the route")
+        self.last_corridor: np.ndarray | None = None  # vertices (ENU) of this step's corridor
 
     # --- inputs -------------------------------------------------------------------------
     def step_pose(self, pose: PoseInput, now_ns: int | None) -> ReferenceOutput | None:
@@ -110,9 +113,14 @@ class GuidanceBlock:
             self.rejected[f"pose_{reason}"] += 1
             return None
         x, y, yaw = frames.pose_ned_to_enu(pose.eta)
-        switched = self.switcher.advance(x, y, yaw)
+        aborted = self.safety.aborted if self.safety is not None else None
+        switched = self.switcher.advance(x, y, yaw) if aborted is None else False
         wp = self.switcher.active_waypoint
-        if self.cfg.reference_mode == "lookahead":
+        if self.safety is not None:
+            self.last_corridor = self.safety.corridor(x, y, yaw, self.switcher.active)
+        if aborted is not None:  # hold station at the stand-off point
+            rx, ry, ryaw = aborted.stand_off
+        elif self.cfg.reference_mode == "lookahead":
             rx, ry, ryaw = lookahead_reference(self.switcher.previous_xy, wp, x, y, self.cfg.lookahead_m)
         else:
             rx, ry, ryaw = wp.x_m, wp.y_m, wp.yaw_rad
@@ -147,6 +155,23 @@ class GuidanceBlock:
                 f"{c.speed_mps:g} m/s for {c.hold_s:g} s")
             return self.mission_state
         return None
+
+    def step_thrust_need(self, need_frd: np.ndarray, stamp_ns: int,
+                         current_ned: np.ndarray | None = None) -> MissionState | None:
+        """Compare the MPC's thrust need with the limits; the new mission state on an abort."""
+        if self.safety is None or self.mission_state.state in (DOCKED, ABORTED):
+            return None
+        x, y, _ = self.last_pose
+        abort = self.safety.check_need(need_frd, self.switcher.active, x, y, current_ned)
+        if abort is None:
+            return None
+        self.mission_state = MissionState(ABORTED, stamp_ns, abort.reason)
+        return self.mission_state
+
+    def abort_held(self, now_ns: int) -> bool:
+        """Aborted and the stand-off point held for ``abort.hold_s``: the run may end."""
+        return (self.mission_state.state == ABORTED and self.safety is not None
+                and now_ns - self.mission_state.stamp_ns >= round(self.safety.settings.abort_hold_s * NS_PER_S))
 
     # --- outputs ------------------------------------------------------------------------
     def diagnostics(self) -> dict[str, str]:

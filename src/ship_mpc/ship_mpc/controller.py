@@ -63,7 +63,9 @@ class MpcSettings:
     speed_slack: tuple[float, float] = (1.0e4, 1.0e9)  # (quadratic per (m/s)^2, linear per m/s)
     obstacle_rows_per_step: int = 0  # corridor half-planes kept per predicted step (0: none)
     obstacle_slack: tuple[float, float] = (1.0e4, 1.0e9)  # (quadratic per m^2, linear per m)
-    obstacle_margin_m: float = 0.0  # hull corners keep this far inside the corridor
+    obstacle_margin_m: float = 0.0  # hull corners keep this far inside the corridor at rest,
+    obstacle_margin_per_mps: float = 0.0  # plus this per m/s of the planned speed,
+    obstacle_margin_max_m: float = 0.0  # up to this
     hull_points_body: np.ndarray | None = None  # (P, 2) FRD points whose predictions the rows keep inside
     slack_tolerance: float = 1e-9  # a slack above this is a violation to be checked
 
@@ -139,8 +141,9 @@ def validate(settings: MpcSettings) -> list[tuple[str, str]]:
             problems.append((name, "slack weights must be finite and >= 0"))
     if s.obstacle_rows_per_step < 0:
         problems.append(("obstacle_rows_per_step", "must be >= 0 (0: no obstacle rows)"))
-    if not (math.isfinite(s.obstacle_margin_m) and s.obstacle_margin_m >= 0.0):
-        problems.append(("obstacle_margin_m", "must be finite and >= 0"))
+    for name in ("obstacle_margin_m", "obstacle_margin_per_mps", "obstacle_margin_max_m"):
+        if not (math.isfinite(getattr(s, name)) and getattr(s, name) >= 0.0):
+            problems.append((name, "must be finite and >= 0"))
     if s.obstacle_rows_per_step > 0 and (s.hull_points_body is None or np.asarray(s.hull_points_body).ndim != 2):
         problems.append(("hull_points_body", "obstacle rows need the hull points (P x 2, FRD)"))
     return problems
@@ -198,7 +201,8 @@ class MpcController:
         if self.qp.obstacle_rows_per_step > 0:
             from ship_mpc.obstacle_rows import ObstacleRows
             self.obstacle_rows = ObstacleRows(self.qp, np.asarray(s.hull_points_body, dtype=float),
-                                              s.obstacle_margin_m)
+                                              s.obstacle_margin_m, s.obstacle_margin_per_mps,
+                                              max(s.obstacle_margin_max_m, s.obstacle_margin_m), s.sample_time_s)
         self._upper = np.zeros(self.qp.a.shape[0])
 
     def reset(self, u_prev: np.ndarray) -> None:

@@ -10,6 +10,11 @@ Per-step rules owned here (the node only decodes the message and publishes the a
   reference, or a stamp spacing that differs from the controller's ``Ts`` is rejected and
   counted, and answered (stamped ``t_k``, so the plant can go on) with the fallback: the
   last safe command for one step, zero after that;
+* a corridor (``guidance/corridor``, map ENU polygon) and a speed limit
+  (``guidance/speed_limit``) become the controller's obstacle and speed rows; once one has
+  arrived, a stale one (older than ``corridor_max_age`` against the state) or a malformed
+  one is handled like a stale state: counted, and the fallback answers;
+* the thrust need (``mpc/thrust_need``) is estimated from every solved state;
 * output guard: a command is finite or it is zero (counted).
 """
 
@@ -23,14 +28,29 @@ import numpy as np
 
 from ship_gnc_common.nav_state import NavState
 from ship_gnc_common.stamps import NS_PER_S, StampCheck, finite_diagnostics, seconds_to_ns
-from ship_mpc.controller import MpcController, MpcStep
+from ship_mpc.controller import MpcController, MpcStep, StepLimits
+from ship_mpc.obstacle_rows import corridor_in_vessel_frame
+from ship_mpc.thrust_authority import ThrustAuthority, ThrustNeed
+
+
+@dataclass(frozen=True, slots=True)
+class Stamped:
+    """A guidance input with its stamp: the corridor's vertices (M, 2, map ENU) or the
+    speed limit ``[surge, sway]`` (m/s)."""
+
+    stamp_ns: int
+    value: np.ndarray
 
 
 @dataclass(frozen=True, slots=True)
 class MpcInput:
-    """One control step's inputs: the decoded ``navigation/state`` (more inputs are fields here)."""
+    """One control step's inputs: the decoded ``navigation/state``, the latest corridor and
+    speed limit from guidance (None: none received), the berth heading (NED, for the thrust need)."""
 
     nav: NavState
+    corridor: Stamped | None = None
+    speed_limit: Stamped | None = None
+    berth_psi_ned: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,6 +81,12 @@ class MpcBlock:
     status_counts: Counter = field(default_factory=Counter)
     non_finite_outputs: int = 0
     max_slack: float = 0.0  # over the whole run: a sampled last-step value would miss peaks
+    corridor_max_age_ns: int = 30 * NS_PER_S
+    authority: ThrustAuthority | None = None
+    last_need: ThrustNeed | None = None
+    slack_counts: Counter = field(default_factory=Counter)  # steps with a slack, per group
+    penalty_inexact: int = 0  # steps whose slack came back while the hard problem was feasible
+    hard_infeasible: int = 0  # steps whose hard problem was infeasible (the slack stood)
 
     def __post_init__(self) -> None:
         self.ts_ns = seconds_to_ns(self.controller.settings.sample_time_s)
@@ -72,6 +98,34 @@ class MpcBlock:
         self._safe_u = np.zeros(3)
         self._bad_in_a_row = 0
         self._started = False
+        self._had = {"corridor": False, "speed_limit": False}
+
+    def _limits(self, inp: MpcInput) -> tuple[StepLimits | None, str | None]:
+        """The step's rows from guidance's inputs, or the reason to fall back."""
+        normals = offsets = speed = None
+        for name in ("corridor", "speed_limit"):
+            got: Stamped | None = getattr(inp, name)
+            if got is None:
+                if self._had[name]:
+                    return None, f"{name}_lost"
+                continue
+            self._had[name] = True
+            if inp.nav.stamp_ns - got.stamp_ns > self.corridor_max_age_ns or got.stamp_ns > inp.nav.stamp_ns:
+                return None, f"{name}_stale"
+            if not np.all(np.isfinite(got.value)):
+                return None, f"{name}_non_finite"
+            if name == "corridor":
+                try:
+                    normals, offsets = corridor_in_vessel_frame(got.value, inp.nav.origin_ned)
+                except ValueError:
+                    return None, "corridor_malformed"
+            else:
+                if got.value.shape != (2,) or np.any(got.value <= 0.0):
+                    return None, "speed_limit_malformed"
+                speed = (float(got.value[0]), float(got.value[1]))
+        if normals is None and speed is None:
+            return None, None
+        return StepLimits(normals, offsets, speed), None
 
     def step(self, inp: MpcInput, now_ns: int | None) -> MpcAnswer | None:
         """The command for ``inp``'s step, or None when the stamp itself is refused."""
@@ -90,12 +144,24 @@ class MpcBlock:
             return self._fallback(stamp, "non_finite", "NaN/Inf in state or reference")
         if self.last_stamp_ns is not None and stamp - self.last_stamp_ns != self.ts_ns:
             return self._fallback(stamp, "spacing", spacing_problem(stamp - self.last_stamp_ns, self.ts_ns))
+        limits, problem = self._limits(inp)
+        if problem is not None:
+            return self._fallback(stamp, problem, f"guidance input refused ({problem})")
         if not self._started:
             self.controller.reset(nav.state[15:18])  # continue from the thrust the ship has
             self._started = True
-        step = self.controller.step(nav.state, nav.reference_b)
+        step = self.controller.step(nav.state, nav.reference_b, limits)
         self.last_step = step
         self.max_slack = max(self.max_slack, step.slack)
+        for group, value in step.slacks.items():
+            if value > self.controller.settings.slack_tolerance:
+                self.slack_counts[group] += 1
+        self.penalty_inexact += int(step.penalty_inexact)
+        self.hard_infeasible += int(step.hard_infeasible)
+        if self.authority is not None and inp.berth_psi_ned is not None:
+            need = self.authority.update(nav.state, float(nav.origin_ned[2]), inp.berth_psi_ned)
+            if need is not None and np.all(np.isfinite(need.need)):
+                self.last_need = need
         self.status_counts[step.status] += 1
         self._bad_in_a_row = 0
         u = self._guard(step.u)
@@ -138,6 +204,11 @@ class MpcBlock:
         values.update({f"rejected_{k}": str(v) for k, v in sorted(self.rejected.items())})
         values.update({f"status_{k}": str(v) for k, v in sorted(self.status_counts.items())})
         values["slack_max"] = f"{self.max_slack:.6g}"
+        values.update({f"slack_steps_{k}": str(v) for k, v in sorted(self.slack_counts.items())})
+        values["slack_while_feasible_steps"] = str(self.penalty_inexact)  # re-solved hard, counted
+        values["hard_infeasible_steps"] = str(self.hard_infeasible)
+        if self.last_need is not None:
+            values.update({f"thrust_need_share_{d}": f"{v:.4f}" for d, v in zip("XYN", self.last_need.share)})
         if self.last_step is not None:
             s = self.last_step
             values.update({"status": s.status, "solver_status": s.solver_status, "iterations": str(s.iterations),

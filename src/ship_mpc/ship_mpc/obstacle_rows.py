@@ -71,7 +71,8 @@ def corridor_in_vessel_frame(vertices_enu: np.ndarray, origin_ned: np.ndarray) -
 class ObstacleRows:
     """Builds the obstacle block of ``A`` and its bounds each step."""
 
-    def __init__(self, qp: QpData, hull_points_frd: np.ndarray, margin_m: float) -> None:
+    def __init__(self, qp: QpData, hull_points_frd: np.ndarray, margin_m: float, margin_per_mps: float = 0.0,
+                 margin_max_m: float = 0.0, sample_time_s: float = 1.0) -> None:
         if qp.pose_w is None or qp.obstacle_rows_per_step <= 0:
             raise ValueError("the QP has no obstacle rows or no pose prediction maps")
         self.qp = qp
@@ -79,6 +80,9 @@ class ObstacleRows:
         if self.points.ndim != 2 or self.points.shape[1] != 2 or not len(self.points):
             raise ValueError("hull points must be a (P, 2) array in FRD")
         self.margin_m = float(margin_m)
+        self.margin_per_mps = float(margin_per_mps)
+        self.margin_max_m = max(float(margin_max_m), self.margin_m)
+        self.ts = float(sample_time_s)
         self.k = qp.obstacle_rows_per_step
         n = qp.horizon
         # the predicted pose rows [x_k, y_k, psi_k] of the decision variables, per step
@@ -95,9 +99,13 @@ class ObstacleRows:
         (N x 3, this frame; None: the free response stands in)."""
         qp, n, k = self.qp, self.qp.horizon, self.k
         normals = np.asarray(normals, dtype=float)
-        offsets = np.asarray(offsets, dtype=float) - self.margin_m
         free = (qp.pose_x0 @ x0).reshape(n, 3)  # the prediction with zero input changes
         guide = free if previous is None else previous
+        # margin per step from the planned speed: wider where the plan is fast
+        path = np.vstack([np.zeros((1, 2)), guide[:, :2]])
+        speed = np.linalg.norm(np.diff(path, axis=0), axis=1) / self.ts
+        margin = np.minimum(self.margin_m + self.margin_per_mps * speed, self.margin_max_m)  # (n,)
+        offsets = np.asarray(offsets, dtype=float)[None, :] - margin[:, None]  # (n, M)
         psi_bar = guide[:, 2]
         c, s = np.cos(psi_bar), np.sin(psi_bar)
         px, py = self.points[:, 0], self.points[:, 1]
@@ -109,7 +117,7 @@ class ObstacleRows:
         steps = np.arange(n)[:, None]
         lean_max = np.take_along_axis(lean, worst[..., None], axis=2)[..., 0]
         slope = np.einsum("nmd,md->nm", drc[steps, worst], normals)  # n_j' R'(psi_bar) c
-        clearance = offsets[None, :] - guide[:, :2] @ normals.T - lean_max  # (n, M) at the guide poses
+        clearance = offsets - guide[:, :2] @ normals.T - lean_max  # (n, M) at the guide poses
         take = min(k, len(normals))
         nearest = np.argsort(clearance, axis=1)[:, :take]  # (n, take): the K nearest edges per step
         g = np.concatenate([normals[nearest], slope[steps, nearest][..., None]], axis=2)  # (n, take, 3)
@@ -117,7 +125,7 @@ class ObstacleRows:
         out_u = self._upper.reshape(n, k)
         out_a[:, :take] = np.einsum("ntc,ncz->ntz", g, self._pose_w)
         out_a[:, :, self._slack] = -1.0
-        out_u[:, :take] = (offsets[nearest] - lean_max[steps, nearest] + psi_bar[:, None] * g[..., 2]
+        out_u[:, :take] = (offsets[steps, nearest] - lean_max[steps, nearest] + psi_bar[:, None] * g[..., 2]
                            - np.einsum("ntc,nc->nt", g, free))
         if take < k:  # fewer edges than rows: the spare rows are switched off
             out_a[:, take:, :self._slack] = 0.0

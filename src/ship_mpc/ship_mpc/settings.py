@@ -12,6 +12,7 @@ from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue
 from ship_gnc_common.vessel import Vessel
 from ship_mpc.controller import MpcSettings, validate
+from ship_mpc.thrust_authority import ThrustAuthority
 
 PRESETS = ("scaled", "thesis")
 SOLVERS = ("daqp", "osqp")
@@ -119,6 +120,16 @@ def thrust_bounds(vessel: Vessel) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def thrust_authority(p: dict[str, ParamValue], vessel: Vessel, settings: MpcSettings) -> ThrustAuthority:
+    """The thrust-need estimator (``thrust_need.*``) for the controller's bounds and Ts."""
+    tc = float(p["thrust_need.filter_time_constant_s"])
+    if not (math.isfinite(tc) and tc >= 0.0):
+        raise ConfigError("mpc parameters", "thrust_need.filter_time_constant_s", f"must be >= 0, got {tc}")
+    return ThrustAuthority(vessel, settings.u_min, settings.u_max, settings.sample_time_s, tc,
+                           math.radians(float(p["thrust_need.steady_yaw_rate_degps"])),
+                           float(p["thrust_need.steady_accel_mps2"]), int(p["thrust_need.min_samples"]))
+
+
 def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, object]:
     """The speed and obstacle rows' settings (``constraints.*``) as MpcSettings fields."""
     from ship_mpc.obstacle_rows import hull_corners_frd
@@ -131,6 +142,8 @@ def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, o
                 obstacle_slack=(float(p["constraints.obstacle.slack_quadratic_per_m2"]),
                                 float(p["constraints.obstacle.slack_linear_per_m"])),
                 obstacle_margin_m=float(p["constraints.obstacle.margin_m"]),
+                obstacle_margin_per_mps=float(p["constraints.obstacle.margin_per_mps"]),
+                obstacle_margin_max_m=float(p["constraints.obstacle.margin_max_m"]),
                 hull_points_body=hull_corners_frd(vessel.length_m, vessel.beam_m))
 
 

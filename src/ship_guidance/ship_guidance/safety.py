@@ -1,0 +1,158 @@
+"""Guidance's safety side: the corridor each step, and the thrust-authority abort. No ROS.
+
+* Corridor (contract 5): :func:`ship_guidance.corridor.corridor` around the ship's outline
+  and the route from its position through the waypoints still ahead.
+* Abort (contract 6): on the last ``legs_checked`` legs before the berth (default: the whole
+  route, so that the ship gives up in open water, not at the quay), when the MPC's thrust need at the berth heading exceeds
+  ``share`` of the vessel's limit in any DOF, the mission is ``aborted``: the reference
+  becomes a stand-off point, the route point with the most clearance within
+  ``search_back_m`` behind the ship, held with the bow into the estimated current (the
+  heading that needs the least thrust), and the run ends after ``hold_s`` of that.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from shapely.geometry import LineString, Point, Polygon
+
+from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.stack_config import ParamValue
+from ship_guidance.corridor import CorridorSettings, corridor, obstacles_of, route_ahead
+
+DOFS = ("surge", "sway", "yaw")
+
+
+@dataclass(frozen=True)
+class SafetySettings:
+    """``guidance`` parameters ``corridor.*`` and ``abort.*``."""
+
+    corridor_enabled: bool
+    corridor: CorridorSettings
+    abort_enabled: bool
+    abort_share: float
+    abort_hold_s: float
+    abort_search_back_m: float
+    abort_current_heading_mps: float
+    abort_legs_checked: int  # legs before the berth on which the need is checked (large: all)
+
+
+def safety_settings(p: dict[str, ParamValue], source: str) -> SafetySettings:
+    """Read and check the parameters; errors name the key."""
+    def positive(key: str) -> float:
+        value = float(p[key])
+        if not (math.isfinite(value) and value > 0.0):
+            raise ConfigError(source, key, f"must be > 0, got {value}")
+        return value
+
+    share = float(p["abort.share"])
+    if not 0.0 < share <= 1.0:
+        raise ConfigError(source, "abort.share", f"must be in (0, 1], got {share}")
+    legs = int(p["abort.legs_checked"])
+    if legs < 1:
+        raise ConfigError(source, "abort.legs_checked", f"must be >= 1 (1: the berth leg only), got {legs}")
+    cuts = int(p["corridor.max_cuts"])
+    if cuts < 1:
+        raise ConfigError(source, "corridor.max_cuts", f"must be >= 1, got {cuts}")
+    return SafetySettings(
+        corridor_enabled=bool(p["corridor.enabled"]),
+        corridor=CorridorSettings(positive("corridor.lookahead_m"), positive("corridor.max_half_width_m"),
+                                  positive("corridor.sample_spacing_m"), cuts),
+        abort_enabled=bool(p["abort.enabled"]), abort_share=share, abort_hold_s=positive("abort.hold_s"),
+        abort_search_back_m=positive("abort.search_back_m"),
+        abort_current_heading_mps=positive("abort.current_heading_mps"),
+        abort_legs_checked=legs)
+
+
+def hull_polygon(x: float, y: float, yaw: float, length_m: float, beam_m: float) -> Polygon:
+    """The pentagon hull (ENU) the outcome judge uses: a rectangle aft, a point at the bow."""
+    half_l, half_b = 0.5 * length_m, 0.5 * beam_m
+    body = [(-half_l, -half_b), (half_l - beam_m, -half_b), (half_l, 0.0), (half_l - beam_m, half_b),
+            (-half_l, half_b)]
+    c, s = math.cos(yaw), math.sin(yaw)
+    return Polygon([(x + c * px - s * py, y + s * px + c * py) for px, py in body])
+
+
+@dataclass(frozen=True)
+class Abort:
+    """Why and where the mission was aborted."""
+
+    reason: str
+    stand_off: tuple[float, float, float]  # x, y, yaw (ENU)
+
+
+class SafetyMonitor:
+    """Corridor per step and the abort decision, for one mission."""
+
+    def __init__(self, settings: SafetySettings, harbour, waypoints, length_m: float, beam_m: float,
+                 u_min: np.ndarray, u_max: np.ndarray) -> None:
+        self.settings = settings
+        self.harbour = harbour
+        self.obstacles = obstacles_of(harbour.land, list(harbour.quays))
+        self.waypoints = list(waypoints)
+        self.length_m, self.beam_m = float(length_m), float(beam_m)
+        self.u_min, self.u_max = np.asarray(u_min, dtype=float), np.asarray(u_max, dtype=float)
+        self.corridor_failures = 0
+        self.aborted: Abort | None = None
+
+    def corridor(self, x: float, y: float, yaw: float, active: int) -> np.ndarray | None:
+        """Corridor vertices (ENU) for the pose and the waypoints from ``active`` on; None when
+        disabled or when no free region can be grown (counted)."""
+        if not self.settings.corridor_enabled:
+            return None
+        ahead = np.array([[w.x_m, w.y_m] for w in self.waypoints[active:]]).reshape(-1, 2)
+        cs = self.settings.corridor
+        path = route_ahead(np.array([x, y]), ahead, cs.lookahead_m, cs.sample_spacing_m)
+        try:
+            return corridor(self.obstacles, hull_polygon(x, y, yaw, self.length_m, self.beam_m), path, cs)
+        except ValueError:
+            self.corridor_failures += 1
+            return None
+
+    def check_need(self, need_frd: np.ndarray, active: int, x: float, y: float,
+                   current_ned: np.ndarray | None = None) -> Abort | None:
+        """Abort when, near or on the final approach, a DOF needs more than the share of its limit."""
+        if self.aborted is not None or not self.settings.abort_enabled:
+            return None
+        need = np.asarray(need_frd, dtype=float)
+        if need.shape != (3,) or not np.all(np.isfinite(need)):
+            return None
+        if active < len(self.waypoints) - 1 - self.settings.abort_legs_checked:  # not yet near the berth
+            return None
+        limit = np.where(need >= 0.0, self.u_max, -self.u_min)
+        share = np.abs(need) / limit
+        worst = int(np.argmax(share))
+        if share[worst] <= self.settings.abort_share:
+            return None
+        reason = (f"thrust authority: {DOFS[worst]} needs {abs(need[worst]):.4g} of {limit[worst]:.4g} "
+                  f"({share[worst]:.0%} > {self.settings.abort_share:.0%}) to hold the berth")
+        self.aborted = Abort(reason, self.stand_off(x, y, active, current_ned))
+        return self.aborted
+
+    def stand_off(self, x: float, y: float, active: int, current_ned: np.ndarray | None) -> tuple[float, float, float]:
+        """The route point behind the ship (within ``search_back_m``) with the most clearance,
+        headed into the current (else along the route)."""
+        pts = [(w.x_m, w.y_m) for w in self.waypoints[:max(active, 1)]] + [(x, y)]
+        if len(pts) < 2:
+            pts = [(x, y), (x, y)]
+        line = LineString(pts[::-1]) if len(pts) > 1 else None  # from the ship backwards
+        best, best_clear = (x, y), -1.0
+        length = min(float(line.length), self.settings.abort_search_back_m) if line is not None else 0.0
+        for d in np.linspace(0.0, length, max(2, int(length / 10.0) + 1)):
+            p = line.interpolate(float(d))
+            clear = float(self.obstacles.distance(p))
+            if clear > best_clear:
+                best, best_clear = (p.x, p.y), clear
+        if current_ned is not None and math.hypot(*current_ned) >= self.settings.abort_current_heading_mps:
+            east, north = float(current_ned[1]), float(current_ned[0])
+            yaw = math.atan2(-north, -east)  # bow toward where the current comes from
+        else:
+            w = self.waypoints[max(active - 1, 0)]
+            yaw = w.yaw_rad
+        return best[0], best[1], yaw
+
+    def clearance(self, x: float, y: float) -> float:
+        """Distance (m) from a point to land and quays."""
+        return float(self.obstacles.distance(Point(x, y)))

@@ -1,0 +1,102 @@
+"""Thrust authority: the thrust needed to hold the berth pose under the present disturbance.
+
+From the navigation state (the thrust the ship has, its velocity and acceleration) the
+steady balance of the plant's model, ``M nu_dot + D nu_r + d(nu_r) = tau`` with
+``nu_r = nu - nu_c`` (``d`` the quadratic damping), gives the relative water velocity
+``nu_r`` and so the current ``nu_c = nu - nu_r``: the steady thrust the integral action
+settles on, minus the modelled damping of the present velocity, seen as a current.  Wind
+and a constant bias are lumped into that equivalent current (an approximation: the wind
+force turns with the heading differently).  The current, low-passed in the earth frame
+and updated only on steady steps (yaw rate and acceleration below thresholds: in a turn
+the unmodelled Coriolis and centripetal forces would read as current), is turned into the
+berth's body axes, and the thrust that holds the ship still there is
+``tau_need = D (-nu_c_b) + d(-nu_c_b)`` (contract 6: ``mpc/thrust_need``).  No ROS.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ship_gnc_common.frames import rotation_3dof
+from ship_gnc_common.vessel import Vessel
+
+NEWTON_STEPS = 8
+
+
+def damping_force(vessel: Vessel, nu_r: np.ndarray) -> np.ndarray:
+    """``D nu_r + d(nu_r)``, the plant's damping (FRD, N and N m)."""
+    return vessel.damping_matrix @ nu_r + vessel.quadratic_damping * np.abs(nu_r) * nu_r
+
+
+def relative_velocity(vessel: Vessel, force: np.ndarray) -> np.ndarray:
+    """The ``nu_r`` whose damping is ``force`` (Newton from the linear solution)."""
+    d_lin, dq = vessel.damping_matrix, vessel.quadratic_damping
+    nu_r = np.linalg.solve(d_lin, force)
+    for _ in range(NEWTON_STEPS):
+        jac = d_lin + np.diag(2.0 * dq * np.abs(nu_r))
+        nu_r = nu_r - np.linalg.solve(jac, damping_force(vessel, nu_r) - force)
+    return nu_r
+
+
+@dataclass(frozen=True)
+class ThrustNeed:
+    """The need in the berth's body axes (FRD) and its share of the limit per DOF."""
+
+    need: np.ndarray  # [X, Y, N]
+    share: np.ndarray  # |need| / the limit on that side
+    current_ned_mps: np.ndarray  # the filtered equivalent current [north, east]
+
+
+class ThrustAuthority:
+    """Filtered estimate, one :meth:`update` per control step."""
+
+    def __init__(self, vessel: Vessel, u_min: np.ndarray, u_max: np.ndarray, sample_time_s: float,
+                 time_constant_s: float, steady_yaw_rate_radps: float = math.radians(0.05),
+                 steady_accel_mps2: float = 2e-3, min_samples: int = 10) -> None:
+        if not (sample_time_s > 0.0 and time_constant_s >= 0.0):
+            raise ValueError("thrust authority: sample time must be > 0 and the filter time constant >= 0")
+        self.vessel = vessel
+        self.u_min, self.u_max = np.asarray(u_min, dtype=float), np.asarray(u_max, dtype=float)
+        self.ts = float(sample_time_s)
+        self.alpha = self.ts / (time_constant_s + self.ts)
+        self.steady_yaw_rate = float(steady_yaw_rate_radps)
+        self.steady_accel = float(steady_accel_mps2)
+        self.min_samples = int(min_samples)
+        self.samples = 0
+        self.current: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the filter state."""
+        self.current = None
+        self.samples = 0
+
+    def update(self, state: np.ndarray, psi_ned: float, berth_psi_ned: float) -> ThrustNeed | None:
+        """Take this step's 18-element navigation state (vessel-parallel: ``nu`` at 12:15,
+        ``tau`` at 15:18, ``d_nu`` at 3:6) and the ship's and the berth's headings (NED)."""
+        state = np.asarray(state, dtype=float)
+        if state.shape != (18,) or not np.all(np.isfinite(state)) or not math.isfinite(psi_ned + berth_psi_ned):
+            return None
+        nu, tau, d_nu = state[12:15], state[15:18], state[3:6]
+        if abs(nu[2]) > self.steady_yaw_rate or float(np.max(np.abs(d_nu[:2]))) / self.ts > self.steady_accel:
+            return self.need(berth_psi_ned)  # not steady: the balance below would not hold
+        force = tau - self.vessel.mass_matrix @ (d_nu / self.ts)
+        nu_c_body = nu - relative_velocity(self.vessel, force)
+        current = rotation_3dof(psi_ned)[:2, :2] @ nu_c_body[:2]  # earth frame (NED)
+        if self.current is None:
+            self.current = current
+        else:
+            self.current = self.current + self.alpha * (current - self.current)
+        self.samples += 1
+        return self.need(berth_psi_ned)
+
+    def need(self, berth_psi_ned: float) -> ThrustNeed | None:
+        """The need at the berth heading for the filtered current (None before ``min_samples``)."""
+        if self.current is None or self.samples < self.min_samples:
+            return None
+        c_b = rotation_3dof(berth_psi_ned)[:2, :2].T @ self.current
+        need = damping_force(self.vessel, -np.array([c_b[0], c_b[1], 0.0]))
+        limit = np.where(need >= 0.0, self.u_max, -self.u_min)
+        return ThrustNeed(need, np.abs(need) / limit, self.current.copy())
