@@ -3,7 +3,8 @@
 * Corridor (contract 5): :func:`ship_guidance.corridor.corridor` around the ship's outline
   and the route from its position through the waypoints still ahead.
 * Abort (contract 6): on the last ``legs_checked`` legs before the berth (default: the whole
-  route, so that the ship gives up in open water, not at the quay), when the MPC's thrust need at the berth heading exceeds
+  route, so that the ship gives up in open water, not at the quay), when the MPC's thrust
+  need at the berth heading exceeds
   ``share`` of the vessel's limit in any DOF, the mission is ``aborted``: the reference
   becomes a stand-off point, the route point with the most clearance within
   ``search_back_m`` behind the ship, held with the bow into the estimated current (the
