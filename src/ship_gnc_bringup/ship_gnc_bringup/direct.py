@@ -29,7 +29,7 @@ import math
 import tempfile
 import time
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -251,10 +251,11 @@ class DirectSimulator:
         self.berth_psi_ned = float(frames.pose_enu_to_ned(berth.x_m, berth.y_m, berth.yaw_rad)[2])
         self.map_frame, self.base_frame = plant_cfg.map_frame, plant_cfg.base_frame
         self.judge = HullJudge.for_map(self.scenario.harbour, self.vessel.length_m, self.vessel.beam_m)
-        self.time_limit_ns = seconds_to_ns(self.scenario.time_limit_s)
+        self.time_limit_ns = seconds_to_ns(mission.time_limit_s)  # given, or what route and schedule need
         self.trace = DirectTrace()
         self.failure: str | None = None
         self._corridor: Stamped | None = None
+        self._speed_limit: Stamped | None = None
         self.bag = None if bag_dir is None else _DirectBag(Path(bag_dir), self)
 
     def run(self) -> None:
@@ -292,8 +293,10 @@ class DirectSimulator:
             if aborted is not None and bag is not None:
                 bag.mission_state(aborted)
         ref = self.guidance.step_pose(PoseInput(t, self.map_frame, eta_w), t)
-        if ref is not None and not ref.repeat and self.guidance.last_corridor is not None:
-            self._corridor = Stamped(t, self.guidance.last_corridor)
+        if ref is not None and not ref.repeat:  # guidance/corridor and guidance/speed_limit of this step
+            if self.guidance.last_corridor is not None:
+                self._corridor = Stamped(t, self.guidance.last_corridor)
+            self._speed_limit = Stamped(t, np.array(ref.speed_limit_mps, dtype=float))
         nav = self.navigation
         outputs = [nav.on_pose(StampedInput(t, self.map_frame, eta_w), t),
                    nav.on_twist(StampedInput(t, self.base_frame, nu_w), t),
@@ -311,7 +314,7 @@ class DirectSimulator:
                 continue
             if bag is not None:
                 bag.navigation(nav_out)
-            answer = self.mpc.step(MpcInput(nav_out.nav, self._corridor, None, self.berth_psi_ned), t)
+            answer = self.mpc.step(MpcInput(nav_out.nav, self._corridor, self._speed_limit, self.berth_psi_ned), t)
             if answer is None:
                 continue
             u_w = wire_body(answer.u)
@@ -392,7 +395,15 @@ def run_direct(scenario: str | Path, overrides: Mapping | None = None, *,
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="ship_gnc_direct_") as tmp:
         path, extra = merged_scenario_file(scenario, overrides, Path(tmp))
-        params = stack_parameters(path, extra=extra)
+        try:
+            params = stack_parameters(path, extra=extra)
+        except ConfigError as exc:
+            if path == resolve_scenario_file(str(scenario)):
+                raise
+            # name the user's file, not the merged copy
+            raise ConfigError(f"{resolve_scenario_file(str(scenario))} (with overrides)", exc.key,
+                              exc.problem) from None
+    params = replace(params, scenario_file=resolve_scenario_file(str(scenario)))
     sim = DirectSimulator(params, bag_dir)
     sim.run()
     outcome, code = sim.outcome()
@@ -435,6 +446,7 @@ class _DirectBag:
             "/ship/ground_truth": ("nav_msgs/msg/Odometry", state),
             "/ship/thrust_cmd": ("geometry_msgs/msg/WrenchStamped", state),
             "/guidance/reference": ("geometry_msgs/msg/PoseStamped", state),
+            "/guidance/speed_limit": ("geometry_msgs/msg/TwistStamped", state),
             "/guidance/route": ("nav_msgs/msg/Path", latched),
             "/guidance/markers": ("visualization_msgs/msg/MarkerArray", latched),
             "/guidance/mission_state": ("diagnostic_msgs/msg/DiagnosticArray", latched),
@@ -483,8 +495,11 @@ class _DirectBag:
 
     def reference(self, ref) -> None:
         from ship_gnc_common import ros_conversions as conv
+        from ship_guidance.guidance_node import speed_limit_msg
 
         self._write("/guidance/reference", conv.pose_to_msg(ref.eta_ref, ref.stamp_ns, self.sim.map_frame),
+                    ref.stamp_ns)
+        self._write("/guidance/speed_limit", speed_limit_msg(ref.speed_limit_mps, ref.stamp_ns, self.sim.base_frame),
                     ref.stamp_ns)
 
     def navigation(self, out) -> None:

@@ -32,6 +32,8 @@ from ship_mpc.controller import MpcController, MpcStep, StepLimits
 from ship_mpc.obstacle_rows import corridor_in_vessel_frame
 from ship_mpc.thrust_authority import ThrustAuthority, ThrustNeed
 
+NO_SPEED_LIMIT_MPS = 1e3  # an infinite limit (none in force) becomes this
+
 
 @dataclass(frozen=True, slots=True)
 class Stamped:
@@ -112,7 +114,7 @@ class MpcBlock:
             self._had[name] = True
             if inp.nav.stamp_ns - got.stamp_ns > self.corridor_max_age_ns or got.stamp_ns > inp.nav.stamp_ns:
                 return None, f"{name}_stale"
-            if not np.all(np.isfinite(got.value)):
+            if np.any(np.isnan(got.value)) or (name == "corridor" and not np.all(np.isfinite(got.value))):
                 return None, f"{name}_non_finite"
             if name == "corridor":
                 try:
@@ -122,7 +124,7 @@ class MpcBlock:
             else:
                 if got.value.shape != (2,) or np.any(got.value <= 0.0):
                     return None, "speed_limit_malformed"
-                speed = (float(got.value[0]), float(got.value[1]))
+                speed = (min(float(got.value[0]), NO_SPEED_LIMIT_MPS), min(float(got.value[1]), NO_SPEED_LIMIT_MPS))
         if normals is None and speed is None:
             return None, None
         return StepLimits(normals, offsets, speed), None
