@@ -96,11 +96,11 @@ class DaqpBackend:
             self._model.update(f=f, A=self._a, bupper=self._upper)
         else:
             self._model.update(f=f, bupper=self._upper)  # the lower bounds never change
-        z, lam, flag, info = self._model.solve()
+        z, _, flag, info = self._model.solve()
         elapsed = time.perf_counter() - start
         ok = flag >= 1
         return QpSolution(np.asarray(z, dtype=float), ok, f"exitflag {flag}", int(info["iterations"]), elapsed,
-                          np.asarray(lam, dtype=float))
+                          np.asarray(info["lam"], dtype=float))
 
 
 class OsqpBackend:
