@@ -111,14 +111,14 @@ mpc:
       thrust_change_per_bound: 0.01  # (d_tau / thrust bound)^2
       input_rate_per_bound: 100.0    # (du / (input_rate_max * Ts))^2: sets the gain, hence noise
       slack_quadratic: 1.0e8         # eps^2, eps = bound violation as a share of the bound
-      slack_linear: 1.0e12           # eps: exact penalty, above the largest l1 norm of the thrust rows'
+      slack_linear: 1.0e9            # eps: exact penalty, above the largest l1 norm of the thrust rows'
                                      # multipliers measured over bench/mpc_step.py's runs (2.2e7 in
                                      # these units); a step where it is not is detected and re-solved
     constraints:                     # rows inside the QP (integral action only), each group soft
       speed:                         #   with its own slack and an exact-penalty linear weight
         enabled: true                # |surge|, |sway| <= guidance/speed_limit over the horizon
         slack_quadratic_per_mps2: 1.0e4
-        slack_linear_per_mps: 1.0e9
+        slack_linear_per_mps: 1.0e6
       obstacle:
         enabled: true                # hull corners inside guidance/corridor over the horizon
         rows_per_step: 4             # corridor edges kept per predicted step (the nearest ones)
@@ -126,7 +126,7 @@ mpc:
         margin_per_mps: 5.0          # ... plus this per m/s of the planned speed (m per m/s) ...
         margin_max_m: 8.0            # ... up to this (m)
         slack_quadratic_per_m2: 1.0e4
-        slack_linear_per_m: 1.0e9
+        slack_linear_per_m: 1.0e6
       corridor_max_age_s: 30.0       # a corridor or speed limit older than the state by more (sim s)
                                      # is stale: counted, and the step falls back (see mpc_step)
     thrust_need:                     # mpc/thrust_need: thrust to hold the berth against the disturbance

@@ -25,9 +25,13 @@ DEG = math.pi / 180.0
 FAR_REFERENCE = np.array([400.0, 300.0, 120.0 * DEG])  # far enough to press on the bounds
 
 
-def test_condensed_qp_has_61_variables_for_n_20(ferry):
+def test_condensed_qp_has_60_inputs_and_a_slack_per_soft_group_for_n_20(ferry):
     mpc = MpcController(ferry, controller_settings(ferry))
-    assert mpc.qp.nz == 61 and mpc.settings.horizon_steps == 20
+    assert mpc.qp.nz == 63 and mpc.settings.horizon_steps == 20
+    assert [g.name for g in mpc.qp.groups] == ["thrust", "speed", "obstacle"]
+    bare = MpcController(ferry, controller_settings(ferry, **{"constraints.speed.enabled": False,
+                                                             "constraints.obstacle.enabled": False}))
+    assert bare.qp.nz == 61
 
 
 def test_thruster_model_is_the_plants_linear_part(ferry):
@@ -165,7 +169,7 @@ def test_failed_solves_shift_the_plan_then_command_zero(ferry):
     class Failing:
         name = "failing"
 
-        def solve(self, f, upper):
+        def solve(self, f, upper, obstacle_rows=None, hard=False):
             from ship_mpc.qp_backends import QpSolution
             return QpSolution(np.full(mpc.qp.nz, np.nan), False, "forced failure", 0, 0.0)
 

@@ -93,6 +93,9 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
     # The thesis's presets come with their own terminal weight (Q_f; zero for the plain form).
     terminal = "weight" if formulation == "plain" or p["weights_preset"] == "thesis" else str(p["terminal_cost"])
     rows = constraint_settings(p, vessel) if formulation == "integral_action" else {}
+    # a slack counts as a violation above the solver's own accuracy (DAQP is exact; OSQP's
+    # slacks come back at its tolerance, which must not trigger the exact-penalty re-solve)
+    rows["slack_tolerance"] = 1e-9 if p["solver"] == "daqp" else 100.0 * float(p["osqp.eps_abs"])
     result = MpcSettings(formulation=formulation, sample_time_s=ts, horizon_steps=horizon_steps(p),
                          terminal_cost=terminal, u_min=lo, u_max=hi, du_max=du_max,
                          solver=str(p["solver"]), solver_settings=solver_settings,
