@@ -206,7 +206,9 @@ guidance:
       cv3_yaw_deg: [15.0, 15.0, 15.0]
     corridor:                        # guidance/corridor: convex free water around ship and route ahead
       enabled: true
-      lookahead_m: 800.0             # route length ahead covered (m)
+      lookahead_m: 800.0             # route length ahead covered, at most (m) ...
+      lookahead_s: 120.0             # ... the distance sailed this long at the speed limit (s) ...
+      min_lookahead_m: 60.0          # ... and at least this (m)
       max_half_width_m: 600.0        # the region reaches at most this far from ship and route (m)
       sample_spacing_m: 20.0         # route samples of the seed (m)
       max_cuts: 64                   # half-planes at most

@@ -27,10 +27,12 @@ INSIDE_TOLERANCE_M = 1e-3  # an obstacle closer than this to the inside of a cut
 class CorridorSettings:
     """How far ahead and how wide the corridor may grow (m)."""
 
-    lookahead_m: float = 800.0  # route length covered ahead of the ship
+    lookahead_m: float = 800.0  # route length covered ahead of the ship, at most
     max_half_width_m: float = 600.0  # the region never reaches further than this from the seed
     sample_spacing_m: float = 20.0  # route samples for the seed
-    max_cuts: int = 64  # half-planes at most (then the remaining obstacles are cut in one pass)
+    max_cuts: int = 64  # half-planes at most (then the seed itself is the region)
+    lookahead_s: float = 120.0  # the guidance step covers this long at the speed limit ...
+    min_lookahead_m: float = 60.0  # ... but at least this far
 
 
 def obstacles_of(land: shapely.Geometry, quays: list[LineString]) -> shapely.Geometry:
@@ -87,13 +89,27 @@ def cut(region: Polygon, point: np.ndarray, normal: np.ndarray, extent: float) -
     return out if isinstance(out, Polygon) else Polygon()
 
 
+def boundary_points(obstacles: shapely.Geometry, window: Polygon, spacing_m: float) -> np.ndarray:
+    """Points (K, 2) on the obstacles' boundaries (and quay lines) inside ``window``, at most
+    ``spacing_m`` apart along every edge, every vertex included."""
+    local = obstacles.intersection(window)
+    if local.is_empty:
+        return np.zeros((0, 2))
+    edges = shapely.segmentize(shapely.boundary(local) if local.area > 0 else local, spacing_m)
+    pts = shapely.get_coordinates(shapely.union_all([edges, local]) if local.area > 0 else edges)
+    return np.unique(np.round(pts, 6), axis=0)
+
+
 def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
              settings: CorridorSettings = CorridorSettings()) -> np.ndarray:
     """Vertices (M, 2), counter-clockwise, of a convex free-water polygon containing the ship
     outline ``hull`` and as much of ``path`` (ship position first) as a convex free region can.
 
-    All in the ``map`` frame (ENU, m).  Raises ValueError when the ship's centre is inside an
-    obstacle (no free water to grow from).
+    All in the ``map`` frame (ENU, m).  Obstacles are taken as points on their boundaries
+    (``sample_spacing_m`` apart): each cut goes through the point nearest to the seed and
+    drops every point on or beyond it; a final check against the obstacles themselves adds
+    the nearest offending point until nothing but touching is left.  Raises ValueError when
+    the ship's centre is inside an obstacle (no free water to grow from).
     """
     path = np.asarray(path, dtype=float).reshape(-1, 2)
     if not np.all(np.isfinite(path)) or not hull.is_valid:
@@ -103,23 +119,31 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     seed = free_seed(hull, path, obstacles)
     minx, miny, maxx, maxy = seed.bounds
     w = settings.max_half_width_m
-    region = box(minx - w, miny - w, maxx + w, maxy + w)
+    window = box(minx - w, miny - w, maxx + w, maxy + w)
     extent = max(maxx - minx, maxy - miny) + 2.0 * w
-    local = obstacles.intersection(region)
+    points = boundary_points(obstacles, window, settings.sample_spacing_m)
+    region = window
     for _ in range(settings.max_cuts):
-        inside = local.intersection(region.buffer(-INSIDE_TOLERANCE_M))
-        if inside.is_empty:
-            break
-        on_seed, q = nearest_points(seed, inside)
-        normal = np.array(q.coords[0]) - np.array(on_seed.coords[0])
+        if len(points):
+            q = points[int(np.argmin(shapely.distance(seed, shapely.points(points))))]
+            on_seed = np.array(nearest_points(seed, Point(q))[0].coords[0])
+        else:
+            # an edge between samples beyond two different cuts can still cross the region
+            offending = obstacles.intersection(region.buffer(-INSIDE_TOLERANCE_M))
+            if offending.is_empty:
+                break
+            a, b = nearest_points(seed, offending)
+            on_seed, q = np.array(a.coords[0]), np.array(b.coords[0])
+        normal = q - on_seed
         if not np.linalg.norm(normal) > 0.0:
             raise ValueError("corridor: an obstacle reaches into the seed")
-        region = cut(region, np.array(q.coords[0]), normal, extent)
+        normal = normal / np.linalg.norm(normal)
+        region = cut(region, q, normal, extent)
         if region.is_empty:
             raise ValueError("corridor: no free region around the seed")
+        points = points[(points - q) @ normal < -INSIDE_TOLERANCE_M]
     else:
         # a ragged coast used up the cuts: take the seed itself, which is free water
         region = seed
     region = shapely.geometry.polygon.orient(region.simplify(0.0), sign=1.0)
-    coords = np.array(region.exterior.coords[:-1])
-    return coords
+    return np.array(region.exterior.coords[:-1])

@@ -128,7 +128,7 @@ class GuidanceBlock:
         surge = schedule.preview_limit(along)
         speed_limit = (surge, schedule.sway_limit(surge))
         if self.safety is not None:
-            self.last_corridor = self.safety.corridor(x, y, yaw, self.switcher.active)
+            self.last_corridor = self.safety.corridor(x, y, yaw, self.switcher.active, speed_limit[0])
         if aborted is not None:  # hold station at the stand-off point
             rx, ry, ryaw = aborted.stand_off
         elif self.cfg.reference_mode == "lookahead":

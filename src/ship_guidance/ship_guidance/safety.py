@@ -60,7 +60,8 @@ def safety_settings(p: dict[str, ParamValue], source: str) -> SafetySettings:
     return SafetySettings(
         corridor_enabled=bool(p["corridor.enabled"]),
         corridor=CorridorSettings(positive("corridor.lookahead_m"), positive("corridor.max_half_width_m"),
-                                  positive("corridor.sample_spacing_m"), cuts),
+                                  positive("corridor.sample_spacing_m"), cuts, positive("corridor.lookahead_s"),
+                                  positive("corridor.min_lookahead_m")),
         abort_enabled=bool(p["abort.enabled"]), abort_share=share, abort_hold_s=positive("abort.hold_s"),
         abort_search_back_m=positive("abort.search_back_m"),
         abort_current_heading_mps=positive("abort.current_heading_mps"),
@@ -98,14 +99,21 @@ class SafetyMonitor:
         self.corridor_failures = 0
         self.aborted: Abort | None = None
 
-    def corridor(self, x: float, y: float, yaw: float, active: int) -> np.ndarray | None:
+    def corridor(self, x: float, y: float, yaw: float, active: int,
+                 speed_limit_mps: float = math.inf) -> np.ndarray | None:
         """Corridor vertices (ENU) for the pose and the waypoints from ``active`` on; None when
-        disabled or when no free region can be grown (counted)."""
+        disabled or when no free region can be grown (counted).
+
+        The route is covered for ``lookahead_s`` at the speed limit (at least ``min_lookahead_m``,
+        at most ``lookahead_m``): slow near the berth, the seed stays short, so a turn short of
+        the quay is not cut off by the quay's line further on (one convex region cannot hold both).
+        """
         if not self.settings.corridor_enabled:
             return None
         ahead = np.array([[w.x_m, w.y_m] for w in self.waypoints[active:]]).reshape(-1, 2)
         cs = self.settings.corridor
-        path = route_ahead(np.array([x, y]), ahead, cs.lookahead_m, cs.sample_spacing_m)
+        reach = min(cs.lookahead_m, max(cs.min_lookahead_m, speed_limit_mps * cs.lookahead_s))
+        path = route_ahead(np.array([x, y]), ahead, reach, cs.sample_spacing_m)
         try:
             return corridor(self.obstacles, hull_polygon(x, y, yaw, self.length_m, self.beam_m), path, cs)
         except ValueError:

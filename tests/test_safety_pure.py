@@ -1,0 +1,182 @@
+"""Corridor, thrust authority and abort without ROS (issue 9): properties on random harbours,
+the estimate against a simulated current, the abort rule and the MPC step's corridor rules."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString, MultiPolygon, Point, Polygon
+
+from ship_gnc_common.frames import wrap_angle
+from ship_gnc_common.nav_state import NavState
+from ship_guidance.corridor import CorridorSettings, corridor, obstacles_of, route_ahead
+from ship_guidance.safety import SafetyMonitor, SafetySettings, hull_polygon
+from ship_mpc.obstacle_rows import corridor_in_vessel_frame, half_planes
+from ship_mpc.thrust_authority import ThrustAuthority, damping_force
+
+NS = 1_000_000_000
+
+
+def random_harbour(seed: int):
+    """Random convex islands and a quay around a free start, plus a random route."""
+    rng = np.random.default_rng(seed)
+    islands = []
+    for _ in range(rng.integers(3, 9)):
+        centre = rng.uniform(-800.0, 800.0, 2)
+        if np.hypot(*centre) < 250.0:
+            continue  # keep the ship's surroundings free
+        pts = centre + rng.normal(scale=rng.uniform(30.0, 200.0), size=(8, 2))
+        islands.append(shapely.MultiPoint(pts).convex_hull)
+    land = shapely.union_all(islands) if islands else MultiPolygon()
+    quay = LineString([(rng.uniform(-900, 900), 500.0), (rng.uniform(-900, 900), 520.0)])
+    heading = rng.uniform(-math.pi, math.pi)
+    waypoints = np.array([[math.cos(heading) * d, math.sin(heading) * d] for d in (300.0, 700.0)])
+    waypoints[1] += rng.normal(scale=150.0, size=2)
+    return land, [quay], heading, waypoints
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_corridor_is_convex_free_water_containing_the_ship(seed):
+    land, quays, heading, waypoints = random_harbour(seed)
+    obstacles = obstacles_of(land, quays)
+    hull = hull_polygon(0.0, 0.0, heading, 180.0, 28.0)
+    if hull.intersects(obstacles):
+        pytest.skip("unreachable: the generator keeps 250 m around the ship free")  # pragma: no cover
+    path = route_ahead(np.zeros(2), waypoints, 800.0, 20.0)
+    vertices = corridor(obstacles, hull, path, CorridorSettings())
+    region = Polygon(vertices)
+    assert region.is_valid and region.area > 0.0
+    assert region.convex_hull.area == pytest.approx(region.area, rel=1e-9)  # convex
+    assert region.buffer(1e-6).contains(hull)  # the ship's outline is inside
+    assert region.intersection(obstacles).area < 1e-3  # free water: obstacles at most touch it
+    normals, offsets = half_planes(vertices)  # and the MPC can read it
+    assert np.all(normals @ np.array([0.0, 0.0]) <= offsets + 1e-9)
+
+
+def test_corridor_reaches_along_a_straight_channel_and_stops_at_its_banks():
+    banks = MultiPolygon([Polygon([(-100, -2000), (-60, -2000), (-60, 2000), (-100, 2000)]),
+                          Polygon([(60, -2000), (100, -2000), (100, 2000), (60, 2000)])])
+    hull = hull_polygon(0.0, 0.0, math.pi / 2, 100.0, 20.0)
+    path = route_ahead(np.zeros(2), np.array([[0.0, 1000.0]]), 800.0, 20.0)
+    region = Polygon(corridor(banks, hull, path, CorridorSettings()))
+    assert region.contains(Point(0.0, 790.0))
+    minx, _, maxx, _ = region.bounds
+    assert minx == pytest.approx(-60.0, abs=1e-6) and maxx == pytest.approx(60.0, abs=1e-6)
+
+
+def test_corridor_frame_conversion_puts_a_map_point_where_the_ship_sees_it():
+    # ship at east 100, north 200, heading east (NED psi = 90 deg); a square around a point
+    # 50 m east of it, i.e. 50 m ahead in the vessel-parallel frame
+    origin = np.array([200.0, 100.0, math.pi / 2])
+    square = np.array([[140, 190], [160, 190], [160, 210], [140, 210.0]])  # x east, y north
+    normals, offsets = corridor_in_vessel_frame(square, origin)
+    ahead = np.array([50.0, 0.0])
+    assert np.all(normals @ ahead < offsets)  # inside
+    assert np.any(normals @ np.array([0.0, 50.0]) > offsets)  # 50 m to starboard is outside
+
+
+def test_non_convex_corridor_is_refused():
+    with pytest.raises(ValueError, match="convex"):
+        half_planes(np.array([[0, 0], [10, 0], [5, 2], [10, 10], [0, 10.0]]))
+
+
+def steady_state(vessel, current_body: np.ndarray) -> np.ndarray:
+    """The navigation state of a ship holding still against ``current_body`` (FRD)."""
+    state = np.zeros(18)
+    state[15:18] = damping_force(vessel, -current_body)
+    return state
+
+
+def test_thrust_need_turns_the_estimated_current_into_the_berth_frame(ferry):
+    """Holding still at heading 0 against 0.6 m/s from the east (the current sets west), the
+    need at a berth heading north-west is the damping of that current seen from there."""
+    auth = ThrustAuthority(ferry, ferry.thrusters.min_force, ferry.thrusters.max_force, 10.0, 0.0, min_samples=1)
+    current_ned = np.array([0.0, -0.6])
+    need = auth.update(steady_state(ferry, np.array([current_ned[0], current_ned[1], 0.0])), 0.0, -math.pi / 4)
+    assert np.allclose(need.current_ned_mps, current_ned, atol=1e-9)
+    c, s = math.cos(-math.pi / 4), math.sin(-math.pi / 4)
+    seen = np.array([c * current_ned[0] + s * current_ned[1], -s * current_ned[0] + c * current_ned[1], 0.0])
+    assert np.allclose(need.need, damping_force(ferry, -seen), rtol=1e-9)
+    assert np.all(need.share >= 0.0)
+
+
+def test_thrust_need_of_a_simulated_current_matches_the_thrust_that_holds(ferry):
+    """Closed loop holding a pose in 0.5 m/s across the bow: the need at that heading is the
+    steady thrust the integral action settles on (within 5 % of the sway limit)."""
+    from ship_gnc_bringup.closed_loop import simulate
+    from ship_gnc_bringup.experiments import controller_settings
+    from ship_plant.disturbances import DisturbanceSettings
+
+    settings = controller_settings(ferry, **{"constraints.speed.enabled": False,
+                                             "constraints.obstacle.enabled": False})
+    dist = DisturbanceSettings(current_speed_mps=0.5, current_set_toward_rad=math.pi / 2)
+    run = simulate(ferry, settings, np.zeros(3), 3000.0, disturbances=dist)
+    auth = ThrustAuthority(ferry, ferry.thrusters.min_force, ferry.thrusters.max_force, 10.0, 120.0)
+    eta, nu, tau = run.array("eta"), run.array("nu"), run.array("tau")
+    need = None
+    for k in range(1, len(eta)):
+        state = np.zeros(18)
+        state[3:6] = nu[k] - nu[k - 1]
+        state[12:15], state[15:18] = nu[k], tau[k]
+        need = auth.update(state, float(eta[k, 2]), 0.0)
+    assert need is not None
+    assert abs(need.need[1] - tau[-1, 1]) < 0.05 * ferry.thrusters.max_force[1]
+    assert abs(need.current_ned_mps[1] - 0.5) < 0.05
+
+
+class _Wp:
+    def __init__(self, x, y, yaw):
+        self.x_m, self.y_m, self.yaw_rad = x, y, yaw
+
+
+def monitor(share=0.85, legs=100):
+    harbour = type("H", (), {"land": Polygon([(-50, 900), (50, 900), (50, 1000), (-50, 1000)]), "quays": []})()
+    wps = [_Wp(0, 300, math.pi / 2), _Wp(0, 600, math.pi / 2), _Wp(0, 850, math.pi / 2)]
+    settings = SafetySettings(True, CorridorSettings(), True, share, 600.0, 1500.0, 0.2, legs)
+    return SafetyMonitor(settings, harbour, wps, 180.0, 28.0, np.array([-4e6, -1e6, -4e8]),
+                         np.array([4e6, 1e6, 4e8]))
+
+
+def test_abort_names_the_dof_and_need_vs_limit_and_picks_a_clear_stand_off():
+    m = monitor()
+    assert m.check_need(np.array([1e5, 0.84e6, 0.0]), 1, 0.0, 500.0) is None
+    abort = m.check_need(np.array([1e5, -0.9e6, 0.0]), 1, 0.0, 500.0, current_ned=np.array([0.0, 0.8]))
+    assert abort is not None and "sway" in abort.reason and "9e+05" in abort.reason and "1e+06" in abort.reason
+    x, y, yaw = abort.stand_off
+    assert m.clearance(x, y) >= m.clearance(0.0, 500.0)  # never closer to land than where it gave up
+    assert abs(wrap_angle(yaw - math.pi)) < 1e-9  # bow into a current setting east: pointing west
+    assert m.check_need(np.array([0.0, 2e6, 0.0]), 2, 0.0, 700.0) is None  # once aborted, stays so
+
+
+def test_abort_only_on_the_legs_it_checks():
+    m = monitor(legs=1)
+    assert m.check_need(np.array([0.0, 0.95e6, 0.0]), 1, 0.0, 500.0) is None  # not yet on the berth leg
+    assert m.check_need(np.array([0.0, 0.95e6, 0.0]), 2, 0.0, 700.0) is not None
+
+
+def nav(stamp_s: float) -> NavState:
+    return NavState(np.zeros(18), np.array([10.0, 0.0, 0.0]), np.zeros(3), round(stamp_s * NS))
+
+
+def test_mpc_step_treats_a_stale_or_lost_corridor_like_a_stale_state(ferry):
+    from ship_gnc_bringup.experiments import controller_settings
+    from ship_mpc.controller import MpcController
+    from ship_mpc.mpc_step import MpcBlock, MpcInput, Stamped
+
+    block = MpcBlock(MpcController(ferry, controller_settings(ferry)), 30 * NS, NS, corridor_max_age_ns=30 * NS)
+    box = Stamped(0, np.array([[-500, -500], [500, -500], [500, 500], [-500, 500.0]]))
+    assert block.step(MpcInput(nav(0.0)), 0).rejected is None  # none yet: no rows, no fallback
+    ok = block.step(MpcInput(nav(10.0), Stamped(10 * NS, box.value)), 10 * NS)
+    assert ok.rejected is None and ok.step is not None
+    stale = block.step(MpcInput(nav(50.0), Stamped(10 * NS, box.value)), 50 * NS)
+    assert stale.rejected == "corridor_stale" and block.rejected["corridor_stale"] == 1
+    lost = block.step(MpcInput(nav(60.0)), 60 * NS)
+    assert lost.rejected == "corridor_lost" and np.array_equal(lost.u, np.zeros(3))  # held once, then zero
+    bad = block.step(MpcInput(nav(70.0), Stamped(70 * NS, np.array([[0, 0], [1, 0], [0.5, 0.2], [1, 1], [0, 1.0]]))),
+                     70 * NS)
+    assert bad.rejected == "corridor_malformed"
+    again = block.step(MpcInput(nav(80.0), Stamped(80 * NS, box.value)), 80 * NS)
+    assert again.rejected is None and np.all(np.isfinite(again.u))
