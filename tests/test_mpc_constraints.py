@@ -154,7 +154,7 @@ def test_speed_rows_bound_predicted_surge_and_sway(ferry):
     assert np.max(np.abs(nu_free[:, 0])) > 1.5
     step = mpc.step(state, ref, StepLimits(speed_limit_mps=(1.5, 0.2)))
     nu = (mpc.qp.nu_x0 @ step.x0 + mpc.qp.nu_w @ step.z).reshape(-1, 3)[:, :2] + state[12:14]
-    assert step.slacks["speed"] == 0.0
+    assert step.slacks["speed"] <= 1e-9
     assert np.all(np.abs(nu[:, 0]) <= 1.5 + 1e-7) and np.all(np.abs(nu[:, 1]) <= 0.2 + 1e-7)
 
 

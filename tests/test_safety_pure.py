@@ -171,6 +171,8 @@ def test_mpc_step_treats_a_stale_or_lost_corridor_like_a_stale_state(ferry):
     assert block.step(MpcInput(nav(0.0)), 0).rejected is None  # none yet: no rows, no fallback
     ok = block.step(MpcInput(nav(10.0), Stamped(10 * NS, box.value)), 10 * NS)
     assert ok.rejected is None and ok.step is not None
+    for t in (20.0, 30.0, 40.0):  # the same corridor, up to corridor_max_age old
+        assert block.step(MpcInput(nav(t), Stamped(10 * NS, box.value)), round(t * NS)).rejected is None
     stale = block.step(MpcInput(nav(50.0), Stamped(10 * NS, box.value)), 50 * NS)
     assert stale.rejected == "corridor_stale" and block.rejected["corridor_stale"] == 1
     lost = block.step(MpcInput(nav(60.0)), 60 * NS)

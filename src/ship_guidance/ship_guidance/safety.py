@@ -128,7 +128,7 @@ class SafetyMonitor:
         need = np.asarray(need_frd, dtype=float)
         if need.shape != (3,) or not np.all(np.isfinite(need)):
             return None
-        if active < len(self.waypoints) - 1 - self.settings.abort_legs_checked:  # not yet near the berth
+        if active < len(self.waypoints) - self.settings.abort_legs_checked:  # not yet near the berth
             return None
         limit = np.where(need >= 0.0, self.u_max, -self.u_min)
         share = np.abs(need) / limit
