@@ -13,7 +13,12 @@ It prints median / p99 / max per method, iterations, the ratio of each baseline 
 default backend, and the worst deviation of each first move from quadprog's exact one
 (as a share of the rate bound).  Then the MPC *node* as a process: the step time from
 the state callback's entry to the command's publish, read from its diagnostics.
-Run: make bench  (or .venv/bin/python bench/mpc_step.py [--quick])
+Then the constrained QP (issue 9): every MPC step of a direct South Harbour docking with the
+corridor's obstacle rows and the speed schedule's speed rows, re-solved by the controller
+(DAQP and OSQP), checked against quadprog's exact solution of the same QP, against do-mpc on
+the same states (its thrust-bound problem, the baseline of the ratio) and against the same
+steps without the guidance rows (the unconstrained case).
+Run: make bench  (or .venv/bin/python bench/mpc_step.py [--quick] [--constrained-only])
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -252,10 +258,92 @@ def callback_after_idle(pauses_s=(0.0, 0.0005)) -> dict[str, float]:
 SAMPLES: list = []
 
 
+def record_harbour_steps(overrides=None):
+    """(state, eta_ref_b, u_prev, limits, previous plan) of every MPC step of a direct
+    South Harbour docking, with the guidance rows (corridor and speed limit) it saw."""
+    from ship_gnc_bringup.direct import DirectSimulator, merged_scenario_file, stack_parameters
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path, extra = merged_scenario_file("south_harbour", overrides or {}, Path(tmp))
+        params = stack_parameters(path, extra=extra)
+    sim = DirectSimulator(params, None)
+    ctrl = sim.controller
+    out = []
+    solve = ctrl.step
+
+    def recording(state, ref, limits=None):
+        out.append((state.copy(), ref.copy(), ctrl.u_prev.copy(), limits,
+                    None if ctrl._plan_eta is None else ctrl._plan_eta.copy()))
+        return solve(state, ref, limits)
+
+    ctrl.step = recording
+    while not sim.step():
+        pass
+    return out, sim.outcome()[0]
+
+
+def time_constrained(vessel, solver, samples, with_limits=True):
+    """Step times, iterations, first moves and the controller, replaying ``samples``."""
+    mpc = MpcController(vessel, controller_settings(vessel, solver=solver))
+    times, iters, moves, qps = [], [], [], []
+    for state, ref, u_prev, limits, plan_eta in samples:
+        mpc.u_prev, mpc._plan_eta = u_prev.copy(), plan_eta
+        lim = limits if with_limits else None
+        upper, block = mpc._row_bounds(state, mpc._x0_of_state @ state, lim)
+        a = mpc.qp.a.copy()
+        if block is not None:
+            a[mpc.qp.group("obstacle").rows] = block
+        f = mpc._f_of_state @ state + mpc._f_of_ref @ ref + mpc.f_const
+        qps.append((f, upper.copy(), a))
+        mpc.u_prev = u_prev.copy()
+        start = time.perf_counter()
+        step = mpc.step(state, ref, lim)
+        times.append(time.perf_counter() - start)
+        iters.append(step.iterations)
+        moves.append(step.u - u_prev)
+    return np.array(times), np.array(iters), np.array(moves), mpc, qps
+
+
+def constrained_section(vessel, quick: bool) -> None:
+    """Issue 9's QP targets: obstacle + speed rows, DAQP median/p99, ratio to do-mpc."""
+    samples, outcome = record_harbour_steps()
+    print(f"== constrained QP: South Harbour direct docking ({len(samples)} steps, {outcome}), "
+          f"corridor + speed rows")
+    results = {}
+    for solver in ("daqp", "osqp"):
+        times, iters, moves, mpc, qps = time_constrained(vessel, solver, samples)
+        exact = []
+        for f, upper, a in qps:
+            try:
+                exact.append(mpc.qp.v_scale[:3] * solve_exact(mpc.qp, f, upper, a)[:3])
+            except ValueError:  # hard rows infeasible for quadprog's own tolerance: skip the step
+                exact.append(np.full(3, np.nan))
+        exact = np.array(exact)
+        ok = np.all(np.isfinite(exact), axis=1)
+        err = np.max(np.abs(moves[ok] - exact[ok]) / mpc.qp.v_scale[:3])
+        results[solver] = times
+        print(f"  MPC step, {solver:5}: {stats(times)}  iterations median {np.median(iters):.0f} max {np.max(iters)}"
+              f"  first move vs exact {err:.1e} of the rate bound ({int(ok.sum())} steps)")
+    free, _, _, mpc_free, _ = time_constrained(vessel, "daqp", samples, with_limits=False)
+    print(f"  same steps without guidance rows, daqp: {stats(free)}")
+    limit = 30 if quick else 100
+    vectors = [(mpc_free.initial_state(st), None, None) for st, *_ in samples]
+    SAMPLES[:] = [(st, ref, up) for st, ref, up, *_ in samples]
+    dmpc, _ = time_do_mpc(vessel, mpc_free, vectors, limit)
+    print(f"  do-mpc (IPOPT)     : {stats(dmpc)}  ({limit} steps, thrust bounds only)")
+    default = np.median(results["daqp"])
+    print(f"  ratio to constrained DAQP (median): do-mpc {np.median(dmpc) / default:.0f}x, "
+          f"OSQP {np.median(results['osqp']) / default:.1f}x; p99 DAQP {np.percentile(results['daqp'], 99) * 1e3:.3f} ms "
+          f"(targets: median <= 0.3 ms, p99 <= 1.5 ms, do-mpc >= 30x)")
+
+
 def main() -> None:
     warnings.filterwarnings("ignore")
     quick = "--quick" in sys.argv
     vessel = load_vessel(REPO / "config" / "vessels" / "ropax_ferry.yaml")
+    constrained_section(vessel, quick)
+    if "--constrained-only" in sys.argv:
+        return
     route = [np.array([400.0 * k, 150.0 * (k % 2), (20.0 * k) * DEG]) for k in range(1, 6)]
     runs = {"step test (200 steps)": record_run(vessel, [STEP_REFERENCE], 200),
             "docking-length (300 steps, 5 references)": record_run(vessel, route, 60)}

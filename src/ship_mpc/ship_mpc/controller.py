@@ -33,6 +33,7 @@ from ship_mpc.linear_model import DiscreteModel, integral_action, plain_model, t
 from ship_mpc.qp_backends import QpBackend, QpSolution, make_backend
 
 FORMULATIONS = ("integral_action", "plain")
+OBSTACLE_ROW_TOLERANCE_M = 1e-7  # a relaxed solution this close to every obstacle row satisfies them
 TERMINAL_COSTS = ("riccati", "weight")
 OUTPUT_SETS = ("pose", "full")  # integral action tracks y = eta (3) or, as the thesis, y = x (9)
 OUTPUT_MATRICES = {"pose": np.hstack([np.eye(3), np.zeros((3, 6))]), "full": np.eye(9)}
@@ -204,6 +205,7 @@ class MpcController:
                                               s.obstacle_margin_m, s.obstacle_margin_per_mps,
                                               max(s.obstacle_margin_max_m, s.obstacle_margin_m), s.sample_time_s)
         self._upper = np.zeros(self.qp.a.shape[0])
+        self._a_rows: np.ndarray | None = None
 
     def reset(self, u_prev: np.ndarray) -> None:
         """Start from the command ``u_prev`` (e.g. the measured thrust) with no plan."""
@@ -246,13 +248,15 @@ class MpcController:
         # f = F x0 + G r + f_c with x0 and r linear in (state, reference): F and G folded into
         # two constant maps in __init__, so a step costs two products (see _fold_linear_term)
         f = self._f_of_state @ state + self._f_of_ref @ eta_ref_b + self.f_const
-        upper, a_rows = self._row_bounds(state, x0, limits)
-        sol = self.backend.solve(f, upper, a_rows)
+        upper, obstacles = self._bounds(state, x0, limits)
+        sol = self._solve(f, upper, x0, obstacles)
         if not sol.ok:
             return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s)
         inexact = infeasible = False
         if self.qp.groups and max(float(sol.z[g.slack_index]) for g in self.qp.groups) > self.settings.slack_tolerance:
-            hard = self.backend.solve(f, upper, None, hard=True)
+            if obstacles and self._a_rows is None:  # the relaxed solve stood: the rows are not in A yet
+                self._a_rows, upper[self.qp.group("obstacle").rows] = self.obstacle_rows.block()
+            hard = self.backend.solve(f, upper, self._a_rows, hard=True)
             if hard.ok:
                 inexact = True
                 self._raise_penalties(hard)
@@ -274,9 +278,38 @@ class MpcController:
             self._plan_eta = self.predicted_eta(step)
         return step
 
+    def _solve(self, f: np.ndarray, upper: np.ndarray, x0: np.ndarray, obstacles: bool) -> QpSolution:
+        """Solve, trying the obstacle rows relaxed first: changing those rows of ``A`` costs the
+        solver a refactorisation, and when the relaxed optimum keeps every prepared row (all
+        edges, every step) it is the optimum of the full problem too (a convex QP whose optimum
+        over the larger set lies in the smaller one), so most steps in open water skip it."""
+        self._a_rows = None
+        if not obstacles:
+            return self.backend.solve(f, upper, None)
+        rows = self.qp.group("obstacle").rows
+        upper[rows] = INACTIVE_ROW
+        relaxed = self.backend.solve(f, upper, None)
+        if relaxed.ok:
+            pose = (self.qp.pose_x0 @ x0 + self.qp.pose_w @ relaxed.z).reshape(self.qp.horizon, 3)
+            if self.obstacle_rows.violation(pose) <= OBSTACLE_ROW_TOLERANCE_M:
+                return relaxed
+        self._a_rows, upper[rows] = self.obstacle_rows.block()
+        full = self.backend.solve(f, upper, self._a_rows)
+        return dataclasses.replace(full, iterations=full.iterations + relaxed.iterations,
+                                   solve_time_s=full.solve_time_s + relaxed.solve_time_s)
+
     def _row_bounds(self, state: np.ndarray, x0: np.ndarray,
                     limits: StepLimits | None) -> tuple[np.ndarray, np.ndarray | None]:
-        """Upper bounds of every general row, and the obstacle block when it changed."""
+        """Upper bounds of every general row and the obstacle block (None without a corridor),
+        as the full QP of this step has them (for checks and benchmarks)."""
+        upper, obstacles = self._bounds(state, x0, limits)
+        if not obstacles:
+            return upper, None
+        block, upper[self.qp.group("obstacle").rows] = self.obstacle_rows.block()
+        return upper, block
+
+    def _bounds(self, state: np.ndarray, x0: np.ndarray, limits: StepLimits | None) -> tuple[np.ndarray, bool]:
+        """Upper bounds of the thrust and speed rows; the obstacle rows prepared (True) or off."""
         qp = self.qp
         upper = self._upper
         np.matmul(qp.upper_u_prev, self.u_prev, out=upper)
@@ -289,15 +322,14 @@ class MpcController:
             rows = speed.rows
             upper[rows.start:rows.start + 2 * n] = (lim - nu_pred).ravel()
             upper[rows.start + 2 * n:rows.stop] = (lim + nu_pred).ravel()
-        a_rows = None
         obstacle = qp.group("obstacle")
-        if obstacle is not None and self.obstacle_rows is not None:
-            if limits is not None and limits.normals is not None and len(limits.normals):
-                a_rows, upper[obstacle.rows] = self.obstacle_rows.rows(
-                    limits.normals, limits.offsets, x0, self._previous_poses(state))
-            else:
-                upper[obstacle.rows] = INACTIVE_ROW
-        return upper, a_rows
+        if obstacle is None or self.obstacle_rows is None:
+            return upper, False
+        upper[obstacle.rows] = INACTIVE_ROW
+        if limits is None or limits.normals is None or not len(limits.normals):
+            return upper, False
+        self.obstacle_rows.prepare(limits.normals, limits.offsets, x0, self._previous_poses(state))
+        return upper, True
 
     def _previous_poses(self, state: np.ndarray) -> np.ndarray | None:
         """The last plan's predicted poses moved into this step's frame and shifted by one

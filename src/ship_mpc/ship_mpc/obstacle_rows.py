@@ -92,14 +92,15 @@ class ObstacleRows:
         self._block[:, self._slack] = -1.0
         self._upper = np.empty(n * self.k)
 
-    def rows(self, normals: np.ndarray, offsets: np.ndarray, x0: np.ndarray,
-             previous: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """(obstacle block of A, its upper bounds) for half-planes ``n' p <= d`` in the
+    def prepare(self, normals: np.ndarray, offsets: np.ndarray, x0: np.ndarray,
+                previous: np.ndarray | None) -> None:
+        """Linearise every edge's row for every step: half-planes ``n' p <= d`` in the
         vessel-parallel frame, the QP's initial state ``x0`` and the previous plan's poses
-        (N x 3, this frame; None: the free response stands in)."""
-        qp, n, k = self.qp, self.qp.horizon, self.k
+        (N x 3, this frame; None: the free response stands in).  Row ``(k, j)`` reads
+        ``g_kj' pose_k <= h_kj`` on the predicted pose ``[x, y, psi]`` of step k."""
+        qp, n = self.qp, self.qp.horizon
         normals = np.asarray(normals, dtype=float)
-        free = (qp.pose_x0 @ x0).reshape(n, 3)  # the prediction with zero input changes
+        self._free = free = (qp.pose_x0 @ x0).reshape(n, 3)  # the prediction with zero input changes
         guide = free if previous is None else previous
         # margin per step from the planned speed: wider where the plan is fast
         path = np.vstack([np.zeros((1, 2)), guide[:, :2]])
@@ -117,20 +118,37 @@ class ObstacleRows:
         steps = np.arange(n)[:, None]
         lean_max = np.take_along_axis(lean, worst[..., None], axis=2)[..., 0]
         slope = np.einsum("nmd,md->nm", drc[steps, worst], normals)  # n_j' R'(psi_bar) c
-        clearance = offsets - guide[:, :2] @ normals.T - lean_max  # (n, M) at the guide poses
-        take = min(k, len(normals))
-        nearest = np.argsort(clearance, axis=1)[:, :take]  # (n, take): the K nearest edges per step
-        g = np.concatenate([normals[nearest], slope[steps, nearest][..., None]], axis=2)  # (n, take, 3)
+        self._g = np.concatenate([np.broadcast_to(normals, (n, *normals.shape)), slope[..., None]], axis=2)
+        self._h = offsets - lean_max + psi_bar[:, None] * slope  # (n, M)
+        self._clearance = offsets - guide[:, :2] @ normals.T - lean_max  # (n, M) at the guide poses
+
+    def violation(self, pose: np.ndarray) -> float:
+        """Largest excess (m) of any prepared row at the predicted poses (N x 3)."""
+        return float(np.max(np.einsum("nmc,nc->nm", self._g, pose) - self._h))
+
+    def block(self) -> tuple[np.ndarray, np.ndarray]:
+        """(obstacle block of A, its upper bounds): the ``K`` edges nearest to the guide
+        poses per step, in the decision variables, from the last :meth:`prepare`."""
+        qp, n, k = self.qp, self.qp.horizon, self.k
+        take = min(k, self._g.shape[1])
+        steps = np.arange(n)[:, None]
+        nearest = np.argsort(self._clearance, axis=1)[:, :take]  # (n, take)
+        g = self._g[steps, nearest]  # (n, take, 3)
         out_a = self._block.reshape(n, k, qp.nz)
         out_u = self._upper.reshape(n, k)
         out_a[:, :take] = np.einsum("ntc,ncz->ntz", g, self._pose_w)
         out_a[:, :, self._slack] = -1.0
-        out_u[:, :take] = (offsets[steps, nearest] - lean_max[steps, nearest] + psi_bar[:, None] * g[..., 2]
-                           - np.einsum("ntc,nc->nt", g, free))
+        out_u[:, :take] = self._h[steps, nearest] - np.einsum("ntc,nc->nt", g, self._free)
         if take < k:  # fewer edges than rows: the spare rows are switched off
             out_a[:, take:, :self._slack] = 0.0
             out_u[:, take:] = INACTIVE_ROW
         return self._block, self._upper
+
+    def rows(self, normals: np.ndarray, offsets: np.ndarray, x0: np.ndarray,
+             previous: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`prepare` then :meth:`block`."""
+        self.prepare(normals, offsets, x0, previous)
+        return self.block()
 
 
 def hull_points_prediction(qp: QpData, x0: np.ndarray, z: np.ndarray, hull_points_frd: np.ndarray) -> np.ndarray:
