@@ -333,7 +333,8 @@ def constrained_section(vessel, quick: bool) -> None:
     print(f"  do-mpc (IPOPT)     : {stats(dmpc)}  ({limit} steps, thrust bounds only)")
     default = np.median(results["daqp"])
     print(f"  ratio to constrained DAQP (median): do-mpc {np.median(dmpc) / default:.0f}x, "
-          f"OSQP {np.median(results['osqp']) / default:.1f}x; p99 DAQP {np.percentile(results['daqp'], 99) * 1e3:.3f} ms "
+          f"OSQP {np.median(results['osqp']) / default:.1f}x; "
+          f"p99 DAQP {np.percentile(results['daqp'], 99) * 1e3:.3f} ms "
           f"(targets: median <= 0.3 ms, p99 <= 1.5 ms, do-mpc >= 30x)")
 
 

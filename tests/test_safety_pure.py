@@ -137,13 +137,14 @@ def monitor(share=0.85, legs=100):
     wps = [_Wp(0, 300, math.pi / 2), _Wp(0, 600, math.pi / 2), _Wp(0, 850, math.pi / 2)]
     settings = SafetySettings(True, CorridorSettings(), True, share, 600.0, 1500.0, 0.2, legs)
     return SafetyMonitor(settings, harbour, wps, 180.0, 28.0, np.array([-4e6, -1e6, -4e8]),
-                         np.array([4e6, 1e6, 4e8]))
+                         np.array([4e6, 1e6, 4e8]), np.diag([2e5, 7e5, 1e10]))
 
 
 def test_abort_names_the_dof_and_need_vs_limit_and_picks_a_clear_stand_off():
     m = monitor()
     assert m.check_need(np.array([1e5, 0.84e6, 0.0]), 1, 0.0, 500.0) is None
-    abort = m.check_need(np.array([1e5, -0.9e6, 0.0]), 1, 0.0, 500.0, current_ned=np.array([0.0, 0.8]))
+    # berth heading north (ENU yaw pi/2); the need pushes to port (-Y): the current sets east
+    abort = m.check_need(np.array([0.0, -0.9e6, 0.0]), 1, 0.0, 500.0)
     assert abort is not None and "sway" in abort.reason and "9e+05" in abort.reason and "1e+06" in abort.reason
     x, y, yaw = abort.stand_off
     assert m.clearance(x, y) >= m.clearance(0.0, 500.0)  # never closer to land than where it gave up

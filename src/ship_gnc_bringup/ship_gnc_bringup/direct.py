@@ -244,11 +244,12 @@ class DirectSimulator:
         self.mpc_cfg = mpc_node
         safety = SafetyMonitor(safety_settings(params.guidance, "guidance parameters"), self.scenario.harbour,
                                mission.route.waypoints, mission.vessel.length_m, mission.vessel.beam_m,
-                               *thrust_bounds(mission.vessel))
+                               *thrust_bounds(mission.vessel), mission.vessel.damping_matrix)
         self.guidance = GuidanceBlock(mission, future_tolerance_ns(params.guidance, "guidance"),
                                       base_frame=plant_cfg.base_frame, safety=safety)
         berth = mission.route.waypoints[-1]
-        self.berth_psi_ned = float(frames.pose_enu_to_ned(berth.x_m, berth.y_m, berth.yaw_rad)[2])
+        # as the MPC node reads it from guidance/route (a quaternion on the wire)
+        self.berth_psi_ned = float(wire_pose(frames.pose_enu_to_ned(berth.x_m, berth.y_m, berth.yaw_rad))[2])
         self.map_frame, self.base_frame = plant_cfg.map_frame, plant_cfg.base_frame
         self.judge = HullJudge.for_map(self.scenario.harbour, self.vessel.length_m, self.vessel.beam_m)
         self.time_limit_ns = seconds_to_ns(mission.time_limit_s)  # given, or what route and schedule need
@@ -289,7 +290,7 @@ class DirectSimulator:
             return True
         need = self.mpc.last_need  # mpc/thrust_need of the last step, as guidance has it now
         if need is not None:
-            aborted = self.guidance.step_thrust_need(wire_body(need.need), t, need.current_ned_mps)
+            aborted = self.guidance.step_thrust_need(wire_body(need.need), self.mpc.last_need_stamp_ns)
             if aborted is not None and bag is not None:
                 bag.mission_state(aborted)
         ref = self.guidance.step_pose(PoseInput(t, self.map_frame, eta_w), t)

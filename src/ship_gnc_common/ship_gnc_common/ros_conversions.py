@@ -169,3 +169,19 @@ def latest_status_values(arrays: list, name_prefix: str) -> dict[str, str]:
             if status.name.startswith(name_prefix):
                 return {kv.key: kv.value for kv in status.values}
     return {}
+
+
+def polygon_to_msg(vertices_xy: np.ndarray, stamp_ns: int, frame_id: str):
+    """A polygon (M, 2; map frame x, y) as geometry_msgs/PolygonStamped (z = 0)."""
+    from geometry_msgs.msg import Point32, PolygonStamped
+
+    msg = PolygonStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.polygon.points = [Point32(x=float(x), y=float(y), z=0.0) for x, y in np.asarray(vertices_xy, dtype=float)]
+    return msg
+
+
+def polygon_from_msg(msg) -> np.ndarray:
+    """The (M, 2) vertices of a geometry_msgs/PolygonStamped (float32 on the wire)."""
+    return np.array([[p.x, p.y] for p in msg.polygon.points], dtype=float).reshape(-1, 2)

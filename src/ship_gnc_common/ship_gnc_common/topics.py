@@ -22,7 +22,12 @@ GUIDANCE_MISSION_STATE = "guidance/mission_state"  # diagnostic_msgs/DiagnosticA
 GUIDANCE_SPEED_LIMIT = "guidance/speed_limit"  # geometry_msgs/TwistStamped, base_link, stamped t_k:
 # linear.x / linear.y = largest allowed |surge| / |sway| (m/s) ahead (TEAM contract 4)
 
+GUIDANCE_CORRIDOR = "guidance/corridor"  # geometry_msgs/PolygonStamped, map, stamped t_k: convex free
+# water around the ship and its route ahead (TEAM contract 5)
+
 NAVIGATION_STATE = "navigation/state"  # std_msgs/Float64MultiArray, layout in nav_state.py
 NAVIGATION_ODOM = "navigation/odom"  # nav_msgs/Odometry, map -> base_link, estimate
 
 MPC_PREDICTED_PATH = "mpc/predicted_path"  # nav_msgs/Path, map
+MPC_THRUST_NEED = "mpc/thrust_need"  # geometry_msgs/WrenchStamped, base_link at the berth heading (FLU),
+# stamped t_k: thrust needed to hold the berth under the present disturbance (TEAM contract 6)

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped, TwistStamped
+from geometry_msgs.msg import PolygonStamped, PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -28,11 +28,13 @@ from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.stamps import future_tolerance_ns
 from ship_gnc_common.topics import (
     DIAGNOSTICS,
+    GUIDANCE_CORRIDOR,
     GUIDANCE_MARKERS,
     GUIDANCE_MISSION_STATE,
     GUIDANCE_REFERENCE,
     GUIDANCE_ROUTE,
     GUIDANCE_SPEED_LIMIT,
+    MPC_THRUST_NEED,
     SHIP_POSE,
     SHIP_TWIST,
     STATE_QOS_DEPTH,
@@ -40,6 +42,7 @@ from ship_gnc_common.topics import (
 from ship_guidance.guidance_step import GuidanceBlock, MissionState, PoseInput, TwistInput
 from ship_guidance.markers import map_and_route_markers
 from ship_guidance.mission import build_mission
+from ship_guidance.safety import SafetyMonitor, safety_settings
 from ship_guidance.switcher import tolerance_schedule
 
 MISSION_STATUS_NAME = "guidance: mission"
@@ -76,7 +79,16 @@ class GuidanceNode(Node):
         source = f"parameters of node '{self.get_name()}'"
         self.mission = build_mission(params, source)
         self.cfg = self.mission.settings
-        self.block = GuidanceBlock(self.mission, future_tolerance_ns(params, source))
+        vessel = self.mission.vessel
+        thrusters = vessel.thrusters
+        lo = np.array(thrusters.min_force, dtype=float)
+        astern = getattr(thrusters, "astern_max_force_n", None)  # contract 7, as the MPC bounds it
+        if astern is not None and float(astern) > 0.0:
+            lo[0] = max(lo[0], -float(astern))
+        safety = SafetyMonitor(safety_settings(params, source), self.mission.scenario.harbour,
+                               self.mission.route.waypoints, vessel.length_m, vessel.beam_m, lo,
+                               np.array(thrusters.max_force, dtype=float), vessel.damping_matrix)
+        self.block = GuidanceBlock(self.mission, future_tolerance_ns(params, source), safety=safety)
         self._warned = 0
 
         qos = QoSProfile(depth=STATE_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
@@ -84,12 +96,14 @@ class GuidanceNode(Node):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.reference_pub = self.create_publisher(PoseStamped, GUIDANCE_REFERENCE, qos)
         self.speed_limit_pub = self.create_publisher(TwistStamped, GUIDANCE_SPEED_LIMIT, qos)
+        self.corridor_pub = self.create_publisher(PolygonStamped, GUIDANCE_CORRIDOR, qos)
         self.route_pub = self.create_publisher(Path, GUIDANCE_ROUTE, latched)
         self.markers_pub = self.create_publisher(MarkerArray, GUIDANCE_MARKERS, latched)
         self.mission_pub = self.create_publisher(DiagnosticArray, GUIDANCE_MISSION_STATE, latched)
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
         self.create_subscription(PoseStamped, SHIP_POSE, self._on_pose, qos)
         self.create_subscription(TwistStamped, SHIP_TWIST, self._on_twist, qos)
+        self.create_subscription(WrenchStamped, MPC_THRUST_NEED, self._on_thrust_need, qos)
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self._publish_route()
         self.mission_pub.publish(mission_state_msg(self.block.mission_state))
@@ -119,8 +133,12 @@ class GuidanceNode(Node):
         out = self.block.step_pose(pose, self.get_clock().now().nanoseconds)
         if out is None:
             return self._warn_rejections()
-        self.reference_pub.publish(conv.pose_to_msg(out.eta_ref, out.stamp_ns, self.cfg.map_frame))
+        # corridor and speed limit before the reference: navigation answers the reference with
+        # the state the MPC steps on, so these are in the MPC's queues first
+        if not out.repeat and self.block.last_corridor is not None:
+            self.corridor_pub.publish(conv.polygon_to_msg(self.block.last_corridor, out.stamp_ns, self.cfg.map_frame))
         self.speed_limit_pub.publish(speed_limit_msg(out.speed_limit_mps, out.stamp_ns, self.block.base_frame))
+        self.reference_pub.publish(conv.pose_to_msg(out.eta_ref, out.stamp_ns, self.cfg.map_frame))
         if out.switched:
             wp = self.block.switcher.active_waypoint
             self.get_logger().info(f"t = {out.stamp_ns / 1e9:.0f} s: waypoint {self.block.switcher.active} "
@@ -131,6 +149,18 @@ class GuidanceNode(Node):
         twist = TwistInput(conv.stamp_to_ns(msg.header.stamp), msg.header.frame_id, conv.twist_from_msg(msg))
         changed = self.block.step_twist(twist)
         if changed is not None:
+            self.mission_pub.publish(mission_state_msg(changed))
+            self._publish_diagnostics()
+
+    def _on_thrust_need(self, msg: WrenchStamped) -> None:
+        """``mpc/thrust_need`` (base_link at the berth heading): the abort check (contract 6)."""
+        need = conv.wrench_from_msg(msg)  # FRD
+        if msg.header.frame_id != self.block.base_frame or not np.all(np.isfinite(need)):
+            self.block.rejected["thrust_need_bad"] += 1
+            return self._warn_rejections()
+        changed = self.block.step_thrust_need(need, conv.stamp_to_ns(msg.header.stamp))
+        if changed is not None:
+            self.get_logger().warning(f"mission aborted: {changed.reason}")
             self.mission_pub.publish(mission_state_msg(changed))
             self._publish_diagnostics()
 

@@ -171,13 +171,12 @@ class GuidanceBlock:
             return self.mission_state
         return None
 
-    def step_thrust_need(self, need_frd: np.ndarray, stamp_ns: int,
-                         current_ned: np.ndarray | None = None) -> MissionState | None:
+    def step_thrust_need(self, need_frd: np.ndarray, stamp_ns: int) -> MissionState | None:
         """Compare the MPC's thrust need with the limits; the new mission state on an abort."""
         if self.safety is None or self.mission_state.state in (DOCKED, ABORTED):
             return None
         x, y, _ = self.last_pose
-        abort = self.safety.check_need(need_frd, self.switcher.active, x, y, current_ned)
+        abort = self.safety.check_need(need_frd, self.switcher.active, x, y)
         if abort is None:
             return None
         self.mission_state = MissionState(ABORTED, stamp_ns, abort.reason)

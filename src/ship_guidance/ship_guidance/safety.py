@@ -89,13 +89,14 @@ class SafetyMonitor:
     """Corridor per step and the abort decision, for one mission."""
 
     def __init__(self, settings: SafetySettings, harbour, waypoints, length_m: float, beam_m: float,
-                 u_min: np.ndarray, u_max: np.ndarray) -> None:
+                 u_min: np.ndarray, u_max: np.ndarray, damping_matrix: np.ndarray | None = None) -> None:
         self.settings = settings
         self.harbour = harbour
         self.obstacles = obstacles_of(harbour.land, list(harbour.quays))
         self.waypoints = list(waypoints)
         self.length_m, self.beam_m = float(length_m), float(beam_m)
         self.u_min, self.u_max = np.asarray(u_min, dtype=float), np.asarray(u_max, dtype=float)
+        self.damping = None if damping_matrix is None else np.asarray(damping_matrix, dtype=float)
         self.corridor_failures = 0
         self.aborted: Abort | None = None
 
@@ -120,8 +121,18 @@ class SafetyMonitor:
             self.corridor_failures += 1
             return None
 
-    def check_need(self, need_frd: np.ndarray, active: int, x: float, y: float,
-                   current_ned: np.ndarray | None = None) -> Abort | None:
+    def current_of_need(self, need_frd: np.ndarray) -> np.ndarray | None:
+        """The current (NED, m/s) that the need at the berth heading answers, through the
+        linear damping (``need = D (-c_b)``): all that ``mpc/thrust_need`` carries."""
+        if self.damping is None:
+            return None
+        c_b = -np.linalg.solve(self.damping, np.asarray(need_frd, dtype=float))[:2]
+        berth = self.waypoints[-1]
+        psi = 0.5 * math.pi - berth.yaw_rad  # the berth heading, NED
+        c, s = math.cos(psi), math.sin(psi)
+        return np.array([c * c_b[0] - s * c_b[1], s * c_b[0] + c * c_b[1]])
+
+    def check_need(self, need_frd: np.ndarray, active: int, x: float, y: float) -> Abort | None:
         """Abort when, near or on the final approach, a DOF needs more than the share of its limit."""
         if self.aborted is not None or not self.settings.abort_enabled:
             return None
@@ -137,7 +148,7 @@ class SafetyMonitor:
             return None
         reason = (f"thrust authority: {DOFS[worst]} needs {abs(need[worst]):.4g} of {limit[worst]:.4g} "
                   f"({share[worst]:.0%} > {self.settings.abort_share:.0%}) to hold the berth")
-        self.aborted = Abort(reason, self.stand_off(x, y, active, current_ned))
+        self.aborted = Abort(reason, self.stand_off(x, y, active, self.current_of_need(need)))
         return self.aborted
 
     def stand_off(self, x: float, y: float, active: int, current_ned: np.ndarray | None) -> tuple[float, float, float]:

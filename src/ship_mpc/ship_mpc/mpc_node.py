@@ -16,26 +16,36 @@ from collections import deque
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PolygonStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Path
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
 from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.errors import ConfigError
-from ship_gnc_common.frames import wrap_angle
+from ship_gnc_common.frames import enu_yaw_to_ned_heading, quaternion_xyzw_to_yaw, wrap_angle
 from ship_gnc_common.realtime import own_core, spin_busy_polling
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
 from ship_gnc_common.stamps import finite_diagnostics, future_tolerance_ns, seconds_to_ns
-from ship_gnc_common.topics import DIAGNOSTICS, MPC_PREDICTED_PATH, NAVIGATION_STATE, SHIP_THRUST_CMD, STATE_QOS_DEPTH
+from ship_gnc_common.topics import (
+    DIAGNOSTICS,
+    GUIDANCE_CORRIDOR,
+    GUIDANCE_ROUTE,
+    GUIDANCE_SPEED_LIMIT,
+    MPC_PREDICTED_PATH,
+    MPC_THRUST_NEED,
+    NAVIGATION_STATE,
+    SHIP_THRUST_CMD,
+    STATE_QOS_DEPTH,
+)
 from ship_gnc_common.vessel import load_vessel
 from ship_mpc.controller import MpcController
-from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput
-from ship_mpc.settings import mpc_settings, node_settings
+from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput, Stamped
+from ship_mpc.settings import mpc_settings, node_settings, thrust_authority
 
 TIMING_WINDOW = 1000  # steps kept for the median / p99 in diagnostics
 
@@ -61,7 +71,13 @@ class MpcNode(Node):
         settings = mpc_settings(params, vessel, source)
         self.controller = MpcController(vessel, settings)
         self.block = MpcBlock(self.controller, seconds_to_ns(self.cfg.state_max_age_s),
-                              future_tolerance_ns(params, source))
+                              future_tolerance_ns(params, source),
+                              corridor_max_age_ns=seconds_to_ns(float(params["constraints.corridor_max_age_s"])),
+                              authority=thrust_authority(params, vessel, settings))
+        self._corridor: Stamped | None = None  # the latest guidance/corridor, map (ENU) vertices
+        self._speed_limit: Stamped | None = None  # the latest guidance/speed_limit [surge, sway]
+        self._berth_psi_ned: float | None = None  # from the last pose of guidance/route
+        self._need_stamp = -1
         self.step_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
         self.solve_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
         self._rejected_logged = 0
@@ -75,7 +91,13 @@ class MpcNode(Node):
         self.cmd_pub = self.create_publisher(WrenchStamped, SHIP_THRUST_CMD, qos)
         self.path_pub = self.create_publisher(Path, MPC_PREDICTED_PATH, QoSProfile(depth=1))
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
+        self.need_pub = self.create_publisher(WrenchStamped, MPC_THRUST_NEED, qos)
         self._state_sub = self.create_subscription(Float64MultiArray, NAVIGATION_STATE, self._on_state, qos)
+        self.create_subscription(PolygonStamped, GUIDANCE_CORRIDOR, self._on_corridor, qos)
+        self.create_subscription(TwistStamped, GUIDANCE_SPEED_LIMIT, self._on_speed_limit, qos)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(Path, GUIDANCE_ROUTE, self._on_route, latched)
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self.get_logger().info(
             f"{settings.formulation}, N = {settings.horizon_steps} at Ts = {settings.sample_time_s} s, "
@@ -88,10 +110,15 @@ class MpcNode(Node):
         except ValueError as exc:
             self.block.reject_malformed(str(exc))
             return self._log_rejections()
-        answer = self.block.step(MpcInput(nav), self._clock.now().nanoseconds)
+        answer = self.block.step(MpcInput(nav, self._corridor, self._speed_limit, self._berth_psi_ned),
+                                 self._clock.now().nanoseconds)
         if answer is None:
             return self._log_rejections()
         self._answer(answer, start)
+        need = self.block.last_need
+        if need is not None and self.block.last_need_stamp_ns != self._need_stamp and np.all(np.isfinite(need.need)):
+            self._need_stamp = self.block.last_need_stamp_ns  # contract 6: base_link at the berth heading
+            self.need_pub.publish(conv.wrench_to_msg(need.need, self._need_stamp, self.cfg.base_frame))
         if answer.rejected is not None:
             return self._log_rejections()
         step = answer.step
@@ -106,6 +133,29 @@ class MpcNode(Node):
         if step.status != "optimal":
             self.get_logger().warning(f"QP not solved ({step.solver_status}): {step.status} command",
                                       throttle_duration_sec=self.cfg.log_throttle_s)
+
+    def _on_corridor(self, msg: PolygonStamped) -> None:
+        """Keep the latest corridor; the block judges its age and shape at the next state."""
+        if msg.header.frame_id != self.cfg.map_frame:
+            self.block.rejected["corridor_wrong_frame"] += 1
+            return self._log_rejections()
+        self._corridor = Stamped(conv.stamp_to_ns(msg.header.stamp), conv.polygon_from_msg(msg))
+
+    def _on_speed_limit(self, msg: TwistStamped) -> None:
+        if msg.header.frame_id != self.cfg.base_frame:
+            self.block.rejected["speed_limit_wrong_frame"] += 1
+            return self._log_rejections()
+        self._speed_limit = Stamped(conv.stamp_to_ns(msg.header.stamp),
+                                    np.array([msg.twist.linear.x, msg.twist.linear.y], dtype=float))
+
+    def _on_route(self, msg: Path) -> None:
+        """The berth heading (the route's last pose) for the thrust need."""
+        if not msg.poses:
+            return
+        q = msg.poses[-1].pose.orientation
+        psi = enu_yaw_to_ned_heading(quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w))
+        if np.isfinite(psi):
+            self._berth_psi_ned = float(psi)
 
     def poll_state(self) -> bool:
         """Take and handle one waiting state without the executor (the busy-poll path);

@@ -86,6 +86,7 @@ class MpcBlock:
     corridor_max_age_ns: int = 30 * NS_PER_S
     authority: ThrustAuthority | None = None
     last_need: ThrustNeed | None = None
+    last_need_stamp_ns: int = 0  # the step whose state gave ``last_need``
     slack_counts: Counter = field(default_factory=Counter)  # steps with a slack, per group
     penalty_inexact: int = 0  # steps whose slack came back while the hard problem was feasible
     hard_infeasible: int = 0  # steps whose hard problem was infeasible (the slack stood)
@@ -163,7 +164,7 @@ class MpcBlock:
         if self.authority is not None and inp.berth_psi_ned is not None:
             need = self.authority.update(nav.state, float(nav.origin_ned[2]), inp.berth_psi_ned)
             if need is not None and np.all(np.isfinite(need.need)):
-                self.last_need = need
+                self.last_need, self.last_need_stamp_ns = need, stamp
         self.status_counts[step.status] += 1
         self._bad_in_a_row = 0
         u = self._guard(step.u)
