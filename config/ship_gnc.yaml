@@ -127,6 +127,8 @@ mpc:
         margin_max_m: 8.0            # ... up to this (m)
         slack_quadratic_per_m2: 1.0e4
         slack_linear_per_m: 1.0e6
+      match: exact                   # exact: a state waits for the corridor and speed limit of its step
+                                     # once they have come (lockstep) | latest: take what is there
       corridor_max_age_s: 30.0       # a corridor or speed limit older than the state by more (sim s)
                                      # is stale: counted, and the step falls back (see mpc_step)
     thrust_need:                     # mpc/thrust_need: thrust to hold the berth against the disturbance

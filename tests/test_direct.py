@@ -17,7 +17,7 @@ HARD = """  navigation: {estimator.enabled: true}
 """
 HARD_DISTURBANCES = ("disturbances: {}", "disturbances: {seed: 7, current: {speed_mps: 0.3, set_toward_deg: 60.0}, "
                      "noise: {enabled: true}}")
-LIMIT = ("limits: {time_s: 4000.0}", "limits: {time_s: 1000.0}")
+LIMIT = ("limits: {time_s: 4000.0}", "limits: {time_s: 1400.0}")  # two switches at the schedule's speed
 
 
 def stamped(bag, topic, fields):
@@ -52,7 +52,7 @@ def test_direct_and_lockstep_graph_give_the_same_run(tmp_path):
     graph = ship_gnc("run", str(scenario), "--out", str(tmp_path / "graph"), "--progress-period", "30")
     assert graph.returncode == 1 and "outcome: time limit" in graph.stdout, graph.stdout[-2000:] + graph.stderr
     direct = run_direct(scenario, bag_dir=tmp_path / "direct" / "bag")
-    assert direct.outcome == "time limit" and direct.exit_code == 1 and direct.sim_s == 1000.0
+    assert direct.outcome == "time limit" and direct.exit_code == 1 and direct.sim_s == 1400.0
     for topic, fields in (("/ship/ground_truth", truth), ("/ship/thrust_cmd", command),
                           ("/guidance/reference", reference)):
         a = stamped(tmp_path / "direct" / "bag", topic, fields)
@@ -75,7 +75,7 @@ def test_run_direct_docks_south_harbour_and_reports_without_a_bag():
     rep = result.report
     assert rep["docked"] is True and rep["time_to_dock_s"] == result.sim_s
     assert rep["final_position_error_m"] < 5.0 and rep["min_hull_clearance_m"] > 0.0
-    assert rep["waypoint_switches"] == 4 and result.wall_s > 0.0
+    assert rep["waypoint_switches"] == 3 and result.wall_s > 0.0
 
 
 def test_overrides_are_deep_merged_and_checked():

@@ -295,8 +295,10 @@ class DirectSimulator:
                 bag.mission_state(aborted)
         ref = self.guidance.step_pose(PoseInput(t, self.map_frame, eta_w), t)
         if ref is not None and not ref.repeat:  # guidance/corridor and guidance/speed_limit of this step
-            if self.guidance.last_corridor is not None:
-                self._corridor = Stamped(t, self.guidance.last_corridor)
+            safety = self.guidance.safety
+            if safety is not None and safety.settings.corridor_enabled:  # Point32 on the wire: float32
+                vertices = self.guidance.last_corridor if self.guidance.last_corridor is not None else np.zeros((0, 2))
+                self._corridor = Stamped(t, vertices.astype(np.float32).astype(float))
             self._speed_limit = Stamped(t, np.array(ref.speed_limit_mps, dtype=float))
         nav = self.navigation
         outputs = [nav.on_pose(StampedInput(t, self.map_frame, eta_w), t),

@@ -135,8 +135,11 @@ class GuidanceNode(Node):
             return self._warn_rejections()
         # corridor and speed limit before the reference: navigation answers the reference with
         # the state the MPC steps on, so these are in the MPC's queues first
-        if not out.repeat and self.block.last_corridor is not None:
-            self.corridor_pub.publish(conv.polygon_to_msg(self.block.last_corridor, out.stamp_ns, self.cfg.map_frame))
+        if not out.repeat and self.block.safety is not None and self.block.safety.settings.corridor_enabled:
+            # no region this step (the ship inside an obstacle): an empty polygon, which the MPC
+            # refuses like a lost corridor, instead of silence it would wait for
+            vertices = self.block.last_corridor if self.block.last_corridor is not None else np.zeros((0, 2))
+            self.corridor_pub.publish(conv.polygon_to_msg(vertices, out.stamp_ns, self.cfg.map_frame))
         self.speed_limit_pub.publish(speed_limit_msg(out.speed_limit_mps, out.stamp_ns, self.block.base_frame))
         self.reference_pub.publish(conv.pose_to_msg(out.eta_ref, out.stamp_ns, self.cfg.map_frame))
         if out.switched:

@@ -78,6 +78,8 @@ class MpcNode(Node):
         self._speed_limit: Stamped | None = None  # the latest guidance/speed_limit [surge, sway]
         self._berth_psi_ned: float | None = None  # from the last pose of guidance/route
         self._need_stamp = -1
+        self._match_exact = str(params["constraints.match"]) == "exact"
+        self._pending: tuple | None = None  # a state waiting for guidance's inputs of its step
         self.step_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
         self.solve_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
         self._rejected_logged = 0
@@ -103,6 +105,14 @@ class MpcNode(Node):
             f"{settings.formulation}, N = {settings.horizon_steps} at Ts = {settings.sample_time_s} s, "
             f"{settings.terminal_cost} terminal cost, solver {settings.solver}, {self.controller.qp.nz} variables")
 
+    def _guidance_behind(self, stamp_ns: int) -> bool:
+        """Lockstep (``constraints.match: exact``): a corridor or speed limit has come before,
+        but not yet the one of this step; guidance publishes both before the reference that
+        the state follows, yet across topics DDS does not order them, so the state waits."""
+        if not self._match_exact:
+            return False
+        return any(g is not None and g.stamp_ns < stamp_ns for g in (self._corridor, self._speed_limit))
+
     def _on_state(self, msg: Float64MultiArray) -> None:
         start = time.perf_counter()
         try:
@@ -110,6 +120,20 @@ class MpcNode(Node):
         except ValueError as exc:
             self.block.reject_malformed(str(exc))
             return self._log_rejections()
+        pending, self._pending = self._pending, None
+        if pending is not None and pending[0].stamp_ns < nav.stamp_ns:
+            self._step(*pending)  # a newer step came: answer the waiting one with what there is
+        if nav.stamp_ns != self.block.last_stamp_ns and self._guidance_behind(nav.stamp_ns):
+            self._pending = (nav, start)
+            return
+        self._step(nav, start)
+
+    def _release_pending(self) -> None:
+        if self._pending is not None and not self._guidance_behind(self._pending[0].stamp_ns):
+            pending, self._pending = self._pending, None
+            self._step(*pending)
+
+    def _step(self, nav, start: float) -> None:
         answer = self.block.step(MpcInput(nav, self._corridor, self._speed_limit, self._berth_psi_ned),
                                  self._clock.now().nanoseconds)
         if answer is None:
@@ -140,6 +164,7 @@ class MpcNode(Node):
             self.block.rejected["corridor_wrong_frame"] += 1
             return self._log_rejections()
         self._corridor = Stamped(conv.stamp_to_ns(msg.header.stamp), conv.polygon_from_msg(msg))
+        self._release_pending()
 
     def _on_speed_limit(self, msg: TwistStamped) -> None:
         if msg.header.frame_id != self.cfg.base_frame:
@@ -147,6 +172,7 @@ class MpcNode(Node):
             return self._log_rejections()
         self._speed_limit = Stamped(conv.stamp_to_ns(msg.header.stamp),
                                     np.array([msg.twist.linear.x, msg.twist.linear.y], dtype=float))
+        self._release_pending()
 
     def _on_route(self, msg: Path) -> None:
         """The berth heading (the route's last pose) for the thrust need."""

@@ -152,6 +152,8 @@ def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, o
 
 def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:
     """The node-level settings (frames, timing)."""
+    if str(p["constraints.match"]) not in ("exact", "latest"):
+        raise ConfigError(source, "constraints.match", "must be 'exact' or 'latest'")
     for name in ("state_max_age_s", "diagnostics_period_s"):
         if not float(p[name]) > 0.0:
             raise ConfigError(source, name, "must be > 0")
