@@ -23,6 +23,11 @@
    waypoint that splits the turn) and, failing that, to other points; if the path still
    fails, the route is planned through a *turning* point in open water where any turn fits.
    A refusal names the point or leg, the room it has, the room it needs and the parameter.
+   Margins: every turn after the start keeps the safety margin (a long hull swings most
+   when it turns; the start, at rest, the berth margin); legs keep it too, except within
+   ``slow_zone_m`` of the berth along the route (three ship lengths, where the speed
+   schedule holds the ship at 1 m/s or less), where they keep the berth margin.  The search
+   is bounded (expansions, ``planning_time_budget_s``).
 6. Yaw per waypoint: the path tangent (or the slope of the nearest bound, thesis), the
    outgoing heading after turns over 45 deg (the ship turns at the pivot before it leaves).
 
