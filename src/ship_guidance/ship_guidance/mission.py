@@ -15,6 +15,8 @@ from ship_guidance.speed_schedule import SpeedSchedule, SpeedZone
 from ship_guidance.switcher import WaypointSwitcher, tolerance_schedule
 from ship_guidance.voronoi_planner import PlannerSettings, PlanningError, Route, plan_route
 
+LINE_UP_KINDS = ("entry", "approach")  # waypoints where the ship turns onto the berth line
+
 
 @dataclass(frozen=True)
 class Mission:
@@ -29,16 +31,45 @@ class Mission:
     warnings: list[str] = field(default_factory=list)  # e.g. a given time limit shorter than the route needs
 
     def switcher(self) -> WaypointSwitcher:
-        """A fresh switcher over the route with the preset's tolerance schedule."""
-        n = len(self.route.waypoints) - 1
-        return WaypointSwitcher(self.route.waypoints, self.scenario.start[:2],
-                                tolerance_schedule(self.settings.position_tolerances_m, n),
-                                tolerance_schedule(self.settings.yaw_tolerances_rad, n), self.settings.docking)
+        """A fresh switcher over the route with the preset's tolerance schedule; the points where
+        the ship lines up on the berth line (entry and approach) take the tighter line-up
+        tolerances, so the ship starts the run along a wall or into a basin aligned."""
+        wps = self.route.waypoints
+        n = len(wps) - 1
+        position = tolerance_schedule(self.settings.position_tolerances_m, n)
+        yaw = tolerance_schedule(self.settings.yaw_tolerances_rad, n)
+        for i, w in enumerate(wps[:-1]):
+            if w.kind in LINE_UP_KINDS:
+                position[i] = min(position[i], self.settings.line_up_position_tolerance_m)
+                yaw[i] = min(yaw[i], self.settings.line_up_yaw_tolerance_rad)
+        return WaypointSwitcher(wps, self.scenario.start[:2], position, yaw, self.settings.docking)
 
 
 def speed_zones(scenario: Scenario) -> tuple[SpeedZone, ...]:
-    """The map's speed zones (contract 4: ``HarbourMap.speed_zones``, parsed by the map loader)."""
-    return tuple(getattr(scenario.harbour, "speed_zones", ()) or ())
+    """The map's speed zones (contract 4: ``HarbourMap.speed_zones``, parsed by the map loader);
+    until the loader has them, read here from the map file (polygons with ``max_speed_mps``)."""
+    zones = getattr(scenario.harbour, "speed_zones", None)
+    if zones is not None:
+        return tuple(zones)
+    import json
+
+    from shapely.geometry import shape
+
+    from ship_guidance.harbour_map import _projected
+
+    doc = json.loads(scenario.map_path.read_text())
+    wgs84 = (doc.get("ship_gnc") or {}).get("frame") == "wgs84"
+    out = []
+    for index, feature in enumerate(doc.get("features") or []):
+        value = (feature.get("properties") or {}).get("max_speed_mps")
+        geometry = feature.get("geometry") or {}
+        if value is None or geometry.get("type") not in ("Polygon", "MultiPolygon"):
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0.0:
+            raise ConfigError(str(scenario.map_path), f"features[{index}].properties.max_speed_mps",
+                              "must be a number > 0 (m/s)")
+        out.append((shape(_projected(geometry, scenario.harbour.origin) if wgs84 else geometry), float(value)))
+    return tuple(out)
 
 
 def required_time_s(schedule: SpeedSchedule, settings: GuidanceSettings) -> float:
@@ -61,13 +92,16 @@ def time_limit(scenario: Scenario, schedule: SpeedSchedule, settings: GuidanceSe
 
 
 def berth_planner_settings(scenario: Scenario, planner: PlannerSettings) -> PlannerSettings:
-    """The berth's own approach (contract 7: ``approach: ahead | astern``, ``approach_length_m``) over the
-    guidance parameters, when the scenario gives them."""
+    """The berth's own approach (contract 7: ``approach: ahead | astern``, ``approach_length_m``)
+    over the guidance parameters, when the scenario's berth gives them (an ``ahead`` berth, the
+    loader's default, leaves the guidance parameter ``approach`` as it is)."""
     changes: dict[str, object] = {}
     approach = getattr(scenario, "berth_approach", None)
-    if approach is not None:
+    if approach is not None and str(approach) != "ahead":
         changes["approach"] = str(approach)
-    length = getattr(scenario, "berth_approach_length_m", None)
+    length = getattr(scenario, "approach_length_m", None)
+    if length is None:
+        length = getattr(scenario, "berth_approach_length_m", None)
     if length is not None:
         changes["approach_distance_m"] = float(length)
     return dataclasses.replace(planner, **changes) if changes else planner
