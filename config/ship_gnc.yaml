@@ -125,6 +125,7 @@ mpc:
         margin_m: 1.0                # hull corners keep this far inside the corridor at rest (m) ...
         margin_per_mps: 5.0          # ... plus this per m/s of the planned speed (m per m/s) ...
         margin_max_m: 8.0            # ... up to this (m)
+        horizon_steps: 0             # predicted steps with rows (0: all N)
         slack_quadratic_per_m2: 1.0e4
         slack_linear_per_m: 1.0e6
       match: exact                   # exact: a state waits for the corridor and speed limit of its step

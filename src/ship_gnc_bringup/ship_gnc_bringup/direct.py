@@ -242,8 +242,9 @@ class DirectSimulator:
                             corridor_max_age_ns=seconds_to_ns(float(params.mpc["constraints.corridor_max_age_s"])),
                             authority=thrust_authority(params.mpc, mpc_vessel, s))
         self.mpc_cfg = mpc_node
-        safety = SafetyMonitor(safety_settings(params.guidance, "guidance parameters"), self.scenario.harbour,
-                               mission.route.waypoints, mission.vessel.length_m, mission.vessel.beam_m,
+        safety = SafetyMonitor(safety_settings(params.guidance, "guidance parameters", mission.scenario),
+                               self.scenario.harbour, mission.route.waypoints, mission.vessel.length_m,
+                               mission.vessel.beam_m,
                                *thrust_bounds(mission.vessel), mission.vessel.damping_matrix)
         self.guidance = GuidanceBlock(mission, future_tolerance_ns(params.guidance, "guidance"),
                                       base_frame=plant_cfg.base_frame, safety=safety)

@@ -20,7 +20,7 @@ import numpy as np
 from shapely.geometry import LineString, Point, Polygon
 
 from ship_gnc_common.errors import ConfigError
-from ship_gnc_common.stack_config import ParamValue
+from ship_gnc_common.stack_config import ParamValue, coerce
 from ship_guidance.corridor import CorridorSettings, corridor, obstacles_of, route_ahead
 
 DOFS = ("surge", "sway", "yaw")
@@ -40,8 +40,12 @@ class SafetySettings:
     abort_legs_checked: int  # legs before the berth on which the need is checked (large: all)
 
 
-def safety_settings(p: dict[str, ParamValue], source: str) -> SafetySettings:
-    """Read and check the parameters; errors name the key."""
+def safety_settings(p: dict[str, ParamValue], source: str, scenario=None) -> SafetySettings:
+    """Read and check the parameters, with the scenario's ``guidance`` section over them (as
+    :func:`ship_guidance.mission.build_mission` applies it); errors name the key."""
+    if scenario is not None:
+        p = {**p, **{k: coerce(v, p[k], scenario.source, f"scenario.guidance.{k}")
+                     for k, v in scenario.guidance_overrides.items() if k in p}}
     def positive(key: str) -> float:
         value = float(p[key])
         if not (math.isfinite(value) and value > 0.0):

@@ -67,6 +67,7 @@ class MpcSettings:
     obstacle_margin_m: float = 0.0  # hull corners keep this far inside the corridor at rest,
     obstacle_margin_per_mps: float = 0.0  # plus this per m/s of the planned speed,
     obstacle_margin_max_m: float = 0.0  # up to this
+    obstacle_steps: int = 0  # predicted steps with obstacle rows (0: the whole horizon)
     hull_points_body: np.ndarray | None = None  # (P, 2) FRD points whose predictions the rows keep inside
     slack_tolerance: float = 1e-9  # a slack above this is a violation to be checked
 
@@ -203,7 +204,8 @@ class MpcController:
             from ship_mpc.obstacle_rows import ObstacleRows
             self.obstacle_rows = ObstacleRows(self.qp, np.asarray(s.hull_points_body, dtype=float),
                                               s.obstacle_margin_m, s.obstacle_margin_per_mps,
-                                              max(s.obstacle_margin_max_m, s.obstacle_margin_m), s.sample_time_s)
+                                              max(s.obstacle_margin_max_m, s.obstacle_margin_m), s.sample_time_s,
+                                              s.obstacle_steps)
         self._upper = np.zeros(self.qp.a.shape[0])
         self._a_rows: np.ndarray | None = None
 

@@ -72,7 +72,7 @@ class ObstacleRows:
     """Builds the obstacle block of ``A`` and its bounds each step."""
 
     def __init__(self, qp: QpData, hull_points_frd: np.ndarray, margin_m: float, margin_per_mps: float = 0.0,
-                 margin_max_m: float = 0.0, sample_time_s: float = 1.0) -> None:
+                 margin_max_m: float = 0.0, sample_time_s: float = 1.0, steps: int | None = None) -> None:
         if qp.pose_w is None or qp.obstacle_rows_per_step <= 0:
             raise ValueError("the QP has no obstacle rows or no pose prediction maps")
         self.qp = qp
@@ -83,6 +83,9 @@ class ObstacleRows:
         self.margin_per_mps = float(margin_per_mps)
         self.margin_max_m = max(float(margin_max_m), self.margin_m)
         self.ts = float(sample_time_s)
+        # predicted steps that get rows: the velocity-form free response carries the last
+        # step's (noisy) displacement through the whole horizon, so far steps would bind on noise
+        self.steps = qp.horizon if steps is None or steps <= 0 else min(int(steps), qp.horizon)
         self.k = qp.obstacle_rows_per_step
         n = qp.horizon
         # the predicted pose rows [x_k, y_k, psi_k] of the decision variables, per step
@@ -120,6 +123,7 @@ class ObstacleRows:
         slope = np.einsum("nmd,md->nm", drc[steps, worst], normals)  # n_j' R'(psi_bar) c
         self._g = np.concatenate([np.broadcast_to(normals, (n, *normals.shape)), slope[..., None]], axis=2)
         self._h = offsets - lean_max + psi_bar[:, None] * slope  # (n, M)
+        self._h[self.steps:] = INACTIVE_ROW
         self._clearance = offsets - guide[:, :2] @ normals.T - lean_max  # (n, M) at the guide poses
 
     def violation(self, pose: np.ndarray) -> float:

@@ -147,6 +147,7 @@ def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, o
                 obstacle_margin_m=float(p["constraints.obstacle.margin_m"]),
                 obstacle_margin_per_mps=float(p["constraints.obstacle.margin_per_mps"]),
                 obstacle_margin_max_m=float(p["constraints.obstacle.margin_max_m"]),
+                obstacle_steps=int(p["constraints.obstacle.horizon_steps"]),
                 hull_points_body=hull_corners_frd(vessel.length_m, vessel.beam_m))
 
 
