@@ -22,7 +22,7 @@ from ship_gnc_common.stamps import NS_PER_S, TIME_MAX_NS
 from ship_gnc_common.vessel import Vessel
 from ship_guidance.guidance_step import GuidanceBlock, MissionState, PoseInput, ReferenceOutput, TwistInput
 from ship_mpc.controller import MpcController, MpcSettings
-from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput
+from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput, Stamped
 from ship_navigation.estimator import EstimatorSettings, ShipEkf
 from ship_navigation.navigation_step import NavigationBlock, NavigationOutput, StampedInput
 from ship_navigation.settings import navigation_settings
@@ -56,16 +56,21 @@ class StepRecord:
     reference: ReferenceOutput | None = None
     navigation: list[NavigationOutput] = field(default_factory=list)
     answers: list[tuple[MpcAnswer, NavigationOutput]] = field(default_factory=list)
-    mission_change: MissionState | None = None
+    mission_change: MissionState | None = None  # docked (from the twist of this step)
+    abort_change: MissionState | None = None  # holding / aborted (from the MPC's last thrust need)
 
 
 class ControlLoop:
     """The blocks of one graph, stepped in the graph's lockstep order."""
 
     def __init__(self, plant: PlantBlock, navigation: NavigationBlock, mpc: MpcBlock,
-                 guidance: GuidanceBlock | None = None, map_frame: str = "map", base_frame: str = "base_link") -> None:
+                 guidance: GuidanceBlock | None = None, map_frame: str = "map", base_frame: str = "base_link",
+                 berth_psi_ned: float | None = None) -> None:
         self.plant, self.navigation, self.mpc, self.guidance = plant, navigation, mpc, guidance
         self.map_frame, self.base_frame = map_frame, base_frame
+        self.berth_psi_ned = berth_psi_ned  # for the thrust need (the MPC node reads it from guidance/route)
+        self._corridor: Stamped | None = None  # guidance/corridor as the MPC node last received it
+        self._speed_limit: Stamped | None = None  # guidance/speed_limit likewise
 
     def measure(self) -> PlantOutput:
         """The plant's measurement of the due step (raises PlantDiverged when not finite)."""
@@ -76,19 +81,24 @@ class ControlLoop:
         t, m = out.stamp_ns, out.measurement
         eta_w, nu_w, tau_w = wire_pose(m.eta), wire_body(m.nu), wire_body(m.tau)
         rec = StepRecord()
+        if self.guidance is not None and self.mpc.last_need is not None:  # mpc/thrust_need of the last step
+            need = self.mpc.last_need
+            rec.abort_change = self.guidance.step_thrust_need(wire_body(need.need), self.mpc.last_need_stamp_ns)
         nav = self.navigation
         outputs = [nav.on_pose(StampedInput(t, self.map_frame, eta_w), t),
                    nav.on_twist(StampedInput(t, self.base_frame, nu_w), t),
                    nav.on_thrust(StampedInput(t, self.base_frame, tau_w), t)]
         if self.guidance is not None:
             rec.reference = self.guidance.step_pose(PoseInput(t, self.map_frame, eta_w), t)
+            if rec.reference is not None and not rec.reference.repeat:
+                self._take_guidance_outputs(t, rec.reference)
             if rec.reference is not None:
                 outputs.append(nav.on_reference(StampedInput(t, self.map_frame, wire_pose(rec.reference.eta_ref)), t))
         for nav_out in outputs:
             if nav_out is None:
                 continue
             rec.navigation.append(nav_out)
-            answer = self.mpc.step(MpcInput(nav_out.nav), t)
+            answer = self.mpc.step(MpcInput(nav_out.nav, self._corridor, self._speed_limit, self.berth_psi_ned), t)
             if answer is None:
                 continue
             rec.answers.append((answer, nav_out))
@@ -96,6 +106,15 @@ class ControlLoop:
         if self.guidance is not None:
             rec.mission_change = self.guidance.step_twist(TwistInput(t, self.base_frame, nu_w))
         return rec
+
+    def _take_guidance_outputs(self, t: int, ref: ReferenceOutput) -> None:
+        """guidance/corridor and guidance/speed_limit of step ``t`` as the MPC node receives them."""
+        safety = self.guidance.safety
+        if safety is not None and safety.settings.corridor_enabled:  # Point32 on the wire: float32
+            corridor = self.guidance.last_corridor
+            vertices = corridor if corridor is not None else np.zeros((0, 2))
+            self._corridor = Stamped(t, vertices.astype(np.float32).astype(float))
+        self._speed_limit = Stamped(t, np.array(ref.speed_limit_mps, dtype=float))
 
     def finish_step(self) -> None:
         """Integrate the step with the command the plant accepted (or holds)."""
