@@ -4,7 +4,8 @@
   keeps its working set between solves (warm start).  The default: exact and fastest.
 * :class:`OsqpBackend` - OSQP (ADMM), as the design asks; warm started, with polishing.
   At its default tolerances its first move can be far from the optimum, so the defaults
-  in config are eps 1e-6 with polishing.
+  in config are eps 1e-7 with polishing.  It solves in slack columns scaled so that each
+  slack's linear (exact-penalty) weight is at most 1 (:func:`osqp_column_scale`).
 
 Both solve ``min 0.5 z'Hz + f'z  s.t.  box_lower <= z <= box_upper,  A z <= upper``.
 Per solve the linear term, the row bounds and, when given, the obstacle block of ``A``
@@ -103,8 +104,28 @@ class DaqpBackend:
                           np.asarray(info["lam"], dtype=float))
 
 
+def osqp_column_scale(qp: QpData) -> np.ndarray:
+    """Per variable ``d`` of the change ``z = d * y`` OSQP solves in: 1 for the inputs, and
+    ``1 / f_slack`` for a slack whose linear weight ``f_slack`` exceeds 1.
+
+    Why: OSQP scales the whole cost by the largest |q| entry.  The exact-penalty weight of
+    the thrust slack (1e9 in config: ~86 in the normalised units where max diag H = 1) is
+    four orders above the inputs' linear terms, so that scaling shrinks the inputs' part of
+    the cost and ADMM ends "solved inaccurate" at max_iter on steps pressing the bounds.
+    In ``y`` the slack's weight is 1; the problem and its optimum are the same (a change
+    of variables, not of the penalty), and the row multipliers are unchanged.
+    """
+    d = np.ones(qp.nz)
+    for g in qp.groups:
+        weight = abs(float(qp.f_const[g.slack_index]))
+        if weight > 1.0:
+            d[g.slack_index] = 1.0 / weight
+    return d
+
+
 class OsqpBackend:
-    """OSQP on the condensed QP, set up once and warm started."""
+    """OSQP on the condensed QP, set up once and warm started, in the variables ``y = z / d``
+    (:func:`osqp_column_scale`); solutions and multipliers are returned for ``z``."""
 
     name = "osqp"
 
@@ -116,7 +137,9 @@ class OsqpBackend:
         # the identity (box rows) above the general rows, every general entry kept in the
         # pattern, so that a new obstacle block is an update of the values, not of the structure
         nz, m = qp.nz, qp.a.shape[0]
-        dense = np.vstack([np.eye(nz), qp.a])
+        self._d = d = osqp_column_scale(qp)
+        # box rows stay the identity on y (bounds divided by d); general rows are A diag(d)
+        dense = np.vstack([np.eye(nz), qp.a * d])
         pattern = np.vstack([np.eye(nz), np.ones((m, nz))]) != 0.0
         rows_idx, cols_idx = np.nonzero(pattern.T)  # column-major: CSC order
         a = sp.csc_matrix((dense.T[rows_idx, cols_idx], (cols_idx, rows_idx)), shape=(nz + m, nz))
@@ -124,14 +147,15 @@ class OsqpBackend:
         self._dense = dense
         self._pattern_t = (rows_idx, cols_idx)
         self._block = obstacle_block(qp)
-        self._lower = np.concatenate([qp.box_lower, np.full(m, -np.inf)])
-        self._upper = np.concatenate([qp.box_upper, qp.upper_const])
+        self._lower = np.concatenate([qp.box_lower / d, np.full(m, -np.inf)])
+        self._upper = np.concatenate([qp.box_upper / d, qp.upper_const])
         self._upper[self._upper >= 1e30] = np.inf
-        self._soft_box = qp.box_upper.copy()
-        self._hard_box = hard_box_upper(qp)
+        self._soft_box = qp.box_upper / d
+        self._hard_box = hard_box_upper(qp) / d
         self._n_box = qp.nz
         self._solver = osqp.OSQP()
-        self._solver.setup(P=sp.triu(sp.csc_matrix(qp.h), format="csc"), q=np.zeros(qp.nz), A=a,
+        p_scaled = qp.h * np.outer(d, d)
+        self._solver.setup(P=sp.triu(sp.csc_matrix(p_scaled), format="csc"), q=np.zeros(qp.nz), A=a,
                            l=self._lower, u=self._upper.copy(), eps_abs=eps_abs, eps_rel=eps_rel,
                            polishing=polish, max_iter=int(max_iter), warm_starting=True, verbose=False,
                            adaptive_rho_interval=int(adaptive_rho_interval))
@@ -141,16 +165,20 @@ class OsqpBackend:
         start = time.perf_counter()
         self._upper[self._n_box:] = np.where(row_upper >= 1e30, np.inf, row_upper)
         self._upper[:self._n_box] = self._hard_box if hard else self._soft_box
+        q = f * self._d
         if obstacle_rows is not None:
-            self._dense[self._n_box + self._block.start:self._n_box + self._block.stop] = obstacle_rows
-            self._solver.update(q=f, u=self._upper, Ax=self._dense.T[self._pattern_t])
+            self._dense[self._n_box + self._block.start:self._n_box + self._block.stop] = obstacle_rows * self._d
+            self._solver.update(q=q, u=self._upper, Ax=self._dense.T[self._pattern_t])
         else:
-            self._solver.update(q=f, u=self._upper)
+            self._solver.update(q=q, u=self._upper)
         result = self._solver.solve(raise_error=False)
         elapsed = time.perf_counter() - start
         ok = result.info.status_val == 1 and result.x is not None and np.all(np.isfinite(result.x))
-        z = np.asarray(result.x, dtype=float) if result.x is not None else np.full(self._qp.nz, np.nan)
-        duals = np.asarray(result.y, dtype=float) if ok and result.y is not None else None
+        z = self._d * np.asarray(result.x, dtype=float) if result.x is not None else np.full(self._qp.nz, np.nan)
+        duals = None
+        if ok and result.y is not None:
+            duals = np.asarray(result.y, dtype=float).copy()
+            duals[:self._n_box] /= self._d  # a box row bounds y = z / d: its multiplier on z is y's / d
         return QpSolution(z, bool(ok), str(result.info.status), int(result.info.iter), elapsed, duals)
 
 
