@@ -94,9 +94,7 @@ class GuidanceNode(Node):
         vessel = self.mission.vessel
         thrusters = vessel.thrusters
         lo = np.array(thrusters.min_force, dtype=float)
-        astern = getattr(thrusters, "astern_max_force_n", None)  # contract 7, as the MPC bounds it
-        if astern is not None and float(astern) > 0.0:
-            lo[0] = max(lo[0], -float(astern))
+        lo[0] = max(lo[0], -thrusters.astern_max_force_n)  # contract 7, as the MPC bounds it
         safety = SafetyMonitor(safety_settings(params, source, self.mission.scenario), self.mission.scenario.harbour,
                                self.mission.route.waypoints, vessel.length_m, vessel.beam_m, lo,
                                np.array(thrusters.max_force, dtype=float), vessel.damping_matrix)

@@ -47,30 +47,9 @@ class Mission:
 
 
 def speed_zones(scenario: Scenario) -> tuple[SpeedZone, ...]:
-    """The map's speed zones (contract 4: ``HarbourMap.speed_zones``, parsed by the map loader);
-    until the loader has them, read here from the map file (polygons with ``max_speed_mps``)."""
-    zones = getattr(scenario.harbour, "speed_zones", None)
-    if zones is not None:
-        return tuple(zones)
-    import json
-
-    from shapely.geometry import shape
-
-    from ship_guidance.harbour_map import _projected
-
-    doc = json.loads(scenario.map_path.read_text())
-    wgs84 = (doc.get("ship_gnc") or {}).get("frame") == "wgs84"
-    out = []
-    for index, feature in enumerate(doc.get("features") or []):
-        value = (feature.get("properties") or {}).get("max_speed_mps")
-        geometry = feature.get("geometry") or {}
-        if value is None or geometry.get("type") not in ("Polygon", "MultiPolygon"):
-            continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0.0:
-            raise ConfigError(str(scenario.map_path), f"features[{index}].properties.max_speed_mps",
-                              "must be a number > 0 (m/s)")
-        out.append((shape(_projected(geometry, scenario.harbour.origin) if wgs84 else geometry), float(value)))
-    return tuple(out)
+    """The map's speed zones (contract 4: ``HarbourMap.speed_zones``, parsed and validated by the
+    map loader: polygons with ``max_speed_mps``)."""
+    return tuple(scenario.harbour.speed_zones)
 
 
 def required_time_s(schedule: SpeedSchedule, settings: GuidanceSettings) -> float:
@@ -82,7 +61,7 @@ def time_limit(scenario: Scenario, schedule: SpeedSchedule, settings: GuidanceSe
     """The run's time limit and warnings: the scenario's ``limits.time_s`` when it gives one (a
     warning when that is shorter than the schedule needs), else ``time_limit_factor`` x the need."""
     need = required_time_s(schedule, settings)
-    if getattr(scenario, "time_limit_given", True):
+    if scenario.time_limit_given:
         warnings = []
         if scenario.time_limit_s < need:
             warnings.append(f"{scenario.source}: scenario.limits.time_s = {scenario.time_limit_s:.0f} s is shorter "
@@ -97,14 +76,10 @@ def berth_planner_settings(scenario: Scenario, planner: PlannerSettings) -> Plan
     over the guidance parameters, when the scenario's berth gives them (an ``ahead`` berth, the
     loader's default, leaves the guidance parameter ``approach`` as it is)."""
     changes: dict[str, object] = {}
-    approach = getattr(scenario, "berth_approach", None)
-    if approach is not None and str(approach) != "ahead":
-        changes["approach"] = str(approach)
-    length = getattr(scenario, "approach_length_m", None)
-    if length is None:
-        length = getattr(scenario, "berth_approach_length_m", None)
-    if length is not None:
-        changes["approach_distance_m"] = float(length)
+    if scenario.berth_approach != "ahead":
+        changes["approach"] = scenario.berth_approach
+    if scenario.approach_length_m is not None:
+        changes["approach_distance_m"] = float(scenario.approach_length_m)
     return dataclasses.replace(planner, **changes) if changes else planner
 
 

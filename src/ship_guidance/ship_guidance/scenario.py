@@ -71,11 +71,6 @@ class Scenario:
     berth_approach: str = "ahead"  # ahead | astern: how the last leg onto the berth is sailed
     approach_length_m: float | None = None  # that leg's length; None: the guidance parameter
 
-    @property
-    def berth_approach_length_m(self) -> float | None:
-        """The berth's ``approach_length_m`` (the name some callers read it by)."""
-        return self.approach_length_m
-
 
 def load_scenario(path: str | Path) -> Scenario:
     """Load, check every key, load the map; errors name the file and key."""

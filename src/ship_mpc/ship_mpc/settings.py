@@ -114,12 +114,10 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
 
 def thrust_bounds(vessel: Vessel) -> tuple[np.ndarray, np.ndarray]:
     """(min, max) thrust per DOF; surge astern limited by ``thrusters.astern_max_force_n``
-    when the vessel file gives it (contract 7), else the symmetric bound of the file."""
+    (contract 7: the vessel loader gives it, in (0, -min surge], defaulting to -min surge)."""
     lo = np.array(vessel.thrusters.min_force, dtype=float)
     hi = np.array(vessel.thrusters.max_force, dtype=float)
-    astern = getattr(vessel.thrusters, "astern_max_force_n", None)
-    if astern is not None and math.isfinite(float(astern)) and float(astern) > 0.0:
-        lo[0] = max(lo[0], -float(astern))
+    lo[0] = max(lo[0], -vessel.thrusters.astern_max_force_n)
     return lo, hi
 
 
