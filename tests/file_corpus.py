@@ -333,6 +333,9 @@ def _scenario_cases() -> list[Case]:
     ]
     for section, value, needle in overrides:
         cases.append(case(f"{section} override {value!r:.50}", _set(base, f"scenario.{section}", value), needle))
+    cases.append(case("a current in both disturbances and plant",
+                      _set(_set(base, "scenario.disturbances.current", {"speed_mps": 0.5}), "scenario.plant",
+                           {"current.speed_mps": 0.3}), "scenario.plant.current.speed_mps"))
     text = _yaml_text(base)
     cases.append(Case("scenario: a key given twice", "scenario", "scenario.yaml",
                       _text_writer("scenario.yaml", text.replace("scenario:\n", "scenario:\n  name: twice\n", 1)),

@@ -97,7 +97,10 @@ def load_scenario(path: str | Path) -> Scenario:
     start = _pose(body.start, harbour, source, "scenario.start")
     berth = _pose(body.berth, harbour, source, "scenario.berth")
     overrides = {section: _overrides(getattr(body, section), section, source) for section in OVERRIDE_SECTIONS}
-    plant = {**body.disturbances.plant_parameters(), **overrides["plant"]}
+    disturbances = body.disturbances.plant_parameters()
+    for name in sorted(set(disturbances) & set(overrides["plant"])):
+        raise ConfigError(source, f"scenario.plant.{name}", "also set in scenario.disturbances: set it once")
+    plant = {**disturbances, **overrides["plant"]}
     return Scenario(name=body.name, source=source, map_path=map_path, harbour=harbour, vessel=body.vessel,
                     start=start, berth=berth, plant_overrides=plant, guidance_overrides=overrides["guidance"],
                     navigation_overrides=overrides["navigation"], mpc_overrides=overrides["mpc"],
