@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import json
 import re
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from test_docking_run import scenario_copy, ship_gnc
 
 from ship_gnc_bringup.bag_read import read_bag
 from ship_gnc_bringup.direct import run_direct
+from ship_gnc_bringup.outcome import exit_code
 from ship_gnc_common.errors import ConfigError
 
 # noise, a current and the estimator on; short enough for a test, long enough for two switches
@@ -101,6 +105,21 @@ def test_a_current_pushing_the_ship_onto_the_quay_is_a_collision_exit_4():
     assert result.sim_s < 600.0  # the run ends on the step of the contact
 
 
+def test_the_graph_names_the_same_collision_at_the_same_step(tmp_path):
+    """ship-gnc run judges every ground truth it receives against land and quays."""
+    scenario = scenario_copy(tmp_path, "south_harbour", replace=(
+        "start: {x_east_m: 150.0, y_north_m: -2200.0, heading_nautical_deg: 350.0}",
+        "start: {x_east_m: -1900.0, y_north_m: 1850.0, heading_nautical_deg: 180.0}"))
+    scenario.write_text(scenario.read_text().replace(
+        "disturbances: {}", "disturbances: {current: {speed_mps: 2.5, set_toward_deg: 270.0}}"))
+    direct = run_direct(scenario)
+    graph = ship_gnc("run", str(scenario), "--out", str(tmp_path / "graph"))
+    assert direct.exit_code == graph.returncode == 4, graph.stdout[-2000:] + graph.stderr[-2000:]
+    assert f"outcome: {direct.outcome};" in graph.stdout
+    report = json.loads((tmp_path / "graph" / "report.json").read_text())
+    assert report["docked"] is False
+
+
 def test_an_override_error_names_the_scenario_file():
     with pytest.raises(ConfigError, match=r"south_harbour.yaml \(with overrides\)"):
         run_direct("south_harbour", {"start": {"x_east_m": -1940.0, "y_north_m": 1850.0,
@@ -121,3 +140,34 @@ def test_the_planning_cache_is_keyed_by_what_planning_reads(tmp_path):
     again = cached_mission(base, params)
     assert again.route is first.route  # the same map, start, berth, vessel and parameters: planned once
     assert again.scenario.plant_overrides == {"current.speed_mps": 0.2}  # the case's own disturbances
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(current=st.floats(0.0, 1.5), toward=st.floats(0.0, 360.0), wind=st.floats(0.0, 15.0),
+       wind_from=st.floats(0.0, 360.0), seed=st.integers(0, 2**16), noise=st.booleans())
+def test_random_disturbances_give_a_consistent_finite_outcome(current, toward, wind, wind_from, seed, noise):
+    result = run_direct("south_harbour", {
+        "disturbances": {"seed": seed, "current": {"speed_mps": current, "set_toward_deg": toward},
+                         "wind": {"speed_mps": wind, "from_deg": wind_from}, "noise": {"enabled": noise}},
+        "limits": {"time_s": 800.0}})
+    assert result.exit_code in (0, 1, 4) and exit_code(result.outcome) == result.exit_code
+    rep = result.report
+    assert rep["docked"] is (result.exit_code == 0)
+    if result.exit_code == 4:
+        assert rep["min_hull_clearance_m"] == 0.0
+    else:
+        assert rep["min_hull_clearance_m"] > 0.0
+    numbers = [v for v in rep.values() if isinstance(v, float)]
+    numbers += [x for v in rep.values() if isinstance(v, list) for x in v]
+    assert all(np.isfinite(numbers)) and np.all(np.isfinite(np.array(result.trace.truth)))
+
+
+def test_ship_gnc_run_direct_writes_the_bag_report_and_figures(tmp_path):
+    out = tmp_path / "run"
+    result = ship_gnc("run", "south_harbour", "--direct", "--out", str(out))
+    assert result.returncode == 0 and "outcome: docked;" in result.stdout, result.stdout[-2000:] + result.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["docked"] is True and report["outcome"] == "docked" and report["waypoint_switches"] == 4
+    assert (out / "bag" / "metadata.yaml").is_file() and (out / "trajectory.png").is_file()
+    again = ship_gnc("run", "south_harbour", "--direct", "--out", str(out))
+    assert again.returncode == 2 and "a bag is already there" in again.stderr
