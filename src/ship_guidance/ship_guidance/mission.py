@@ -1,17 +1,21 @@
-"""Scenario + parameters -> the planned route and a switcher: one function, used by the
-guidance node and by ``ship-gnc run`` (which checks everything before any node starts)."""
+"""Scenario + parameters -> the planned route, its speed schedule and a switcher: one function,
+used by the guidance node and by ``ship-gnc run`` (which checks everything before any node starts)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+from dataclasses import dataclass, field
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, coerce, resolve_scenario_file, resolve_vessel_file
 from ship_gnc_common.vessel import Vessel, load_vessel
 from ship_guidance.scenario import Scenario, load_scenario
 from ship_guidance.settings import GuidanceSettings, guidance_settings, planner_settings
+from ship_guidance.speed_schedule import SpeedSchedule, SpeedZone
 from ship_guidance.switcher import WaypointSwitcher, tolerance_schedule
-from ship_guidance.voronoi_planner import PlanningError, Route, plan_route
+from ship_guidance.voronoi_planner import PlannerSettings, PlanningError, Route, plan_route
+
+LINE_UP_KINDS = ("entry", "approach")  # waypoints where the ship turns onto the berth line
 
 
 @dataclass(frozen=True)
@@ -22,22 +26,94 @@ class Mission:
     vessel: Vessel
     route: Route
     settings: GuidanceSettings
+    speed_schedule: SpeedSchedule
+    time_limit_s: float  # the scenario's limits.time_s, or what the route and schedule need
+    warnings: list[str] = field(default_factory=list)  # e.g. a given time limit shorter than the route needs
 
     def switcher(self) -> WaypointSwitcher:
-        """A fresh switcher over the route with the preset's tolerance schedule."""
-        n = len(self.route.waypoints) - 1
-        return WaypointSwitcher(self.route.waypoints, self.scenario.start[:2],
-                                tolerance_schedule(self.settings.position_tolerances_m, n),
-                                tolerance_schedule(self.settings.yaw_tolerances_rad, n), self.settings.docking)
+        """A fresh switcher over the route with the preset's tolerance schedule; the points where
+        the ship lines up on the berth line (entry and approach) take the tighter line-up
+        tolerances, so the ship starts the run along a wall or into a basin aligned."""
+        wps = self.route.waypoints
+        n = len(wps) - 1
+        position = tolerance_schedule(self.settings.position_tolerances_m, n)
+        yaw = tolerance_schedule(self.settings.yaw_tolerances_rad, n)
+        for i, w in enumerate(wps[:-1]):
+            if w.kind in LINE_UP_KINDS:
+                position[i] = min(position[i], self.settings.line_up_position_tolerance_m)
+                yaw[i] = min(yaw[i], self.settings.line_up_yaw_tolerance_rad)
+        return WaypointSwitcher(wps, self.scenario.start[:2], position, yaw, self.settings.docking)
+
+
+def speed_zones(scenario: Scenario) -> tuple[SpeedZone, ...]:
+    """The map's speed zones (contract 4: ``HarbourMap.speed_zones``, parsed by the map loader);
+    until the loader has them, read here from the map file (polygons with ``max_speed_mps``)."""
+    zones = getattr(scenario.harbour, "speed_zones", None)
+    if zones is not None:
+        return tuple(zones)
+    import json
+
+    from shapely.geometry import shape
+
+    from ship_guidance.harbour_map import _projected
+
+    doc = json.loads(scenario.map_path.read_text())
+    wgs84 = (doc.get("ship_gnc") or {}).get("frame") == "wgs84"
+    out = []
+    for index, feature in enumerate(doc.get("features") or []):
+        value = (feature.get("properties") or {}).get("max_speed_mps")
+        geometry = feature.get("geometry") or {}
+        if value is None or geometry.get("type") not in ("Polygon", "MultiPolygon"):
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0.0:
+            raise ConfigError(str(scenario.map_path), f"features[{index}].properties.max_speed_mps",
+                              "must be a number > 0 (m/s)")
+        out.append((shape(_projected(geometry, scenario.harbour.origin) if wgs84 else geometry), float(value)))
+    return tuple(out)
+
+
+def required_time_s(schedule: SpeedSchedule, settings: GuidanceSettings) -> float:
+    """Sim seconds the mission needs: sailing the route at the schedule, then the docking hold."""
+    return schedule.time_needed_s() + settings.docking.hold_s
+
+
+def time_limit(scenario: Scenario, schedule: SpeedSchedule, settings: GuidanceSettings) -> tuple[float, list[str]]:
+    """The run's time limit and warnings: the scenario's ``limits.time_s`` when it gives one (a
+    warning when that is shorter than the schedule needs), else ``time_limit_factor`` x the need."""
+    need = required_time_s(schedule, settings)
+    if getattr(scenario, "time_limit_given", True):
+        warnings = []
+        if scenario.time_limit_s < need:
+            warnings.append(f"{scenario.source}: scenario.limits.time_s = {scenario.time_limit_s:.0f} s is shorter "
+                            f"than the {need:.0f} s the route needs at the speed schedule ({schedule.total_m:.0f} m; "
+                            "guidance speed.*): the run will likely end on the time limit")
+        return float(scenario.time_limit_s), warnings
+    return settings.time_limit_factor * need, []
+
+
+def berth_planner_settings(scenario: Scenario, planner: PlannerSettings) -> PlannerSettings:
+    """The berth's own approach (contract 7: ``approach: ahead | astern``, ``approach_length_m``)
+    over the guidance parameters, when the scenario's berth gives them (an ``ahead`` berth, the
+    loader's default, leaves the guidance parameter ``approach`` as it is)."""
+    changes: dict[str, object] = {}
+    approach = getattr(scenario, "berth_approach", None)
+    if approach is not None and str(approach) != "ahead":
+        changes["approach"] = str(approach)
+    length = getattr(scenario, "approach_length_m", None)
+    if length is None:
+        length = getattr(scenario, "berth_approach_length_m", None)
+    if length is not None:
+        changes["approach_distance_m"] = float(length)
+    return dataclasses.replace(planner, **changes) if changes else planner
 
 
 def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     """Load the scenario named by ``params['scenario']``, apply its ``guidance`` section over
     the parameters (the scenario is the file a user edits for a harbour, so it wins), load
-    the vessel and plan the route.
+    the vessel, plan the route and its speed schedule.
 
     Raises ConfigError for bad files or values and for a route that cannot be planned
-    (the message names the cause: start or berth on land, berth unreachable, ...).
+    (the message names the cause and place: start or berth on land, a turn without room, ...).
     """
     scenario = load_scenario(resolve_scenario_file(str(params["scenario"])))
     merged = dict(params)
@@ -47,9 +123,11 @@ def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
         merged[name] = coerce(value, params[name], scenario.source, f"scenario.guidance.{name}")
     settings = guidance_settings(merged, source)
     vessel = load_vessel(resolve_vessel_file(scenario.vessel))
-    planner = planner_settings(merged, vessel.beam_m, source, vessel.length_m)
+    planner = berth_planner_settings(scenario, planner_settings(merged, vessel.beam_m, source, vessel.length_m))
     try:
         route = plan_route(scenario.harbour, scenario.start, scenario.berth, planner)
     except PlanningError as exc:
         raise ConfigError(scenario.source, "scenario", str(exc)) from None
-    return Mission(scenario, vessel, route, settings)
+    schedule = SpeedSchedule(route.points, settings.speed, vessel.length_m, speed_zones(scenario))
+    limit, warnings = time_limit(scenario, schedule, settings)
+    return Mission(scenario, vessel, route, settings, schedule, limit, warnings)
