@@ -165,7 +165,8 @@ def monitor_on(procs, publishers=None):
     node = FakeNode(publishers or {})
     graph = SimpleNamespace(processes=procs, probe=SimpleNamespace(node=node), domain_id=150, watch=None)
     clock = Clock()
-    monitor = RunMonitor(graph, step_wall_s=0.0, clock=clock)
+    heartbeats = SimpleNamespace(node=node, spin_once=lambda timeout_s: None, shutdown=lambda: None)
+    monitor = RunMonitor(graph, step_wall_s=0.0, clock=clock, heartbeat_probe=heartbeats)
     return monitor, graph, node, clock
 
 
@@ -191,9 +192,19 @@ def test_monitor_names_the_node_whose_heartbeat_stopped():
         monitor.check()
     clock.t += 0.5
     beat(node, "plant")
+    monitor.check()  # 3.0 s: over the limit, but named only if it still holds a moment later
+    clock.t += 0.1
+    beat(node, "mpc")  # a heartbeat that was queued: the mpc answers after all
+    monitor.check()
+    for _ in range(6):
+        clock.t += 0.5
+        beat(node, "plant")
+        monitor.check()
+    clock.t += 0.5
+    beat(node, "plant")
     with pytest.raises(RunStopped) as stopped:
         monitor.check()
-    assert stopped.value.outcome.startswith(f"{NODE_FAILED}: 'mpc' stopped answering (no heartbeat for 3.0 s")
+    assert stopped.value.outcome.startswith(f"{NODE_FAILED}: 'mpc' stopped answering (no heartbeat for 3.5 s")
     assert stopped.value.exit_code == EXIT_CODES[NODE_FAILED] and stopped.value.node == "mpc"
 
 

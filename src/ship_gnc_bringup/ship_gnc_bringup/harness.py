@@ -209,6 +209,7 @@ class Graph:
         # called on every wait_until iteration before the liveness check; raises to end the
         # wait (ship-gnc run installs a RunMonitor's check here)
         self.watch: Callable[[], None] | None = None
+        self._closers: list[Callable[[], None]] = []
 
     # --- processes ------------------------------------------------------------------------
     def start(self, spec: NodeSpec) -> ManagedProcess:
@@ -327,10 +328,17 @@ class Graph:
         self.wait_until(lambda: self.probe.node.count_subscribers(topic) >= count, timeout_s,
                         f"{count} subscriber(s) on {topic}")
 
+    def add_closer(self, closer: Callable[[], None]) -> None:
+        """Call ``closer`` when the graph closes, after its processes stopped (e.g. a watcher's probe)."""
+        self._closers.append(closer)
+
     def close(self) -> None:
-        """Stop processes that still run, shut the probe down, release the domain id."""
+        """Stop processes that still run, shut the probes down, release the domain id."""
         if any(p.popen.poll() is None for p in self.processes):
             self.stop()
+        for closer in self._closers:
+            closer()
+        self._closers.clear()
         if self._probe is not None:
             self._probe.shutdown()
             self._probe = None
@@ -356,7 +364,7 @@ class Recorder:
 class Probe:
     """An rclpy node in its own context on the graph's domain, for waiting and poking."""
 
-    def __init__(self, domain_id: int) -> None:
+    def __init__(self, domain_id: int, name: str = "harness_probe") -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
@@ -365,7 +373,7 @@ class Probe:
         os.environ.pop("ROS_LOCALHOST_ONLY", None)
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node(f"harness_probe_{os.getpid()}", context=self.context)
+        self.node = rclpy.create_node(f"{name}_{os.getpid()}", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 

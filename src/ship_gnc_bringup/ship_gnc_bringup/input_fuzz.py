@@ -315,7 +315,7 @@ class Observer:
     def __init__(self, domain_id: int, limits: tuple[np.ndarray, np.ndarray]) -> None:
         from ship_gnc_bringup.harness import Probe
 
-        self.probe = Probe(domain_id)
+        self.probe = Probe(domain_id, name="fuzz_observer")
         self.limits = limits
         self.lock = threading.Lock()
         self.echoes: dict[str, set[str]] = {}  # topic -> repr of each message the fuzzer sent
@@ -452,7 +452,7 @@ class FuzzCampaign:
                 observer.subscribe(topic, type_name)
             from ship_gnc_bringup.harness import Probe
 
-            publisher_probe = Probe(self.graph.domain_id)
+            publisher_probe = Probe(self.graph.domain_id, name="fuzz_publisher")
             qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
             for topic, type_name in sorted(inputs.items()):
                 if self.only is not None and topic not in self.only:

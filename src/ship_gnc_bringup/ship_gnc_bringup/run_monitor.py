@@ -37,13 +37,19 @@ HEARTBEAT_PERIOD_S = 0.5
 # a node is named within max(2 control steps, this) of wall time after it stops answering
 MIN_FREEZE_DEADLINE_S = 3.0
 # detection happens this long before the deadline: the freeze came after the last heartbeat,
-# the probe polls every 20 ms and a status takes milliseconds to arrive
+# a stale node is confirmed STALE_CONFIRM_S later, the probe polls every 20 ms
 FREEZE_MARGIN_S = 0.5
 # a process the kernel keeps stopped this long is frozen (a debugger's brief stop is not)
 STOPPED_FOR_S = 0.5
 # a suspicious publisher must still be there after this long (discovery transients, such as
 # an endpoint seen before its node's name, last milliseconds)
 INTERFERENCE_CONFIRM_S = 1.0
+# a node stale in one check must still be stale this long later (after draining every
+# heartbeat that arrived meanwhile) before it is named: after the whole machine stalled, the
+# heartbeats queued in the middleware arrive in a burst
+STALE_CONFIRM_S = 0.25
+# at most this many queued heartbeats are taken per check
+DRAIN_LIMIT = 500
 # wall seconds between two scans of the graph's publishers
 INTERFERENCE_PERIOD_S = 0.25
 # the recorder's exit code when it could not create or write its bag (before it could say so
@@ -241,17 +247,21 @@ def _level(value: Any) -> int:
 class RunMonitor:
     """Feeds the fault checks above from a :class:`~ship_gnc_bringup.harness.Graph`.
 
-    Create it before the node processes start; it subscribes to /diagnostics on the graph's
-    probe and installs itself as ``graph.watch``, so every ``graph.wait_until`` checks it
-    (call :meth:`check` between starts too: a foreign graph is then found before this one's
-    nodes publish).
+    Create it before the node processes start; it installs itself as ``graph.watch``, so
+    every ``graph.wait_until`` checks it (call :meth:`check` between starts too: a foreign
+    graph is then found before this one's nodes publish).  Heartbeats come in on a probe of
+    its own (``heartbeat_probe``, own context and executor), drained completely before ages
+    are judged: a heartbeat queued behind other messages is never taken for a missing one.
     Heartbeat ages count only after :meth:`arm` (start-up, e.g. route planning, is not a
-    freeze).  ``clock`` is injectable for tests.
+    freeze).  ``clock`` and ``heartbeat_probe`` are injectable for tests.
     """
 
-    def __init__(self, graph: Any, step_wall_s: float = 0.0, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(self, graph: Any, step_wall_s: float = 0.0, clock: Callable[[], float] = time.monotonic,
+                 heartbeat_probe: Any = None) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        from ship_gnc_bringup.harness import Probe
 
         self.graph = graph
         self.clock = clock
@@ -264,9 +274,28 @@ class RunMonitor:
         self._next_scan = 0.0
         self.failure: RunStopped | None = None
         self.topics = known_topics()
-        graph.probe.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
-                                             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        self.stale_since: dict[str, float] = {}
+        self.received = 0
+        self.heartbeat_probe = heartbeat_probe or Probe(graph.domain_id, name="run_monitor")
+        self.heartbeat_probe.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
+                                                      QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         graph.watch = self.check
+        if hasattr(graph, "add_closer"):
+            graph.add_closer(self.close)
+
+    def close(self) -> None:
+        """Shut the heartbeat probe down (its own context)."""
+        if self.graph.watch == self.check:
+            self.graph.watch = None
+        self.heartbeat_probe.shutdown()
+
+    def drain(self) -> None:
+        """Take every heartbeat that has arrived (bounded), so ages are judged on all of them."""
+        for _ in range(DRAIN_LIMIT):
+            before = self.received
+            self.heartbeat_probe.spin_once(0.0)
+            if self.received == before:
+                return
 
     @property
     def node_labels(self) -> list[str]:
@@ -281,6 +310,7 @@ class RunMonitor:
             self.last_beat[label] = max(self.last_beat.get(label, now), now)
 
     def _on_diagnostics(self, msg: Any) -> None:
+        self.received += 1
         now = self.clock()
         for status in msg.status:
             node = status.name.split(":", 1)[0]
@@ -297,6 +327,7 @@ class RunMonitor:
             raise self.failure
 
     def _find(self) -> RunStopped | None:
+        self.drain()
         now = self.clock()
         if self.recorder_error is not None:
             return RunStopped(f"{RECORDER_FAILED}: {self.recorder_error}", "recorder")
@@ -316,10 +347,12 @@ class RunMonitor:
                 self.stopped_since.pop(label, None)
         if self.armed_at is not None:
             beats = {label: self.last_beat.get(label, self.armed_at) for label in self.node_labels}
-            stale = stale_nodes(beats, now, self.limit_s)
-            if stale:
-                label, age = stale[0]
-                return RunStopped(f"{NODE_FAILED}: '{label}' stopped answering (no heartbeat for {age:.1f} s, "
+            stale = dict(stale_nodes(beats, now, self.limit_s))
+            self.stale_since = {label: self.stale_since.get(label, now) for label in stale}
+            confirmed = [label for label, t in self.stale_since.items() if now - t >= STALE_CONFIRM_S]
+            if confirmed:
+                label = max(confirmed, key=lambda n: stale[n])
+                return RunStopped(f"{NODE_FAILED}: '{label}' stopped answering (no heartbeat for {stale[label]:.1f} s, "
                                   f"limit {self.limit_s:.1f} s)", label)
         if now >= self._next_scan:
             self._next_scan = now + INTERFERENCE_PERIOD_S
