@@ -127,11 +127,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise ConfigError("ship-gnc run", "--domain-id", str(exc)) from None
     with graph:
         try:
-            monitor = RunMonitor(graph, step_wall_s)  # every wait below checks liveness and interference
-            monitor.check()  # between the starts too: a foreign graph is found before ours publishes
             graph.start(NodeSpec("ship_gnc_bringup", "recorder_node", name="recorder", params_files=[params],
                                  overrides=recorder, cpu_affinity=rest))
-            monitor.check()
             graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params], overrides=plant,
                                  cpu_affinity=rest))
             graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=[params],
@@ -139,6 +136,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=[params],
                                  overrides=navigation, cpu_affinity=rest))
             graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=[params], overrides=mpc))
+            # every wait below checks liveness and interference; made while the nodes start up
+            # (seconds before they publish), it finds a graph already on the domain before they do
+            monitor = RunMonitor(graph, step_wall_s)
             from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
             latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

@@ -232,8 +232,8 @@ def safe_write_text(path: Path, text: str, what: str) -> bool:
 
 def known_topics() -> frozenset[str]:
     """The graph's topic names from ``ship_gnc_common.topics`` (absolute, as discovery lists
-    them): watched from before the first node starts, so a graph that finds another one on
-    its domain stops before its own nodes publish anything into it."""
+    them): watched while the graph's nodes start up, so a graph that finds another one on
+    its domain stops before its own nodes publish into it."""
     from ship_gnc_common import topics
 
     names = [v for k, v in vars(topics).items() if k.isupper() and isinstance(v, str) and not k.endswith("_QOS")]
@@ -247,9 +247,8 @@ def _level(value: Any) -> int:
 class RunMonitor:
     """Feeds the fault checks above from a :class:`~ship_gnc_bringup.harness.Graph`.
 
-    Create it before the node processes start; it installs itself as ``graph.watch``, so
-    every ``graph.wait_until`` checks it (call :meth:`check` between starts too: a foreign
-    graph is then found before this one's nodes publish).  Heartbeats come in on a probe of
+    Create it as the node processes start (they take seconds to publish); it installs itself
+    as ``graph.watch``, so every ``graph.wait_until`` checks it.  Heartbeats come in on a probe of
     its own (``heartbeat_probe``, own context and executor), drained completely before ages
     are judged: a heartbeat queued behind other messages is never taken for a missing one.
     Heartbeat ages count only after :meth:`arm` (start-up, e.g. route planning, is not a
