@@ -8,9 +8,9 @@ step of the graph takes::
     reference) -> MPC -> command -> plant gate -> guidance twist (mission state) ->
     plant.finish_step()
 
-Every value crosses the same conversions it crosses on the wire in the graph
-(``map`` ENU / quaternion / ``base_link`` FLU and back, :func:`wire_pose`,
-:func:`wire_body`), so the two transports agree to the last bit.  The hull judge of
+The loop is :class:`ship_gnc_bringup.closed_loop.ControlLoop`: every value crosses the
+conversions it crosses on the wire in the graph (``map`` ENU / quaternion / ``base_link``
+FLU and back), so the two transports agree to the last bit.  The hull judge of
 :mod:`ship_gnc_bringup.outcome` sees the ground truth of every step, as ``ship-gnc run``
 does in the graph.  With ``bag_dir`` the run writes the bag the recorder would write
 (same topics, types, QoS, stamps; log time = the sim time, as the recorder's clock under
@@ -35,44 +35,37 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ship_gnc_bringup.closed_loop import ControlLoop
 from ship_gnc_bringup.hull import hull_outline
 from ship_gnc_bringup.outcome import EXIT_NODE_FAILED, NODE_FAILED, HullJudge, final_outcome
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
-from ship_gnc_common.stack_config import coerce, node_defaults, resolve_scenario_file, resolve_vessel_file
+from ship_gnc_common.stack_config import (
+    coerce,
+    default_stack_file,
+    node_defaults,
+    resolve_scenario_file,
+    resolve_vessel_file,
+)
 from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
 from ship_gnc_common.vessel import load_vessel
-from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState, PoseInput, TwistInput
+from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState
 from ship_guidance.mission import Mission, build_mission
+from ship_guidance.scenario import load_scenario
 from ship_mpc.controller import MpcController
-from ship_mpc.mpc_step import MpcBlock, MpcInput
+from ship_mpc.mpc_step import MpcBlock
 from ship_mpc.settings import mpc_settings, node_settings
 from ship_navigation.estimator import ShipEkf
-from ship_navigation.navigation_step import NavigationBlock, StampedInput
+from ship_navigation.navigation_step import NavigationBlock
 from ship_navigation.settings import navigation_settings
 from ship_plant.model import ShipModel
-from ship_plant.plant_step import CommandInput, PlantBlock, PlantDiverged
+from ship_plant.plant_step import PlantBlock, PlantDiverged
 from ship_plant.settings import plant_settings
 
 OVERRIDE_SECTIONS = ("disturbances", "guidance", "navigation", "mpc", "plant", "limits", "start", "berth", "vessel")
 PARAMETER_SECTIONS = ("mpc", "plant")  # parameter overrides the scenario file itself does not carry
 DIAGNOSTICS_EVERY_S = 100.0  # sim seconds between the blocks' diagnostics in a direct bag
-
-
-# --- the wire: what a value becomes on its way through a message ----------------------------
-def wire_pose(eta: np.ndarray) -> np.ndarray:
-    """``eta`` (NED) after ``pose_to_msg`` and ``pose_from_msg``: ENU, yaw via a quaternion."""
-    x, y, yaw = frames.pose_ned_to_enu(eta)
-    qx, qy, qz, qw = frames.yaw_to_quaternion_xyzw(yaw)
-    if not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
-        return np.full(3, math.nan)
-    return frames.pose_enu_to_ned(x, y, frames.quaternion_xyzw_to_yaw(qx, qy, qz, qw))
-
-
-def wire_body(vec_frd: np.ndarray) -> np.ndarray:
-    """A body vector (FRD) after a Twist/Wrench message (FLU) and back."""
-    return frames.flu_to_frd(frames.frd_to_flu(vec_frd))
 
 
 def truth_enu(eta_true: np.ndarray) -> tuple[float, float, float]:
@@ -121,6 +114,54 @@ def _checked(overrides: Mapping, defaults: dict, source: str, section: str) -> d
     return out
 
 
+def _file_key(path: str | Path) -> tuple:
+    """Identity of a file's content for the caches below: path, modification time, size."""
+    p = Path(path).resolve()
+    st = p.stat()
+    return (str(p), st.st_mtime_ns, st.st_size)
+
+
+_DEFAULTS: dict[tuple, dict] = {}
+_VESSELS: dict[tuple, object] = {}
+_MISSIONS: dict[tuple, Mission] = {}
+CACHE_LIMIT = 16  # missions kept (a sweep over start poses plans each one once)
+
+
+def cached_defaults(node: str) -> dict:
+    """``node_defaults(node)`` read once per version of the stack file (a copy each call)."""
+    key = (node, _file_key(default_stack_file()))
+    if key not in _DEFAULTS:
+        _DEFAULTS[key] = node_defaults(node)
+    return dict(_DEFAULTS[key])
+
+
+def cached_vessel(name_or_path: str):
+    """``load_vessel`` once per version of the vessel file (vessels are frozen)."""
+    key = _file_key(resolve_vessel_file(name_or_path))
+    if key not in _VESSELS:
+        _VESSELS[key] = load_vessel(resolve_vessel_file(name_or_path))
+    return _VESSELS[key]
+
+
+def cached_mission(scenario_file: Path, guidance_params: dict) -> Mission:
+    """The planned mission; the route is planned once per map, start, berth, vessel and
+    guidance parameters (what planning reads).  The scenario itself is loaded and checked
+    every time, so a case's disturbances, limits and navigation overrides are its own."""
+    scenario = load_scenario(scenario_file)
+    key = (_file_key(scenario.map_path), scenario.start, scenario.berth, scenario.land_property,
+           scenario.land_values, _file_key(resolve_vessel_file(scenario.vessel)),
+           tuple(sorted((k, repr(v)) for k, v in scenario.guidance_overrides.items())),
+           tuple(sorted((k, repr(v)) for k, v in guidance_params.items() if k != "scenario")))
+    hit = _MISSIONS.get(key)
+    if hit is not None:
+        return replace(hit, scenario=scenario)
+    mission = build_mission({**guidance_params, "scenario": str(scenario_file)}, "ship-gnc run")
+    if len(_MISSIONS) >= CACHE_LIMIT:
+        _MISSIONS.pop(next(iter(_MISSIONS)))
+    _MISSIONS[key] = mission
+    return mission
+
+
 def stack_parameters(scenario: str | Path, *, realtime: bool = False,
                      extra: Mapping[str, Mapping] | None = None) -> StackParameters:
     """Plan the mission and build every node's parameters, as ``ship-gnc run`` starts them.
@@ -129,11 +170,12 @@ def stack_parameters(scenario: str | Path, *, realtime: bool = False,
     checked against config/ship_gnc.yaml like the scenario's own sections.
     """
     scenario_file = resolve_scenario_file(str(scenario))
-    mission = build_mission({**node_defaults("guidance"), "scenario": str(scenario_file)}, "ship-gnc run")
+    guidance_defaults = cached_defaults("guidance")
+    mission = cached_mission(scenario_file, guidance_defaults)
     sc = mission.scenario
     extra = extra or {}
     x, y, yaw = sc.start
-    plant_defaults, nav_defaults, mpc_defaults = (node_defaults(n) for n in ("plant", "navigation", "mpc"))
+    plant_defaults, nav_defaults, mpc_defaults = (cached_defaults(n) for n in ("plant", "navigation", "mpc"))
     plant_over = {"vessel": sc.vessel, "start_pose.x_east_m": x, "start_pose.y_north_m": y,
                   "start_pose.yaw_enu_deg": math.degrees(yaw), **sc.plant_overrides,
                   **_checked(extra.get("plant", {}), plant_defaults, sc.source, "plant")}
@@ -142,7 +184,7 @@ def stack_parameters(scenario: str | Path, *, realtime: bool = False,
     mpc_over = {"vessel": sc.vessel, **_checked(extra.get("mpc", {}), mpc_defaults, sc.source, "mpc")}
     guidance_over = {"scenario": str(scenario_file)}
     params = StackParameters(scenario_file, mission, {**plant_defaults, **plant_over}, {**nav_defaults, **nav_over},
-                             {**mpc_defaults, **mpc_over}, {**node_defaults("guidance"), **guidance_over},
+                             {**mpc_defaults, **mpc_over}, {**guidance_defaults, **guidance_over},
                              plant_over, nav_over, mpc_over, guidance_over)
     check_step_periods(params)
     return params
@@ -226,14 +268,14 @@ class DirectSimulator:
         plant_cfg = plant_settings(params.plant, "plant parameters")
         if plant_cfg.clock_mode != "lockstep":
             raise ConfigError(self.scenario.source, "plant.clock_mode", "the direct simulator runs in lockstep")
-        self.plant = PlantBlock(plant_cfg, ShipModel(load_vessel(resolve_vessel_file(plant_cfg.vessel)),
-                                                     plant_cfg.model))
+        # compiled RK4 where it applies: the same bits as the plant node's (tested), ~20x faster
+        self.plant = PlantBlock(plant_cfg, ShipModel(cached_vessel(plant_cfg.vessel), plant_cfg.model), compiled=True)
         nav_cfg = navigation_settings(params.navigation, "navigation parameters")
-        nav_vessel = load_vessel(resolve_vessel_file(nav_cfg.vessel))
+        nav_vessel = cached_vessel(nav_cfg.vessel)
         ekf = ShipEkf(nav_vessel, nav_cfg.estimator) if nav_cfg.estimator_enabled else None
         self.navigation = NavigationBlock(nav_cfg, ekf, future_tolerance_ns(params.navigation, "navigation"))
         mpc_node = node_settings(params.mpc, "mpc parameters")
-        mpc_vessel = load_vessel(resolve_vessel_file(mpc_node.vessel))
+        mpc_vessel = cached_vessel(mpc_node.vessel)
         self.controller = MpcController(mpc_vessel, mpc_settings(params.mpc, mpc_vessel, "mpc parameters"))
         self.mpc = MpcBlock(self.controller, seconds_to_ns(mpc_node.state_max_age_s),
                             future_tolerance_ns(params.mpc, "mpc"))
@@ -241,6 +283,7 @@ class DirectSimulator:
         self.guidance = GuidanceBlock(mission, future_tolerance_ns(params.guidance, "guidance"),
                                       base_frame=plant_cfg.base_frame)
         self.map_frame, self.base_frame = plant_cfg.map_frame, plant_cfg.base_frame
+        self.loop = ControlLoop(self.plant, self.navigation, self.mpc, self.guidance, self.map_frame, self.base_frame)
         self.judge = HullJudge.for_map(self.scenario.harbour, self.vessel.length_m, self.vessel.beam_m)
         self.time_limit_ns = seconds_to_ns(mission.time_limit_s)  # given, or what route and schedule need
         self.trace = DirectTrace()
@@ -263,10 +306,9 @@ class DirectSimulator:
     def step(self) -> bool:
         """One lockstep step; True when the run ends on it."""
         bag = self.bag
-        out = self.plant.measure()
+        out = self.loop.measure()
         t, m = out.stamp_ns, out.measurement
         t_s = t / NS_PER_S
-        eta_w, nu_w, tau_w = wire_pose(m.eta), wire_body(m.nu), wire_body(m.tau)
         x, y, yaw = truth_enu(m.eta_true)
         if bag is not None:
             bag.measurement(t, m)
@@ -276,43 +318,31 @@ class DirectSimulator:
         self.judge.step(t_s, x, y, yaw)
         if self.judge.touched or t >= self.time_limit_ns:
             return True
-        ref = self.guidance.step_pose(PoseInput(t, self.map_frame, eta_w), t)
-        nav = self.navigation
-        outputs = [nav.on_pose(StampedInput(t, self.map_frame, eta_w), t),
-                   nav.on_twist(StampedInput(t, self.base_frame, nu_w), t),
-                   nav.on_thrust(StampedInput(t, self.base_frame, tau_w), t)]
-        if ref is not None:
+        rec = self.loop.respond(out)
+        if rec.reference is not None:
             if bag is not None:
-                bag.reference(ref)
-            if ref.switched:
+                bag.reference(rec.reference)
+            if rec.reference.switched:
                 self.trace.switches.append((t_s, self.guidance.switcher.active))
                 if bag is not None:
                     bag.diagnostics(t)
-            outputs.append(nav.on_reference(StampedInput(t, self.map_frame, wire_pose(ref.eta_ref)), t))
-        for nav_out in outputs:
-            if nav_out is None:
-                continue
+        for nav_out in rec.navigation:
             if bag is not None:
                 bag.navigation(nav_out)
-            answer = self.mpc.step(MpcInput(nav_out.nav), t)
-            if answer is None:
-                continue
-            u_w = wire_body(answer.u)
-            self.trace.command.append(u_w)
+        for answer, nav_out in rec.answers:
+            self.trace.command.append(answer.u)
             self.trace.command_t_s.append(t_s)
             if bag is not None:
                 bag.command(answer, nav_out.nav.origin_ned)
-            self.plant.offer_command(CommandInput(answer.stamp_ns, self.base_frame, u_w))
-        changed = self.guidance.step_twist(TwistInput(t, self.base_frame, nu_w))
         if bag is not None:
-            if changed is not None:
-                bag.mission_state(changed)
+            if rec.mission_change is not None:
+                bag.mission_state(rec.mission_change)
                 bag.diagnostics(t)
             elif t % seconds_to_ns(DIAGNOSTICS_EVERY_S) == 0:
                 bag.diagnostics(t)
         if self.guidance.mission_state.state == DOCKED:
             return True
-        self.plant.finish_step()
+        self.loop.finish_step()
         return False
 
     @property

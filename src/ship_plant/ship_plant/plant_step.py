@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ship_gnc_common.stamps import NS_PER_S, seconds_to_ns
+from ship_gnc_common.stamps import NS_PER_S, TIME_MAX_NS, seconds_to_ns
 from ship_plant.command_gate import CommandGate, CommandHold, Rejection
 from ship_plant.model import ShipModel
 from ship_plant.settings import PlantSettings
@@ -52,10 +52,12 @@ class PlantOutput:
 class PlantBlock:
     """Simulator + command gate + hold + the step bookkeeping of either clock mode."""
 
-    def __init__(self, cfg: PlantSettings, model: ShipModel) -> None:
+    def __init__(self, cfg: PlantSettings, model: ShipModel, x0: np.ndarray | None = None,
+                 compiled: bool = False) -> None:
         self.cfg = cfg
-        x0 = np.concatenate([cfg.start_eta, np.zeros(6)])
-        self.sim = PlantSimulator(model, cfg.integration_dt_s, x0, cfg.disturbances, cfg.noise, cfg.seed)
+        x0 = np.concatenate([cfg.start_eta, np.zeros(6)]) if x0 is None else np.asarray(x0, dtype=float)
+        self.sim = PlantSimulator(model, cfg.integration_dt_s, x0, cfg.disturbances, cfg.noise, cfg.seed,
+                                  compiled=compiled)
         self.lockstep = cfg.clock_mode == "lockstep"
         self.step_ns = seconds_to_ns(cfg.step_period_s)
         self.dt_ns = seconds_to_ns(cfg.integration_dt_s)
@@ -108,6 +110,9 @@ class PlantBlock:
         return None
 
     def _advance(self, duration_ns: int) -> None:
+        if self.sim_ns + duration_ns > TIME_MAX_NS:  # stamps must stay builtin_interfaces/Time
+            raise PlantDiverged(f"sim time would pass the builtin_interfaces/Time range at "
+                                f"t = {self.sim_ns / NS_PER_S:.0f} s")
         command = self.hold.current(self.sim_ns)
         self.sim.advance(command, duration_ns / NS_PER_S)
         self.sim_ns += duration_ns
