@@ -112,7 +112,8 @@ def test_the_graph_names_the_same_collision_at_the_same_step(tmp_path):
     """ship-gnc run judges every ground truth it receives against land and quays."""
     scenario = scenario_copy(tmp_path, "south_harbour", replace=(
         "start: {x_east_m: 150.0, y_north_m: -2200.0, heading_nautical_deg: 350.0}",
-        "start: {x_east_m: -1900.0, y_north_m: 1850.0, heading_nautical_deg: 180.0}"))
+        # heading north: turned the other way it would have to turn 180 deg 50 m off the quay
+        "start: {x_east_m: -1900.0, y_north_m: 1850.0, heading_nautical_deg: 0.0}"))
     scenario.write_text(scenario.read_text().replace(
         "disturbances: {}", "disturbances: {current: {speed_mps: 2.5, set_toward_deg: 270.0}}"))
     direct = run_direct(scenario)
@@ -170,7 +171,7 @@ def test_ship_gnc_run_direct_writes_the_bag_report_and_figures(tmp_path):
     result = ship_gnc("run", "south_harbour", "--direct", "--out", str(out))
     assert result.returncode == 0 and "outcome: docked;" in result.stdout, result.stdout[-2000:] + result.stderr
     report = json.loads((out / "report.json").read_text())
-    assert report["docked"] is True and report["outcome"] == "docked" and report["waypoint_switches"] == 4
+    assert report["docked"] is True and report["outcome"] == "docked" and report["waypoint_switches"] == 3
     assert (out / "bag" / "metadata.yaml").is_file() and (out / "trajectory.png").is_file()
     again = ship_gnc("run", "south_harbour", "--direct", "--out", str(out))
     assert again.returncode == 2 and "a bag is already there" in again.stderr

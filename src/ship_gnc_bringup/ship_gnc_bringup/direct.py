@@ -51,7 +51,7 @@ from ship_gnc_common.stack_config import (
 from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
 from ship_gnc_common.vessel import load_vessel
 from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState
-from ship_guidance.mission import Mission, build_mission
+from ship_guidance.mission import Mission, build_mission, time_limit
 from ship_guidance.scenario import load_scenario
 from ship_mpc.controller import MpcController
 from ship_mpc.mpc_step import MpcBlock
@@ -150,11 +150,13 @@ def cached_mission(scenario_file: Path, guidance_params: dict) -> Mission:
     scenario = load_scenario(scenario_file)
     key = (_file_key(scenario.map_path), scenario.start, scenario.berth, scenario.land_property,
            scenario.land_values, _file_key(resolve_vessel_file(scenario.vessel)),
+           getattr(scenario, "berth_approach", None), getattr(scenario, "approach_length_m", None),
            tuple(sorted((k, repr(v)) for k, v in scenario.guidance_overrides.items())),
            tuple(sorted((k, repr(v)) for k, v in guidance_params.items() if k != "scenario")))
     hit = _MISSIONS.get(key)
-    if hit is not None:
-        return replace(hit, scenario=scenario)
+    if hit is not None:  # the time limit is the case's own (its limits, or route and schedule)
+        limit, warnings = time_limit(scenario, hit.speed_schedule, hit.settings)
+        return replace(hit, scenario=scenario, time_limit_s=limit, warnings=warnings)
     mission = build_mission({**guidance_params, "scenario": str(scenario_file)}, "ship-gnc run")
     if len(_MISSIONS) >= CACHE_LIMIT:
         _MISSIONS.pop(next(iter(_MISSIONS)))
