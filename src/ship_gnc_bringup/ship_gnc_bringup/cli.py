@@ -230,7 +230,7 @@ def _mission_reason(recording) -> str:
 
 def cmd_run_direct(args: argparse.Namespace) -> int:
     """``ship-gnc run SCENARIO --direct``: the same mission, blocks and bag in one process."""
-    from ship_gnc_bringup.direct import run_direct
+    from ship_gnc_bringup.direct import run_direct, stack_parameters
     from ship_gnc_bringup.report import build_report, format_report, write_figures
     from ship_gnc_common.stack_config import resolve_scenario_file
 
@@ -242,6 +242,9 @@ def cmd_run_direct(args: argparse.Namespace) -> int:
     bag_dir = run_dir / "bag"
     if bag_dir.exists() and any(bag_dir.iterdir()):
         raise ConfigError(str(bag_dir), "--out", "a bag is already there; choose another --out")
+    mission = stack_parameters(args.scenario).mission  # checked (and cached) before anything runs
+    for warning in mission.warnings:
+        print(f"warning: {warning}")
     run_dir.mkdir(parents=True, exist_ok=True)
     result = run_direct(args.scenario, bag_dir=bag_dir)
     print(f"outcome: {result.outcome}; {result.sim_s:.0f} s simulated in {result.wall_s:.2f} s wall "
