@@ -19,7 +19,10 @@ from ship_plant.model import ShipModel
 from ship_plant.simulator import PlantSimulator
 
 NS = conv.NS_PER_S
-FAST = {"lockstep_wait_timeout_s": 0.3, "lockstep_republish_period_s": 0.1, "diagnostics_period_s": 0.2}
+# The commander answers each step within milliseconds; the wait window only has to be far
+# longer than a loaded CI machine can delay that answer (a late answer would be a missed step
+# and change the trajectory), never short enough to be a deadline a test depends on.
+FAST = {"lockstep_wait_timeout_s": 10.0, "lockstep_republish_period_s": 0.1, "diagnostics_period_s": 0.2}
 
 
 class Commander:
@@ -78,7 +81,9 @@ def test_lockstep_steps_exactly_and_matches_the_model():
         graph.start(plant({"start_pose.yaw_enu_deg": 90.0}))
         cmd = Commander(graph, lambda k, stamp: [command(taus[k], stamp)] if k < steps else [])
         clock = graph.probe.record("/clock", Clock)
-        graph.wait_until(lambda: len(cmd.stamps) > steps and len(cmd.truth) > steps, 30.0, "25 lockstep steps")
+        # by stamp: a measurement the plant re-publishes while it waits is a second message
+        graph.wait_until(lambda: any(conv.stamp_to_ns(o.header.stamp) == steps * 10 * NS for o in cmd.truth)
+                         and len(cmd.stamps) > steps, 30.0, "25 lockstep steps")
         report = graph.stop()
     assert report["plant"][0] == 0, "plant must exit cleanly on SIGINT"
     assert cmd.stamps[: steps + 1] == [k * 10 * NS for k in range(steps + 1)]
@@ -127,11 +132,15 @@ def test_bad_commands_are_rejected_counted_and_never_integrated():
 
 def test_command_timeout_drops_thrust_to_zero():
     with Graph() as graph:
-        graph.start(plant({"command_timeout_s": 30.0, "lockstep_wait_timeout_s": 0.05}))
+        # each unanswered step costs one wait window (1 s of wall time): long enough that the
+        # three answered steps are never missed on a loaded machine
+        graph.start(plant({"command_timeout_s": 30.0, "lockstep_wait_timeout_s": 1.0}))
         diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)
         thrust = graph.probe.record("/ship/thrust", WrenchStamped)
         Commander(graph, lambda k, stamp: [command([4e6, 0.0, 0.0], stamp)] if k < 3 else [])
-        graph.wait_until(lambda: len(thrust.messages) >= 12, 30.0, "12 steps, most unanswered")
+        # unanswered steps are re-published (same stamp) while the plant waits: wait on the stamp
+        graph.wait_until(lambda: any(conv.stamp_to_ns(m.header.stamp) >= 110 * NS for m in thrust.messages), 60.0,
+                         "the step at t = 110 s, most steps unanswered")
         values = latest_diagnostics(graph, diagnostics, "command_timed_out", lambda v: v == "true")
     assert int(values["missed_steps"]) >= 2  # steps 3 and 4 went unanswered before the timeout
     by_stamp = {conv.stamp_to_ns(m.header.stamp): m.wrench.force.x for m in thrust.messages}
@@ -142,8 +151,10 @@ def test_command_timeout_drops_thrust_to_zero():
 
 
 def test_realtime_mode_accepts_fresh_commands_and_paces_the_clock():
+    # command_max_age_s is sim time: 30 s at 20x is 1.5 s of wall time for the answer to come
+    # back (1 s of sim time would be a 50 ms wall deadline)
     overrides = {"clock_mode": "realtime", "real_time_factor": 20.0, "step_period_s": 1.0,
-                 "integration_dt_s": 0.1}
+                 "integration_dt_s": 0.1, "command_max_age_s": 30.0}
     with Graph() as graph:
         graph.start(plant(overrides))
         diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)

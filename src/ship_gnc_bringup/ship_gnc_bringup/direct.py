@@ -35,8 +35,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ship_gnc_bringup.closed_loop import ControlLoop
+from ship_gnc_bringup.closed_loop import ControlLoop, wire_pose
 from ship_gnc_bringup.hull import hull_outline
+from ship_gnc_bringup.input_check import check_node_settings
 from ship_gnc_bringup.outcome import EXIT_NODE_FAILED, NODE_FAILED, HullJudge, final_outcome
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
@@ -52,10 +53,11 @@ from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
 from ship_gnc_common.vessel import load_vessel
 from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState
 from ship_guidance.mission import Mission, build_mission, time_limit
+from ship_guidance.safety import SafetyMonitor, safety_settings
 from ship_guidance.scenario import load_scenario
 from ship_mpc.controller import MpcController
 from ship_mpc.mpc_step import MpcBlock
-from ship_mpc.settings import mpc_settings, node_settings
+from ship_mpc.settings import mpc_settings, node_settings, thrust_authority, thrust_bounds
 from ship_navigation.estimator import ShipEkf
 from ship_navigation.navigation_step import NavigationBlock
 from ship_navigation.settings import navigation_settings
@@ -183,12 +185,14 @@ def stack_parameters(scenario: str | Path, *, realtime: bool = False,
                   **_checked(extra.get("plant", {}), plant_defaults, sc.source, "plant")}
     nav_over = {"vessel": sc.vessel, "reference.match": "latest" if realtime else "exact",
                 **_checked(sc.navigation_overrides, nav_defaults, sc.source, "navigation")}
-    mpc_over = {"vessel": sc.vessel, **_checked(extra.get("mpc", {}), mpc_defaults, sc.source, "mpc")}
+    mpc_over = {"vessel": sc.vessel, **sc.mpc_overrides,  # the scenario's own mpc section (checked on load)
+                **_checked(extra.get("mpc", {}), mpc_defaults, sc.source, "mpc")}
     guidance_over = {"scenario": str(scenario_file)}
     params = StackParameters(scenario_file, mission, {**plant_defaults, **plant_over}, {**nav_defaults, **nav_over},
                              {**mpc_defaults, **mpc_over}, {**guidance_defaults, **guidance_over},
                              plant_over, nav_over, mpc_over, guidance_over)
     check_step_periods(params)
+    check_node_settings(params)  # every node's settings as it will build them: ranges refused here
     return params
 
 
@@ -279,13 +283,24 @@ class DirectSimulator:
         mpc_node = node_settings(params.mpc, "mpc parameters")
         mpc_vessel = cached_vessel(mpc_node.vessel)
         self.controller = MpcController(mpc_vessel, mpc_settings(params.mpc, mpc_vessel, "mpc parameters"))
+        s = self.controller.settings
         self.mpc = MpcBlock(self.controller, seconds_to_ns(mpc_node.state_max_age_s),
-                            future_tolerance_ns(params.mpc, "mpc"))
+                            future_tolerance_ns(params.mpc, "mpc"),
+                            corridor_max_age_ns=seconds_to_ns(float(params.mpc["constraints.corridor_max_age_s"])),
+                            authority=thrust_authority(params.mpc, mpc_vessel, s))
         self.mpc_cfg = mpc_node
+        safety = SafetyMonitor(safety_settings(params.guidance, "guidance parameters", mission.scenario),
+                               self.scenario.harbour, mission.route.waypoints, mission.vessel.length_m,
+                               mission.vessel.beam_m,
+                               *thrust_bounds(mission.vessel), mission.vessel.damping_matrix)
         self.guidance = GuidanceBlock(mission, future_tolerance_ns(params.guidance, "guidance"),
-                                      base_frame=plant_cfg.base_frame)
+                                      base_frame=plant_cfg.base_frame, safety=safety)
+        berth = mission.route.waypoints[-1]
+        # as the MPC node reads it from guidance/route (a quaternion on the wire)
+        self.berth_psi_ned = float(wire_pose(frames.pose_enu_to_ned(berth.x_m, berth.y_m, berth.yaw_rad))[2])
         self.map_frame, self.base_frame = plant_cfg.map_frame, plant_cfg.base_frame
-        self.loop = ControlLoop(self.plant, self.navigation, self.mpc, self.guidance, self.map_frame, self.base_frame)
+        self.loop = ControlLoop(self.plant, self.navigation, self.mpc, self.guidance, self.map_frame, self.base_frame,
+                                berth_psi_ned=self.berth_psi_ned)
         self.judge = HullJudge.for_map(self.scenario.harbour, self.vessel.length_m, self.vessel.beam_m)
         self.time_limit_ns = seconds_to_ns(mission.time_limit_s)  # given, or what route and schedule need
         self.trace = DirectTrace()
@@ -321,6 +336,8 @@ class DirectSimulator:
         if self.judge.touched or t >= self.time_limit_ns:
             return True
         rec = self.loop.respond(out)
+        if rec.abort_change is not None and bag is not None:
+            bag.mission_state(rec.abort_change)
         if rec.reference is not None:
             if bag is not None:
                 bag.reference(rec.reference)
@@ -342,7 +359,7 @@ class DirectSimulator:
                 bag.diagnostics(t)
             elif t % seconds_to_ns(DIAGNOSTICS_EVERY_S) == 0:
                 bag.diagnostics(t)
-        if self.guidance.mission_state.state == DOCKED:
+        if self.guidance.mission_state.state == DOCKED or self.guidance.abort_held(t):
             return True
         self.loop.finish_step()
         return False

@@ -7,6 +7,9 @@ user's file that the defaults do not know is an error, not a silent no-op.
 
 from __future__ import annotations
 
+import copy
+import functools
+import math
 import os
 import sys
 from pathlib import Path
@@ -63,13 +66,21 @@ def flatten(tree: dict, prefix: str = "") -> dict[str, ParamValue]:
 def node_defaults(node_name: str, path: str | Path | None = None) -> dict[str, ParamValue]:
     """Flat defaults of ``node_name`` from the stack file (the installed one by default)."""
     path = Path(path) if path is not None else default_stack_file()
-    doc = load_yaml_file(path)
+    stat = path.stat() if path.is_file() else None
+    key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size) if stat else None
+    # a sweep builds every node's defaults per case: parse the file once per version of it
+    doc = copy.deepcopy(_parsed_stack_file(*key)) if key else load_yaml_file(path)
     if not isinstance(doc, dict):
         raise ConfigError(str(path), "", "expected a mapping of node names")
     section = doc.get(node_name)
     if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
         raise ConfigError(str(path), f"{node_name}.ros__parameters", "missing")
     return flatten(section["ros__parameters"])
+
+
+@functools.lru_cache(maxsize=8)
+def _parsed_stack_file(path: str, mtime_ns: int, size: int) -> object:
+    return load_yaml_file(path)
 
 
 def check_known(given: dict[str, object], known: dict[str, ParamValue], source: str) -> None:
@@ -87,12 +98,18 @@ def resolve_scenario_file(name_or_path: str) -> Path:
     return config_dir() / "scenarios" / f"{name_or_path}.yaml"
 
 
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def coerce(value: object, default: ParamValue, source: str, name: str) -> ParamValue:
-    """Check ``value`` has the type of ``default``; integers are accepted for floats."""
+    """Check ``value`` has the type of ``default`` (strictly: no bool for a number, no float
+    for an integer, finite floats, list elements of the default's element type); integers
+    are accepted for floats."""
     if isinstance(default, bool):
         ok = isinstance(value, bool)
     elif isinstance(default, float):
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        ok = _is_number(value) and math.isfinite(float(value))
         value = float(value) if ok else value
     elif isinstance(default, int):
         ok = isinstance(value, int) and not isinstance(value, bool)
@@ -100,7 +117,15 @@ def coerce(value: object, default: ParamValue, source: str, name: str) -> ParamV
         ok = isinstance(value, str)
     else:
         ok = isinstance(value, (list, tuple)) and len(value) == len(default)
-        value = [float(v) if isinstance(default[0], float) else v for v in value] if ok else value
+        if ok and default and isinstance(default[0], float):
+            ok = all(_is_number(v) and math.isfinite(float(v)) for v in value)
+            value = [float(v) for v in value] if ok else value
+        elif ok and default:
+            kind = type(default[0])
+            ok = all(type(v) is kind for v in value)
     if not ok:
-        raise ConfigError(source, name, f"expected {type(default).__name__} like {default!r}, got {value!r}")
+        shown = repr(value)
+        shown = shown if len(shown) <= 60 else shown[:57] + "..."
+        raise ConfigError(source, name, f"expected {type(default).__name__} like {default!r}, got {shown}"
+                          + (" (finite)" if isinstance(default, float) else ""))
     return value
