@@ -183,3 +183,21 @@ def test_mpc_step_treats_a_stale_or_lost_corridor_like_a_stale_state(ferry):
     assert bad.rejected == "corridor_malformed"
     again = block.step(MpcInput(nav(80.0), Stamped(80 * NS, box.value)), 80 * NS)
     assert again.rejected is None and np.all(np.isfinite(again.u))
+
+
+def test_corridor_at_a_quay_corner_is_grown_not_left_at_the_seed():
+    """Regression: alongside the South Harbour quay, a cut through the quay's end left a
+    degenerate point on the region's corner that the cuts crept along 1 mm at a time until
+    the corridor fell back to the hull itself (every hull corner then on its edge)."""
+    from ship_gnc_bringup.direct import stack_parameters
+
+    mission = stack_parameters("south_harbour").mission
+    harbour = mission.scenario.harbour
+    obstacles = obstacles_of(harbour.land, list(harbour.quays))
+    x, y, yaw = -1930.1172437419464, 1957.0603169926162, -1.5707670735484225
+    hull = hull_polygon(x, y, yaw, mission.vessel.length_m, mission.vessel.beam_m)
+    berth = np.array([[w.x_m, w.y_m] for w in mission.route.waypoints[-1:]])
+    region = Polygon(corridor(obstacles, hull, route_ahead(np.array([x, y]), berth, 60.0, 20.0)))
+    assert region.area > 50.0 * hull.area
+    assert region.exterior.distance(hull) > 5.0  # the quay 5.9 m off the hull is the nearest edge
+    assert region.intersection(obstacles).area < 1e-3

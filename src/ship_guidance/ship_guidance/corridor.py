@@ -21,6 +21,8 @@ from shapely.geometry import LineString, MultiPoint, Point, Polygon, box
 from shapely.ops import nearest_points
 
 INSIDE_TOLERANCE_M = 1e-3  # an obstacle closer than this to the inside of a cut counts as touching
+SLIVER_AREA_M2 = 1e-4  # an obstacle piece left inside this small (area and perimeter) ...
+SLIVER_LENGTH_M = 0.05  # ... counts as touching too
 
 
 @dataclass(frozen=True)
@@ -100,6 +102,15 @@ def boundary_points(obstacles: shapely.Geometry, window: Polygon, spacing_m: flo
     return np.unique(np.round(pts, 6), axis=0)
 
 
+def significant(geom: shapely.Geometry) -> shapely.Geometry | None:
+    """The parts of an intersection that are more than round-off: points (a corner of the
+    region on an obstacle's vertex) and slivers (area and perimeter below the tolerances)
+    are touching, not entering; None when nothing else is left."""
+    parts = [g for g in shapely.get_parts(geom) if not g.is_empty and g.geom_type not in ("Point", "MultiPoint")
+             and (g.area > SLIVER_AREA_M2 or g.length > SLIVER_LENGTH_M)]
+    return shapely.union_all(parts) if parts else None
+
+
 def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
              settings: CorridorSettings = CorridorSettings()) -> np.ndarray:
     """Vertices (M, 2), counter-clockwise, of a convex free-water polygon containing the ship
@@ -129,8 +140,8 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
             on_seed = np.array(nearest_points(seed, Point(q))[0].coords[0])
         else:
             # an edge between samples beyond two different cuts can still cross the region
-            offending = obstacles.intersection(region.buffer(-INSIDE_TOLERANCE_M))
-            if offending.is_empty:
+            offending = significant(obstacles.intersection(region.buffer(-INSIDE_TOLERANCE_M)))
+            if offending is None:
                 break
             a, b = nearest_points(seed, offending)
             on_seed, q = np.array(a.coords[0]), np.array(b.coords[0])
