@@ -51,7 +51,7 @@ def test_corridor_is_convex_free_water_containing_the_ship(seed):
     assert region.is_valid and region.area > 0.0
     assert region.convex_hull.area == pytest.approx(region.area, rel=1e-9)  # convex
     assert region.buffer(1e-6).contains(hull)  # the ship's outline is inside
-    assert region.intersection(obstacles).area < 1e-3  # free water: obstacles at most touch it
+    assert region.buffer(-2e-3).intersection(obstacles).is_empty  # free water: obstacles at most touch it
     normals, offsets = half_planes(vertices)  # and the MPC can read it
     assert np.all(normals @ np.array([0.0, 0.0]) <= offsets + 1e-9)
 
@@ -200,4 +200,4 @@ def test_corridor_at_a_quay_corner_is_grown_not_left_at_the_seed():
     region = Polygon(corridor(obstacles, hull, route_ahead(np.array([x, y]), berth, 60.0, 20.0)))
     assert region.area > 50.0 * hull.area
     assert region.exterior.distance(hull) > 5.0  # the quay 5.9 m off the hull is the nearest edge
-    assert region.intersection(obstacles).area < 1e-3
+    assert region.buffer(-2e-3).intersection(obstacles).is_empty  # nothing enters deeper than 2 mm
