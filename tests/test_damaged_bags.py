@@ -57,8 +57,9 @@ def test_the_real_commands_on_damaged_bags(tmp_path):
         lines = done.stderr.strip().splitlines()
         assert done.returncode == 2 and len(lines) == 1 and path.name in lines[0], (name, done.stderr)
         assert "Traceback" not in done.stdout + done.stderr
-    done = _ship_gnc("report", str(flipped))  # what is readable is reported, and said to be partial
-    assert done.returncode == 0 and "DAMAGED" in done.stdout and "CRC" in done.stdout.replace("crc", "CRC")
+    done = _ship_gnc("report", str(flipped))  # what is readable is reported, and the exit code says partial
+    assert done.returncode == 2 and "DAMAGED" in done.stdout and "CRC" in done.stdout.replace("crc", "CRC")
+    assert len(done.stderr.strip().splitlines()) == 1 and flipped.name in done.stderr
     assert "Traceback" not in done.stdout + done.stderr
     done = _ship_gnc("replay", str(tmp_path / "pristine"), "--rate", "1000")
     assert done.returncode == 0 and "replayed 240 messages" in done.stdout, done.stderr

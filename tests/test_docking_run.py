@@ -277,7 +277,9 @@ def test_report_on_truncated_foreign_and_garbage_files(tmp_path, south_harbour_r
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(whole.read_bytes()[: whole.stat().st_size // 2])
     result = ship_gnc("report", str(cut))
-    assert result.returncode == 0 and "TRUNCATED" in result.stdout and "Traceback" not in result.stderr
+    # what can be read is reported, and the exit code says the bag is damaged
+    assert result.returncode == 2 and "TRUNCATED" in result.stdout and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "truncated" in result.stderr
     foreign = tmp_path / "foreign"  # a ros2 bag written by another program, with none of our topics
     _write_foreign_bag(foreign)
     result = ship_gnc("report", str(foreign))

@@ -361,7 +361,12 @@ def cmd_report(args: argparse.Namespace) -> int:
     if not rep.messages_read:
         print(f"ship-gnc report: {rep.bag}: no message of the ship-gnc topics could be read"
               f" ({rep.problem or 'none in this bag'})", file=sys.stderr)
-    return 0 if rep.messages_read else EXIT_BAD_INPUT
+        return EXIT_BAD_INPUT
+    if rep.truncated:  # the report above covers only the readable part: say so in the exit code too
+        print(f"ship-gnc report: {rep.bag}: damaged or truncated ({rep.problem}); the report covers the "
+              f"readable part only (ship-gnc recover rebuilds what can be saved)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return 0
 
 
 def cmd_recover(args: argparse.Namespace) -> int:
