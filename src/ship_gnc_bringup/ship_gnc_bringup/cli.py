@@ -128,11 +128,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise ConfigError("ship-gnc run", "--domain-id", str(exc)) from None
     with graph:
         try:
-            monitor = RunMonitor(graph, step_wall_s)  # every wait below checks liveness and interference
-            monitor.check()  # between the starts too: a foreign graph is found before ours publishes
             graph.start(NodeSpec("ship_gnc_bringup", "recorder_node", name="recorder", params_files=[params],
                                  overrides=recorder, cpu_affinity=rest))
-            monitor.check()
             graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params], overrides=plant,
                                  cpu_affinity=rest))
             graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=[params],
@@ -140,6 +137,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=[params],
                                  overrides=navigation, cpu_affinity=rest))
             graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=[params], overrides=mpc))
+            # every wait below checks liveness and interference; made while the nodes start up
+            # (seconds before they publish), it finds a graph already on the domain before they do
+            monitor = RunMonitor(graph, step_wall_s)
             from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
             latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -267,7 +267,7 @@ def _mission_reason(recording) -> str:
 
 def cmd_run_direct(args: argparse.Namespace) -> int:
     """``ship-gnc run SCENARIO --direct``: the same mission, blocks and bag in one process."""
-    from ship_gnc_bringup.direct import run_direct
+    from ship_gnc_bringup.direct import run_direct, stack_parameters
     from ship_gnc_bringup.report import build_report, format_report, write_figures
     from ship_gnc_common.stack_config import resolve_scenario_file
 
@@ -279,6 +279,9 @@ def cmd_run_direct(args: argparse.Namespace) -> int:
     bag_dir = run_dir / "bag"
     if bag_dir.exists() and any(bag_dir.iterdir()):
         raise ConfigError(str(bag_dir), "--out", "a bag is already there; choose another --out")
+    mission = stack_parameters(args.scenario).mission  # checked (and cached) before anything runs
+    for warning in mission.warnings:
+        print(f"warning: {warning}")
     run_dir.mkdir(parents=True, exist_ok=True)
     result = run_direct(args.scenario, bag_dir=bag_dir)
     print(f"outcome: {result.outcome}; {result.sim_s:.0f} s simulated in {result.wall_s:.2f} s wall "
@@ -358,7 +361,12 @@ def cmd_report(args: argparse.Namespace) -> int:
     if not rep.messages_read:
         print(f"ship-gnc report: {rep.bag}: no message of the ship-gnc topics could be read"
               f" ({rep.problem or 'none in this bag'})", file=sys.stderr)
-    return 0 if rep.messages_read else EXIT_BAD_INPUT
+        return EXIT_BAD_INPUT
+    if rep.truncated:  # the report above covers only the readable part: say so in the exit code too
+        print(f"ship-gnc report: {rep.bag}: damaged or truncated ({rep.problem}); the report covers the "
+              f"readable part only (ship-gnc recover rebuilds what can be saved)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return 0
 
 
 def cmd_recover(args: argparse.Namespace) -> int:
