@@ -243,39 +243,6 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "thesis.slack": _nonneg("SI", "S of the thesis (slack weight)", live=True),
         "plain.q_state": _arr("SI", "Q1 on [eta, nu] of thesis 4.2", 0.0, live=True),
         "plain.q_input": _arr("SI", "input weights of thesis 4.2", 0.0, live=True),
-        # constraints.* and thrust_need.* are read once: the node builds its step block with them
-        "constraints.speed.enabled": _b("speed rows: |surge|, |sway| <= guidance/speed_limit over the horizon "
-                                        "(integral action only)"),
-        "constraints.speed.slack_quadratic_per_mps2": _nonneg("1/(m/s)^2", "weight of eps^2, eps = speed "
-                                                              "row violation"),
-        "constraints.speed.slack_linear_per_mps": _nonneg("1/(m/s)", "weight of eps, eps = speed row violation "
-                                                          "(exact penalty)"),
-        "constraints.obstacle.enabled": _b("obstacle rows: hull corners inside guidance/corridor over the horizon "
-                                           "(integral action only)"),
-        "constraints.obstacle.rows_per_step": _i("corridor edges kept per predicted step (the nearest ones)",
-                                                 0, 100_000, "rows"),
-        "constraints.obstacle.margin_m": _nonneg("m", "hull corners keep this far inside the corridor at rest"),
-        "constraints.obstacle.margin_per_mps": _nonneg("m/(m/s)", "margin added per m/s of the planned speed"),
-        "constraints.obstacle.margin_max_m": _nonneg("m", "the speed-dependent margin is capped at this "
-                                                     "(at least margin_m)"),
-        "constraints.obstacle.horizon_steps": _i("predicted steps with obstacle rows (0: the whole horizon)",
-                                                 0, 10_000, "steps"),
-        "constraints.obstacle.slack_quadratic_per_m2": _nonneg("1/m^2", "weight of eps^2, eps = corridor row "
-                                                               "violation"),
-        "constraints.obstacle.slack_linear_per_m": _nonneg("1/m", "weight of eps, eps = corridor row violation "
-                                                           "(exact penalty)"),
-        "constraints.match": _s("exact: a state waits for the corridor and speed limit of its step (lockstep); "
-                                "latest: take what is there", "exact", "latest"),
-        "constraints.corridor_max_age_s": _pos("s", "a corridor or speed limit older than the state by more "
-                                               "(simulated) is stale"),
-        "thrust_need.filter_time_constant_s": _nonneg("s", "mpc/thrust_need: first-order low-pass of the "
-                                                      "disturbance estimate (0: none)"),
-        "thrust_need.steady_yaw_rate_degps": _pos("deg/s", "mpc/thrust_need: updated only on steps turning "
-                                                  "slower than this"),
-        "thrust_need.steady_accel_mps2": _pos("m/s^2", "mpc/thrust_need: ... and accelerating less than this "
-                                              "(surge and sway)"),
-        "thrust_need.min_samples": _i("mpc/thrust_need: steady steps before a need is published", 0, 2**31 - 1,
-                                      "steps"),
         "osqp.eps_abs": _pos("-", "OSQP absolute tolerance", 1.0),
         "osqp.eps_rel": _pos("-", "OSQP relative tolerance", 1.0),
         "osqp.polish": _b("OSQP solution polishing"),
@@ -358,22 +325,6 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "tolerance.cv2_yaw_deg": _arr("deg", "cv2 yaw switching tolerances", above=0.0, live=True),
         "tolerance.cv3_position_m": _arr("m", "cv3 position switching tolerances", above=0.0, live=True),
         "tolerance.cv3_yaw_deg": _arr("deg", "cv3 yaw switching tolerances", above=0.0, live=True),
-        # corridor.* and abort.* are read once: the safety monitor is built with them at start-up
-        "corridor.enabled": _b("publish guidance/corridor: convex free water around the ship and route ahead"),
-        "corridor.lookahead_m": _pos("m", "corridor: route length ahead covered, at most"),
-        "corridor.lookahead_s": _pos("s", "corridor: ... the distance sailed this long at the speed limit"),
-        "corridor.min_lookahead_m": _pos("m", "corridor: ... and at least this"),
-        "corridor.max_half_width_m": _pos("m", "corridor: the region reaches at most this far from ship and route"),
-        "corridor.sample_spacing_m": _pos("m", "corridor: spacing of the route samples of the seed"),
-        "corridor.max_cuts": _i("corridor: half-planes at most", 1, 100_000),
-        "abort.enabled": _b("thrust authority check (contract 6): abort and hold station when the need exceeds "
-                            "the limits"),
-        "abort.share": _pos("-", "abort when mpc/thrust_need exceeds this share of a thrust limit", 1.0),
-        "abort.hold_s": _pos("s", "the run ends after holding the stand-off point this long (simulated)"),
-        "abort.search_back_m": _pos("m", "stand-off: the clearest route point this far behind the ship"),
-        "abort.current_heading_mps": _pos("m/s", "hold station bow into an estimated current of at least this"),
-        "abort.legs_checked": _i("legs before the berth on which the need is checked (1: the berth leg)",
-                                 1, 1_000_000, "legs"),
         "docked.position_m": _pos("m", "docked: within this distance of the berth (thesis 1.3)"),
         "docked.heading_deg": _pos("deg", "docked: within this heading of the berth (thesis 1.3)"),
         "docked.speed_mps": _pos("m/s", "docked: slower than this"),
