@@ -220,6 +220,25 @@ def nav_state_array(rng: random.Random, now_ns: int, step_ns: int) -> Any:
     return msg
 
 
+def path(rng: random.Random, now_ns: int, step_ns: int) -> Any:
+    """``guidance/route`` (nav_msgs/Path, the MPC reads the berth heading from its last pose):
+    none to many poses, each with its own wild header, position and orientation."""
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
+
+    msg = Path()
+    _header(msg, rng, now_ns, step_ns, "map")
+    f = Fields(rng)
+    poses = []
+    for _ in range(rng.choice((0, 1, 2, 5, 50))):
+        pose = PoseStamped()
+        _header(pose, rng, now_ns, step_ns, "map")
+        _pose(pose.pose, f)
+        poses.append(pose)
+    msg.poses = poses
+    return msg
+
+
 def speed_limit(rng: random.Random, now_ns: int, step_ns: int) -> Any:
     return twist_stamped(rng, now_ns, step_ns)
 
@@ -230,6 +249,7 @@ GENERATORS: dict[str, Callable[[random.Random, int, int], Any]] = {
     "geometry_msgs/msg/WrenchStamped": wrench_stamped,
     "geometry_msgs/msg/PolygonStamped": polygon_stamped,
     "std_msgs/msg/Float64MultiArray": nav_state_array,
+    "nav_msgs/msg/Path": path,
 }
 
 
@@ -425,7 +445,7 @@ class FuzzCampaign:
 
     def run(self) -> list[CaseResult]:
         """Every input topic once; the results (also kept in ``results``)."""
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rclpy.serialization import serialize_message
 
         observer = Observer(self.graph.domain_id, self.limits)
@@ -453,7 +473,6 @@ class FuzzCampaign:
             from ship_gnc_bringup.harness import Probe
 
             publisher_probe = Probe(self.graph.domain_id, name="fuzz_publisher")
-            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
             for topic, type_name in sorted(inputs.items()):
                 if self.only is not None and topic not in self.only:
                     continue
@@ -463,6 +482,12 @@ class FuzzCampaign:
                     continue
                 from ship_gnc_bringup.recorder_node import message_class
 
+                # a latched input (transient local, e.g. guidance/route) matches only a publisher
+                # offering transient local; one offering it matches volatile subscribers too
+                latched = any(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                              for i in self.graph.probe.node.get_subscriptions_info_by_topic(topic))
+                qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
                 pub = publisher_probe.node.create_publisher(message_class(type_name), topic, qos)
                 self._wait(lambda p=pub: p.get_subscription_count() >= 1, 30.0, f"subscribers of {topic}")
                 self.results.append(self._case(topic, generator, pub, observer, serialize_message))
