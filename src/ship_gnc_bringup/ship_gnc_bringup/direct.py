@@ -152,7 +152,7 @@ def cached_mission(scenario_file: Path, guidance_params: dict) -> Mission:
     scenario = load_scenario(scenario_file)
     key = (_file_key(scenario.map_path), scenario.start, scenario.berth, scenario.land_property,
            scenario.land_values, _file_key(resolve_vessel_file(scenario.vessel)),
-           getattr(scenario, "berth_approach", None), getattr(scenario, "approach_length_m", None),
+           scenario.berth_approach, scenario.approach_length_m,
            tuple(sorted((k, repr(v)) for k, v in scenario.guidance_overrides.items())),
            tuple(sorted((k, repr(v)) for k, v in guidance_params.items() if k != "scenario")))
     hit = _MISSIONS.get(key)
