@@ -154,7 +154,10 @@ def test_random_disturbances_give_a_consistent_finite_outcome(current, toward, w
         "disturbances": {"seed": seed, "current": {"speed_mps": current, "set_toward_deg": toward},
                          "wind": {"speed_mps": wind, "from_deg": wind_from}, "noise": {"enabled": noise}},
         "limits": {"time_s": 800.0}})
-    assert result.exit_code in (0, 1, 4) and exit_code(result.outcome) == result.exit_code
+    # 5: the thrust authority check (contract 6) held station short of the berth, naming the DOF
+    assert result.exit_code in (0, 1, 4, 5) and exit_code(result.outcome) == result.exit_code
+    if result.exit_code == 5:
+        assert re.search(r"thrust authority: (surge|sway|yaw) needs", result.outcome), result.outcome
     rep = result.report
     assert rep["docked"] is (result.exit_code == 0)
     if result.exit_code == 4:
