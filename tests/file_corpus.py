@@ -230,8 +230,11 @@ def _scenario_cases() -> list[Case]:
         return case(f"{dotted} = {value!r:.40}", _set(base, key, value), key if needle is None else needle)
 
     cases = [case("the base (control)", base, valid=True),
+             # bow north: backing in, the ship comes from the basin north of the Olympia quay (with
+             # the file's bow south, the approach point astern lies 400 m south of the quay, on land)
              case("astern berth with approach length (control)",
-                  _set(_set(base, "scenario.berth.approach", "astern"), "scenario.berth.approach_length_m", 400.0),
+                  _set(_set(_set(base, "scenario.berth.approach", "astern"), "scenario.berth.approach_length_m",
+                            400.0), "scenario.berth.heading_nautical_deg", 0.0),
                   valid=True),
              case("mpc and plant overrides (control)",
                   _set(_set(base, "scenario.mpc", {"weights_preset": "thesis"}), "scenario.plant",
