@@ -247,14 +247,15 @@ def direct_first_move(mpc: MpcController, state, ref, limits: StepLimits, previo
         speed = np.linalg.norm(previous[k, :2] - (previous[k - 1, :2] if k else np.zeros(2))) / s.sample_time_s
         margin = min(s.obstacle_margin_m + s.obstacle_margin_per_mps * speed, s.obstacle_margin_max_m)
         for normal, offset in zip(limits.normals, limits.offsets):
-            corner = max(s.hull_points_body, key=lambda pt: float(normal @ rot @ pt))
-            lean = normal @ (d_rot @ corner)
-            row = np.zeros(nvar)  # n'(pos + R c + (psi - psi_bar) R' c) <= offset - margin + eps
-            row[ix(k).start + nx - 3:ix(k).start + nx - 1] = normal
-            row[ix(k).start + nx - 1] = lean
-            row[eo] = -1.0
-            ge_rows.append(-row)
-            ge_rhs.append(-(offset - margin - normal @ rot @ corner + psi_bar * lean))
+            # the two corners leaning furthest across the edge at the guide heading, every edge
+            for corner in sorted(s.hull_points_body, key=lambda pt: -float(normal @ rot @ pt))[:2]:
+                lean = normal @ (d_rot @ corner)
+                row = np.zeros(nvar)  # n'(pos + R c + (psi - psi_bar) R' c) <= offset - margin + eps
+                row[ix(k).start + nx - 3:ix(k).start + nx - 1] = normal
+                row[ix(k).start + nx - 1] = lean
+                row[eo] = -1.0
+                ge_rows.append(-row)
+                ge_rhs.append(-(offset - margin - normal @ rot @ corner + psi_bar * lean))
     for slack in (et, eo):
         ge_rows.append(np.eye(nvar)[slack])
         ge_rhs.append(0.0)

@@ -11,7 +11,9 @@ the heading of the previous plan ``psi_bar_k`` (shifted by one step):
 ``R(psi_k) c ~ R(psi_bar_k) c + (psi_k - psi_bar_k) R'(psi_bar_k) c``, which is exact at the
 planned heading and linear in the decision variables.  For a fixed heading the hull point
 with the largest ``n_j' R c`` binds first; the others are implied, so one row per edge and
-step suffices (the hull polygon is convex and the corners are its vertices).
+step would suffice at a fixed heading (the hull polygon is convex and the corners are its
+vertices); with the heading free the two leaning furthest are candidates, and the ``K``
+nearest candidates per step become rows.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from ship_gnc_common.frames import rotation_3dof, vector_enu_to_ned
 from ship_mpc.condensed_qp import INACTIVE_ROW, QpData
 
 MIN_EDGE_M = 1e-6  # shorter polygon edges carry no direction and are dropped
+CORNERS_PER_EDGE = 2  # candidate rows per edge and step: the hull points leaning furthest across it
 
 
 def hull_corners_frd(length_m: float, beam_m: float) -> np.ndarray:
@@ -117,14 +120,19 @@ class ObstacleRows:
         rc = np.stack([c[:, None] * px - s[:, None] * py, s[:, None] * px + c[:, None] * py], axis=2)
         drc = np.stack([-s[:, None] * px - c[:, None] * py, c[:, None] * px - s[:, None] * py], axis=2)
         lean = np.einsum("npd,md->nmp", rc, normals)  # (n, M, P): n_j' R c
-        worst = np.argmax(lean, axis=2)  # (n, M): the point that binds first per edge
-        steps = np.arange(n)[:, None]
-        lean_max = np.take_along_axis(lean, worst[..., None], axis=2)[..., 0]
-        slope = np.einsum("nmd,md->nm", drc[steps, worst], normals)  # n_j' R'(psi_bar) c
-        self._g = np.concatenate([np.broadcast_to(normals, (n, *normals.shape)), slope[..., None]], axis=2)
-        self._h = offsets - lean_max + psi_bar[:, None] * slope  # (n, M)
+        # the two hull points leaning furthest across each edge: at a fixed heading the first
+        # binds alone, but with the heading free the plan could turn the second (the other end
+        # of a ship lying along a quay) into the edge while easing the first
+        top = np.argsort(-lean, axis=2)[..., :min(CORNERS_PER_EDGE, lean.shape[2])]  # (n, M, c)
+        steps = np.arange(n)[:, None, None]
+        lean_top = np.take_along_axis(lean, top, axis=2)  # (n, M, c)
+        slope = np.einsum("nmcd,md->nmc", drc[steps, top], normals)  # n_j' R'(psi_bar) c
+        edges = np.broadcast_to(normals[None, :, None, :], (*top.shape, 2))
+        self._g = np.concatenate([edges, slope[..., None]], axis=3).reshape(n, -1, 3)  # (n, M c, 3)
+        off = np.broadcast_to(offsets[:, :, None], top.shape)
+        self._h = (off - lean_top + psi_bar[:, None, None] * slope).reshape(n, -1)  # (n, M c)
         self._h[self.steps:] = INACTIVE_ROW
-        self._clearance = offsets - guide[:, :2] @ normals.T - lean_max  # (n, M) at the guide poses
+        self._clearance = (off - (guide[:, :2] @ normals.T)[:, :, None] - lean_top).reshape(n, -1)
 
     def violation(self, pose: np.ndarray) -> float:
         """Largest excess (m) of any prepared row at the predicted poses (N x 3)."""
