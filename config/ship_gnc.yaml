@@ -137,6 +137,7 @@ mpc:
       steady_yaw_rate_degps: 0.05    # the estimate is updated only on steps turning slower than this
       steady_accel_mps2: 0.002       # ... and accelerating less than this (surge and sway)
       min_samples: 10                # steady steps before a need is published
+      saturated_s: 120.0             # a DOF at its thrust limit this long needs at least the limit (s; 0: off)
     thesis:                          # thesis (4.2) and appendix A, raw SI units, y = all 9 states
       q_terminal: [1.0, 1.0, 1.0e10, 0.0, 0.0, 0.0, 1.0e8, 1.0e8, 1.0e8]   # Q_f2
       stage_factor: 0.05             # Q1 = 0.05 Q_f

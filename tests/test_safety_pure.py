@@ -201,3 +201,19 @@ def test_corridor_at_a_quay_corner_is_grown_not_left_at_the_seed():
     assert region.area > 50.0 * hull.area
     assert region.exterior.distance(hull) > 5.0  # the quay 5.9 m off the hull is the nearest edge
     assert region.buffer(-2e-3).intersection(obstacles).is_empty  # nothing enters deeper than 2 mm
+
+
+def test_a_dof_held_at_its_limit_needs_at_least_the_limit(ferry):
+    """A ship drifting with sway at its limit is not in the steady balance the estimate reads;
+    after ``saturated_steps`` steps at the limit the need in that DOF is the limit itself."""
+    # a slow filter: the saturated steps barely move the estimate, so the rule shows alone
+    auth = ThrustAuthority(ferry, ferry.thrusters.min_force, ferry.thrusters.max_force, 10.0, 1e6,
+                           min_samples=1, saturated_steps=3)
+    state = steady_state(ferry, np.array([0.0, 0.3, 0.0]))  # a modest current: need well below the limit
+    low = auth.update(state, 0.0, 0.0)
+    assert low.share[1] < 0.5
+    state[16] = ferry.thrusters.max_force[1]  # sway thrust at its limit, step after step
+    shares = [auth.update(state, 0.0, 0.0).share[1] for _ in range(3)]
+    assert shares[0] < 1.0 and shares[-1] == pytest.approx(1.0)
+    state[16] = 0.5 * ferry.thrusters.max_force[1]  # off the limit: the estimate again
+    assert auth.update(state, 0.0, 0.0).share[1] < 1.0

@@ -130,7 +130,8 @@ def thrust_authority(p: dict[str, ParamValue], vessel: Vessel, settings: MpcSett
         raise ConfigError("mpc parameters", "thrust_need.filter_time_constant_s", f"must be >= 0, got {tc}")
     return ThrustAuthority(vessel, settings.u_min, settings.u_max, settings.sample_time_s, tc,
                            math.radians(float(p["thrust_need.steady_yaw_rate_degps"])),
-                           float(p["thrust_need.steady_accel_mps2"]), int(p["thrust_need.min_samples"]))
+                           float(p["thrust_need.steady_accel_mps2"]), int(p["thrust_need.min_samples"]),
+                           math.ceil(float(p["thrust_need.saturated_s"]) / settings.sample_time_s - 1e-9))
 
 
 def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, object]:

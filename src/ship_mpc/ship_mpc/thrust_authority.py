@@ -24,6 +24,7 @@ from ship_gnc_common.frames import rotation_3dof
 from ship_gnc_common.vessel import Vessel
 
 NEWTON_STEPS = 8
+SATURATED_SHARE = 0.999  # thrust at this share of a limit counts as saturated
 
 
 def damping_force(vessel: Vessel, nu_r: np.ndarray) -> np.ndarray:
@@ -55,7 +56,7 @@ class ThrustAuthority:
 
     def __init__(self, vessel: Vessel, u_min: np.ndarray, u_max: np.ndarray, sample_time_s: float,
                  time_constant_s: float, steady_yaw_rate_radps: float = math.radians(0.05),
-                 steady_accel_mps2: float = 2e-3, min_samples: int = 10) -> None:
+                 steady_accel_mps2: float = 2e-3, min_samples: int = 10, saturated_steps: int = 0) -> None:
         if not (sample_time_s > 0.0 and time_constant_s >= 0.0):
             raise ValueError("thrust authority: sample time must be > 0 and the filter time constant >= 0")
         self.vessel = vessel
@@ -67,11 +68,18 @@ class ThrustAuthority:
         self.min_samples = int(min_samples)
         self.samples = 0
         self.current: np.ndarray | None = None
+        # a DOF whose thrust stays at its limit this many steps needs at least the limit: the
+        # ship is then not in the steady balance the estimate reads (it drifts), and the filter
+        # would stop short of the need (0 disables)
+        self.saturated_steps = int(saturated_steps)
+        self._saturated = np.zeros(3, dtype=int)
+        self._berth_sign = np.ones(3)
 
     def reset(self) -> None:
         """Forget the filter state."""
         self.current = None
         self.samples = 0
+        self._saturated[:] = 0
 
     def update(self, state: np.ndarray, psi_ned: float, berth_psi_ned: float) -> ThrustNeed | None:
         """Take this step's 18-element navigation state (vessel-parallel: ``nu`` at 12:15,
@@ -80,6 +88,8 @@ class ThrustAuthority:
         if state.shape != (18,) or not np.all(np.isfinite(state)) or not math.isfinite(psi_ned + berth_psi_ned):
             return None
         nu, tau, d_nu = state[12:15], state[15:18], state[3:6]
+        at_limit = (tau >= SATURATED_SHARE * self.u_max) | (tau <= SATURATED_SHARE * self.u_min)
+        self._saturated = np.where(at_limit, self._saturated + 1, 0)
         if abs(nu[2]) > self.steady_yaw_rate or float(np.max(np.abs(d_nu[:2]))) / self.ts > self.steady_accel:
             return self.need(berth_psi_ned)  # not steady: the balance below would not hold
         force = tau - self.vessel.mass_matrix @ (d_nu / self.ts)
@@ -99,4 +109,7 @@ class ThrustAuthority:
         c_b = rotation_3dof(berth_psi_ned)[:2, :2].T @ self.current
         need = damping_force(self.vessel, -np.array([c_b[0], c_b[1], 0.0]))
         limit = np.where(need >= 0.0, self.u_max, -self.u_min)
+        if self.saturated_steps > 0:
+            held = self._saturated >= self.saturated_steps
+            need = np.where(held & (np.abs(need) < limit), np.sign(need + (need == 0.0)) * limit, need)
         return ThrustNeed(need, np.abs(need) / limit, self.current.copy())
