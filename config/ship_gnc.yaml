@@ -133,6 +133,8 @@ mpc:
       corridor_max_age_s: 30.0       # a corridor or speed limit older than the state by more (sim s)
                                      # is stale: counted, and the step falls back (see mpc_step)
     thrust_need:                     # mpc/thrust_need: thrust to hold the berth against the disturbance
+      model: force                   # force: an earth-fixed disturbance force | current: an equivalent
+                                     # current (see ship_mpc/thrust_authority.py for when each is right)
       filter_time_constant_s: 120.0  # first-order low-pass of the estimate (s)
       steady_yaw_rate_degps: 0.05    # the estimate is updated only on steps turning slower than this
       steady_accel_mps2: 0.002       # ... and accelerating less than this (surge and sway)

@@ -217,3 +217,15 @@ def test_a_dof_held_at_its_limit_needs_at_least_the_limit(ferry):
     assert shares[0] < 1.0 and shares[-1] == pytest.approx(1.0)
     state[16] = 0.5 * ferry.thrusters.max_force[1]  # off the limit: the estimate again
     assert auth.update(state, 0.0, 0.0).share[1] < 1.0
+
+
+def test_force_model_keeps_a_bias_earth_fixed(ferry):
+    """The thesis's bias: 1 MN north on a ship heading east (a sway force there) is a surge
+    force of 1 MN at a berth heading north, whatever the damping (model force)."""
+    auth = ThrustAuthority(ferry, ferry.thrusters.min_force, ferry.thrusters.max_force, 10.0, 0.0,
+                           min_samples=1, model="force")
+    state = np.zeros(18)
+    state[16] = 1e6  # heading east, FRD +Y (starboard) is south: the sway thrust that balances 1 MN north
+    need = auth.update(state, math.pi / 2, 0.0)
+    assert np.allclose(need.current_ned_mps, [1e6, 0.0, 0.0], atol=1e-6)
+    assert np.allclose(need.need, [-1e6, 0.0, 0.0], atol=1e-6)  # astern thrust at a north-facing berth

@@ -125,13 +125,16 @@ def thrust_bounds(vessel: Vessel) -> tuple[np.ndarray, np.ndarray]:
 
 def thrust_authority(p: dict[str, ParamValue], vessel: Vessel, settings: MpcSettings) -> ThrustAuthority:
     """The thrust-need estimator (``thrust_need.*``) for the controller's bounds and Ts."""
+    if str(p["thrust_need.model"]) not in ("current", "force"):
+        raise ConfigError("mpc parameters", "thrust_need.model", "must be 'current' or 'force'")
     tc = float(p["thrust_need.filter_time_constant_s"])
     if not (math.isfinite(tc) and tc >= 0.0):
         raise ConfigError("mpc parameters", "thrust_need.filter_time_constant_s", f"must be >= 0, got {tc}")
     return ThrustAuthority(vessel, settings.u_min, settings.u_max, settings.sample_time_s, tc,
                            math.radians(float(p["thrust_need.steady_yaw_rate_degps"])),
                            float(p["thrust_need.steady_accel_mps2"]), int(p["thrust_need.min_samples"]),
-                           math.ceil(float(p["thrust_need.saturated_s"]) / settings.sample_time_s - 1e-9))
+                           math.ceil(float(p["thrust_need.saturated_s"]) / settings.sample_time_s - 1e-9),
+                           str(p["thrust_need.model"]))
 
 
 def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, object]:

@@ -10,7 +10,15 @@ force turns with the heading differently).  The current, low-passed in the earth
 and updated only on steady steps (yaw rate and acceleration below thresholds: in a turn
 the unmodelled Coriolis and centripetal forces would read as current), is turned into the
 berth's body axes, and the thrust that holds the ship still there is
-``tau_need = D (-nu_c_b) + d(-nu_c_b)`` (contract 6: ``mpc/thrust_need``).  No ROS.
+``tau_need = D (-nu_c_b) + d(-nu_c_b)`` (contract 6: ``mpc/thrust_need``).
+
+``model: force`` (the default) reads the same balance the other way: the present velocity's
+damping and inertia minus the thrust is a disturbance *force*, kept earth-fixed (the thesis's
+bias ``b``; wind and current abeam on the route and at the berth alike) and turned into the
+berth's axes.  Which is right depends on the disturbance, which one heading cannot tell:
+a force read as a current is inflated by the anisotropic damping (the thesis bias, 1 MN
+along the route, read as 3.8 m/s of current, needed 87 % of sway at the berth), a current
+read as a force shrinks when the route runs along it.  No ROS.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ from ship_gnc_common.frames import rotation_3dof
 from ship_gnc_common.vessel import Vessel
 
 NEWTON_STEPS = 8
+MODELS = ("current", "force")
 SATURATED_SHARE = 0.999  # thrust at this share of a limit counts as saturated
 
 
@@ -48,7 +57,7 @@ class ThrustNeed:
 
     need: np.ndarray  # [X, Y, N]
     share: np.ndarray  # |need| / the limit on that side
-    current_ned_mps: np.ndarray  # the filtered equivalent current [north, east]
+    current_ned_mps: np.ndarray  # the filtered estimate: current [north, east] m/s, or force N (model force)
 
 
 class ThrustAuthority:
@@ -56,7 +65,11 @@ class ThrustAuthority:
 
     def __init__(self, vessel: Vessel, u_min: np.ndarray, u_max: np.ndarray, sample_time_s: float,
                  time_constant_s: float, steady_yaw_rate_radps: float = math.radians(0.05),
-                 steady_accel_mps2: float = 2e-3, min_samples: int = 10, saturated_steps: int = 0) -> None:
+                 steady_accel_mps2: float = 2e-3, min_samples: int = 10, saturated_steps: int = 0,
+                 model: str = "current") -> None:
+        if model not in MODELS:
+            raise ValueError(f"thrust authority: model must be one of {MODELS}, got {model!r}")
+        self.model = model
         if not (sample_time_s > 0.0 and time_constant_s >= 0.0):
             raise ValueError("thrust authority: sample time must be > 0 and the filter time constant >= 0")
         self.vessel = vessel
@@ -93,8 +106,12 @@ class ThrustAuthority:
         if abs(nu[2]) > self.steady_yaw_rate or float(np.max(np.abs(d_nu[:2]))) / self.ts > self.steady_accel:
             return self.need(berth_psi_ned)  # not steady: the balance below would not hold
         force = tau - self.vessel.mass_matrix @ (d_nu / self.ts)
-        nu_c_body = nu - relative_velocity(self.vessel, force)
-        current = rotation_3dof(psi_ned)[:2, :2] @ nu_c_body[:2]  # earth frame (NED)
+        if self.model == "force":  # the disturbance force on the ship, earth axes; its yaw moment
+            dist = damping_force(self.vessel, nu) - force
+            current = np.append(rotation_3dof(psi_ned)[:2, :2] @ dist[:2], dist[2])
+        else:
+            nu_c_body = nu - relative_velocity(self.vessel, force)
+            current = rotation_3dof(psi_ned)[:2, :2] @ nu_c_body[:2]  # earth frame (NED)
         if self.current is None:
             self.current = current
         else:
@@ -106,8 +123,11 @@ class ThrustAuthority:
         """The need at the berth heading for the filtered current (None before ``min_samples``)."""
         if self.current is None or self.samples < self.min_samples:
             return None
-        c_b = rotation_3dof(berth_psi_ned)[:2, :2].T @ self.current
-        need = damping_force(self.vessel, -np.array([c_b[0], c_b[1], 0.0]))
+        c_b = rotation_3dof(berth_psi_ned)[:2, :2].T @ self.current[:2]
+        if self.model == "force":
+            need = -np.array([c_b[0], c_b[1], self.current[2]])
+        else:
+            need = damping_force(self.vessel, -np.array([c_b[0], c_b[1], 0.0]))
         limit = np.where(need >= 0.0, self.u_max, -self.u_min)
         if self.saturated_steps > 0:
             held = self._saturated >= self.saturated_steps
