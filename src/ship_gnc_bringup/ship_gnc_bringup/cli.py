@@ -62,6 +62,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     realtime = args.real_time is not None
     stack = stack_parameters(args.scenario, realtime=realtime)  # plans, checks every file and Ts
     mission = stack.mission
+    from ship_guidance.safety import safety_settings
+
+    abort_hold_s = safety_settings(stack.guidance, str(mission.scenario.source), mission.scenario).abort_hold_s
     scenario, vessel, route = mission.scenario, mission.vessel, mission.route
     rest: tuple[int, ...] = ()  # with --low-latency: the cores for all but the MPC's control thread
     if args.low_latency:
@@ -166,6 +169,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                     print(f"t = {t:7.0f} s  to berth {math.hypot(px - berth[0], py - berth[1]):7.1f} m "
                           f"{math.degrees(frames.wrap_angle(heading - berth[2])):6.1f} deg  waypoint {active:>2}"
                           f"  x{rtf:6.0f} real time", flush=True)
+                if _mission_state(mission_states) == "aborted":  # held the stand-off point: done, as direct
+                    since = _mission_value(mission_states, "since_s")
+                    if since is not None and t - since >= abort_hold_s - 1e-6:
+                        return True
                 return t >= mission.time_limit_s
 
             graph.wait_until(progress, args.wall_timeout, "docking, a collision or the scenario's time limit")
@@ -217,6 +224,18 @@ def _mission_state(recording) -> str | None:
         for status in array.status:
             if status.name == "guidance: mission":
                 return status.message
+    return None
+
+
+def _mission_value(recording, key: str) -> float | None:
+    """A numeric value of the latest mission state, or None."""
+    for array in reversed(recording.messages):
+        for status in array.status:
+            if status.name == "guidance: mission":
+                try:
+                    return float({kv.key: kv.value for kv in status.values}[key])
+                except (KeyError, ValueError):
+                    return None
     return None
 
 
