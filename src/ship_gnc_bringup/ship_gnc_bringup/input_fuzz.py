@@ -189,6 +189,24 @@ def polygon_stamped(rng: random.Random, now_ns: int, step_ns: int) -> Any:
     return msg
 
 
+def path(rng: random.Random, now_ns: int, step_ns: int) -> Any:
+    """nav_msgs/Path: a wild header and 0 to 120 poses, each with its own wild stamp and frame."""
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
+
+    msg = Path()
+    _header(msg, rng, now_ns, step_ns, "map")
+    f = Fields(rng)
+    poses = []
+    for _ in range(rng.choice((0, 1, 2, 3, 5, 20, 120))):
+        pose = PoseStamped()
+        _header(pose, rng, now_ns, step_ns, "map")
+        _pose(pose.pose, f)
+        poses.append(pose)
+    msg.poses = poses
+    return msg
+
+
 def _float32(value: float) -> float:
     """``value`` as a float32 field accepts it (finite values beyond its range become inf)."""
     if math.isfinite(value) and abs(value) > 3.4e38:
@@ -230,6 +248,7 @@ GENERATORS: dict[str, Callable[[random.Random, int, int], Any]] = {
     "geometry_msgs/msg/WrenchStamped": wrench_stamped,
     "geometry_msgs/msg/PolygonStamped": polygon_stamped,
     "std_msgs/msg/Float64MultiArray": nav_state_array,
+    "nav_msgs/msg/Path": path,
 }
 
 
