@@ -294,6 +294,38 @@ def test_a_sweep_killed_mid_way_resumes_where_it_stopped(tmp_path):
     assert f"{len(study.cases)} cases" in summary
 
 
+def test_ctrl_c_stops_the_sweep_and_its_workers_and_keeps_the_table(tmp_path):
+    import psutil
+
+    out = tmp_path / "out"
+    table = out / "results.csv"
+    proc = subprocess.Popen(sweep_command("open_water_quick", "--out", str(out), "--workers", "2"),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120.0
+        while data_rows(table) < 2 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert proc.poll() is None, "the sweep ended before it could be interrupted"
+        proc.send_signal(signal.SIGINT)  # what Ctrl-C sends
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130
+    assert "run the same command to resume" in err
+    rows = pd.read_csv(table)
+    assert 2 <= len(rows) < 24 and rows["case_id"].is_unique and (rows["outcome"] != "error").all()
+
+    def alive(pid: int) -> bool:
+        return psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+
+    workers = set(rows["worker_pid"])  # the workers that ran cases: stopped with the command
+    deadline = time.monotonic() + 10.0
+    while any(alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [p for p in workers if alive(p)]
+
+
 def test_a_bad_study_file_stops_the_command_before_any_case(tmp_path):
     path = study_file(tmp_path, {"grid": {"current_speed_mps": [0.1, 9.0]}})
     done = subprocess.run(sweep_command(str(path), "--out", str(tmp_path / "out")), capture_output=True, text=True,

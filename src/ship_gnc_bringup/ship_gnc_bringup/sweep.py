@@ -159,32 +159,60 @@ class GraphRunner:
         return result_row(case, str(outcome), code, report, sim_s, time.monotonic() - started, error, cpu_s)
 
 
+# Each worker is one case at a time: a BLAS thread pool per worker only adds threads that
+# spin while the other workers want the cores (Dask's nanny sets the same for its workers).
+SINGLE_THREADED = {name: "1" for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+
+
+def _start_fork_server() -> multiprocessing.context.BaseContext:
+    """The fork server the pool's workers come from, started (once per process) with
+    single-threaded BLAS unless the user set those variables; this process's own
+    environment is left as it was."""
+    import multiprocessing.forkserver
+
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["ship_gnc_bringup.sweep"])
+    saved = {name: os.environ.get(name) for name in SINGLE_THREADED}
+    os.environ.update({k: v for k, v in SINGLE_THREADED.items() if saved[k] is None})
+    try:
+        multiprocessing.forkserver.ensure_running()
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+    return context
+
+
 def run_pool(cases: Iterable[Case], runner: CaseRunner, workers: int) -> Iterator[dict]:
     """Rows of ``runner`` over ``cases`` on a local process pool, in the order they finish.
 
     Workers start from a fork server (no threads of this process are copied).  A runner that
     raises makes an ``error`` row; a worker process that dies ends the sweep with an error
-    (the rows finished so far are in the table: running again resumes).
+    (the rows finished so far are in the table: running again resumes).  On an interrupt
+    (Ctrl-C) or when the consumer stops, the cases not started are dropped and the workers
+    are stopped, so nothing runs on after the command returns.
     """
     from concurrent.futures.process import BrokenProcessPool
 
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["ship_gnc_bringup.sweep"])
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = {pool.submit(runner, case): case for case in cases}
-        try:
-            for future in as_completed(futures):
-                try:
-                    row = future.result()
-                except BrokenProcessPool:
-                    raise RuntimeError("a worker process died; the finished cases are in the table, "
-                                       "run the sweep again to resume") from None
-                except Exception as exc:  # noqa: BLE001 - the runner raised: one row, the sweep goes on
-                    row = _error_row(futures[future], exc)
-                yield row
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_start_fork_server())
+    futures = {pool.submit(runner, case): case for case in cases}
+    try:
+        for future in as_completed(futures):
+            try:
+                row = future.result()
+            except BrokenProcessPool:
+                raise RuntimeError("a worker process died; the finished cases are in the table, "
+                                   "run the sweep again to resume") from None
+            except Exception as exc:  # noqa: BLE001 - the runner raised: one row, the sweep goes on
+                row = _error_row(futures[future], exc)
+            yield row
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.terminate()  # the cases they were running would only be thrown away
+        raise
+    finally:
+        pool.shutdown(wait=True)
 
 
 def _error_row(case: Case, exc: BaseException) -> dict:
@@ -404,6 +432,8 @@ def run_sweep(study: Study, out: Path, runner: CaseRunner, *, workers: int, dask
             if progress is not None:
                 progress.update(row)
     finally:
+        if hasattr(rows, "close"):
+            rows.close()  # stops the executor now (an interrupt may have come between rows)
         table.close()
         if progress is not None:
             progress.finish()
