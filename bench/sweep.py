@@ -14,7 +14,7 @@
 Each row holds the case's CPU seconds, which do not grow with the machine's load: their
 sum over the cores is the wall time on idle cores (printed as such, derived), and CPU over
 wall x workers is the share of the cores the workers got.
-Run: make bench  (or .venv/bin/python bench/sweep.py [--cases 200] [--ratio-cases 100] [--chunk 20]
+Run: make bench  (or .venv/bin/python bench/sweep.py; 0 skips a part: [--cases 200] [--ratio-cases 100] [--chunk 20]
      [--memory-cases 1000])
 """
 
@@ -108,38 +108,41 @@ def main() -> None:
     cores = len(os.sched_getaffinity(0))
     with tempfile.TemporaryDirectory(prefix="ship_gnc_bench_sweep_") as tmp:
         tmp = Path(tmp)
-        cases = study(tmp, args.cases, 600.0)
-        load_before = os.getloadavg()[0]
-        pool_s, table = timed_sweep(cases, tmp / "pool", workers=cores)
-        outcomes = ", ".join(f"{k} {v}" for k, v in table["outcome"].value_counts().items())
-        cpu = table["cpu_s"].sum()
-        print(f"{args.cases}-case sweep (direct, open water, 600 s limit; {outcomes}), process pool of {cores}:")
-        print(f"  {pool_s:.1f} s = {args.cases / pool_s:.1f} cases/s  "
-              f"(target < 60 s for 200: {'met' if pool_s * 200 / args.cases < 60 else 'NOT met'}); "
-              f"1-min load average {load_before:.1f} -> {os.getloadavg()[0]:.1f} (others' work included)")
-        print(f"  CPU {table['cpu_s'].median():.3f} s a case (median), {cpu:.1f} s in all = {cpu / cores:.1f} s on "
-              f"{cores} idle cores (derived); the workers got {cpu / (pool_s * cores):.0%} of the {cores} cores")
-        other = study(tmp, args.ratio_cases, 600.0, seed=12).cases  # fresh cases: nothing cached anywhere
-        r = executor_ratios(list(other), args.chunk, cores)
-        speedup, dask_ratio = r["one"] / r["pool"], r["dask"] / r["pool"]
-        print(f"{args.ratio_cases} such cases in chunks of {args.chunk}, interleaved (executors started once):")
-        print(f"  one worker {r['one']:.1f} s, pool of {cores} {r['pool']:.1f} s: {speedup:.2f}x  "
-              f"(target >= 1.8x: {'met' if speedup >= 1.8 else 'NOT met'})")
-        print(f"  Dask LocalCluster of {cores} x 1 thread {r['dask']:.1f} s = {dask_ratio:.2f} x the pool  "
-              f"(target within 20 %: {'met' if abs(dask_ratio - 1) <= 0.2 else 'NOT met'}); start-up with "
-              f"warm-up: pool {r['pool_start']:.1f} s, Dask {r['dask_start']:.1f} s; same outcomes: {r['same']}")
-        memory = study(tmp, args.memory_cases, 100.0)
-        memory_s, rows = timed_sweep(memory, tmp / "memory", workers=cores)
-        print(f"{args.memory_cases} short cases (100 s limit) on {cores} workers in {memory_s:.1f} s "
-              f"(CPU {rows['cpu_s'].sum():.0f} s); peak RSS per worker after its first -> last case:")
-        for pid, group in rows.sort_values("worker_cases").groupby("worker_pid"):
-            first, last = group.iloc[0], group.iloc[-1]
-            growth = last["worker_peak_rss_mb"] / first["worker_peak_rss_mb"] - 1.0
-            steps = " -> ".join(f"{group['worker_peak_rss_mb'].iloc[int(q * (len(group) - 1))]:.1f}"
-                                for q in (0.0, 0.25, 0.5, 0.75, 1.0))
-            print(f"  worker {pid}: {int(last['worker_cases'])} cases, {first['worker_peak_rss_mb']:.1f} MB -> "
-                  f"{last['worker_peak_rss_mb']:.1f} MB ({100 * growth:+.1f} %; at 0/25/50/75/100 % of its cases "
-                  f"{steps} MB); current RSS {first['worker_rss_mb']:.1f} -> {last['worker_rss_mb']:.1f} MB")
+        if args.cases:
+            cases = study(tmp, args.cases, 600.0)
+            load_before = os.getloadavg()[0]
+            pool_s, table = timed_sweep(cases, tmp / "pool", workers=cores)
+            outcomes = ", ".join(f"{k} {v}" for k, v in table["outcome"].value_counts().items())
+            cpu = table["cpu_s"].sum()
+            print(f"{args.cases}-case sweep (direct, open water, 600 s limit; {outcomes}), process pool of {cores}:")
+            print(f"  {pool_s:.1f} s = {args.cases / pool_s:.1f} cases/s  "
+                  f"(target < 60 s for 200: {'met' if pool_s * 200 / args.cases < 60 else 'NOT met'}); "
+                  f"1-min load average {load_before:.1f} -> {os.getloadavg()[0]:.1f} (others' work included)")
+            print(f"  CPU {table['cpu_s'].median():.3f} s a case (median), {cpu:.1f} s in all = {cpu / cores:.1f} s on "
+                  f"{cores} idle cores (derived); the workers got {cpu / (pool_s * cores):.0%} of the {cores} cores")
+        if args.ratio_cases:
+            other = study(tmp, args.ratio_cases, 600.0, seed=12).cases  # fresh cases: nothing cached anywhere
+            r = executor_ratios(list(other), args.chunk, cores)
+            speedup, dask_ratio = r["one"] / r["pool"], r["dask"] / r["pool"]
+            print(f"{args.ratio_cases} such cases in chunks of {args.chunk}, interleaved (executors started once):")
+            print(f"  one worker {r['one']:.1f} s, pool of {cores} {r['pool']:.1f} s: {speedup:.2f}x  "
+                  f"(target >= 1.8x: {'met' if speedup >= 1.8 else 'NOT met'})")
+            print(f"  Dask LocalCluster of {cores} x 1 thread {r['dask']:.1f} s = {dask_ratio:.2f} x the pool  "
+                  f"(target within 20 %: {'met' if abs(dask_ratio - 1) <= 0.2 else 'NOT met'}); start-up with "
+                  f"warm-up: pool {r['pool_start']:.1f} s, Dask {r['dask_start']:.1f} s; same outcomes: {r['same']}")
+        if args.memory_cases:
+            memory = study(tmp, args.memory_cases, 100.0)
+            memory_s, rows = timed_sweep(memory, tmp / "memory", workers=cores)
+            print(f"{args.memory_cases} short cases (100 s limit) on {cores} workers in {memory_s:.1f} s "
+                  f"(CPU {rows['cpu_s'].sum():.0f} s); peak RSS per worker after its first -> last case:")
+            for pid, group in rows.sort_values("worker_cases").groupby("worker_pid"):
+                first, last = group.iloc[0], group.iloc[-1]
+                growth = last["worker_peak_rss_mb"] / first["worker_peak_rss_mb"] - 1.0
+                steps = " -> ".join(f"{group['worker_peak_rss_mb'].iloc[int(q * (len(group) - 1))]:.1f}"
+                                    for q in (0.0, 0.25, 0.5, 0.75, 1.0))
+                print(f"  worker {pid}: {int(last['worker_cases'])} cases, {first['worker_peak_rss_mb']:.1f} MB -> "
+                      f"{last['worker_peak_rss_mb']:.1f} MB ({100 * growth:+.1f} %; at 0/25/50/75/100 % of its cases "
+                      f"{steps} MB); current RSS {first['worker_rss_mb']:.1f} -> {last['worker_rss_mb']:.1f} MB")
 
 
 if __name__ == "__main__":
