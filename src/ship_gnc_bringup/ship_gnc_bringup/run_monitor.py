@@ -326,14 +326,19 @@ class RunMonitor:
             raise self.failure
 
     def _find(self) -> RunStopped | None:
+        for proc in self.graph.processes:  # first and cheapest: a death is named at once
+            code = proc.popen.poll()
+            if code is not None:
+                if proc.spec.label != "recorder" and self.recorder_error is None:
+                    return self._exited(proc, code)
+                self.drain()  # a recorder that said why before it went
+                if self.recorder_error is not None:
+                    return RunStopped(f"{RECORDER_FAILED}: {self.recorder_error}", "recorder")
+                return self._exited(proc, code)
         self.drain()
         now = self.clock()
         if self.recorder_error is not None:
             return RunStopped(f"{RECORDER_FAILED}: {self.recorder_error}", "recorder")
-        for proc in self.graph.processes:
-            code = proc.popen.poll()
-            if code is not None:
-                return self._exited(proc, code)
         for proc in self.graph.processes:
             label = proc.spec.label
             if is_stopped(process_state(proc.popen.pid)):
