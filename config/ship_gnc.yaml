@@ -239,7 +239,7 @@ recorder:
   ros__parameters:
     use_sim_time: true
     bag_directory: runs/bag          # must not exist yet (or be empty); ship-gnc run sets it per run
-    topics: "/clock,/diagnostics,/ship/pose,/ship/twist,/ship/thrust,/ship/ground_truth,/ship/thrust_cmd,/guidance/reference,/guidance/speed_limit,/guidance/route,/guidance/markers,/guidance/mission_state,/navigation/state,/navigation/odom,/mpc/predicted_path"
+    topics: "/clock,/diagnostics,/ship/pose,/ship/twist,/ship/thrust,/ship/ground_truth,/ship/thrust_cmd,/guidance/reference,/guidance/speed_limit,/guidance/route,/guidance/markers,/guidance/mission_state,/guidance/corridor,/navigation/state,/navigation/odom,/mpc/predicted_path,/mpc/thrust_need"
     flush_period_s: 0.5              # wall seconds between chunk flushes (what SIGKILL can lose)
     discovery_period_s: 0.2          # wall seconds between topic discovery passes
     diagnostics_period_s: 0.5        # wall seconds between its per-topic counts on /diagnostics

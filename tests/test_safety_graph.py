@@ -1,0 +1,35 @@
+"""Issue 9 through the node processes: guidance publishes the corridor, the MPC publishes its
+thrust need, guidance aborts on it, and ``ship-gnc run`` ends as the direct simulator does."""
+
+from __future__ import annotations
+
+import numpy as np
+from test_docking_run import scenario_copy, ship_gnc
+
+from ship_gnc_bringup.bag_read import read_bag
+from ship_gnc_bringup.direct import run_direct
+
+CROSS_CURRENT_1 = ("disturbances: {}", "disturbances: {current: {speed_mps: 1.0, set_toward_deg: 90.0}}")
+
+
+def test_a_current_too_strong_for_the_thrusters_aborts_in_open_water_on_both_transports(tmp_path):
+    scenario = scenario_copy(tmp_path, "south_harbour", replace=CROSS_CURRENT_1)
+    graph = ship_gnc("run", str(scenario), "--out", str(tmp_path / "graph"), "--progress-period", "30")
+    assert graph.returncode == 5 and "outcome: aborted: thrust authority: sway" in graph.stdout, \
+        graph.stdout[-2000:] + graph.stderr
+    direct = run_direct(scenario)
+    assert direct.exit_code == 5 and direct.outcome.startswith("aborted: thrust authority: sway")
+    wanted = {"/guidance/corridor", "/mpc/thrust_need", "/ship/ground_truth"}
+    messages = {t: [] for t in wanted}
+    for topic, _, msg in read_bag(tmp_path / "graph" / "bag", topics=wanted):
+        messages[topic].append(msg)
+    truth = messages["/ship/ground_truth"]
+    end_s = truth[-1].header.stamp.sec + 1e-9 * truth[-1].header.stamp.nanosec
+    # held the stand-off point for abort.hold_s, then stopped: the graph within the few steps
+    # the plant takes while ship-gnc run notices and stops it (as after docking)
+    assert direct.sim_s <= end_s <= direct.sim_s + 60.0
+    assert direct.report["min_hull_clearance_m"] >= 20.0
+    assert len(messages["/guidance/corridor"]) >= 0.9 * len(truth)  # one per step
+    assert all(len(m.polygon.points) >= 3 and m.header.frame_id == "map" for m in messages["/guidance/corridor"])
+    needs = messages["/mpc/thrust_need"]
+    assert needs and all(m.header.frame_id == "base_link" and np.isfinite(m.wrench.force.y) for m in needs)
