@@ -301,6 +301,8 @@ class DirectSimulator:
                 vertices = self.guidance.last_corridor if self.guidance.last_corridor is not None else np.zeros((0, 2))
                 self._corridor = Stamped(t, vertices.astype(np.float32).astype(float))
             self._speed_limit = Stamped(t, np.array(ref.speed_limit_mps, dtype=float))
+            if bag is not None and self._corridor is not None and self._corridor.stamp_ns == t:
+                bag.corridor(self._corridor)
         nav = self.navigation
         outputs = [nav.on_pose(StampedInput(t, self.map_frame, eta_w), t),
                    nav.on_twist(StampedInput(t, self.base_frame, nu_w), t),
@@ -326,6 +328,9 @@ class DirectSimulator:
             self.trace.command_t_s.append(t_s)
             if bag is not None:
                 bag.command(answer, nav_out.nav.origin_ned)
+                need = self.mpc.last_need
+                if need is not None and self.mpc.last_need_stamp_ns == answer.stamp_ns and answer.step is not None:
+                    bag.thrust_need(need.need, answer.stamp_ns)
             self.plant.offer_command(CommandInput(answer.stamp_ns, self.base_frame, u_w))
         changed = self.guidance.step_twist(TwistInput(t, self.base_frame, nu_w))
         if bag is not None:
@@ -457,6 +462,8 @@ class _DirectBag:
             "/navigation/state": ("std_msgs/msg/Float64MultiArray", state),
             "/navigation/odom": ("nav_msgs/msg/Odometry", state),
             "/mpc/predicted_path": ("nav_msgs/msg/Path", QosProfile(depth=1)),
+            "/guidance/corridor": ("geometry_msgs/msg/PolygonStamped", state),
+            "/mpc/thrust_need": ("geometry_msgs/msg/WrenchStamped", state),
         }
         for name, (type_name, qos) in topics.items():
             self.writer.add_topic(name, type_name, [qos])
@@ -529,6 +536,17 @@ class _DirectBag:
                 if np.all(np.isfinite(poses)):
                     self._write("/mpc/predicted_path", conv.update_path_msg(PathMsg(), poses, answer.stamp_ns,
                                                                             sim.map_frame), answer.stamp_ns)
+
+    def corridor(self, corridor: Stamped) -> None:
+        from ship_gnc_common import ros_conversions as conv
+
+        self._write("/guidance/corridor", conv.polygon_to_msg(corridor.value, corridor.stamp_ns, self.sim.map_frame),
+                    corridor.stamp_ns)
+
+    def thrust_need(self, need_frd: np.ndarray, stamp_ns: int) -> None:
+        from ship_gnc_common import ros_conversions as conv
+
+        self._write("/mpc/thrust_need", conv.wrench_to_msg(need_frd, stamp_ns, self.sim.base_frame), stamp_ns)
 
     def mission_state(self, state: MissionState) -> None:
         from ship_guidance.guidance_node import mission_state_msg
