@@ -69,7 +69,7 @@ class ControlLoop:
         self.plant, self.navigation, self.mpc, self.guidance = plant, navigation, mpc, guidance
         self.map_frame, self.base_frame = map_frame, base_frame
         self.berth_psi_ned = berth_psi_ned  # for the thrust need (the MPC node reads it from guidance/route)
-        self._corridor: Stamped | None = None  # guidance/corridor as the MPC node last received it
+        self.corridor: Stamped | None = None  # guidance/corridor as the MPC node last received it
         self._speed_limit: Stamped | None = None  # guidance/speed_limit likewise
 
     def measure(self) -> PlantOutput:
@@ -98,7 +98,7 @@ class ControlLoop:
             if nav_out is None:
                 continue
             rec.navigation.append(nav_out)
-            answer = self.mpc.step(MpcInput(nav_out.nav, self._corridor, self._speed_limit, self.berth_psi_ned), t)
+            answer = self.mpc.step(MpcInput(nav_out.nav, self.corridor, self._speed_limit, self.berth_psi_ned), t)
             if answer is None:
                 continue
             rec.answers.append((answer, nav_out))
@@ -113,7 +113,7 @@ class ControlLoop:
         if safety is not None and safety.settings.corridor_enabled:  # Point32 on the wire: float32
             corridor = self.guidance.last_corridor
             vertices = corridor if corridor is not None else np.zeros((0, 2))
-            self._corridor = Stamped(t, vertices.astype(np.float32).astype(float))
+            self.corridor = Stamped(t, vertices.astype(np.float32).astype(float))
         self._speed_limit = Stamped(t, np.array(ref.speed_limit_mps, dtype=float))
 
     def finish_step(self) -> None:

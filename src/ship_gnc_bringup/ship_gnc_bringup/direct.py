@@ -56,7 +56,7 @@ from ship_guidance.mission import Mission, build_mission, time_limit
 from ship_guidance.safety import SafetyMonitor, safety_settings
 from ship_guidance.scenario import load_scenario
 from ship_mpc.controller import MpcController
-from ship_mpc.mpc_step import MpcBlock
+from ship_mpc.mpc_step import MpcBlock, Stamped
 from ship_mpc.settings import mpc_settings, node_settings, thrust_authority, thrust_bounds
 from ship_navigation.estimator import ShipEkf
 from ship_navigation.navigation_step import NavigationBlock
@@ -338,6 +338,10 @@ class DirectSimulator:
         rec = self.loop.respond(out)
         if rec.abort_change is not None and bag is not None:
             bag.mission_state(rec.abort_change)
+        corridor = self.loop.corridor
+        if bag is not None and corridor is not None and corridor.stamp_ns == t and rec.reference is not None \
+                and not rec.reference.repeat:
+            bag.corridor(corridor)
         if rec.reference is not None:
             if bag is not None:
                 bag.reference(rec.reference)
@@ -353,6 +357,9 @@ class DirectSimulator:
             self.trace.command_t_s.append(t_s)
             if bag is not None:
                 bag.command(answer, nav_out.nav.origin_ned)
+                need = self.mpc.last_need
+                if need is not None and self.mpc.last_need_stamp_ns == answer.stamp_ns and answer.step is not None:
+                    bag.thrust_need(need.need, answer.stamp_ns)
         if bag is not None:
             if rec.mission_change is not None:
                 bag.mission_state(rec.mission_change)
@@ -482,6 +489,8 @@ class _DirectBag:
             "/navigation/state": ("std_msgs/msg/Float64MultiArray", state),
             "/navigation/odom": ("nav_msgs/msg/Odometry", state),
             "/mpc/predicted_path": ("nav_msgs/msg/Path", QosProfile(depth=1)),
+            "/guidance/corridor": ("geometry_msgs/msg/PolygonStamped", state),
+            "/mpc/thrust_need": ("geometry_msgs/msg/WrenchStamped", state),
         }
         for name, (type_name, qos) in topics.items():
             self.writer.add_topic(name, type_name, [qos])
@@ -554,6 +563,17 @@ class _DirectBag:
                 if np.all(np.isfinite(poses)):
                     self._write("/mpc/predicted_path", conv.update_path_msg(PathMsg(), poses, answer.stamp_ns,
                                                                             sim.map_frame), answer.stamp_ns)
+
+    def corridor(self, corridor: Stamped) -> None:
+        from ship_gnc_common import ros_conversions as conv
+
+        self._write("/guidance/corridor", conv.polygon_to_msg(corridor.value, corridor.stamp_ns, self.sim.map_frame),
+                    corridor.stamp_ns)
+
+    def thrust_need(self, need_frd: np.ndarray, stamp_ns: int) -> None:
+        from ship_gnc_common import ros_conversions as conv
+
+        self._write("/mpc/thrust_need", conv.wrench_to_msg(need_frd, stamp_ns, self.sim.base_frame), stamp_ns)
 
     def mission_state(self, state: MissionState) -> None:
         from ship_guidance.guidance_node import mission_state_msg
