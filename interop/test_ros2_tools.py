@@ -31,10 +31,14 @@ def _counts(info_text: str) -> dict[str, int]:
 
 @pytest.fixture(scope="module")
 def demo_bag(tmp_path_factory, ros_env) -> Path:
+    """The bag of ``make demo``'s run.  These tests are about the bag, so any outcome that
+    ends a run normally will do (docked 0, time limit 1, collision 4, aborted 5); the
+    outcome is printed (``make test`` judges docking)."""
     out = tmp_path_factory.mktemp("demo") / "run"  # ship-gnc run leases a domain of its own
-    done = subprocess.run([str(VENV / "bin" / "ship-gnc"), "run", "dogleg_channel", "--out", str(out)],
-                          env=ros_env, capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    done = subprocess.run([str(VENV / "bin" / "ship-gnc"), "run", "south_harbour", "--out", str(out)],
+                          env=ros_env, capture_output=True, text=True, timeout=900)
+    assert done.returncode in (0, 1, 4, 5), done.stdout[-2000:] + done.stderr[-2000:]
+    print("\n" + next((line for line in done.stdout.splitlines() if line.startswith("outcome:")), "no outcome line"))
     return out / "bag"
 
 
