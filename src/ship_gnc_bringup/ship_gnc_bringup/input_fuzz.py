@@ -238,25 +238,6 @@ def nav_state_array(rng: random.Random, now_ns: int, step_ns: int) -> Any:
     return msg
 
 
-def path(rng: random.Random, now_ns: int, step_ns: int) -> Any:
-    """``guidance/route`` (nav_msgs/Path, the MPC reads the berth heading from its last pose):
-    none to many poses, each with its own wild header, position and orientation."""
-    from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import Path
-
-    msg = Path()
-    _header(msg, rng, now_ns, step_ns, "map")
-    f = Fields(rng)
-    poses = []
-    for _ in range(rng.choice((0, 1, 2, 5, 50))):
-        pose = PoseStamped()
-        _header(pose, rng, now_ns, step_ns, "map")
-        _pose(pose.pose, f)
-        poses.append(pose)
-    msg.poses = poses
-    return msg
-
-
 def speed_limit(rng: random.Random, now_ns: int, step_ns: int) -> Any:
     return twist_stamped(rng, now_ns, step_ns)
 
