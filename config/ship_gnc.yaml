@@ -58,7 +58,7 @@ navigation:
     base_frame: base_link
     diagnostics_period_s: 1.0
     log_throttle_s: 5.0
-    stamp_future_tolerance_s: 30.0   # an input stamped later than this past the node's clock is rejected
+    stamp_future_tolerance_s: 10.0   # an input stamped later than this past the node's clock is rejected (>= plant step_period_s)
     reference:
       mode: topic                    # topic: guidance/reference | fixed: the pose below
       match: exact                   # exact: wait for the reference stamped t_k (lockstep) | latest
@@ -97,7 +97,7 @@ mpc:
     base_frame: base_link
     diagnostics_period_s: 1.0
     log_throttle_s: 5.0
-    stamp_future_tolerance_s: 30.0   # an input stamped later than this past the node's clock is rejected
+    stamp_future_tolerance_s: 10.0   # an input stamped later than this past the node's clock is rejected (>= plant step_period_s)
     busy_poll_s: 0.0                 # after each command, poll for the next state this long instead
                                      # of sleeping (keeps the core awake: lower step time, one core busy;
                                      # pair it with executor_cpu_core, see README "Low latency")
@@ -165,7 +165,7 @@ guidance:
     map_frame: map
     diagnostics_period_s: 1.0
     log_throttle_s: 5.0
-    stamp_future_tolerance_s: 30.0   # an input stamped later than this past the node's clock is rejected
+    stamp_future_tolerance_s: 10.0   # an input stamped later than this past the node's clock is rejected (>= plant step_period_s)
     safety_margin_m: 12.0            # route clearance = half beam + this
     berth_margin_m: 4.0              # at start, berth and on the approach leg: half beam + this
     sample_spacing_m: 10.0           # boundary sampling for the Voronoi diagram

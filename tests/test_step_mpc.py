@@ -88,3 +88,20 @@ def test_the_output_guard_zeroes_a_non_finite_command(block):
 def test_malformed_messages_are_counted(block):
     block.reject_malformed("navigation/state must have 26 elements")
     assert block.rejected["malformed"] == 1 and "26 elements" in block.last_problem
+
+
+def test_the_output_guard_keeps_every_command_inside_the_thruster_limits(block, monkeypatch):
+    import dataclasses
+
+    s = block.controller.settings
+    solve = block.controller.step
+
+    def overshooting(state, ref, *args, **kwargs):  # a controller answer far past the limits
+        step = solve(state, ref, *args, **kwargs)
+        return dataclasses.replace(step, u=np.array([1e3, -1e3, 1e3]) * s.u_max)
+
+    monkeypatch.setattr(block.controller, "step", overshooting)
+    for k in range(3):
+        answer = block.step(nav(k * TS), k * TS)
+        assert np.array_equal(answer.u, [s.u_max[0], s.u_min[1], s.u_max[2]])
+    assert block.clipped_outputs == 3 and block.diagnostics()["clipped_outputs"] == "3"

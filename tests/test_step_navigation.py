@@ -100,3 +100,17 @@ def test_a_huge_state_is_guarded_not_published():
         outs = feed(block, 10 * S, eta=(1.7e308, 1.7e308, 0.3))
     assert outs == [] and block.non_finite_outputs == 1
     assert all(math.isfinite(float(v)) for k, v in block.diagnostics().items() if k != "estimator")
+
+
+def test_a_measured_thrust_past_what_the_thrusters_can_give_is_refused_and_the_next_step_goes_on():
+    from ship_navigation.navigation_step import thrust_bound
+
+    bound = thrust_bound(np.array([-4e6, -1e6, -4e8]), np.array([4e6, 1e6, 4e8]))
+    assert np.array_equal(bound, [6e6, 1.5e6, 6e8])
+    params = {**node_defaults("navigation", CONFIG / "ship_gnc.yaml")}
+    block = NavigationBlock(navigation_settings(params, "test"), None, TOL, bound)
+    assert feed(block, 0, tau=(-8e305, 0.0, 0.0)) == []  # finite, but no thruster gives it
+    assert block.rejected["thrust_out_of_range"] == 1
+    outs = feed(block, 0)  # the real thrust of the same step completes it
+    assert len(outs) == 1 and np.all(np.abs(outs[0].nav.state) < 1e7)
+    assert len(feed(block, 10 * S, tau=(5.9e6, 0.0, 0.0))) == 1  # inside the margin: a measurement

@@ -24,7 +24,7 @@ from ship_guidance.guidance_step import GuidanceBlock, MissionState, PoseInput, 
 from ship_mpc.controller import MpcController, MpcSettings
 from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput, Stamped
 from ship_navigation.estimator import EstimatorSettings, ShipEkf
-from ship_navigation.navigation_step import NavigationBlock, NavigationOutput, StampedInput
+from ship_navigation.navigation_step import NavigationBlock, NavigationOutput, StampedInput, thrust_bound
 from ship_navigation.settings import navigation_settings
 from ship_plant.disturbances import DisturbanceSettings, NoiseSettings
 from ship_plant.model import ModelOptions, ShipModel
@@ -139,7 +139,8 @@ def fixed_reference_loop(vessel: Vessel, settings: MpcSettings, reference_ned: n
     nav_cfg = replace(nav_cfg, reference_mode="fixed", fixed_reference_ned=np.asarray(reference_ned, dtype=float),
                       estimator_enabled=estimator is not None, estimator=estimator or nav_cfg.estimator)
     ekf = ShipEkf(vessel, estimator) if estimator is not None else None
-    navigation = NavigationBlock(nav_cfg, ekf, TIME_MAX_NS)
+    navigation = NavigationBlock(nav_cfg, ekf, TIME_MAX_NS,
+                                 thrust_bound(vessel.thrusters.min_force, vessel.thrusters.max_force))
     mpc = MpcBlock(MpcController(vessel, settings), TIME_MAX_NS, TIME_MAX_NS)
     return ControlLoop(plant, navigation, mpc, None, plant_cfg.map_frame, plant_cfg.base_frame)
 

@@ -59,7 +59,7 @@ from ship_mpc.controller import MpcController
 from ship_mpc.mpc_step import MpcBlock, Stamped
 from ship_mpc.settings import mpc_settings, node_settings, thrust_authority, thrust_bounds
 from ship_navigation.estimator import ShipEkf
-from ship_navigation.navigation_step import NavigationBlock
+from ship_navigation.navigation_step import NavigationBlock, thrust_bound
 from ship_navigation.settings import navigation_settings
 from ship_plant.model import ShipModel
 from ship_plant.plant_step import PlantBlock, PlantDiverged
@@ -203,6 +203,12 @@ def check_step_periods(params: StackParameters) -> None:
         raise ConfigError(params.mission.scenario.source, "plant.step_period_s",
                           f"{plant_s:g} s, but the MPC's sample_time_s is {mpc_s:g} s: they must be equal "
                           f"(the MPC's model is discretised at its Ts)")
+    for section in ("guidance", "navigation", "mpc"):
+        tolerance_s = float(getattr(params, section)["stamp_future_tolerance_s"])
+        if seconds_to_ns(tolerance_s) < seconds_to_ns(plant_s):  # a node's clock may trail the plant by a step
+            raise ConfigError(params.mission.scenario.source, f"{section}.stamp_future_tolerance_s",
+                              f"{tolerance_s:g} s is less than the plant's step_period_s {plant_s:g} s: the "
+                              f"node's /clock may trail a measurement by one step, so real inputs would be refused")
 
 
 def merged_scenario_file(scenario: str | Path, overrides: Mapping | None, workdir: Path) -> tuple[Path, dict]:
@@ -279,7 +285,8 @@ class DirectSimulator:
         nav_cfg = navigation_settings(params.navigation, "navigation parameters")
         nav_vessel = cached_vessel(nav_cfg.vessel)
         ekf = ShipEkf(nav_vessel, nav_cfg.estimator) if nav_cfg.estimator_enabled else None
-        self.navigation = NavigationBlock(nav_cfg, ekf, future_tolerance_ns(params.navigation, "navigation"))
+        self.navigation = NavigationBlock(nav_cfg, ekf, future_tolerance_ns(params.navigation, "navigation"),
+                                          thrust_bound(nav_vessel.thrusters.min_force, nav_vessel.thrusters.max_force))
         mpc_node = node_settings(params.mpc, "mpc parameters")
         mpc_vessel = cached_vessel(mpc_node.vessel)
         self.controller = MpcController(mpc_vessel, mpc_settings(params.mpc, mpc_vessel, "mpc parameters"))

@@ -82,6 +82,7 @@ class MpcBlock:
     rejected: Counter = field(default_factory=Counter)
     status_counts: Counter = field(default_factory=Counter)
     non_finite_outputs: int = 0
+    clipped_outputs: int = 0  # commands the output guard brought back inside the thruster limits
     max_slack: float = 0.0  # over the whole run: a sampled last-step value would miss peaks
     corridor_max_age_ns: int = 30 * NS_PER_S
     authority: ThrustAuthority | None = None
@@ -189,10 +190,16 @@ class MpcBlock:
         return self._answer(MpcAnswer(stamp, self._guard(u), rejected=reason))
 
     def _guard(self, u: np.ndarray) -> np.ndarray:
-        if np.all(np.isfinite(u)):
-            return u
-        self.non_finite_outputs += 1
-        return np.zeros(3)
+        """Output guard: finite, and inside the thruster limits (astern included): a soft bound's
+        slack or a garbage input must never become a command the thrusters cannot give."""
+        if not np.all(np.isfinite(u)):
+            self.non_finite_outputs += 1
+            return np.zeros(3)
+        s = self.controller.settings
+        clipped = np.clip(u, s.u_min, s.u_max)
+        if np.any(clipped != u):
+            self.clipped_outputs += 1
+        return clipped
 
     def _answer(self, answer: MpcAnswer) -> MpcAnswer:
         self.last_stamp_ns, self.last_answer = answer.stamp_ns, answer
@@ -203,7 +210,8 @@ class MpcBlock:
         values = {"steps": str(sum(self.status_counts.values())),
                   "rejected": str(sum(self.rejected.values())),
                   "fallbacks": str(self.status_counts["shifted"] + self.status_counts["zero"]),
-                  "non_finite_outputs": str(self.non_finite_outputs)}
+                  "non_finite_outputs": str(self.non_finite_outputs),
+                  "clipped_outputs": str(self.clipped_outputs)}
         values.update({f"rejected_{k}": str(v) for k, v in sorted(self.rejected.items())})
         values.update({f"status_{k}": str(v) for k, v in sorted(self.status_counts.items())})
         values["slack_max"] = f"{self.max_slack:.6g}"

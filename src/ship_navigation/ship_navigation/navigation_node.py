@@ -35,7 +35,7 @@ from ship_gnc_common.topics import (
 )
 from ship_gnc_common.vessel import load_vessel
 from ship_navigation.estimator import ShipEkf
-from ship_navigation.navigation_step import NavigationBlock, NavigationOutput, StampedInput
+from ship_navigation.navigation_step import NavigationBlock, NavigationOutput, StampedInput, thrust_bound
 from ship_navigation.settings import NavigationSettings, navigation_settings
 
 
@@ -49,7 +49,8 @@ class NavigationNode(Node):
         self.cfg: NavigationSettings = navigation_settings(params, source)
         vessel = load_vessel(resolve_vessel_file(self.cfg.vessel))
         ekf = ShipEkf(vessel, self.cfg.estimator) if self.cfg.estimator_enabled else None
-        self.block = NavigationBlock(self.cfg, ekf, future_tolerance_ns(params, source))
+        self.block = NavigationBlock(self.cfg, ekf, future_tolerance_ns(params, source),
+                                     thrust_bound(vessel.thrusters.min_force, vessel.thrusters.max_force))
         self._rejected_logged = 0
         self._last_msgs: tuple[int, Float64MultiArray, Odometry] | None = None
 

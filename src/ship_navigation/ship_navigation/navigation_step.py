@@ -62,6 +62,7 @@ class NavigationBlock:
     settings: NavigationSettings
     ekf: ShipEkf | None
     future_tolerance_ns: int
+    thrust_bound: np.ndarray | None = None  # |tau| per DOF above this is not a measurement: refused
     rejected: Counter = field(default_factory=Counter)
     steps: int = 0
     non_finite_outputs: int = 0
@@ -115,6 +116,9 @@ class NavigationBlock:
             reason = "non_finite"
         if reason is None and m.frame_id != frame:
             reason = "wrong_frame"
+        if reason is None and what == "thrust" and self.thrust_bound is not None \
+                and np.any(np.abs(m.values) > self.thrust_bound):
+            reason = "out_of_range"
         if reason is None:
             return True
         self.rejected[f"{what}_{reason}"] += 1
@@ -186,3 +190,12 @@ class NavigationBlock:
         if dropped:
             kept["non_finite_values_dropped"] = str(dropped)
         return kept
+
+
+THRUST_MEASUREMENT_MARGIN = 1.5  # the plant saturates its thrust: a measurement past 1.5x the limit is garbage
+
+
+def thrust_bound(min_force: np.ndarray, max_force: np.ndarray) -> np.ndarray:
+    """The largest |tau| per DOF navigation accepts as a measured thrust (N, N, N*m)."""
+    return THRUST_MEASUREMENT_MARGIN * np.maximum(np.abs(np.asarray(min_force, float)),
+                                                  np.abs(np.asarray(max_force, float)))
