@@ -9,8 +9,10 @@ presets:
       mpc:                       # the vector config/ship_gnc.yaml carries as the thesis preset
         weights_preset: thesis
         thesis.q_terminal: [1.0, 1.0, 1.0e10, 0.0, 0.0, 0.0, 1.0e8, 1.0e8, 1.0e8]
-    # Qf1: the thesis's other terminal weight is not in this repository's sources; add it in a
-    # study's `presets: {weights: {Qf1: {mpc: {weights_preset: thesis, thesis.q_terminal: [...]}}}}`.
+    Qf1:                         # thesis appendix A: Q_f1 = diag([1 1 1e10 1e8 1e8 1e8 1e8 1e8 1e8])
+      mpc:                       # (velocities weighted too; the thesis found Q_f2 reaches waypoints earlier)
+        weights_preset: thesis
+        thesis.q_terminal: [1.0, 1.0, 1.0e10, 1.0e8, 1.0e8, 1.0e8, 1.0e8, 1.0e8, 1.0e8]
   soft_constraints: {}           # S1/S2 (soft thrust bounds off/on) need an MPC parameter that
                                  # switches the slack off; a study defines them once that exists
   switching:                     # the guidance switching tolerances of thesis appendix A
