@@ -193,7 +193,10 @@ def test_mpc_keeps_answering_real_steps_after_a_future_stamped_state():
 
     with Graph() as graph:
         graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS,
-                             overrides={"use_sim_time": False, "diagnostics_period_s": 0.2}))
+                             # three steps 10 s apart are sent at once against a wall clock: the
+                             # tolerance must cover the last of them (20 s ahead), not 1000 s
+                             overrides={"use_sim_time": False, "diagnostics_period_s": 0.2,
+                                        "stamp_future_tolerance_s": 30.0}))
         pub = graph.probe.node.create_publisher(Float64MultiArray, "/navigation/state", 10)
         cmds = graph.probe.record("/ship/thrust_cmd", WrenchStamped)
         diags = graph.probe.record("/diagnostics", DiagnosticArray)

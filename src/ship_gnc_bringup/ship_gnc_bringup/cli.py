@@ -33,6 +33,7 @@ from ship_gnc_bringup.outcome import (
     EXIT_RECORDER_FAILED,
     EXIT_TIME_LIMIT,
     NODE_FAILED,
+    RECORDER_FAILED,
 )
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_conversions import latest_status_values
@@ -214,10 +215,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             # stop at once; the orderly stop below then finds nothing left to wait for
             graph.stop(StopTimeouts(sigint_s=FAILURE_STOP_SIGINT_S, sigterm_s=0.5))
         except NodeDied as exc:
-            outcome, code = f"{NODE_FAILED}: {exc}", EXIT_NODE_FAILED
+            outcome, code = _died_outcome(graph, f"{NODE_FAILED}: {exc}")
             run_wall = time.monotonic() - started
         except HarnessError as exc:
-            outcome, code = f"{NODE_FAILED}: harness: {exc}", EXIT_NODE_FAILED
+            outcome, code = _died_outcome(graph, f"{NODE_FAILED}: harness: {exc}")
             run_wall = time.monotonic() - started
         finally:
             # Let the recorder catch up while the publishers still live: a reliable message
@@ -332,6 +333,15 @@ def checked_overrides(scenario, node_name: str, defaults: dict) -> dict:
             raise ConfigError(scenario.source, key, f"unknown {node_name} parameter (see config/ship_gnc.yaml)")
         out[name] = coerce(value, defaults[name], scenario.source, key)
     return out
+
+
+def _died_outcome(graph, outcome: str) -> tuple[str, int]:
+    """A node's death during start-up or the run: a recorder that exited with its own code
+    (it could not write the bag) is a recorder failure, anything else a failed node."""
+    recorder = next((p for p in graph.processes if p.spec.label == "recorder"), None)
+    if recorder is not None and recorder.popen.poll() == EXIT_RECORDER_FAILED:
+        return f"{RECORDER_FAILED}: {outcome.split(': ', 1)[-1]}", EXIT_RECORDER_FAILED
+    return outcome, EXIT_NODE_FAILED
 
 
 def _recorder_missing(node) -> list[str]:

@@ -268,6 +268,10 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "thrust_need.steady_yaw_rate_degps": _nonneg("deg/s", "the estimate is updated only turning slower than this"),
         "thrust_need.steady_accel_mps2": _nonneg("m/s^2", "... and accelerating less than this"),
         "thrust_need.min_samples": _i("steady steps before a need is published", 0, 10**9),
+        "thrust_need.model": _s("force: an earth-fixed disturbance force; current: an equivalent current",
+                                "force", "current"),
+        "thrust_need.saturated_s": _nonneg("s", "a DOF at its thrust limit this long needs at least the limit "
+                                                "(0: off)"),
     },
     "guidance": {
         "scenario": _s("a scenario name in config/scenarios/ or a path to a scenario YAML file"),
