@@ -202,13 +202,20 @@ class MpcNode(Node):
         self._release_pending()
 
     def _on_route(self, msg: Path) -> None:
-        """The berth heading (the route's last pose) for the thrust need."""
+        """The berth heading (the route's last pose) for the thrust need; a route in another
+        frame, empty or with a non-finite last heading is rejected and counted."""
+        if msg.header.frame_id != self.cfg.map_frame:
+            self.block.rejected["route_wrong_frame"] += 1
+            return self._log_rejections()
         if not msg.poses:
-            return
+            self.block.rejected["route_empty"] += 1
+            return self._log_rejections()
         q = msg.poses[-1].pose.orientation
         psi = enu_yaw_to_ned_heading(quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w))
-        if np.isfinite(psi):
-            self._berth_psi_ned = float(psi)
+        if not np.isfinite(psi):
+            self.block.rejected["route_non_finite"] += 1
+            return self._log_rejections()
+        self._berth_psi_ned = float(psi)
 
     def poll_state(self) -> bool:
         """Take and handle one waiting state without the executor (the busy-poll path);
