@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG
+from ship_gnc_bringup.fault_run import children
 from ship_gnc_bringup.harness import poll_until
 
 SHIP_GNC = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
@@ -175,25 +176,6 @@ def test_bag_reads_back_with_rosbags_mcap_ros2_and_rclpy(south_harbour_run):
     assert counts["/ship/ground_truth"] == len(ours)
 
 
-def _children(pid: int) -> dict[str, int]:
-    """{executable or script name: pid} of the direct children of ``pid`` (from /proc)."""
-    out = {}
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            stat = (entry / "stat").read_text()
-            ppid = int(stat.rsplit(")", 1)[1].split()[1])
-            cmd = (entry / "cmdline").read_bytes().split(b"\0")
-        except (OSError, IndexError, ValueError):
-            continue
-        if ppid == pid:
-            for arg in cmd[:2]:  # the executable, or the script a Python interpreter runs
-                if arg:
-                    out[Path(arg.decode()).name] = int(entry.name)
-    return out
-
-
 def test_sigkill_of_the_recorder_then_recover_keeps_all_but_the_last_second(tmp_path):
     from ship_gnc_bringup.bag_read import mcap_file
 
@@ -201,8 +183,8 @@ def test_sigkill_of_the_recorder_then_recover_keeps_all_but_the_last_second(tmp_
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     proc = subprocess.Popen([str(SHIP_GNC), "run", "south_harbour", "--out", str(out), "--real-time", "100"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    poll_until(lambda: "recorder_node" in _children(proc.pid), 60.0, "the recorder process")
-    recorder = _children(proc.pid)["recorder_node"]
+    poll_until(lambda: "recorder_node" in children(proc.pid), 60.0, "the recorder process")
+    recorder = children(proc.pid)["recorder_node"]
     bag_file = out / "bag" / "bag_0.mcap"
     poll_until(lambda: bag_file.exists() and bag_file.stat().st_size >= 200_000, 60.0, "200 kB of bag")
     os.kill(recorder, signal.SIGKILL)
@@ -260,7 +242,7 @@ def test_a_node_crashing_mid_run_is_named_and_the_bag_stays_readable(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     bag_file = out / "bag" / "bag_0.mcap"
     poll_until(lambda: bag_file.exists() and bag_file.stat().st_size >= 100_000, 60.0, "100 kB of bag")
-    mpc = _children(proc.pid).get("mpc_node")
+    mpc = children(proc.pid).get("mpc_node")
     assert mpc
     os.kill(mpc, signal.SIGKILL)
     stdout, _ = proc.communicate(timeout=120)
