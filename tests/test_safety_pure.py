@@ -43,8 +43,7 @@ def test_corridor_is_convex_free_water_containing_the_ship(seed):
     land, quays, heading, waypoints = random_harbour(seed)
     obstacles = obstacles_of(land, quays)
     hull = hull_polygon(0.0, 0.0, heading, 180.0, 28.0)
-    if hull.intersects(obstacles):
-        pytest.skip("unreachable: the generator keeps 250 m around the ship free")  # pragma: no cover
+    assert not hull.intersects(obstacles), "the generator keeps 250 m around the ship free"
     path = route_ahead(np.zeros(2), waypoints, 800.0, 20.0)
     vertices = corridor(obstacles, hull, path, CorridorSettings())
     region = Polygon(vertices)
