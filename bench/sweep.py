@@ -20,20 +20,27 @@ Run: make bench  (or .venv/bin/python bench/sweep.py; 0 skips a part: [--cases 2
 
 from __future__ import annotations
 
-import argparse
-import logging
-import multiprocessing
 import os
-import tempfile
-import time
-from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
-import pandas as pd
-import yaml
+# One BLAS thread in every process of the comparison, this one ("one worker") included, set
+# before numpy is first imported: OpenBLAS starts a thread per core by default, and two
+# workers' spinning BLAS threads on two cores made the pool slower than one worker (0.91x)
+# while Dask, whose nanny sets these, scaled (1.87x).
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
 
-from ship_gnc_bringup.sweep import run_case_direct, run_sweep
-from ship_gnc_bringup.sweep_study import load_study
+import argparse  # noqa: E402
+import logging  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import pandas as pd  # noqa: E402
+import yaml  # noqa: E402
+
+from ship_gnc_bringup.sweep import _start_fork_server, run_case_direct, run_sweep  # noqa: E402
+from ship_gnc_bringup.sweep_study import load_study  # noqa: E402
 
 
 def study(directory: Path, draws: int, time_limit_s: float, seed: int = 11):
@@ -60,11 +67,12 @@ def executor_ratios(cases, chunk: int, workers: int) -> dict[str, float]:
     """Wall seconds of the same chunks on one worker, the pool and Dask, interleaved."""
     from distributed import Client, LocalCluster
 
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["ship_gnc_bringup.sweep"])
+    context = _start_fork_server()  # the pool run_sweep uses (single-threaded BLAS in its workers)
     warm = cases[:workers]
     started = time.perf_counter()
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    # each worker runs a case as it starts, so no chunk meets a cold worker (one may take both warm-ups)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=run_case_direct,
+                               initargs=(warm[0],))
     list(pool.map(run_case_direct, warm))
     pool_start = time.perf_counter() - started
     started = time.perf_counter()
