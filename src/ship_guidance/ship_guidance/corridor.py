@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, MultiPoint, Point, Polygon, box
+from shapely.geometry import LineString, Point, Polygon, box
 from shapely.ops import nearest_points
 
 INSIDE_TOLERANCE_M = 1e-3  # an obstacle closer than this to the inside of a cut counts as touching
@@ -51,7 +51,8 @@ def route_ahead(position: np.ndarray, waypoints: np.ndarray, length_m: float, sp
     line = LineString(pts)
     total = min(float(line.length), length_m)
     steps = max(1, math.ceil(total / spacing_m))
-    return np.array([line.interpolate(total * i / steps).coords[0] for i in range(steps + 1)])
+    # one vectorised interpolation (the same GEOS call per distance as one Point at a time)
+    return shapely.get_coordinates(shapely.line_interpolate_point(line, [total * i / steps for i in range(steps + 1)]))
 
 
 def free_seed(hull: Polygon, path: np.ndarray, obstacles: shapely.Geometry) -> Polygon:
@@ -59,10 +60,16 @@ def free_seed(hull: Polygon, path: np.ndarray, obstacles: shapely.Geometry) -> P
 
     The hull of a prefix grows with the prefix, so a binary search finds the longest
     prefix whose hull touches no obstacle's interior; without one, the ship outline alone
-    (or, touching, its centre) seeds the region.
+    (or, touching, its centre) seeds the region.  ``obstacles`` is best prepared
+    (``shapely.prepare``): the search asks it one predicate per probe.
     """
+    outline = shapely.get_coordinates(hull)
+    seeds: dict[int, Polygon] = {}
+
     def seed(count: int) -> Polygon:
-        return MultiPoint([*hull.exterior.coords, *map(tuple, path[:count])]).convex_hull
+        if count not in seeds:
+            seeds[count] = shapely.multipoints(np.vstack([outline, path[:count]])).convex_hull
+        return seeds[count]
 
     def free(geom: shapely.Geometry) -> bool:
         return not geom.buffer(-INSIDE_TOLERANCE_M).intersects(obstacles) if geom.area > 0 else \
@@ -125,6 +132,8 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     path = np.asarray(path, dtype=float).reshape(-1, 2)
     if not np.all(np.isfinite(path)) or not hull.is_valid:
         raise ValueError("corridor: non-finite path or invalid hull")
+    if not shapely.is_prepared(obstacles):
+        shapely.prepare(obstacles)  # in place, once per map: the predicates below reuse its index
     if obstacles.contains(Point(path[0])):
         raise ValueError("corridor: the ship's position is inside an obstacle")
     seed = free_seed(hull, path, obstacles)
@@ -133,10 +142,11 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     window = box(minx - w, miny - w, maxx + w, maxy + w)
     extent = max(maxx - minx, maxy - miny) + 2.0 * w
     points = boundary_points(obstacles, window, settings.sample_spacing_m)
+    candidates = shapely.points(points)  # the points as geometries, created once, filtered with them
     region = window
     for _ in range(settings.max_cuts):
         if len(points):
-            q = points[int(np.argmin(shapely.distance(seed, shapely.points(points))))]
+            q = points[int(np.argmin(shapely.distance(seed, candidates)))]
             on_seed = np.array(nearest_points(seed, Point(q))[0].coords[0])
         else:
             # an edge between samples beyond two different cuts can still cross the region
@@ -152,7 +162,8 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
         region = cut(region, q, normal, extent)
         if region.is_empty:
             raise ValueError("corridor: no free region around the seed")
-        points = points[(points - q) @ normal < -INSIDE_TOLERANCE_M]
+        keep = (points - q) @ normal < -INSIDE_TOLERANCE_M
+        points, candidates = points[keep], candidates[keep]
     else:
         # a ragged coast used up the cuts: take the seed itself, which is free water
         region = seed
