@@ -1,11 +1,13 @@
 """Benchmark: South Harbour docking in the direct simulator against the graph, same run.
 
 Prints, on one core (this process pinned to the last one): the direct run's real-time
-factor (sim seconds per wall second) for the mission loop alone, for the whole case
-(planning and building the blocks included, what one sweep case costs) and with the bag
-written; the graph's (``ship-gnc run``: its run part and with start-up); their ratios; the
-largest difference of the two runs' ground truth (the transports must agree); and where
-the direct loop's time goes (cProfile, top functions).  Target: direct >= 20,000x.
+factor (sim seconds per wall second) for the mission loop alone; for the whole case
+(``run_direct``: scenario loaded, node settings checked, blocks and QP built, report made),
+once as a process's first case (the route planned too) and then as a sweep's later case
+with the same map, start and berth (the route reused), and with the bag written; the
+graph's (``ship-gnc run``: its run part and with start-up); their ratios; the largest
+difference of the two runs' ground truth (the transports must agree); and where the direct
+loop's time goes (cProfile, top functions).  Target: direct >= 20,000x.
 Run: make bench  (or .venv/bin/python bench/direct_run.py [--runs N])
 """
 
@@ -22,6 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
@@ -34,11 +37,13 @@ TARGET = 20_000.0
 
 
 def loop_only() -> tuple[float, float]:
-    """(sim s, wall s) of the mission loop alone (planned and built beforehand)."""
-    sim = DirectSimulator(stack_parameters("south_harbour"))
-    start = time.perf_counter()
-    sim.run()
-    return sim.sim_s, time.perf_counter() - start
+    """(sim s, wall s) of the mission loop alone (planned and built beforehand), on one
+    BLAS thread as run_direct runs it."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        sim = DirectSimulator(stack_parameters("south_harbour"))
+        start = time.perf_counter()
+        sim.run()
+        return sim.sim_s, time.perf_counter() - start
 
 
 def whole_case(bag_dir: Path | None = None) -> tuple[float, float]:
@@ -70,6 +75,7 @@ def main() -> None:
     runs = int(sys.argv[sys.argv.index("--runs") + 1]) if "--runs" in sys.argv else 3
     core = max(os.sched_getaffinity(0))
     os.sched_setaffinity(0, {core})
+    cold = whole_case()  # the first case of a process: the route planned, the caches filled
     loops = np.array([loop_only() for _ in range(runs)])
     cases = np.array([whole_case() for _ in range(runs)])
     with tempfile.TemporaryDirectory() as tmp:
@@ -81,6 +87,7 @@ def main() -> None:
         diff = float(np.max(np.abs(np.array([a[k] for k in common]) - np.array([b[k] for k in common]))))
     rtf = {name: float(np.median(r[:, 0] / r[:, 1])) for name, r in
            (("loop", loops), ("case", cases), ("case with bag", bagged))}
+    rtf["first case"] = cold[0] / cold[1]
     graph_rtf, graph_total = g_sim / g_wall, g_sim / (g_wall + g_startup)
     print(f"South Harbour docking, direct simulator on core {core}, {runs} runs each (median):")
     for name, value in rtf.items():
@@ -93,9 +100,10 @@ def main() -> None:
     os.sched_setaffinity(0, {core})
     sim = DirectSimulator(stack_parameters("south_harbour"))
     profile = cProfile.Profile()
-    profile.enable()
-    sim.run()
-    profile.disable()
+    with threadpool_limits(limits=1, user_api="blas"):
+        profile.enable()
+        sim.run()
+        profile.disable()
     stats = pstats.Stats(profile)
     total = stats.total_tt
     print(f"  where the direct loop's time goes (cProfile, {total:.2f} s under the profiler):")

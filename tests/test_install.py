@@ -32,6 +32,7 @@ THIRD_PARTY = {
     "dask": ("dask", "python3-dask"),
     "distributed": ("distributed", "python3-distributed"),
     "psutil": ("psutil", "python3-psutil"),
+    "threadpoolctl": ("threadpoolctl", "python3-threadpoolctl"),
     "pandas": ("pandas", "python3-pandas"),
     "numba": ("numba", "python3-numba"),
     "daqp": ("daqp", "python3-daqp-pip"),

@@ -31,6 +31,7 @@
   <exec_depend>python3-distributed</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
   <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-threadpoolctl</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

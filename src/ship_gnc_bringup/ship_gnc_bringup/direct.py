@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from threadpoolctl import threadpool_limits
 
 from ship_gnc_bringup.closed_loop import ControlLoop, wire_pose
 from ship_gnc_bringup.hull import hull_outline
@@ -434,7 +435,17 @@ class DirectSimulator:
 
 def run_direct(scenario: str | Path, overrides: Mapping | None = None, *,
                bag_dir: Path | None = None) -> DirectResult:
-    """Run one scenario in one process (TEAM contract 2); see the module docstring."""
+    """Run one scenario in one process (TEAM contract 2); see the module docstring.
+
+    BLAS runs on one thread for the run (restored after): the matrices are small, and
+    OpenBLAS's default thread per core only spins, most of all with a sweep worker on each
+    core (building the QP took ~150 ms instead of ~2 ms on two cores).  Same bits (tested).
+    """
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run_direct(scenario, overrides, bag_dir=bag_dir)
+
+
+def _run_direct(scenario: str | Path, overrides: Mapping | None, *, bag_dir: Path | None) -> DirectResult:
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="ship_gnc_direct_") as tmp:
         path, extra = merged_scenario_file(scenario, overrides, Path(tmp))
