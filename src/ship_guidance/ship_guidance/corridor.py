@@ -93,7 +93,7 @@ def cut(region: Polygon, point: np.ndarray, normal: np.ndarray, extent: float) -
     t = np.array([-n[1], n[0]])
     big = 4.0 * extent
     p = np.asarray(point, dtype=float)
-    half = Polygon([p + t * big, p + t * big - n * big, p - t * big - n * big, p - t * big])
+    half = shapely.polygons(np.array([p + t * big, p + t * big - n * big, p - t * big - n * big, p - t * big]))
     out = region.intersection(half)
     return out if isinstance(out, Polygon) else Polygon()
 
@@ -150,7 +150,10 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
             on_seed = np.array(nearest_points(seed, Point(q))[0].coords[0])
         else:
             # an edge between samples beyond two different cuts can still cross the region
-            offending = significant(obstacles.intersection(region.buffer(-INSIDE_TOLERANCE_M)))
+            inner = region.buffer(-INSIDE_TOLERANCE_M)
+            if not obstacles.intersects(inner):  # the prepared predicate first: nothing there, nothing to cut
+                break
+            offending = significant(obstacles.intersection(inner))
             if offending is None:
                 break
             a, b = nearest_points(seed, offending)
