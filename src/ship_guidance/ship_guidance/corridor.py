@@ -13,6 +13,7 @@ free water itself, not shrunk: obstacles may touch its boundary, never enter it.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,15 +99,56 @@ def cut(region: Polygon, point: np.ndarray, normal: np.ndarray, extent: float) -
     return out if isinstance(out, Polygon) else Polygon()
 
 
+SAMPLE_CACHE_LIMIT = 8  # maps whose boundary samples are kept (a sweep runs one or a few)
+_SAMPLES_BY_MAP: dict[tuple[bytes, float], tuple[np.ndarray, np.ndarray]] = {}
+_SAMPLES_BY_OBJECT: dict[int, tuple[weakref.ref, float, tuple[np.ndarray, np.ndarray]]] = {}
+
+
+def boundary_samples(obstacles: shapely.Geometry, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points (K, 2) on every obstacle boundary and quay line, at most ``spacing_m`` apart
+    along every edge, every vertex included (rounded to 1e-6 m, sorted, unique), and the
+    same points as shapely geometries (K,).
+
+    Sampled once per map and spacing, not per step: the obstacles do not move.  Kept by the
+    geometry object (what a mission's steps pass) and by its content (what a sweep's cases
+    with the same map share).
+    """
+    spacing_m = float(spacing_m)
+    hit = _SAMPLES_BY_OBJECT.get(id(obstacles))
+    if hit is not None and hit[0]() is obstacles and hit[1] == spacing_m:
+        return hit[2]
+    key = (shapely.to_wkb(obstacles), spacing_m)
+    samples = _SAMPLES_BY_MAP.get(key)
+    if samples is None:
+        lines = [shapely.boundary(g) if g.geom_type in ("Polygon", "MultiPolygon") else g
+                 for g in shapely.get_parts(obstacles) if not g.is_empty]
+        pts = shapely.get_coordinates(shapely.segmentize(np.array(lines, dtype=object), spacing_m)) if lines else \
+            np.zeros((0, 2))
+        pts = np.unique(np.round(pts, 6), axis=0)
+        samples = (pts, shapely.points(pts))
+        if len(_SAMPLES_BY_MAP) >= SAMPLE_CACHE_LIMIT:
+            _SAMPLES_BY_MAP.pop(next(iter(_SAMPLES_BY_MAP)))
+        _SAMPLES_BY_MAP[key] = samples
+    ident = id(obstacles)
+    _SAMPLES_BY_OBJECT[ident] = (weakref.ref(obstacles, lambda _, k=ident: _SAMPLES_BY_OBJECT.pop(k, None)),
+                                 spacing_m, samples)
+    return samples
+
+
 def boundary_points(obstacles: shapely.Geometry, window: Polygon, spacing_m: float) -> np.ndarray:
-    """Points (K, 2) on the obstacles' boundaries (and quay lines) inside ``window``, at most
-    ``spacing_m`` apart along every edge, every vertex included."""
-    local = obstacles.intersection(window)
-    if local.is_empty:
-        return np.zeros((0, 2))
-    edges = shapely.segmentize(shapely.boundary(local) if local.area > 0 else local, spacing_m)
-    pts = shapely.get_coordinates(shapely.union_all([edges, local]) if local.area > 0 else edges)
-    return np.unique(np.round(pts, 6), axis=0)
+    """Points (K, 2) on the obstacles' boundaries (and quay lines) inside the axis-aligned box
+    ``window`` (its edges included), at most ``spacing_m`` apart along every edge, every
+    vertex included: :func:`boundary_samples` selected by the box."""
+    return boundary_points_and_geometries(obstacles, window, spacing_m)[0]
+
+
+def boundary_points_and_geometries(obstacles: shapely.Geometry, window: Polygon,
+                                   spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`boundary_points` and the same points as shapely geometries."""
+    pts, geoms = boundary_samples(obstacles, spacing_m)
+    minx, miny, maxx, maxy = window.bounds
+    inside = (pts[:, 0] >= minx) & (pts[:, 0] <= maxx) & (pts[:, 1] >= miny) & (pts[:, 1] <= maxy)
+    return pts[inside], geoms[inside]
 
 
 def significant(geom: shapely.Geometry) -> shapely.Geometry | None:
@@ -141,8 +183,7 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     w = settings.max_half_width_m
     window = box(minx - w, miny - w, maxx + w, maxy + w)
     extent = max(maxx - minx, maxy - miny) + 2.0 * w
-    points = boundary_points(obstacles, window, settings.sample_spacing_m)
-    candidates = shapely.points(points)  # the points as geometries, created once, filtered with them
+    points, candidates = boundary_points_and_geometries(obstacles, window, settings.sample_spacing_m)
     region = window
     for _ in range(settings.max_cuts):
         if len(points):
