@@ -73,8 +73,9 @@ def free_seed(hull: Polygon, path: np.ndarray, obstacles: shapely.Geometry) -> P
         return seeds[count]
 
     def free(geom: shapely.Geometry) -> bool:
-        return not geom.buffer(-INSIDE_TOLERANCE_M).intersects(obstacles) if geom.area > 0 else \
-            not geom.intersects(obstacles)
+        if not geom.intersects(obstacles):  # nothing touches it, so nothing is inside its shrunk copy either
+            return True
+        return geom.area > 0 and not geom.buffer(-INSIDE_TOLERANCE_M).intersects(obstacles)
 
     lo, hi = 1, len(path)
     if not free(seed(1)):
@@ -191,8 +192,10 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
             on_seed = np.array(nearest_points(seed, Point(q))[0].coords[0])
         else:
             # an edge between samples beyond two different cuts can still cross the region
+            if not obstacles.intersects(region):  # the prepared predicate first: nothing there, nothing to cut
+                break
             inner = region.buffer(-INSIDE_TOLERANCE_M)
-            if not obstacles.intersects(inner):  # the prepared predicate first: nothing there, nothing to cut
+            if not obstacles.intersects(inner):
                 break
             offending = significant(obstacles.intersection(inner))
             if offending is None:
