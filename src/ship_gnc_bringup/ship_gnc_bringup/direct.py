@@ -482,6 +482,7 @@ class _DirectBag:
 
         self.sim = sim
         self.writer = BagWriter(directory)
+        self._path_msg = None  # the predicted path's message, reused as the MPC node reuses its own
 
     def start(self) -> None:
         from diagnostic_msgs.msg import DiagnosticArray  # noqa: F401 - types resolved by name below
@@ -579,7 +580,9 @@ class _DirectBag:
             if predicted.size:
                 poses = predicted_poses_ned(origin_ned, predicted)
                 if np.all(np.isfinite(poses)):
-                    self._write("/mpc/predicted_path", conv.update_path_msg(PathMsg(), poses, answer.stamp_ns,
+                    if self._path_msg is None:
+                        self._path_msg = PathMsg()
+                    self._write("/mpc/predicted_path", conv.update_path_msg(self._path_msg, poses, answer.stamp_ns,
                                                                             sim.map_frame), answer.stamp_ns)
 
     def corridor(self, corridor: Stamped) -> None:
