@@ -80,7 +80,9 @@ def free_seed(hull: Polygon, path: np.ndarray, obstacles: shapely.Geometry) -> P
     lo, hi = 1, len(path)
     if not free(seed(1)):
         return Point(path[0]).buffer(INSIDE_TOLERANCE_M)
-    while lo < hi:
+    if hi > 1 and free(seed(hi)):  # the whole path free (most steps): where the search would end
+        return seed(hi)
+    while lo < hi:  # the same search as without the check above (its answer is cached for it)
         mid = (lo + hi + 1) // 2
         if free(seed(mid)):
             lo = mid
@@ -188,8 +190,10 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     region = window
     for _ in range(settings.max_cuts):
         if len(points):
-            q = points[int(np.argmin(shapely.distance(seed, candidates)))]
-            on_seed = np.array(nearest_points(seed, Point(q))[0].coords[0])
+            nearest = int(np.argmin(shapely.distance(seed, candidates)))
+            q = points[nearest]
+            # the seed's point nearest to q (shapely's nearest_points, without a new Point for q)
+            on_seed = shapely.get_coordinates(shapely.shortest_line(seed, candidates[nearest]))[0]
         else:
             # an edge between samples beyond two different cuts can still cross the region
             if not obstacles.intersects(region):  # the prepared predicate first: nothing there, nothing to cut
