@@ -167,13 +167,13 @@ SINGLE_THREADED = {name: "1" for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREA
 def _start_fork_server() -> multiprocessing.context.BaseContext:
     """The fork server the pool's workers come from, started (once per process) with
     single-threaded BLAS unless the user set those variables; this process's own
-    environment is left as it was.  It imports the direct simulator (numpy, scipy, shapely,
-    numba's compiled RK4, the blocks) once, so each worker forks with them loaded instead
-    of importing them before its first case."""
+    environment is left as it was.  It loads :mod:`ship_gnc_bringup.sweep_worker` (the
+    direct simulator and numba's compiled RK4) once, so each worker forks with them loaded
+    instead of loading them before its first case."""
     import multiprocessing.forkserver
 
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["ship_gnc_bringup.sweep", "ship_gnc_bringup.direct"])
+    context.set_forkserver_preload(["ship_gnc_bringup.sweep", "ship_gnc_bringup.sweep_worker"])
     saved = {name: os.environ.get(name) for name in SINGLE_THREADED}
     os.environ.update({k: v for k, v in SINGLE_THREADED.items() if saved[k] is None})
     try:

@@ -1,0 +1,26 @@
+"""What a sweep's pool worker has loaded before its first case (the fork server imports this).
+
+The fork server imports it once and every worker forks from it with the direct simulator
+imported (numpy, scipy, shapely, the blocks) and numba's compiled plant RK4 loaded from its
+on-disk cache, instead of each worker paying both (~0.6 s and ~0.3 s) on its first case.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import ship_gnc_bringup.direct  # noqa: F401 - imported for the workers that fork from here
+from ship_plant.fused_rk4 import compiled_kernel
+
+
+def warm_compiled_plant() -> bool:
+    """Load the compiled RK4 for the argument types the plant passes (one zero step);
+    False without numba."""
+    kernel = compiled_kernel()
+    if kernel is None:
+        return False
+    kernel(np.zeros(9), np.zeros(3), 0.1, 1, np.zeros(35), 0.0, 0.0, 0.0, 0.0, 0.0, True)
+    return True
+
+
+warm_compiled_plant()
