@@ -79,6 +79,7 @@ def executor_ratios(cases, chunk: int, workers: int) -> dict[str, float]:
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=logging.ERROR)
     client = Client(cluster)
+    client.run(run_case_direct, warm[0])  # on every worker, as the pool's initializer: none stays cold
     client.gather(client.map(run_case_direct, warm, pure=False))
     dask_start = time.perf_counter() - started
     run_case_direct(warm[0])  # this process too
