@@ -66,6 +66,39 @@ def test_corridor_reaches_along_a_straight_channel_and_stops_at_its_banks():
     assert minx == pytest.approx(-60.0, abs=1e-6) and maxx == pytest.approx(60.0, abs=1e-6)
 
 
+@pytest.mark.parametrize("seed", range(40))
+def test_corridor_along_a_straight_quay_ends_on_the_quay_whatever_the_heading(seed):
+    """A ship lying close along a straight quay wall, slightly yawed: all water between hull and
+    wall is free and convex, so the corridor's edge on that side is the wall line itself (a cut
+    tilted with the hull would take metres of it away from a ship 6 m off the wall)."""
+    rng = np.random.default_rng(seed)
+    theta = rng.uniform(-math.pi, math.pi)  # the wall's direction in the map
+    c, s = math.cos(theta), math.sin(theta)
+    rot = np.array([[c, -s], [s, c]])
+    wall_local = np.array([[-400.0, 0.0], [400.0, 0.0], [400.0, -60.0], [-400.0, -60.0]])  # land: y' < 0
+    land = Polygon(wall_local @ rot.T)
+    length, beam = 180.0, 28.0
+    along = rng.uniform(-150.0, 150.0)
+    yaw_err = rng.uniform(-0.12, 0.12)  # up to ~7 degrees off the wall's direction
+    gap = rng.uniform(0.5, 10.0)  # nearest hull point to the wall
+    probe = hull_polygon(0.0, 0.0, yaw_err, length, beam)
+    offset = gap - probe.bounds[1]  # lift the hull so that its lowest point is `gap` above the wall
+    centre = rot @ np.array([along, offset])
+    hull = hull_polygon(centre[0], centre[1], theta + yaw_err, length, beam)
+    assert hull.distance(land) == pytest.approx(gap, abs=1e-6)
+    heading = np.array([c, s]) * (1.0 if rng.uniform() < 0.5 else -1.0)
+    path = route_ahead(centre, centre + 150.0 * heading[None, :], 150.0, 20.0)
+    region = Polygon(corridor(obstacles_of(land, []), hull, path, CorridorSettings()))
+    assert region.buffer(1e-6).contains(hull)
+    assert region.buffer(-2e-3).intersection(land).is_empty
+    # the strip between the hull and the wall, beside the hull, belongs to the corridor
+    local = np.array(region.exterior.coords) @ rot  # back into the wall's frame
+    assert local[:, 1].min() == pytest.approx(0.0, abs=1e-6)
+    strip = Polygon(np.array([[along - 60.0, 1e-3], [along + 60.0, 1e-3], [along + 60.0, gap * 0.5],
+                              [along - 60.0, gap * 0.5]]) @ rot.T)
+    assert region.buffer(1e-6).contains(strip)
+
+
 def test_corridor_frame_conversion_puts_a_map_point_where_the_ship_sees_it():
     # ship at east 100, north 200, heading east (NED psi = 90 deg); a square around a point
     # 50 m east of it, i.e. 50 m ahead in the vessel-parallel frame

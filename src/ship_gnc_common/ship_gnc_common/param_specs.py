@@ -206,6 +206,8 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "estimator.bias_moment_sigma_nm_per_sqrt_s": _pos("N*m/sqrt(s)", "random walk of the bias moment"),
         "estimator.initial_bias_sigma_n": _pos("N", "initial std of the bias force"),
         "estimator.initial_bias_moment_sigma_nm": _pos("N*m", "initial std of the bias moment"),
+        "estimator.current_sigma_mps_per_sqrt_s": _pos("m/s/sqrt(s)", "random walk of the earth-fixed current"),
+        "estimator.initial_current_sigma_mps": _pos("m/s", "initial std of the current"),
     },
     "mpc": {
         "vessel": _s("a vessel name in config/vessels/ or a path (the prediction model)"),

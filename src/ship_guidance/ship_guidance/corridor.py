@@ -3,11 +3,14 @@
 Published as ``guidance/corridor``; the MPC keeps its predicted hull corners inside it.
 Grown IRIS-like (Deits & Tedrake 2014, in 2-D and without the ellipsoid): the seed is the
 convex hull of the ship's outline and the route over the next ``lookahead_m``, shortened
-until it is itself free water; then, repeatedly, the obstacle point nearest to the seed
-inside the current region gives a half-plane through that point, perpendicular to the
-distance, which keeps the whole seed (it separates the point from a convex set) and
-drops the obstacle beyond it.  It stops when no obstacle is left inside.  The result is
-free water itself, not shrunk: obstacles may touch its boundary, never enter it.
+until it is itself free water; then, repeatedly, the obstacle edge nearest to the seed
+inside the current region gives a half-plane through its nearest point, perpendicular to
+the distance, which keeps the whole seed (it separates two convex sets) and drops the
+edge beyond it.  It stops when no edge is left inside.  Edges, not sampled boundary
+points: a point sampled beside the foot of the perpendicular tilts the cut with the
+ship's heading and cuts free water off along a quay (a 180 m hull 6 m off a wall lost
+4 m of it at 3 degrees of yaw).  The result is free water itself, not shrunk: obstacles
+may touch its boundary, never enter it.
 """
 
 from __future__ import annotations
@@ -18,11 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPoint, Point, Polygon, box
-from shapely.ops import nearest_points
 
 INSIDE_TOLERANCE_M = 1e-3  # an obstacle closer than this to the inside of a cut counts as touching
-SLIVER_AREA_M2 = 1e-4  # an obstacle piece left inside this small (area and perimeter) ...
-SLIVER_LENGTH_M = 0.05  # ... counts as touching too
 
 
 @dataclass(frozen=True)
@@ -91,70 +91,141 @@ def cut(region: Polygon, point: np.ndarray, normal: np.ndarray, extent: float) -
     return out if isinstance(out, Polygon) else Polygon()
 
 
-def boundary_points(obstacles: shapely.Geometry, window: Polygon, spacing_m: float) -> np.ndarray:
-    """Points (K, 2) on the obstacles' boundaries (and quay lines) inside ``window``, at most
-    ``spacing_m`` apart along every edge, every vertex included."""
-    local = obstacles.intersection(window)
-    if local.is_empty:
-        return np.zeros((0, 2))
-    edges = shapely.segmentize(shapely.boundary(local) if local.area > 0 else local, spacing_m)
-    pts = shapely.get_coordinates(shapely.union_all([edges, local]) if local.area > 0 else edges)
-    return np.unique(np.round(pts, 6), axis=0)
+def obstacle_edges(obstacles: shapely.Geometry) -> np.ndarray:
+    """Every straight edge (S, 2, 2) of the obstacles' boundaries and of the quay lines (built
+    once per map): polygon rings and line strings as segments, a point as a zero-length one."""
+    out: list[np.ndarray] = []
+
+    def add(coords: np.ndarray) -> None:
+        if len(coords) == 1:
+            out.append(np.stack([coords, coords], axis=1))
+        elif len(coords) > 1:
+            out.append(np.stack([coords[:-1], coords[1:]], axis=1))
+
+    def visit(geom: shapely.Geometry) -> None:
+        if geom is None or geom.is_empty:
+            return
+        kind = geom.geom_type
+        if kind == "Polygon":
+            for ring in (geom.exterior, *geom.interiors):
+                add(np.asarray(ring.coords, dtype=float)[:, :2])
+        elif kind in ("LineString", "LinearRing", "Point"):
+            add(np.asarray(geom.coords, dtype=float)[:, :2])
+        else:  # Multi* and collections
+            for part in shapely.get_parts(geom):
+                visit(part)
+
+    visit(obstacles)
+    return np.concatenate(out) if out else np.zeros((0, 2, 2))
 
 
-def significant(geom: shapely.Geometry) -> shapely.Geometry | None:
-    """The parts of an intersection that are more than round-off: points (a corner of the
-    region on an obstacle's vertex) and slivers (area and perimeter below the tolerances)
-    are touching, not entering; None when nothing else is left."""
-    parts = [g for g in shapely.get_parts(geom) if not g.is_empty and g.geom_type not in ("Point", "MultiPoint")
-             and (g.area > SLIVER_AREA_M2 or g.length > SLIVER_LENGTH_M)]
-    return shapely.union_all(parts) if parts else None
+def _point_to_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distances and feet of points ``p`` on segments ``a``-``b`` (all broadcast to (..., 2))."""
+    ab = b - a
+    length2 = np.maximum(np.einsum("...i,...i->...", ab, ab), 1e-300)
+    t = np.clip(np.einsum("...i,...i->...", p - a, ab) / length2, 0.0, 1.0)
+    foot = a + t[..., None] * ab
+    return np.linalg.norm(p - foot, axis=-1), foot
+
+
+def nearest_edge(seed_vertices: np.ndarray, edges: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """The edge nearest to a convex polygon that no edge crosses, and the nearest pair of points
+    (on the polygon, on the edge): the least of every polygon vertex to every edge and every
+    edge end to every polygon side, which is the exact distance of two disjoint convex sets."""
+    v = seed_vertices
+    a, b = edges[:, 0], edges[:, 1]
+    d_v, feet_v = _point_to_segments(v[:, None, :], a[None], b[None])  # (m, S): vertex -> edge
+    ends = edges.reshape(-1, 2)  # (2S, 2)
+    d_e, feet_e = _point_to_segments(ends[:, None, :], v[None], np.roll(v, -1, axis=0)[None])  # (2S, m)
+    iv = np.argmin(d_v, axis=0)  # per edge, the nearest vertex
+    best_v = d_v[iv, np.arange(len(edges))]
+    ie = np.argmin(d_e, axis=1)  # per edge end, the nearest side
+    per_end = d_e[np.arange(len(ends)), ie].reshape(-1, 2)
+    end_pick = np.argmin(per_end, axis=1)
+    best_e = per_end[np.arange(len(edges)), end_pick]
+    s = int(np.argmin(np.minimum(best_v, best_e)))
+    if best_v[s] <= best_e[s]:
+        return s, v[iv[s]].copy(), feet_v[iv[s], s].copy()
+    end = 2 * s + int(end_pick[s])
+    return s, feet_e[end, ie[end]].copy(), ends[end].copy()
+
+
+def _edges_in(edges: np.ndarray, window: tuple[float, float, float, float]) -> np.ndarray:
+    """The edges whose bounding box meets ``window`` (minx, miny, maxx, maxy)."""
+    lo, hi = edges.min(axis=1), edges.max(axis=1)
+    minx, miny, maxx, maxy = window
+    keep = (hi[:, 0] >= minx) & (lo[:, 0] <= maxx) & (hi[:, 1] >= miny) & (lo[:, 1] <= maxy)
+    return edges[keep]
+
+
+def _clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """The parts of the edges strictly on the seed's side of the cut ``normal' (p - q) <= 0``."""
+    side = (edges - q) @ normal  # (S, 2)
+    inside = side < -INSIDE_TOLERANCE_M
+    keep = inside.any(axis=1)
+    edges, side, inside = edges[keep].copy(), side[keep], inside[keep]
+    crossing = ~inside.all(axis=1)
+    if np.any(crossing):
+        e, sd = edges[crossing], side[crossing]
+        t = sd[:, 0] / (sd[:, 0] - sd[:, 1])  # where the edge meets the cut line
+        meet = e[:, 0] + t[:, None] * (e[:, 1] - e[:, 0])
+        outer = ~inside[crossing]  # the end beyond (or on) the line moves onto it
+        e[outer[:, 0], 0] = meet[outer[:, 0]]
+        e[outer[:, 1], 1] = meet[outer[:, 1]]
+        edges[crossing] = e
+    return edges
 
 
 def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
-             settings: CorridorSettings = CorridorSettings()) -> np.ndarray:
+             settings: CorridorSettings = CorridorSettings(), edges: np.ndarray | None = None) -> np.ndarray:
     """Vertices (M, 2), counter-clockwise, of a convex free-water polygon containing the ship
     outline ``hull`` and as much of ``path`` (ship position first) as a convex free region can.
 
-    All in the ``map`` frame (ENU, m).  Obstacles are taken as points on their boundaries
-    (``sample_spacing_m`` apart): each cut goes through the point nearest to the seed and
-    drops every point on or beyond it; a final check against the obstacles themselves adds
-    the nearest offending point until nothing but touching is left.  Raises ValueError when
-    the ship's centre is inside an obstacle (no free water to grow from).
+    All in the ``map`` frame (ENU, m).  Obstacles are taken edge by edge (``edges``, from
+    :func:`obstacle_edges` once per map; computed here when None): each cut is the separating
+    line of the seed and the edge nearest to it, through the edge's nearest point and
+    perpendicular to the distance, so a cut along a straight quay lies on the quay whatever
+    the ship's heading; the edges beyond it are dropped, those crossing it clipped.  An edge is
+    convex, so every cut keeps the whole seed and drops at least the edge it came from; when
+    no edge is left the region holds no obstacle boundary and, containing the free seed, is
+    free water.  Raises ValueError when the ship's centre is inside an obstacle.
     """
     path = np.asarray(path, dtype=float).reshape(-1, 2)
     if not np.all(np.isfinite(path)) or not hull.is_valid:
         raise ValueError("corridor: non-finite path or invalid hull")
     if obstacles.contains(Point(path[0])):
         raise ValueError("corridor: the ship's position is inside an obstacle")
+    if edges is None:
+        edges = obstacle_edges(obstacles)
     seed = free_seed(hull, path, obstacles)
     minx, miny, maxx, maxy = seed.bounds
     w = settings.max_half_width_m
     window = box(minx - w, miny - w, maxx + w, maxy + w)
     extent = max(maxx - minx, maxy - miny) + 2.0 * w
-    points = boundary_points(obstacles, window, settings.sample_spacing_m)
+    local = _edges_in(np.asarray(edges, dtype=float).reshape(-1, 2, 2), window.bounds)
+    seed_vertices = np.asarray(seed.exterior.coords, dtype=float)[:-1, :2]
+    centre = seed_vertices.mean(axis=0)
     region = window
     for _ in range(settings.max_cuts):
-        if len(points):
-            q = points[int(np.argmin(shapely.distance(seed, shapely.points(points))))]
-            on_seed = np.array(nearest_points(seed, Point(q))[0].coords[0])
-        else:
-            # an edge between samples beyond two different cuts can still cross the region
-            offending = significant(obstacles.intersection(region.buffer(-INSIDE_TOLERANCE_M)))
-            if offending is None:
-                break
-            a, b = nearest_points(seed, offending)
-            on_seed, q = np.array(a.coords[0]), np.array(b.coords[0])
+        if not len(local):
+            break
+        i, on_seed, q = nearest_edge(seed_vertices, local)
         normal = q - on_seed
-        if not np.linalg.norm(normal) > 0.0:
-            raise ValueError("corridor: an obstacle reaches into the seed")
-        normal = normal / np.linalg.norm(normal)
+        gap = float(np.linalg.norm(normal))
+        if gap > INSIDE_TOLERANCE_M:
+            normal = normal / gap
+        else:  # the edge touches the seed: cut along the edge itself, on the far side of the seed
+            along = local[i, 1] - local[i, 0]
+            if not np.linalg.norm(along) > 0.0:
+                raise ValueError("corridor: an obstacle reaches into the seed")
+            normal = np.array([along[1], -along[0]]) / np.linalg.norm(along)
+            if normal @ (q - centre) < 0.0:
+                normal = -normal
         region = cut(region, q, normal, extent)
         if region.is_empty:
             raise ValueError("corridor: no free region around the seed")
-        points = points[(points - q) @ normal < -INSIDE_TOLERANCE_M]
-    else:
-        # a ragged coast used up the cuts: take the seed itself, which is free water
+        local = _clip_edges(local, q, normal)
+    if len(local):  # a ragged coast used up the cuts: take the seed itself, which is free water
         region = seed
     region = shapely.geometry.polygon.orient(region.simplify(0.0), sign=1.0)
     return np.array(region.exterior.coords[:-1])

@@ -21,7 +21,7 @@ from shapely.geometry import LineString, Point, Polygon
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, coerce
-from ship_guidance.corridor import CorridorSettings, corridor, obstacles_of, route_ahead
+from ship_guidance.corridor import CorridorSettings, corridor, obstacle_edges, obstacles_of, route_ahead
 
 DOFS = ("surge", "sway", "yaw")
 
@@ -97,6 +97,7 @@ class SafetyMonitor:
         self.settings = settings
         self.harbour = harbour
         self.obstacles = obstacles_of(harbour.land, list(harbour.quays))
+        self.edges = obstacle_edges(self.obstacles)  # the corridor's cuts, once per map
         self.waypoints = list(waypoints)
         self.length_m, self.beam_m = float(length_m), float(beam_m)
         self.u_min, self.u_max = np.asarray(u_min, dtype=float), np.asarray(u_max, dtype=float)
@@ -120,7 +121,7 @@ class SafetyMonitor:
         reach = min(cs.lookahead_m, max(cs.min_lookahead_m, speed_limit_mps * cs.lookahead_s))
         path = route_ahead(np.array([x, y]), ahead, reach, cs.sample_spacing_m)
         try:
-            return corridor(self.obstacles, hull_polygon(x, y, yaw, self.length_m, self.beam_m), path, cs)
+            return corridor(self.obstacles, hull_polygon(x, y, yaw, self.length_m, self.beam_m), path, cs, self.edges)
         except ValueError:
             self.corridor_failures += 1
             return None

@@ -58,6 +58,7 @@ class ThrustNeed:
     need: np.ndarray  # [X, Y, N]
     share: np.ndarray  # |need| / the limit on that side
     current_ned_mps: np.ndarray  # the filtered estimate: current [north, east] m/s, or force N (model force)
+    estimated: bool = True  # False: no steady estimate yet, only the saturation rule speaks (zeros above)
 
 
 class ThrustAuthority:
@@ -86,13 +87,17 @@ class ThrustAuthority:
         # would stop short of the need (0 disables)
         self.saturated_steps = int(saturated_steps)
         self._saturated = np.zeros(3, dtype=int)
-        self._berth_sign = np.ones(3)
+        self._held_sign = np.ones(3)  # the side of the limit a saturated DOF is held at
+        self._tau: np.ndarray | None = None  # the latest thrust and heading (NED)
+        self._psi = 0.0
 
     def reset(self) -> None:
         """Forget the filter state."""
         self.current = None
         self.samples = 0
         self._saturated[:] = 0
+        self._held_sign[:] = 1.0
+        self._tau = None
 
     def update(self, state: np.ndarray, psi_ned: float, berth_psi_ned: float) -> ThrustNeed | None:
         """Take this step's 18-element navigation state (vessel-parallel: ``nu`` at 12:15,
@@ -103,6 +108,8 @@ class ThrustAuthority:
         nu, tau, d_nu = state[12:15], state[15:18], state[3:6]
         at_limit = (tau >= SATURATED_SHARE * self.u_max) | (tau <= SATURATED_SHARE * self.u_min)
         self._saturated = np.where(at_limit, self._saturated + 1, 0)
+        self._held_sign = np.where(at_limit, np.sign(tau), self._held_sign)
+        self._tau, self._psi = tau.copy(), float(psi_ned)
         if abs(nu[2]) > self.steady_yaw_rate or float(np.max(np.abs(d_nu[:2]))) / self.ts > self.steady_accel:
             return self.need(berth_psi_ned)  # not steady: the balance below would not hold
         force = tau - self.vessel.mass_matrix @ (d_nu / self.ts)
@@ -120,16 +127,36 @@ class ThrustAuthority:
         return self.need(berth_psi_ned)
 
     def need(self, berth_psi_ned: float) -> ThrustNeed | None:
-        """The need at the berth heading for the filtered current (None before ``min_samples``)."""
-        if self.current is None or self.samples < self.min_samples:
+        """The need at the berth heading for the filtered current (None before ``min_samples``
+        steady steps); at least the whole authority while a DOF is held at its limit.
+
+        A DOF at its limit for ``saturated_steps`` means the disturbance takes at least that
+        limit: the need keeps its direction (the estimate's, or without one the present
+        thrust's, turned from the ship's heading into the berth's) and is scaled up until its
+        largest share is 1.  The saturation rule does not wait for steady steps: a ship that a
+        cross current sets sideways with sway at its limit from the start never turns steadily
+        enough for the balance to be read, and that is exactly when the sea is stronger than
+        its thrusters."""
+        held = self._saturated >= self.saturated_steps if self.saturated_steps > 0 else np.zeros(3, dtype=bool)
+        estimated = self.current is not None and self.samples >= self.min_samples
+        if not estimated and (not held.any() or self._tau is None):
             return None
-        c_b = rotation_3dof(berth_psi_ned)[:2, :2].T @ self.current[:2]
-        if self.model == "force":
-            need = -np.array([c_b[0], c_b[1], self.current[2]])
-        else:
-            need = damping_force(self.vessel, -np.array([c_b[0], c_b[1], 0.0]))
+        if estimated:
+            current = self.current.copy()
+            c_b = rotation_3dof(berth_psi_ned)[:2, :2].T @ current[:2]
+            if self.model == "force":
+                need = -np.array([c_b[0], c_b[1], current[2]])
+            else:
+                need = damping_force(self.vessel, -np.array([c_b[0], c_b[1], 0.0]))
+        else:  # the thrust the ship holds against the sea with, seen from the berth heading
+            current = np.zeros(3)
+            turn = rotation_3dof(berth_psi_ned)[:2, :2].T @ rotation_3dof(self._psi)[:2, :2]
+            need = np.append(turn @ self._tau[:2], self._tau[2])
+        if held.any():
+            share = float(np.max(np.abs(need) / np.where(need >= 0.0, self.u_max, -self.u_min)))
+            if share <= 0.0:
+                need = np.where(held, self._held_sign * np.where(self._held_sign >= 0, self.u_max, -self.u_min), 0.0)
+            elif share < 1.0:
+                need = need / share
         limit = np.where(need >= 0.0, self.u_max, -self.u_min)
-        if self.saturated_steps > 0:
-            held = self._saturated >= self.saturated_steps
-            need = np.where(held & (np.abs(need) < limit), np.sign(need + (need == 0.0)) * limit, need)
-        return ThrustNeed(need, np.abs(need) / limit, self.current.copy())
+        return ThrustNeed(need, np.abs(need) / limit, current, estimated)

@@ -1,10 +1,18 @@
-"""Extended Kalman filter on the ship model with a slowly varying earth-fixed bias. No ROS.
+"""Extended Kalman filter on the ship model with a slowly varying bias and current. No ROS.
 
-State ``s = [N, E, psi, u, v, r, b_N, b_E, b_psi]``: pose (NED), body velocity (FRD) and
-the thesis's bias ``b`` of (2.30), which stands for current, wind and model error and is
-modelled as a random walk.  Process model: the plant's own :class:`ShipModel` (thesis
-2.27-2.30 with Coriolis and quadratic damping, no current or wind: ``b`` takes their
-place), the bias added as ``R(psi)^T b``, and ``b_dot = w_b``.
+State ``s = [N, E, psi, u, v, r, b_N, b_E, b_psi, c_N, c_E]``: pose (NED), body velocity
+(FRD over ground), the thesis's bias ``b`` of (2.30), which stands for wind and model error,
+and the current ``c`` (NED, m/s), both random walks.  Process model: the plant's own
+:class:`ShipModel` (thesis 2.27-2.30 with Coriolis and quadratic damping, no wind: ``b``
+takes its place) with the current in the relative velocity, the bias added as
+``R(psi)^T b``, and ``b_dot = w_b``, ``c_dot = w_c``.
+
+Why a current and not only a force: the force of a current on a hull turns with the
+heading (the damping is anisotropic, the Munk moment grows with the drift angle), so in a
+turn an earth-fixed force stops explaining it, and a filter that trusts its model drifts
+off by metres (7 m after a 125 degree turn in 0.5 m/s, next to the quay).  Where the
+ship does not turn, force and current explain the same drift and the filter splits it as
+their covariances say; a turn tells them apart.
 
 The measured thrust ``tau`` is the input, taken linear between the two samples.  Pose and
 velocity are measured (``H = [I_6, 0]``).  Prediction integrates the mean with RK4 and
@@ -23,6 +31,8 @@ from ship_gnc_common.integrators import rk4_step
 from ship_gnc_common.vessel import Vessel
 from ship_plant.model import Environment, ShipModel
 
+STATES = 11  # pose 3, velocity 3, bias 3, current 2
+
 
 @dataclass(frozen=True)
 class EstimatorSettings:
@@ -39,6 +49,8 @@ class EstimatorSettings:
     bias_moment_sigma: float  # N*m / sqrt(s)
     initial_bias_sigma_n: float
     initial_bias_moment_sigma_nm: float
+    current_sigma: float = 1e-3  # m/s / sqrt(s): random walk of the current
+    initial_current_sigma_mps: float = 1.0
 
 
 class ShipEkf:
@@ -53,22 +65,23 @@ class ShipEkf:
         self._q = np.diag(np.concatenate([
             np.zeros(3),
             [s.acceleration_sigma_mps2**2, s.acceleration_sigma_mps2**2, s.yaw_acceleration_sigma_radps2**2],
-            [s.bias_force_sigma**2, s.bias_force_sigma**2, s.bias_moment_sigma**2]]))
+            [s.bias_force_sigma**2, s.bias_force_sigma**2, s.bias_moment_sigma**2],
+            [s.current_sigma**2, s.current_sigma**2]]))
         self.x: np.ndarray | None = None
         self.p: np.ndarray | None = None
         self._tau_prev: np.ndarray | None = None
         self._time_ns: int | None = None
 
     def _f(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        env = Environment(bias_ned=(float(x[6]), float(x[7]), float(x[8])))
+        env = Environment(current_ned_mps=(float(x[9]), float(x[10])), bias_ned=(float(x[6]), float(x[7]), float(x[8])))
         plant_x = [*map(float, x[:6]), *map(float, tau)]
         rates = self._model.derivative_fast(plant_x, [float(t) for t in tau], env)
-        return np.array([*rates[:6], 0.0, 0.0, 0.0])
+        return np.array([*rates[:6], 0.0, 0.0, 0.0, 0.0, 0.0])
 
     def _jacobian(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         base = self._f(x, tau)
-        jac = np.zeros((9, 9))
-        for i in range(9):
+        jac = np.zeros((STATES, STATES))
+        for i in range(STATES):
             step = 1e-6 * max(1.0, abs(x[i]))
             xp = x.copy()
             xp[i] += step
@@ -81,10 +94,11 @@ class ShipEkf:
         tau = np.asarray(tau, dtype=float)
         if self.x is None:
             s = self.settings
-            self.x = np.concatenate([z, np.zeros(3)])
+            self.x = np.concatenate([z, np.zeros(STATES - 6)])
             self.p = np.diag(np.concatenate([np.diag(self._r),
                                              [s.initial_bias_sigma_n**2, s.initial_bias_sigma_n**2,
-                                              s.initial_bias_moment_sigma_nm**2]]))
+                                              s.initial_bias_moment_sigma_nm**2],
+                                             [s.initial_current_sigma_mps**2] * 2]))
         else:
             self._predict((stamp_ns - self._time_ns) / 1e9, self._tau_prev, tau)
             self._correct(z)
@@ -96,6 +110,11 @@ class ShipEkf:
         """Estimated earth-fixed bias ``b`` [N, N, N*m]."""
         return np.zeros(3) if self.x is None else self.x[6:9].copy()
 
+    @property
+    def current(self) -> np.ndarray:
+        """Estimated current ``c`` [north, east] (m/s, the direction it sets toward)."""
+        return np.zeros(2) if self.x is None else self.x[9:11].copy()
+
     def _predict(self, duration_s: float, tau0: np.ndarray, tau1: np.ndarray) -> None:
         if duration_s <= 0.0:
             return
@@ -105,7 +124,7 @@ class ShipEkf:
         for k in range(steps):
             tau = tau0 + (tau1 - tau0) * ((k + 0.5) / steps)
             f_jac = self._jacobian(x, tau)
-            phi = np.eye(9) + f_jac * h + 0.5 * (f_jac @ f_jac) * h * h
+            phi = np.eye(STATES) + f_jac * h + 0.5 * (f_jac @ f_jac) * h * h
             x = rk4_step(lambda y, tau=tau: self._f(y, tau), x, h)
             p = phi @ p @ phi.T + self._q * h
         x[2] = wrap_angle(float(x[2]))
@@ -119,7 +138,7 @@ class ShipEkf:
         gain = np.linalg.solve(s_mat, self.p[:6, :]).T  # P H^T S^-1
         self.x = self.x + gain @ innovation
         self.x[2] = wrap_angle(float(self.x[2]))
-        i_kh = np.eye(9)
+        i_kh = np.eye(STATES)
         i_kh[:, :6] -= gain
         # Joseph form keeps P symmetric positive definite
         self.p = i_kh @ self.p @ i_kh.T + gain @ self._r @ gain.T

@@ -186,6 +186,8 @@ class NavigationBlock:
             b = self.ekf.bias
             values.update({"bias_north_n": f"{b[0]:.1f}", "bias_east_n": f"{b[1]:.1f}",
                            "bias_moment_nm": f"{b[2]:.1f}"})
+            c = self.ekf.current
+            values.update({"current_north_mps": f"{c[0]:.3f}", "current_east_mps": f"{c[1]:.3f}"})
         kept, dropped = finite_diagnostics(values)
         if dropped:
             kept["non_finite_values_dropped"] = str(dropped)

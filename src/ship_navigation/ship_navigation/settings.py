@@ -65,6 +65,8 @@ def _settings(p: dict[str, ParamValue], source: str) -> NavigationSettings:
         bias_moment_sigma=positive(e + "bias_moment_sigma_nm_per_sqrt_s"),
         initial_bias_sigma_n=positive(e + "initial_bias_sigma_n"),
         initial_bias_moment_sigma_nm=positive(e + "initial_bias_moment_sigma_nm"),
+        current_sigma=positive(e + "current_sigma_mps_per_sqrt_s"),
+        initial_current_sigma_mps=positive(e + "initial_current_sigma_mps"),
     )
     return NavigationSettings(
         vessel=str(p["vessel"]), map_frame=str(p["map_frame"]), base_frame=str(p["base_frame"]),
