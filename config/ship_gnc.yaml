@@ -198,7 +198,8 @@ guidance:
       near_berth_ship_lengths: 3.0
       final_mps: 0.3                 # in the last final_distance_m
       final_distance_m: 50.0
-      arrival_mps: 0.15              # at the berth (berthing below ~0.15 m/s, fender design practice)
+      arrival_mps: 0.15              # at the berth (berthing below ~0.15 m/s, fender design practice) ...
+      arrival_distance_m: 5.0        # ... over this last stretch: the docking distance (docked.position_m)
       deceleration_mps2: 0.005       # the schedule is reachable braking at this (measured: the MPC brakes
                                      # the ferry at ~0.008; full astern thrust would give ~0.14)
       sway_max_mps: 0.5              # largest |sway| (guidance/speed_limit twist.linear.y)

@@ -126,3 +126,41 @@ def test_ekf_finds_a_constant_bias(ferry):
         ekf.update(k * 10**10, m.eta, m.nu, m.tau)
         sim.advance(-bias * 0.5, 10.0)
     assert np.allclose(ekf.bias, bias, rtol=0.05)
+
+
+def _turn_in_current(ferry, est, seed: int) -> tuple[float, np.ndarray]:
+    """Largest position error (m) of the filter over a run that sails straight, then turns
+    ~120 degrees, in a 0.5 m/s current (with measurement noise), and its final current estimate."""
+    from ship_plant.disturbances import DisturbanceSettings
+
+    noise = NoiseSettings(enabled=True, position_sigma_m=0.5, heading_sigma_rad=0.5 * DEG,
+                          velocity_sigma_mps=0.05, yaw_rate_sigma_radps=0.05 * DEG)
+    current = DisturbanceSettings(current_speed_mps=0.5, current_set_toward_rad=math.radians(250.0))
+    x0 = np.array([0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    sim = PlantSimulator(ShipModel(ferry), 0.1, x0, current, noise=noise, seed=seed)
+    ekf = ShipEkf(ferry, est)
+    worst = 0.0
+    for k in range(160):
+        m = sim.measure()
+        eta, _ = ekf.update(k * 10**10, m.eta, m.nu, m.tau)
+        if k > 40:  # after the filter settled on the straight leg
+            worst = max(worst, float(np.hypot(*(eta[:2] - m.eta_true[:2]))))
+        turning = 60 <= k < 80
+        sim.advance(np.array([5e5, 0.0, 1.5e8 if turning else 0.0]), 10.0)
+    return worst, ekf.current
+
+
+def test_ekf_follows_a_turn_in_a_current_and_finds_it(ferry):
+    """The current's force turns with the hull; an earth-fixed force alone cannot follow a turn.
+    With the current in the filter the estimate stays within a couple of sigma of the truth."""
+    import dataclasses
+
+    est = navigation_settings(node_defaults("navigation", CONFIG / "ship_gnc.yaml"), "test").estimator
+    force_only = dataclasses.replace(est, current_sigma=1e-9, initial_current_sigma_mps=1e-9)
+    toward = math.radians(250.0)
+    for seed in (1, 2, 3):
+        worst, found = _turn_in_current(ferry, est, seed)
+        worst_force, _ = _turn_in_current(ferry, force_only, seed)
+        assert worst < 2.0, worst
+        assert worst < 0.5 * worst_force, (worst, worst_force)
+        assert np.allclose(found, 0.5 * np.array([math.cos(toward), math.sin(toward)]), atol=0.1), found

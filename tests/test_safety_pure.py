@@ -261,3 +261,24 @@ def test_force_model_keeps_a_bias_earth_fixed(ferry):
     need = auth.update(state, math.pi / 2, 0.0)
     assert np.allclose(need.current_ned_mps, [1e6, 0.0, 0.0], atol=1e-6)
     assert np.allclose(need.need, [-1e6, 0.0, 0.0], atol=1e-6)  # astern thrust at a north-facing berth
+
+
+def test_a_dof_held_at_its_limit_needs_the_whole_authority_without_a_steady_estimate(ferry):
+    """Set sideways by a cross current with sway at its limit while yawing (never steady): no
+    balance can be read, but after ``saturated_steps`` at the limit the need is the whole sway
+    authority, in the direction the ship pushes, turned into the berth's axes."""
+    lo, hi = ferry.thrusters.min_force, ferry.thrusters.max_force
+    auth = ThrustAuthority(ferry, lo, hi, 10.0, 120.0, min_samples=10, saturated_steps=3)
+    state = np.zeros(18)
+    state[14] = math.radians(0.5)  # turning: no steady sample is taken
+    state[15:18] = [2e5, hi[1], 0.0]  # sway pushing to starboard at its limit
+    heading_north, berth_south = 0.0, math.pi
+    needs = [auth.update(state, heading_north, berth_south) for _ in range(3)]
+    assert needs[0] is None and needs[1] is None and auth.samples == 0
+    need = needs[2]
+    assert need is not None and not need.estimated
+    # starboard at heading north is east, which is port at the berth heading south
+    assert need.need[1] == pytest.approx(lo[1]) and need.share[1] == pytest.approx(1.0)
+    assert need.need[0] == pytest.approx(-2e5)
+    state[15:18] = [2e5, 0.5 * hi[1], 0.0]  # off the limit: the rule lets go
+    assert auth.update(state, heading_north, berth_south) is None

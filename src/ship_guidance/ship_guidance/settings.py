@@ -78,6 +78,7 @@ def speed_settings(checks: ParamChecks) -> SpeedScheduleSettings:
         cruise_mps=positive("speed.cruise_mps"), near_berth_mps=positive("speed.near_berth_mps"),
         near_berth_ship_lengths=non_negative("speed.near_berth_ship_lengths"), final_mps=positive("speed.final_mps"),
         final_distance_m=non_negative("speed.final_distance_m"), arrival_mps=positive("speed.arrival_mps"),
+        arrival_distance_m=non_negative("speed.arrival_distance_m"),
         deceleration_mps2=positive("speed.deceleration_mps2"), sway_max_mps=positive("speed.sway_max_mps"),
         preview_s=non_negative("speed.preview_s"), grid_m=positive("speed.grid_m"))
     if not out.arrival_mps <= out.final_mps <= out.near_berth_mps:

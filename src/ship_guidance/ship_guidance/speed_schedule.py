@@ -5,7 +5,9 @@ The hard limit at a point of the route is the least of
 * ``cruise_mps`` (open water),
 * ``near_berth_mps`` within ``near_berth_ship_lengths`` ship lengths of the berth (along the route),
 * ``final_mps`` in the last ``final_distance_m``,
-* ``arrival_mps`` at the berth itself (fender design practice: berthing below ~0.15 m/s),
+* ``arrival_mps`` over the last ``arrival_distance_m`` (fender design practice: berthing below
+  ~0.15 m/s; by default the docking distance, so the ship *arrives* - comes within docking
+  distance - at berthing speed, not only at the berth point itself),
 * the ``max_speed_mps`` of every map speed zone (a polygon) the route point lies in.
 
 A ship cannot drop its speed at a step, so the schedule is that limit made reachable: going
@@ -41,6 +43,7 @@ class SpeedScheduleSettings:
     final_mps: float = 0.3
     final_distance_m: float = 50.0
     arrival_mps: float = 0.15
+    arrival_distance_m: float = 5.0
     deceleration_mps2: float = 0.005
     sway_max_mps: float = 0.5
     preview_s: float = 60.0
@@ -67,6 +70,7 @@ class SpeedSchedule:
         limit = np.where(to_go <= settings.near_berth_ship_lengths * length_m,
                          np.minimum(limit, settings.near_berth_mps), limit)
         limit = np.where(to_go <= settings.final_distance_m, np.minimum(limit, settings.final_mps), limit)
+        limit = np.where(to_go <= settings.arrival_distance_m, np.minimum(limit, settings.arrival_mps), limit)
         limit[-1] = min(limit[-1], settings.arrival_mps)
         xy = self.position(self.s_grid)
         for polygon, max_speed in zones:
