@@ -313,7 +313,7 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "speed.final_mps": _pos("m/s", "speed schedule: in the last speed.final_distance_m"),
         "speed.final_distance_m": _nonneg("m", "speed schedule: the final stretch"),
         "speed.arrival_mps": _pos("m/s", "speed schedule: over the last speed.arrival_distance_m"),
-        "speed.arrival_distance_m": _nonneg("m", "speed schedule: the berthing stretch (default: the docking distance)"),
+        "speed.arrival_distance_m": _nonneg("m", "speed schedule: the berthing stretch (the docking distance)"),
         "speed.deceleration_mps2": _pos("m/s^2", "the schedule is reachable braking at this"),
         "speed.sway_max_mps": _pos("m/s", "largest |sway| (guidance/speed_limit twist.linear.y)"),
         "speed.preview_s": _nonneg("s", "guidance/speed_limit: least limit over this much sailing ahead"),
