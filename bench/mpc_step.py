@@ -253,6 +253,10 @@ def callback_after_idle(pauses_s=(0.0, 0.0005)) -> dict[str, float]:
 
 
 SAMPLES: list = []
+# CPU time of this thread per step (time.thread_time): on a shared machine the wall-clock p99
+# of a sub-millisecond step is the scheduler's time slice (4-12 ms steps of 1 iteration, at
+# different steps in every repetition), not the solver; both are printed
+CPU_TIMES: dict[str, np.ndarray] = {}
 
 
 def record_harbour_steps(overrides=None):
@@ -282,7 +286,7 @@ def record_harbour_steps(overrides=None):
 def time_constrained(vessel, solver, samples, with_limits=True):
     """Step times, iterations, first moves and the controller, replaying ``samples``."""
     mpc = MpcController(vessel, controller_settings(vessel, solver=solver))
-    times, iters, moves, qps = [], [], [], []
+    times, iters, moves, qps, cpu = [], [], [], [], []
     for state, ref, u_prev, limits, plan_eta in samples:
         mpc.u_prev, mpc._plan_eta = u_prev.copy(), plan_eta
         lim = limits if with_limits else None
@@ -293,11 +297,13 @@ def time_constrained(vessel, solver, samples, with_limits=True):
         f = mpc._f_of_state @ state + mpc._f_of_ref @ ref + mpc.f_const
         qps.append((f, upper.copy(), a))
         mpc.u_prev = u_prev.copy()
-        start = time.perf_counter()
+        cpu0, start = time.thread_time(), time.perf_counter()
         step = mpc.step(state, ref, lim)
         times.append(time.perf_counter() - start)
+        cpu.append(time.thread_time() - cpu0)
         iters.append(step.iterations)
         moves.append(step.u - u_prev)
+    CPU_TIMES[solver if with_limits else f"{solver} free"] = np.array(cpu)
     return np.array(times), np.array(iters), np.array(moves), mpc, qps
 
 
@@ -333,6 +339,9 @@ def constrained_section(vessel, quick: bool) -> None:
           f"OSQP {np.median(results['osqp']) / default:.1f}x; "
           f"p99 DAQP {np.percentile(results['daqp'], 99) * 1e3:.3f} ms "
           f"(targets: median <= 0.3 ms, p99 <= 1.5 ms, do-mpc >= 30x)")
+    for name, cpu in CPU_TIMES.items():
+        print(f"  CPU time per step (thread_time), {name:9}: median {np.median(cpu) * 1e3:8.4f}  "
+              f"p99 {np.percentile(cpu, 99) * 1e3:8.4f}  max {np.max(cpu) * 1e3:8.4f} ms")
 
 
 def main() -> None:

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
 
@@ -24,12 +24,60 @@ QUAY = LineString([(-300, 100), (-100, 100)])
 L, B = 100.0, 20.0
 
 
+def touches(geom) -> bool:
+    return geom.intersects(LAND) or geom.intersects(QUAY)
+
+
 def brute_first_contact(path):
+    """First step whose hull, or the hull swept from the step before, touches (no skipping)."""
+    radius = math.hypot(L / 2, B / 2)
     for k, (x, y, yaw) in enumerate(path):
         hull = hull_outline(x, y, yaw, L, B)
-        if hull.intersects(LAND) or hull.intersects(QUAY):
+        if touches(hull):
             return k
+        if k:
+            px, py, pyaw = path[k - 1]
+            turn = abs(math.remainder(yaw - pyaw, math.tau))
+            swept = hull.union(hull_outline(px, py, pyaw, L, B)).convex_hull.buffer(radius * turn**2 / 8)
+            if touches(swept):
+                return k
     return None
+
+
+def test_a_contact_between_two_steps_is_found_and_said_so():
+    """10 s apart at 3 m/s the hull jumps 30 m: a 10 m stub between two clear poses is hit."""
+    stub = LineString([(0.0, -5.0), (0.0, 5.0)])  # a mooring post's line, 20 m clear of either pose
+    judge = HullJudge(Polygon(), [stub], L, B)
+    assert judge.step(0.0, -70.0, 0.0, 0.0) is None
+    assert hull_outline(70.0, 0.0, 0.0, L, B).distance(stub) > 0.0  # clear at both steps
+    contact = judge.step(10.0, 70.0, 0.0, 0.0)
+    assert contact is not None and contact.since_s == 0.0 and "between t = 0.0 and 10.0 s" in contact.describe()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), speed=st.floats(1.0, 30.0), turn=st.floats(-0.2, 0.2))
+def test_the_swept_hull_finds_every_contact_of_a_finely_sampled_path(seed, speed, turn):
+    """Poses interpolated 50 times finer between the judged steps (straight in x, y and yaw):
+    any contact among them is reported no later than the step that ends its interval."""
+    rng = np.random.default_rng(seed)
+    x, y, yaw = -150.0, -100.0, float(rng.uniform(-math.pi, math.pi))
+    path = []
+    for _ in range(120):
+        yaw += turn * rng.uniform(0.0, 1.0)
+        x += speed * math.cos(yaw)
+        y += speed * math.sin(yaw)
+        path.append((x, y, yaw))
+    judge = HullJudge(LAND, [QUAY], L, B)
+    first = next((k for k, p in enumerate(path) if judge.step(float(k), *p) is not None), None)
+    fine = None
+    for k in range(1, len(path)):
+        (ax, ay, ayaw), (bx, by, byaw) = path[k - 1], path[k]
+        if any(touches(hull_outline(ax + f * (bx - ax), ay + f * (by - ay), ayaw + f * (byaw - ayaw), L, B))
+               for f in np.linspace(0.0, 1.0, 51)):
+            fine = k
+            break
+    assume(fine is not None)
+    assert first is not None and first <= fine
 
 
 def test_exit_code_table_is_contract_8():

@@ -72,23 +72,31 @@ class Contact:
     y_m: float
     yaw_rad: float
     obstacle: str  # "land", "quay 3" or "pose not finite"
+    since_s: float | None = None  # set when the contact lies between two plant steps (swept hull)
 
     def describe(self) -> str:
         """One line for the outcome: what was touched, where and when (sim time)."""
         if self.obstacle == "pose not finite":
             return f"the ship's pose is not finite at t = {self.t_s:.1f} s"
-        return (f"the hull touches {self.obstacle} at t = {self.t_s:.1f} s "
-                f"(x {self.x_m:.1f} m, y {self.y_m:.1f} m)")
+        when = f"at t = {self.t_s:.1f} s" if self.since_s is None else \
+            f"between t = {self.since_s:.1f} and {self.t_s:.1f} s"
+        return f"the hull touches {self.obstacle} {when} (x {self.x_m:.1f} m, y {self.y_m:.1f} m)"
 
 
 class HullJudge:
     """Hull-polygon contact against land and quays, on every step it is given.
 
+    Between two steps (10 s apart by default: 25 m at cruise) the hull sweeps the water in
+    between, so a step is judged by the hull swept from the previous pose: the convex hull
+    of the two outlines, widened by the bulge of a turning corner (at most
+    ``radius * dpsi^2 / 8`` off the chord).  A contact found only there is reported between
+    the two steps.
+
     Cheap between contacts without changing the answer: after an exact shapely check the
     judge knows the hull's clearance ``c``.  Every hull point lies within ``radius`` of the
     ship's reference point, so a translation by ``d`` and a turn by ``dpsi`` move any hull
-    point by at most ``d + radius * |dpsi|``; while that bound is below ``c`` no contact is
-    possible and the polygon test is skipped.
+    point by at most ``d + radius * |dpsi|``, on the way as well as at the end; while that
+    bound is below ``c`` no contact is possible and the polygon test is skipped.
     """
 
     def __init__(self, land: shapely.Geometry, quays, length_m: float, beam_m: float) -> None:
@@ -104,6 +112,7 @@ class HullJudge:
         self.min_clearance_m = math.inf
         self.checks = 0
         self._anchor: tuple[float, float, float, float] | None = None  # (x, y, yaw, clearance)
+        self._previous: tuple[float, float, float, float] | None = None  # (t, x, y, yaw) of the last step
 
     @classmethod
     def for_map(cls, harbour, length_m: float, beam_m: float) -> HullJudge:
@@ -116,6 +125,7 @@ class HullJudge:
             if self.contact is None:
                 self.contact = Contact(t_s, x, y, yaw, "pose not finite")
             return self.contact
+        previous, self._previous = self._previous, (t_s, x, y, yaw)
         if self._anchor is not None:
             ax, ay, ayaw, free = self._anchor
             turn = abs(math.remainder(yaw - ayaw, math.tau))
@@ -123,17 +133,27 @@ class HullJudge:
                 return self.contact
         self.checks += 1
         hull = hull_outline(x, y, yaw, self.length_m, self.beam_m)
-        touched = self._touched(hull)
+        touched, since = self._touched(hull), None
+        if touched is None and previous is not None:
+            touched, since = self._touched(self._swept(previous[1:], yaw, hull)), previous[0]
         if touched is not None:
             self.min_clearance_m = 0.0
             self._anchor = None
             if self.contact is None:
-                self.contact = Contact(t_s, x, y, yaw, touched)
+                self.contact = Contact(t_s, x, y, yaw, touched, since)
             return self.contact
         clearance = self._clearance(hull)
         self.min_clearance_m = min(self.min_clearance_m, clearance)
         self._anchor = (x, y, yaw, clearance) if clearance > 0.0 else None
         return self.contact
+
+    def _swept(self, previous: tuple[float, float, float], yaw: float, hull: shapely.Geometry) -> shapely.Geometry:
+        """The water the hull sweeps from the ``previous`` pose (x, y, yaw) to ``hull`` at ``yaw``."""
+        before = hull_outline(*previous, self.length_m, self.beam_m)
+        swept = shapely.convex_hull(shapely.union(before, hull))
+        turn = abs(math.remainder(yaw - previous[2], math.tau))
+        bulge = self.radius_m * turn * turn / 8.0
+        return swept.buffer(bulge, quad_segs=2) if bulge > 1e-9 else swept
 
     def _touched(self, hull) -> str | None:
         if self._land_prep is not None and self._land_prep.intersects(hull):
