@@ -178,3 +178,20 @@ def test_ship_gnc_run_direct_writes_the_bag_report_and_figures(tmp_path):
     assert (out / "bag" / "metadata.yaml").is_file() and (out / "trajectory.png").is_file()
     again = ship_gnc("run", "south_harbour", "--direct", "--out", str(out))
     assert again.returncode == 2 and "a bag is already there" in again.stderr
+
+
+def test_noise_with_the_estimator_off_is_warned_about_before_the_run():
+    import tempfile
+    from pathlib import Path
+
+    from ship_gnc_bringup.direct import merged_scenario_file, stack_parameters, stack_warnings
+
+    def warnings(overrides):
+        with tempfile.TemporaryDirectory() as tmp:
+            path, extra = merged_scenario_file("south_harbour", overrides, Path(tmp))
+            return stack_warnings(stack_parameters(path, extra=extra))
+
+    noisy = {"disturbances": {"noise": {"enabled": True}}}
+    assert any("estimator.enabled: true" in w for w in warnings(noisy))
+    assert not any("estimator" in w for w in warnings({**noisy, "navigation": {"estimator.enabled": True}}))
+    assert not any("estimator" in w for w in warnings({}))

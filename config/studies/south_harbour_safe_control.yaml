@@ -49,3 +49,43 @@ sweep:
       disturbances: {wind: {speed_mps: 20.0, from_deg: 270.0}}
       mpc: {constraints.obstacle.enabled: false, constraints.speed.enabled: false}
       guidance: {abort.enabled: false}
+    - name: noise seed 1, no estimator, constraints on
+      disturbances: {seed: 1, noise: {enabled: true}}
+    - name: noise seed 2, no estimator, constraints on
+      disturbances: {seed: 2, noise: {enabled: true}}
+    - name: noise seed 3, no estimator, constraints on
+      disturbances: {seed: 3, noise: {enabled: true}}
+    - name: noise seed 4, no estimator, constraints on
+      disturbances: {seed: 4, noise: {enabled: true}}
+    - name: noise seed 5, no estimator, constraints on
+      disturbances: {seed: 5, noise: {enabled: true}}
+    - name: noise seed 6, no estimator, constraints on
+      disturbances: {seed: 6, noise: {enabled: true}}
+    - name: noise seed 7, no estimator, constraints on
+      disturbances: {seed: 7, noise: {enabled: true}}
+    - name: noise seed 8, no estimator, constraints on
+      disturbances: {seed: 8, noise: {enabled: true}}
+    - name: noise seed 1, estimator on, constraints on
+      disturbances: {seed: 1, noise: {enabled: true}}
+      navigation: {estimator.enabled: true}
+    - name: noise seed 2, estimator on, constraints on
+      disturbances: {seed: 2, noise: {enabled: true}}
+      navigation: {estimator.enabled: true}
+    - name: noise seed 3, estimator on, constraints on
+      disturbances: {seed: 3, noise: {enabled: true}}
+      navigation: {estimator.enabled: true}
+    - name: noise seed 4, estimator on, constraints on
+      disturbances: {seed: 4, noise: {enabled: true}}
+      navigation: {estimator.enabled: true}
+    - name: noise seed 5, estimator on, constraints on
+      disturbances: {seed: 5, noise: {enabled: true}}
+      navigation: {estimator.enabled: true}
+    - name: noise seed 6, estimator on, constraints on
+      disturbances: {seed: 6, noise: {enabled: true}}
+      navigation: {estimator.enabled: true}
+    - name: noise seed 7, estimator on, constraints on
+      disturbances: {seed: 7, noise: {enabled: true}}
+      navigation: {estimator.enabled: true}
+    - name: noise seed 8, estimator on, constraints on
+      disturbances: {seed: 8, noise: {enabled: true}}
+      navigation: {estimator.enabled: true}

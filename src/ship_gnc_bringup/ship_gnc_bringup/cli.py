@@ -99,7 +99,9 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"hull clearance of the route {route.hull_clearance_m:.1f} m "
           f"(approach {route.approach_hull_clearance_m:.1f} m), "
           f"time limit {mission.time_limit_s:.0f} s; bag {bag_dir}")
-    for warning in mission.warnings:
+    from ship_gnc_bringup.direct import stack_warnings
+
+    for warning in stack_warnings(stack):
         print(f"warning: {warning}")
 
     # the recorder and this command's own probe: the run starts once both listen
@@ -287,7 +289,7 @@ def _mission_reason(recording) -> str:
 
 def cmd_run_direct(args: argparse.Namespace) -> int:
     """``ship-gnc run SCENARIO --direct``: the same mission, blocks and bag in one process."""
-    from ship_gnc_bringup.direct import run_direct, stack_parameters
+    from ship_gnc_bringup.direct import run_direct, stack_parameters, stack_warnings
     from ship_gnc_bringup.report import build_report, format_report, write_figures
     from ship_gnc_common.stack_config import resolve_scenario_file
 
@@ -299,8 +301,8 @@ def cmd_run_direct(args: argparse.Namespace) -> int:
     bag_dir = run_dir / "bag"
     if bag_dir.exists() and any(bag_dir.iterdir()):
         raise ConfigError(str(bag_dir), "--out", "a bag is already there; choose another --out")
-    mission = stack_parameters(args.scenario).mission  # checked (and cached) before anything runs
-    for warning in mission.warnings:
+    params = stack_parameters(args.scenario)  # checked (and cached) before anything runs
+    for warning in stack_warnings(params):
         print(f"warning: {warning}")
     run_dir.mkdir(parents=True, exist_ok=True)
     result = run_direct(args.scenario, bag_dir=bag_dir)

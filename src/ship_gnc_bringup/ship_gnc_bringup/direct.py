@@ -196,6 +196,16 @@ def stack_parameters(scenario: str | Path, *, realtime: bool = False,
     return params
 
 
+def stack_warnings(params: StackParameters) -> list[str]:
+    """What the user should know before the run starts, in words (printed, never refused)."""
+    out = list(params.mission.warnings)
+    if bool(params.plant.get("noise.enabled", False)) and not bool(params.navigation.get("estimator.enabled", False)):
+        out.append("measurement noise with the navigation estimator off (thesis 3.1: raw measurements): the "
+                   "velocity-form MPC acts on the noise, and in bench/safe_control.py 7 of 8 noise seeds touched "
+                   "the quay this way; set navigation estimator.enabled: true")
+    return out
+
+
 def check_step_periods(params: StackParameters) -> None:
     """Start-up check: the plant's control step must be the MPC's Ts (refused by name)."""
     plant_s, mpc_s = float(params.plant["step_period_s"]), float(params.mpc["sample_time_s"])
