@@ -195,3 +195,13 @@ def test_noise_with_the_estimator_off_is_warned_about_before_the_run():
     assert any("estimator.enabled: true" in w for w in warnings(noisy))
     assert not any("estimator" in w for w in warnings({**noisy, "navigation": {"estimator.enabled": True}}))
     assert not any("estimator" in w for w in warnings({}))
+
+
+def test_osqp_with_the_corridor_rows_is_refused_before_the_run():
+    """OSQP does not converge on the obstacle rows (bench/mpc_step.py): a stack that would feed
+    it a corridor every step is refused in one line naming the parameter; without them it runs."""
+    with pytest.raises(ConfigError, match=r"solver.*osqp with constraints.obstacle.enabled"):
+        run_direct("south_harbour", {"mpc": {"solver": "osqp"}, "limits": {"time_s": 100.0}})
+    result = run_direct("south_harbour", {"mpc": {"solver": "osqp", "constraints.obstacle.enabled": False},
+                                          "limits": {"time_s": 100.0}})
+    assert result.exit_code == 1  # the time limit: it ran

@@ -162,6 +162,12 @@ def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:
             raise ConfigError(source, name, "must be > 0")
     if not float(p["busy_poll_s"]) >= 0.0:
         raise ConfigError(source, "busy_poll_s", "must be >= 0 (0: no busy polling)")
+    if str(p["solver"]) == "osqp" and bool(p["constraints.obstacle.enabled"]) \
+            and str(p["formulation"]) == "integral_action":
+        # the node gets a corridor every step: a solver that does not solve those rows is refused
+        raise ConfigError(source, "solver", "osqp with constraints.obstacle.enabled: OSQP does not converge on "
+                                            "the corridor rows (bench/mpc_step.py: its iteration limit, first move "
+                                            "off by the whole rate bound); use daqp, or disable the obstacle rows")
     core, cores = int(p["executor_cpu_core"]), os.cpu_count() or 1
     if not -1 <= core < cores:
         raise ConfigError(source, "executor_cpu_core", f"must be -1 (no pinning) or a core 0..{cores - 1}, got {core}")
