@@ -38,7 +38,9 @@ def brute_first_contact(path):
         if k:
             px, py, pyaw = path[k - 1]
             turn = abs(math.remainder(yaw - pyaw, math.tau))
-            swept = hull.union(hull_outline(px, py, pyaw, L, B)).convex_hull.buffer(radius * turn**2 / 8)
+            before = hull_outline(px, py, pyaw, L, B)
+            chord = hull.centroid.distance(before.centroid)
+            swept = hull.union(before).convex_hull.buffer((radius * turn + chord) * turn / 8)
             if touches(swept):
                 return k
     return None

@@ -89,7 +89,8 @@ class HullJudge:
     Between two steps (10 s apart by default: 25 m at cruise) the hull sweeps the water in
     between, so a step is judged by the hull swept from the previous pose: the convex hull
     of the two outlines, widened by the bulge of a turning corner (at most
-    ``radius * dpsi^2 / 8`` off the chord).  A contact found only there is reported between
+    ``radius * dpsi^2 / 8`` off the chord) and of a path turning by ``dpsi`` over its chord
+    ``c`` (``c * dpsi / 8``).  A contact found only there is reported between
     the two steps.
 
     Cheap between contacts without changing the answer: after an exact shapely check the
@@ -152,7 +153,11 @@ class HullJudge:
         before = hull_outline(*previous, self.length_m, self.beam_m)
         swept = shapely.convex_hull(shapely.union(before, hull))
         turn = abs(math.remainder(yaw - previous[2], math.tau))
-        bulge = self.radius_m * turn * turn / 8.0
+        # a corner turning about the reference point leaves the chord by at most radius * turn^2 / 8,
+        # and the reference point on an arc turning by `turn` over a chord c by at most c * turn / 8
+        chord = math.hypot(shapely.get_x(hull.centroid) - shapely.get_x(before.centroid),
+                           shapely.get_y(hull.centroid) - shapely.get_y(before.centroid))
+        bulge = (self.radius_m * turn + chord) * turn / 8.0
         return swept.buffer(bulge, quad_segs=2) if bulge > 1e-9 else swept
 
     def _touched(self, hull) -> str | None:
