@@ -78,6 +78,8 @@ navigation:
       bias_moment_sigma_nm_per_sqrt_s: 2.0e4
       initial_bias_sigma_n: 1.0e6
       initial_bias_moment_sigma_nm: 1.0e8
+      current_sigma_mps_per_sqrt_s: 0.001      # random walk of the earth-fixed current c (estimate: 0.03 m/s drift in 15 min)
+      initial_current_sigma_mps: 1.0           # initial std of the current (harbour currents stay below ~1.5 m/s)
 
 mpc:
   ros__parameters:
@@ -196,7 +198,8 @@ guidance:
       near_berth_ship_lengths: 3.0
       final_mps: 0.3                 # in the last final_distance_m
       final_distance_m: 50.0
-      arrival_mps: 0.15              # at the berth (berthing below ~0.15 m/s, fender design practice)
+      arrival_mps: 0.15              # at the berth (berthing below ~0.15 m/s, fender design practice) ...
+      arrival_distance_m: 5.0        # ... over this last stretch: the docking distance (docked.position_m)
       deceleration_mps2: 0.005       # the schedule is reachable braking at this (measured: the MPC brakes
                                      # the ferry at ~0.008; full astern thrust would give ~0.14)
       sway_max_mps: 0.5              # largest |sway| (guidance/speed_limit twist.linear.y)

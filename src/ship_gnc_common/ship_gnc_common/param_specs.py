@@ -206,6 +206,8 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "estimator.bias_moment_sigma_nm_per_sqrt_s": _pos("N*m/sqrt(s)", "random walk of the bias moment"),
         "estimator.initial_bias_sigma_n": _pos("N", "initial std of the bias force"),
         "estimator.initial_bias_moment_sigma_nm": _pos("N*m", "initial std of the bias moment"),
+        "estimator.current_sigma_mps_per_sqrt_s": _pos("m/s/sqrt(s)", "random walk of the earth-fixed current"),
+        "estimator.initial_current_sigma_mps": _pos("m/s", "initial std of the current"),
     },
     "mpc": {
         "vessel": _s("a vessel name in config/vessels/ or a path (the prediction model)"),
@@ -310,7 +312,8 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "speed.near_berth_ship_lengths": _nonneg("ship lengths", "speed schedule: the near-berth stretch"),
         "speed.final_mps": _pos("m/s", "speed schedule: in the last speed.final_distance_m"),
         "speed.final_distance_m": _nonneg("m", "speed schedule: the final stretch"),
-        "speed.arrival_mps": _pos("m/s", "speed schedule: at the berth"),
+        "speed.arrival_mps": _pos("m/s", "speed schedule: over the last speed.arrival_distance_m"),
+        "speed.arrival_distance_m": _nonneg("m", "speed schedule: the berthing stretch (the docking distance)"),
         "speed.deceleration_mps2": _pos("m/s^2", "the schedule is reachable braking at this"),
         "speed.sway_max_mps": _pos("m/s", "largest |sway| (guidance/speed_limit twist.linear.y)"),
         "speed.preview_s": _nonneg("s", "guidance/speed_limit: least limit over this much sailing ahead"),
