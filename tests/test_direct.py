@@ -205,3 +205,27 @@ def test_osqp_with_the_corridor_rows_is_refused_before_the_run():
     result = run_direct("south_harbour", {"mpc": {"solver": "osqp", "constraints.obstacle.enabled": False},
                                           "limits": {"time_s": 100.0}})
     assert result.exit_code == 1  # the time limit: it ran
+
+
+def test_run_direct_runs_blas_on_one_thread_and_restores_it(monkeypatch):
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    import ship_gnc_bringup.direct as direct
+
+    def blas_threads() -> list[int]:
+        return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+
+    seen = []
+    run = direct.DirectSimulator.run
+
+    def spy(self):
+        seen.append(blas_threads())
+        return run(self)
+
+    monkeypatch.setattr(direct.DirectSimulator, "run", spy)
+    with threadpool_limits(limits=2, user_api="blas"):  # as OpenBLAS starts on two cores
+        assert blas_threads() and all(n == 2 for n in blas_threads())
+        result = run_direct("open_water_step", {"limits": {"time_s": 60.0}})
+        assert result.sim_s > 0.0
+        assert seen and seen[0] and all(n == 1 for n in seen[0])
+        assert all(n == 2 for n in blas_threads())  # restored after the run

@@ -357,3 +357,11 @@ def test_the_graph_runs_a_case_as_the_direct_simulator_does(tmp_path):
     # sim time and final error move with that stop, the clearance of the berth area does not
     assert graph["sim_s"] >= direct["sim_s"] >= graph["time_to_dock_s"]
     assert graph["min_hull_clearance_m"] == pytest.approx(direct["min_hull_clearance_m"], rel=1e-3)
+
+
+def test_the_fork_servers_module_loads_the_compiled_plant_for_the_workers():
+    from ship_gnc_bringup import sweep_worker
+    from ship_plant.fused_rk4 import compiled_kernel
+
+    assert sweep_worker.warm_compiled_plant()
+    assert compiled_kernel().signatures  # compiled (or loaded from numba's cache) before any case
