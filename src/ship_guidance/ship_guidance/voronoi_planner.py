@@ -57,7 +57,7 @@ TANGENT_TURN_LIMIT_RAD = math.radians(45.0)  # larger turns: the waypoint takes 
 TURN_BATCH = 12  # turn sweeps evaluated together while searching the next waypoint
 BRANCHES = 3  # path points tried from one waypoint before it counts as a dead end
 MAX_EXPANSIONS = 250  # waypoints expanded per search before it gives up (then the closest miss is named)
-MAX_EXPANSIONS_TOTAL = 600  # ... and over all searches of one plan (turning points included)
+MAX_EXPANSIONS_TOTAL = 600  # ... and over all searches of one pass of a plan (turning points included)
 RESAMPLE_SHIP_LENGTHS = 0.2  # path points kept this far apart as waypoint candidates
 
 
@@ -226,6 +226,27 @@ class _Terminal:
     to_berth_m: float = math.inf  # along the route from here to the berth
 
 
+@dataclass(frozen=True)
+class _PathMode:
+    """One way of building the Dijkstra path that the hull-aware thinning searches; tried in
+    the order of ``PATH_MODES`` until one gives a route (the first is the cheapest and usual)."""
+
+    name: str
+    hull_links: bool = False  # links to the graph (and the direct link) only where they fit the hull as legs
+    wide: bool = False  # only edges where any turn fits (centreline clearance >= full-turn radius + safety margin)
+    subdivide: bool = False  # long path segments split into candidate waypoints about a ship length apart
+    keep_share: bool = True  # thinned legs keep thin_keep_clearance_share of the skipped path's clearance
+
+
+PATH_MODES = (
+    _PathMode("shortest"),
+    _PathMode("hull-fitting links", hull_links=True, subdivide=True),
+    _PathMode("hull-fitting links, margins only", hull_links=True, subdivide=True, keep_share=False),
+    _PathMode("wide water", hull_links=True, wide=True, subdivide=True, keep_share=False),
+)
+SUBDIVIDE_MAX_POINTS = 150  # a subdivided path has at most about this many points
+
+
 def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tuple[float, float, float],
                settings: PlannerSettings) -> Route:
     """Plan from ``start`` to ``berth`` (x, y, yaw in the ENU map frame); see the module doc."""
@@ -258,9 +279,14 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
 
     graph = _VoronoiGraph(ctx, start, berth)
     ctx.check_time("Voronoi diagram")
-    points, kinds = _plan_segment(ctx, graph, start_xy, start[2], s.berth_margin_m, terminals)
-    if points is None:
-        points, kinds = _via_turning_point(ctx, graph, start_xy, start[2], terminals)
+    points = kinds = None
+    for modes in (PATH_MODES[:1], PATH_MODES[1:]):  # the shortest path first, directly or via a turning point
+        ctx.expansions_left = MAX_EXPANSIONS_TOTAL  # each pass has its own search budget
+        points, kinds = _plan_segment(ctx, graph, start_xy, start[2], s.berth_margin_m, terminals, modes)
+        if points is None:
+            points, kinds = _via_turning_point(ctx, graph, start_xy, start[2], terminals, modes)
+        if points is not None:
+            break
     if points is None:
         raise PlanningError(_refusal(ctx, graph))
 
@@ -373,74 +399,173 @@ class _VoronoiGraph:
         keep = clearance >= required
         self.vertices, self.n_vertices, self.kept_edges = vertices, len(vertices), int(keep.sum())
         self.edges: dict[int, list[tuple[int, float]]] = {}
-        for (a, b), c in zip(ridges[keep], clearance[keep]):
-            cost = float(np.hypot(*(vertices[a] - vertices[b]))) * (1.0 + s.clearance_penalty * required / max(c, 1e-9))
-            self.edges.setdefault(int(a), []).append((int(b), cost))
-            self.edges.setdefault(int(b), []).append((int(a), cost))
+        self.edge_rows = [(int(a), int(b), float(np.hypot(*(vertices[a] - vertices[b])))
+                           * (1.0 + s.clearance_penalty * required / max(c, 1e-9)), float(c))
+                          for (a, b), c in zip(ridges[keep], clearance[keep])]
+        for a, b, cost, _ in self.edge_rows:
+            self.edges.setdefault(a, []).append((b, cost))
+            self.edges.setdefault(b, []).append((a, cost))
+        self._wide: dict[float, dict[int, list[tuple[int, float]]]] = {}
         self.nodes = np.array(sorted(self.edges), dtype=int)
         self.tree = cKDTree(vertices[self.nodes]) if len(self.nodes) else None
         self.node_clearance = (ctx.index.distances(shapely.points(vertices[self.nodes])) if len(self.nodes)
                                else np.zeros(0))
 
-    def links(self, xy: np.ndarray, need_m: float) -> list[tuple[int, float]]:
-        """(vertex, cost) of free centreline links from ``xy`` to its nearest kept vertices."""
+    def adjacency(self, min_clearance_m: float) -> dict[int, list[tuple[int, float]]]:
+        """The kept edges with at least ``min_clearance_m`` of centreline clearance (cached)."""
+        if min_clearance_m <= self.ctx.s.required_clearance_m:
+            return self.edges
+        if min_clearance_m not in self._wide:
+            edges: dict[int, list[tuple[int, float]]] = {}
+            for a, b, cost, c in self.edge_rows:
+                if c >= min_clearance_m:
+                    edges.setdefault(a, []).append((b, cost))
+                    edges.setdefault(b, []).append((a, cost))
+            self._wide[min_clearance_m] = edges
+        return self._wide[min_clearance_m]
+
+    def links(self, xy: np.ndarray, need_m: float, edges: dict | None = None) -> list[tuple[int, float]]:
+        """(vertex, cost) of free centreline links from ``xy`` to its nearest kept vertices
+        (of ``edges``, default all kept ones)."""
         if self.tree is None:
             return []
         s = self.ctx.s
-        k = min(s.connect_neighbours, len(self.nodes))
-        _, idx = self.tree.query(xy, k=k)
-        vs = self.nodes[np.atleast_1d(idx)]
+        nodes = self.nodes
+        if edges is not None and edges is not self.edges:
+            nodes = nodes[np.isin(nodes, np.fromiter(edges, dtype=int, count=len(edges)))]
+            if not len(nodes):
+                return []
+            tree = cKDTree(self.vertices[nodes])
+        else:
+            tree = self.tree
+        k = min(s.connect_neighbours, len(nodes))
+        _, idx = tree.query(xy, k=k)
+        vs = nodes[np.atleast_1d(idx)]
         segs = shapely.linestrings(np.stack([np.broadcast_to(xy, (len(vs), 2)), self.vertices[vs]], axis=1))
         clear = self.ctx.index.distances(segs)
         out = []
         for v, c, seg in zip(vs, clear, segs):
             if c >= need_m:
-                out.append((int(v), seg.length * (1.0 + s.clearance_penalty * s.required_clearance_m / max(c, 1e-9))))
+                out.append((int(v), self.link_cost(seg.length, float(c))))
         return out
 
-    def path(self, from_xy: np.ndarray, goals: list[np.ndarray]) -> list[np.ndarray] | None:
-        """Vertex midpoints of the cheapest path from ``from_xy`` to one of ``goals`` (any), ends included."""
-        need = self.ctx.s.berth_clearance_m
+    def link_cost(self, length_m: float, clearance_m: float) -> float:
+        """Cost of a link: as an edge's, ``length * (1 + penalty * required / clearance)``."""
+        s = self.ctx.s
+        return length_m * (1.0 + s.clearance_penalty * s.required_clearance_m / max(clearance_m, 1e-9))
+
+    def path(self, from_xy: np.ndarray, terminals: list[_Terminal], mode: _PathMode = None,
+             from_yaw: float | None = None, from_margin: float = 0.0) -> list[np.ndarray] | None:
+        """Vertex midpoints of the cheapest path from ``from_xy`` to one of ``terminals`` (any), ends included.
+
+        ``mode.hull_links``: a link from ``from_xy`` or into a terminal (or the direct link
+        between them) is used only where it fits the hull as a leg: its sweep keeps the leg's
+        margin, the turn onto it at ``from_xy`` keeps ``from_margin`` and the turn at the
+        terminal onto the berth heading keeps the terminal's.  Otherwise links need only a
+        centreline clearance of half beam + berth margin (the thinning checks the hull).
+        ``mode.wide``: only Voronoi edges on which any turn fits."""
+        mode = mode or PATH_MODES[0]
+        ctx = self.ctx
+        need = ctx.s.berth_clearance_m
+        edges = self.adjacency(ctx.hull.turn_radius_m + ctx.s.safety_margin_m if mode.wide else 0.0)
         source, target = -1, -2
-        graph = dict(self.edges)
-        graph[source] = self.links(from_xy, need)
+        graph = dict(edges)
+        graph[source] = self.links(from_xy, need, edges)
+        if mode.hull_links and graph[source]:
+            fits = self._fits_out_of(from_xy, self.vertices[[v for v, _ in graph[source]]], from_yaw, from_margin)
+            graph[source] = [link for link, fit in zip(graph[source], fits) if fit]
         goal_of: dict[int, int] = {}
         extra: dict[int, list[tuple[int, float]]] = {}
-        for gi, g in enumerate(goals):
+        for gi, t in enumerate(terminals):
+            g = t.xy
             if np.linalg.norm(g - from_xy) < 1e-6:
                 return [from_xy, g]
-            for v, cost in self.links(g, need):
-                extra.setdefault(v, []).append((-(gi + 3), cost))
-            goal_of[-(gi + 3)] = gi
-            extra.setdefault(-(gi + 3), []).append((target, 0.0))
+            node = -(gi + 3)
+            into = self.links(g, need, edges)
+            if mode.hull_links:
+                into = [(v, cost) for v, cost in into if self._fits_into(self.vertices[v], t)]
+            for v, cost in into:
+                extra.setdefault(v, []).append((node, cost))
+            goal_of[node] = gi
+            extra.setdefault(node, []).append((target, 0.0))
             direct = LineString([from_xy, g])
-            c = self.ctx.harbour.clearance(direct)
-            if c >= need:
-                graph[source] = [*graph[source], (-(gi + 3), direct.length)]
+            c = ctx.harbour.clearance(direct)
+            if c >= need and (not mode.hull_links or (  # the leg is checked against the terminal's need
+                    self._fits_into(from_xy, t)
+                    and self._fits_out_of(from_xy, g, from_yaw, from_margin, check_leg=False)[0])):
+                cost = self.link_cost(direct.length, c) if mode.hull_links else direct.length
+                graph[source] = [*graph[source], (node, cost)]
         for v, more in extra.items():
             graph[v] = [*graph.get(v, []), *more]
         nodes = _dijkstra(graph, source, target)
         if nodes is None:
             return None
-        goal = goals[goal_of[nodes[-2]]]
+        goal = terminals[goal_of[nodes[-2]]].xy
         vertex_path = [self.vertices[v] for v in nodes[1:-2]]
         if not vertex_path:
             return [from_xy, goal]
         midpoints = [0.5 * (a + b) for a, b in zip(vertex_path, vertex_path[1:])]  # thesis (3.1)
         return [from_xy, vertex_path[0], *midpoints, vertex_path[-1], goal]
 
+    def _fits_out_of(self, from_xy: np.ndarray, ends: np.ndarray, from_yaw: float | None, from_margin: float,
+                     check_leg: bool = True) -> np.ndarray:
+        """Which legs from ``from_xy`` to ``ends`` keep the safety margin (``check_leg``) and
+        whose turn at ``from_xy`` (from ``from_yaw``) keeps ``from_margin`` (vectorised)."""
+        ctx = self.ctx
+        ends = np.atleast_2d(ends)
+        if not len(ends):
+            return np.zeros(0, dtype=bool)
+        ok = ctx.leg_clear(from_xy, ends) >= ctx.s.safety_margin_m if check_leg else np.ones(len(ends), dtype=bool)
+        return ok & _turns_that_fit(ctx, from_xy, from_yaw, _heading(from_xy, ends), from_margin)
+
+    def _fits_into(self, a: np.ndarray, t: _Terminal) -> bool:
+        """Whether the leg a -> terminal keeps its need and the turn there onto the berth heading fits."""
+        clear, need = _terminal_leg_clear(self.ctx, a, t)
+        if clear < need:
+            return False
+        return t.final_yaw is None or _final_turn_fits(self.ctx, t, float(_heading(a, t.xy)[0]))
+
 
 def _plan_segment(ctx: _Context, graph: _VoronoiGraph, from_xy: np.ndarray, from_yaw: float | None,
-                  from_margin: float, terminals: list[_Terminal]) -> tuple[list, list] | tuple[None, None]:
-    """Dijkstra path to the terminals, thinned with the hull sweeps; (points, kinds) or (None, None)."""
-    dense = graph.path(from_xy, [t.xy for t in terminals])
-    if dense is None:
-        return None, None
-    pts = np.array(dense)
-    result = _thin(ctx, pts, from_yaw, from_margin, terminals)
-    if result is None:
-        return None, None
-    return result
+                  from_margin: float, terminals: list[_Terminal],
+                  modes: tuple[_PathMode, ...] = PATH_MODES) -> tuple[list, list] | tuple[None, None]:
+    """Dijkstra path to the terminals, thinned with the hull sweeps; (points, kinds) or (None, None).
+
+    The path modes are tried in turn (``PATH_MODES``): the shortest path first; where its
+    thinning finds no chain that fits the hull (e.g. the path is one straight link whose
+    centreline clears the berth clearance but whose hull sweep does not keep the safety
+    margin, so the thinning has no other point to try), paths whose links fit the hull as
+    legs, subdivided into more candidate waypoints, then without the clearance-share
+    preference, then through water where any turn fits."""
+    seen: list[tuple[np.ndarray, float]] = []
+    for mode in modes:
+        ctx.check_time(f"path ({mode.name})")
+        dense = graph.path(from_xy, terminals, mode, from_yaw, from_margin)
+        if dense is None:
+            continue
+        pts = np.array(dense)
+        if mode.subdivide:
+            pts = _subdivide(pts, ctx.hull.length_m)
+        share = ctx.s.thin_keep_clearance_share if mode.keep_share else 0.0
+        if any(len(p) == len(pts) and np.allclose(p, pts) and k == share for p, k in seen):
+            continue  # the same path searched the same way: the same result
+        seen.append((pts, share))
+        result = _thin(ctx, pts, from_yaw, from_margin, terminals, share)
+        if result is not None:
+            return result
+    return None, None
+
+
+def _subdivide(pts: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Split path segments longer than ``spacing_m`` (at least 1/``SUBDIVIDE_MAX_POINTS`` of
+    the path) into equal parts: more places for an alignment waypoint or a turn on long links."""
+    total = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+    spacing = max(spacing_m, total / SUBDIVIDE_MAX_POINTS, 1e-6)
+    out = [pts[0]]
+    for a, b in zip(pts[:-1], pts[1:]):
+        k = int(math.ceil(float(np.hypot(*(b - a))) / spacing))
+        out.extend(a + (b - a) * f for f in np.arange(1, k + 1) / max(k, 1))
+    return np.array(out)
 
 
 def _resample(pts: np.ndarray, spacing_m: float) -> np.ndarray:
@@ -521,7 +646,7 @@ def _terminal_leg_clear(ctx: _Context, a: np.ndarray, t: _Terminal) -> tuple[flo
 
 
 def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: float,
-          terminals: list[_Terminal]) -> tuple[list, list] | None:
+          terminals: list[_Terminal], keep_share: float) -> tuple[list, list] | None:
     """Depth-first search for a chain of few waypoints along ``pts`` whose legs and turns fit.
 
     From a waypoint the candidates are the terminals and the path points ahead, farthest
@@ -568,7 +693,7 @@ def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: f
             # may cut corners in open water but not pull the route to the side of a narrow passage
             skipped = np.minimum.accumulate(own[i + 1:last + 1])[::-1] if last > i else np.zeros(0)
             skipped = np.minimum(skipped, own[i])
-            keep = np.minimum(s.thin_keep_clearance_share * skipped, s.safety_margin_m + s.thin_clearance_cap_m)
+            keep = np.minimum(keep_share * skipped, s.safety_margin_m + s.thin_clearance_cap_m)
             need[n_term:] = np.maximum(keep, s.safety_margin_m)
         ok = leg >= need
         if not ok.any():
@@ -663,7 +788,8 @@ def _turn_text(ctx: _Context, pivot: np.ndarray, yaw_in: float, to_xy: np.ndarra
 
 
 def _via_turning_point(ctx: _Context, graph: _VoronoiGraph, start_xy: np.ndarray, start_yaw: float,
-                       terminals: list[_Terminal]) -> tuple[list, list] | tuple[None, None]:
+                       terminals: list[_Terminal],
+                       modes: tuple[_PathMode, ...] = PATH_MODES) -> tuple[list, list] | tuple[None, None]:
     """Route through an open-water point where any turn fits: start -> T (any heading) -> terminals."""
     s = ctx.s
     room = ctx.hull.turn_radius_m + s.safety_margin_m
@@ -683,10 +809,10 @@ def _via_turning_point(ctx: _Context, graph: _VoronoiGraph, start_xy: np.ndarray
         tried.append(t)
         ctx.check_time("search for a turning point")
         pivot = _Terminal(t, None, s.safety_margin_m, "safety_margin_m", "turning")
-        first, k1 = _plan_segment(ctx, graph, start_xy, start_yaw, s.berth_margin_m, [pivot])
+        first, k1 = _plan_segment(ctx, graph, start_xy, start_yaw, s.berth_margin_m, [pivot], modes)
         if first is None:
             continue
-        second, k2 = _plan_segment(ctx, graph, t, None, s.safety_margin_m, terminals)
+        second, k2 = _plan_segment(ctx, graph, t, None, s.safety_margin_m, terminals, modes)
         if second is None:
             continue
         return [*first, *second[1:]], [*k1, *k2[1:]]
