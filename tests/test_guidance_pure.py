@@ -2,31 +2,40 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
+import numpy as np
 import pytest
 import shapely
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, box
+from shapely.ops import nearest_points
 
 from conftest import CONFIG
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import node_defaults
 from ship_guidance.harbour_map import Origin, load_map, map_from_geojson, project_wgs84
+from ship_guidance.hull_sweep import ObstacleIndex, leg_sweeps, turn_sweep_parts
 from ship_guidance.scenario import load_scenario
 from ship_guidance.settings import planner_settings
 from ship_guidance.switcher import DockingCriterion, WaypointSwitcher, lookahead_reference, tolerance_schedule
-from ship_guidance.voronoi_planner import PlanningError, Waypoint, plan_route
+from ship_guidance.voronoi_planner import PlanningError, Waypoint, plan_route, route_sweep_areas
 
 FERRY_BEAM = 28.0
 PARAMS = node_defaults("guidance", CONFIG / "ship_gnc.yaml")
 
 
-def planner(**overrides):
+FERRY_LENGTH = 180.0
+
+
+def planner(length_m: float = 0.0, **overrides):
+    """Planner settings for the ferry's beam; ``length_m`` 0: a hull one beam long (the default
+    of planner_settings), 180: the ferry."""
     params = {**PARAMS, **overrides}
-    return planner_settings(params, FERRY_BEAM, "test")
+    return planner_settings(params, FERRY_BEAM, "test", length_m)
 
 
 def geojson(features, frame="local"):
@@ -55,6 +64,81 @@ def test_south_harbour_route_threads_kustaanmiekka_with_margin():
     assert [w.kind for w in route.waypoints][-2:] == ["approach", "berth"]
 
 
+# --- hull-fitting routes found without the planner ----------------------------------------------
+def _leg_clear(index: ObstacleIndex, s, a, b) -> float:
+    yaw = math.atan2(b[1] - a[1], b[0] - a[0])
+    return float(index.distances(leg_sweeps(s.hull, np.asarray(a), np.asarray(b), np.array([yaw])))[0])
+
+
+def _turn_clear(index: ObstacleIndex, s, pivot, yaw_from: float, yaw_to: float) -> float:
+    parts, _ = turn_sweep_parts(s.hull, np.asarray(pivot), yaw_from, yaw_to)
+    return float(index.distances(parts).min())
+
+
+def witness_route(harbour, start, berth, s) -> list | None:
+    """A route that fits the hull, built without the planner, or None: start -> (a point
+    ``2 * pad`` out along the away-from-land direction) -> corners of the land's bounding box
+    grown by ``pad`` (full-turn radius + safety margin + 1 m, so any turn fits there and any
+    leg along the ring clears by the safety margin) -> (the same escape point) -> approach
+    point, sailed ahead.  Every leg and turn is checked with the hull sweeps and the planner's
+    margins (the safety margin; the berth margin for the start turn and the approach leg,
+    whose sweep covers the hull at the berth).  Its existence proves a route exists."""
+    index = ObstacleIndex(harbour)
+    heading = np.array([math.cos(berth[2]), math.sin(berth[2])])
+    approach = np.asarray(berth[:2], dtype=float) - s.approach_distance_m * heading
+    origin = np.asarray(start[:2], dtype=float)
+    if harbour.is_on_land(*approach) or _leg_clear(index, s, approach, berth[:2]) < s.berth_margin_m:
+        return None
+    pad = s.hull.turn_radius_m + s.safety_margin_m + 1.0
+    x0, y0, x1, y1 = harbour.land.bounds
+    ring = [np.array(c) for c in ((x0 - pad, y0 - pad), (x1 + pad, y0 - pad), (x1 + pad, y1 + pad),
+                                  (x0 - pad, y1 + pad))]
+
+    def escapes(q: np.ndarray) -> list[np.ndarray]:
+        p = nearest_points(harbour.land, Point(*q))[0]
+        away = q - np.array([p.x, p.y])
+        norm = float(np.hypot(*away))
+        return [q, q + 2.0 * pad * away / norm] if norm > 1e-9 else [q]
+
+    def fits(chain: list[np.ndarray]) -> bool:
+        chain = [p for k, p in enumerate(chain) if k == 0 or np.hypot(*(p - chain[k - 1])) > 1e-6]
+        before, margin = start[2], s.berth_margin_m  # the start turn keeps the berth margin (at rest)
+        for a, b in zip(chain, chain[1:]):
+            yaw = math.atan2(b[1] - a[1], b[0] - a[0])
+            if _turn_clear(index, s, a, before, yaw) < margin or _leg_clear(index, s, a, b) < s.safety_margin_m:
+                return False
+            before, margin = yaw, s.safety_margin_m
+        return _turn_clear(index, s, chain[-1], before, berth[2]) >= s.safety_margin_m
+
+    walks = [[]] + [[ring[(i + step * k) % 4] for k in range(n + 1)]
+                    for i, n, step in itertools.product(range(4), range(4), (1, -1))]
+    for walk in walks:
+        for out, into in itertools.product(escapes(origin), escapes(approach)):
+            chain = [origin, out, *walk, into, approach]
+            if fits(chain):
+                return chain
+    return None
+
+
+def assert_route_fits_the_hull(harbour, route, s) -> None:
+    """Measured independently of the planner's search: every leg and turn of the route and
+    the berth pose keep the berth margin, every leg keeps the hull's half beam + safety margin
+    of centreline clearance up to the approach point, and every turn after the start and every
+    leg beyond the slow zone keep the safety margin."""
+    pts = route.points
+    legs = np.hypot(*np.diff(pts, axis=0).T)
+    to_berth = np.concatenate([np.cumsum(legs[::-1])[::-1], [0.0]])
+    for k, (kind, area, turn) in enumerate(route_sweep_areas(route, s)):
+        clear = harbour.clearance(area)
+        assert clear >= s.berth_margin_m - 1e-6, (kind, k, clear)
+        if kind == "turn" and k > 0 and abs(turn) >= math.radians(1.0):
+            assert clear >= s.safety_margin_m - 1e-6, (kind, k, clear)
+        if kind == "leg" and to_berth[k // 2 + 1] > s.slow_zone_m + 1e-6:
+            assert clear >= s.safety_margin_m - 1e-6, (kind, k, clear)
+    for a, b in list(zip(pts, pts[1:]))[:-1]:
+        assert harbour.clearance(LineString([a, b])) >= s.required_clearance_m - 1e-6
+
+
 @st.composite
 def island_maps(draw):
     """Random rectangular islands in a 3 km square, and a start and berth in free water."""
@@ -68,30 +152,97 @@ def island_maps(draw):
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(island_maps(), st.floats(0, 2 * math.pi))
-def test_random_maps_route_keeps_the_clearance_and_makes_progress(islands, berth_yaw):
+def test_random_maps_plan_whenever_a_hull_fitting_route_exists(islands, berth_yaw):
+    """Whenever a route that fits the hull exists (shown by :func:`witness_route`, built
+    without the planner), the planner plans one, and it fits the hull (measured)."""
     harbour = map_from_geojson(geojson([land(g, f"i{k}") for k, g in enumerate(islands)]), "random")
     start, berth = (-1500.0, -1500.0, 0.0), (1600.0, 1600.0, berth_yaw)
     s = planner(approach_distance_m=100.0)
     union = harbour.land  # as loaded (on the map grid): raw denormal corners upset GEOS
     assume(union.distance(Point(berth[:2])) >= 150 and union.distance(Point(start[:2])) >= 150)
-    try:
-        route = plan_route(harbour, start, berth, s)
-    except PlanningError as exc:
-        # a refusal names its cause and place: unreachable, a pose too close to an obstacle, or
-        # the leg or turn the hull does not fit (with its room and need).  The last can be a false
-        # refusal: hypothesis found one island of 50 m x 50 m at (124, 0) with the berth yaw 1.5 rad
-        # refused though a route around it exists (known planner limit, see the README).
-        msg = str(exc)
-        assert "unreachable" in msg or "from an obstacle" in msg or (
-            "no route fits the hull" in msg and "from the obstacle at (" in msg and "it needs" in msg)
-        return
+    assume(witness_route(harbour, start, berth, s) is not None)  # a route exists: no refusal is right
+    route = plan_route(harbour, start, berth, s)
+    assert_route_fits_the_hull(harbour, route, s)
     pts = [start[:2], *[(w.x_m, w.y_m) for w in route.waypoints]]
-    for a, b in list(zip(pts, pts[1:]))[:-1]:  # every leg up to the approach point
-        assert harbour.clearance(LineString([a, b])) >= s.required_clearance_m - 1e-6  # measured, not assumed
     assert harbour.clearance(LineString([pts[-2], pts[-1]])) >= s.berth_clearance_m - 1e-6
     assert pts[-1] == berth[:2]  # connected from start to berth
     remaining = [sum(math.dist(p, q) for p, q in zip(pts[i:], pts[i + 1:])) for i in range(len(pts))]
     assert all(a > b for a, b in zip(remaining, remaining[1:]))  # every waypoint makes progress
+
+
+@pytest.mark.parametrize("thin", [True, False])
+@pytest.mark.parametrize("berth_yaw", [1.4, 1.5, 1.6])
+def test_single_island_near_the_straight_line_plans(thin, berth_yaw):
+    """Regression (found by the property test): one 50 m island at (124, 0), start (-1500,
+    -1500), berth (1600, 1600) at yaw 1.5 rad was refused ("the leg from (-1360, -1360) to
+    (1593, 1500) leaves the hull 5.7 m from the obstacle"): the straight link from the start
+    to the approach point passes the island with the berth clearance (half beam + berth
+    margin) but not the safety margin, the path was only that link, and so was every retry."""
+    harbour = map_from_geojson(geojson([land(box(124, 0, 174, 50))]), "one island")
+    start, berth = (-1500.0, -1500.0, 0.0), (1600.0, 1600.0, berth_yaw)
+    s = planner(approach_distance_m=100.0, thin_waypoints=thin)
+    assert witness_route(harbour, start, berth, s) is not None
+    route = plan_route(harbour, start, berth, s)
+    assert_route_fits_the_hull(harbour, route, s)
+    assert route.hull_clearance_m >= s.safety_margin_m
+    assert (route.waypoints[-1].x_m, route.waypoints[-1].y_m) == berth[:2]
+
+
+def _off_box(rect, side: int, along: float, distance: float) -> np.ndarray:
+    """The point ``distance`` out from side ``side`` (0 south, 1 east, 2 north, 3 west) of
+    ``rect``, at fraction ``along`` of that side: exactly ``distance`` from the rectangle."""
+    x0, y0, x1, y1 = rect.bounds
+    foot = [(x0 + along * (x1 - x0), y0), (x1, y0 + along * (y1 - y0)), (x0 + along * (x1 - x0), y1),
+            (x0, y0 + along * (y1 - y0))][side]
+    normal = [(0.0, -1.0), (1.0, 0.0), (0.0, 1.0), (-1.0, 0.0)][side]
+    return np.array(foot) + distance * np.array(normal)
+
+
+@st.composite
+def single_island_scenes(draw):
+    """One rectangular island in open water; the approach point and the start each at least
+    the full-turn room (+ 1 m) off it, at random sides, distances and headings, the berth on
+    a random heading from the approach point.  Half the time the island is moved so that a
+    corner lies a few tens of metres beside the straight line from the start to the approach
+    point (where the false refusals were)."""
+    hull_length = draw(st.sampled_from([0.0, FERRY_LENGTH]))
+    s = planner(hull_length, approach_distance_m=100.0 if hull_length == 0.0 else 360.0)
+    pad = s.hull.turn_radius_m + s.safety_margin_m + 1.0
+    w, h = draw(st.floats(30, 600)), draw(st.floats(30, 600))
+    rect = box(-0.5 * w, -0.5 * h, 0.5 * w, 0.5 * h)
+    approach = _off_box(rect, draw(st.integers(0, 3)), draw(st.floats(0, 1)), draw(st.floats(pad, pad + 800)))
+    origin = _off_box(rect, draw(st.integers(0, 3)), draw(st.floats(0, 1)), draw(st.floats(pad, pad + 2500)))
+    if draw(st.booleans()):  # the island's corner beside the straight line start -> approach point
+        d = (approach - origin) / np.hypot(*(approach - origin))
+        side = draw(st.sampled_from([-1.0, 1.0]))
+        normal = side * np.array([-d[1], d[0]])
+        beside = origin + draw(st.floats(0.2, 0.8)) * (approach - origin) + draw(st.floats(5, 80)) * normal
+        corner = np.array([(-0.5 * w if normal[0] > 0 else 0.5 * w), (-0.5 * h if normal[1] > 0 else 0.5 * h)])
+        rect = shapely.affinity.translate(rect, *(beside - corner))  # the rest of it away from the line
+    yaw = draw(st.floats(-math.pi, math.pi))
+    berth_xy = approach + s.approach_distance_m * np.array([math.cos(yaw), math.sin(yaw)])
+    start = (float(origin[0]), float(origin[1]), draw(st.floats(-math.pi, math.pi)))
+    return rect, start, (float(berth_xy[0]), float(berth_xy[1]), yaw), s
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(single_island_scenes())
+def test_single_island_in_open_water_always_plans(scene):
+    """One convex island in open water, start and approach point with room for any turn off
+    it, the approach leg clear: a route exists (turn at the start, sail straight away from the
+    island, round it far out, in along the outward line to the approach point, turn there);
+    :func:`witness_route` builds it.  The planner must plan, hull-clear, for any berth heading."""
+    rect, start, berth, s = scene
+    harbour = map_from_geojson(geojson([land(rect)]), "one island")
+    pad = s.hull.turn_radius_m + s.safety_margin_m + 1.0
+    approach = np.asarray(berth[:2]) - s.approach_distance_m * np.array([math.cos(berth[2]), math.sin(berth[2])])
+    assume(harbour.land.distance(Point(*approach)) >= pad and harbour.land.distance(Point(*start[:2])) >= pad)
+    index = ObstacleIndex(harbour)
+    assume(_leg_clear(index, s, approach, berth[:2]) >= s.berth_margin_m)  # the berth's own approach is free
+    assert witness_route(harbour, start, berth, s) is not None  # the construction's claim, checked
+    route = plan_route(harbour, start, berth, s)
+    assert_route_fits_the_hull(harbour, route, s)
+    assert (route.waypoints[-1].x_m, route.waypoints[-1].y_m) == pytest.approx(berth[:2])
 
 
 def test_vertices_a_denormal_apart_do_not_break_the_clearance():
