@@ -11,6 +11,7 @@ import pytest
 import shapely
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from shapely import affinity
 from shapely.geometry import LineString, Point, box
 from shapely.ops import nearest_points
 
@@ -212,13 +213,14 @@ def single_island_scenes(draw):
     rect = box(-0.5 * w, -0.5 * h, 0.5 * w, 0.5 * h)
     approach = _off_box(rect, draw(st.integers(0, 3)), draw(st.floats(0, 1)), draw(st.floats(pad, pad + 800)))
     origin = _off_box(rect, draw(st.integers(0, 3)), draw(st.floats(0, 1)), draw(st.floats(pad, pad + 2500)))
-    if draw(st.booleans()):  # the island's corner beside the straight line start -> approach point
-        d = (approach - origin) / np.hypot(*(approach - origin))
+    apart = float(np.hypot(*(approach - origin)))
+    if draw(st.booleans()) and apart > 1.0:  # the island's corner beside the straight line start -> approach
+        d = (approach - origin) / apart
         side = draw(st.sampled_from([-1.0, 1.0]))
         normal = side * np.array([-d[1], d[0]])
         beside = origin + draw(st.floats(0.2, 0.8)) * (approach - origin) + draw(st.floats(5, 80)) * normal
         corner = np.array([(-0.5 * w if normal[0] > 0 else 0.5 * w), (-0.5 * h if normal[1] > 0 else 0.5 * h)])
-        rect = shapely.affinity.translate(rect, *(beside - corner))  # the rest of it away from the line
+        rect = affinity.translate(rect, *(beside - corner))  # the rest of it away from the line
     yaw = draw(st.floats(-math.pi, math.pi))
     berth_xy = approach + s.approach_distance_m * np.array([math.cos(yaw), math.sin(yaw)])
     start = (float(origin[0]), float(origin[1]), draw(st.floats(-math.pi, math.pi)))
