@@ -22,6 +22,12 @@
    Where a turn does not fit, the search backs off to nearer points (an *alignment*
    waypoint that splits the turn) and, failing that, to other points; if the path still
    fails, the route is planned through a *turning* point in open water where any turn fits.
+   The thinning can only choose among one path's points, so when the shortest path holds
+   no chain that fits (e.g. a straight link whose centreline clears half beam + berth
+   margin but whose hull sweep misses the safety margin), the planner re-plans through
+   ``PATH_MODES``: links (and the direct link) only where they fit the hull as legs, long
+   segments subdivided; then without the clearance-share preference; then only through
+   edges on which any turn fits, each directly and via a turning point.
    A refusal names the point or leg, the room it has, the room it needs and the parameter.
    Margins: every turn after the start keeps the safety margin (a long hull swings most
    when it turns; the start, at rest, the berth margin); legs keep it too, except within
@@ -405,39 +411,34 @@ class _VoronoiGraph:
         for a, b, cost, _ in self.edge_rows:
             self.edges.setdefault(a, []).append((b, cost))
             self.edges.setdefault(b, []).append((a, cost))
-        self._wide: dict[float, dict[int, list[tuple[int, float]]]] = {}
+        self._wide: dict[float, tuple] = {}
         self.nodes = np.array(sorted(self.edges), dtype=int)
         self.tree = cKDTree(vertices[self.nodes]) if len(self.nodes) else None
         self.node_clearance = (ctx.index.distances(shapely.points(vertices[self.nodes])) if len(self.nodes)
                                else np.zeros(0))
 
-    def adjacency(self, min_clearance_m: float) -> dict[int, list[tuple[int, float]]]:
-        """The kept edges with at least ``min_clearance_m`` of centreline clearance (cached)."""
+    def adjacency(self, min_clearance_m: float) -> tuple[dict[int, list[tuple[int, float]]], np.ndarray, cKDTree]:
+        """(edges, their vertices, a KD-tree of those) of the kept edges with at least
+        ``min_clearance_m`` of centreline clearance (cached)."""
         if min_clearance_m <= self.ctx.s.required_clearance_m:
-            return self.edges
+            return self.edges, self.nodes, self.tree
         if min_clearance_m not in self._wide:
             edges: dict[int, list[tuple[int, float]]] = {}
             for a, b, cost, c in self.edge_rows:
                 if c >= min_clearance_m:
                     edges.setdefault(a, []).append((b, cost))
                     edges.setdefault(b, []).append((a, cost))
-            self._wide[min_clearance_m] = edges
+            nodes = np.array(sorted(edges), dtype=int)
+            self._wide[min_clearance_m] = (edges, nodes, cKDTree(self.vertices[nodes]) if len(nodes) else None)
         return self._wide[min_clearance_m]
 
-    def links(self, xy: np.ndarray, need_m: float, edges: dict | None = None) -> list[tuple[int, float]]:
+    def links(self, xy: np.ndarray, need_m: float, subset: tuple | None = None) -> list[tuple[int, float]]:
         """(vertex, cost) of free centreline links from ``xy`` to its nearest kept vertices
-        (of ``edges``, default all kept ones)."""
-        if self.tree is None:
+        (of ``subset``, an :meth:`adjacency`; default all kept ones)."""
+        _, nodes, tree = subset or (self.edges, self.nodes, self.tree)
+        if tree is None:
             return []
         s = self.ctx.s
-        nodes = self.nodes
-        if edges is not None and edges is not self.edges:
-            nodes = nodes[np.isin(nodes, np.fromiter(edges, dtype=int, count=len(edges)))]
-            if not len(nodes):
-                return []
-            tree = cKDTree(self.vertices[nodes])
-        else:
-            tree = self.tree
         k = min(s.connect_neighbours, len(nodes))
         _, idx = tree.query(xy, k=k)
         vs = nodes[np.atleast_1d(idx)]
@@ -454,7 +455,7 @@ class _VoronoiGraph:
         s = self.ctx.s
         return length_m * (1.0 + s.clearance_penalty * s.required_clearance_m / max(clearance_m, 1e-9))
 
-    def path(self, from_xy: np.ndarray, terminals: list[_Terminal], mode: _PathMode = None,
+    def path(self, from_xy: np.ndarray, terminals: list[_Terminal], mode: _PathMode | None = None,
              from_yaw: float | None = None, from_margin: float = 0.0) -> list[np.ndarray] | None:
         """Vertex midpoints of the cheapest path from ``from_xy`` to one of ``terminals`` (any), ends included.
 
@@ -467,10 +468,10 @@ class _VoronoiGraph:
         mode = mode or PATH_MODES[0]
         ctx = self.ctx
         need = ctx.s.berth_clearance_m
-        edges = self.adjacency(ctx.hull.turn_radius_m + ctx.s.safety_margin_m if mode.wide else 0.0)
+        subset = self.adjacency(ctx.hull.turn_radius_m + ctx.s.safety_margin_m if mode.wide else 0.0)
         source, target = -1, -2
-        graph = dict(edges)
-        graph[source] = self.links(from_xy, need, edges)
+        graph = dict(subset[0])
+        graph[source] = self.links(from_xy, need, subset)
         if mode.hull_links and graph[source]:
             fits = self._fits_out_of(from_xy, self.vertices[[v for v, _ in graph[source]]], from_yaw, from_margin)
             graph[source] = [link for link, fit in zip(graph[source], fits) if fit]
@@ -481,7 +482,7 @@ class _VoronoiGraph:
             if np.linalg.norm(g - from_xy) < 1e-6:
                 return [from_xy, g]
             node = -(gi + 3)
-            into = self.links(g, need, edges)
+            into = self.links(g, need, subset)
             if mode.hull_links:
                 into = [(v, cost) for v, cost in into if self._fits_into(self.vertices[v], t)]
             for v, cost in into:
