@@ -65,6 +65,7 @@ BRANCHES = 3  # path points tried from one waypoint before it counts as a dead e
 MAX_EXPANSIONS = 250  # waypoints expanded per search before it gives up (then the closest miss is named)
 MAX_EXPANSIONS_TOTAL = 600  # ... and over all searches of one pass of a plan (turning points included)
 RESAMPLE_SHIP_LENGTHS = 0.2  # path points kept this far apart as waypoint candidates
+LINK_SEARCH_ROUNDS = 4  # a point without a link among its nearest vertices tries 4x, 16x, 64x as many
 
 
 class PlanningError(ValueError):
@@ -432,22 +433,33 @@ class _VoronoiGraph:
             self._wide[min_clearance_m] = (edges, nodes, cKDTree(self.vertices[nodes]) if len(nodes) else None)
         return self._wide[min_clearance_m]
 
-    def links(self, xy: np.ndarray, need_m: float, subset: tuple | None = None) -> list[tuple[int, float]]:
-        """(vertex, cost) of free centreline links from ``xy`` to its nearest kept vertices
-        (of ``subset``, an :meth:`adjacency`; default all kept ones)."""
+    def links(self, xy: np.ndarray, need_m: float, subset: tuple | None = None,
+              accept: Callable[[np.ndarray], np.ndarray] | None = None) -> list[tuple[int, float]]:
+        """(vertex, cost) of free centreline links from ``xy`` to its ``connect_neighbours``
+        nearest kept vertices (of ``subset``, an :meth:`adjacency`; default all kept ones),
+        and of those only the ones ``accept`` (vertex coordinates -> mask) takes.  When none of
+        them gives a link (they lie behind land, e.g. inside a lagoon whose wall the point lies
+        off, while the open-water vertices are farther), the next nearest are tried, four
+        times as many each round, up to ``LINK_SEARCH_ROUNDS`` rounds."""
         _, nodes, tree = subset or (self.edges, self.nodes, self.tree)
-        if tree is None:
+        if tree is None or not len(nodes):
             return []
         s = self.ctx.s
-        k = min(s.connect_neighbours, len(nodes))
-        _, idx = tree.query(xy, k=k)
-        vs = nodes[np.atleast_1d(idx)]
-        segs = shapely.linestrings(np.stack([np.broadcast_to(xy, (len(vs), 2)), self.vertices[vs]], axis=1))
-        clear = self.ctx.index.distances(segs)
-        out = []
-        for v, c, seg in zip(vs, clear, segs):
-            if c >= need_m:
-                out.append((int(v), self.link_cost(seg.length, float(c))))
+        done, count = 0, min(s.connect_neighbours, len(nodes))
+        out: list[tuple[int, float]] = []
+        for _ in range(LINK_SEARCH_ROUNDS):
+            if out or done >= len(nodes):
+                break
+            _, idx = tree.query(xy, k=count)
+            vs = nodes[np.atleast_1d(idx)[done:]]
+            segs = shapely.linestrings(np.stack([np.broadcast_to(xy, (len(vs), 2)), self.vertices[vs]], axis=1))
+            clear = self.ctx.index.distances(segs)
+            free = clear >= need_m
+            if accept is not None and free.any():
+                free[free] = accept(self.vertices[vs[free]])
+            out = [(int(v), self.link_cost(seg.length, float(c)))
+                   for v, c, seg, f in zip(vs, clear, segs, free) if f]
+            done, count = count, min(4 * count, len(nodes))
         return out
 
     def link_cost(self, length_m: float, clearance_m: float) -> float:
@@ -471,10 +483,11 @@ class _VoronoiGraph:
         subset = self.adjacency(ctx.hull.turn_radius_m + ctx.s.safety_margin_m if mode.wide else 0.0)
         source, target = -1, -2
         graph = dict(subset[0])
-        graph[source] = self.links(from_xy, need, subset)
-        if mode.hull_links and graph[source]:
-            fits = self._fits_out_of(from_xy, self.vertices[[v for v, _ in graph[source]]], from_yaw, from_margin)
-            graph[source] = [link for link, fit in zip(graph[source], fits) if fit]
+        out_of = into = None
+        if mode.hull_links:
+            def out_of(ends: np.ndarray) -> np.ndarray:
+                return self._fits_out_of(from_xy, ends, from_yaw, from_margin)
+        graph[source] = self.links(from_xy, need, subset, out_of)
         goal_of: dict[int, int] = {}
         extra: dict[int, list[tuple[int, float]]] = {}
         for gi, t in enumerate(terminals):
@@ -482,10 +495,10 @@ class _VoronoiGraph:
             if np.linalg.norm(g - from_xy) < 1e-6:
                 return [from_xy, g]
             node = -(gi + 3)
-            into = self.links(g, need, subset)
             if mode.hull_links:
-                into = [(v, cost) for v, cost in into if self._fits_into(self.vertices[v], t)]
-            for v, cost in into:
+                def into(starts: np.ndarray, t: _Terminal = t) -> np.ndarray:
+                    return np.array([self._fits_into(a, t) for a in starts], dtype=bool)
+            for v, cost in self.links(g, need, subset, into):
                 extra.setdefault(v, []).append((node, cost))
             goal_of[node] = gi
             extra.setdefault(node, []).append((target, 0.0))
