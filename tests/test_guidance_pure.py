@@ -76,6 +76,20 @@ def _turn_clear(index: ObstacleIndex, s, pivot, yaw_from: float, yaw_to: float) 
     return float(index.distances(parts).min())
 
 
+def chain_fits(index: ObstacleIndex, chain: list[np.ndarray], start_yaw: float, berth_yaw: float, s) -> bool:
+    """Whether the route start -> ... -> approach point ``chain`` fits the hull: every leg's
+    sweep and every turn keep the safety margin, the start turn (at rest) the berth margin,
+    and the turn at the approach point onto the berth heading the safety margin."""
+    chain = [p for k, p in enumerate(chain) if k == 0 or np.hypot(*(p - chain[k - 1])) > 1e-6]
+    before, margin = start_yaw, s.berth_margin_m
+    for a, b in zip(chain, chain[1:]):
+        yaw = math.atan2(b[1] - a[1], b[0] - a[0])
+        if _turn_clear(index, s, a, before, yaw) < margin or _leg_clear(index, s, a, b) < s.safety_margin_m:
+            return False
+        before, margin = yaw, s.safety_margin_m
+    return _turn_clear(index, s, chain[-1], before, berth_yaw) >= s.safety_margin_m
+
+
 def witness_route(harbour, start, berth, s) -> list | None:
     """A route that fits the hull, built without the planner, or None: start -> (a point
     ``2 * pad`` out along the away-from-land direction) -> corners of the land's bounding box
@@ -102,14 +116,7 @@ def witness_route(harbour, start, berth, s) -> list | None:
         return [q, q + 2.0 * pad * away / norm] if norm > 1e-9 else [q]
 
     def fits(chain: list[np.ndarray]) -> bool:
-        chain = [p for k, p in enumerate(chain) if k == 0 or np.hypot(*(p - chain[k - 1])) > 1e-6]
-        before, margin = start[2], s.berth_margin_m  # the start turn keeps the berth margin (at rest)
-        for a, b in zip(chain, chain[1:]):
-            yaw = math.atan2(b[1] - a[1], b[0] - a[0])
-            if _turn_clear(index, s, a, before, yaw) < margin or _leg_clear(index, s, a, b) < s.safety_margin_m:
-                return False
-            before, margin = yaw, s.safety_margin_m
-        return _turn_clear(index, s, chain[-1], before, berth[2]) >= s.safety_margin_m
+        return chain_fits(index, chain, start[2], berth[2], s)
 
     walks = [[]] + [[ring[(i + step * k) % 4] for k in range(n + 1)]
                     for i, n, step in itertools.product(range(4), range(4), (1, -1))]
@@ -187,6 +194,28 @@ def test_single_island_near_the_straight_line_plans(thin, berth_yaw):
     assert_route_fits_the_hull(harbour, route, s)
     assert route.hull_clearance_m >= s.safety_margin_m
     assert (route.waypoints[-1].x_m, route.waypoints[-1].y_m) == berth[:2]
+
+
+def test_start_off_a_lagoon_wall_links_to_the_water_beyond_its_nearest_vertices():
+    """Found by a stress run: the start lies 41 m off the wall of a lagoon whose 178 m gap
+    leads to the berth; its 12 nearest Voronoi vertices all lie inside the lagoon, behind the
+    wall, and were the only ones tried, so the planner said "berth unreachable".  A route
+    through the gap on its axis fits (checked here without the planner)."""
+    half, wall, gap, gx = 388.0, 62.0, 178.0, 140.0
+    ring = box(-half - wall, -half - wall, half + wall, half + wall).difference(box(-half, -half, half, half))
+    ring = ring.difference(box(gx - 0.5 * gap, -half - wall - 1.0, gx + 0.5 * gap, -half + 1.0))
+    harbour = map_from_geojson(geojson([land(ring, "lagoon")]), "lagoon")
+    s = planner(approach_distance_m=100.0)
+    start, berth = (-250.3, -491.1, 1.12), (323.7, 17.0, -0.147)
+    approach = np.array(berth[:2]) - 100.0 * np.array([math.cos(berth[2]), math.sin(berth[2])])
+    room = s.hull.turn_radius_m + s.safety_margin_m + 1.0
+    through_the_gap = [np.array(start[:2]), np.array([gx, -half - wall - room]), np.array([gx, -half + room]),
+                       approach]
+    assert chain_fits(ObstacleIndex(harbour), through_the_gap, start[2], berth[2], s)
+    assert harbour.clearance(Point(*start[:2])) < 50.0  # close to the wall, as found
+    route = plan_route(harbour, start, berth, s)
+    assert_route_fits_the_hull(harbour, route, s)
+    assert LineString(route.points).intersects(box(gx - 0.5 * gap, -half - wall, gx + 0.5 * gap, -half))
 
 
 def _off_box(rect, side: int, along: float, distance: float) -> np.ndarray:
