@@ -178,3 +178,30 @@ def test_ship_gnc_run_direct_writes_the_bag_report_and_figures(tmp_path):
     assert (out / "bag" / "metadata.yaml").is_file() and (out / "trajectory.png").is_file()
     again = ship_gnc("run", "south_harbour", "--direct", "--out", str(out))
     assert again.returncode == 2 and "a bag is already there" in again.stderr
+
+
+def test_noise_with_the_estimator_off_is_warned_about_before_the_run():
+    import tempfile
+    from pathlib import Path
+
+    from ship_gnc_bringup.direct import merged_scenario_file, stack_parameters, stack_warnings
+
+    def warnings(overrides):
+        with tempfile.TemporaryDirectory() as tmp:
+            path, extra = merged_scenario_file("south_harbour", overrides, Path(tmp))
+            return stack_warnings(stack_parameters(path, extra=extra))
+
+    noisy = {"disturbances": {"noise": {"enabled": True}}}
+    assert any("estimator.enabled: true" in w for w in warnings(noisy))
+    assert not any("estimator" in w for w in warnings({**noisy, "navigation": {"estimator.enabled": True}}))
+    assert not any("estimator" in w for w in warnings({}))
+
+
+def test_osqp_with_the_corridor_rows_is_refused_before_the_run():
+    """OSQP does not converge on the obstacle rows (bench/mpc_step.py): a stack that would feed
+    it a corridor every step is refused in one line naming the parameter; without them it runs."""
+    with pytest.raises(ConfigError, match=r"solver.*osqp with constraints.obstacle.enabled"):
+        run_direct("south_harbour", {"mpc": {"solver": "osqp"}, "limits": {"time_s": 100.0}})
+    result = run_direct("south_harbour", {"mpc": {"solver": "osqp", "constraints.obstacle.enabled": False},
+                                          "limits": {"time_s": 100.0}})
+    assert result.exit_code == 1  # the time limit: it ran
