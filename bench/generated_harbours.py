@@ -11,7 +11,9 @@ hull judge as the graph; TEAM contract 2), lockstep, calm.  Printed per scenario
   naming the place (the berth); a feasible one refused counts as a failure;
 * **underway clearance**: least hull clearance from land and quays over the steps faster
   than 1 m/s (target >= 5 m);
-* **last 50 m**: highest speed within 50 m of the berth (target <= 0.3 m/s).
+* **last 50 m**: highest speed within 50 m of the berth (target <= 0.3 m/s);
+* **plan**: route planning wall time (``Route.planning_time_s``; for a refusal, the time to
+  refuse), planned once more outside the run (target < 0.5 s per map).
 
 Targets: 100 % docked safely or refused correctly, refused <= 10 %.  Then South Harbour from
 random starts and headings (issue 8: one start in eight hit land).
@@ -36,14 +38,26 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 from ship_gnc_bringup.direct import run_direct  # noqa: E402
 from ship_gnc_common.errors import ConfigError  # noqa: E402
+from ship_gnc_common.stack_config import node_defaults  # noqa: E402
 from ship_guidance.harbour_generator import HullSpec, generate  # noqa: E402
 from ship_guidance.harbour_map import map_from_geojson  # noqa: E402
 from ship_guidance.hull_sweep import HullShape, ObstacleIndex, hull_at  # noqa: E402
+from ship_guidance.mission import build_mission  # noqa: E402
 
 HULL = HullSpec()  # the ferry (config/vessels/ropax_ferry.yaml) and the default margins
 
 UNDERWAY_MPS = 1.0
 FINAL_M = 50.0
+GUIDANCE = node_defaults("guidance", Path(__file__).resolve().parent.parent / "config" / "ship_gnc.yaml")
+
+
+def planning_time(scenario_file: Path) -> float:
+    """Wall time (s) the guidance's own planning takes for the scenario (or to refuse it)."""
+    started = time.perf_counter()
+    try:
+        return build_mission({**GUIDANCE, "scenario": str(scenario_file)}, "bench").route.planning_time_s
+    except ConfigError:
+        return time.perf_counter() - started
 
 
 def metrics(result, berth: tuple[float, float, float], index: ObstacleIndex,
@@ -70,7 +84,7 @@ def run_seed(seed: int, tmp: Path) -> dict:
     map_file.write_text(json.dumps(g.geojson))
     scenario_file = tmp / f"scenario_{seed}.yaml"
     scenario_file.write_text(yaml.safe_dump(g.scenario(map_file.name), sort_keys=False))
-    row = {"seed": seed, "kind": g.kind, "feasible": g.feasible}
+    row = {"seed": seed, "kind": g.kind, "feasible": g.feasible, "plan_s": planning_time(scenario_file)}
     started = time.perf_counter()
     try:
         result = run_direct(scenario_file)
@@ -129,14 +143,15 @@ def main() -> None:
     args = parser.parse_args()
     rows = []
     print(f"{'seed':>4} {'berth':17} {'outcome':10} {'right':5} {'underway >1 m/s':>16} {'last 50 m':>10} "
-          f"{'docked at':>9} {'wall':>6}  note")
+          f"{'docked at':>9} {'plan':>7} {'wall':>6}  note")
     with tempfile.TemporaryDirectory(prefix="generated_harbours_") as tmp:
         for seed in range(args.first, args.first + args.seeds):
             row = run_seed(seed, Path(tmp))
             rows.append(row)
             dock = f"{row['dock_s']:.0f} s" if row.get("dock_s") is not None else "-"
             print(f"{seed:4d} {row['kind']:17} {row['outcome']:10} {'yes' if row['ok'] else 'NO':5} "
-                  f"{row['underway_m']:14.1f} m {row['final_mps']:8.2f} m/s {dock:>9} {row['wall_s']:5.1f}s  "
+                  f"{row['underway_m']:14.1f} m {row['final_mps']:8.2f} m/s {dock:>9} {row['plan_s'] * 1e3:4.0f} ms "
+                  f"{row['wall_s']:5.1f}s  "
                   f"{row['note']}", flush=True)
     n = len(rows)
     if n:
@@ -162,6 +177,12 @@ def summary(rows: list[dict]) -> None:
     if final:
         print(f"speed within 50 m of the berth: max {max(final):.2f} m/s, median {np.median(final):.2f} m/s; "
               f"runs above 0.3 m/s: {sum(f > 0.3 for f in final)} (target 0)")
+    planned = [r["plan_s"] for r in rows if r["outcome"] != "refused"]
+    refusing = [r["plan_s"] for r in refused]
+    if planned:
+        print(f"route planning (wall, load-dependent): median {np.median(planned) * 1e3:.0f} ms, max "
+              f"{max(planned) * 1e3:.0f} ms (target < 500 ms); refusals (map loading included) at most "
+              f"{max(refusing, default=0.0) * 1e3:.0f} ms; load average {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":
