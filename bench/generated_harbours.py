@@ -16,8 +16,13 @@ hull judge as the graph; TEAM contract 2), lockstep, calm.  Printed per scenario
   refuse), planned once more outside the run (target < 0.5 s per map).
 
 Targets: 100 % docked safely or refused correctly, refused <= 10 %.  Then South Harbour from
-random starts and headings (issue 8: one start in eight hit land).
+random starts and headings (issue 8: one start in eight hit land).  ``--false-refusals N``:
+planning only, N seeded scenes per family where a hull-fitting route is shown to exist
+without the planner (tests/test_guidance_pure.py's witness: legs and turns checked with the
+hull sweeps): one island with a corner beside the straight line from the start to the
+approach point, and a lagoon entered through a gap; each must plan (target 0 false refusals).
 Run: .venv/bin/python bench/generated_harbours.py [--seeds N] [--first K] [--south-harbour-starts M]
+[--false-refusals N]
 """
 
 from __future__ import annotations
@@ -41,7 +46,7 @@ from ship_gnc_common.errors import ConfigError  # noqa: E402
 from ship_gnc_common.stack_config import node_defaults  # noqa: E402
 from ship_guidance.harbour_generator import HullSpec, generate  # noqa: E402
 from ship_guidance.harbour_map import map_from_geojson  # noqa: E402
-from ship_guidance.hull_sweep import HullShape, ObstacleIndex, hull_at  # noqa: E402
+from ship_guidance.hull_sweep import HullShape, ObstacleIndex, hull_at, leg_sweeps  # noqa: E402
 from ship_guidance.mission import build_mission  # noqa: E402
 
 HULL = HullSpec()  # the ferry (config/vessels/ropax_ferry.yaml) and the default margins
@@ -135,15 +140,100 @@ def south_harbour_starts(count: int) -> None:
           f"{min((r[1] for r in docked), default=math.nan):.1f} m (target >= 5 m)")
 
 
+def false_refusals(count: int) -> None:
+    """Scenes with a route shown to exist (a witness checked with the hull sweeps, no planner):
+    the planner must plan every one.  Two families, each for a one-beam hull and the ferry."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    from shapely.geometry import box
+    from test_guidance_pure import chain_fits, geojson, land, planner, witness_route
+
+    from ship_guidance.voronoi_planner import PlanningError, plan_route
+
+    def off_box(rect, rng, lo: float, hi: float) -> np.ndarray:
+        """A point ``lo..hi`` m straight out from a random side of ``rect``."""
+        x0, y0, x1, y1 = rect.bounds
+        side, f, d = int(rng.integers(4)), float(rng.uniform()), float(rng.uniform(lo, hi))
+        foot = [(x0 + f * (x1 - x0), y0), (x1, y0 + f * (y1 - y0)), (x0 + f * (x1 - x0), y1),
+                (x0, y0 + f * (y1 - y0))][side]
+        return np.array(foot) + d * np.array([(0, -1), (1, 0), (0, 1), (-1, 0)][side])
+
+    def beside_the_line(rng, s):
+        pad = s.hull.turn_radius_m + s.safety_margin_m + 1.0
+        w, h = rng.uniform(30.0, 600.0, 2)
+        rect = box(-0.5 * w, -0.5 * h, 0.5 * w, 0.5 * h)
+        approach, origin = off_box(rect, rng, pad, pad + 800.0), off_box(rect, rng, pad, pad + 2500.0)
+        d = (approach - origin) / max(float(np.hypot(*(approach - origin))), 1e-9)
+        normal = float(rng.choice([-1.0, 1.0])) * np.array([-d[1], d[0]])
+        beside = origin + rng.uniform(0.2, 0.8) * (approach - origin) + rng.uniform(5.0, 80.0) * normal
+        corner = np.array([-0.5 * w if normal[0] > 0 else 0.5 * w, -0.5 * h if normal[1] > 0 else 0.5 * h])
+        x, y = beside - corner
+        rect = box(rect.bounds[0] + x, rect.bounds[1] + y, rect.bounds[2] + x, rect.bounds[3] + y)
+        yaw = float(rng.uniform(-math.pi, math.pi))
+        berth = approach + s.approach_distance_m * np.array([math.cos(yaw), math.sin(yaw)])
+        harbour = map_from_geojson(geojson([land(rect)]), "island")
+        start = (float(origin[0]), float(origin[1]), float(rng.uniform(-math.pi, math.pi)))
+        berth = (float(berth[0]), float(berth[1]), yaw)
+        return harbour, start, berth, witness_route(harbour, start, berth, s) is not None
+
+    def lagoon(rng, s):
+        room = s.hull.turn_radius_m + s.safety_margin_m + 1.0
+        half, wall = rng.uniform(3.0 * room, 6.0 * room + 400.0), rng.uniform(20.0, 100.0)
+        gap = rng.uniform(2.0 * s.required_clearance_m + 2.0, 6.0 * room)
+        gx = rng.uniform(-half + 0.5 * gap + 1.0, half - 0.5 * gap - 1.0)
+        ring = box(-half - wall, -half - wall, half + wall, half + wall).difference(box(-half, -half, half, half))
+        ring = ring.difference(box(gx - 0.5 * gap, -half - wall - 1.0, gx + 0.5 * gap, -half + 1.0))
+        harbour = map_from_geojson(geojson([land(ring, "lagoon")]), "lagoon")
+        yaw = float(rng.uniform(-math.pi, math.pi))
+        approach = rng.uniform(-half + room, half - room, 2)
+        berth = approach + s.approach_distance_m * np.array([math.cos(yaw), math.sin(yaw)])
+        start = (float(rng.uniform(-2000.0, 2000.0)), float(-half - wall - room - rng.uniform(0.0, 1000.0)),
+                 float(rng.uniform(-math.pi, math.pi)))
+        berth = (float(berth[0]), float(berth[1]), yaw)
+        index = ObstacleIndex(harbour)
+        gate = [np.array(start[:2]), np.array([gx, -half - wall - room]), np.array([gx, -half + room]), approach]
+        leg = leg_sweeps(s.hull, approach, np.array(berth[:2]), np.array([yaw]))  # the approach leg and berth
+        fits = (not harbour.is_on_land(*berth[:2]) and index.distances(leg)[0] >= s.berth_margin_m
+                and chain_fits(index, gate, start[2], yaw, s))
+        return harbour, start, berth, fits
+
+    print(f"\nFalse refusals: {count} seeded scenes per family; a witness route (no planner) shows a route exists")
+    print(f"{'family':26} {'hull':>6} {'witness':>8} {'planned':>8} {'false refusals':>15} {'plan median':>12} "
+          f"{'max':>8}")
+    for name, family in (("island beside the line", beside_the_line), ("lagoon through a gap", lagoon)):
+        for length in (0.0, HULL.length_m):
+            s = planner(length, approach_distance_m=100.0 if length == 0.0 else HULL.approach_distance_m)
+            rng = np.random.default_rng(8)
+            shown = planned = 0
+            times: list[float] = []
+            for _ in range(count):
+                harbour, start, berth, exists = family(rng, s)
+                if not exists:
+                    continue
+                shown += 1
+                started = time.perf_counter()
+                try:
+                    plan_route(harbour, start, berth, s)
+                    planned += 1
+                except PlanningError as exc:
+                    print(f"  FALSE REFUSAL {name}, hull {s.hull.length_m:.0f} m: {exc}")
+                times.append(time.perf_counter() - started)
+            print(f"{name:26} {s.hull.length_m:4.0f} m {shown:8d} {planned:8d} {shown - planned:15d} "
+                  f"{np.median(times) * 1e3:9.0f} ms {max(times) * 1e3:5.0f} ms", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=55)
     parser.add_argument("--first", type=int, default=0)
     parser.add_argument("--south-harbour-starts", type=int, default=8)
+    parser.add_argument("--false-refusals", type=int, default=0, help="scenes per family (planning only)")
     args = parser.parse_args()
+    if args.false_refusals:
+        false_refusals(args.false_refusals)
     rows = []
-    print(f"{'seed':>4} {'berth':17} {'outcome':10} {'right':5} {'underway >1 m/s':>16} {'last 50 m':>10} "
-          f"{'docked at':>9} {'plan':>7} {'wall':>6}  note")
+    if args.seeds:
+        print(f"{'seed':>4} {'berth':17} {'outcome':10} {'right':5} {'underway >1 m/s':>16} {'last 50 m':>10} "
+              f"{'docked at':>9} {'plan':>7} {'wall':>6}  note")
     with tempfile.TemporaryDirectory(prefix="generated_harbours_") as tmp:
         for seed in range(args.first, args.first + args.seeds):
             row = run_seed(seed, Path(tmp))
