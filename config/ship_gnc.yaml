@@ -78,7 +78,7 @@ navigation:
       bias_moment_sigma_nm_per_sqrt_s: 2.0e4
       initial_bias_sigma_n: 1.0e6
       initial_bias_moment_sigma_nm: 1.0e8
-      current_sigma_mps_per_sqrt_s: 0.001      # random walk of the earth-fixed current c (estimate: 0.03 m/s drift in 15 min)
+      current_sigma_mps_per_sqrt_s: 0.0002     # random walk of the earth-fixed current c (estimate: 0.006 m/s drift in 15 min)
       initial_current_sigma_mps: 1.0           # initial std of the current (harbour currents stay below ~1.5 m/s)
 
 mpc:

@@ -46,6 +46,19 @@ def brute_first_contact(path):
     return None
 
 
+def random_walk(seed: int, speed: float, turn: float, steps: int) -> list[tuple[float, float, float]]:
+    """Poses (x, y, yaw) of a random walk from a free start, ``speed`` m a step, turning up to ``turn``."""
+    rng = np.random.default_rng(seed)
+    x, y, yaw = -150.0, -100.0, float(rng.uniform(-math.pi, math.pi))
+    path = []
+    for _ in range(steps):
+        yaw += turn * rng.uniform(0.0, 1.0)
+        x += speed * math.cos(yaw)
+        y += speed * math.sin(yaw)
+        path.append((x, y, yaw))
+    return path
+
+
 def test_a_contact_between_two_steps_is_found_and_said_so():
     """10 s apart at 3 m/s the hull jumps 30 m: a 10 m stub between two clear poses is hit."""
     stub = LineString([(0.0, -5.0), (0.0, 5.0)])  # a mooring post's line, 20 m clear of either pose
@@ -61,14 +74,7 @@ def test_a_contact_between_two_steps_is_found_and_said_so():
 def test_the_swept_hull_finds_every_contact_of_a_finely_sampled_path(seed, speed, turn):
     """Poses interpolated 50 times finer between the judged steps (straight in x, y and yaw):
     any contact among them is reported no later than the step that ends its interval."""
-    rng = np.random.default_rng(seed)
-    x, y, yaw = -150.0, -100.0, float(rng.uniform(-math.pi, math.pi))
-    path = []
-    for _ in range(120):
-        yaw += turn * rng.uniform(0.0, 1.0)
-        x += speed * math.cos(yaw)
-        y += speed * math.sin(yaw)
-        path.append((x, y, yaw))
+    path = random_walk(seed, speed, turn, 120)
     judge = HullJudge(LAND, [QUAY], L, B)
     first = next((k for k, p in enumerate(path) if judge.step(float(k), *p) is not None), None)
     fine = None
@@ -128,14 +134,7 @@ def test_a_non_finite_pose_counts_as_contact_never_docked():
 def test_skipping_exact_checks_never_misses_a_contact(seed, speed, turn):
     """Random walks towards land and quay: the judge's first contact step equals the brute
     force polygon test on every step."""
-    rng = np.random.default_rng(seed)
-    x, y, yaw = -150.0, -100.0, float(rng.uniform(-math.pi, math.pi))
-    path = []
-    for _ in range(300):
-        yaw += turn * rng.uniform(0.0, 1.0)
-        x += speed * math.cos(yaw)
-        y += speed * math.sin(yaw)
-        path.append((x, y, yaw))
+    path = random_walk(seed, speed, turn, 300)
     judge = HullJudge(LAND, [QUAY], L, B)
     first = None
     for k, (px, py, pyaw) in enumerate(path):
