@@ -131,9 +131,11 @@ def main() -> None:
                   f"{cores} idle cores (derived); the workers got {cpu / (pool_s * cores):.0%} of the {cores} cores")
         if args.ratio_cases:
             other = study(tmp, args.ratio_cases, 600.0, seed=12).cases  # fresh cases: nothing cached anywhere
+            load_before = os.getloadavg()[0]
             r = executor_ratios(list(other), args.chunk, cores)
             speedup, dask_ratio = r["one"] / r["pool"], r["dask"] / r["pool"]
-            print(f"{args.ratio_cases} such cases in chunks of {args.chunk}, interleaved (executors started once):")
+            print(f"{args.ratio_cases} such cases in chunks of {args.chunk}, interleaved (executors started once; "
+                  f"1-min load average {load_before:.1f} -> {os.getloadavg()[0]:.1f}, others' work included):")
             print(f"  one worker {r['one']:.1f} s, pool of {cores} {r['pool']:.1f} s: {speedup:.2f}x  "
                   f"(target >= 1.8x: {'met' if speedup >= 1.8 else 'NOT met'})")
             print(f"  Dask LocalCluster of {cores} x 1 thread {r['dask']:.1f} s = {dask_ratio:.2f} x the pool  "
