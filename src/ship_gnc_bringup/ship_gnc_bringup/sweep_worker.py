@@ -15,11 +15,15 @@ from ship_plant.fused_rk4 import compiled_kernel
 
 def warm_compiled_plant() -> bool:
     """Load the compiled RK4 for the argument types the plant passes (one zero step);
-    False without numba."""
-    kernel = compiled_kernel()
-    if kernel is None:
+    False without numba or when it fails here (the fork server must not die of it: the
+    workers then compile on first use, as without this module)."""
+    try:
+        kernel = compiled_kernel()
+        if kernel is None:
+            return False
+        kernel(np.zeros(9), np.zeros(3), 0.1, 1, np.zeros(35), 0.0, 0.0, 0.0, 0.0, 0.0, True)
+    except Exception:  # noqa: BLE001 - a warm-up only
         return False
-    kernel(np.zeros(9), np.zeros(3), 0.1, 1, np.zeros(35), 0.0, 0.0, 0.0, 0.0, 0.0, True)
     return True
 
 
