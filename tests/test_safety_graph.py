@@ -19,15 +19,19 @@ def test_a_current_too_strong_for_the_thrusters_aborts_in_open_water_on_both_tra
         graph.stdout[-2000:] + graph.stderr
     direct = run_direct(scenario)
     assert direct.exit_code == 5 and direct.outcome.startswith("aborted: thrust authority: sway")
-    wanted = {"/guidance/corridor", "/mpc/thrust_need", "/ship/ground_truth"}
+    wanted = {"/guidance/corridor", "/mpc/thrust_need", "/ship/ground_truth", "/guidance/mission_state"}
     messages = {t: [] for t in wanted}
     for topic, _, msg in read_bag(tmp_path / "graph" / "bag", topics=wanted):
         messages[topic].append(msg)
     truth = messages["/ship/ground_truth"]
     end_s = truth[-1].header.stamp.sec + 1e-9 * truth[-1].header.stamp.nanosec
-    # held the stand-off point for abort.hold_s, then stopped: the graph within the few steps
-    # the plant takes while ship-gnc run notices and stops it (as after docking)
-    assert direct.sim_s <= end_s <= direct.sim_s + 60.0
+    aborted = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in messages["/guidance/mission_state"]
+               if any(st.message == "aborted" for st in m.status)]
+    # the same loop on both transports: aborted at the same step; the direct run ends after
+    # abort.hold_s of holding, the graph holds at least as long (it stops a few steps later,
+    # as many as the plant takes while ship-gnc run notices: wall-clock latency, not judged here)
+    assert aborted and aborted[0] == direct.sim_s - 600.0
+    assert end_s >= direct.sim_s
     assert direct.report["min_hull_clearance_m"] >= 20.0
     assert len(messages["/guidance/corridor"]) >= 0.9 * len(truth)  # one per step
     assert all(len(m.polygon.points) >= 3 and m.header.frame_id == "map" for m in messages["/guidance/corridor"])
