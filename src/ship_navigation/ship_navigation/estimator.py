@@ -15,8 +15,9 @@ ship does not turn, force and current explain the same drift and the filter spli
 their covariances say; a turn tells them apart.
 
 The measured thrust ``tau`` is the input, taken linear between the two samples.  Pose and
-velocity are measured (``H = [I_6, 0]``).  Prediction integrates the mean with RK4 and
-the covariance with the Jacobian over ``integration_dt_s`` sub-steps.
+velocity are measured (``H = [I_6, 0]``).  Prediction integrates the mean with RK4 over
+``integration_dt_s`` sub-steps and the covariance over the same sub-steps with one Jacobian,
+taken at the start of the interval.
 """
 
 from __future__ import annotations
@@ -121,12 +122,16 @@ class ShipEkf:
         steps = max(1, math.ceil(duration_s / self.settings.integration_dt_s - 1e-9))
         h = duration_s / steps
         x, p = self.x, self.p
+        # one Jacobian per prediction, at the start with the mid-interval thrust: the covariance
+        # needs the linearisation, not its every sub-step (the mean still takes RK4 sub-steps);
+        # 12 model evaluations a step instead of 12 per sub-step
+        f_jac = self._jacobian(x, 0.5 * (tau0 + tau1))
+        phi = np.eye(STATES) + f_jac * h + 0.5 * (f_jac @ f_jac) * h * h
+        q_h = self._q * h
         for k in range(steps):
             tau = tau0 + (tau1 - tau0) * ((k + 0.5) / steps)
-            f_jac = self._jacobian(x, tau)
-            phi = np.eye(STATES) + f_jac * h + 0.5 * (f_jac @ f_jac) * h * h
             x = rk4_step(lambda y, tau=tau: self._f(y, tau), x, h)
-            p = phi @ p @ phi.T + self._q * h
+            p = phi @ p @ phi.T + q_h
         x[2] = wrap_angle(float(x[2]))
         self.x, self.p = x, 0.5 * (p + p.T)
 
