@@ -41,6 +41,16 @@ def test_freeze_limit_is_the_deadline_less_the_margin():
     assert freeze_limit_s(10.0) == 19.5  # real time, 10 s steps: 2 steps
 
 
+def test_a_node_with_its_own_limit_is_stale_only_past_it():
+    """The recorder (disk writes, topic discovery on its one thread) has a longer limit than
+    the control nodes; a control node past the common limit is still named."""
+    beats = {"plant": 9.9, "recorder": 7.0, "mpc": 7.0}
+    own = {"recorder": 10.0}
+    assert stale_nodes(beats, now_s=10.0, limit_s=2.5, own_limits=own) == [("mpc", pytest.approx(3.0))]
+    beats = {"plant": 17.9, "recorder": 7.0, "mpc": 17.9}
+    assert stale_nodes(beats, now_s=18.0, limit_s=2.5, own_limits=own) == [("recorder", pytest.approx(11.0))]
+
+
 def test_stale_nodes_only_while_someone_else_still_beats():
     beats = {"plant": 10.0, "mpc": 7.5, "guidance": 9.9}
     assert stale_nodes(beats, now_s=10.1, limit_s=2.0) == [("mpc", pytest.approx(2.6))]

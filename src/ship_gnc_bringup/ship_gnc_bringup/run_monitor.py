@@ -48,6 +48,10 @@ INTERFERENCE_CONFIRM_S = 1.0
 # heartbeat that arrived meanwhile) before it is named: after the whole machine stalled, the
 # heartbeats queued in the middleware arrive in a burst
 STALE_CONFIRM_S = 0.25
+# the recorder is named after this long without a heartbeat: it is not in the control loop,
+# and its disk writes and topic discovery may hold its one thread for seconds (a fresh CI
+# clone saw 2.8 s on its first graph run, against the control nodes' 2.5 s limit)
+RECORDER_FREEZE_S = 10.0
 # at most this many queued heartbeats are taken per check
 DRAIN_LIMIT = 500
 # wall seconds between two scans of the graph's publishers
@@ -96,14 +100,17 @@ def is_stopped(state: str | None) -> bool:
     return state in ("T", "t")
 
 
-def stale_nodes(last_beat_s: Mapping[str, float], now_s: float, limit_s: float) -> list[tuple[str, float]]:
-    """Nodes whose newest heartbeat is older than ``limit_s``, oldest first, as (name, age).
+def stale_nodes(last_beat_s: Mapping[str, float], now_s: float, limit_s: float,
+                own_limits: Mapping[str, float] | None = None) -> list[tuple[str, float]]:
+    """Nodes whose newest heartbeat is older than ``limit_s`` (or their entry in
+    ``own_limits``), oldest first, as (name, age).
 
     Only while some other node's heartbeat is fresh (younger than ``limit_s / 2``): when every
     heartbeat is old at once, it is the watcher that fell behind, not every node.
     """
+    own = own_limits or {}
     ages = {name: now_s - t for name, t in last_beat_s.items()}
-    stale = sorted(((n, a) for n, a in ages.items() if a > limit_s), key=lambda item: -item[1])
+    stale = sorted(((n, a) for n, a in ages.items() if a > own.get(n, limit_s)), key=lambda item: -item[1])
     fresh = [n for n, a in ages.items() if a <= limit_s / 2.0]
     return stale if fresh else []
 
@@ -351,7 +358,7 @@ class RunMonitor:
                 self.stopped_since.pop(label, None)
         if self.armed_at is not None:
             beats = {label: self.last_beat.get(label, self.armed_at) for label in self.node_labels}
-            stale = dict(stale_nodes(beats, now, self.limit_s))
+            stale = dict(stale_nodes(beats, now, self.limit_s, {"recorder": max(self.limit_s, RECORDER_FREEZE_S)}))
             self.stale_since = {label: self.stale_since.get(label, now) for label in stale}
             confirmed = [label for label, t in self.stale_since.items() if now - t >= STALE_CONFIRM_S]
             if confirmed:
