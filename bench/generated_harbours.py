@@ -22,7 +22,8 @@ without the planner (tests/test_guidance_pure.py's witness: legs and turns check
 hull sweeps): one island with a corner beside the straight line from the start to the
 approach point, and a lagoon entered through a gap; each must plan (target 0 false refusals).
 Run: .venv/bin/python bench/generated_harbours.py [--seeds N] [--first K] [--south-harbour-starts M]
-[--false-refusals N]
+[--false-refusals N] [--current-mps V] [--noise]   (``--current-mps``: every scenario under a current of
+V m/s setting toward a direction drawn from its seed; ``--noise``: measurement noise with the estimator)
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import os
 import sys
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -83,7 +85,20 @@ def metrics(result, berth: tuple[float, float, float], index: ObstacleIndex,
     return underway, final
 
 
-def run_seed(seed: int, tmp: Path) -> dict:
+def disturbances(seed: int, current_mps: float, noise: bool) -> dict:
+    """Scenario overrides: a current of ``current_mps`` setting toward a direction drawn from the
+    seed, and with ``noise`` the measurement noise and the estimator on (none: calm)."""
+    over: dict = {}
+    if current_mps > 0.0:
+        toward = float(np.random.default_rng(seed + 77).uniform(0.0, 360.0))
+        over["disturbances"] = {"seed": seed, "current": {"speed_mps": current_mps, "set_toward_deg": toward}}
+    if noise:
+        over.setdefault("disturbances", {"seed": seed})["noise"] = {"enabled": True}
+        over["navigation"] = {"estimator.enabled": True}
+    return over
+
+
+def run_seed(seed: int, tmp: Path, overrides: dict | None = None) -> dict:
     g = generate(seed)
     map_file = tmp / f"harbour_{seed}.geojson"
     map_file.write_text(json.dumps(g.geojson))
@@ -92,7 +107,7 @@ def run_seed(seed: int, tmp: Path) -> dict:
     row = {"seed": seed, "kind": g.kind, "feasible": g.feasible, "plan_s": planning_time(scenario_file)}
     started = time.perf_counter()
     try:
-        result = run_direct(scenario_file)
+        result = run_direct(scenario_file, overrides or None)
     except ConfigError as exc:
         text = str(exc)
         row.update(outcome="refused", ok=(not g.feasible) and g.expected_refusal in text, wall_s=0.0,
@@ -227,6 +242,9 @@ def main() -> None:
     parser.add_argument("--first", type=int, default=0)
     parser.add_argument("--south-harbour-starts", type=int, default=8)
     parser.add_argument("--false-refusals", type=int, default=0, help="scenes per family (planning only)")
+    parser.add_argument("--current-mps", type=float, default=0.0,
+                        help="a current of this speed toward a direction drawn per seed (default calm)")
+    parser.add_argument("--noise", action="store_true", help="measurement noise on, with the estimator")
     args = parser.parse_args()
     if args.false_refusals:
         false_refusals(args.false_refusals)
@@ -236,7 +254,7 @@ def main() -> None:
               f"{'docked at':>9} {'plan':>7} {'wall':>6}  note")
     with tempfile.TemporaryDirectory(prefix="generated_harbours_") as tmp:
         for seed in range(args.first, args.first + args.seeds):
-            row = run_seed(seed, Path(tmp))
+            row = run_seed(seed, Path(tmp), disturbances(seed, args.current_mps, args.noise))
             rows.append(row)
             dock = f"{row['dock_s']:.0f} s" if row.get("dock_s") is not None else "-"
             print(f"{seed:4d} {row['kind']:17} {row['outcome']:10} {'yes' if row['ok'] else 'NO':5} "
@@ -255,6 +273,8 @@ def summary(rows: list[dict]) -> None:
     n = len(rows)
     docked = [r for r in rows if r["outcome"] == "docked"]
     refused = [r for r in rows if r["outcome"] == "refused"]
+    kinds = Counter(r["outcome"].split(":")[0] for r in rows)
+    print(f"\noutcomes: {dict(kinds)}; contacts with land or a quay: {kinds.get('collision', 0)} (target 0)")
     right = sum(r["ok"] for r in rows)
     under = [r["underway_m"] for r in docked if math.isfinite(r["underway_m"])]
     final = [r["final_mps"] for r in docked if math.isfinite(r["final_mps"])]
