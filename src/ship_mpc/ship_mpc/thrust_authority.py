@@ -153,10 +153,13 @@ class ThrustAuthority:
             turn = rotation_3dof(berth_psi_ned)[:2, :2].T @ rotation_3dof(self._psi)[:2, :2]
             need = np.append(turn @ self._tau[:2], self._tau[2])
         if held.any():
-            share = float(np.max(np.abs(need) / np.where(need >= 0.0, self.u_max, -self.u_min)))
+            share = float(np.max(np.abs(need) / self._limit(need)))
             if share <= 0.0:
-                need = np.where(held, self._held_sign * np.where(self._held_sign >= 0, self.u_max, -self.u_min), 0.0)
+                need = np.where(held, self._held_sign * self._limit(self._held_sign), 0.0)
             elif share < 1.0:
-                need = need / share
-        limit = np.where(need >= 0.0, self.u_max, -self.u_min)
-        return ThrustNeed(need, np.abs(need) / limit, current, estimated)
+                need = need / share  # a positive scale: every DOF keeps its side of the limit
+        return ThrustNeed(need, np.abs(need) / self._limit(need), current, estimated)
+
+    def _limit(self, side: np.ndarray) -> np.ndarray:
+        """The thrust limit per DOF on the side of ``side``'s sign (max for >= 0, |min| below)."""
+        return np.where(side >= 0.0, self.u_max, -self.u_min)
