@@ -128,12 +128,19 @@ mpc:
         margin_per_mps: 5.0          # ... plus this per m/s of the planned speed (m per m/s) ...
         margin_max_m: 8.0            # ... up to this (m)
         horizon_steps: 0             # predicted steps with rows (0: all N)
-        slack_quadratic_per_m2: 1.0e4
-        slack_linear_per_m: 1.0e6
+        slack_quadratic_per_m2: 1.0e3
+        slack_linear_per_m: 1.0e3      # starts low: the exact penalty is kept by the per-step check (a slack
+                                     # on a feasible problem raises it past the multipliers, controller.py);
+                                     # at 1.0e6 an unavoidable violation read from a noisy pose swung the
+                                     # ferry's heading 9 deg and put the stern on the quay (noise seed 8)
       match: exact                   # exact: a state waits for the corridor and speed limit of its step
                                      # once they have come (lockstep) | latest: take what is there
       corridor_max_age_s: 30.0       # a corridor or speed limit older than the state by more (sim s)
                                      # is stale: counted, and the step falls back (see mpc_step)
+    increment_observer:              # the velocity form's increments dx, filtered with the model
+      pose_gain: 0.1                 # (ship_mpc/increment_observer.py): 1 = measured increments (thesis);
+      velocity_gain: 0.1             # lower rejects measurement noise (bench/safe_control.py: 0.1 docks
+      thrust_gain: 1.0               # every noise seed without the estimator, 1.0 none); thrust feedback is noise-free
     thrust_need:                     # mpc/thrust_need: thrust to hold the berth against the disturbance
       model: force                   # force: an earth-fixed disturbance force | current: an equivalent
                                      # current (see ship_mpc/thrust_authority.py for when each is right)

@@ -276,12 +276,15 @@ def direct_first_move(mpc: MpcController, state, ref, limits: StepLimits, previo
 def test_condensed_qp_matches_an_independent_direct_formulation(ferry, wall_m):
     """Thrust bounds pressed and obstacle rows active, the ship at 4 m/s toward a wall (200 m:
     feasible, the rows bind and brake it; 110 m: it cannot stop in time, so the obstacle slack
-    is positive in both formulations): the first move agrees to 1e-6 of the rate bound."""
+    is positive in both formulations): the first move agrees to 1e-6 of the rate bound.  The
+    obstacle slack weighs 1e6 per m here, an exact penalty from the start (the default starts
+    lower and is raised by the controller's check, which the direct formulation does not do)."""
     box = WALL_AHEAD.copy()
     box[1:3, 0] = wall_m
     normals, offsets = half_planes(box)
     limits = StepLimits(normals, offsets)
-    mpc = MpcController(ferry, controller_settings(ferry))
+    mpc = MpcController(ferry, controller_settings(ferry, **{"constraints.obstacle.slack_linear_per_m": 1e6,
+                                                             "constraints.obstacle.slack_quadratic_per_m2": 1e4}))
     state, ref = moving_state(ferry, 4.0), np.array([900.0, 30.0, 5.0 * DEG])
     u_prev = np.array([3.5e6, 0.0, 0.0])
     mpc.u_prev = u_prev.copy()

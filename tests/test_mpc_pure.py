@@ -92,7 +92,8 @@ def recorded_qps(ferry, solver):
         (answer, nav_out), = rec.answers
         assert answer.step is not None and answer.step.status == "optimal", answer
         state, ref = nav_out.nav.state, nav_out.nav.reference_b
-        f = mpc.qp.linear_term(mpc.initial_state(state), mpc.reference_vector(state, ref))
+        # the QP's own initial state: the increments as the controller's observer estimated them
+        f = mpc.qp.linear_term(answer.step.x0, mpc.reference_vector(state, ref))
         out.append((f, mpc.qp.row_upper(u_before), answer.u - u_before))
         loop.finish_step()
     return mpc, out

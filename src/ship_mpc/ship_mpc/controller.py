@@ -28,6 +28,7 @@ import numpy as np
 import scipy.linalg
 
 from ship_gnc_common.vessel import Vessel
+from ship_mpc.increment_observer import IncrementObserver
 from ship_mpc.condensed_qp import INACTIVE_ROW, QpData, build_qp
 from ship_mpc.linear_model import DiscreteModel, integral_action, plain_model, thruster_model
 from ship_mpc.qp_backends import QpBackend, QpSolution, make_backend
@@ -70,6 +71,8 @@ class MpcSettings:
     obstacle_steps: int = 0  # predicted steps with obstacle rows (0: the whole horizon)
     hull_points_body: np.ndarray | None = None  # (P, 2) FRD points whose predictions the rows keep inside
     slack_tolerance: float = 1e-9  # a slack above this is a violation to be checked
+    increment_gains: tuple[float, float, float] = (1.0, 1.0, 1.0)  # observer of dx (pose, velocity,
+    # thrust increments; 1: measured, the thesis): see increment_observer
 
 
 @dataclass(frozen=True)
@@ -146,6 +149,8 @@ def validate(settings: MpcSettings) -> list[tuple[str, str]]:
     for name in ("obstacle_margin_m", "obstacle_margin_per_mps", "obstacle_margin_max_m"):
         if not (math.isfinite(getattr(s, name)) and getattr(s, name) >= 0.0):
             problems.append((name, "must be finite and >= 0"))
+    if len(s.increment_gains) != 3 or not all(0.0 < g <= 1.0 for g in s.increment_gains):
+        problems.append(("increment_gains", "three gains (pose, velocity, thrust) in (0, 1]"))
     if s.obstacle_rows_per_step > 0 and (s.hull_points_body is None or np.asarray(s.hull_points_body).ndim != 2):
         problems.append(("hull_points_body", "obstacle rows need the hull points (P x 2, FRD)"))
     return problems
@@ -208,10 +213,16 @@ class MpcController:
                                               s.obstacle_steps)
         self._upper = np.zeros(self.qp.a.shape[0])
         self._a_rows: np.ndarray | None = None
+        self.increments = IncrementObserver(self.model.a[:9, :9], self.model.b[:9], *s.increment_gains) \
+            if self.rate_form else None
+        self._du_applied = np.zeros(3)  # u(k-1) - u(k-2): the command change the ship was given
 
     def reset(self, u_prev: np.ndarray) -> None:
         """Start from the command ``u_prev`` (e.g. the measured thrust) with no plan."""
         self.u_prev = np.asarray(u_prev, dtype=float).copy()
+        self._du_applied = np.zeros(3)
+        if self.increments is not None:
+            self.increments.reset()
         self._plan = None
         self._plan_eta = None
         self.failures = 0
@@ -243,14 +254,18 @@ class MpcController:
         if state.shape != (18,) or eta_ref_b.shape != (3,):
             raise ValueError(f"expected the 18-element state and a 3-element reference, got shapes "
                              f"{state.shape} and {eta_ref_b.shape}")
-        x0 = self._x0_of_state @ state
         # a NaN or Inf anywhere makes the sum non-finite: one check instead of one per element
         if not math.isfinite(float(state.sum() + eta_ref_b.sum())):
-            return self._fallback(x0, "non-finite state or reference", 0, 0.0)
+            return self._fallback(self._x0_of_state @ state, "non-finite state or reference", 0, 0.0)
+        measured = state
+        if self.increments is not None and not self.increments.passthrough:
+            state = state.copy()
+            state[:9] = self.increments.update(measured[:9], self._du_applied)
+        x0 = self._x0_of_state @ state
         # f = F x0 + G r + f_c with x0 and r linear in (state, reference): F and G folded into
         # two constant maps in __init__, so a step costs two products (see _fold_linear_term)
         f = self._f_of_state @ state + self._f_of_ref @ eta_ref_b + self.f_const
-        upper, obstacles = self._bounds(state, x0, limits)
+        upper, obstacles = self._bounds(measured, x0, limits)
         sol = self._solve(f, upper, x0, obstacles)
         if not sol.ok:
             return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s)
@@ -272,6 +287,7 @@ class MpcController:
             return self._fallback(x0, "non-finite solution", sol.iterations, sol.solve_time_s)
         self.failures = 0
         self._plan = plan
+        self._du_applied = u - self.u_prev
         self.u_prev = u
         slacks = {g.name: max(float(sol.z[g.slack_index]), 0.0) for g in self.qp.groups}
         step = MpcStep(u.copy(), "optimal", sol.status, sol.iterations, sol.solve_time_s,
@@ -382,6 +398,7 @@ class MpcController:
             status = "zero"
         if not np.all(np.isfinite(u)):
             u, status = np.zeros(3), "zero"
+        self._du_applied = u - self.u_prev
         self.u_prev = u
         return MpcStep(u.copy(), status, why, iterations, solve_time_s, 0.0)
 

@@ -96,6 +96,7 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
     # a slack counts as a violation above the solver's own accuracy (DAQP is exact; OSQP's
     # slacks come back at its tolerance, which must not trigger the exact-penalty re-solve)
     rows["slack_tolerance"] = 1e-9 if p["solver"] == "daqp" else 100.0 * float(p["osqp.eps_abs"])
+    rows["increment_gains"] = tuple(float(p[f"increment_observer.{k}_gain"]) for k in ("pose", "velocity", "thrust"))
     result = MpcSettings(formulation=formulation, sample_time_s=ts, horizon_steps=horizon_steps(p),
                          terminal_cost=terminal, u_min=lo, u_max=hi, du_max=du_max,
                          solver=str(p["solver"]), solver_settings=solver_settings,
@@ -106,7 +107,8 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
               "q_output": "scaled/thesis/plain weights", "q_terminal": "thesis.q_terminal",
               "q_input": "scaled.input_rate_per_bound / thesis.q_input_rate / plain.q_input",
               "q_delta": "scaled weights", "du_max": "input_rate_max_per_s", "u_min": "vessel thrusters",
-              "max_failures": "max_consecutive_failures", "horizon_steps": "horizon_steps"}
+              "max_failures": "max_consecutive_failures", "horizon_steps": "horizon_steps",
+              "increment_gains": "increment_observer.pose_gain/velocity_gain/thrust_gain"}
     for name, message in validate(result):
         raise ConfigError(source, key_of.get(name, name), message)
     return result
