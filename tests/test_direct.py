@@ -180,7 +180,7 @@ def test_ship_gnc_run_direct_writes_the_bag_report_and_figures(tmp_path):
     assert again.returncode == 2 and "a bag is already there" in again.stderr
 
 
-def test_noise_with_the_estimator_off_is_warned_about_before_the_run():
+def test_noise_with_the_estimator_and_the_increment_observer_off_is_warned_about_before_the_run():
     import tempfile
     from pathlib import Path
 
@@ -192,8 +192,10 @@ def test_noise_with_the_estimator_off_is_warned_about_before_the_run():
             return stack_warnings(stack_parameters(path, extra=extra))
 
     noisy = {"disturbances": {"noise": {"enabled": True}}}
-    assert any("estimator.enabled: true" in w for w in warnings(noisy))
-    assert not any("estimator" in w for w in warnings({**noisy, "navigation": {"estimator.enabled": True}}))
+    raw = {**noisy, "mpc": {"increment_observer.pose_gain": 1.0, "increment_observer.velocity_gain": 1.0}}
+    assert any("estimator.enabled: true" in w for w in warnings(raw))
+    assert not any("estimator" in w for w in warnings(noisy))  # the default observer filters the increments
+    assert not any("estimator" in w for w in warnings({**raw, "navigation": {"estimator.enabled": True}}))
     assert not any("estimator" in w for w in warnings({}))
 
 

@@ -354,9 +354,11 @@ def test_the_graph_runs_a_case_as_the_direct_simulator_does(tmp_path):
     for key in ("time_to_dock_s", "waypoint_switches"):
         assert graph[key] == direct[key], key
     # the graph's bag goes on for a few steps after docking (its report reads the bag's end):
-    # sim time and final error move with that stop, the clearance of the berth area does not
+    # sim time and final error move with that stop, and the clearance by at most the distance
+    # a docked ship (slower than docked.speed_mps, 0.2 m/s) can sail in the extra time
     assert graph["sim_s"] >= direct["sim_s"] >= graph["time_to_dock_s"]
-    assert graph["min_hull_clearance_m"] == pytest.approx(direct["min_hull_clearance_m"], rel=1e-3)
+    extra_m = (graph["sim_s"] - direct["sim_s"]) * 0.2
+    assert graph["min_hull_clearance_m"] == pytest.approx(direct["min_hull_clearance_m"], abs=extra_m + 1e-6)
 
 
 def test_the_fork_servers_module_loads_the_compiled_plant_for_the_workers():

@@ -200,10 +200,13 @@ def stack_parameters(scenario: str | Path, *, realtime: bool = False,
 def stack_warnings(params: StackParameters) -> list[str]:
     """What the user should know before the run starts, in words (printed, never refused)."""
     out = list(params.mission.warnings)
-    if bool(params.plant.get("noise.enabled", False)) and not bool(params.navigation.get("estimator.enabled", False)):
-        out.append("measurement noise with the navigation estimator off (thesis 3.1: raw measurements): the "
-                   "velocity-form MPC acts on the noise, and in bench/safe_control.py 7 of 8 noise seeds touched "
-                   "the quay this way; set navigation estimator.enabled: true")
+    raw = not bool(params.navigation.get("estimator.enabled", False))
+    unfiltered = all(float(params.mpc.get(f"increment_observer.{k}_gain", 1.0)) >= 1.0 for k in ("pose", "velocity"))
+    if bool(params.plant.get("noise.enabled", False)) and raw and unfiltered:
+        out.append("measurement noise with the navigation estimator off and the MPC's increment observer off "
+                   "(gains 1, the thesis: raw increments): the velocity-form MPC acts on the noise, and in "
+                   "bench/safe_control.py 8 of 9 noise seeds touched the quay this way; set navigation "
+                   "estimator.enabled: true or mpc increment_observer gains below 1 (default 0.1)")
     return out
 
 
