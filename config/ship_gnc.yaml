@@ -74,8 +74,15 @@ navigation:
       yaw_rate_sigma_degps: 0.05
       acceleration_sigma_mps2: 0.0005  # process noise (white acceleration) on u, v
       yaw_acceleration_sigma_degps2: 0.0005
-      bias_force_sigma_n_per_sqrt_s: 200.0     # random walk of the earth-fixed bias b
-      bias_moment_sigma_nm_per_sqrt_s: 2.0e4
+      bias_force_sigma_n_per_sqrt_s: 2.0e3     # random walk of the earth-fixed bias b (estimate, below)
+      bias_moment_sigma_nm_per_sqrt_s: 2.0e6   # the yaw moment of a 20 m/s wind on the ferry (Fossen's model,
+                                               # vessel file: q c_n A_L L ~ 2e7 N m, 45 deg off the bow) flips
+                                               # sign in a 90 deg turn of ~300 s: 4e7/sqrt(300) ~ 2e6 N m/sqrt(s)
+                                               # (estimate); at 2e4 the heading estimate
+                                               # lagged 2.3 deg in such a turn and the hull touched the quay
+                                               # (study south_harbour_wind). The force's walk stays well
+                                               # under that rate (5e4 N/sqrt(s)) so that a constant bias and a
+                                               # current stay apart (tests/test_navigation_pure.py)
       initial_bias_sigma_n: 1.0e6
       initial_bias_moment_sigma_nm: 1.0e8
       current_sigma_mps_per_sqrt_s: 0.0002     # random walk of the earth-fixed current c (estimate: 0.006 m/s drift in 15 min)
@@ -205,7 +212,9 @@ guidance:
       near_berth_ship_lengths: 3.0
       final_mps: 0.3                 # in the last final_distance_m
       final_distance_m: 50.0
-      arrival_mps: 0.15              # at the berth (berthing below ~0.15 m/s, fender design practice) ...
+      arrival_mps: 0.12              # at the berth: 0.03 below the berthing limit (~0.15 m/s, fender design
+                                     # practice), the margin for measurement noise: aiming at 0.15, 3 of 18
+                                     # noise runs arrived at 0.153-0.154 (bench/safe_control.py) ...
       arrival_distance_m: 5.0        # ... over this last stretch: the docking distance (docked.position_m)
       deceleration_mps2: 0.005       # the schedule is reachable braking at this (measured: the MPC brakes
                                      # the ferry at ~0.008; full astern thrust would give ~0.14)

@@ -42,7 +42,7 @@ class SpeedScheduleSettings:
     near_berth_ship_lengths: float = 3.0
     final_mps: float = 0.3
     final_distance_m: float = 50.0
-    arrival_mps: float = 0.15
+    arrival_mps: float = 0.12
     arrival_distance_m: float = 5.0
     deceleration_mps2: float = 0.005
     sway_max_mps: float = 0.5
