@@ -80,6 +80,11 @@ def vector_enu_to_ned(vec_enu: np.ndarray) -> np.ndarray:
     return vector_ned_to_enu(vec_enu)
 
 
+def vectors_enu_to_ned(vecs_enu: np.ndarray) -> np.ndarray:
+    """Vectorised :func:`vector_enu_to_ned` for (K, 2) arrays: the columns swapped (a copy)."""
+    return np.asarray(vecs_enu, dtype=float)[:, ::-1].copy()
+
+
 def yaw_to_quaternion_xyzw(yaw_rad: float) -> tuple[float, float, float, float]:
     """Quaternion (x, y, z, w) of a pure rotation about +z by ``yaw_rad``."""
     half = 0.5 * yaw_rad

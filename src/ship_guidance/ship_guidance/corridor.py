@@ -77,9 +77,14 @@ def free_seed(hull: Polygon, path: np.ndarray, obstacles: shapely.Geometry) -> P
         return geom.area > 0 and not geom.buffer(-INSIDE_TOLERANCE_M).intersects(obstacles)
 
     lo, hi = 1, len(path)
+    if hi > 1 and not seed(hi).intersects(obstacles):
+        # the whole path's hull touches nothing (most steps): the prefix hulls inside it touch
+        # nothing either (GEOS hulls keep input points, its predicates are exact), so the
+        # checks below would end here too - with this very polygon
+        return seeds[hi]
     if not free(seed(1)):
         return Point(path[0]).buffer(INSIDE_TOLERANCE_M)
-    if hi > 1 and free(seed(hi)):  # the whole path free (most steps): where the search would end
+    if hi > 1 and free(seed(hi)):  # the whole path free: where the search would end
         return seed(hi)
     while lo < hi:  # the same search as without the check above (its answer is cached for it)
         mid = (lo + hi + 1) // 2
@@ -91,13 +96,20 @@ def free_seed(hull: Polygon, path: np.ndarray, obstacles: shapely.Geometry) -> P
 
 
 def cut(region: Polygon, point: np.ndarray, normal: np.ndarray, extent: float) -> Polygon:
-    """``region`` intersected with the half-plane ``normal' (p - point) <= 0``."""
-    n = normal / np.linalg.norm(normal)
-    t = np.array([-n[1], n[0]])
+    """``region`` intersected with the half-plane ``normal' (p - point) <= 0``.
+
+    The half-plane's four corners in Python floats: the arithmetic of the 2-vector form
+    ``p + t big - n big`` term by term (a numpy call per term costs more than the sum)."""
+    normal = np.asarray(normal, dtype=float)
+    length = float(np.sqrt(normal.dot(normal)))  # np.linalg.norm's own arithmetic for a vector
+    n0, n1 = float(normal[0]) / length, float(normal[1]) / length
     big = 4.0 * extent
-    p = np.asarray(point, dtype=float)
-    half = shapely.polygons(np.array([p + t * big, p + t * big - n * big, p - t * big - n * big, p - t * big]))
-    out = region.intersection(half)
+    p0, p1 = float(point[0]), float(point[1])
+    tb0, tb1 = -n1 * big, n0 * big  # the tangent t = (-n1, n0) times big
+    nb0, nb1 = n0 * big, n1 * big
+    half = shapely.polygons([(p0 + tb0, p1 + tb1), (p0 + tb0 - nb0, p1 + tb1 - nb1),
+                             (p0 - tb0 - nb0, p1 - tb1 - nb1), (p0 - tb0, p1 - tb1)])
+    out = shapely.intersection(region, half)
     return out if isinstance(out, Polygon) else Polygon()
 
 
@@ -132,37 +144,67 @@ def obstacle_edges(obstacles: shapely.Geometry) -> np.ndarray:
 def _point_to_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distances and feet of points ``p`` on segments ``a``-``b`` (all broadcast to (..., 2))."""
     ab = b - a
-    length2 = np.maximum(np.einsum("...i,...i->...", ab, ab), 1e-300)
-    t = np.clip(np.einsum("...i,...i->...", p - a, ab) / length2, 0.0, 1.0)
+    return _feet(p, a, ab, np.maximum(np.einsum("...i,...i->...", ab, ab), 1e-300))
+
+
+def _feet(p: np.ndarray, a: np.ndarray, ab: np.ndarray, length2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_point_to_segments` with the segments' vectors ``ab`` and squared lengths given
+    (``length2`` at least 1e-300).  ``sqrt(d'd)`` is the arithmetic ``np.linalg.norm(d, axis=-1)``
+    does (squares summed in order), and clamping is ``np.clip``'s, in two calls."""
+    t = np.einsum("...i,...i->...", p - a, ab)
+    t /= length2
+    np.maximum(t, 0.0, out=t)
+    np.minimum(t, 1.0, out=t)
     foot = a + t[..., None] * ab
-    return np.linalg.norm(p - foot, axis=-1), foot
+    d = p - foot
+    return np.sqrt(np.einsum("...i,...i->...", d, d)), foot
 
 
-def nearest_edge(seed_vertices: np.ndarray, edges: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+class _SeedSides:
+    """A convex seed polygon's vertices and sides, for :func:`nearest_edge` (built once per
+    corridor: every cut measures from the same seed)."""
+
+    def __init__(self, vertices: np.ndarray) -> None:
+        self.v = v = vertices
+        self.a = v[None]
+        self.ab = (np.concatenate((v[1:], v[:1])) - v)[None]
+        self.length2 = np.maximum(np.einsum("...i,...i->...", self.ab, self.ab), 1e-300)
+
+
+def nearest_edge(seed_vertices: np.ndarray | _SeedSides, edges: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     """The edge nearest to a convex polygon that no edge crosses, and the nearest pair of points
     (on the polygon, on the edge): the least of every polygon vertex to every edge and every
-    edge end to every polygon side, which is the exact distance of two disjoint convex sets."""
-    v = seed_vertices
-    a, b = edges[:, 0], edges[:, 1]
-    d_v, feet_v = _point_to_segments(v[:, None, :], a[None], b[None])  # (m, S): vertex -> edge
+    edge end to every polygon side, which is the exact distance of two disjoint convex sets.
+    Ties go to the lowest edge index, then to a vertex over an edge end, then to the first."""
+    sides = seed_vertices if isinstance(seed_vertices, _SeedSides) else _SeedSides(np.asarray(seed_vertices))
+    v = sides.v
+    a = edges[:, 0]
+    ab = edges[:, 1] - a
+    length2 = np.maximum(np.einsum("...i,...i->...", ab, ab), 1e-300)
+    d_v, feet_v = _feet(v[:, None, :], a[None], ab[None], length2[None])  # (m, S): vertex -> edge
     ends = edges.reshape(-1, 2)  # (2S, 2)
-    d_e, feet_e = _point_to_segments(ends[:, None, :], v[None], np.roll(v, -1, axis=0)[None])  # (2S, m)
-    iv = np.argmin(d_v, axis=0)  # per edge, the nearest vertex
-    best_v = d_v[iv, np.arange(len(edges))]
-    ie = np.argmin(d_e, axis=1)  # per edge end, the nearest side
-    per_end = d_e[np.arange(len(ends)), ie].reshape(-1, 2)
-    end_pick = np.argmin(per_end, axis=1)
-    best_e = per_end[np.arange(len(edges)), end_pick]
+    d_e, feet_e = _feet(ends[:, None, :], sides.a, sides.ab, sides.length2)  # (2S, m): end -> side
+    best_v = d_v.min(axis=0)  # per edge, from its nearest vertex
+    per_end = d_e.min(axis=1).reshape(-1, 2)  # per edge end, from its nearest side
+    best_e = per_end.min(axis=1)
     s = int(np.argmin(np.minimum(best_v, best_e)))
     if best_v[s] <= best_e[s]:
-        return s, v[iv[s]].copy(), feet_v[iv[s], s].copy()
-    end = 2 * s + int(end_pick[s])
-    return s, feet_e[end, ie[end]].copy(), ends[end].copy()
+        iv = int(np.argmin(d_v[:, s]))
+        return s, v[iv].copy(), feet_v[iv, s].copy()
+    end = 2 * s + int(np.argmin(per_end[s]))
+    return s, feet_e[end, int(np.argmin(d_e[end]))].copy(), ends[end].copy()
 
 
-def _edges_in(edges: np.ndarray, window: tuple[float, float, float, float]) -> np.ndarray:
+def edge_boxes(edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per edge the bounding box's low and high corner (S, 2) each (once per map)."""
+    edges = np.asarray(edges, dtype=float).reshape(-1, 2, 2)
+    return edges.min(axis=1), edges.max(axis=1)
+
+
+def _edges_in(edges: np.ndarray, window: tuple[float, float, float, float],
+              boxes: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """The edges whose bounding box meets ``window`` (minx, miny, maxx, maxy)."""
-    lo, hi = edges.min(axis=1), edges.max(axis=1)
+    lo, hi = edge_boxes(edges) if boxes is None else boxes
     minx, miny, maxx, maxy = window
     keep = (hi[:, 0] >= minx) & (lo[:, 0] <= maxx) & (hi[:, 1] >= miny) & (lo[:, 1] <= maxy)
     return edges[keep]
@@ -172,22 +214,25 @@ def _clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -> np.ndar
     """The parts of the edges strictly on the seed's side of the cut ``normal' (p - q) <= 0``."""
     side = (edges - q) @ normal  # (S, 2)
     inside = side < -INSIDE_TOLERANCE_M
-    keep = inside.any(axis=1)
-    edges, side, inside = edges[keep].copy(), side[keep], inside[keep]
-    crossing = ~inside.all(axis=1)
-    if np.any(crossing):
-        e, sd = edges[crossing], side[crossing]
-        t = sd[:, 0] / (sd[:, 0] - sd[:, 1])  # where the edge meets the cut line
-        meet = e[:, 0] + t[:, None] * (e[:, 1] - e[:, 0])
-        outer = ~inside[crossing]  # the end beyond (or on) the line moves onto it
-        e[outer[:, 0], 0] = meet[outer[:, 0]]
-        e[outer[:, 1], 1] = meet[outer[:, 1]]
-        edges[crossing] = e
+    in0, in1 = inside[:, 0], inside[:, 1]
+    keep = in0 | in1
+    crossing = keep ^ (in0 & in1)
+    if not crossing.any():
+        return edges[keep]
+    edges, side, inside, crossing = edges[keep], side[keep], inside[keep], crossing[keep]
+    e, sd = edges[crossing], side[crossing]
+    t = sd[:, 0] / (sd[:, 0] - sd[:, 1])  # where the edge meets the cut line
+    meet = e[:, 0] + t[:, None] * (e[:, 1] - e[:, 0])
+    outer = ~inside[crossing]  # the end beyond (or on) the line moves onto it
+    e[outer[:, 0], 0] = meet[outer[:, 0]]
+    e[outer[:, 1], 1] = meet[outer[:, 1]]
+    edges[crossing] = e
     return edges
 
 
 def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
-             settings: CorridorSettings = CorridorSettings(), edges: np.ndarray | None = None) -> np.ndarray:
+             settings: CorridorSettings = CorridorSettings(), edges: np.ndarray | None = None,
+             edge_bounds: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Vertices (M, 2), counter-clockwise, of a convex free-water polygon containing the ship
     outline ``hull`` and as much of ``path`` (ship position first) as a convex free region can.
 
@@ -198,10 +243,11 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     the ship's heading; the edges beyond it are dropped, those crossing it clipped.  An edge is
     convex, so every cut keeps the whole seed and drops at least the edge it came from; when
     no edge is left the region holds no obstacle boundary and, containing the free seed, is
-    free water.  Raises ValueError when the ship's centre is inside an obstacle.
+    free water.  ``edge_bounds``: :func:`edge_boxes` of ``edges`` (once per map; computed
+    here when None).  Raises ValueError when the ship's centre is inside an obstacle.
     """
     path = np.asarray(path, dtype=float).reshape(-1, 2)
-    if not np.all(np.isfinite(path)) or not hull.is_valid:
+    if not np.isfinite(path).all() or not hull.is_valid:
         raise ValueError("corridor: non-finite path or invalid hull")
     if not shapely.is_prepared(obstacles):
         shapely.prepare(obstacles)  # in place, once per map: the seed search's predicates reuse its index
@@ -212,18 +258,18 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     seed = free_seed(hull, path, obstacles)
     minx, miny, maxx, maxy = seed.bounds
     w = settings.max_half_width_m
-    window = box(minx - w, miny - w, maxx + w, maxy + w)
+    bounds = (minx - w, miny - w, maxx + w, maxy + w)
     extent = max(maxx - minx, maxy - miny) + 2.0 * w
-    local = _edges_in(np.asarray(edges, dtype=float).reshape(-1, 2, 2), window.bounds)
-    seed_vertices = np.asarray(seed.exterior.coords, dtype=float)[:-1, :2]
-    centre = seed_vertices.mean(axis=0)
-    region = window
+    local = _edges_in(np.asarray(edges, dtype=float).reshape(-1, 2, 2), bounds, edge_bounds)
+    seed_vertices = shapely.get_coordinates(seed)[:-1]
+    sides = _SeedSides(seed_vertices)
+    region = box(*bounds)
     for _ in range(settings.max_cuts):
         if not len(local):
             break
-        i, on_seed, q = nearest_edge(seed_vertices, local)
+        i, on_seed, q = nearest_edge(sides, local)
         normal = q - on_seed
-        gap = float(np.linalg.norm(normal))
+        gap = float(np.sqrt(normal.dot(normal)))  # np.linalg.norm's arithmetic for a vector
         if gap > INSIDE_TOLERANCE_M:
             normal = normal / gap
         else:  # the edge touches the seed: cut along the edge itself, on the far side of the seed
@@ -231,7 +277,7 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
             if not np.linalg.norm(along) > 0.0:
                 raise ValueError("corridor: an obstacle reaches into the seed")
             normal = np.array([along[1], -along[0]]) / np.linalg.norm(along)
-            if normal @ (q - centre) < 0.0:
+            if normal @ (q - seed_vertices.mean(axis=0)) < 0.0:
                 normal = -normal
         region = cut(region, q, normal, extent)
         if region.is_empty:
@@ -240,4 +286,4 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     if len(local):  # a ragged coast used up the cuts: take the seed itself, which is free water
         region = seed
     region = shapely.geometry.polygon.orient(region.simplify(0.0), sign=1.0)
-    return np.array(region.exterior.coords[:-1])
+    return shapely.get_coordinates(region)[:-1]

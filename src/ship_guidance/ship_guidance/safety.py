@@ -17,11 +17,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 from shapely.geometry import LineString, Point, Polygon
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, coerce
-from ship_guidance.corridor import CorridorSettings, corridor, obstacle_edges, obstacles_of, route_ahead
+from ship_guidance.corridor import CorridorSettings, corridor, edge_boxes, obstacle_edges, obstacles_of, route_ahead
 
 DOFS = ("surge", "sway", "yaw")
 
@@ -78,7 +79,7 @@ def hull_polygon(x: float, y: float, yaw: float, length_m: float, beam_m: float)
     body = [(-half_l, -half_b), (half_l - beam_m, -half_b), (half_l, 0.0), (half_l - beam_m, half_b),
             (-half_l, half_b)]
     c, s = math.cos(yaw), math.sin(yaw)
-    return Polygon([(x + c * px - s * py, y + s * px + c * py) for px, py in body])
+    return shapely.polygons([(x + c * px - s * py, y + s * px + c * py) for px, py in body])
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,9 @@ class SafetyMonitor:
         self.harbour = harbour
         self.obstacles = obstacles_of(harbour.land, list(harbour.quays))
         self.edges = obstacle_edges(self.obstacles)  # the corridor's cuts, once per map
+        self.edge_bounds = edge_boxes(self.edges)
         self.waypoints = list(waypoints)
+        self._ahead: dict[int, np.ndarray] = {}  # the waypoints from index k on, (K, 2), per k
         self.length_m, self.beam_m = float(length_m), float(beam_m)
         self.u_min, self.u_max = np.asarray(u_min, dtype=float), np.asarray(u_max, dtype=float)
         self.damping = None if damping_matrix is None else np.asarray(damping_matrix, dtype=float)
@@ -116,12 +119,15 @@ class SafetyMonitor:
         """
         if not self.settings.corridor_enabled:
             return None
-        ahead = np.array([[w.x_m, w.y_m] for w in self.waypoints[active:]]).reshape(-1, 2)
+        ahead = self._ahead.get(active)
+        if ahead is None:
+            ahead = self._ahead[active] = np.array([[w.x_m, w.y_m] for w in self.waypoints[active:]]).reshape(-1, 2)
         cs = self.settings.corridor
         reach = min(cs.lookahead_m, max(cs.min_lookahead_m, speed_limit_mps * cs.lookahead_s))
         path = route_ahead(np.array([x, y]), ahead, reach, cs.sample_spacing_m)
         try:
-            return corridor(self.obstacles, hull_polygon(x, y, yaw, self.length_m, self.beam_m), path, cs, self.edges)
+            return corridor(self.obstacles, hull_polygon(x, y, yaw, self.length_m, self.beam_m), path, cs, self.edges,
+                            self.edge_bounds)
         except ValueError:
             self.corridor_failures += 1
             return None

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ship_gnc_common.frames import rotation_3dof, vector_enu_to_ned
+from ship_gnc_common.frames import rotation_3dof, vectors_enu_to_ned
 from ship_mpc.condensed_qp import INACTIVE_ROW, QpData
 
 MIN_EDGE_M = 1e-6  # shorter polygon edges carry no direction and are dropped
@@ -40,23 +40,34 @@ def half_planes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Either orientation; a repeated closing vertex and zero-length edges are dropped.
     Raises ValueError for fewer than three distinct vertices, non-finite or non-convex input.
+    A corridor has a handful of vertices, so the per-call cost is numpy's per-call overhead:
+    the next-vertex arrays are slices (not ``np.roll``) and lengths ``sqrt(dx^2 + dy^2)``
+    written out (the arithmetic ``np.linalg.norm`` does, bit for bit).
     """
     pts = np.asarray(vertices, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
+    if pts.ndim != 2 or pts.shape[1] != 2 or not np.isfinite(pts).all():
         raise ValueError("corridor vertices must be finite (x, y) pairs")
-    keep = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1) > MIN_EDGE_M
-    pts = pts[keep]
+    edges = np.concatenate((pts[1:], pts[:1])) - pts
+    keep = np.sqrt(edges[:, 0] * edges[:, 0] + edges[:, 1] * edges[:, 1]) > MIN_EDGE_M
+    if not keep.all():
+        pts = pts[keep]
+        edges = np.concatenate((pts[1:], pts[:1])) - pts
     if len(pts) < 3:
         raise ValueError(f"corridor needs at least 3 distinct vertices, got {len(pts)}")
-    edges = np.roll(pts, -1, axis=0) - pts
-    cross = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
-    scale = float(np.max(np.abs(edges))) ** 2
-    if not (np.all(cross >= -1e-9 * scale) or np.all(cross <= 1e-9 * scale)) or abs(float(np.sum(cross))) == 0.0:
+    ex, ey = edges[:, 0], edges[:, 1]
+    cross = ex * np.concatenate((ey[1:], ey[:1])) - ey * np.concatenate((ex[1:], ex[:1]))
+    scale = float(np.abs(edges).max()) ** 2
+    total = float(cross.sum())
+    if not ((cross >= -1e-9 * scale).all() or (cross <= 1e-9 * scale).all()) or abs(total) == 0.0:
         raise ValueError("corridor polygon is not convex")
-    sign = 1.0 if np.sum(cross) > 0 else -1.0  # counter-clockwise: outward normal is the edge turned right
-    normals = sign * np.column_stack([edges[:, 1], -edges[:, 0]])
-    normals /= np.linalg.norm(normals, axis=1)[:, None]
-    offsets = np.einsum("ij,ij->i", normals, pts)
+    normals = np.empty_like(edges)  # counter-clockwise: the outward normal is the edge turned right
+    if total > 0:
+        normals[:, 0], normals[:, 1] = ey, -ex
+    else:
+        normals[:, 0], normals[:, 1] = -ey, ex
+    nx, ny = normals[:, 0], normals[:, 1]
+    normals /= np.sqrt(nx * nx + ny * ny)[:, None]
+    offsets = normals[:, 0] * pts[:, 0] + normals[:, 1] * pts[:, 1]
     return normals, offsets
 
 
@@ -66,7 +77,7 @@ def corridor_in_vessel_frame(vertices_enu: np.ndarray, origin_ned: np.ndarray) -
     pts = np.asarray(vertices_enu, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2:
         raise ValueError("corridor vertices must be (x east, y north) pairs")
-    ned = np.array([vector_enu_to_ned(p) for p in pts]) - np.asarray(origin_ned[:2], dtype=float)
+    ned = vectors_enu_to_ned(pts) - np.asarray(origin_ned[:2], dtype=float)
     rot = rotation_3dof(float(origin_ned[2]))[:2, :2]
     return half_planes(ned @ rot)  # rows: R(psi)^T (p - o)
 
@@ -103,36 +114,49 @@ class ObstacleRows:
         """Linearise every edge's row for every step: half-planes ``n' p <= d`` in the
         vessel-parallel frame, the QP's initial state ``x0`` and the previous plan's poses
         (N x 3, this frame; None: the free response stands in).  Row ``(k, j)`` reads
-        ``g_kj' pose_k <= h_kj`` on the predicted pose ``[x, y, psi]`` of step k."""
+        ``g_kj' pose_k <= h_kj`` on the predicted pose ``[x, y, psi]`` of step k.
+
+        Written for small arrays (N x M x P of ~20 x 6 x 5): 2-vector dot products spelled
+        out and only the two chosen hull points' derivatives formed; the same arithmetic, in
+        the same order, as the einsum form (tests/test_obstacle_rows_exact.py keeps it so)."""
         qp, n = self.qp, self.qp.horizon
         normals = np.asarray(normals, dtype=float)
         self._free = free = (qp.pose_x0 @ x0).reshape(n, 3)  # the prediction with zero input changes
         guide = free if previous is None else previous
         # margin per step from the planned speed: wider where the plan is fast
-        path = np.vstack([np.zeros((1, 2)), guide[:, :2]])
-        speed = np.linalg.norm(np.diff(path, axis=0), axis=1) / self.ts
+        step = np.empty((n, 2))
+        step[0] = guide[0, :2]
+        np.subtract(guide[1:, :2], guide[:-1, :2], out=step[1:])
+        speed = np.sqrt(step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1]) / self.ts
         margin = np.minimum(self.margin_m + self.margin_per_mps * speed, self.margin_max_m)  # (n,)
         offsets = np.asarray(offsets, dtype=float)[None, :] - margin[:, None]  # (n, M)
         psi_bar = guide[:, 2]
-        c, s = np.cos(psi_bar), np.sin(psi_bar)
+        c, s = np.cos(psi_bar)[:, None], np.sin(psi_bar)[:, None]
         px, py = self.points[:, 0], self.points[:, 1]
-        # R(psi_bar) c and dR/dpsi c for every step (n) and hull point (P): (n, P, 2)
-        rc = np.stack([c[:, None] * px - s[:, None] * py, s[:, None] * px + c[:, None] * py], axis=2)
-        drc = np.stack([-s[:, None] * px - c[:, None] * py, c[:, None] * px - s[:, None] * py], axis=2)
-        lean = np.einsum("npd,md->nmp", rc, normals)  # (n, M, P): n_j' R c
+        nx, ny = normals[:, 0][None, :, None], normals[:, 1][None, :, None]
+        # R(psi_bar) c for every step (n) and hull point (P), and n_j' R c: (n, M, P)
+        lean = (c * px - s * py)[:, None, :] * nx + (s * px + c * py)[:, None, :] * ny
         # the two hull points leaning furthest across each edge: at a fixed heading the first
         # binds alone, but with the heading free the plan could turn the second (the other end
         # of a ship lying along a quay) into the edge while easing the first
         top = np.argsort(-lean, axis=2)[..., :min(CORNERS_PER_EDGE, lean.shape[2])]  # (n, M, c)
-        steps = np.arange(n)[:, None, None]
         lean_top = np.take_along_axis(lean, top, axis=2)  # (n, M, c)
-        slope = np.einsum("nmcd,md->nmc", drc[steps, top], normals)  # n_j' R'(psi_bar) c
-        edges = np.broadcast_to(normals[None, :, None, :], (*top.shape, 2))
-        self._g = np.concatenate([edges, slope[..., None]], axis=3).reshape(n, -1, 3)  # (n, M c, 3)
-        off = np.broadcast_to(offsets[:, :, None], top.shape)
+        pxt, pyt = px[top], py[top]
+        c3, s3 = c[:, :, None], s[:, :, None]
+        slope = (-s3 * pxt - c3 * pyt) * nx + (c3 * pxt - s3 * pyt) * ny  # n_j' R'(psi_bar) c
+        g = np.empty((*top.shape, 3))
+        g[..., 0], g[..., 1], g[..., 2] = nx, ny, slope
+        self._g = g.reshape(n, -1, 3)  # (n, M c, 3)
+        off = offsets[:, :, None]
         self._h = (off - lean_top + psi_bar[:, None, None] * slope).reshape(n, -1)  # (n, M c)
         self._h[self.steps:] = INACTIVE_ROW
-        self._clearance = (off - (guide[:, :2] @ normals.T)[:, :, None] - lean_top).reshape(n, -1)
+        self._rank_inputs = (off, guide, normals, lean_top)  # block() ranks the rows from these
+
+    def _clearance(self) -> np.ndarray:
+        """(n, M c) clearance of every prepared row at the guide poses: block()'s ranking,
+        formed only when the rows go into the QP."""
+        off, guide, normals, lean_top = self._rank_inputs
+        return (off - (guide[:, :2] @ normals.T)[:, :, None] - lean_top).reshape(guide.shape[0], -1)
 
     def violation(self, pose: np.ndarray) -> float:
         """Largest excess (m) of any prepared row at the predicted poses (N x 3)."""
@@ -144,7 +168,7 @@ class ObstacleRows:
         qp, n, k = self.qp, self.qp.horizon, self.k
         take = min(k, self._g.shape[1])
         steps = np.arange(n)[:, None]
-        nearest = np.argsort(self._clearance, axis=1)[:, :take]  # (n, take)
+        nearest = np.argsort(self._clearance(), axis=1)[:, :take]  # (n, take)
         g = self._g[steps, nearest]  # (n, take, 3)
         out_a = self._block.reshape(n, k, qp.nz)
         out_u = self._upper.reshape(n, k)
