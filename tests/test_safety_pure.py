@@ -282,3 +282,78 @@ def test_a_dof_held_at_its_limit_needs_the_whole_authority_without_a_steady_esti
     assert need.need[0] == pytest.approx(-2e5)
     state[15:18] = [2e5, 0.5 * hi[1], 0.0]  # off the limit: the rule lets go
     assert auth.update(state, heading_north, berth_south) is None
+
+
+def reuse_along_a_random_route(seed: int) -> int:
+    """Steps along a random route with reuse on and off, checking every answer; the reuses."""
+    land, quays, heading, waypoints = random_harbour(seed)
+    harbour = type("H", (), {"land": land, "quays": quays})()
+    wps = [_Wp(float(x), float(y), heading) for x, y in waypoints]
+    limit = 3
+
+    def make(reuse):
+        # the least clearance the rule accepts: reuse as often as it may, so its safety is what is tested
+        cs = CorridorSettings(lookahead_m=300.0, reuse_steps=reuse, reuse_clearance_m=1e-3)
+        settings = SafetySettings(True, cs, False, 0.85, 600.0, 1500.0, 0.2, 100)
+        return SafetyMonitor(settings, harbour, wps, 180.0, 28.0, -np.ones(3), np.ones(3))
+
+    reusing, fresh = make(limit), make(0)
+    obstacles = obstacles_of(land, quays)
+    route = LineString([(0.0, 0.0), *map(tuple, waypoints)])
+    in_a_row, last, last_active = 0, None, None
+    for k in range(60):
+        p = route.interpolate(k * 15.0)
+        active = 0 if route.project(p) < math.hypot(*waypoints[0]) else 1
+        x, y = p.x, p.y
+        yaw = heading + 0.05 * math.sin(k)
+        hull = hull_polygon(x, y, yaw, 180.0, 28.0)
+        if hull.intersects(obstacles):
+            break  # the random route may run into an island: the ship would have stopped here
+        got = reusing.corridor(x, y, yaw, active)
+        want = fresh.corridor(x, y, yaw, active)
+        if want is None:
+            continue
+        assert got is not None
+        region = Polygon(got)
+        assert region.convex_hull.area == pytest.approx(region.area, rel=1e-9)
+        assert region.buffer(-2e-3).intersection(obstacles).is_empty  # free water
+        assert region.buffer(1e-6).contains(hull)
+        reused = last is not None and got is last
+        if reused:  # and the whole route ahead inside (a grown one may hold only its free prefix)
+            in_a_row += 1
+            assert active == last_active and in_a_row <= limit
+            path = route_ahead(np.array([x, y]), waypoints[active:], 300.0, 20.0)
+            assert all(region.buffer(1e-6).contains(Point(q)) for q in path)
+        else:
+            in_a_row = 0
+            assert np.array_equal(got, want)  # grown: the corridor of this very step
+        last, last_active = got, active
+    assert fresh.corridor_reused == 0
+    return reusing.corridor_reused
+
+
+def test_a_reused_corridor_is_free_water_holding_ship_and_route_and_is_regrown_by_the_rule():
+    """corridor.reuse_steps: along random routes, every answer (grown or reused) is convex free
+    water holding the hull (a reused one the whole route ahead too); a reuse keeps the waypoint
+    and never runs longer than the limit; a grown one is the corridor grown for that step."""
+    assert sum(reuse_along_a_random_route(seed) for seed in range(8)) > 0  # reuse seen, not only growth
+
+
+def test_corridor_reuse_runs_at_most_its_limit_and_ends_on_a_switch_or_when_the_seed_leaves():
+    """Open water around a quay: along a straight leg the corridor answers ``reuse_steps`` more
+    steps, then is grown again; a new active waypoint or a ship outside it forces a new one."""
+    quay = LineString([(-100.0, 150.0), (100.0, 150.0)])
+    harbour = type("H", (), {"land": Polygon([(-100, 150), (100, 150), (100, 200), (-100, 200)]), "quays": [quay]})()
+    wps = [_Wp(0.0, 2000.0, 0.0), _Wp(0.0, 4000.0, 0.0)]
+    settings = SafetySettings(True, CorridorSettings(lookahead_m=200.0, reuse_steps=2), False, 0.85, 600.0,
+                              1500.0, 0.2, 100)
+    m = SafetyMonitor(settings, harbour, wps, 180.0, 28.0, -np.ones(3), np.ones(3))
+    answers = [m.corridor(-300.0, 5.0 * k, math.pi / 2, 0) for k in range(7)]
+    reused = [a is b for a, b in zip(answers, answers[1:])]
+    assert reused == [True, True, False, True, True, False] and m.corridor_reused == 4
+    switched = m.corridor(-300.0, 35.0, math.pi / 2, 1)
+    assert switched is not answers[-1]  # a new waypoint: grown again
+    far = hull_polygon(-300.0, 1200.0, math.pi / 2, 180.0, 28.0)  # beyond the region grown (600 m wide)
+    assert not Polygon(switched).contains(far)
+    moved = m.corridor(-300.0, 1200.0, math.pi / 2, 1)
+    assert moved is not switched and Polygon(moved).buffer(1e-6).contains(far)

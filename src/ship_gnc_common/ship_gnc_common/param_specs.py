@@ -343,6 +343,11 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "corridor.max_half_width_m": _pos("m", "the region reaches at most this far from ship and route"),
         "corridor.sample_spacing_m": _pos("m", "route samples of the seed"),
         "corridor.max_cuts": _i("half-planes at most", 1, 10**6),
+        "corridor.reuse_steps": _i("the last corridor answers again at most this many steps in a row while the "
+                                   "waypoint is the same and ship and route ahead lie inside it (0: never)",
+                                   0, 10**6, "steps"),
+        "corridor.reuse_clearance_m": _f("m", "... while ship and route ahead are at least this far inside its edges",
+                                         1e-3, None),
         "abort.enabled": _b("thrust authority check before and on the final approach (TEAM contract 6)"),
         "abort.share": _f("-", "abort when mpc/thrust_need exceeds this share of a limit", None, 1.0, above=0.0),
         "abort.hold_s": _pos("s", "the run ends after holding the stand-off point this long"),

@@ -35,6 +35,8 @@ class CorridorSettings:
     max_cuts: int = 64  # half-planes at most (then the seed itself is the region)
     lookahead_s: float = 120.0  # the guidance step covers this long at the speed limit ...
     min_lookahead_m: float = 60.0  # ... but at least this far
+    reuse_steps: int = 0  # SafetyMonitor: the last corridor may answer this many steps in a row (0: never) ...
+    reuse_clearance_m: float = 25.0  # ... while ship and route ahead are at least this far inside it
 
 
 def obstacles_of(land: shapely.Geometry, quays: list[LineString]) -> shapely.Geometry:

@@ -22,7 +22,15 @@ from shapely.geometry import LineString, Point, Polygon
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, coerce
-from ship_guidance.corridor import CorridorSettings, corridor, edge_boxes, obstacle_edges, obstacles_of, route_ahead
+from ship_guidance.corridor import (
+    INSIDE_TOLERANCE_M,
+    CorridorSettings,
+    corridor,
+    edge_boxes,
+    obstacle_edges,
+    obstacles_of,
+    route_ahead,
+)
 
 DOFS = ("surge", "sway", "yaw")
 
@@ -62,24 +70,59 @@ def safety_settings(p: dict[str, ParamValue], source: str, scenario=None) -> Saf
     cuts = int(p["corridor.max_cuts"])
     if cuts < 1:
         raise ConfigError(source, "corridor.max_cuts", f"must be >= 1, got {cuts}")
+    reuse = int(p["corridor.reuse_steps"])
+    if reuse < 0:
+        raise ConfigError(source, "corridor.reuse_steps", f"must be >= 0 (0: grown every step), got {reuse}")
+    reuse_clearance = float(p["corridor.reuse_clearance_m"])
+    if not (math.isfinite(reuse_clearance) and reuse_clearance >= INSIDE_TOLERANCE_M):
+        raise ConfigError(source, "corridor.reuse_clearance_m",
+                          f"must be finite and >= {INSIDE_TOLERANCE_M:g} m, got {reuse_clearance}")
     return SafetySettings(
         corridor_enabled=bool(p["corridor.enabled"]),
         corridor=CorridorSettings(positive("corridor.lookahead_m"), positive("corridor.max_half_width_m"),
                                   positive("corridor.sample_spacing_m"), cuts, positive("corridor.lookahead_s"),
-                                  positive("corridor.min_lookahead_m")),
+                                  positive("corridor.min_lookahead_m"), reuse, reuse_clearance),
         abort_enabled=bool(p["abort.enabled"]), abort_share=share, abort_hold_s=positive("abort.hold_s"),
         abort_search_back_m=positive("abort.search_back_m"),
         abort_current_heading_mps=positive("abort.current_heading_mps"),
         abort_legs_checked=legs)
 
 
-def hull_polygon(x: float, y: float, yaw: float, length_m: float, beam_m: float) -> Polygon:
-    """The pentagon hull (ENU) the outcome judge uses: a rectangle aft, a point at the bow."""
+def hull_points(x: float, y: float, yaw: float, length_m: float, beam_m: float) -> list[tuple[float, float]]:
+    """The vertices (ENU) of :func:`hull_polygon`, counter-clockwise."""
     half_l, half_b = 0.5 * length_m, 0.5 * beam_m
     body = [(-half_l, -half_b), (half_l - beam_m, -half_b), (half_l, 0.0), (half_l - beam_m, half_b),
             (-half_l, half_b)]
     c, s = math.cos(yaw), math.sin(yaw)
-    return shapely.polygons([(x + c * px - s * py, y + s * px + c * py) for px, py in body])
+    return [(x + c * px - s * py, y + s * px + c * py) for px, py in body]
+
+
+def hull_polygon(x: float, y: float, yaw: float, length_m: float, beam_m: float) -> Polygon:
+    """The pentagon hull (ENU) the outcome judge uses: a rectangle aft, a point at the bow."""
+    return shapely.polygons(hull_points(x, y, yaw, length_m, beam_m))
+
+
+def outward_half_planes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit outward normals (M, 2) and offsets (M,), ``n' p <= d`` inside, of a convex
+    counter-clockwise polygon (a corridor as :func:`ship_guidance.corridor.corridor` returns
+    it); edges shorter than 1e-9 m carry no direction and are left out."""
+    v = np.asarray(vertices, dtype=float)
+    e = np.concatenate((v[1:], v[:1])) - v
+    length = np.hypot(e[:, 0], e[:, 1])
+    keep = length > 1e-9
+    normals = np.column_stack([e[keep, 1], -e[keep, 0]]) / length[keep, None]
+    return normals, np.einsum("ij,ij->i", normals, v[keep])
+
+
+@dataclass
+class _GrownCorridor:
+    """The last corridor grown, for reuse (see :meth:`SafetyMonitor.corridor`)."""
+
+    vertices: np.ndarray
+    normals: np.ndarray
+    offsets: np.ndarray
+    active: int  # the active waypoint it was grown for
+    reused: int = 0  # steps it has been reused since
 
 
 @dataclass(frozen=True)
@@ -106,6 +149,8 @@ class SafetyMonitor:
         self.u_min, self.u_max = np.asarray(u_min, dtype=float), np.asarray(u_max, dtype=float)
         self.damping = None if damping_matrix is None else np.asarray(damping_matrix, dtype=float)
         self.corridor_failures = 0
+        self.corridor_reused = 0  # steps answered with the last corridor (reuse rule below)
+        self._grown: _GrownCorridor | None = None
         self.aborted: Abort | None = None
 
     def corridor(self, x: float, y: float, yaw: float, active: int,
@@ -116,6 +161,17 @@ class SafetyMonitor:
         The route is covered for ``lookahead_s`` at the speed limit (at least ``min_lookahead_m``,
         at most ``lookahead_m``): slow near the berth, the seed stays short, so a turn short of
         the quay is not cut off by the quay's line further on (one convex region cannot hold both).
+
+        Reuse (``corridor.reuse_steps`` > 0): the last grown corridor answers again, for at most
+        that many steps in a row, when the active waypoint is the same and the ship's outline and
+        every point of this step's route ahead lie at least ``reuse_clearance_m`` inside it.  Safe:
+        it was grown from the same map as a convex region that no obstacle enters, so it is free
+        water; convex and holding every seed point, it holds this step's whole seed (their convex
+        hull), as a newly grown corridor would.  It never admits land; what it may give up is
+        room a new one would have grown beside the ship, so it is regrown after ``reuse_steps``
+        steps, on every waypoint switch, and as soon as the seed comes nearer to its edge than
+        ``reuse_clearance_m``: near quays and banks, where the MPC's corridor rows act, every
+        step grows its own (as with ``reuse_steps`` 0), only open water reuses.
         """
         if not self.settings.corridor_enabled:
             return None
@@ -125,12 +181,23 @@ class SafetyMonitor:
         cs = self.settings.corridor
         reach = min(cs.lookahead_m, max(cs.min_lookahead_m, speed_limit_mps * cs.lookahead_s))
         path = route_ahead(np.array([x, y]), ahead, reach, cs.sample_spacing_m)
+        outline = hull_points(x, y, yaw, self.length_m, self.beam_m)
+        grown = self._grown
+        if grown is not None and grown.active == active and grown.reused < cs.reuse_steps:
+            seed = np.vstack([np.array(outline), path])
+            if float(np.max(seed @ grown.normals.T - grown.offsets)) <= -cs.reuse_clearance_m:
+                grown.reused += 1
+                self.corridor_reused += 1
+                return grown.vertices
+        self._grown = None
         try:
-            return corridor(self.obstacles, hull_polygon(x, y, yaw, self.length_m, self.beam_m), path, cs, self.edges,
-                            self.edge_bounds)
+            vertices = corridor(self.obstacles, shapely.polygons(outline), path, cs, self.edges, self.edge_bounds)
         except ValueError:
             self.corridor_failures += 1
             return None
+        if cs.reuse_steps > 0:
+            self._grown = _GrownCorridor(vertices, *outward_half_planes(vertices), active)
+        return vertices
 
     def current_of_need(self, need_frd: np.ndarray) -> np.ndarray | None:
         """The current (NED, m/s) that the need at the berth heading answers, through the
