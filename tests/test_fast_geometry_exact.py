@@ -133,3 +133,28 @@ def test_nearest_edge_matches_the_plain_form_bit_for_bit():
         got = cor.nearest_edge(seed, edges)
         want = reference_nearest_edge(seed, edges)
         assert got[0] == want[0] and np.array_equal(got[1], want[1]) and np.array_equal(got[2], want[2])
+
+
+def test_rows_cleared_by_the_bound_are_kept_by_the_prepared_rows(ferry_controller):
+    """ObstacleRows.clears bounds every row's excess from above: whenever it says the poses keep
+    all rows, the rows formed in full say so too (then the controller may skip forming them)."""
+    ctl = ferry_controller
+    rows = ctl.obstacle_rows
+    rng = np.random.default_rng(9)
+    cleared = 0
+    for _ in range(400):
+        ang = np.sort(rng.uniform(0.0, 2.0 * np.pi, rng.integers(3, 12)))
+        corridor = np.column_stack([np.cos(ang), np.sin(ang)]) * rng.uniform(100.0, 2000.0) + rng.normal(0, 50, 2)
+        normals, offsets = half_planes(corridor)
+        x0 = rng.normal(size=ctl.qp.pose_x0.shape[1]) * rng.uniform(0.01, 10.0)
+        previous = None if rng.random() < 0.3 else rng.normal(size=(ctl.qp.horizon, 3)) * [100.0, 100.0, 1.0]
+        spread = [rng.uniform(1.0, 300.0), rng.uniform(1.0, 300.0), rng.uniform(0.01, 1.0)]
+        pose = rng.normal(size=(ctl.qp.horizon, 3)) * spread
+        rows.defer(normals, offsets, x0, previous)
+        if rows.clears(pose):
+            cleared += 1
+            assert rows.violation(pose) < 0.0
+        else:
+            rows.violation(pose)  # formed on demand
+        assert rows._deferred is None
+    assert cleared > 20  # the bound is not vacuous on these draws

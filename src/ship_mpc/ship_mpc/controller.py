@@ -293,7 +293,9 @@ class MpcController:
         relaxed = self.backend.solve(f, upper, None)
         if relaxed.ok:
             pose = (self.qp.pose_x0 @ x0 + self.qp.pose_w @ relaxed.z).reshape(self.qp.horizon, 3)
-            if self.obstacle_rows.violation(pose) <= OBSTACLE_ROW_TOLERANCE_M:
+            # clears(): a bound proving every row kept, without forming the rows (the answer is the
+            # one violation() would give; most steps in open water end here)
+            if self.obstacle_rows.clears(pose) or self.obstacle_rows.violation(pose) <= OBSTACLE_ROW_TOLERANCE_M:
                 return relaxed
         self._a_rows, upper[rows] = self.obstacle_rows.block()
         full = self.backend.solve(f, upper, self._a_rows)
@@ -330,7 +332,7 @@ class MpcController:
         upper[obstacle.rows] = INACTIVE_ROW
         if limits is None or limits.normals is None or not len(limits.normals):
             return upper, False
-        self.obstacle_rows.prepare(limits.normals, limits.offsets, x0, self._previous_poses(state))
+        self.obstacle_rows.defer(limits.normals, limits.offsets, x0, self._previous_poses(state))
         return upper, True
 
     def _previous_poses(self, state: np.ndarray) -> np.ndarray | None:

@@ -108,6 +108,8 @@ class ObstacleRows:
         self._slack = qp.group("obstacle").slack_index
         self._block[:, self._slack] = -1.0
         self._upper = np.empty(n * self.k)
+        self.radius = float(np.max(np.hypot(self.points[:, 0], self.points[:, 1])))  # of the hull points (m)
+        self._deferred: tuple | None = None  # defer()'s arguments until the rows are needed
 
     def prepare(self, normals: np.ndarray, offsets: np.ndarray, x0: np.ndarray,
                 previous: np.ndarray | None) -> None:
@@ -120,6 +122,7 @@ class ObstacleRows:
         out and only the two chosen hull points' derivatives formed; the same arithmetic, in
         the same order, as the einsum form (tests/test_obstacle_rows_exact.py keeps it so)."""
         qp, n = self.qp, self.qp.horizon
+        self._deferred = None
         normals = np.asarray(normals, dtype=float)
         self._free = free = (qp.pose_x0 @ x0).reshape(n, 3)  # the prediction with zero input changes
         guide = free if previous is None else previous
@@ -158,13 +161,42 @@ class ObstacleRows:
         off, guide, normals, lean_top = self._rank_inputs
         return (off - (guide[:, :2] @ normals.T)[:, :, None] - lean_top).reshape(guide.shape[0], -1)
 
+    def defer(self, normals: np.ndarray, offsets: np.ndarray, x0: np.ndarray, previous: np.ndarray | None) -> None:
+        """:meth:`prepare` when first needed (:meth:`violation`, :meth:`block`): a step whose
+        relaxed plan :meth:`clears` every row never forms them."""
+        self._deferred = (np.asarray(normals, dtype=float), np.asarray(offsets, dtype=float), x0, previous)
+
+    def _ensure(self) -> None:
+        if self._deferred is not None:
+            args, self._deferred = self._deferred, None
+            self.prepare(*args)
+
+    def clears(self, pose: np.ndarray) -> bool:
+        """True when no row of the deferred step can be violated at the poses (N x 3): for every
+        step with rows and every edge, ``n' p - (d - margin_max) + r (1 + |psi - psi_bar|) <= -1e-6``
+        with ``r`` the hull points' largest radius.  A row reads ``n' p + lean + slope (psi -
+        psi_bar) <= d - margin`` with ``|lean|, |slope| <= r`` (a unit normal, a rotated hull point)
+        and ``margin <= margin_max``, so this bounds every row's excess from above: when it holds,
+        :meth:`violation` would be below zero too (1e-6 m leaves room for rounding), and the rows
+        need not be formed.  False without a deferred step (then :meth:`violation` decides)."""
+        if self._deferred is None:
+            return False
+        normals, offsets, x0, previous = self._deferred
+        k = self.steps
+        psi_bar = ((self.qp.pose_x0 @ x0).reshape(-1, 3) if previous is None else previous)[:k, 2]
+        p = pose[:k]
+        excess = (p[:, :2] @ normals.T - offsets).max(axis=1) + self.radius * (1.0 + np.abs(p[:, 2] - psi_bar))
+        return float(excess.max()) + self.margin_max_m <= -1e-6
+
     def violation(self, pose: np.ndarray) -> float:
         """Largest excess (m) of any prepared row at the predicted poses (N x 3)."""
+        self._ensure()
         return float(np.max(np.einsum("nmc,nc->nm", self._g, pose) - self._h))
 
     def block(self) -> tuple[np.ndarray, np.ndarray]:
         """(obstacle block of A, its upper bounds): the ``K`` edges nearest to the guide
         poses per step, in the decision variables, from the last :meth:`prepare`."""
+        self._ensure()
         qp, n, k = self.qp, self.qp.horizon, self.k
         take = min(k, self._g.shape[1])
         steps = np.arange(n)[:, None]
