@@ -225,9 +225,9 @@ guidance:
       max_half_width_m: 600.0        # the region reaches at most this far from ship and route (m)
       sample_spacing_m: 20.0         # route samples of the seed (m)
       max_cuts: 64                   # half-planes at most
-      reuse_steps: 5                 # the last corridor answers again, at most this many steps in a row, while
+      reuse_steps: 10                # the last corridor answers again, at most this many steps in a row, while
                                      # the waypoint is the same and ship and route ahead lie inside it (0: never) ...
-      reuse_clearance_m: 25.0        # ... at least this far from its edge (m): near quays it is grown every step
+      reuse_clearance_m: 15.0        # ... at least this far from its edge (m): near quays it is grown every step
     abort:                           # thrust authority (contract 6), before and on the final approach
       enabled: true
       share: 0.85                    # abort when mpc/thrust_need exceeds this share of a limit

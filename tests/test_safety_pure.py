@@ -12,7 +12,7 @@ from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
 from ship_gnc_common.frames import wrap_angle
 from ship_gnc_common.nav_state import NavState
-from ship_guidance.corridor import CorridorSettings, corridor, obstacles_of, route_ahead
+from ship_guidance.corridor import CorridorSettings, corridor, obstacles_of, route_ahead, route_polyline
 from ship_guidance.safety import SafetyMonitor, SafetySettings, hull_polygon
 from ship_mpc.obstacle_rows import corridor_in_vessel_frame, half_planes
 from ship_mpc.thrust_authority import ThrustAuthority, damping_force
@@ -357,3 +357,21 @@ def test_corridor_reuse_runs_at_most_its_limit_and_ends_on_a_switch_or_when_the_
     assert not Polygon(switched).contains(far)
     moved = m.corridor(-300.0, 1200.0, math.pi / 2, 1)
     assert moved is not switched and Polygon(moved).buffer(1e-6).contains(far)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_route_polyline_holds_every_point_route_ahead_samples(seed):
+    """The reuse rule checks the route's vertices, not its samples: the samples must lie on it."""
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(-500.0, 500.0, 2)
+    waypoints = start + np.cumsum(rng.normal(scale=rng.uniform(1.0, 400.0), size=(rng.integers(1, 6), 2)), axis=0)
+    length = float(rng.choice([0.0, rng.uniform(1.0, 3000.0)]))
+    line = route_polyline(float(start[0]), float(start[1]), [tuple(w) for w in waypoints], length)
+    samples = route_ahead(start, waypoints, length, 20.0)
+    if len(line) == 1:  # no length: the position alone
+        assert length == 0.0 and np.allclose(samples, [line[0]], atol=1e-9, rtol=0.0)
+    else:
+        poly = LineString(line)
+        assert poly.length == pytest.approx(min(length, LineString([start, *waypoints]).length), rel=1e-12, abs=1e-9)
+        assert max(poly.distance(Point(p)) for p in samples) < 1e-9
+        assert np.allclose(samples[-1], line[-1], atol=1e-9, rtol=0.0)

@@ -36,7 +36,7 @@ class CorridorSettings:
     lookahead_s: float = 120.0  # the guidance step covers this long at the speed limit ...
     min_lookahead_m: float = 60.0  # ... but at least this far
     reuse_steps: int = 0  # SafetyMonitor: the last corridor may answer this many steps in a row (0: never) ...
-    reuse_clearance_m: float = 25.0  # ... while ship and route ahead are at least this far inside it
+    reuse_clearance_m: float = 15.0  # ... while ship and route ahead are at least this far inside it
 
 
 def obstacles_of(land: shapely.Geometry, quays: list[LineString]) -> shapely.Geometry:
@@ -55,6 +55,25 @@ def route_ahead(position: np.ndarray, waypoints: np.ndarray, length_m: float, sp
     steps = max(1, math.ceil(total / spacing_m))
     # one vectorised interpolation (the same GEOS call per distance as one Point at a time)
     return shapely.get_coordinates(shapely.line_interpolate_point(line, [total * i / steps for i in range(steps + 1)]))
+
+
+def route_polyline(x: float, y: float, waypoints: list[tuple[float, float]],
+                   length_m: float) -> list[tuple[float, float]]:
+    """The vertices of the route ``(x, y) -> waypoints[0] -> ...`` cut at ``length_m``: the polyline
+    that :func:`route_ahead` samples (its points lie on it, up to rounding), in Python floats."""
+    out = [(x, y)]
+    left, px, py = length_m, x, y
+    for wx, wy in waypoints:
+        if left <= 0.0:
+            break
+        seg = math.hypot(wx - px, wy - py)
+        if seg >= left:
+            f = left / seg
+            out.append((px + f * (wx - px), py + f * (wy - py)))
+            break
+        out.append((wx, wy))
+        left, px, py = left - seg, wx, wy
+    return out
 
 
 def free_seed(hull: Polygon, path: np.ndarray, obstacles: shapely.Geometry) -> Polygon:

@@ -30,6 +30,7 @@ from ship_guidance.corridor import (
     obstacle_edges,
     obstacles_of,
     route_ahead,
+    route_polyline,
 )
 
 DOFS = ("surge", "sway", "yaw")
@@ -144,7 +145,7 @@ class SafetyMonitor:
         self.edges = obstacle_edges(self.obstacles)  # the corridor's cuts, once per map
         self.edge_bounds = edge_boxes(self.edges)
         self.waypoints = list(waypoints)
-        self._ahead: dict[int, np.ndarray] = {}  # the waypoints from index k on, (K, 2), per k
+        self._ahead: dict[int, tuple[np.ndarray, list]] = {}  # the waypoints from index k on: (K, 2) and tuples
         self.length_m, self.beam_m = float(length_m), float(beam_m)
         self.u_min, self.u_max = np.asarray(u_min, dtype=float), np.asarray(u_max, dtype=float)
         self.damping = None if damping_matrix is None else np.asarray(damping_matrix, dtype=float)
@@ -164,7 +165,8 @@ class SafetyMonitor:
 
         Reuse (``corridor.reuse_steps`` > 0): the last grown corridor answers again, for at most
         that many steps in a row, when the active waypoint is the same and the ship's outline and
-        every point of this step's route ahead lie at least ``reuse_clearance_m`` inside it.  Safe:
+        this step's route ahead lie at least ``reuse_clearance_m`` inside it (their vertices do:
+        the region is convex, so every point between them does too).  Safe:
         it was grown from the same map as a convex region that no obstacle enters, so it is free
         water; convex and holding every seed point, it holds this step's whole seed (their convex
         hull), as a newly grown corridor would.  It never admits land; what it may give up is
@@ -177,19 +179,21 @@ class SafetyMonitor:
             return None
         ahead = self._ahead.get(active)
         if ahead is None:
-            ahead = self._ahead[active] = np.array([[w.x_m, w.y_m] for w in self.waypoints[active:]]).reshape(-1, 2)
+            wps = [(w.x_m, w.y_m) for w in self.waypoints[active:]]
+            ahead = self._ahead[active] = (np.array(wps, dtype=float).reshape(-1, 2), wps)
         cs = self.settings.corridor
         reach = min(cs.lookahead_m, max(cs.min_lookahead_m, speed_limit_mps * cs.lookahead_s))
-        path = route_ahead(np.array([x, y]), ahead, reach, cs.sample_spacing_m)
         outline = hull_points(x, y, yaw, self.length_m, self.beam_m)
         grown = self._grown
         if grown is not None and grown.active == active and grown.reused < cs.reuse_steps:
-            seed = np.vstack([np.array(outline), path])
+            # the outline's and the route's vertices inside a convex region: all of hull and route are
+            seed = np.array(outline + route_polyline(x, y, ahead[1], reach))
             if float(np.max(seed @ grown.normals.T - grown.offsets)) <= -cs.reuse_clearance_m:
                 grown.reused += 1
                 self.corridor_reused += 1
                 return grown.vertices
         self._grown = None
+        path = route_ahead(np.array([x, y]), ahead[0], reach, cs.sample_spacing_m)
         try:
             vertices = corridor(self.obstacles, shapely.polygons(outline), path, cs, self.edges, self.edge_bounds)
         except ValueError:
