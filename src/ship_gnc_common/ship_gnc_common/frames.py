@@ -50,8 +50,8 @@ def pose_enu_to_ned(x_east_m: float, y_north_m: float, yaw_enu_rad: float) -> np
 
 def pose_ned_to_enu(eta: np.ndarray) -> tuple[float, float, float]:
     """Fossen ``eta = [N, E, psi]`` to ROS map pose ``(x east, y north, yaw)``."""
-    north, east, psi = (float(v) for v in eta)
-    return east, north, ned_heading_to_enu_yaw(psi)
+    north, east, psi = eta
+    return float(east), float(north), ned_heading_to_enu_yaw(float(psi))
 
 
 def flu_to_frd(vec3_flu: np.ndarray) -> np.ndarray:
@@ -60,8 +60,8 @@ def flu_to_frd(vec3_flu: np.ndarray) -> np.ndarray:
     The same reflection serves velocity ``[u, v, r]`` and force ``[X, Y, N]``:
     sway and yaw rate (force and moment) change sign, surge does not.
     """
-    x, y, z = (float(v) for v in vec3_flu)
-    return np.array([x, -y, -z])
+    x, y, z = vec3_flu
+    return np.array([float(x), -float(y), -float(z)])
 
 
 def frd_to_flu(vec3_frd: np.ndarray) -> np.ndarray:

@@ -139,7 +139,7 @@ class GuidanceBlock:
         if not all_finite(eta_ref):  # output guard: the waypoint itself is finite by construction
             self.non_finite_outputs += 1
             eta_ref = frames.pose_enu_to_ned(wp.x_m, wp.y_m, wp.yaw_rad)
-        if not all_finite(np.array(speed_limit)):  # output guard: the schedule is finite by construction
+        if not all_finite(speed_limit):  # output guard: the schedule is finite by construction
             self.non_finite_outputs += 1
             speed_limit = (self.cfg.speed.arrival_mps, self.cfg.speed.arrival_mps)
         out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched, speed_limit_mps=speed_limit)

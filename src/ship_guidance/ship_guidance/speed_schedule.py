@@ -94,7 +94,7 @@ class SpeedSchedule:
 
     def along(self, x: float, y: float, leg: int) -> float:
         """Distance along the route of the ship's projection on leg ``leg`` (points[leg] -> points[leg+1])."""
-        leg = int(np.clip(leg, 0, len(self.points) - 2))
+        leg = min(max(int(leg), 0), len(self.points) - 2)
         a, b = self.points[leg], self.points[leg + 1]
         d = b - a
         length = float(np.hypot(*d))
@@ -107,7 +107,7 @@ class SpeedSchedule:
 
     def limit_at(self, s_m: float) -> float:
         """The schedule (m/s) at distance ``s_m``: the lower of the two grid values around it."""
-        i = int(np.searchsorted(self.s_grid, np.clip(s_m, 0.0, self.total_m), side="right"))
+        i = int(np.searchsorted(self.s_grid, min(max(s_m, 0.0), self.total_m), side="right"))  # np.clip's value
         lo, hi = max(i - 1, 0), min(i, len(self.limit) - 1)
         return float(min(self.limit[lo], self.limit[hi]))
 

@@ -340,12 +340,14 @@ class MpcController:
         step (N x 3), or None without a plan: their headings keep the obstacle rows linear."""
         if self._plan_eta is None or not len(self._plan_eta):
             return None
-        d_xy, d_psi = state[0:2], float(state[2])  # the ship's motion since the last step, this frame
+        dx, dy, d_psi = float(state[0]), float(state[1]), float(state[2])  # the ship's motion since, this frame
         c, s_ = math.cos(d_psi), math.sin(d_psi)
-        prev = np.vstack([self._plan_eta[1:], self._plan_eta[-1:]])
-        x = c * prev[:, 0] + s_ * prev[:, 1] - d_xy[0]
-        y = -s_ * prev[:, 0] + c * prev[:, 1] - d_xy[1]
-        return np.column_stack([x, y, prev[:, 2] - d_psi])
+        prev = np.concatenate((self._plan_eta[1:], self._plan_eta[-1:]))
+        out = np.empty_like(prev)
+        out[:, 0] = c * prev[:, 0] + s_ * prev[:, 1] - dx
+        out[:, 1] = -s_ * prev[:, 0] + c * prev[:, 1] - dy
+        out[:, 2] = prev[:, 2] - d_psi
+        return out
 
     def _raise_penalties(self, hard: QpSolution) -> None:
         """Lift each group's linear weight above twice its rows' multipliers in the hard solution."""

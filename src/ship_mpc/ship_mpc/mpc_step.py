@@ -116,7 +116,7 @@ class MpcBlock:
             self._had[name] = True
             if inp.nav.stamp_ns - got.stamp_ns > self.corridor_max_age_ns or got.stamp_ns > inp.nav.stamp_ns:
                 return None, f"{name}_stale"
-            if np.any(np.isnan(got.value)) or (name == "corridor" and not np.all(np.isfinite(got.value))):
+            if np.isnan(got.value).any() or (name == "corridor" and not np.isfinite(got.value).all()):
                 return None, f"{name}_non_finite"
             if name == "corridor":
                 try:
@@ -124,7 +124,7 @@ class MpcBlock:
                 except ValueError:
                     return None, "corridor_malformed"
             else:
-                if got.value.shape != (2,) or np.any(got.value <= 0.0):
+                if got.value.shape != (2,) or (got.value <= 0.0).any():
                     return None, "speed_limit_malformed"
                 speed = (min(float(got.value[0]), NO_SPEED_LIMIT_MPS), min(float(got.value[1]), NO_SPEED_LIMIT_MPS))
         if normals is None and speed is None:
@@ -164,7 +164,7 @@ class MpcBlock:
         self.hard_infeasible += int(step.hard_infeasible)
         if self.authority is not None and inp.berth_psi_ned is not None:
             need = self.authority.update(nav.state, float(nav.origin_ned[2]), inp.berth_psi_ned)
-            if need is not None and np.all(np.isfinite(need.need)):
+            if need is not None and np.isfinite(need.need).all():
                 self.last_need, self.last_need_stamp_ns = need, stamp
         self.status_counts[step.status] += 1
         self._bad_in_a_row = 0
@@ -192,14 +192,17 @@ class MpcBlock:
     def _guard(self, u: np.ndarray) -> np.ndarray:
         """Output guard: finite, and inside the thruster limits (astern included): a soft bound's
         slack or a garbage input must never become a command the thrusters cannot give."""
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             self.non_finite_outputs += 1
             return np.zeros(3)
         s = self.controller.settings
-        clipped = np.clip(u, s.u_min, s.u_max)
-        if np.any(clipped != u):
+        # np.clip's result for finite numbers, in Python floats (three numbers: a numpy call costs more)
+        values = np.asarray(u, dtype=float).tolist()
+        kept = [min(max(v, lo), hi) for v, lo, hi in zip(values, np.asarray(s.u_min, dtype=float).tolist(),
+                                                           np.asarray(s.u_max, dtype=float).tolist())]
+        if kept != values:
             self.clipped_outputs += 1
-        return clipped
+        return np.array(kept)
 
     def _answer(self, answer: MpcAnswer) -> MpcAnswer:
         self.last_stamp_ns, self.last_answer = answer.stamp_ns, answer

@@ -103,14 +103,15 @@ class ThrustAuthority:
         """Take this step's 18-element navigation state (vessel-parallel: ``nu`` at 12:15,
         ``tau`` at 15:18, ``d_nu`` at 3:6) and the ship's and the berth's headings (NED)."""
         state = np.asarray(state, dtype=float)
-        if state.shape != (18,) or not np.all(np.isfinite(state)) or not math.isfinite(psi_ned + berth_psi_ned):
+        if state.shape != (18,) or not np.isfinite(state).all() or not math.isfinite(psi_ned + berth_psi_ned):
             return None
         nu, tau, d_nu = state[12:15], state[15:18], state[3:6]
         at_limit = (tau >= SATURATED_SHARE * self.u_max) | (tau <= SATURATED_SHARE * self.u_min)
         self._saturated = np.where(at_limit, self._saturated + 1, 0)
         self._held_sign = np.where(at_limit, np.sign(tau), self._held_sign)
         self._tau, self._psi = tau.copy(), float(psi_ned)
-        if abs(nu[2]) > self.steady_yaw_rate or float(np.max(np.abs(d_nu[:2]))) / self.ts > self.steady_accel:
+        accel = max(abs(float(d_nu[0])), abs(float(d_nu[1]))) / self.ts  # surge and sway
+        if abs(nu[2]) > self.steady_yaw_rate or accel > self.steady_accel:
             return self.need(berth_psi_ned)  # not steady: the balance below would not hold
         force = tau - self.vessel.mass_matrix @ (d_nu / self.ts)
         if self.model == "force":  # the disturbance force on the ship, earth axes; its yaw moment

@@ -72,8 +72,8 @@ class PlantBlock:
     def measure(self) -> PlantOutput:
         """Measure now (the step's one noise draw); raises PlantDiverged when not finite."""
         m = self.sim.measure()
-        if not (np.all(np.isfinite(m.eta)) and np.all(np.isfinite(m.nu)) and np.all(np.isfinite(m.tau))
-                and np.all(np.isfinite(m.eta_true)) and np.all(np.isfinite(m.nu_true))):
+        if not (np.isfinite(m.eta).all() and np.isfinite(m.nu).all() and np.isfinite(m.tau).all()
+                and np.isfinite(m.eta_true).all() and np.isfinite(m.nu_true).all()):
             raise PlantDiverged(f"the plant's state is not finite at t = {self.sim_ns / NS_PER_S:.1f} s "
                                 f"(disturbances or model parameters out of range)")
         self.output = PlantOutput(self.sim_ns, m)
