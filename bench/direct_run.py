@@ -7,7 +7,9 @@ once as a process's first case (the route planned too) and then as a sweep's lat
 with the same map, start and berth (the route reused), and with the bag written; the
 graph's (``ship-gnc run``: its run part and with start-up); their ratios; the largest
 difference of the two runs' ground truth (the transports must agree); and where the direct
-loop's time goes (cProfile, top functions).  Target: direct >= 20,000x.
+loop's time goes (cProfile, top functions); the loop again with a corridor grown every step
+(``corridor.reuse_steps`` 0: what the reuse rule saves), corridors reused and obstacle rows
+formed.  Target: direct >= 20,000x.
 Run: make bench  (or .venv/bin/python bench/direct_run.py [--runs N])
 """
 
@@ -21,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -36,11 +39,14 @@ SHIP_GNC = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
 TARGET = 20_000.0
 
 
-def loop_only() -> tuple[float, float]:
+def loop_only(extra_guidance: dict | None = None) -> tuple[float, float]:
     """(sim s, wall s) of the mission loop alone (planned and built beforehand), on one
-    BLAS thread as run_direct runs it."""
+    BLAS thread as run_direct runs it; ``extra_guidance``: guidance parameters over the defaults."""
     with threadpool_limits(limits=1, user_api="blas"):
-        sim = DirectSimulator(stack_parameters("south_harbour"))
+        params = stack_parameters("south_harbour")
+        if extra_guidance:
+            params = replace(params, guidance={**params.guidance, **extra_guidance})
+        sim = DirectSimulator(params)
         start = time.perf_counter()
         sim.run()
         return sim.sim_s, time.perf_counter() - start
@@ -77,6 +83,7 @@ def main() -> None:
     os.sched_setaffinity(0, {core})
     cold = whole_case()  # the first case of a process: the route planned, the caches filled
     loops = np.array([loop_only() for _ in range(runs)])
+    grown = np.array([loop_only({"corridor.reuse_steps": 0}) for _ in range(runs)])  # a corridor every step
     cases = np.array([whole_case() for _ in range(runs)])
     with tempfile.TemporaryDirectory() as tmp:
         bagged = np.array([whole_case(Path(tmp) / f"direct{k}" / "bag") for k in range(runs)])
@@ -88,12 +95,17 @@ def main() -> None:
     rtf = {name: float(np.median(r[:, 0] / r[:, 1])) for name, r in
            (("loop", loops), ("case", cases), ("case with bag", bagged))}
     rtf["first case"] = cold[0] / cold[1]
+    steps = loops[0, 0] / 10.0 + 1.0  # control steps of 10 s, t = 0 included
     graph_rtf, graph_total = g_sim / g_wall, g_sim / (g_wall + g_startup)
     print(f"South Harbour docking, direct simulator on core {core}, {runs} runs each (median):")
     for name, value in rtf.items():
         print(f"  direct {name:14}: x{value:8.0f} real time  ({value / graph_rtf:5.1f}x the graph's run part, "
               f"{value / graph_total:6.1f}x the graph with start-up)")
     print(f"  graph (ship-gnc run)  : x{graph_rtf:8.0f} run part, x{graph_total:.0f} with {g_startup:.1f} s start-up")
+    grown_rtf = float(np.median(grown[:, 0] / grown[:, 1]))
+    print(f"  loop per control step : {1e3 * np.median(loops[:, 1]) / steps:.3f} ms; with a corridor grown every step "
+          f"(corridor.reuse_steps 0) {1e3 * np.median(grown[:, 1]) / steps:.3f} ms, x{grown_rtf:.0f} "
+          f"(reuse {rtf['loop'] / grown_rtf:.2f}x, same run)")
     print(f"  target direct >= {TARGET:.0f}x: loop {'met' if rtf['loop'] >= TARGET else 'NOT met'}, "
           f"whole case {'met' if rtf['case'] >= TARGET else 'NOT met'}")
     print(f"  same ground truth as the graph over {len(common)} steps: max difference {diff:.1e}")
@@ -104,6 +116,9 @@ def main() -> None:
         profile.enable()
         sim.run()
         profile.disable()
+    safety, rows = sim.guidance.safety, sim.controller.obstacle_rows
+    print(f"  corridors reused on {safety.corridor_reused} of {len(sim.trace.t_s)} steps; obstacle rows formed on "
+          f"{rows.prepared} (the bound cleared the rest)")
     stats = pstats.Stats(profile)
     total = stats.total_tt
     print(f"  where the direct loop's time goes (cProfile, {total:.2f} s under the profiler):")

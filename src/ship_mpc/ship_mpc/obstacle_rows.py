@@ -110,6 +110,7 @@ class ObstacleRows:
         self._upper = np.empty(n * self.k)
         self.radius = float(np.max(np.hypot(self.points[:, 0], self.points[:, 1])))  # of the hull points (m)
         self._deferred: tuple | None = None  # defer()'s arguments until the rows are needed
+        self.prepared = 0  # steps whose rows were formed (diagnostics, benchmarks)
 
     def prepare(self, normals: np.ndarray, offsets: np.ndarray, x0: np.ndarray,
                 previous: np.ndarray | None) -> None:
@@ -123,6 +124,7 @@ class ObstacleRows:
         the same order, as the einsum form (tests/test_obstacle_rows_exact.py keeps it so)."""
         qp, n = self.qp, self.qp.horizon
         self._deferred = None
+        self.prepared += 1
         normals = np.asarray(normals, dtype=float)
         self._free = free = (qp.pose_x0 @ x0).reshape(n, 3)  # the prediction with zero input changes
         guide = free if previous is None else previous
