@@ -105,28 +105,38 @@ class MpcBlock:
         self._had = {"corridor": False, "speed_limit": False}
 
     def _limits(self, inp: MpcInput) -> tuple[StepLimits | None, str | None]:
-        """The step's rows from guidance's inputs, or the reason to fall back."""
+        """The step's rows from guidance's inputs, or the reason to fall back (the corridor's
+        checked first, then the speed limit's)."""
         normals = offsets = speed = None
-        for name in ("corridor", "speed_limit"):
-            got: Stamped | None = getattr(inp, name)
-            if got is None:
-                if self._had[name]:
-                    return None, f"{name}_lost"
-                continue
-            self._had[name] = True
-            if inp.nav.stamp_ns - got.stamp_ns > self.corridor_max_age_ns or got.stamp_ns > inp.nav.stamp_ns:
-                return None, f"{name}_stale"
-            if np.isnan(got.value).any() or (name == "corridor" and not np.isfinite(got.value).all()):
-                return None, f"{name}_non_finite"
-            if name == "corridor":
-                try:
-                    normals, offsets = corridor_in_vessel_frame(got.value, inp.nav.origin_ned)
-                except ValueError:
-                    return None, "corridor_malformed"
-            else:
-                if got.value.shape != (2,) or (got.value <= 0.0).any():
-                    return None, "speed_limit_malformed"
-                speed = (min(float(got.value[0]), NO_SPEED_LIMIT_MPS), min(float(got.value[1]), NO_SPEED_LIMIT_MPS))
+        stamp = inp.nav.stamp_ns
+        got = inp.corridor
+        if got is None:
+            if self._had["corridor"]:
+                return None, "corridor_lost"
+        else:
+            self._had["corridor"] = True
+            if stamp - got.stamp_ns > self.corridor_max_age_ns or got.stamp_ns > stamp:
+                return None, "corridor_stale"
+            if not np.isfinite(got.value).all():  # NaN or Inf
+                return None, "corridor_non_finite"
+            try:
+                normals, offsets = corridor_in_vessel_frame(got.value, inp.nav.origin_ned)
+            except ValueError:
+                return None, "corridor_malformed"
+        got = inp.speed_limit
+        if got is None:
+            if self._had["speed_limit"]:
+                return None, "speed_limit_lost"
+        else:
+            self._had["speed_limit"] = True
+            if stamp - got.stamp_ns > self.corridor_max_age_ns or got.stamp_ns > stamp:
+                return None, "speed_limit_stale"
+            if np.isnan(got.value).any():  # an infinite limit is none in force
+                return None, "speed_limit_non_finite"
+            if got.value.shape != (2,) or (got.value <= 0.0).any():
+                return None, "speed_limit_malformed"
+            surge, sway = float(got.value[0]), float(got.value[1])
+            speed = (min(surge, NO_SPEED_LIMIT_MPS), min(sway, NO_SPEED_LIMIT_MPS))
         if normals is None and speed is None:
             return None, None
         return StepLimits(normals, offsets, speed), None
