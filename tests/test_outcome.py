@@ -141,3 +141,34 @@ def test_skipping_exact_checks_never_misses_a_contact(seed, speed, turn):
         if judge.step(float(k), px, py, pyaw) is not None and first is None:
             first = k
     assert first == brute_first_contact(path)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), speed=st.floats(0.5, 30.0), turn=st.floats(-0.3, 0.3))
+def test_skipping_the_swept_hull_when_clear_by_its_reach_changes_nothing(seed, speed, turn):
+    """The swept water is built only when the new hull's clearance does not exceed its reach:
+    the same contacts (step, since, what) and clearance as a judge that always builds it."""
+    path = random_walk(seed, speed, turn, 200)
+    fast, always = HullJudge(LAND, [QUAY], L, B), HullJudge(LAND, [QUAY], L, B)
+    always._sweep_reach = lambda *args: math.inf
+    for k, p in enumerate(path):
+        a, b = fast.step(float(k), *p), always.step(float(k), *p)
+        assert a == b
+    assert fast.min_clearance_m == always.min_clearance_m
+
+
+@settings(max_examples=60, deadline=None)
+@given(d=st.floats(40.0, 120.0), off=st.floats(-15.0, 15.0), angle=st.floats(0.0, math.pi),
+       turn=st.floats(-0.3, 0.3))
+def test_a_post_passed_between_two_steps_is_found_with_the_skip(d, off, angle, turn):
+    """A short post between two poses clear of it: found exactly when the always-swept judge
+    finds it (the skip decides on the new pose's clearance, which is positive here)."""
+    c, s = 5.0 * math.cos(angle), 5.0 * math.sin(angle)
+    post = LineString([(c, s), (-c, -s)])
+    fast, always = HullJudge(Polygon(), [post], L, B), HullJudge(Polygon(), [post], L, B)
+    always._sweep_reach = lambda *args: math.inf
+    poses = [(0.0, -d, off, 0.0), (10.0, d, off, turn)]
+    assume(all(hull_outline(x, y, yaw, L, B).distance(post) > 0.0 for _, x, y, yaw in poses))
+    results = [(fast.step(*p), always.step(*p)) for p in poses]
+    assert all(a == b for a, b in results)
+    assert fast.min_clearance_m == always.min_clearance_m

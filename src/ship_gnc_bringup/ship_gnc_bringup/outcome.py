@@ -97,7 +97,9 @@ class HullJudge:
     judge knows the hull's clearance ``c``.  Every hull point lies within ``radius`` of the
     ship's reference point, so a translation by ``d`` and a turn by ``dpsi`` move any hull
     point by at most ``d + radius * |dpsi|``, on the way as well as at the end; while that
-    bound is below ``c`` no contact is possible and the polygon test is skipped.
+    bound is below ``c`` no contact is possible and the polygon test is skipped.  Likewise
+    the swept water is built only when the hull's clearance at the new pose does not exceed
+    that bound plus the bulge (:meth:`_sweep_reach`): farther from everything, it cannot touch.
     """
 
     def __init__(self, land: shapely.Geometry, quays, length_m: float, beam_m: float) -> None:
@@ -134,16 +136,19 @@ class HullJudge:
                 return self.contact
         self.checks += 1
         hull = hull_outline(x, y, yaw, self.length_m, self.beam_m)
-        touched, since = self._touched(hull), None
+        touched, since, clearance = self._touched(hull), None, None
         if touched is None and previous is not None:
-            touched, since = self._touched(self._swept(previous[1:], yaw, hull)), previous[0]
+            clearance = self._clearance(hull)
+            if clearance <= self._sweep_reach(previous[1:], x, y, yaw):  # else the swept water is clear too
+                touched, since = self._touched(self._swept(previous[1:], yaw, hull)), previous[0]
         if touched is not None:
             self.min_clearance_m = 0.0
             self._anchor = None
             if self.contact is None:
                 self.contact = Contact(t_s, x, y, yaw, touched, since)
             return self.contact
-        clearance = self._clearance(hull)
+        if clearance is None:
+            clearance = self._clearance(hull)
         self.min_clearance_m = min(self.min_clearance_m, clearance)
         self._anchor = (x, y, yaw, clearance) if clearance > 0.0 else None
         return self.contact
@@ -159,6 +164,16 @@ class HullJudge:
                            shapely.get_y(hull.centroid) - shapely.get_y(before.centroid))
         bulge = (self.radius_m * turn + chord) * turn / 8.0
         return swept.buffer(bulge, quad_segs=2) if bulge > 1e-9 else swept
+
+    def _sweep_reach(self, previous: tuple[float, float, float], x: float, y: float, yaw: float) -> float:
+        """How far (m) the water :meth:`_swept` from ``previous`` to the pose reaches beyond the hull
+        at the pose: a hull point moves by at most ``d + radius * dpsi`` (so the convex hull of the
+        two outlines lies that close to the second, which is convex), plus the bulge, whose chord
+        (the centroids' distance) is at most the same; with 1e-6 m for rounding.  A hull whose
+        clearance exceeds it cannot touch anything on the way."""
+        turn = abs(math.remainder(yaw - previous[2], math.tau))
+        move = math.hypot(x - previous[0], y - previous[1]) + self.radius_m * turn
+        return move + (self.radius_m * turn + move) * turn / 8.0 + 1e-6
 
     def _touched(self, hull) -> str | None:
         if self._land_prep is not None and self._land_prep.intersects(hull):
