@@ -375,3 +375,16 @@ def test_the_route_polyline_holds_every_point_route_ahead_samples(seed):
         assert poly.length == pytest.approx(min(length, LineString([start, *waypoints]).length), rel=1e-12, abs=1e-9)
         assert max(poly.distance(Point(p)) for p in samples) < 1e-9
         assert np.allclose(samples[-1], line[-1], atol=1e-9, rtol=0.0)
+
+
+def test_guidance_diagnostics_count_reused_corridors():
+    """Open water: the corridor is grown once and then reused up to its limit, and guidance's
+    diagnostics say how often (the bag's /diagnostics carry it)."""
+    from ship_gnc_bringup.direct import DirectSimulator, stack_parameters
+
+    sim = DirectSimulator(stack_parameters("open_water_step"))
+    sim.run()
+    safety = sim.guidance.safety
+    values = sim.guidance.diagnostics()
+    assert safety.corridor_reused > 0 and values["corridor_reused"] == str(safety.corridor_reused)
+    assert values["corridor_failures"] == "0"

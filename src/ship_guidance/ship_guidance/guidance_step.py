@@ -198,6 +198,9 @@ class GuidanceBlock:
                   "rejected": str(sum(self.rejected.values())),
                   "non_finite_outputs": str(self.non_finite_outputs)}
         values.update({f"rejected_{k}": str(v) for k, v in sorted(self.rejected.items())})
+        if self.safety is not None:  # corridors that could not be grown, and steps answered by the last one
+            values["corridor_failures"] = str(self.safety.corridor_failures)
+            values["corridor_reused"] = str(self.safety.corridor_reused)
         kept, dropped = finite_diagnostics(values)
         if dropped:
             kept["non_finite_values_dropped"] = str(dropped)
