@@ -200,6 +200,7 @@ class SafetyMonitor:
             self.corridor_failures += 1
             return None
         if cs.reuse_steps > 0:
+            vertices.flags.writeable = False  # answered again as it is: nobody may change it
             self._grown = _GrownCorridor(vertices, *outward_half_planes(vertices), active)
         return vertices
 
