@@ -139,7 +139,7 @@ class GuidanceBlock:
         if not all_finite(eta_ref):  # output guard: the waypoint itself is finite by construction
             self.non_finite_outputs += 1
             eta_ref = frames.pose_enu_to_ned(wp.x_m, wp.y_m, wp.yaw_rad)
-        if not all_finite(np.array(speed_limit)):  # output guard: the schedule is finite by construction
+        if not all_finite(speed_limit):  # output guard: the schedule is finite by construction
             self.non_finite_outputs += 1
             speed_limit = (self.cfg.speed.arrival_mps, self.cfg.speed.arrival_mps)
         out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched, speed_limit_mps=speed_limit)
@@ -198,6 +198,9 @@ class GuidanceBlock:
                   "rejected": str(sum(self.rejected.values())),
                   "non_finite_outputs": str(self.non_finite_outputs)}
         values.update({f"rejected_{k}": str(v) for k, v in sorted(self.rejected.items())})
+        if self.safety is not None:  # corridors that could not be grown, and steps answered by the last one
+            values["corridor_failures"] = str(self.safety.corridor_failures)
+            values["corridor_reused"] = str(self.safety.corridor_reused)
         kept, dropped = finite_diagnostics(values)
         if dropped:
             kept["non_finite_values_dropped"] = str(dropped)

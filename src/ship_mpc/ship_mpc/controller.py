@@ -309,7 +309,9 @@ class MpcController:
         relaxed = self.backend.solve(f, upper, None)
         if relaxed.ok:
             pose = (self.qp.pose_x0 @ x0 + self.qp.pose_w @ relaxed.z).reshape(self.qp.horizon, 3)
-            if self.obstacle_rows.violation(pose) <= OBSTACLE_ROW_TOLERANCE_M:
+            # clears(): a bound proving every row kept, without forming the rows (the answer is the
+            # one violation() would give; most steps in open water end here)
+            if self.obstacle_rows.clears(pose) or self.obstacle_rows.violation(pose) <= OBSTACLE_ROW_TOLERANCE_M:
                 return relaxed
         self._a_rows, upper[rows] = self.obstacle_rows.block()
         full = self.backend.solve(f, upper, self._a_rows)
@@ -346,7 +348,7 @@ class MpcController:
         upper[obstacle.rows] = INACTIVE_ROW
         if limits is None or limits.normals is None or not len(limits.normals):
             return upper, False
-        self.obstacle_rows.prepare(limits.normals, limits.offsets, x0, self._previous_poses(state))
+        self.obstacle_rows.defer(limits.normals, limits.offsets, x0, self._previous_poses(state))
         return upper, True
 
     def _previous_poses(self, state: np.ndarray) -> np.ndarray | None:
@@ -354,12 +356,14 @@ class MpcController:
         step (N x 3), or None without a plan: their headings keep the obstacle rows linear."""
         if self._plan_eta is None or not len(self._plan_eta):
             return None
-        d_xy, d_psi = state[0:2], float(state[2])  # the ship's motion since the last step, this frame
+        dx, dy, d_psi = float(state[0]), float(state[1]), float(state[2])  # the ship's motion since, this frame
         c, s_ = math.cos(d_psi), math.sin(d_psi)
-        prev = np.vstack([self._plan_eta[1:], self._plan_eta[-1:]])
-        x = c * prev[:, 0] + s_ * prev[:, 1] - d_xy[0]
-        y = -s_ * prev[:, 0] + c * prev[:, 1] - d_xy[1]
-        return np.column_stack([x, y, prev[:, 2] - d_psi])
+        prev = np.concatenate((self._plan_eta[1:], self._plan_eta[-1:]))
+        out = np.empty_like(prev)
+        out[:, 0] = c * prev[:, 0] + s_ * prev[:, 1] - dx
+        out[:, 1] = -s_ * prev[:, 0] + c * prev[:, 1] - dy
+        out[:, 2] = prev[:, 2] - d_psi
+        return out
 
     def _raise_penalties(self, hard: QpSolution) -> None:
         """Lift each group's linear weight above twice its rows' multipliers in the hard solution."""
