@@ -256,3 +256,23 @@ def test_monitor_stops_on_a_publisher_from_another_process():
         monitor.check()
     assert stopped.value.outcome.startswith(f"{INTERFERENCE}: /clock has a publisher in another process")
     assert "ROS_DOMAIN_ID 150" in stopped.value.outcome and stopped.value.exit_code == 7
+
+
+def test_a_recorder_dying_at_start_up_names_the_reason_it_printed(tmp_path):
+    """Under load the start-up wait can see the recorder's exit before the run's monitor does
+    (found as a flake of test_runtime_faults): the outcome then carries the recorder's own
+    reason too, not the harness's description of an exit."""
+    from ship_gnc_bringup.cli import _died_outcome
+
+    log = tmp_path / "recorder.log"
+    log.write_text("recorder: recorder failed: cannot create the bag in /x/bag: read-only file system\n")
+    recorder = SimpleNamespace(spec=SimpleNamespace(label="recorder"), popen=SimpleNamespace(poll=lambda: 6),
+                               output=log.read_text)
+    graph = SimpleNamespace(processes=[recorder])
+    outcome, code = _died_outcome(graph, f"{NODE_FAILED}: 'recorder' exited with code 6 during start-up")
+    assert (outcome, code) == ("recorder failed: cannot create the bag in /x/bag: read-only file system",
+                               EXIT_CODES[RECORDER_FAILED])
+    plant = SimpleNamespace(spec=SimpleNamespace(label="plant"), popen=SimpleNamespace(poll=lambda: 1),
+                            output=lambda: "")
+    assert _died_outcome(SimpleNamespace(processes=[plant]), f"{NODE_FAILED}: plant") == \
+        (f"{NODE_FAILED}: plant", EXIT_CODES[NODE_FAILED])

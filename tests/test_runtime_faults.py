@@ -126,7 +126,8 @@ def test_an_unwritable_bag_directory_is_a_recorder_failure(tmp_path):
         done = subprocess.run([str(SHIP_GNC), "run", "south_harbour", "--out", str(out), "--no-report"],
                               capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 6, done.stdout[-2000:] + done.stderr[-2000:]
-    assert "outcome: recorder failed: cannot create the bag in" in done.stdout
+    said = done.stdout[-2000:] + done.stderr[-2000:]
+    assert "outcome: recorder failed: cannot create the bag in" in done.stdout, said
     assert "Traceback" not in done.stdout + done.stderr
 
 

@@ -339,10 +339,15 @@ def checked_overrides(scenario, node_name: str, defaults: dict) -> dict:
 
 def _died_outcome(graph, outcome: str) -> tuple[str, int]:
     """A node's death during start-up or the run: a recorder that exited with its own code
-    (it could not write the bag) is a recorder failure, anything else a failed node."""
+    (it could not write the bag) is a recorder failure, with the reason it printed (the same
+    words whether the start-up wait or the run's monitor saw it go first), anything else a
+    failed node."""
+    from ship_gnc_bringup.run_monitor import recorder_failure_reason
+
     recorder = next((p for p in graph.processes if p.spec.label == "recorder"), None)
     if recorder is not None and recorder.popen.poll() == EXIT_RECORDER_FAILED:
-        return f"{RECORDER_FAILED}: {outcome.split(': ', 1)[-1]}", EXIT_RECORDER_FAILED
+        why = recorder_failure_reason(recorder.output(), EXIT_RECORDER_FAILED)
+        return f"{RECORDER_FAILED}: {why}", EXIT_RECORDER_FAILED
     return outcome, EXIT_NODE_FAILED
 
 

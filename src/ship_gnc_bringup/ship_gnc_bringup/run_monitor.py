@@ -214,6 +214,13 @@ class InterferenceWatch:
         return suspects[min(confirmed)[1]].reason
 
 
+def recorder_failure_reason(output: str, code: int) -> str:
+    """Why a recorder that exited with its own code failed: its last ``recorder failed:`` line
+    (it prints one before exiting), else the exit code."""
+    lines = [ln for ln in output.splitlines() if RECORDER_FAILED in ln]
+    return lines[-1].split(f"{RECORDER_FAILED}:", 1)[-1].strip() if lines else f"exit code {code}"
+
+
 def recorder_problem(statuses: Iterable[tuple[str, int, str]]) -> str | None:
     """What went wrong, from the first recorder status at level ERROR among (name, level,
     message), without the recorder's own ``recorder failed:`` prefix; else None."""
@@ -376,9 +383,7 @@ class RunMonitor:
         label = proc.spec.label
         tail = "\n".join(proc.output().splitlines()[-20:])
         if label == "recorder" and code == RECORDER_EXIT_CODE:
-            lines = [ln for ln in proc.output().splitlines() if RECORDER_FAILED in ln]
-            why = lines[-1].split(f"{RECORDER_FAILED}:", 1)[-1].strip() if lines else f"exit code {code}"
-            return RunStopped(f"{RECORDER_FAILED}: {why}", label, tail)
+            return RunStopped(f"{RECORDER_FAILED}: {recorder_failure_reason(proc.output(), code)}", label, tail)
         return RunStopped(f"{NODE_FAILED}: {describe_exit(label, code)}", label, tail)
 
     def _suspicious(self) -> dict[tuple[str, tuple[int, ...]], Suspect]:
