@@ -156,6 +156,10 @@ mpc:
       steady_accel_mps2: 0.002       # ... and accelerating less than this (surge and sway)
       min_samples: 10                # steady steps before a need is published
       saturated_s: 120.0             # a DOF at its thrust limit this long needs at least the limit (s; 0: off)
+      saturated_moving_mps: 0.05     # ... unless it moves the ship its way faster than this (surge, sway): a
+      saturated_turning_degps: 0.05  # manoeuvre, not the sea winning (yaw: this rate). Estimate: 1 sigma of
+                                     # plant.noise's velocity and yaw rate; raw noise can only reset the count
+                                     # (the rule fires later), never start it while the ship wins ground
     thesis:                          # thesis (4.2) and appendix A, raw SI units, y = all 9 states
       q_terminal: [1.0, 1.0, 1.0e10, 0.0, 0.0, 0.0, 1.0e8, 1.0e8, 1.0e8]   # Q_f2
       stage_factor: 0.05             # Q1 = 0.05 Q_f

@@ -251,6 +251,25 @@ def test_a_dof_held_at_its_limit_needs_at_least_the_limit(ferry):
     assert auth.update(state, 0.0, 0.0).share[1] < 1.0
 
 
+@pytest.mark.parametrize(("dof", "speed", "counts"), [(1, 0.3, False), (1, 0.02, True), (1, -0.2, True),
+                                                    (0, 0.5, False), (0, -0.1, True), (2, math.radians(0.2), False),
+                                                    (2, 0.0, True)])
+def test_a_dof_at_its_limit_counts_only_while_it_does_not_win_ground(ferry, dof, speed, counts):
+    """Saturation is the sea winning only when the limit buys no motion its way: a DOF at its
+    limit moving the ship in the thrust's direction faster than ``saturated_moving`` (a
+    manoeuvre: a ship crossing a current to regain its track) does not count; held still or
+    pushed back, it does (and after ``saturated_steps`` the need is the limit)."""
+    lo, hi = ferry.thrusters.min_force, ferry.thrusters.max_force
+    auth = ThrustAuthority(ferry, lo, hi, 10.0, 120.0, min_samples=10, saturated_steps=3,
+                           saturated_moving=(0.05, math.radians(0.05)))
+    state = np.zeros(18)
+    state[15 + dof] = lo[dof]  # pushing to port / astern / anticlockwise at the limit
+    state[12 + dof] = -speed  # ... and moving that way at ``speed`` (negative: pushed back)
+    state[14] = state[14] if dof == 2 else math.radians(0.5)  # turning: no steady estimate, the rule alone
+    needs = [auth.update(state, 0.0, 0.0) for _ in range(3)]
+    assert (needs[-1] is not None and needs[-1].share[dof] == pytest.approx(1.0)) == counts
+
+
 def test_force_model_keeps_a_bias_earth_fixed(ferry):
     """The thesis's bias: 1 MN north on a ship heading east (a sway force there) is a surge
     force of 1 MN at a berth heading north, whatever the damping (model force)."""

@@ -278,6 +278,9 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "thrust_need.min_samples": _i("steady steps before a need is published", 0, 10**9),
         "thrust_need.model": _s("force: an earth-fixed disturbance force; current: an equivalent current",
                                 "force", "current"),
+        "thrust_need.saturated_moving_mps": _nonneg("m/s", "a DOF at its limit moving the ship its way faster than "
+                                                           "this is manoeuvring: its steps do not count (surge, sway)"),
+        "thrust_need.saturated_turning_degps": _nonneg("deg/s", "the same for yaw: turning the ship its way faster"),
         "thrust_need.saturated_s": _nonneg("s", "a DOF at its thrust limit this long needs at least the limit "
                                                 "(0: off)"),
     },

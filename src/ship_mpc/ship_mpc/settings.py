@@ -134,7 +134,9 @@ def thrust_authority(p: dict[str, ParamValue], vessel: Vessel, settings: MpcSett
                            math.radians(float(p["thrust_need.steady_yaw_rate_degps"])),
                            float(p["thrust_need.steady_accel_mps2"]), int(p["thrust_need.min_samples"]),
                            math.ceil(float(p["thrust_need.saturated_s"]) / settings.sample_time_s - 1e-9),
-                           str(p["thrust_need.model"]))
+                           str(p["thrust_need.model"]),
+                           (float(p["thrust_need.saturated_moving_mps"]),
+                            math.radians(float(p["thrust_need.saturated_turning_degps"]))))
 
 
 def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, object]:

@@ -67,7 +67,7 @@ class ThrustAuthority:
     def __init__(self, vessel: Vessel, u_min: np.ndarray, u_max: np.ndarray, sample_time_s: float,
                  time_constant_s: float, steady_yaw_rate_radps: float = math.radians(0.05),
                  steady_accel_mps2: float = 2e-3, min_samples: int = 10, saturated_steps: int = 0,
-                 model: str = "current") -> None:
+                 model: str = "current", saturated_moving: tuple[float, float] = (math.inf, math.inf)) -> None:
         if model not in MODELS:
             raise ValueError(f"thrust authority: model must be one of {MODELS}, got {model!r}")
         self.model = model
@@ -86,6 +86,9 @@ class ThrustAuthority:
         # ship is then not in the steady balance the estimate reads (it drifts), and the filter
         # would stop short of the need (0 disables)
         self.saturated_steps = int(saturated_steps)
+        # a DOF at its limit that moves the ship its way faster than this (m/s surge and sway,
+        # rad/s yaw) is manoeuvring, not losing to the sea: its steps do not count (inf: all count)
+        self.saturated_moving = np.array([saturated_moving[0], saturated_moving[0], saturated_moving[1]], dtype=float)
         self._saturated = np.zeros(3, dtype=int)
         self._held_sign = np.ones(3)  # the side of the limit a saturated DOF is held at
         self._tau: np.ndarray | None = None  # the latest thrust and heading (NED)
@@ -107,6 +110,7 @@ class ThrustAuthority:
             return None
         nu, tau, d_nu = state[12:15], state[15:18], state[3:6]
         at_limit = (tau >= SATURATED_SHARE * self.u_max) | (tau <= SATURATED_SHARE * self.u_min)
+        at_limit &= np.sign(tau) * nu <= self.saturated_moving  # held there, or losing: not winning ground
         self._saturated = np.where(at_limit, self._saturated + 1, 0)
         self._held_sign = np.where(at_limit, np.sign(tau), self._held_sign)
         self._tau, self._psi = tau.copy(), float(psi_ned)
