@@ -206,7 +206,7 @@ def stack_warnings(params: StackParameters) -> list[str]:
         out.append("measurement noise with the navigation estimator off and the MPC's increment observer off "
                    "(gains 1, the thesis: raw increments): the velocity-form MPC acts on the noise, and in "
                    "bench/safe_control.py 8 of 9 noise seeds touched the quay this way; set navigation "
-                   "estimator.enabled: true or mpc increment_observer gains below 1 (default 0.1)")
+                   "estimator.enabled: true or the mpc increment_observer's pose and velocity gains to 0.1")
     return out
 
 
