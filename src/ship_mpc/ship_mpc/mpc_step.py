@@ -131,11 +131,12 @@ class MpcBlock:
             self._had["speed_limit"] = True
             if stamp - got.stamp_ns > self.corridor_max_age_ns or got.stamp_ns > stamp:
                 return None, "speed_limit_stale"
-            if np.isnan(got.value).any():  # an infinite limit is none in force
+            values = got.value.ravel().tolist()  # a few numbers: Python's tests cost less than numpy's
+            if any(map(math.isnan, values)):  # an infinite limit is none in force
                 return None, "speed_limit_non_finite"
-            if got.value.shape != (2,) or (got.value <= 0.0).any():
+            if got.value.shape != (2,) or any(v <= 0.0 for v in values):
                 return None, "speed_limit_malformed"
-            surge, sway = float(got.value[0]), float(got.value[1])
+            surge, sway = float(values[0]), float(values[1])
             speed = (min(surge, NO_SPEED_LIMIT_MPS), min(sway, NO_SPEED_LIMIT_MPS))
         if normals is None and speed is None:
             return None, None

@@ -86,17 +86,21 @@ class ThrustAuthority:
         # ship is then not in the steady balance the estimate reads (it drifts), and the filter
         # would stop short of the need (0 disables)
         self.saturated_steps = int(saturated_steps)
-        self._saturated = np.zeros(3, dtype=int)
-        self._held_sign = np.ones(3)  # the side of the limit a saturated DOF is held at
+        # per DOF, Python numbers (three of them: numpy's per-call cost would dominate)
+        self._saturated = [0, 0, 0]
+        self._held_sign = [1.0, 1.0, 1.0]  # the side of the limit a saturated DOF is held at
         self._tau: np.ndarray | None = None  # the latest thrust and heading (NED)
         self._psi = 0.0
+        self._saturated_at = ((SATURATED_SHARE * self.u_max).tolist(), (SATURATED_SHARE * self.u_min).tolist())
+        self._limits = (self.u_max.tolist(), (-self.u_min).tolist())  # _limit's two sides
+        self._berth_turn: tuple[float, np.ndarray] | None = None  # (berth heading, R(psi)[:2, :2]^T)
 
     def reset(self) -> None:
         """Forget the filter state."""
         self.current = None
         self.samples = 0
-        self._saturated[:] = 0
-        self._held_sign[:] = 1.0
+        self._saturated = [0, 0, 0]
+        self._held_sign = [1.0, 1.0, 1.0]
         self._tau = None
 
     def update(self, state: np.ndarray, psi_ned: float, berth_psi_ned: float) -> ThrustNeed | None:
@@ -106,17 +110,21 @@ class ThrustAuthority:
         if state.shape != (18,) or not np.isfinite(state).all() or not math.isfinite(psi_ned + berth_psi_ned):
             return None
         nu, tau, d_nu = state[12:15], state[15:18], state[3:6]
-        at_limit = (tau >= SATURATED_SHARE * self.u_max) | (tau <= SATURATED_SHARE * self.u_min)
-        self._saturated = np.where(at_limit, self._saturated + 1, 0)
-        self._held_sign = np.where(at_limit, np.sign(tau), self._held_sign)
+        hi, lo = self._saturated_at
+        taus = tau.tolist()
+        at_limit = [t >= h or t <= low for t, h, low in zip(taus, hi, lo)]
+        self._saturated = [n + 1 if a else 0 for n, a in zip(self._saturated, at_limit)]
+        self._held_sign = [_sign(t) if a else held for t, a, held in zip(taus, at_limit, self._held_sign)]
         self._tau, self._psi = tau.copy(), float(psi_ned)
         accel = max(abs(float(d_nu[0])), abs(float(d_nu[1]))) / self.ts  # surge and sway
-        if abs(nu[2]) > self.steady_yaw_rate or accel > self.steady_accel:
+        if abs(float(nu[2])) > self.steady_yaw_rate or accel > self.steady_accel:
             return self.need(berth_psi_ned)  # not steady: the balance below would not hold
         force = tau - self.vessel.mass_matrix @ (d_nu / self.ts)
         if self.model == "force":  # the disturbance force on the ship, earth axes; its yaw moment
             dist = damping_force(self.vessel, nu) - force
-            current = np.append(rotation_3dof(psi_ned)[:2, :2] @ dist[:2], dist[2])
+            current = np.empty(3)
+            current[:2] = rotation_3dof(psi_ned)[:2, :2] @ dist[:2]
+            current[2] = dist[2]
         else:
             nu_c_body = nu - relative_velocity(self.vessel, force)
             current = rotation_3dof(psi_ned)[:2, :2] @ nu_c_body[:2]  # earth frame (NED)
@@ -138,29 +146,46 @@ class ThrustAuthority:
         cross current sets sideways with sway at its limit from the start never turns steadily
         enough for the balance to be read, and that is exactly when the sea is stronger than
         its thrusters."""
-        held = self._saturated >= self.saturated_steps if self.saturated_steps > 0 else np.zeros(3, dtype=bool)
+        held = [n >= self.saturated_steps for n in self._saturated] if self.saturated_steps > 0 else [False] * 3
         estimated = self.current is not None and self.samples >= self.min_samples
-        if not estimated and (not held.any() or self._tau is None):
+        if not estimated and (not any(held) or self._tau is None):
             return None
         if estimated:
             current = self.current.copy()
-            c_b = rotation_3dof(berth_psi_ned)[:2, :2].T @ current[:2]
+            c_b = self._berth_rotation_t(berth_psi_ned) @ current[:2]
             if self.model == "force":
                 need = -np.array([c_b[0], c_b[1], current[2]])
             else:
                 need = damping_force(self.vessel, -np.array([c_b[0], c_b[1], 0.0]))
         else:  # the thrust the ship holds against the sea with, seen from the berth heading
             current = np.zeros(3)
-            turn = rotation_3dof(berth_psi_ned)[:2, :2].T @ rotation_3dof(self._psi)[:2, :2]
+            turn = self._berth_rotation_t(berth_psi_ned) @ rotation_3dof(self._psi)[:2, :2]
             need = np.append(turn @ self._tau[:2], self._tau[2])
-        if held.any():
+        if any(held):
             share = float(np.max(np.abs(need) / self._limit(need)))
             if share <= 0.0:
-                need = np.where(held, self._held_sign * self._limit(self._held_sign), 0.0)
+                signs = np.array(self._held_sign)
+                need = np.where(held, signs * self._limit(signs), 0.0)
             elif share < 1.0:
                 need = need / share  # a positive scale: every DOF keeps its side of the limit
-        return ThrustNeed(need, np.abs(need) / self._limit(need), current, estimated)
+        return ThrustNeed(need, np.array(self._shares(need.tolist())), current, estimated)
+
+    def _berth_rotation_t(self, berth_psi_ned: float) -> np.ndarray:
+        """``R(berth_psi)[:2, :2]^T``, kept while the berth heading is the same (it is per run)."""
+        if self._berth_turn is None or self._berth_turn[0] != berth_psi_ned:
+            self._berth_turn = (berth_psi_ned, rotation_3dof(berth_psi_ned)[:2, :2].T)
+        return self._berth_turn[1]
+
+    def _shares(self, need: list[float]) -> list[float]:
+        """``|need| / _limit(need)`` per DOF, in Python floats (the same IEEE division)."""
+        high, low = self._limits
+        return [abs(v) / (h if v >= 0.0 else lo) for v, h, lo in zip(need, high, low)]
 
     def _limit(self, side: np.ndarray) -> np.ndarray:
         """The thrust limit per DOF on the side of ``side``'s sign (max for >= 0, |min| below)."""
         return np.where(side >= 0.0, self.u_max, -self.u_min)
+
+
+def _sign(value: float) -> float:
+    """``np.sign`` of a finite float (0.0 for either zero)."""
+    return float((value > 0.0) - (value < 0.0))
