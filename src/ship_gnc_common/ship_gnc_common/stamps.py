@@ -102,13 +102,19 @@ def finite_diagnostics(values: Mapping[str, str]) -> tuple[dict[str, str], int]:
     return kept, dropped
 
 
+SMALL_ARRAY = 32  # float arrays up to this size are tested element by element (numpy's calls cost more)
+
+
 def all_finite(*values) -> bool:
     """True when every number in the given floats / sequences / arrays is finite."""
     import numpy as np
 
     for v in values:
         if isinstance(v, np.ndarray):
-            if not np.isfinite(v).all():
+            if v.dtype.kind == "f" and v.itemsize <= 8 and v.size <= SMALL_ARRAY:  # as Python floats exactly
+                if not all(map(math.isfinite, v.ravel().tolist())):
+                    return False
+            elif not np.isfinite(v).all():
                 return False
         elif isinstance(v, int | float):
             if not math.isfinite(v):

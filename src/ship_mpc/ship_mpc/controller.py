@@ -212,6 +212,8 @@ class MpcController:
                                               max(s.obstacle_margin_max_m, s.obstacle_margin_m), s.sample_time_s,
                                               s.obstacle_steps)
         self._upper = np.zeros(self.qp.a.shape[0])
+        # the soft groups the step path asks for, looked up once (qp.group walks the tuple)
+        self._speed_group, self._obstacle_group = self.qp.group("speed"), self.qp.group("obstacle")
         self._a_rows: np.ndarray | None = None
         self.increments = IncrementObserver(self.model.a[:9, :9], self.model.b[:9], *s.increment_gains) \
             if self.rate_form else None
@@ -304,7 +306,7 @@ class MpcController:
         self._a_rows = None
         if not obstacles:
             return self.backend.solve(f, upper, None)
-        rows = self.qp.group("obstacle").rows
+        rows = self._obstacle_group.rows
         upper[rows] = INACTIVE_ROW
         relaxed = self.backend.solve(f, upper, None)
         if relaxed.ok:
@@ -334,7 +336,7 @@ class MpcController:
         upper = self._upper
         np.matmul(qp.upper_u_prev, self.u_prev, out=upper)
         upper += qp.upper_const
-        speed = qp.group("speed")
+        speed = self._speed_group
         if speed is not None and limits is not None and limits.speed_limit_mps is not None:
             lim = np.asarray(limits.speed_limit_mps, dtype=float)
             n = qp.horizon
@@ -342,7 +344,7 @@ class MpcController:
             rows = speed.rows
             upper[rows.start:rows.start + 2 * n] = (lim - nu_pred).ravel()
             upper[rows.start + 2 * n:rows.stop] = (lim + nu_pred).ravel()
-        obstacle = qp.group("obstacle")
+        obstacle = self._obstacle_group
         if obstacle is None or self.obstacle_rows is None:
             return upper, False
         upper[obstacle.rows] = INACTIVE_ROW

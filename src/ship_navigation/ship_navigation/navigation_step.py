@@ -74,6 +74,8 @@ class NavigationBlock:
         self._references: dict[int, np.ndarray] = {}
         self.last_stamp_ns: int | None = None
         self.last_output: NavigationOutput | None = None
+        self._bound = None if self.thrust_bound is None else np.asarray(self.thrust_bound, dtype=float)
+        self._bound_floats = None if self._bound is None or self._bound.shape != (3,) else self._bound.tolist()
 
     # --- inputs -------------------------------------------------------------------------
     def on_pose(self, m: StampedInput, now_ns: int | None) -> NavigationOutput | None:
@@ -110,14 +112,19 @@ class NavigationBlock:
             del self._references[min(self._references)]
         return self._try_process()
 
+    def _beyond_bound(self, tau: np.ndarray) -> bool:
+        """Any ``|tau|`` above the thrust bound (three finite numbers compared in Python floats)."""
+        if self._bound_floats is not None and isinstance(tau, np.ndarray) and tau.shape == (3,):
+            return any(abs(v) > b for v, b in zip(tau.tolist(), self._bound_floats))
+        return bool(np.any(np.abs(tau) > self._bound))
+
     def _accept(self, what: str, m: StampedInput, frame: str, now_ns: int | None) -> bool:
         reason = self._stamps.check(m.stamp_ns, self.last_stamp_ns, now_ns)
         if reason is None and not all_finite(m.values):
             reason = "non_finite"
         if reason is None and m.frame_id != frame:
             reason = "wrong_frame"
-        if reason is None and what == "thrust" and self.thrust_bound is not None \
-                and np.any(np.abs(m.values) > self.thrust_bound):
+        if reason is None and what == "thrust" and self.thrust_bound is not None and self._beyond_bound(m.values):
             reason = "out_of_range"
         if reason is None:
             return True

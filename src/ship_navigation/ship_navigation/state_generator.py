@@ -54,7 +54,7 @@ class StateGenerator:
     """
 
     def __init__(self) -> None:
-        self._prev: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._prev: tuple[list[float], list[float], list[float]] | None = None  # eta, nu, tau
         self._last_stamp: int | None = None
         self._last_state: np.ndarray | None = None
 
@@ -66,17 +66,18 @@ class StateGenerator:
         """The augmented state for the sample stamped ``stamp_ns``."""
         if stamp_ns == self._last_stamp and self._last_state is not None:
             return self._last_state.copy()
-        eta, nu, tau = (np.asarray(v, dtype=float) for v in (eta, nu, tau))
+        # Python floats: 18 numbers, the same IEEE operations as the array form, fewer numpy calls
+        eta, nu, tau = (np.asarray(v, dtype=float).tolist() for v in (eta, nu, tau))
         if self._prev is None:
-            d_eta = d_nu = d_tau = np.zeros(3)
+            deltas = [0.0] * 9
         else:
             eta_p, nu_p, tau_p = self._prev
-            dpsi = wrap_angle(float(eta[2] - eta_p[2]))
-            d_xy = earth_to_vessel_parallel(eta[:2] - eta_p[:2], float(eta[2]))
-            d_eta = np.array([d_xy[0], d_xy[1], dpsi])
-            d_nu = nu - nu_p
-            d_tau = tau - tau_p
-        state = np.concatenate([d_eta, d_nu, d_tau, np.zeros(3), nu, tau])
-        self._prev = (eta.copy(), nu.copy(), tau.copy())
+            psi = eta[2]
+            c, s = math.cos(psi), math.sin(psi)
+            dn, de = eta[0] - eta_p[0], eta[1] - eta_p[1]  # earth_to_vessel_parallel's arithmetic
+            deltas = [c * dn + s * de, -s * dn + c * de, wrap_angle(psi - eta_p[2])]
+            deltas += [a - b for a, b in zip(nu, nu_p)] + [a - b for a, b in zip(tau, tau_p)]
+        state = np.array(deltas + [0.0, 0.0, 0.0] + nu + tau)
+        self._prev = (eta, nu, tau)
         self._last_stamp, self._last_state = stamp_ns, state
         return state.copy()

@@ -63,6 +63,8 @@ class ShipModel:
         th = vessel.thrusters
         self._inv_t = 1.0 / th.time_constants_s
         self._u_low, self._u_high, self._rate = th.min_force, th.max_force, th.max_rate
+        self._u_low_l = np.asarray(self._u_low, dtype=float).tolist()  # saturate_floats' limits
+        self._u_high_l = np.asarray(self._u_high, dtype=float).tolist()
         # Flat float copies for derivative_fast (3x3 matrices row-major as 9-lists).
         self._dl = [float(v) for v in self._d.ravel()]
         self._dql = [float(v) for v in self._dq]
@@ -76,6 +78,15 @@ class ShipModel:
     def saturate(self, tau_cmd: np.ndarray) -> np.ndarray:
         """Command saturation sat(u_low, u, u_high) of thesis (2.33)."""
         return np.clip(tau_cmd, self._u_low, self._u_high)
+
+    def saturate_floats(self, tau_cmd: list[float]) -> list[float]:
+        """:meth:`saturate` of three finite Python floats, as np.clip picks for floats
+        (``x > low ? x : low``, then ``< high``): three numbers cost less without numpy."""
+        out = []
+        for v, lo, hi in zip(tau_cmd, self._u_low_l, self._u_high_l):
+            v = v if v > lo else lo
+            out.append(v if v < hi else hi)
+        return out
 
     def wind_force(self, psi: float, nu: np.ndarray, env: Environment) -> np.ndarray:
         """Fossen's (2021, sec. 10.1) wind model with constant coefficients, FRD body frame.

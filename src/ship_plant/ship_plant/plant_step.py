@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ship_gnc_common.stamps import NS_PER_S, TIME_MAX_NS, seconds_to_ns
+from ship_gnc_common.stamps import NS_PER_S, TIME_MAX_NS, all_finite, seconds_to_ns
 from ship_plant.command_gate import CommandGate, CommandHold, Rejection
 from ship_plant.model import ShipModel
 from ship_plant.settings import PlantSettings
@@ -72,8 +72,7 @@ class PlantBlock:
     def measure(self) -> PlantOutput:
         """Measure now (the step's one noise draw); raises PlantDiverged when not finite."""
         m = self.sim.measure()
-        if not (np.isfinite(m.eta).all() and np.isfinite(m.nu).all() and np.isfinite(m.tau).all()
-                and np.isfinite(m.eta_true).all() and np.isfinite(m.nu_true).all()):
+        if not all_finite(m.eta, m.nu, m.tau, m.eta_true, m.nu_true):
             raise PlantDiverged(f"the plant's state is not finite at t = {self.sim_ns / NS_PER_S:.1f} s "
                                 f"(disturbances or model parameters out of range)")
         self.output = PlantOutput(self.sim_ns, m)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ship_gnc_common.frames import wrap_angle
 from ship_gnc_common.integrators import rk4_step_floats
+from ship_gnc_common.stamps import all_finite
 from ship_plant.disturbances import (
     DisturbanceProcess,
     DisturbanceSettings,
@@ -59,14 +61,14 @@ class PlantSimulator:
     def advance(self, tau_cmd: np.ndarray, duration_s: float) -> None:
         """Hold ``tau_cmd`` (FRD, saturated here) for ``duration_s`` seconds of sim time."""
         tau_cmd = np.asarray(tau_cmd, dtype=float)
-        if tau_cmd.shape != (3,) or not np.all(np.isfinite(tau_cmd)):
+        if tau_cmd.shape != (3,) or not all_finite(tau_cmd):
             raise ValueError(f"thrust command must be 3 finite numbers, got {tau_cmd}")
-        command = [float(v) for v in self.model.saturate(tau_cmd)]
-        steps = max(int(np.ceil(duration_s / self.dt_s - 1e-9)), 0)
+        command = self.model.saturate_floats(tau_cmd.tolist())
+        steps = max(math.ceil(duration_s / self.dt_s - 1e-9), 0)
         if steps == 0:
             return
         h = duration_s / steps
-        x = [float(v) for v in self.x]
+        x = self.x.tolist()  # float64: the same Python floats
         process = self._disturbances
         varying = process.settings.current_variation_sigma_mps > 0.0
         compiled = None
