@@ -45,8 +45,12 @@ def wire_pose(eta: np.ndarray) -> np.ndarray:
 
 
 def wire_body(vec_frd: np.ndarray) -> np.ndarray:
-    """A body vector (FRD) after a Twist/Wrench message (FLU) and back."""
-    return frames.flu_to_frd(frames.frd_to_flu(vec_frd))
+    """A body vector (FRD) after a Twist/Wrench message (FLU, float64 fields) and back:
+    ``flu_to_frd(frd_to_flu(v))``.  The reflection negates two components twice, and IEEE
+    negation is exact (it flips the sign bit only), so the round trip is the vector as three
+    float64 numbers, built here in one step (tests/test_fast_geometry_exact.py checks it)."""
+    x, y, z = vec_frd.tolist() if isinstance(vec_frd, np.ndarray) else vec_frd
+    return np.array([float(x), float(y), float(z)])
 
 
 @dataclass
@@ -71,6 +75,8 @@ class ControlLoop:
         self.berth_psi_ned = berth_psi_ned  # for the thrust need (the MPC node reads it from guidance/route)
         self.corridor: Stamped | None = None  # guidance/corridor as the MPC node last received it
         self._speed_limit: Stamped | None = None  # guidance/speed_limit likewise
+        self._corridor_sent: np.ndarray | None = None  # the last corridor array decoded, and its decoding
+        self._corridor_wired = np.zeros((0, 2))
 
     def measure(self) -> PlantOutput:
         """The plant's measurement of the due step (raises PlantDiverged when not finite)."""
@@ -111,10 +117,20 @@ class ControlLoop:
         """guidance/corridor and guidance/speed_limit of step ``t`` as the MPC node receives them."""
         safety = self.guidance.safety
         if safety is not None and safety.settings.corridor_enabled:  # Point32 on the wire: float32
-            corridor = self.guidance.last_corridor
-            vertices = corridor if corridor is not None else np.zeros((0, 2))
-            self.corridor = Stamped(t, vertices.astype(np.float32).astype(float))
+            self.corridor = Stamped(t, self._wire_corridor(self.guidance.last_corridor))
         self._speed_limit = Stamped(t, np.array(ref.speed_limit_mps, dtype=float))
+
+    def _wire_corridor(self, corridor: np.ndarray | None) -> np.ndarray:
+        """The corridor's vertices as the MPC node decodes them (float32 points), read-only; a
+        reused corridor (the same read-only array guidance answered before) has the same values,
+        so its decoded copy is kept rather than converted on every step."""
+        if corridor is not None and corridor is self._corridor_sent and not corridor.flags.writeable:
+            return self._corridor_wired
+        vertices = corridor if corridor is not None else np.zeros((0, 2))
+        wired = vertices.astype(np.float32).astype(float)
+        wired.flags.writeable = False
+        self._corridor_sent, self._corridor_wired = corridor, wired
+        return wired
 
     def finish_step(self) -> None:
         """Integrate the step with the command the plant accepted (or holds)."""

@@ -50,7 +50,7 @@ def pose_enu_to_ned(x_east_m: float, y_north_m: float, yaw_enu_rad: float) -> np
 
 def pose_ned_to_enu(eta: np.ndarray) -> tuple[float, float, float]:
     """Fossen ``eta = [N, E, psi]`` to ROS map pose ``(x east, y north, yaw)``."""
-    north, east, psi = eta
+    north, east, psi = eta.tolist() if isinstance(eta, np.ndarray) else eta  # tolist: no numpy scalars
     return float(east), float(north), ned_heading_to_enu_yaw(float(psi))
 
 
@@ -60,7 +60,7 @@ def flu_to_frd(vec3_flu: np.ndarray) -> np.ndarray:
     The same reflection serves velocity ``[u, v, r]`` and force ``[X, Y, N]``:
     sway and yaw rate (force and moment) change sign, surge does not.
     """
-    x, y, z = vec3_flu
+    x, y, z = vec3_flu.tolist() if isinstance(vec3_flu, np.ndarray) else vec3_flu
     return np.array([float(x), -float(y), -float(z)])
 
 

@@ -22,6 +22,7 @@ from shapely.geometry import LineString, Point, Polygon
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, coerce
+from ship_gnc_common.stamps import all_finite
 from ship_guidance.corridor import (
     INSIDE_TOLERANCE_M,
     CorridorSettings,
@@ -148,6 +149,7 @@ class SafetyMonitor:
         self._ahead: dict[int, tuple[np.ndarray, list]] = {}  # the waypoints from index k on: (K, 2) and tuples
         self.length_m, self.beam_m = float(length_m), float(beam_m)
         self.u_min, self.u_max = np.asarray(u_min, dtype=float), np.asarray(u_max, dtype=float)
+        self._u_min, self._u_max = self.u_min.tolist(), self.u_max.tolist()
         self.damping = None if damping_matrix is None else np.asarray(damping_matrix, dtype=float)
         self.corridor_failures = 0
         self.corridor_reused = 0  # steps answered with the last corridor (reuse rule below)
@@ -220,13 +222,15 @@ class SafetyMonitor:
         if self.aborted is not None or not self.settings.abort_enabled:
             return None
         need = np.asarray(need_frd, dtype=float)
-        if need.shape != (3,) or not np.all(np.isfinite(need)):
+        if need.shape != (3,) or not all_finite(need):
             return None
         if active < len(self.waypoints) - self.settings.abort_legs_checked:  # not yet near the berth
             return None
-        limit = np.where(need >= 0.0, self.u_max, -self.u_min)
-        share = np.abs(need) / limit
-        worst = int(np.argmax(share))
+        # three numbers: the share per DOF in Python floats (the same division), argmax's first maximum
+        values = need.tolist()
+        limit = [hi if v >= 0.0 else -lo for v, hi, lo in zip(values, self._u_max, self._u_min)]
+        share = [abs(v) / lim for v, lim in zip(values, limit)]
+        worst = share.index(max(share))
         if share[worst] <= self.settings.abort_share:
             return None
         reason = (f"thrust authority: {DOFS[worst]} needs {abs(need[worst]):.4g} of {limit[worst]:.4g} "

@@ -24,6 +24,7 @@ that the ship following it keeps the schedule (:func:`ship_guidance.switcher.loo
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -84,6 +85,16 @@ class SpeedSchedule:
         for i in range(len(v) - 2, -1, -1):
             v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + 2.0 * a * ds[i]))
         self.limit = v
+        # the per-step lookups' constants as Python numbers (a numpy call per scalar costs more)
+        self._legs = [self._leg(i) for i in range(len(pts) - 1)]
+        self._grid, self._limits = self.s_grid.tolist(), self.limit.tolist()
+
+    def _leg(self, leg: int) -> tuple[float, float, float, float, float, float]:
+        """Leg ``leg``'s start, direction, length (``np.hypot``) and distance along the route."""
+        a, b = self.points[leg], self.points[leg + 1]
+        d = b - a
+        return (float(a[0]), float(a[1]), float(d[0]), float(d[1]), float(np.hypot(*d)),
+                float(self.cumulative_m[leg]))
 
     def position(self, s_m: np.ndarray) -> np.ndarray:
         """Points at distances ``s_m`` along the route."""
@@ -95,29 +106,27 @@ class SpeedSchedule:
     def along(self, x: float, y: float, leg: int) -> float:
         """Distance along the route of the ship's projection on leg ``leg`` (points[leg] -> points[leg+1])."""
         leg = min(max(int(leg), 0), len(self.points) - 2)
-        a, b = self.points[leg], self.points[leg + 1]
-        d = b - a
-        length = float(np.hypot(*d))
+        a0, a1, d0, d1, length, start = self._legs[leg]
         if length < 1e-9:
-            return float(self.cumulative_m[leg])
-        with np.errstate(all="ignore"):  # a huge pose overflows: it is then at one end of the leg
-            t = ((x - a[0]) * d[0] + (y - a[1]) * d[1]) / length
-        t = 0.0 if math.isnan(t) else min(max(float(t), 0.0), length)  # NaN (inf - inf): the leg start
-        return float(self.cumulative_m[leg] + t)
+            return start
+        # Python floats: a huge pose overflows to inf quietly, and is then at one end of the leg
+        t = ((float(x) - a0) * d0 + (float(y) - a1) * d1) / length
+        t = 0.0 if math.isnan(t) else min(max(t, 0.0), length)  # NaN (inf - inf): the leg start
+        return start + t
 
     def limit_at(self, s_m: float) -> float:
         """The schedule (m/s) at distance ``s_m``: the lower of the two grid values around it."""
-        i = int(np.searchsorted(self.s_grid, min(max(s_m, 0.0), self.total_m), side="right"))  # np.clip's value
-        lo, hi = max(i - 1, 0), min(i, len(self.limit) - 1)
-        return float(min(self.limit[lo], self.limit[hi]))
+        i = bisect_right(self._grid, min(max(s_m, 0.0), self.total_m))  # np.searchsorted(side="right")
+        lo, hi = max(i - 1, 0), min(i, len(self._limits) - 1)
+        return min(self._limits[lo], self._limits[hi])
 
     def preview_limit(self, s_m: float) -> float:
         """The least schedule over the stretch the ship covers in ``preview_s`` at the limit (contract 4)."""
         reach = s_m + self.limit_at(s_m) * self.settings.preview_s
-        lo = int(np.searchsorted(self.s_grid, s_m, side="right")) - 1
-        hi = int(np.searchsorted(self.s_grid, reach, side="right"))
-        window = self.limit[max(lo, 0):max(hi, lo + 1) + 1]
-        return float(min(window.min(), self.limit_at(s_m)))
+        lo = bisect_right(self._grid, s_m) - 1
+        hi = bisect_right(self._grid, reach)
+        window = self._limits[max(lo, 0):max(hi, lo + 1) + 1]
+        return float(min(min(window), self.limit_at(s_m)))
 
     def sway_limit(self, surge_limit_mps: float) -> float:
         """Largest allowed |sway| (m/s): the sway cap, never above the surge limit."""
