@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point, Polygon, box
+from shapely.geometry import LineString, Point, Polygon
 
 INSIDE_TOLERANCE_M = 1e-3  # an obstacle closer than this to the inside of a cut counts as touching
 
@@ -50,7 +50,7 @@ def route_ahead(position: np.ndarray, waypoints: np.ndarray, length_m: float, sp
     pts = np.vstack([np.asarray(position, dtype=float)[None, :2], np.asarray(waypoints, dtype=float).reshape(-1, 2)])
     if len(pts) == 1 or length_m <= 0.0:
         return pts[:1]
-    line = LineString(pts)
+    line = shapely.linestrings(pts)  # LineString(pts) without the Python constructor
     total = min(float(line.length), length_m)
     steps = max(1, math.ceil(total / spacing_m))
     # one vectorised interpolation (the same GEOS call per distance as one Point at a time)
@@ -284,7 +284,7 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     local = _edges_in(np.asarray(edges, dtype=float).reshape(-1, 2, 2), bounds, edge_bounds)
     seed_vertices = shapely.get_coordinates(seed)[:-1]
     sides = _SeedSides(seed_vertices)
-    region = box(*bounds)
+    region = shapely.box(*bounds)  # shapely.geometry.box's polygon (same corners, same order), in C
     for _ in range(settings.max_cuts):
         if not len(local):
             break

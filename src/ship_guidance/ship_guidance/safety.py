@@ -110,10 +110,15 @@ def outward_half_planes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     it); edges shorter than 1e-9 m carry no direction and are left out."""
     v = np.asarray(vertices, dtype=float)
     e = np.concatenate((v[1:], v[:1])) - v
-    length = np.hypot(e[:, 0], e[:, 1])
-    keep = length > 1e-9
-    normals = np.column_stack([e[keep, 1], -e[keep, 0]]) / length[keep, None]
-    return normals, np.einsum("ij,ij->i", normals, v[keep])
+    lengths = np.hypot(e[:, 0], e[:, 1]).tolist()  # numpy's hypot (not math.hypot: other rounding)
+    normals, offsets = [], []
+    # a handful of sides: the division and the 2-term dot product in Python floats, as numpy does them
+    for (ex, ey), (vx, vy), length in zip(e.tolist(), v.tolist(), lengths):
+        if length > 1e-9:
+            nx, ny = ey / length, -ex / length
+            normals.append((nx, ny))
+            offsets.append(nx * vx + ny * vy)
+    return np.array(normals).reshape(-1, 2), np.array(offsets)
 
 
 @dataclass

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ship_gnc_common.nav_state import NavState
-from ship_gnc_common.stamps import NS_PER_S, StampCheck, finite_diagnostics, seconds_to_ns
+from ship_gnc_common.stamps import NS_PER_S, StampCheck, all_finite, finite_diagnostics, seconds_to_ns
 from ship_mpc.controller import MpcController, MpcStep, StepLimits
 from ship_mpc.obstacle_rows import corridor_in_vessel_frame
 from ship_mpc.thrust_authority import ThrustAuthority, ThrustNeed
@@ -103,6 +103,7 @@ class MpcBlock:
         self._bad_in_a_row = 0
         self._started = False
         self._had = {"corridor": False, "speed_limit": False}
+        self._u_limits: tuple | None = None  # _guard's: (the settings, u_min, u_max as Python floats)
 
     def _limits(self, inp: MpcInput) -> tuple[StepLimits | None, str | None]:
         """The step's rows from guidance's inputs, or the reason to fall back (the corridor's
@@ -175,7 +176,7 @@ class MpcBlock:
         self.hard_infeasible += int(step.hard_infeasible)
         if self.authority is not None and inp.berth_psi_ned is not None:
             need = self.authority.update(nav.state, float(nav.origin_ned[2]), inp.berth_psi_ned)
-            if need is not None and np.isfinite(need.need).all():
+            if need is not None and all_finite(need.need):
                 self.last_need, self.last_need_stamp_ns = need, stamp
         self.status_counts[step.status] += 1
         self._bad_in_a_row = 0
@@ -207,10 +208,11 @@ class MpcBlock:
             self.non_finite_outputs += 1
             return np.zeros(3)
         s = self.controller.settings
+        if self._u_limits is None or self._u_limits[0] is not s:  # the settings' limits as Python floats
+            self._u_limits = (s, np.asarray(s.u_min, dtype=float).tolist(), np.asarray(s.u_max, dtype=float).tolist())
         # np.clip's result for finite numbers, in Python floats (three numbers: a numpy call costs more)
         values = np.asarray(u, dtype=float).tolist()
-        kept = [min(max(v, lo), hi) for v, lo, hi in zip(values, np.asarray(s.u_min, dtype=float).tolist(),
-                                                           np.asarray(s.u_max, dtype=float).tolist())]
+        kept = [min(max(v, lo), hi) for v, lo, hi in zip(values, *self._u_limits[1:])]
         if kept != values:
             self.clipped_outputs += 1
         return np.array(kept)
