@@ -360,11 +360,17 @@ class MpcController:
             return None
         dx, dy, d_psi = float(state[0]), float(state[1]), float(state[2])  # the ship's motion since, this frame
         c, s_ = math.cos(d_psi), math.sin(d_psi)
-        prev = np.concatenate((self._plan_eta[1:], self._plan_eta[-1:]))
-        out = np.empty_like(prev)
-        out[:, 0] = c * prev[:, 0] + s_ * prev[:, 1] - dx
-        out[:, 1] = -s_ * prev[:, 0] + c * prev[:, 1] - dy
-        out[:, 2] = prev[:, 2] - d_psi
+        plan = self._plan_eta
+        out = np.empty_like(plan)
+        # shifted by one step, the last pose held: it is the same input as the one before, so
+        # its row is computed once and copied (no concatenated copy of the plan)
+        shifted = len(plan) > 1
+        head, prev = (out[:-1], plan[1:]) if shifted else (out, plan)
+        head[:, 0] = c * prev[:, 0] + s_ * prev[:, 1] - dx
+        head[:, 1] = -s_ * prev[:, 0] + c * prev[:, 1] - dy
+        head[:, 2] = prev[:, 2] - d_psi
+        if shifted:
+            out[-1] = out[-2]
         return out
 
     def _raise_penalties(self, hard: QpSolution) -> None:

@@ -157,7 +157,7 @@ class ObstacleRows:
         # binds alone, but with the heading free the plan could turn the second (the other end
         # of a ship lying along a quay) into the edge while easing the first
         top = np.argsort(-lean, axis=2)[..., :min(CORNERS_PER_EDGE, lean.shape[2])]  # (n, M, c)
-        lean_top = np.take_along_axis(lean, top, axis=2)  # (n, M, c)
+        lean_top = _along_last(lean, top)  # (n, M, c)
         pxt, pyt = px[top], py[top]
         c3, s3 = c[:, :, None], s[:, :, None]
         slope = (-s3 * pxt - c3 * pyt) * nx + (c3 * pxt - s3 * pyt) * ny  # n_j' R'(psi_bar) c
@@ -231,6 +231,15 @@ class ObstacleRows:
         """:meth:`prepare` then :meth:`block`."""
         self.prepare(normals, offsets, x0, previous)
         return self.block()
+
+
+def _along_last(values: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``np.take_along_axis(values, index, axis=-1)`` for a 3-D ``values``, as one flat gather
+    (the same elements; numpy's general form costs ~30 us in Python per call here)."""
+    rows = values.shape[0] * values.shape[1]
+    width = values.shape[2]
+    flat = np.arange(0, rows * width, width)[:, None] + index.reshape(rows, -1)
+    return values.reshape(-1)[flat].reshape(index.shape)
 
 
 def hull_points_prediction(qp: QpData, x0: np.ndarray, z: np.ndarray, hull_points_frd: np.ndarray) -> np.ndarray:
