@@ -352,7 +352,7 @@ class DirectSimulator:
             bag.measurement(t, m)
         self.trace.t_s.append(t_s)
         self.trace.truth.append((x, y, yaw))
-        self.trace.speed_mps.append(tuple(frames.frd_to_flu(m.nu_true)))
+        self.trace.speed_mps.append(tuple(frames.frd_to_flu(m.nu_true).tolist()))
         self.judge.step(t_s, x, y, yaw)
         if self.judge.touched or t >= self.time_limit_ns:
             return True

@@ -47,7 +47,8 @@ def obstacles_of(land: shapely.Geometry, quays: list[LineString]) -> shapely.Geo
 
 def route_ahead(position: np.ndarray, waypoints: np.ndarray, length_m: float, spacing_m: float) -> np.ndarray:
     """Points along ``position -> waypoints[0] -> ...`` up to ``length_m`` (K, 2), spaced ``spacing_m``."""
-    pts = np.vstack([np.asarray(position, dtype=float)[None, :2], np.asarray(waypoints, dtype=float).reshape(-1, 2)])
+    pts = np.concatenate([np.asarray(position, dtype=float)[None, :2],
+                          np.asarray(waypoints, dtype=float).reshape(-1, 2)])
     if len(pts) == 1 or length_m <= 0.0:
         return pts[:1]
     line = shapely.linestrings(pts)  # LineString(pts) without the Python constructor

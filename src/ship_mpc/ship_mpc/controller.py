@@ -214,6 +214,8 @@ class MpcController:
         self._upper = np.zeros(self.qp.a.shape[0])
         # the soft groups the step path asks for, looked up once (qp.group walks the tuple)
         self._speed_group, self._obstacle_group = self.qp.group("speed"), self.qp.group("obstacle")
+        self._slack_names = [g.name for g in self.qp.groups]  # and the slacks' names and columns in z
+        self._slack_index = np.array([g.slack_index for g in self.qp.groups], dtype=int)
         self._a_rows: np.ndarray | None = None
         self.increments = IncrementObserver(self.model.a[:9, :9], self.model.b[:9], *s.increment_gains) \
             if self.rate_form else None
@@ -272,7 +274,7 @@ class MpcController:
         if not sol.ok:
             return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s)
         inexact = infeasible = False
-        if self.qp.groups and max(float(sol.z[g.slack_index]) for g in self.qp.groups) > self.settings.slack_tolerance:
+        if self.qp.groups and max(sol.z[self._slack_index].tolist()) > self.settings.slack_tolerance:
             if obstacles and self._a_rows is None:  # the relaxed solve stood: the rows are not in A yet
                 self._a_rows, upper[self.qp.group("obstacle").rows] = self.obstacle_rows.block()
             hard = self.backend.solve(f, upper, self._a_rows, hard=True)
@@ -291,7 +293,7 @@ class MpcController:
         self._plan = plan
         self._du_applied = u - self.u_prev
         self.u_prev = u
-        slacks = {g.name: max(float(sol.z[g.slack_index]), 0.0) for g in self.qp.groups}
+        slacks = {name: max(value, 0.0) for name, value in zip(self._slack_names, sol.z[self._slack_index].tolist())}
         step = MpcStep(u.copy(), "optimal", sol.status, sol.iterations, sol.solve_time_s,
                        slacks.get("thrust", 0.0), x0, sol.z, slacks, inexact, infeasible)
         if self.obstacle_rows is not None:

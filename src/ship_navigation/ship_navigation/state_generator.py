@@ -40,8 +40,18 @@ def earth_to_vessel_parallel(vec_xy: np.ndarray, psi_rad: float) -> np.ndarray:
     return np.array([c * vec_xy[0] + s * vec_xy[1], -s * vec_xy[0] + c * vec_xy[1]])
 
 
+def _float64(value: object) -> bool:
+    """A float64 array of at least three numbers (whose arithmetic Python floats repeat exactly)."""
+    return isinstance(value, np.ndarray) and value.dtype == np.float64 and value.ndim == 1 and len(value) >= 3
+
+
 def reference_in_vessel_frame(eta_ref: np.ndarray, eta: np.ndarray) -> np.ndarray:
     """tf1 (3.25): a reference pose (NED) seen from the ship: ``[x_b, y_b, psi_b]``."""
+    if _float64(eta_ref) and _float64(eta):  # the same arithmetic in Python floats (no numpy scalars)
+        (rn, re, rpsi), (n, e, psi) = eta_ref[:3].tolist(), eta[:3].tolist()
+        c, s = math.cos(psi), math.sin(psi)
+        dn, de = rn - n, re - e
+        return np.array([c * dn + s * de, -s * dn + c * de, wrap_angle(rpsi - psi)])
     xy = earth_to_vessel_parallel(np.asarray(eta_ref[:2]) - np.asarray(eta[:2]), float(eta[2]))
     return np.array([xy[0], xy[1], wrap_angle(float(eta_ref[2]) - float(eta[2]))])
 
