@@ -158,3 +158,116 @@ def test_rows_cleared_by_the_bound_are_kept_by_the_prepared_rows(ferry_controlle
             rows.violation(pose)  # formed on demand
         assert rows._deferred is None
     assert cleared > 20  # the bound is not vacuous on these draws
+
+
+# --- the per-step small-array forms in Python floats (the direct loop's second round) -------------
+def awkward_numbers(rng: np.random.Generator, size: int) -> np.ndarray:
+    """Finite values of every scale with signed zeros among them."""
+    v = rng.normal(size=size) * 10.0 ** rng.integers(-8, 8, size)
+    v[rng.random(size) < 0.15] = 0.0
+    v[rng.random(size) < 0.15] = -0.0
+    return v
+
+
+def test_wire_body_is_the_double_reflection_bit_for_bit():
+    from ship_gnc_bringup.closed_loop import wire_body
+    from ship_gnc_common import frames
+
+    rng = np.random.default_rng(21)
+    for _ in range(300):
+        v = awkward_numbers(rng, 3)
+        if rng.random() < 0.2:
+            v[rng.integers(3)] = rng.choice([np.nan, np.inf, -np.inf])
+        assert wire_body(v).tobytes() == frames.flu_to_frd(frames.frd_to_flu(v)).tobytes()
+
+
+def test_all_finite_matches_numpy_on_small_and_large_arrays():
+    from ship_gnc_common.stamps import all_finite
+
+    rng = np.random.default_rng(22)
+    for _ in range(400):
+        v = awkward_numbers(rng, int(rng.integers(0, 40))).astype(rng.choice([np.float64, np.float32]))
+        if len(v) and rng.random() < 0.5:
+            v[rng.integers(len(v))] = rng.choice([np.nan, np.inf, -np.inf])
+        assert all_finite(v) == bool(np.isfinite(v).all())
+
+
+def test_plant_saturation_in_floats_is_np_clip():
+    from ship_gnc_bringup.direct import cached_vessel
+    from ship_plant.model import ShipModel
+
+    model = ShipModel(cached_vessel("ropax_ferry"))
+    rng = np.random.default_rng(23)
+    hi = np.asarray(model.vessel.thrusters.max_force, dtype=float)
+    for _ in range(500):
+        tau = awkward_numbers(rng, 3) * 1e4
+        pick = rng.random(3)
+        tau = np.where(pick < 0.2, hi, np.where(pick < 0.3, -hi, tau))  # on a limit exactly
+        assert np.array(model.saturate_floats(tau.tolist())).tobytes() == model.saturate(tau).tobytes()
+
+
+def test_speed_schedule_lookups_match_the_numpy_forms():
+    from ship_guidance.speed_schedule import SpeedSchedule, SpeedScheduleSettings
+
+    rng = np.random.default_rng(24)
+    for _ in range(20):
+        pts = np.cumsum(rng.uniform(-400.0, 400.0, (int(rng.integers(2, 7)), 2)), axis=0)
+        sched = SpeedSchedule(pts, SpeedScheduleSettings(), 180.0)
+        for _ in range(50):
+            leg = int(rng.integers(-1, len(pts)))
+            x, y = (float(v) for v in rng.uniform(-3e3, 3e3, 2))
+            k = min(max(leg, 0), len(pts) - 2)
+            a, d = sched.points[k], sched.points[k + 1] - sched.points[k]
+            length = float(np.hypot(*d))
+            t = ((x - a[0]) * d[0] + (y - a[1]) * d[1]) / length
+            want = float(sched.cumulative_m[k] + min(max(float(t), 0.0), length))
+            assert sched.along(x, y, leg) == want
+            s = float(rng.uniform(-10.0, sched.total_m + 10.0))
+            i = int(np.searchsorted(sched.s_grid, min(max(s, 0.0), sched.total_m), side="right"))
+            lo, hi = max(i - 1, 0), min(i, len(sched.limit) - 1)
+            limit = float(min(sched.limit[lo], sched.limit[hi]))
+            assert sched.limit_at(s) == limit
+            reach = s + limit * sched.settings.preview_s
+            lo = int(np.searchsorted(sched.s_grid, s, side="right")) - 1
+            hi = int(np.searchsorted(sched.s_grid, reach, side="right"))
+            assert sched.preview_limit(s) == float(min(sched.limit[max(lo, 0):max(hi, lo + 1) + 1].min(), limit))
+
+
+def test_state_generator_and_vessel_frame_reference_match_the_array_forms():
+    from ship_gnc_common.frames import wrap_angle
+    from ship_navigation.state_generator import StateGenerator, earth_to_vessel_parallel, reference_in_vessel_frame
+
+    rng = np.random.default_rng(25)
+    gen, prev = StateGenerator(), None
+    for k in range(300):
+        eta, nu, tau = awkward_numbers(rng, 3) * 100.0, awkward_numbers(rng, 3), awkward_numbers(rng, 3) * 1e5
+        if prev is None:
+            d_eta = d_nu = d_tau = np.zeros(3)
+        else:
+            d_xy = earth_to_vessel_parallel(eta[:2] - prev[0][:2], float(eta[2]))
+            d_eta = np.array([d_xy[0], d_xy[1], wrap_angle(float(eta[2] - prev[0][2]))])
+            d_nu, d_tau = nu - prev[1], tau - prev[2]
+        want = np.concatenate([d_eta, d_nu, d_tau, np.zeros(3), nu, tau])
+        assert gen.update(k, eta, nu, tau).tobytes() == want.tobytes()
+        prev = (eta, nu, tau)
+        ref = awkward_numbers(rng, 3) * 100.0
+        xy = earth_to_vessel_parallel(ref[:2] - eta[:2], float(eta[2]))
+        want = np.array([xy[0], xy[1], wrap_angle(float(ref[2]) - float(eta[2]))])
+        assert reference_in_vessel_frame(ref, eta).tobytes() == want.tobytes()
+
+
+def test_outward_half_planes_match_the_array_form_bit_for_bit():
+    from ship_guidance.safety import outward_half_planes
+
+    rng = np.random.default_rng(26)
+    for _ in range(300):
+        v = convex_polygon(rng)
+        if np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]) < 0:
+            v = v[::-1].copy()  # counter-clockwise, as corridors come
+        e = np.concatenate((v[1:], v[:1])) - v
+        length = np.hypot(e[:, 0], e[:, 1])
+        keep = length > 1e-9
+        normals = np.column_stack([e[keep, 1], -e[keep, 0]]) / length[keep, None]
+        got_n, got_o = outward_half_planes(v)
+        assert got_n.tobytes() == normals.tobytes()
+        assert got_o.tobytes() == np.einsum("ij,ij->i", normals, v[keep]).tobytes()
