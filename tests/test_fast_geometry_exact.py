@@ -271,3 +271,37 @@ def test_outward_half_planes_match_the_array_form_bit_for_bit():
         got_n, got_o = outward_half_planes(v)
         assert got_n.tobytes() == normals.tobytes()
         assert got_o.tobytes() == np.einsum("ij,ij->i", normals, v[keep]).tobytes()
+
+
+def reference_clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """The corridor's edge clipping in array form."""
+    side = (edges - q) @ normal  # (S, 2)
+    inside = side < -cor.INSIDE_TOLERANCE_M
+    in0, in1 = inside[:, 0], inside[:, 1]
+    keep = in0 | in1
+    crossing = keep ^ (in0 & in1)
+    if not crossing.any():
+        return edges[keep]
+    edges, side, inside, crossing = edges[keep], side[keep], inside[keep], crossing[keep]
+    e, sd = edges[crossing], side[crossing]
+    t = sd[:, 0] / (sd[:, 0] - sd[:, 1])  # where the edge meets the cut line
+    meet = e[:, 0] + t[:, None] * (e[:, 1] - e[:, 0])
+    outer = ~inside[crossing]  # the end beyond (or on) the line moves onto it
+    e[outer[:, 0], 0] = meet[outer[:, 0]]
+    e[outer[:, 1], 1] = meet[outer[:, 1]]
+    edges[crossing] = e
+    return edges
+
+
+def test_clip_edges_matches_the_array_form_bit_for_bit():
+    rng = np.random.default_rng(27)
+    for _ in range(3000):
+        edges = rng.uniform(-500.0, 500.0, (int(rng.integers(0, 9)), 2, 2))
+        q, normal = rng.uniform(-100.0, 100.0, 2), rng.normal(size=2)
+        normal /= np.sqrt(normal @ normal)
+        if len(edges) and rng.random() < 0.3:  # an end on the cut line, a zero-length edge
+            edges[0, 0] -= ((edges[0, 0] - q) @ normal) * normal
+            edges[-1, 1] = edges[-1, 0]
+        got = cor._clip_edges(edges.copy(), q, normal)
+        want = reference_clip_edges(edges.copy(), q, normal)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()

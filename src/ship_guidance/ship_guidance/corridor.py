@@ -233,23 +233,22 @@ def _edges_in(edges: np.ndarray, window: tuple[float, float, float, float],
 
 
 def _clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """The parts of the edges strictly on the seed's side of the cut ``normal' (p - q) <= 0``."""
+    """The parts of the edges strictly on the seed's side of the cut ``normal' (p - q) <= 0``.
+
+    A handful of edges: after the one product, the tests and the clipping run on Python floats
+    (the same IEEE operations, in the same order, as the array form; tests/test_fast_geometry_exact.py)."""
     side = (edges - q) @ normal  # (S, 2)
-    inside = side < -INSIDE_TOLERANCE_M
-    in0, in1 = inside[:, 0], inside[:, 1]
-    keep = in0 | in1
-    crossing = keep ^ (in0 & in1)
-    if not crossing.any():
-        return edges[keep]
-    edges, side, inside, crossing = edges[keep], side[keep], inside[keep], crossing[keep]
-    e, sd = edges[crossing], side[crossing]
-    t = sd[:, 0] / (sd[:, 0] - sd[:, 1])  # where the edge meets the cut line
-    meet = e[:, 0] + t[:, None] * (e[:, 1] - e[:, 0])
-    outer = ~inside[crossing]  # the end beyond (or on) the line moves onto it
-    e[outer[:, 0], 0] = meet[outer[:, 0]]
-    e[outer[:, 1], 1] = meet[outer[:, 1]]
-    edges[crossing] = e
-    return edges
+    out = []
+    for (p0, p1), (s0, s1) in zip(edges.tolist(), side.tolist()):
+        in0, in1 = s0 < -INSIDE_TOLERANCE_M, s1 < -INSIDE_TOLERANCE_M
+        if not (in0 or in1):
+            continue
+        if in0 != in1:  # crossing: the end beyond (or on) the line moves to where the edge meets it
+            t = s0 / (s0 - s1)
+            meet = [a + t * (b - a) for a, b in zip(p0, p1)]
+            p0, p1 = (p0, meet) if in0 else (meet, p1)
+        out.append((p0, p1))
+    return np.array(out, dtype=float).reshape(-1, 2, 2)
 
 
 def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
