@@ -195,7 +195,7 @@ class SafetyMonitor:
         if grown is not None and grown.active == active and grown.reused < cs.reuse_steps:
             # the outline's and the route's vertices inside a convex region: all of hull and route are
             seed = np.array(outline + route_polyline(x, y, ahead[1], reach))
-            if float(np.max(seed @ grown.normals.T - grown.offsets)) <= -cs.reuse_clearance_m:
+            if float((seed @ grown.normals.T - grown.offsets).max()) <= -cs.reuse_clearance_m:
                 grown.reused += 1
                 self.corridor_reused += 1
                 return grown.vertices

@@ -118,7 +118,7 @@ class MpcBlock:
             self._had["corridor"] = True
             if stamp - got.stamp_ns > self.corridor_max_age_ns or got.stamp_ns > stamp:
                 return None, "corridor_stale"
-            if not np.isfinite(got.value).all():  # NaN or Inf
+            if not all_finite(got.value):  # NaN or Inf
                 return None, "corridor_non_finite"
             try:
                 normals, offsets = corridor_in_vessel_frame(got.value, inp.nav.origin_ned)

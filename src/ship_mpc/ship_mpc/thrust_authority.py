@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ship_gnc_common.frames import rotation_3dof
+from ship_gnc_common.stamps import all_finite
 from ship_gnc_common.vessel import Vessel
 
 NEWTON_STEPS = 8
@@ -107,7 +108,7 @@ class ThrustAuthority:
         """Take this step's 18-element navigation state (vessel-parallel: ``nu`` at 12:15,
         ``tau`` at 15:18, ``d_nu`` at 3:6) and the ship's and the berth's headings (NED)."""
         state = np.asarray(state, dtype=float)
-        if state.shape != (18,) or not np.isfinite(state).all() or not math.isfinite(psi_ned + berth_psi_ned):
+        if state.shape != (18,) or not all_finite(state) or not math.isfinite(psi_ned + berth_psi_ned):
             return None
         nu, tau, d_nu = state[12:15], state[15:18], state[3:6]
         hi, lo = self._saturated_at
