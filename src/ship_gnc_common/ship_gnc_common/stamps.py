@@ -14,6 +14,8 @@ from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ship_gnc_common.errors import ConfigError
 
 NS_PER_S = 1_000_000_000
@@ -107,12 +109,10 @@ SMALL_ARRAY = 32  # float arrays up to this size are tested element by element (
 
 def all_finite(*values) -> bool:
     """True when every number in the given floats / sequences / arrays is finite."""
-    import numpy as np
-
     for v in values:
         if isinstance(v, np.ndarray):
             if v.dtype.kind == "f" and v.itemsize <= 8 and v.size <= SMALL_ARRAY:  # as Python floats exactly
-                if not all(map(math.isfinite, v.ravel().tolist())):
+                if not all(map(math.isfinite, v.tolist() if v.ndim == 1 else v.ravel().tolist())):
                     return False
             elif not np.isfinite(v).all():
                 return False
