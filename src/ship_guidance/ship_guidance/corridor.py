@@ -206,15 +206,23 @@ def nearest_edge(seed_vertices: np.ndarray | _SeedSides, edges: np.ndarray) -> t
     d_v, feet_v = _feet(v[:, None, :], a[None], ab[None], length2[None])  # (m, S): vertex -> edge
     ends = edges.reshape(-1, 2)  # (2S, 2)
     d_e, feet_e = _feet(ends[:, None, :], sides.a, sides.ab, sides.length2)  # (2S, m): end -> side
-    best_v = d_v.min(axis=0)  # per edge, from its nearest vertex
-    per_end = d_e.min(axis=1).reshape(-1, 2)  # per edge end, from its nearest side
-    best_e = per_end.min(axis=1)
-    s = int(np.argmin(np.minimum(best_v, best_e)))
-    if best_v[s] <= best_e[s]:
-        iv = int(np.argmin(d_v[:, s]))
+    # the choice among a few dozen distances in Python (numpy's reductions cost more here);
+    # first minima as np.argmin takes them
+    rows_v, rows_e = d_v.T.tolist(), d_e.tolist()  # per edge: its vertices' distances; per end: its sides'
+    best_v = [min(r) for r in rows_v]  # per edge, from its nearest vertex
+    per_end = [min(r) for r in rows_e]  # per edge end, from its nearest side
+    best = [min(dv, per_end[2 * i], per_end[2 * i + 1]) for i, dv in enumerate(best_v)]
+    s = _first_min(best)
+    if best_v[s] <= min(per_end[2 * s], per_end[2 * s + 1]):
+        iv = _first_min(rows_v[s])
         return s, v[iv].copy(), feet_v[iv, s].copy()
-    end = 2 * s + int(np.argmin(per_end[s]))
-    return s, feet_e[end, int(np.argmin(d_e[end]))].copy(), ends[end].copy()
+    end = 2 * s + (1 if per_end[2 * s + 1] < per_end[2 * s] else 0)
+    return s, feet_e[end, _first_min(rows_e[end])].copy(), ends[end].copy()
+
+
+def _first_min(values: list[float]) -> int:
+    """The index of the first least value (np.argmin's choice for numbers without NaN)."""
+    return values.index(min(values))
 
 
 def edge_boxes(edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
