@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point, Polygon, box
+from shapely.geometry import LineString, Point, Polygon
 
 INSIDE_TOLERANCE_M = 1e-3  # an obstacle closer than this to the inside of a cut counts as touching
 
@@ -47,10 +47,11 @@ def obstacles_of(land: shapely.Geometry, quays: list[LineString]) -> shapely.Geo
 
 def route_ahead(position: np.ndarray, waypoints: np.ndarray, length_m: float, spacing_m: float) -> np.ndarray:
     """Points along ``position -> waypoints[0] -> ...`` up to ``length_m`` (K, 2), spaced ``spacing_m``."""
-    pts = np.vstack([np.asarray(position, dtype=float)[None, :2], np.asarray(waypoints, dtype=float).reshape(-1, 2)])
+    pts = np.concatenate([np.asarray(position, dtype=float)[None, :2],
+                          np.asarray(waypoints, dtype=float).reshape(-1, 2)])
     if len(pts) == 1 or length_m <= 0.0:
         return pts[:1]
-    line = LineString(pts)
+    line = shapely.linestrings(pts)  # LineString(pts) without the Python constructor
     total = min(float(line.length), length_m)
     steps = max(1, math.ceil(total / spacing_m))
     # one vectorised interpolation (the same GEOS call per distance as one Point at a time)
@@ -205,15 +206,23 @@ def nearest_edge(seed_vertices: np.ndarray | _SeedSides, edges: np.ndarray) -> t
     d_v, feet_v = _feet(v[:, None, :], a[None], ab[None], length2[None])  # (m, S): vertex -> edge
     ends = edges.reshape(-1, 2)  # (2S, 2)
     d_e, feet_e = _feet(ends[:, None, :], sides.a, sides.ab, sides.length2)  # (2S, m): end -> side
-    best_v = d_v.min(axis=0)  # per edge, from its nearest vertex
-    per_end = d_e.min(axis=1).reshape(-1, 2)  # per edge end, from its nearest side
-    best_e = per_end.min(axis=1)
-    s = int(np.argmin(np.minimum(best_v, best_e)))
-    if best_v[s] <= best_e[s]:
-        iv = int(np.argmin(d_v[:, s]))
+    # the choice among a few dozen distances in Python (numpy's reductions cost more here);
+    # first minima as np.argmin takes them
+    rows_v, rows_e = d_v.T.tolist(), d_e.tolist()  # per edge: its vertices' distances; per end: its sides'
+    best_v = [min(r) for r in rows_v]  # per edge, from its nearest vertex
+    per_end = [min(r) for r in rows_e]  # per edge end, from its nearest side
+    best = [min(dv, per_end[2 * i], per_end[2 * i + 1]) for i, dv in enumerate(best_v)]
+    s = _first_min(best)
+    if best_v[s] <= min(per_end[2 * s], per_end[2 * s + 1]):
+        iv = _first_min(rows_v[s])
         return s, v[iv].copy(), feet_v[iv, s].copy()
-    end = 2 * s + int(np.argmin(per_end[s]))
-    return s, feet_e[end, int(np.argmin(d_e[end]))].copy(), ends[end].copy()
+    end = 2 * s + (1 if per_end[2 * s + 1] < per_end[2 * s] else 0)
+    return s, feet_e[end, _first_min(rows_e[end])].copy(), ends[end].copy()
+
+
+def _first_min(values: list[float]) -> int:
+    """The index of the first least value (np.argmin's choice for numbers without NaN)."""
+    return values.index(min(values))
 
 
 def edge_boxes(edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -232,23 +241,22 @@ def _edges_in(edges: np.ndarray, window: tuple[float, float, float, float],
 
 
 def _clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """The parts of the edges strictly on the seed's side of the cut ``normal' (p - q) <= 0``."""
+    """The parts of the edges strictly on the seed's side of the cut ``normal' (p - q) <= 0``.
+
+    A handful of edges: after the one product, the tests and the clipping run on Python floats
+    (the same IEEE operations, in the same order, as the array form; tests/test_fast_geometry_exact.py)."""
     side = (edges - q) @ normal  # (S, 2)
-    inside = side < -INSIDE_TOLERANCE_M
-    in0, in1 = inside[:, 0], inside[:, 1]
-    keep = in0 | in1
-    crossing = keep ^ (in0 & in1)
-    if not crossing.any():
-        return edges[keep]
-    edges, side, inside, crossing = edges[keep], side[keep], inside[keep], crossing[keep]
-    e, sd = edges[crossing], side[crossing]
-    t = sd[:, 0] / (sd[:, 0] - sd[:, 1])  # where the edge meets the cut line
-    meet = e[:, 0] + t[:, None] * (e[:, 1] - e[:, 0])
-    outer = ~inside[crossing]  # the end beyond (or on) the line moves onto it
-    e[outer[:, 0], 0] = meet[outer[:, 0]]
-    e[outer[:, 1], 1] = meet[outer[:, 1]]
-    edges[crossing] = e
-    return edges
+    out = []
+    for (p0, p1), (s0, s1) in zip(edges.tolist(), side.tolist()):
+        in0, in1 = s0 < -INSIDE_TOLERANCE_M, s1 < -INSIDE_TOLERANCE_M
+        if not (in0 or in1):
+            continue
+        if in0 != in1:  # crossing: the end beyond (or on) the line moves to where the edge meets it
+            t = s0 / (s0 - s1)
+            meet = [a + t * (b - a) for a, b in zip(p0, p1)]
+            p0, p1 = (p0, meet) if in0 else (meet, p1)
+        out.append((p0, p1))
+    return np.array(out, dtype=float).reshape(-1, 2, 2)
 
 
 def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
@@ -284,7 +292,7 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     local = _edges_in(np.asarray(edges, dtype=float).reshape(-1, 2, 2), bounds, edge_bounds)
     seed_vertices = shapely.get_coordinates(seed)[:-1]
     sides = _SeedSides(seed_vertices)
-    region = box(*bounds)
+    region = shapely.box(*bounds)  # shapely.geometry.box's polygon (same corners, same order), in C
     for _ in range(settings.max_cuts):
         if not len(local):
             break

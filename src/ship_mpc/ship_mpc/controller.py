@@ -212,6 +212,10 @@ class MpcController:
                                               max(s.obstacle_margin_max_m, s.obstacle_margin_m), s.sample_time_s,
                                               s.obstacle_steps)
         self._upper = np.zeros(self.qp.a.shape[0])
+        # the soft groups the step path asks for, looked up once (qp.group walks the tuple)
+        self._speed_group, self._obstacle_group = self.qp.group("speed"), self.qp.group("obstacle")
+        self._slack_names = [g.name for g in self.qp.groups]  # and the slacks' names and columns in z
+        self._slack_index = np.array([g.slack_index for g in self.qp.groups], dtype=int)
         self._a_rows: np.ndarray | None = None
         self.increments = IncrementObserver(self.model.a[:9, :9], self.model.b[:9], *s.increment_gains) \
             if self.rate_form else None
@@ -270,7 +274,7 @@ class MpcController:
         if not sol.ok:
             return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s)
         inexact = infeasible = False
-        if self.qp.groups and max(float(sol.z[g.slack_index]) for g in self.qp.groups) > self.settings.slack_tolerance:
+        if self.qp.groups and max(sol.z[self._slack_index].tolist()) > self.settings.slack_tolerance:
             if obstacles and self._a_rows is None:  # the relaxed solve stood: the rows are not in A yet
                 self._a_rows, upper[self.qp.group("obstacle").rows] = self.obstacle_rows.block()
             hard = self.backend.solve(f, upper, self._a_rows, hard=True)
@@ -289,7 +293,7 @@ class MpcController:
         self._plan = plan
         self._du_applied = u - self.u_prev
         self.u_prev = u
-        slacks = {g.name: max(float(sol.z[g.slack_index]), 0.0) for g in self.qp.groups}
+        slacks = {name: max(value, 0.0) for name, value in zip(self._slack_names, sol.z[self._slack_index].tolist())}
         step = MpcStep(u.copy(), "optimal", sol.status, sol.iterations, sol.solve_time_s,
                        slacks.get("thrust", 0.0), x0, sol.z, slacks, inexact, infeasible)
         if self.obstacle_rows is not None:
@@ -304,7 +308,7 @@ class MpcController:
         self._a_rows = None
         if not obstacles:
             return self.backend.solve(f, upper, None)
-        rows = self.qp.group("obstacle").rows
+        rows = self._obstacle_group.rows
         upper[rows] = INACTIVE_ROW
         relaxed = self.backend.solve(f, upper, None)
         if relaxed.ok:
@@ -334,7 +338,7 @@ class MpcController:
         upper = self._upper
         np.matmul(qp.upper_u_prev, self.u_prev, out=upper)
         upper += qp.upper_const
-        speed = qp.group("speed")
+        speed = self._speed_group
         if speed is not None and limits is not None and limits.speed_limit_mps is not None:
             lim = np.asarray(limits.speed_limit_mps, dtype=float)
             n = qp.horizon
@@ -342,7 +346,7 @@ class MpcController:
             rows = speed.rows
             upper[rows.start:rows.start + 2 * n] = (lim - nu_pred).ravel()
             upper[rows.start + 2 * n:rows.stop] = (lim + nu_pred).ravel()
-        obstacle = qp.group("obstacle")
+        obstacle = self._obstacle_group
         if obstacle is None or self.obstacle_rows is None:
             return upper, False
         upper[obstacle.rows] = INACTIVE_ROW
@@ -358,11 +362,17 @@ class MpcController:
             return None
         dx, dy, d_psi = float(state[0]), float(state[1]), float(state[2])  # the ship's motion since, this frame
         c, s_ = math.cos(d_psi), math.sin(d_psi)
-        prev = np.concatenate((self._plan_eta[1:], self._plan_eta[-1:]))
-        out = np.empty_like(prev)
-        out[:, 0] = c * prev[:, 0] + s_ * prev[:, 1] - dx
-        out[:, 1] = -s_ * prev[:, 0] + c * prev[:, 1] - dy
-        out[:, 2] = prev[:, 2] - d_psi
+        plan = self._plan_eta
+        out = np.empty_like(plan)
+        # shifted by one step, the last pose held: it is the same input as the one before, so
+        # its row is computed once and copied (no concatenated copy of the plan)
+        shifted = len(plan) > 1
+        head, prev = (out[:-1], plan[1:]) if shifted else (out, plan)
+        head[:, 0] = c * prev[:, 0] + s_ * prev[:, 1] - dx
+        head[:, 1] = -s_ * prev[:, 0] + c * prev[:, 1] - dy
+        head[:, 2] = prev[:, 2] - d_psi
+        if shifted:
+            out[-1] = out[-2]
         return out
 
     def _raise_penalties(self, hard: QpSolution) -> None:
