@@ -89,7 +89,7 @@ def metrics(result, berth: tuple[float, float, float], index: ObstacleIndex,
 def disturbances(seed: int, current_mps: float, noise: bool, estimator: bool = True) -> dict:
     """Scenario overrides: a current of ``current_mps`` setting toward a direction drawn from the
     seed, and with ``noise`` the measurement noise, the estimator on unless ``estimator`` is
-    False (raw measurements, with the MPC's increment observer at gains 0.1; none: calm)."""
+    False (raw measurements: the MPC's increment observer alone filters; none: calm)."""
     over: dict = {}
     if current_mps > 0.0:
         toward = float(np.random.default_rng(seed + 77).uniform(0.0, 360.0))
@@ -97,8 +97,6 @@ def disturbances(seed: int, current_mps: float, noise: bool, estimator: bool = T
     if noise:
         over.setdefault("disturbances", {"seed": seed})["noise"] = {"enabled": True}
         over["navigation"] = {"estimator.enabled": estimator}
-        if not estimator:  # raw noisy states: the MPC's increment observer (config/ship_gnc.yaml)
-            over["mpc"] = {"increment_observer.pose_gain": 0.1, "increment_observer.velocity_gain": 0.1}
     return over
 
 

@@ -74,8 +74,15 @@ navigation:
       yaw_rate_sigma_degps: 0.05
       acceleration_sigma_mps2: 0.0005  # process noise (white acceleration) on u, v
       yaw_acceleration_sigma_degps2: 0.0005
-      bias_force_sigma_n_per_sqrt_s: 200.0     # random walk of the earth-fixed bias b
-      bias_moment_sigma_nm_per_sqrt_s: 2.0e4
+      bias_force_sigma_n_per_sqrt_s: 2.0e3     # random walk of the earth-fixed bias b (estimate, below)
+      bias_moment_sigma_nm_per_sqrt_s: 2.0e6   # the yaw moment of a 20 m/s wind on the ferry (Fossen's model,
+                                               # vessel file: q c_n A_L L ~ 2e7 N m, 45 deg off the bow) flips
+                                               # sign in a 90 deg turn of ~300 s: 4e7/sqrt(300) ~ 2e6 N m/sqrt(s)
+                                               # (estimate); at 2e4 the heading estimate
+                                               # lagged 2.3 deg in such a turn and the hull touched the quay
+                                               # (study south_harbour_wind). The force's walk stays well
+                                               # under that rate (5e4 N/sqrt(s)) so that a constant bias and a
+                                               # current stay apart (tests/test_navigation_pure.py)
       initial_bias_sigma_n: 1.0e6
       initial_bias_moment_sigma_nm: 1.0e8
       current_sigma_mps_per_sqrt_s: 0.0002     # random walk of the earth-fixed current c (estimate: 0.006 m/s drift in 15 min)
@@ -138,11 +145,11 @@ mpc:
       corridor_max_age_s: 30.0       # a corridor or speed limit older than the state by more (sim s)
                                      # is stale: counted, and the step falls back (see mpc_step)
     increment_observer:              # the velocity form's increments dx, filtered with the model
-      pose_gain: 1.0                 # (ship_mpc/increment_observer.py): 1 = measured increments (thesis,
-      velocity_gain: 1.0             # the default: any filtering lags the model in hard turns). For raw
-      thrust_gain: 1.0               # noisy measurements (estimator off) set pose and velocity 0.1: all 9
-                                     # noise seeds dock, 1 of 9 without (bench/safe_control.py); thrust
-                                     # feedback is noise-free
+      pose_gain: 0.1                 # (ship_mpc/increment_observer.py): 1 = measured increments (thesis);
+      velocity_gain: 0.1             # lower rejects measurement noise (bench/safe_control.py: 0.1 docks
+      thrust_gain: 1.0               # every noise seed without the estimator, 1.0 none); thrust feedback is
+                                     # noise-free. Its price on noise-free states: lag in hard turns (calm
+                                     # generated harbours: least underway clearance 5.1 m against 8.0 m)
     thrust_need:                     # mpc/thrust_need: thrust to hold the berth against the disturbance
       model: force                   # force: an earth-fixed disturbance force | current: an equivalent
                                      # current (see ship_mpc/thrust_authority.py for when each is right)

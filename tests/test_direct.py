@@ -191,10 +191,10 @@ def test_noise_with_the_estimator_and_the_increment_observer_off_is_warned_about
             path, extra = merged_scenario_file("south_harbour", overrides, Path(tmp))
             return stack_warnings(stack_parameters(path, extra=extra))
 
-    raw = {"disturbances": {"noise": {"enabled": True}}}  # the default observer gains are 1 (off)
-    observed = {**raw, "mpc": {"increment_observer.pose_gain": 0.1, "increment_observer.velocity_gain": 0.1}}
+    noisy = {"disturbances": {"noise": {"enabled": True}}}
+    raw = {**noisy, "mpc": {"increment_observer.pose_gain": 1.0, "increment_observer.velocity_gain": 1.0}}
     assert any("estimator.enabled: true" in w for w in warnings(raw))
-    assert not any("estimator" in w for w in warnings(observed))  # the observer filters the increments
+    assert not any("estimator" in w for w in warnings(noisy))  # the default observer filters the increments
     assert not any("estimator" in w for w in warnings({**raw, "navigation": {"estimator.enabled": True}}))
     assert not any("estimator" in w for w in warnings({}))
 
