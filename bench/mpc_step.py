@@ -273,9 +273,14 @@ def record_harbour_steps(overrides=None):
     solve = ctrl.step
 
     def recording(state, ref, limits=None):
-        out.append((state.copy(), ref.copy(), ctrl.u_prev.copy(), limits,
-                    None if ctrl._plan_eta is None else ctrl._plan_eta.copy()))
-        return solve(state, ref, limits)
+        row = [state.copy(), ref.copy(), ctrl.u_prev.copy(), limits,
+               None if ctrl._plan_eta is None else ctrl._plan_eta.copy()]
+        step = solve(state, ref, limits)
+        # the increments the QP started from (the increment observer's estimate of this step)
+        observer = ctrl.increments
+        row.append(state[:9].copy() if observer is None or observer.passthrough else observer._estimate.copy())
+        out.append(tuple(row))
+        return step
 
     ctrl.step = recording
     while not sim.step():
@@ -287,14 +292,19 @@ def time_constrained(vessel, solver, samples, with_limits=True):
     """Step times, iterations, first moves and the controller, replaying ``samples``."""
     mpc = MpcController(vessel, controller_settings(vessel, solver=solver))
     times, iters, moves, qps, cpu = [], [], [], [], []
-    for state, ref, u_prev, limits, plan_eta in samples:
+    for state, ref, u_prev, limits, plan_eta, increments in samples:
         mpc.u_prev, mpc._plan_eta = u_prev.copy(), plan_eta
+        if mpc.increments is not None:  # replay the run's observer estimate, so the QP is the run's
+            mpc.increments.update = lambda measured, du, est=increments: est.copy()
+            mpc.increments.passthrough = False
         lim = limits if with_limits else None
-        upper, block = mpc._row_bounds(state, mpc._x0_of_state @ state, lim)
+        seen = state.copy()
+        seen[:9] = increments  # the state the QP saw: measured levels, estimated increments
+        upper, block = mpc._row_bounds(state, mpc._x0_of_state @ seen, lim)
         a = mpc.qp.a.copy()
         if block is not None:
             a[mpc.qp.group("obstacle").rows] = block
-        f = mpc._f_of_state @ state + mpc._f_of_ref @ ref + mpc.f_const
+        f = mpc._f_of_state @ seen + mpc._f_of_ref @ ref + mpc.f_const
         qps.append((f, upper.copy(), a))
         mpc.u_prev = u_prev.copy()
         cpu0, start = time.thread_time(), time.perf_counter()
