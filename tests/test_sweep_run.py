@@ -354,11 +354,13 @@ def test_the_graph_runs_a_case_as_the_direct_simulator_does(tmp_path):
     for key in ("time_to_dock_s", "waypoint_switches"):
         assert graph[key] == direct[key], key
     # the graph's bag goes on for a few steps after docking (its report reads the bag's end):
-    # sim time and final error move with that stop, and the clearance by at most the distance
-    # a docked ship (slower than docked.speed_mps, 0.2 m/s) can sail in the extra time
+    # sim time and final error move with that stop; the clearance is the least over a run that
+    # holds the direct one (same steps, same truth) and more, so it is no larger, and smaller by
+    # at most what a docked ship's hull points (turning too) can move in the extra time, < 1 m/s
     assert graph["sim_s"] >= direct["sim_s"] >= graph["time_to_dock_s"]
-    extra_m = (graph["sim_s"] - direct["sim_s"]) * 0.2
-    assert graph["min_hull_clearance_m"] == pytest.approx(direct["min_hull_clearance_m"], abs=extra_m + 1e-6)
+    extra_s = graph["sim_s"] - direct["sim_s"]
+    assert direct["min_hull_clearance_m"] - extra_s * 1.0 - 1e-6 <= graph["min_hull_clearance_m"] \
+        <= direct["min_hull_clearance_m"] + 1e-6
 
 
 def test_the_fork_servers_module_loads_the_compiled_plant_for_the_workers():

@@ -319,8 +319,11 @@ def cmd_run_direct(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
+# per-step topics (the direct simulator writes each of them every step too): the plant does not
+# step before the recorder takes them all (under load, discovery of the corridor took ten steps)
 RECORDED_BEFORE_START = ("/ship/pose", "/ship/twist", "/ship/thrust", "/ship/ground_truth", "/ship/thrust_cmd",
-                         "/guidance/reference", "/navigation/state", "/navigation/odom", "/clock")
+                         "/guidance/reference", "/guidance/corridor", "/guidance/speed_limit", "/mpc/thrust_need",
+                         "/navigation/state", "/navigation/odom", "/clock")
 
 
 def checked_overrides(scenario, node_name: str, defaults: dict) -> dict:

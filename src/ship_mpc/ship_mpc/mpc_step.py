@@ -105,19 +105,26 @@ class MpcBlock:
         self._had = {"corridor": False, "speed_limit": False}
         self._u_limits: tuple | None = None  # _guard's: (the settings, u_min, u_max as Python floats)
 
+    def _arrival(self, name: str, got: Stamped | None, stamp_ns: int) -> str | None:
+        """``<name>_lost`` when one came before and none is there now, ``<name>_stale`` when it is
+        older than ``corridor_max_age`` against the state or newer than it; else None."""
+        if got is None:
+            return f"{name}_lost" if self._had[name] else None
+        self._had[name] = True
+        if stamp_ns - got.stamp_ns > self.corridor_max_age_ns or got.stamp_ns > stamp_ns:
+            return f"{name}_stale"
+        return None
+
     def _limits(self, inp: MpcInput) -> tuple[StepLimits | None, str | None]:
         """The step's rows from guidance's inputs, or the reason to fall back (the corridor's
         checked first, then the speed limit's)."""
         normals = offsets = speed = None
         stamp = inp.nav.stamp_ns
         got = inp.corridor
-        if got is None:
-            if self._had["corridor"]:
-                return None, "corridor_lost"
-        else:
-            self._had["corridor"] = True
-            if stamp - got.stamp_ns > self.corridor_max_age_ns or got.stamp_ns > stamp:
-                return None, "corridor_stale"
+        problem = self._arrival("corridor", got, stamp)
+        if problem is not None:
+            return None, problem
+        if got is not None:
             if not all_finite(got.value):  # NaN or Inf
                 return None, "corridor_non_finite"
             try:
@@ -125,13 +132,10 @@ class MpcBlock:
             except ValueError:
                 return None, "corridor_malformed"
         got = inp.speed_limit
-        if got is None:
-            if self._had["speed_limit"]:
-                return None, "speed_limit_lost"
-        else:
-            self._had["speed_limit"] = True
-            if stamp - got.stamp_ns > self.corridor_max_age_ns or got.stamp_ns > stamp:
-                return None, "speed_limit_stale"
+        problem = self._arrival("speed_limit", got, stamp)
+        if problem is not None:
+            return None, problem
+        if got is not None:
             values = got.value.ravel().tolist()  # a few numbers: Python's tests cost less than numpy's
             if any(map(math.isnan, values)):  # an infinite limit is none in force
                 return None, "speed_limit_non_finite"
