@@ -156,9 +156,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             # the plant steps once /ship/ground_truth has two subscribers: the recorder, once
             # it records every topic that has a publisher, and then this probe
             try:
-                graph.wait_until(lambda: not _recorder_missing(graph.probe.node), 60.0, "the recorder on every topic")
+                graph.wait_until(lambda: not _recorder_missing(graph.probe.node, diags), 60.0,
+                                 "the recorder on every topic")
             except HarnessError as exc:
-                raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node)}") from None
+                raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node, diags)}") from None
             # Guidance latches its mission state from the start: until it arrives this probe
             # has not matched guidance (Fast DDS may lose a discovery announcement and find
             # the peer seconds later), and a fast lockstep run would pass docked unseen.
@@ -354,10 +355,18 @@ def _died_outcome(graph, outcome: str) -> tuple[str, int]:
     return outcome, EXIT_NODE_FAILED
 
 
-def _recorder_missing(node) -> list[str]:
-    """Topics that must be complete in the bag but the recorder does not subscribe yet."""
-    return [topic for topic in RECORDED_BEFORE_START
-            if not any(i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(topic))]
+def _recorder_missing(node, diags) -> list[str]:
+    """Topics that must be complete in the bag but that the recorder does not take yet: no
+    subscription, or (its latest status says) one not yet matched with every publisher the
+    graph shows (a volatile message published before the match never reaches the bag)."""
+    matched = latest_status_values(diags.messages, "recorder")
+    missing = []
+    for topic in RECORDED_BEFORE_START:
+        subscribed = any(i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(topic))
+        publishers = len(node.get_publishers_info_by_topic(topic))
+        if not subscribed or int(matched.get(f"matched {topic}", 0)) < publishers:
+            missing.append(topic)
+    return missing
 
 
 def _wait_for_fresh_status(graph, diags, name_prefix: str, timeout_s: float = 5.0) -> None:

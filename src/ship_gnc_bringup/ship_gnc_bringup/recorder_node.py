@@ -144,6 +144,9 @@ class RecorderNode(Node):
 
     def _publish_diagnostics(self) -> None:
         values = {f"recorded {name}": str(count) for name, count in self.bag.counts().items()}
+        # the publishers each subscription is matched with: a subscription exists before DDS has
+        # matched it, and a volatile topic's messages published in between never reach the bag
+        values.update({f"matched {name}": str(sub.get_publisher_count()) for name, sub in self._recording.items()})
         level, message = DiagnosticStatus.OK, str(self.bag.directory)
         if self.failure is not None:
             level, message = DiagnosticStatus.ERROR, f"{RECORDER_FAILED}: {self.failure}"
