@@ -149,7 +149,7 @@ mpc:
       velocity_gain: 0.1             # lower rejects measurement noise (bench/safe_control.py: 0.1 docks
       thrust_gain: 1.0               # every noise seed without the estimator, 1.0 none); thrust feedback is
                                      # noise-free. Its price on noise-free states: lag in hard turns (calm
-                                     # generated harbours: least underway clearance 5.1 m against 8.0 m)
+                                     # generated harbours: least underway clearance 5.1 m, 8.0 m last stop)
     thrust_need:                     # mpc/thrust_need: thrust to hold the berth against the disturbance
       model: force                   # force: an earth-fixed disturbance force | current: an equivalent
                                      # current (see ship_mpc/thrust_authority.py for when each is right)
