@@ -200,9 +200,10 @@ def stack_parameters(scenario: str | Path, *, realtime: bool = False,
 def stack_warnings(params: StackParameters) -> list[str]:
     """What the user should know before the run starts, in words (printed, never refused)."""
     out = list(params.mission.warnings)
-    raw = not bool(params.navigation.get("estimator.enabled", False))
-    unfiltered = all(float(params.mpc.get(f"increment_observer.{k}_gain", 1.0)) >= 1.0 for k in ("pose", "velocity"))
-    if bool(params.plant.get("noise.enabled", False)) and raw and unfiltered:
+    # every key has its default from config/ship_gnc.yaml: no fallback here to drift from it
+    raw = not bool(params.navigation["estimator.enabled"])
+    unfiltered = all(float(params.mpc[f"increment_observer.{k}_gain"]) >= 1.0 for k in ("pose", "velocity"))
+    if bool(params.plant["noise.enabled"]) and raw and unfiltered:
         out.append("measurement noise with the navigation estimator off and the MPC's increment observer off "
                    "(gains 1, the thesis: raw increments): the velocity-form MPC acts on the noise, and in "
                    "bench/safe_control.py 8 of 9 noise seeds touched the quay this way; set navigation "
