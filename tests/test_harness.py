@@ -35,8 +35,20 @@ def test_missing_executable_is_named():
 def test_a_node_that_dies_is_reported_with_its_output():
     with Graph() as graph:
         graph.start(NodeSpec("ship_plant", "plant_node", name="plant", overrides={"clock_mode": "warp"}))
-        with pytest.raises(NodeDied, match="'plant' exited early with code 2(.|\n)*clock_mode"):
+        with pytest.raises(NodeDied, match="'plant' exited early with code 2(.|\n)*clock_mode") as died:
             graph.wait_for_publishers("/ship/pose", 1, 20.0)
+    assert died.value.description == "'plant' exited early with code 2" and "clock_mode" in died.value.tail
+
+
+def test_the_harness_and_the_run_monitor_name_a_death_in_the_same_words():
+    """Whichever of the two polls sees a killed node first, the outcome line reads the same
+    (a CI run once had the harness's wait win the race and print other words)."""
+    from ship_gnc_bringup.run_monitor import describe_exit as monitor_words
+
+    died = NodeDied("mpc", -9, "last line")
+    assert died.description == monitor_words("mpc", -9) == "'mpc' exited early with code -9 (SIGKILL)"
+    assert "\n" not in died.description and str(died).endswith(":\nlast line")
+    assert NodeDied("plant", -200).description == "'plant' exited early with code -200"  # no such signal
 
 
 def test_children_get_the_private_domain_and_localhost_discovery():

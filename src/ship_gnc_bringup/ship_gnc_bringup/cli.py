@@ -158,6 +158,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             try:
                 graph.wait_until(lambda: not _recorder_missing(graph.probe.node, diags), 60.0,
                                  "the recorder on every topic")
+            except NodeDied:
+                raise  # named as the death it is, not as a recorder that never subscribed
             except HarnessError as exc:
                 raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node, diags)}") from None
             # Guidance latches its mission state from the start: until it arrives this probe
@@ -217,9 +219,11 @@ def cmd_run(args: argparse.Namespace) -> int:
                 print(exc.details, file=sys.stderr)
             # stop at once; the orderly stop below then finds nothing left to wait for
             graph.stop(StopTimeouts(sigint_s=FAILURE_STOP_SIGINT_S, sigterm_s=0.5))
-        except NodeDied as exc:
-            outcome, code = _died_outcome(graph, f"{NODE_FAILED}: {exc}")
+        except NodeDied as exc:  # the harness's wait saw the death before the monitor did
+            outcome, code = _died_outcome(graph, f"{NODE_FAILED}: {exc.description}")
             run_wall = time.monotonic() - started
+            if exc.tail:
+                print(exc.tail, file=sys.stderr)
         except HarnessError as exc:
             outcome, code = _died_outcome(graph, f"{NODE_FAILED}: harness: {exc}")
             run_wall = time.monotonic() - started

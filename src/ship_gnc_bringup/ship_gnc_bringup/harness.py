@@ -44,8 +44,27 @@ class HarnessError(RuntimeError):
     """The harness could not do what was asked (missing executable, timeout, ...)."""
 
 
+def describe_exit(label: str, code: int) -> str:
+    """``'mpc' exited early with code -9 (SIGKILL)``: one wording for every place that sees a
+    node die (the run monitor and the harness's own wait may race to see it first)."""
+    text = f"'{label}' exited early with code {code}"
+    if code < 0:
+        with contextlib.suppress(ValueError):
+            text += f" ({signal.Signals(-code).name})"
+    return text
+
+
 class NodeDied(HarnessError):
-    """A node process exited while the graph was expected to run."""
+    """A node process exited while the graph was expected to run.
+
+    ``description`` is the one-line cause (:func:`describe_exit`); ``tail`` the node's last
+    output lines, which ``str()`` appends.
+    """
+
+    def __init__(self, label: str, code: int, tail: str = "") -> None:
+        self.label, self.code, self.tail = label, code, tail
+        self.description = describe_exit(label, code)
+        super().__init__(f"node {self.description}:\n{tail}")
 
 
 @dataclass(frozen=True)
@@ -245,8 +264,7 @@ class Graph:
         for proc in self.processes:
             code = proc.popen.poll()
             if code is not None:
-                tail = "\n".join(proc.output().splitlines()[-20:])
-                raise NodeDied(f"node '{proc.spec.label}' exited early with code {code}:\n{tail}")
+                raise NodeDied(proc.spec.label, code, "\n".join(proc.output().splitlines()[-20:]))
 
     def wait_exit(self, proc: ManagedProcess, timeout_s: float) -> int:
         """Wait for ``proc`` to exit by itself; return its exit code."""

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ship_gnc_bringup.harness import describe_exit
 from ship_gnc_bringup.outcome import EXIT_CODES, INTERFERENCE, NODE_FAILED, RECORDER_FAILED, exit_code
 
 # every node's diagnostics period (wall s) under ship-gnc run: its heartbeat
@@ -113,17 +114,6 @@ def stale_nodes(last_beat_s: Mapping[str, float], now_s: float, limit_s: float,
     stale = sorted(((n, a) for n, a in ages.items() if a > own.get(n, limit_s)), key=lambda item: -item[1])
     fresh = [n for n, a in ages.items() if a <= limit_s / 2.0]
     return stale if fresh else []
-
-
-def describe_exit(label: str, code: int) -> str:
-    """``'mpc' exited early with code -9 (SIGKILL)``."""
-    text = f"'{label}' exited early with code {code}"
-    if code < 0:
-        import signal
-
-        with contextlib.suppress(ValueError):
-            text += f" ({signal.Signals(-code).name})"
-    return text
 
 
 @dataclass(frozen=True)
