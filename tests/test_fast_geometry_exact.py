@@ -274,8 +274,9 @@ def test_outward_half_planes_match_the_array_form_bit_for_bit():
 
 
 def reference_clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """The corridor's edge clipping in array form."""
-    side = (edges - q) @ normal  # (S, 2)
+    """The corridor's edge clipping in array form (n'(p - q) as two products and a sum)."""
+    rel = edges - q
+    side = rel[..., 0] * normal[0] + rel[..., 1] * normal[1]  # (S, 2)
     inside = side < -cor.INSIDE_TOLERANCE_M
     in0, in1 = inside[:, 0], inside[:, 1]
     keep = in0 | in1

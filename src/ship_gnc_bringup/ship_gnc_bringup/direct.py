@@ -314,7 +314,7 @@ class DirectSimulator:
         safety = SafetyMonitor(safety_settings(params.guidance, "guidance parameters", mission.scenario),
                                self.scenario.harbour, mission.route.waypoints, mission.vessel.length_m,
                                mission.vessel.beam_m,
-                               *thrust_bounds(mission.vessel), mission.vessel.damping_matrix)
+                               *thrust_bounds(mission.vessel), mission.vessel.damping_matrix, compiled=True)
         self.guidance = GuidanceBlock(mission, future_tolerance_ns(params.guidance, "guidance"),
                                       base_frame=plant_cfg.base_frame, safety=safety)
         berth = mission.route.waypoints[-1]

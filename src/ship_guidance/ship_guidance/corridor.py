@@ -22,6 +22,8 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
+from ship_guidance.corridor_cuts import CUTS_USED_UP, NO_EDGE_LEFT, REACHES_INTO_SEED, cut_loop_compiled
+
 INSIDE_TOLERANCE_M = 1e-3  # an obstacle closer than this to the inside of a cut counts as touching
 
 
@@ -117,22 +119,53 @@ def free_seed(hull: Polygon, path: np.ndarray, obstacles: shapely.Geometry) -> P
     return seed(lo)
 
 
-def cut(region: Polygon, point: np.ndarray, normal: np.ndarray, extent: float) -> Polygon:
-    """``region`` intersected with the half-plane ``normal' (p - point) <= 0``.
+# a vertex nearer than this to the chord of its neighbours adds nothing (m); dropping it only
+# shrinks a convex polygon, so the corridor stays free water
+COLLINEAR_M = 1e-9
 
-    The half-plane's four corners in Python floats: the arithmetic of the 2-vector form
-    ``p + t big - n big`` term by term (a numpy call per term costs more than the sum)."""
-    normal = np.asarray(normal, dtype=float)
-    length = float(np.sqrt(normal.dot(normal)))  # np.linalg.norm's own arithmetic for a vector
-    n0, n1 = float(normal[0]) / length, float(normal[1]) / length
-    big = 4.0 * extent
-    p0, p1 = float(point[0]), float(point[1])
-    tb0, tb1 = -n1 * big, n0 * big  # the tangent t = (-n1, n0) times big
-    nb0, nb1 = n0 * big, n1 * big
-    half = shapely.polygons([(p0 + tb0, p1 + tb1), (p0 + tb0 - nb0, p1 + tb1 - nb1),
-                             (p0 - tb0 - nb0, p1 - tb1 - nb1), (p0 - tb0, p1 - tb1)])
-    out = shapely.intersection(region, half)
-    return out if isinstance(out, Polygon) else Polygon()
+
+def clip_convex(vertices: list[tuple[float, float]],
+                cuts: list[tuple[tuple[float, float], tuple[float, float]]]) -> list[tuple[float, float]]:
+    """A convex counter-clockwise polygon cut by the half-planes ``n' (p - q) <= 0`` of
+    ``cuts`` ((q, n) pairs, ``n`` of unit length), counter-clockwise, without repeated or
+    collinear vertices; empty (fewer than 3 vertices) when nothing is left.
+
+    Sutherland-Hodgman in Python floats: a convex polygon of a few vertices and a few cuts
+    takes microseconds this way against tens for one GEOS intersection each.  A vertex on a
+    cut's line is kept and a side is split only where its ends lie strictly on both sides,
+    so no vertex is produced twice."""
+    poly = list(vertices)
+    for (q0, q1), (n0, n1) in cuts:
+        side = [n0 * (x - q0) + n1 * (y - q1) for x, y in poly]
+        out = []
+        for k, (a, fa) in enumerate(zip(poly, side)):
+            b, fb = poly[k + 1 - len(poly)], side[k + 1 - len(side)]
+            if fa <= 0.0:
+                out.append(a)
+            if (fa < 0.0 < fb) or (fb < 0.0 < fa):  # the side crosses the line: where it does
+                t = fa / (fa - fb)
+                out.append((a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])))
+        poly = out
+        if len(poly) < 3:
+            return []
+    return _tidy_convex(poly)
+
+
+def _tidy_convex(poly: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """``poly`` without the vertices within :data:`COLLINEAR_M` of the chord of their
+    neighbours (repeated points included); empty when fewer than 3 are left."""
+    changed = True
+    while changed and len(poly) >= 3:
+        changed = False
+        for k in range(len(poly)):
+            (ax, ay), (bx, by), (cx, cy) = poly[k - 1], poly[k], poly[k + 1 - len(poly)]
+            chord = math.hypot(cx - ax, cy - ay)
+            twice_area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)  # > 0: a left (convex) turn
+            if chord <= COLLINEAR_M or twice_area <= COLLINEAR_M * chord:
+                del poly[k]
+                changed = True
+                break
+    return poly if len(poly) >= 3 else []
 
 
 def obstacle_edges(obstacles: shapely.Geometry) -> np.ndarray:
@@ -243,11 +276,15 @@ def _edges_in(edges: np.ndarray, window: tuple[float, float, float, float],
 def _clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """The parts of the edges strictly on the seed's side of the cut ``normal' (p - q) <= 0``.
 
-    A handful of edges: after the one product, the tests and the clipping run on Python floats
-    (the same IEEE operations, in the same order, as the array form; tests/test_fast_geometry_exact.py)."""
-    side = (edges - q) @ normal  # (S, 2)
+    A handful of edges: all on Python floats (the same IEEE operations, in the same order, as
+    the array form; tests/test_fast_geometry_exact.py)."""
+    qx, qy = float(q[0]), float(q[1])
+    nx, ny = float(normal[0]), float(normal[1])
     out = []
-    for (p0, p1), (s0, s1) in zip(edges.tolist(), side.tolist()):
+    for p0, p1 in edges.tolist():
+        # n'(p - q) as two products and a sum (numpy's matmul may fuse them: other bits)
+        s0 = (p0[0] - qx) * nx + (p0[1] - qy) * ny
+        s1 = (p1[0] - qx) * nx + (p1[1] - qy) * ny
         in0, in1 = s0 < -INSIDE_TOLERANCE_M, s1 < -INSIDE_TOLERANCE_M
         if not (in0 or in1):
             continue
@@ -259,9 +296,39 @@ def _clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -> np.ndar
     return np.array(out, dtype=float).reshape(-1, 2, 2)
 
 
+def cut_loop(local: np.ndarray, seed_vertices: np.ndarray,
+             max_cuts: int) -> tuple[list[tuple[tuple[float, float], tuple[float, float]]], int]:
+    """The cuts ((q, unit normal) pairs) of the edges ``local`` (S, 2, 2) around the convex seed
+    ``seed_vertices`` (m, 2), and how the loop ended (:mod:`corridor_cuts`' codes): each cut is
+    the separating line of the seed and the nearest edge left, the edges beyond it dropped and
+    those crossing it clipped.  The numpy form, and the reference of the compiled kernel."""
+    sides = _SeedSides(seed_vertices)
+    cuts: list[tuple[tuple[float, float], tuple[float, float]]] = []
+    for _ in range(max_cuts):
+        if not len(local):
+            return cuts, NO_EDGE_LEFT
+        i, on_seed, q = nearest_edge(sides, local)
+        normal = q - on_seed
+        gap = _length(normal)
+        if gap > INSIDE_TOLERANCE_M:
+            normal = normal / gap
+        else:  # the edge touches the seed: cut along the edge itself, on the far side of the seed
+            along = local[i, 1] - local[i, 0]
+            length = _length(along)
+            if not length > 0.0:
+                return cuts, REACHES_INTO_SEED
+            normal = np.array([along[1], -along[0]]) / length
+            away = q - seed_vertices.mean(axis=0)
+            if float(normal[0]) * float(away[0]) + float(normal[1]) * float(away[1]) < 0.0:
+                normal = -normal
+        cuts.append(((float(q[0]), float(q[1])), _unit(normal)))
+        local = _clip_edges(local, q, normal)
+    return cuts, CUTS_USED_UP if len(local) else NO_EDGE_LEFT
+
+
 def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
              settings: CorridorSettings = CorridorSettings(), edges: np.ndarray | None = None,
-             edge_bounds: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+             edge_bounds: tuple[np.ndarray, np.ndarray] | None = None, compiled: bool = False) -> np.ndarray:
     """Vertices (M, 2), counter-clockwise, of a convex free-water polygon containing the ship
     outline ``hull`` and as much of ``path`` (ship position first) as a convex free region can.
 
@@ -273,7 +340,9 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     convex, so every cut keeps the whole seed and drops at least the edge it came from; when
     no edge is left the region holds no obstacle boundary and, containing the free seed, is
     free water.  ``edge_bounds``: :func:`edge_boxes` of ``edges`` (once per map; computed
-    here when None).  Raises ValueError when the ship's centre is inside an obstacle.
+    here when None).  ``compiled``: the cut loop by numba's kernel where numba is installed
+    (:mod:`corridor_cuts`: the same cuts to the bit).  Raises ValueError when the ship's centre
+    is inside an obstacle.
     """
     path = np.asarray(path, dtype=float).reshape(-1, 2)
     if not np.isfinite(path).all() or not hull.is_valid:
@@ -288,31 +357,31 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     minx, miny, maxx, maxy = seed.bounds
     w = settings.max_half_width_m
     bounds = (minx - w, miny - w, maxx + w, maxy + w)
-    extent = max(maxx - minx, maxy - miny) + 2.0 * w
     local = _edges_in(np.asarray(edges, dtype=float).reshape(-1, 2, 2), bounds, edge_bounds)
     seed_vertices = shapely.get_coordinates(seed)[:-1]
-    sides = _SeedSides(seed_vertices)
-    region = shapely.box(*bounds)  # shapely.geometry.box's polygon (same corners, same order), in C
-    for _ in range(settings.max_cuts):
-        if not len(local):
-            break
-        i, on_seed, q = nearest_edge(sides, local)
-        normal = q - on_seed
-        gap = float(np.sqrt(normal.dot(normal)))  # np.linalg.norm's arithmetic for a vector
-        if gap > INSIDE_TOLERANCE_M:
-            normal = normal / gap
-        else:  # the edge touches the seed: cut along the edge itself, on the far side of the seed
-            along = local[i, 1] - local[i, 0]
-            if not np.linalg.norm(along) > 0.0:
-                raise ValueError("corridor: an obstacle reaches into the seed")
-            normal = np.array([along[1], -along[0]]) / np.linalg.norm(along)
-            if normal @ (q - seed_vertices.mean(axis=0)) < 0.0:
-                normal = -normal
-        region = cut(region, q, normal, extent)
-        if region.is_empty:
-            raise ValueError("corridor: no free region around the seed")
-        local = _clip_edges(local, q, normal)
-    if len(local):  # a ragged coast used up the cuts: take the seed itself, which is free water
-        region = seed
-    region = shapely.geometry.polygon.orient(region.simplify(0.0), sign=1.0)
-    return shapely.get_coordinates(region)[:-1]
+    found = cut_loop_compiled(local, seed_vertices, settings.max_cuts, INSIDE_TOLERANCE_M) if compiled else None
+    cuts, ending = found if found is not None else cut_loop(local, seed_vertices, settings.max_cuts)
+    if ending == REACHES_INTO_SEED:
+        raise ValueError("corridor: an obstacle reaches into the seed")
+    if ending == CUTS_USED_UP:  # a ragged coast used up the cuts: take the seed itself, which is free water
+        region = shapely.geometry.polygon.orient(seed.simplify(0.0), sign=1.0)
+        return shapely.get_coordinates(region)[:-1]
+    # the box cut by every half-plane at once: each cut keeps the seed, so their order is free
+    minx, miny, maxx, maxy = bounds
+    region = clip_convex([(minx, miny), (maxx, miny), (maxx, maxy), (minx, maxy)], cuts)
+    if not region:
+        raise ValueError("corridor: no free region around the seed")
+    return np.array(region, dtype=float)
+
+
+def _length(v: np.ndarray) -> float:
+    """``sqrt(v0^2 + v1^2)`` as written: the compiled loop's arithmetic (``v.dot(v)`` goes
+    through BLAS, which may fuse the multiply and add: other bits)."""
+    v0, v1 = float(v[0]), float(v[1])
+    return math.sqrt(v0 * v0 + v1 * v1)
+
+
+def _unit(normal: np.ndarray) -> tuple[float, float]:
+    """``normal`` scaled to unit length, in Python floats."""
+    length = _length(normal)
+    return float(normal[0]) / length, float(normal[1]) / length

@@ -144,8 +144,12 @@ class SafetyMonitor:
     """Corridor per step and the abort decision, for one mission."""
 
     def __init__(self, settings: SafetySettings, harbour, waypoints, length_m: float, beam_m: float,
-                 u_min: np.ndarray, u_max: np.ndarray, damping_matrix: np.ndarray | None = None) -> None:
+                 u_min: np.ndarray, u_max: np.ndarray, damping_matrix: np.ndarray | None = None,
+                 compiled: bool = False) -> None:
         self.settings = settings
+        # the corridor's cut loop compiled by numba (the same cuts to the bit, tested; loading it
+        # costs a node ~0.5 s of start-up, so the direct simulator asks for it and nodes do not)
+        self.compiled = compiled
         self.harbour = harbour
         self.obstacles = obstacles_of(harbour.land, list(harbour.quays))
         self.edges = obstacle_edges(self.obstacles)  # the corridor's cuts, once per map
@@ -202,7 +206,8 @@ class SafetyMonitor:
         self._grown = None
         path = route_ahead(np.array([x, y]), ahead[0], reach, cs.sample_spacing_m)
         try:
-            vertices = corridor(self.obstacles, shapely.polygons(outline), path, cs, self.edges, self.edge_bounds)
+            vertices = corridor(self.obstacles, shapely.polygons(outline), path, cs, self.edges, self.edge_bounds,
+                                compiled=self.compiled)
         except ValueError:
             self.corridor_failures += 1
             return None
