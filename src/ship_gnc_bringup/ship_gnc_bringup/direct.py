@@ -33,11 +33,11 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+import shapely
 import yaml
 from threadpoolctl import threadpool_limits
 
 from ship_gnc_bringup.closed_loop import ControlLoop, wire_pose
-from ship_gnc_bringup.hull import hull_outline
 from ship_gnc_bringup.input_check import check_node_settings
 from ship_gnc_bringup.outcome import EXIT_NODE_FAILED, NODE_FAILED, HullJudge, final_outcome
 from ship_gnc_common import frames
@@ -54,7 +54,7 @@ from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
 from ship_gnc_common.vessel import load_vessel
 from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState
 from ship_guidance.mission import Mission, build_mission, time_limit
-from ship_guidance.safety import SafetyMonitor, safety_settings
+from ship_guidance.safety import SafetyMonitor, hull_points, safety_settings
 from ship_guidance.scenario import load_scenario
 from ship_mpc.controller import MpcController
 from ship_mpc.mpc_step import MpcBlock, Stamped
@@ -428,8 +428,10 @@ class DirectSimulator:
             x, y, yaw = tr.truth[-1]
             rep.final_position_error_m = float(math.hypot(x - berth.x_m, y - berth.y_m))
             rep.final_heading_error_deg = float(abs(math.degrees(frames.wrap_angle(yaw - berth.yaw_rad))))
-            hulls = [hull_outline(px, py, a, self.vessel.length_m, self.vessel.beam_m) for px, py, a in tr.truth]
-            rep.min_hull_clearance_m = float(min(self.scenario.harbour.clearance(h) for h in hulls))
+            # one polygon per step from one array (the same vertices as hull_outline's, one GEOS call)
+            hulls = shapely.polygons(np.array([hull_points(px, py, a, self.vessel.length_m, self.vessel.beam_m)
+                                               for px, py, a in tr.truth]))
+            rep.min_hull_clearance_m = self.scenario.harbour.least_clearance(hulls)
         if tr.command:
             cmd = np.array([frames.frd_to_flu(u) for u in tr.command])
             rep.max_thrust = [float(v) for v in np.max(np.abs(cmd), axis=0)]
