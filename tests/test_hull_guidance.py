@@ -288,3 +288,21 @@ def test_guidance_step_gives_the_speed_limit_with_the_reference():
     # a finite but huge pose still gets a finite limit (nothing non-finite leaves guidance)
     huge = block.step_pose(PoseInput(2 * 10**10, "map", np.array([1e308, -1e308, 0.0])), 2 * 10**10)
     assert all(math.isfinite(v) and v > 0.0 for v in huge.speed_limit_mps)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 40))
+def test_least_clearance_is_the_least_of_the_clearances(seed, count):
+    """HarbourMap.least_clearance (one vectorised GEOS call per obstacle, the direct report's
+    hull clearance) equals the least of clearance() per geometry, hulls on land included."""
+    g = generate(seed)
+    harbour = map_from_geojson(g.geojson, f"generated {seed}")
+    rng = np.random.default_rng(seed)
+    x0, y0, x1, y1 = harbour.land.bounds
+    hulls = [hull_at(HULL, rng.uniform(x0, x1), rng.uniform(y0, y1), rng.uniform(-math.pi, math.pi))
+             for _ in range(count)]
+    each = [harbour.clearance(h) for h in hulls]
+    assert harbour.least_clearance(hulls) == min(each)
+    assert [harbour.least_clearance([h]) for h in hulls] == each  # afloat ones (> 0) too
+    assert harbour.least_clearance(np.array(hulls, dtype=object)) == min(each)
+    assert harbour.least_clearance([]) == math.inf
