@@ -22,8 +22,9 @@ without the planner (tests/test_guidance_pure.py's witness: legs and turns check
 hull sweeps): one island with a corner beside the straight line from the start to the
 approach point, and a lagoon entered through a gap; each must plan (target 0 false refusals).
 Run: .venv/bin/python bench/generated_harbours.py [--seeds N] [--first K] [--south-harbour-starts M]
-[--false-refusals N] [--current-mps V] [--noise [--no-estimator]]   (``--current-mps``: every scenario
-under a current of V m/s setting toward a direction drawn from its seed; ``--noise``: measurement noise
+[--false-refusals N] [--current-mps V] [--wind-mps W] [--noise [--no-estimator]]   (``--current-mps``:
+every scenario under a current of V m/s setting toward a direction drawn from its seed; ``--wind-mps``:
+a wind of W m/s from another direction drawn from it; ``--noise``: measurement noise
 with the estimator, or without it with ``--no-estimator``)
 """
 
@@ -86,14 +87,18 @@ def metrics(result, berth: tuple[float, float, float], index: ObstacleIndex,
     return underway, final
 
 
-def disturbances(seed: int, current_mps: float, noise: bool, estimator: bool = True) -> dict:
+def disturbances(seed: int, current_mps: float, noise: bool, estimator: bool = True, wind_mps: float = 0.0) -> dict:
     """Scenario overrides: a current of ``current_mps`` setting toward a direction drawn from the
-    seed, and with ``noise`` the measurement noise, the estimator on unless ``estimator`` is
-    False (raw measurements: the MPC's increment observer alone filters; none: calm)."""
+    seed, a wind of ``wind_mps`` from another direction drawn from it, and with ``noise`` the
+    measurement noise, the estimator on unless ``estimator`` is False (raw measurements: the
+    MPC's increment observer alone filters; none: calm)."""
     over: dict = {}
     if current_mps > 0.0:
         toward = float(np.random.default_rng(seed + 77).uniform(0.0, 360.0))
         over["disturbances"] = {"seed": seed, "current": {"speed_mps": current_mps, "set_toward_deg": toward}}
+    if wind_mps > 0.0:
+        source = float(np.random.default_rng(seed + 91).uniform(0.0, 360.0))
+        over.setdefault("disturbances", {"seed": seed})["wind"] = {"speed_mps": wind_mps, "from_deg": source}
     if noise:
         over.setdefault("disturbances", {"seed": seed})["noise"] = {"enabled": True}
         over["navigation"] = {"estimator.enabled": estimator}
@@ -246,6 +251,8 @@ def main() -> None:
     parser.add_argument("--false-refusals", type=int, default=0, help="scenes per family (planning only)")
     parser.add_argument("--current-mps", type=float, default=0.0,
                         help="a current of this speed toward a direction drawn per seed (default calm)")
+    parser.add_argument("--wind-mps", type=float, default=0.0,
+                        help="a wind of this speed from a direction drawn per seed (default calm)")
     parser.add_argument("--noise", action="store_true", help="measurement noise on, with the estimator")
     parser.add_argument("--no-estimator", action="store_true", help="with --noise: the estimator off (raw)")
     args = parser.parse_args()
@@ -257,7 +264,8 @@ def main() -> None:
               f"{'docked at':>9} {'plan':>7} {'wall':>6}  note")
     with tempfile.TemporaryDirectory(prefix="generated_harbours_") as tmp:
         for seed in range(args.first, args.first + args.seeds):
-            row = run_seed(seed, Path(tmp), disturbances(seed, args.current_mps, args.noise, not args.no_estimator))
+            row = run_seed(seed, Path(tmp), disturbances(seed, args.current_mps, args.noise, not args.no_estimator,
+                                                          args.wind_mps))
             rows.append(row)
             dock = f"{row['dock_s']:.0f} s" if row.get("dock_s") is not None else "-"
             print(f"{seed:4d} {row['kind']:17} {row['outcome']:10} {'yes' if row['ok'] else 'NO':5} "

@@ -123,3 +123,53 @@ def test_a_dockings_corridors_are_the_same_with_and_without_the_kernel(monkeypat
     assert sim.outcome()[0] == "docked"
     assert len(seen) > 50  # corridors grown near the quays
     assert all(g.tobytes() == w.tobytes() for g, w in seen)
+
+
+def test_clip_convex_is_the_geos_intersection_of_the_half_planes():
+    """The region's clipping in Python floats against GEOS: a box cut by random half-planes
+    through points inside it gives the same polygon (to 1e-7 m), counter-clockwise, with no
+    repeated or collinear vertex, and nothing when the cuts leave nothing."""
+    import shapely
+    from shapely.geometry import Polygon
+
+    rng = np.random.default_rng(5)
+    emptied = 0
+    for _ in range(400):
+        minx, miny = rng.uniform(-3e3, 3e3, 2)
+        maxx, maxy = minx + rng.uniform(50.0, 2e3), miny + rng.uniform(50.0, 2e3)
+        box = [(minx, miny), (maxx, miny), (maxx, maxy), (minx, maxy)]
+        cuts, want = [], shapely.box(minx, miny, maxx, maxy)
+        for _ in range(int(rng.integers(1, 7))):
+            q = (float(rng.uniform(minx, maxx)), float(rng.uniform(miny, maxy)))
+            a = rng.uniform(-math.pi, math.pi)
+            n = (math.cos(a), math.sin(a))
+            cuts.append((q, n))
+            big = 1e5  # the half-plane n'(p - q) <= 0 as a large polygon
+            t = (-n[1] * big, n[0] * big)
+            half = Polygon([(q[0] + t[0], q[1] + t[1]), (q[0] + t[0] - n[0] * big, q[1] + t[1] - n[1] * big),
+                            (q[0] - t[0] - n[0] * big, q[1] - t[1] - n[1] * big), (q[0] - t[0], q[1] - t[1])])
+            want = want.intersection(half)
+        got = cor.clip_convex(box, cuts)
+        if want.is_empty or want.area < 1e-6:
+            emptied += not got
+            assert not got or Polygon(got).area < 1e-6
+            continue
+        region = Polygon(got)
+        assert region.is_valid and region.exterior.is_ccw
+        assert region.symmetric_difference(want).area < 1e-7 * max(1.0, want.length)
+        assert shapely.hausdorff_distance(region.exterior, want.exterior) < 1e-7
+        pts = np.array(got)
+        for k in range(len(pts)):  # strictly convex: every turn a left one, no vertex repeated
+            a, b, c = pts[k - 1], pts[k], pts[(k + 1) % len(pts)]
+            assert (b - a)[0] * (c - a)[1] - (b - a)[1] * (c - a)[0] > 0.0
+    assert emptied > 0  # the generator reaches the empty case
+
+
+def test_clip_convex_drops_a_vertex_on_the_chord_of_its_neighbours():
+    square_with_midpoint = [(0.0, 0.0), (5.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]
+    assert cor.clip_convex(square_with_midpoint, []) == [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]
+    # a cut through a vertex keeps it once; a cut along a side changes nothing
+    box = [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]
+    assert cor.clip_convex(box, [((0.0, 0.0), (0.0, -1.0))]) == box
+    half = cor.clip_convex(box, [((10.0, 0.0), (math.sqrt(0.5), math.sqrt(0.5)))])  # keeps x + y <= 10
+    assert sorted(half) == sorted([(0.0, 0.0), (10.0, 0.0), (0.0, 10.0)])
