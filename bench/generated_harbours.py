@@ -105,6 +105,40 @@ def disturbances(seed: int, current_mps: float, noise: bool, estimator: bool = T
     return over
 
 
+# an abort is right when the steady thrust the berth pose needs under the case's current and
+# wind (Fossen's model of the plant, the ship at rest there) is within this of the abort share
+ABORT_JUDGED_SHARE = 0.80
+
+
+def true_need_share(vessel_name: str, berth: tuple[float, float, float], overrides: dict) -> tuple[float, str]:
+    """(largest share of a thrust limit, its DOF) that holding the berth pose at rest needs in
+    the plant's own model under the case's current and wind: the abort's ground truth,
+    independent of the thrust authority's estimate (bias walks and noise aside)."""
+    from ship_gnc_bringup.direct import cached_vessel
+    from ship_plant.model import Environment, ShipModel
+
+    vessel = cached_vessel(vessel_name)
+    dist = overrides.get("disturbances", {})
+    current, wind = dist.get("current"), dist.get("wind")
+    c_ned = (0.0, 0.0)
+    if current:
+        toward = math.radians(current["set_toward_deg"])  # nautical: clockwise from north
+        c_ned = (current["speed_mps"] * math.cos(toward), current["speed_mps"] * math.sin(toward))
+    w_ned = (0.0, 0.0)
+    if wind:
+        toward = math.radians(wind["from_deg"] + 180.0)  # the air moves away from where it blows from
+        w_ned = (wind["speed_mps"] * math.cos(toward), wind["speed_mps"] * math.sin(toward))
+    x, y, yaw = berth
+    state = np.array([y, x, 0.5 * math.pi - yaw, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # NED pose, at rest, no thrust
+    env = Environment(current_ned_mps=c_ned, wind_ned_mps=w_ned)
+    accel = ShipModel(vessel).derivative(state, np.zeros(3), env)[3:6]
+    need = -vessel.mass_matrix @ accel  # the thrust that makes the acceleration zero
+    hi, lo = np.asarray(vessel.thrusters.max_force, float), np.asarray(vessel.thrusters.min_force, float)
+    share = [abs(n) / (h if n >= 0.0 else -low) for n, h, low in zip(need.tolist(), hi, lo)]
+    worst = int(np.argmax(share))
+    return float(share[worst]), ("surge", "sway", "yaw")[worst]
+
+
 def run_seed(seed: int, tmp: Path, overrides: dict | None = None) -> dict:
     g = generate(seed)
     map_file = tmp / f"harbour_{seed}.geojson"
@@ -123,9 +157,14 @@ def run_seed(seed: int, tmp: Path, overrides: dict | None = None) -> dict:
     harbour = map_from_geojson(g.geojson, str(map_file))
     underway, final = metrics(result, g.berth, ObstacleIndex(harbour), HullShape(HULL.length_m, HULL.beam_m))
     docked = result.outcome == "docked"
-    row.update(outcome=result.outcome, ok=docked and g.feasible, underway_m=underway, final_mps=final,
+    ok, note = docked and g.feasible, ""
+    if result.outcome.startswith("aborted"):  # right when the sea really asks that much at the berth
+        share, dof = true_need_share("ropax_ferry", g.berth, overrides or {})
+        ok = g.feasible and share >= ABORT_JUDGED_SHARE
+        note = f"the berth needs {100.0 * share:.0f} % of {dof} (plant model)"
+    row.update(outcome=result.outcome, ok=ok, underway_m=underway, final_mps=final,
                sim_s=result.sim_s, wall_s=time.perf_counter() - started,
-               dock_s=result.report.get("time_to_dock_s"), note="")
+               dock_s=result.report.get("time_to_dock_s"), note=note)
     return row
 
 
@@ -289,9 +328,11 @@ def summary(rows: list[dict]) -> None:
     right = sum(r["ok"] for r in rows)
     under = [r["underway_m"] for r in docked if math.isfinite(r["underway_m"])]
     final = [r["final_mps"] for r in docked if math.isfinite(r["final_mps"])]
+    aborted = [r for r in rows if r["outcome"].startswith("aborted")]
     print(f"\n{n} generated scenarios: docked safely {len(docked)}, refused {len(refused)} "
-          f"({100.0 * len(refused) / n:.0f} %, target <= 10 %), right (docked safely or refused correctly) "
-          f"{right} = {100.0 * right / n:.0f} % (target 100 %)")
+          f"({100.0 * len(refused) / n:.0f} %, target <= 10 %), aborted {len(aborted)} (right: the berth needs "
+          f">= {100 * ABORT_JUDGED_SHARE:.0f} % of a limit in the plant's model: {sum(r['ok'] for r in aborted)}); "
+          f"right (docked safely, refused or aborted correctly) {right} = {100.0 * right / n:.0f} % (target 100 %)")
     if under:
         print(f"underway hull clearance (> 1 m/s) over docked runs: min {min(under):.1f} m, median "
               f"{np.median(under):.1f} m; runs below 5 m: {sum(u < 5.0 for u in under)} (target 0)")

@@ -162,6 +162,10 @@ mpc:
       saturated_turning_degps: 0.05  # manoeuvre, not the sea winning (yaw: this rate). Estimate: 1 sigma of
                                      # plant.noise's velocity and yaw rate; raw noise can only reset the count
                                      # (the rule fires later), never start it while the ship wins ground
+      saturated_max_speed_mps: 1.0   # ... and only while slower than this over ground: under way a DOF at
+                                     # its limit holds the track at that heading (no crab angle); turned into
+                                     # the berth's axes it read a wind abeam of the route as 100 % of surge at
+                                     # a berth needing 29 % (generated harbour 354, current 0.5 + wind 15 m/s)
     thesis:                          # thesis (4.2) and appendix A, raw SI units, y = all 9 states
       q_terminal: [1.0, 1.0, 1.0e10, 0.0, 0.0, 0.0, 1.0e8, 1.0e8, 1.0e8]   # Q_f2
       stage_factor: 0.05             # Q1 = 0.05 Q_f

@@ -270,6 +270,25 @@ def test_a_dof_at_its_limit_counts_only_while_it_does_not_win_ground(ferry, dof,
     assert (needs[-1] is not None and needs[-1].share[dof] == pytest.approx(1.0)) == counts
 
 
+@pytest.mark.parametrize(("surge_mps", "counts"), [(0.0, True), (0.9, True), (1.1, False), (2.5, False)])
+def test_a_dof_at_its_limit_counts_only_while_the_ship_is_slow(ferry, surge_mps, counts):
+    """Under way a DOF at its limit holds the track at that heading: it says nothing of the
+    berth's need (generated harbour 354: sway held against a wind abeam of the route, turned into
+    the berth's axes, read as 100 % of surge at a berth needing 29 %), so a saturated step
+    counts only while the ship is slower than ``saturated_max_speed`` over ground."""
+    lo, hi = ferry.thrusters.min_force, ferry.thrusters.max_force
+    auth = ThrustAuthority(ferry, lo, hi, 10.0, 120.0, min_samples=10, saturated_steps=3,
+                           saturated_moving=(0.05, math.radians(0.05)), saturated_max_speed_mps=1.0)
+    state = np.zeros(18)
+    state[16] = hi[1]  # sway at its limit, the ship held sideways (no sway speed)
+    state[12] = surge_mps  # ... while sailing ahead at this speed
+    state[14] = math.radians(0.5)  # turning: no steady estimate, the rule alone
+    needs = [auth.update(state, 0.0, 1.0) for _ in range(4)]
+    assert (needs[-1] is not None) == counts
+    if counts:
+        assert max(needs[-1].share) == pytest.approx(1.0)
+
+
 def test_force_model_keeps_a_bias_earth_fixed(ferry):
     """The thesis's bias: 1 MN north on a ship heading east (a sway force there) is a surge
     force of 1 MN at a berth heading north, whatever the damping (model force)."""

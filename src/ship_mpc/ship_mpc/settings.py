@@ -136,7 +136,8 @@ def thrust_authority(p: dict[str, ParamValue], vessel: Vessel, settings: MpcSett
                            math.ceil(float(p["thrust_need.saturated_s"]) / settings.sample_time_s - 1e-9),
                            str(p["thrust_need.model"]),
                            (float(p["thrust_need.saturated_moving_mps"]),
-                            math.radians(float(p["thrust_need.saturated_turning_degps"]))))
+                            math.radians(float(p["thrust_need.saturated_turning_degps"]))),
+                           float(p["thrust_need.saturated_max_speed_mps"]))
 
 
 def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, object]:

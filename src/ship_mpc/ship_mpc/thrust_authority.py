@@ -68,7 +68,8 @@ class ThrustAuthority:
     def __init__(self, vessel: Vessel, u_min: np.ndarray, u_max: np.ndarray, sample_time_s: float,
                  time_constant_s: float, steady_yaw_rate_radps: float = math.radians(0.05),
                  steady_accel_mps2: float = 2e-3, min_samples: int = 10, saturated_steps: int = 0,
-                 model: str = "current", saturated_moving: tuple[float, float] = (math.inf, math.inf)) -> None:
+                 model: str = "current", saturated_moving: tuple[float, float] = (math.inf, math.inf),
+                 saturated_max_speed_mps: float = math.inf) -> None:
         if model not in MODELS:
             raise ValueError(f"thrust authority: model must be one of {MODELS}, got {model!r}")
         self.model = model
@@ -90,6 +91,10 @@ class ThrustAuthority:
         # a DOF at its limit that moves the ship its way faster than this (m/s surge and sway,
         # rad/s yaw) is manoeuvring, not losing to the sea: its steps do not count (inf: all count)
         self.saturated_moving = [float(saturated_moving[0]), float(saturated_moving[0]), float(saturated_moving[1])]
+        # ... and only while the ship is slower than this over ground: under way, a DOF at its limit
+        # is holding the track at that heading and speed (no crab angle), and the thrust it holds
+        # says little about the berth heading (a wind abeam of the route may be ahead at the berth)
+        self.saturated_max_speed = float(saturated_max_speed_mps)
         # per DOF, Python numbers (three of them: numpy's per-call cost would dominate)
         self._saturated = [0, 0, 0]
         self._held_sign = [1.0, 1.0, 1.0]  # the side of the limit a saturated DOF is held at
@@ -116,8 +121,9 @@ class ThrustAuthority:
         nu, tau, d_nu = state[12:15], state[15:18], state[3:6]
         hi, lo = self._saturated_at
         taus, nus = tau.tolist(), nu.tolist()
-        # at the limit and held there or losing (not winning ground the thrust's way)
-        at_limit = [(t >= h or t <= low) and _sign(t) * v <= m
+        # at the limit and held there or losing (not winning ground the thrust's way), slow
+        slow = math.hypot(nus[0], nus[1]) <= self.saturated_max_speed
+        at_limit = [slow and (t >= h or t <= low) and _sign(t) * v <= m
                     for t, h, low, v, m in zip(taus, hi, lo, nus, self.saturated_moving)]
         self._saturated = [n + 1 if a else 0 for n, a in zip(self._saturated, at_limit)]
         self._held_sign = [_sign(t) if a else held for t, a, held in zip(taus, at_limit, self._held_sign)]
