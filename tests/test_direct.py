@@ -231,3 +231,23 @@ def test_run_direct_runs_blas_on_one_thread_and_restores_it(monkeypatch):
         assert result.sim_s > 0.0
         assert seen and seen[0] and all(n == 1 for n in seen[0])
         assert all(n == 2 for n in blas_threads())  # restored after the run
+
+
+def test_guidance_checks_each_thrust_need_once_as_the_graph_delivers_it(monkeypatch):
+    """The MPC node publishes mpc/thrust_need once per new need and guidance checks each
+    message once; the direct loop hands guidance the same sequence (a need kept from long ago,
+    checked again on a later leg, could abort a run the graph would not abort)."""
+    from ship_guidance.guidance_step import GuidanceBlock
+
+    stamps: list[int] = []
+    original = GuidanceBlock.step_thrust_need
+
+    def spy(self, need_frd, stamp_ns):
+        stamps.append(stamp_ns)
+        return original(self, need_frd, stamp_ns)
+
+    monkeypatch.setattr(GuidanceBlock, "step_thrust_need", spy)
+    result = run_direct("south_harbour", {"disturbances": {"current": {"speed_mps": 0.5, "set_toward_deg": 90.0}}})
+    assert result.outcome == "docked"
+    assert len(stamps) > 50  # the need is published on most steady steps
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))  # each need once, in order

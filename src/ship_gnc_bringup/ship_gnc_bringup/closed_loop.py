@@ -18,7 +18,7 @@ import numpy as np
 
 from ship_gnc_common import frames
 from ship_gnc_common.stack_config import node_defaults
-from ship_gnc_common.stamps import NS_PER_S, TIME_MAX_NS
+from ship_gnc_common.stamps import NS_PER_S, TIME_MAX_NS, all_finite
 from ship_gnc_common.vessel import Vessel
 from ship_guidance.guidance_step import GuidanceBlock, MissionState, PoseInput, ReferenceOutput, TwistInput
 from ship_mpc.controller import MpcController, MpcSettings
@@ -77,6 +77,7 @@ class ControlLoop:
         self._speed_limit: Stamped | None = None  # guidance/speed_limit likewise
         self._corridor_sent: np.ndarray | None = None  # the last corridor array decoded, and its decoding
         self._corridor_wired = np.zeros((0, 2))
+        self._need_sent_ns: int | None = None  # the stamp of the last mpc/thrust_need handed to guidance
 
     def measure(self) -> PlantOutput:
         """The plant's measurement of the due step (raises PlantDiverged when not finite)."""
@@ -87,8 +88,12 @@ class ControlLoop:
         t, m = out.stamp_ns, out.measurement
         eta_w, nu_w, tau_w = wire_pose(m.eta), wire_body(m.nu), wire_body(m.tau)
         rec = StepRecord()
-        if self.guidance is not None and self.mpc.last_need is not None:  # mpc/thrust_need of the last step
-            need = self.mpc.last_need
+        need = self.mpc.last_need
+        # mpc/thrust_need of the last step, as the node publishes it: once per new need (guidance
+        # checks each once; a need kept from long ago must not be checked again further on)
+        if self.guidance is not None and need is not None and self.mpc.last_need_stamp_ns != self._need_sent_ns \
+                and all_finite(need.need):
+            self._need_sent_ns = self.mpc.last_need_stamp_ns
             rec.abort_change = self.guidance.step_thrust_need(wire_body(need.need), self.mpc.last_need_stamp_ns)
         nav = self.navigation
         outputs = [nav.on_pose(StampedInput(t, self.map_frame, eta_w), t),
