@@ -215,7 +215,11 @@ guidance:
     reference_lead_s: 30.0           # lookahead: the carrot is min(lookahead_m, speed limit * this) ahead;
                                      # measured: the MPC closes an error e at ~e / 33 s (80 m -> 2.4 m/s);
                                      # 30 s keeps the ship ~10 % under the limit
-    time_limit_factor: 1.5           # no limits.time_s in the scenario: limit = factor * (schedule time + hold)
+    time_limit_factor: 2.0           # no limits.time_s in the scenario: limit = factor * (schedule time + hold).
+                                     # Estimate: the schedule leaves out turns and speeding up; 229 docked
+                                     # generated-harbour runs (calm, current, noise, wind) took 1.32x it
+                                     # (median), 1.43x (p90), up to the old 1.5 where 6 more ended 6-11 m
+                                     # from their berths on the time limit
     speed:                           # the speed schedule along the route (guidance/speed_limit)
       cruise_mps: 2.5                # open water (the ferry's cruise so far: 2.4 m/s)
       near_berth_mps: 1.0            # within near_berth_ship_lengths of the berth, along the route

@@ -32,7 +32,7 @@ class GuidanceSettings:
     docking: DockingCriterion
     speed: SpeedScheduleSettings = SpeedScheduleSettings()
     reference_lead_s: float = 30.0
-    time_limit_factor: float = 1.5
+    time_limit_factor: float = 2.0  # config/ship_gnc.yaml gives the default and why
     line_up_position_tolerance_m: float = 5.0
     line_up_yaw_tolerance_rad: float = math.radians(3.0)
 
