@@ -17,6 +17,8 @@ from functools import cache
 
 import numpy as np
 
+from ship_gnc_common.compiled import compiled_or_none
+
 # what the kernel ended on (its third result)
 NO_EDGE_LEFT = 0  # every edge cut away: the region is free water
 CUTS_USED_UP = 1  # max_cuts reached with edges left (a ragged coast): the caller takes the seed
@@ -148,11 +150,7 @@ def _cut_kernel(edges, seed, max_cuts, tolerance):  # pragma: no cover - compile
 @cache
 def compiled_cut_kernel():
     """The numba-compiled :func:`_cut_kernel` (cached on disk), or None without numba."""
-    try:
-        from numba import njit
-    except ImportError:
-        return None
-    return njit(cache=True, fastmath=False)(_cut_kernel)
+    return compiled_or_none(_cut_kernel)
 
 
 def cut_loop_compiled(edges: np.ndarray, seed_vertices: np.ndarray, max_cuts: int,

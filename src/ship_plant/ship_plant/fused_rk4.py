@@ -24,6 +24,7 @@ from functools import cache
 
 import numpy as np
 
+from ship_gnc_common.compiled import compiled_or_none
 from ship_plant.model import Environment, ShipModel
 
 
@@ -172,11 +173,7 @@ def _kernel(x, cmd, h, steps, k, cn, ce, b0, b1, b2, coriolis):  # pragma: no co
 @cache
 def compiled_kernel():
     """The numba-compiled :func:`_kernel` (cached on disk), or None without numba."""
-    try:
-        from numba import njit
-    except ImportError:
-        return None
-    return njit(cache=True, fastmath=False)(_kernel)
+    return compiled_or_none(_kernel)
 
 
 def compiled_rk4_steps(model: ShipModel, x: list[float], command: list[float], h: float, steps: int,
