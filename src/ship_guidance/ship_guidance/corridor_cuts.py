@@ -71,19 +71,17 @@ def _cut_kernel(edges, seed, max_cuts, tolerance):  # pragma: no cover - compile
                 d = segment_distance(seed[i, 0], seed[i, 1], ax, ay, abx, aby, length2)[0]
                 if d < best_v:
                     best_v = d
-            end_d = np.empty(2)
+            best_end = math.inf  # the nearer of the edge's two ends to any side of the seed
             for e in range(2):
                 px, py = edges[s, e, 0], edges[s, e, 1]
-                de = math.inf
                 for j in range(m):
                     d = segment_distance(px, py, seed[j, 0], seed[j, 1], sab[j, 0], sab[j, 1], slen2[j])[0]
-                    if d < de:
-                        de = d
-                end_d[e] = de
-            value = min(best_v, min(end_d[0], end_d[1]))
+                    if d < best_end:
+                        best_end = d
+            value = min(best_v, best_end)
             if value < best:  # the first least edge
                 best, s_best = value, s
-                from_vertex = best_v <= min(end_d[0], end_d[1])
+                from_vertex = best_v <= best_end
         s = s_best
         ax, ay = edges[s, 0, 0], edges[s, 0, 1]
         abx, aby = edges[s, 1, 0] - ax, edges[s, 1, 1] - ay
