@@ -222,7 +222,10 @@ guidance:
                                      # from their berths on the time limit
     speed:                           # the speed schedule along the route (guidance/speed_limit)
       cruise_mps: 2.5                # open water (the ferry's cruise so far: 2.4 m/s)
-      near_berth_mps: 1.0            # within near_berth_ship_lengths of the berth, along the route
+      near_berth_mps: 0.9            # within near_berth_ship_lengths of the berth, along the route: below
+                                     # the 1 m/s above which the hull must keep 5 m from land (issue 9),
+                                     # with room for the speed rows' overshoot; at 1.0 a calm generated
+                                     # harbour passed its pier at 1.0007 m/s 5.1 m off on the approach
       near_berth_ship_lengths: 3.0
       final_mps: 0.3                 # in the last final_distance_m
       final_distance_m: 50.0

@@ -39,7 +39,7 @@ class SpeedScheduleSettings:
     """Defaults in config/ship_gnc.yaml (guidance, ``speed.*``); m/s, m, m/s^2, s."""
 
     cruise_mps: float = 2.5
-    near_berth_mps: float = 1.0
+    near_berth_mps: float = 0.9
     near_berth_ship_lengths: float = 3.0
     final_mps: float = 0.3
     final_distance_m: float = 50.0
