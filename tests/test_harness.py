@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import signal
+from types import SimpleNamespace
+
 import pytest
 
 from conftest import CONFIG
@@ -49,6 +53,46 @@ def test_the_harness_and_the_run_monitor_name_a_death_in_the_same_words():
     assert died.description == monitor_words("mpc", -9) == "'mpc' exited early with code -9 (SIGKILL)"
     assert "\n" not in died.description and str(died).endswith(":\nlast line")
     assert NodeDied("plant", -200).description == "'plant' exited early with code -200"  # no such signal
+
+
+class DiesBetweenPolls:
+    """A process handle that runs at its first poll and has been SIGKILLed at every later one:
+    the death falls between the run monitor's poll and the harness's liveness check."""
+
+    def __init__(self) -> None:
+        self.pid, self.polls = os.getpid(), 0  # a live pid that is never stopped (process state)
+
+    def poll(self) -> int | None:
+        self.polls += 1
+        return None if self.polls == 1 else -signal.SIGKILL
+
+
+def test_a_death_between_the_monitors_poll_and_the_liveness_check_is_the_monitors_outcome():
+    """The CI race of test_runtime_faults, made deterministic: the monitor (graph.watch) polls
+    first and sees the node alive, the harness's own check then sees it dead.  The wait still
+    ends with the monitor's RunStopped (ship-gnc run stops at once, the same outcome line and
+    exit code), not with the harness's NodeDied."""
+    from ship_gnc_bringup.run_monitor import RunMonitor, RunStopped
+
+    with Graph() as graph:
+        popen = DiesBetweenPolls()
+        graph.processes.append(SimpleNamespace(spec=NodeSpec("ship_mpc", "mpc_node", name="mpc"), popen=popen,
+                                               output=lambda: "last words"))
+        RunMonitor(graph)
+        with pytest.raises(RunStopped) as stopped:
+            graph.wait_until(lambda: False, 30.0, "nothing")
+    assert popen.polls >= 3  # the monitor was asked again after the harness saw the death
+    assert stopped.value.outcome == "node failed: 'mpc' exited early with code -9 (SIGKILL)"
+    assert stopped.value.exit_code == 3 and stopped.value.details == "last words"
+
+
+def test_without_a_watch_a_death_is_the_harness_s_node_died():
+    with Graph() as graph:
+        graph.processes.append(SimpleNamespace(spec=NodeSpec("ship_mpc", "mpc_node", name="mpc"),
+                                               popen=DiesBetweenPolls(), output=lambda: ""))
+        graph.processes[0].popen.poll()  # past its first poll: dead from now on
+        with pytest.raises(NodeDied, match=r"'mpc' exited early with code -9 \(SIGKILL\)"):
+            graph.wait_until(lambda: False, 30.0, "nothing")
 
 
 def test_children_get_the_private_domain_and_localhost_discovery():

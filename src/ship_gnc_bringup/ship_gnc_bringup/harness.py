@@ -225,8 +225,8 @@ class Graph:
         self.processes: list[ManagedProcess] = []
         self.stop_report: dict[str, tuple[int | None, str | None]] = {}
         self._probe: Probe | None = None
-        # called on every wait_until iteration before the liveness check; raises to end the
-        # wait (ship-gnc run installs a RunMonitor's check here)
+        # called on every wait_until iteration before the liveness check, and again when that
+        # check finds a death; raises to end the wait (ship-gnc run installs a RunMonitor's check)
         self.watch: Callable[[], None] | None = None
         self._closers: list[Callable[[], None]] = []
 
@@ -313,13 +313,21 @@ class Graph:
         """Spin the probe until ``condition()`` holds; fail naming ``what`` at the deadline.
 
         Fails at once, with the node's output, if any node process dies meanwhile, and with
-        whatever ``self.watch`` raises.
+        whatever ``self.watch`` raises.  A death is the watch's to name where there is one:
+        a process may die between the watch's poll and the liveness check, and the watch,
+        asked again, then sees it too and names it its own way (one outcome, however the two
+        polls interleave); :class:`NodeDied` only if the watch lets it pass.
         """
         deadline = time.monotonic() + timeout_s
         while not condition():
             if self.watch is not None:
                 self.watch()
-            self.check_alive()
+            try:
+                self.check_alive()
+            except NodeDied:
+                if self.watch is not None:
+                    self.watch()
+                raise
             if time.monotonic() > deadline:
                 raise HarnessError(f"timed out after {timeout_s} s waiting for {what}")
             self.probe.spin_once(0.02)
