@@ -218,6 +218,29 @@ def test_monitor_names_the_node_whose_heartbeat_stopped():
     assert stopped.value.exit_code == EXIT_CODES[NODE_FAILED] and stopped.value.node == "mpc"
 
 
+def test_a_stopped_node_whose_heartbeat_age_is_confirmed_first_is_still_named_frozen(monkeypatch):
+    """Two ways to see one SIGSTOP: the kernel's stopped state (named after 0.5 s of it) and the
+    heartbeat's age (named 0.25 s after it passed the limit).  A monitor that ran late (a
+    loaded machine held this process for seconds after the stop) looks at the state for the
+    first time when the age is already past the limit; it still names the freeze as one."""
+    from ship_gnc_bringup import run_monitor
+
+    mpc_pid = os.getpid() + 1
+    monkeypatch.setattr(run_monitor, "process_state", lambda pid: "T" if pid == mpc_pid else "S")
+    procs = [FakeProc("plant", os.getpid()), FakeProc("mpc", mpc_pid)]
+    monitor, _, node, clock = monitor_on(procs)
+    monitor.arm()
+    clock.t += 3.0  # the mpc was stopped right after arming; this process ran again 3 s later
+    beat(node, "plant")  # the plant's heartbeats queued meanwhile
+    monitor.check()  # stale, and stopped, both seen for the first time
+    clock.t += 0.3
+    beat(node, "plant")
+    with pytest.raises(RunStopped) as stopped:
+        monitor.check()  # the age is confirmed (0.25 s) before the stopped state (0.5 s)
+    assert stopped.value.outcome.startswith(f"{NODE_FAILED}: 'mpc' froze (its process is stopped")
+    assert stopped.value.node == "mpc" and stopped.value.exit_code == EXIT_CODES[NODE_FAILED]
+
+
 def test_monitor_ignores_heartbeats_until_armed_and_names_exits():
     procs = [FakeProc("plant", os.getpid()), FakeProc("recorder", os.getpid())]
     monitor, _, node, clock = monitor_on(procs)

@@ -343,14 +343,14 @@ class RunMonitor:
         now = self.clock()
         if self.recorder_error is not None:
             return RunStopped(f"{RECORDER_FAILED}: {self.recorder_error}", "recorder")
+        stopped_now = set()
         for proc in self.graph.processes:
             label = proc.spec.label
             if is_stopped(process_state(proc.popen.pid)):
+                stopped_now.add(label)
                 since = self.stopped_since.setdefault(label, now)
                 if now - since >= STOPPED_FOR_S:
-                    age = now - self.last_beat[label] if label in self.last_beat else math.nan
-                    return RunStopped(f"{NODE_FAILED}: '{label}' froze (its process is stopped, e.g. by SIGSTOP; "
-                                      f"last heartbeat {age:.1f} s ago)", label)
+                    return self._froze(label, now)
             else:
                 self.stopped_since.pop(label, None)
         if self.armed_at is not None:
@@ -360,6 +360,10 @@ class RunMonitor:
             confirmed = [label for label, t in self.stale_since.items() if now - t >= STALE_CONFIRM_S]
             if confirmed:
                 label = max(confirmed, key=lambda n: stale[n])
+                if label in stopped_now:
+                    # the same freeze, its heartbeat's age confirmed first (this process ran
+                    # late, its first look at the stopped state was just now): one wording
+                    return self._froze(label, now)
                 return RunStopped(f"{NODE_FAILED}: '{label}' stopped answering (no heartbeat for {stale[label]:.1f} s, "
                                   f"limit {self.limit_s:.1f} s)", label)
         if now >= self._next_scan:
@@ -368,6 +372,11 @@ class RunMonitor:
             if reason is not None:
                 return RunStopped(f"{INTERFERENCE}: {reason} (ROS_DOMAIN_ID {self.graph.domain_id})")
         return None
+
+    def _froze(self, label: str, now: float) -> RunStopped:
+        age = now - self.last_beat[label] if label in self.last_beat else math.nan
+        return RunStopped(f"{NODE_FAILED}: '{label}' froze (its process is stopped, e.g. by SIGSTOP; "
+                          f"last heartbeat {age:.1f} s ago)", label)
 
     def _exited(self, proc: Any, code: int) -> RunStopped:
         label = proc.spec.label
