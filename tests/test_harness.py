@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 from types import SimpleNamespace
 
 import pytest
@@ -122,11 +123,37 @@ while True:
 
 @pytest.mark.parametrize(("mode", "final_signal"), [("int", "SIGTERM"), ("term", "SIGKILL")])
 def test_stop_escalates_to_sigterm_then_sigkill(mode, final_signal):
-    import sys
-
     with Graph() as graph:
         proc = graph.start_command("stubborn", [sys.executable, "-c", STUBBORN, mode])
         graph.wait_until(lambda: "ready" in proc.output(), 30.0, "the stubborn process")
         report = graph.stop(StopTimeouts(sigint_s=0.5, sigterm_s=0.5, sigkill_s=5.0))
     code, signal_name = report["stubborn"]
     assert signal_name == final_signal and code is not None and code < 0
+
+
+SLOW_CLEAN_STOP = """
+import signal, sys, time
+def stop(*_):
+    time.sleep(2.5)  # a clean teardown on a loaded machine: slower than usual, well inside 5 s
+    sys.exit(0)
+signal.signal(signal.SIGINT, stop)
+signal.signal(signal.SIGTERM, lambda *_: None)  # as ros_main: a second signal lets the stop finish
+print('ready', flush=True)
+while True:
+    signal.pause()
+"""
+
+
+def test_the_failure_stop_lets_a_slow_clean_teardown_finish():
+    """ship-gnc run's stop after a runtime fault sends SIGKILL only after the nodes' own
+    teardown watchdog; a node that takes 2.5 s to stop cleanly exits 0 (it was SIGKILLed
+    2 s in, and the frozen-node test, which expects exit code 0, failed on a slow machine)."""
+    from ship_gnc_bringup.cli import FAILURE_STOP_SIGINT_S, FAILURE_STOP_SIGTERM_S
+    from ship_gnc_common.ros_main import TEARDOWN_TIMEOUT_S
+
+    assert FAILURE_STOP_SIGINT_S + FAILURE_STOP_SIGTERM_S >= TEARDOWN_TIMEOUT_S + 1.0
+    with Graph() as graph:
+        proc = graph.start_command("slow", [sys.executable, "-c", SLOW_CLEAN_STOP])
+        graph.wait_until(lambda: "ready" in proc.output(), 30.0, "the slow process")
+        report = graph.stop(StopTimeouts(sigint_s=FAILURE_STOP_SIGINT_S, sigterm_s=FAILURE_STOP_SIGTERM_S))
+    assert report["slow"] == (0, "SIGTERM"), proc.output()

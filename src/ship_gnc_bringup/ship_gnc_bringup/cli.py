@@ -45,8 +45,14 @@ LOW_LATENCY_POLL_S = 0.02
 # lockstep: recorder and MPC report at this wall period instead of their configured one, so
 # the end of a run (a few wall seconds long) waits only this long for their last counts
 LOCKSTEP_STATUS_PERIOD_S = 0.1
-# after a runtime fault: the outcome is known, stop every node at once (within ~2 s)
+# after a runtime fault: the outcome is known, stop every node at once.  A node stops within
+# ~0.5 s of SIGINT (the stop waits on the exits, not on these times); SIGTERM after 1.5 s only
+# reaches one still starting up (ros_main's handlers take it as the same stop), and SIGKILL
+# comes only after the node's own teardown watchdog (ros_main.TEARDOWN_TIMEOUT_S, 5 s) would
+# have ended it: on a loaded machine a clean but slow stop exits 0 and the recorder finalises
+# its bag, instead of both dying by SIGKILL two seconds in
 FAILURE_STOP_SIGINT_S = 1.5
+FAILURE_STOP_SIGTERM_S = 5.5
 
 
 def _config_file() -> Path:
@@ -218,7 +224,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             if exc.details:
                 print(exc.details, file=sys.stderr)
             # stop at once; the orderly stop below then finds nothing left to wait for
-            graph.stop(StopTimeouts(sigint_s=FAILURE_STOP_SIGINT_S, sigterm_s=0.5))
+            graph.stop(StopTimeouts(sigint_s=FAILURE_STOP_SIGINT_S, sigterm_s=FAILURE_STOP_SIGTERM_S))
         except NodeDied as exc:  # the harness's wait saw the death before the monitor did
             outcome, code = _died_outcome(graph, f"{NODE_FAILED}: {exc.description}")
             run_wall = time.monotonic() - started
