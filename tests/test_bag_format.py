@@ -179,3 +179,20 @@ def test_recover_rebuilds_a_complete_bag_with_metadata_from_a_cut_file(tmp_path)
     info = yaml.safe_load((tmp_path / "from_old" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     (qos,) = info["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"]
     assert qos["history"] == "unknown" and qos["depth"] == 0 and qos["lifespan"] == {"sec": 10, "nsec": 0}
+
+
+def test_the_recorder_keeps_every_message_of_a_burst_as_its_publishers_offer():
+    """The recorder subscribes keep-all (a burst while its thread writes or discovers is not cut
+    to a keep-last queue's newest messages), reliable or latched only where every publisher is."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+
+    from ship_gnc_bringup.recorder_node import recording_qos
+
+    reliable, latched = QosProfile(), QosProfile(durability="transient_local")
+    qos = recording_qos([reliable, reliable])
+    assert qos.history == HistoryPolicy.KEEP_ALL and qos.reliability == ReliabilityPolicy.RELIABLE
+    assert qos.durability == DurabilityPolicy.VOLATILE
+    assert recording_qos([latched]).durability == DurabilityPolicy.TRANSIENT_LOCAL
+    mixed = recording_qos([reliable, QosProfile(reliability="best_effort")])
+    assert mixed.reliability == ReliabilityPolicy.BEST_EFFORT and mixed.history == HistoryPolicy.KEEP_ALL
+    assert recording_qos([latched, reliable]).durability == DurabilityPolicy.VOLATILE

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import time
 from types import SimpleNamespace
 
 import pytest
@@ -157,3 +158,43 @@ def test_the_failure_stop_lets_a_slow_clean_teardown_finish():
         graph.wait_until(lambda: "ready" in proc.output(), 30.0, "the slow process")
         report = graph.stop(StopTimeouts(sigint_s=FAILURE_STOP_SIGINT_S, sigterm_s=FAILURE_STOP_SIGTERM_S))
     assert report["slow"] == (0, "SIGTERM"), proc.output()
+
+
+def test_a_probe_recording_keeps_every_message_that_arrived_while_it_did_not_spin():
+    """A recording loses nothing while its Python thread is busy (a loaded machine, a long
+    monitor check): the middleware's threads receive and acknowledge a burst of 300 steps
+    meanwhile, and every one is there when the probe spins again.  With a keep-last-100 queue
+    only the newest 100 were (ship-gnc run's hull judge would miss the steps between)."""
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import UInt32
+
+    from ship_gnc_bringup.harness import Probe
+
+    lease = DomainLease()
+    sender = receiver = None
+    try:
+        sender, receiver = Probe(lease.domain_id, name="sender"), Probe(lease.domain_id, name="receiver")
+        received = receiver.record("/steps", UInt32)
+        publisher = sender.node.create_publisher(UInt32, "/steps",
+                                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        subscription = list(receiver.node.subscriptions)[-1]
+        deadline = time.monotonic() + 30.0
+        while not (publisher.get_subscription_count() and subscription.get_publisher_count()):
+            assert time.monotonic() < deadline, "the two probes never matched"
+            sender.spin_once(0.02)
+            receiver.spin_once(0.02)
+        for k in range(300):  # the receiver does not spin meanwhile
+            publisher.publish(UInt32(data=k))
+        assert publisher.wait_for_all_acked(Duration(seconds=30.0))  # all in the receiver's queue
+        for _ in range(1000):
+            before = len(received.messages)
+            receiver.spin_once(0.0)
+            if len(received.messages) == before == 300:
+                break
+        assert [m.data for m in received.messages] == list(range(300))
+    finally:
+        for probe in (sender, receiver):
+            if probe is not None:
+                probe.shutdown()
+        lease.release()

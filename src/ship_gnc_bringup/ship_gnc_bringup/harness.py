@@ -404,11 +404,17 @@ class Probe:
         self.executor.add_node(self.node)
 
     def record(self, topic: str, msg_type: type, qos: Any = None) -> Recorder:
-        """Subscribe to ``topic`` and keep every message (reliable, depth 100 by default)."""
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        """Subscribe to ``topic`` and keep every message (reliable, keep-all by default).
+
+        Keep-all: the middleware's own threads take and acknowledge what arrives while this
+        process's Python thread is busy (a loaded machine, a long check); a keep-last queue
+        would keep only its newest messages of such a burst (a lockstep plant does not wait
+        for this probe, and ``ship-gnc run``'s hull judge must see every step).
+        """
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         recorder = Recorder()
-        qos = qos or QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        qos = qos or QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
         self.node.create_subscription(msg_type, topic, recorder, qos)
         return recorder
 

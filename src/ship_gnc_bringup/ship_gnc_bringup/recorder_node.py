@@ -27,7 +27,7 @@ from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ship_gnc_bringup.bag_format import BagWriter, QosProfile, duration_from_ns
 from ship_gnc_bringup.outcome import EXIT_CODES, RECORDER_FAILED
@@ -55,6 +55,19 @@ def _offered(info) -> QosProfile:
                       lifespan=duration_from_ns(q.lifespan.nanoseconds), liveliness=q.liveliness.name.lower(),
                       liveliness_lease_duration=duration_from_ns(q.liveliness_lease_duration.nanoseconds),
                       avoid_ros_namespace_conventions=bool(q.avoid_ros_namespace_conventions))
+
+
+def recording_qos(offered: list[QosProfile]) -> QoSProfile:
+    """The recorder's subscription for a topic with these publishers: reliable, or transient
+    local, only when every publisher offers it (as rosbag2 does), and keep-all, so a burst that
+    arrives while the node's one thread writes or discovers (seconds on a loaded machine, while
+    a lockstep plant goes on stepping) is taken by the middleware's threads and lost to no
+    keep-last queue (the harness's probe test shows the difference)."""
+    reliable = all(o.reliability == "reliable" for o in offered)
+    latched = all(o.durability == "transient_local" for o in offered)
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
 class RecorderNode(Node):
@@ -99,14 +112,10 @@ class RecorderNode(Node):
             if not publishers:
                 continue
             offered = [_offered(info) for info in publishers]
-            reliable = all(o.reliability == "reliable" for o in offered)
-            latched = all(o.durability == "transient_local" for o in offered)
-            qos = QoSProfile(depth=max(max(o.depth for o in offered), 100),
-                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
             self.bag.add_topic(topic, types[0], offered)
             self._recording[topic] = self.create_subscription(
-                message_class(types[0]), topic, lambda data, topic=topic: self._store(topic, data), qos, raw=True)
+                message_class(types[0]), topic, lambda data, topic=topic: self._store(topic, data),
+                recording_qos(offered), raw=True)
 
     def _store(self, topic: str, data: bytes) -> None:
         if self.failure is not None:
