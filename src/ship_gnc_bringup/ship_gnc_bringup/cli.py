@@ -140,6 +140,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise ConfigError("ship-gnc run", "--domain-id", str(exc)) from None
     with graph:
         try:
+            # every wait below checks liveness and interference.  The monitor and the probe are
+            # made before the nodes start, so their discovery of a graph already on the domain
+            # runs while the nodes still load (seconds before they publish), not after it
+            monitor = RunMonitor(graph, step_wall_s)
+            from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            # latched: never misses the change
+            mission_states = graph.probe.record("/guidance/mission_state", DiagnosticArray, latched)
+            diags = graph.probe.record("/diagnostics", DiagnosticArray)
             graph.start(NodeSpec("ship_gnc_bringup", "recorder_node", name="recorder", params_files=[params],
                                  overrides=recorder, cpu_affinity=rest))
             graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params], overrides=plant,
@@ -149,16 +160,6 @@ def cmd_run(args: argparse.Namespace) -> int:
             graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=[params],
                                  overrides=navigation, cpu_affinity=rest))
             graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=[params], overrides=mpc))
-            # every wait below checks liveness and interference; made while the nodes start up
-            # (seconds before they publish), it finds a graph already on the domain before they do
-            monitor = RunMonitor(graph, step_wall_s)
-            from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            # latched: never misses the change
-            mission_states = graph.probe.record("/guidance/mission_state", DiagnosticArray, latched)
-            diags = graph.probe.record("/diagnostics", DiagnosticArray)
             # the plant steps once /ship/ground_truth has two subscribers: the recorder, once
             # it records every topic that has a publisher, and then this probe
             try:
