@@ -311,6 +311,52 @@ def test_replay_republishes_the_bag(south_harbour_run):
     assert stamps == sorted(stamps)  # in the original order
 
 
+def test_replay_returns_only_once_a_subscriber_that_fell_behind_has_every_message(tmp_path, monkeypatch):
+    """The replay's publishers go only after every subscriber acknowledged every message: a
+    subscriber that does not spin during the whole replay (its process held up by load) still
+    finds all of them once it does (a reliable message is re-sent only by a live publisher)."""
+    import threading
+
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+
+    from ship_gnc_bringup.bag_format import BagWriter, QosProfile
+    from ship_gnc_bringup.harness import DomainLease, Probe
+    from ship_gnc_bringup.replay import replay
+
+    bag = BagWriter(tmp_path / "bag")
+    for topic in ("/ship/ground_truth", "/ship/pose"):
+        bag.add_topic(topic, "nav_msgs/msg/Odometry", [QosProfile()])
+    for k in range(300):
+        msg = Odometry()
+        msg.header.stamp.sec = k
+        for topic in ("/ship/ground_truth", "/ship/pose"):
+            bag.write(topic, serialize_message(msg), k * 10**9)
+    bag.close()
+    lease = DomainLease()
+    probe = None
+    try:
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(lease.domain_id))
+        probe = Probe(lease.domain_id, name="behind")
+        truth, pose = probe.record("/ship/ground_truth", Odometry), probe.record("/ship/pose", Odometry)
+        sent: list[int] = []
+        worker = threading.Thread(target=lambda: sent.append(replay(tmp_path / "bag", 1000.0, 30.0)))
+        worker.start()
+        worker.join(120.0)  # the probe does not spin meanwhile
+        assert sent == [600]
+        for _ in range(2000):
+            before = len(truth.messages) + len(pose.messages)
+            probe.spin_once(0.0)
+            if len(truth.messages) + len(pose.messages) == before == 600:
+                break
+        assert [m.header.stamp.sec for m in truth.messages] == list(range(300)) == \
+            [m.header.stamp.sec for m in pose.messages]
+    finally:
+        if probe is not None:
+            probe.shutdown()
+        lease.release()
+
+
 DOCKING_STUDY = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "docking_study"
 
 

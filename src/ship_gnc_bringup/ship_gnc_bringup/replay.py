@@ -15,6 +15,7 @@ from ship_gnc_bringup.bag_read import BagError, ReplayBag, load_for_replay
 from ship_gnc_common.errors import ConfigError
 
 WAITED_TOPICS = ("/ship/ground_truth", "/ship/pose")  # a consumer of the run listens to these
+ACK_TIMEOUT_S = 10.0  # after the last message: how long subscribers may take to acknowledge all
 
 
 def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0.0) -> int:
@@ -30,6 +31,7 @@ def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0
     content, classes = prepare_replay(bag)  # everything checked before rclpy starts
 
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     rclpy.init()
@@ -58,6 +60,12 @@ def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0
                 time.sleep(min(due - time.monotonic(), 0.05))
             publishers[channel_id].publish(data)  # serialized bytes as recorded
             sent += 1
+        # a reliable message not yet acknowledged is re-sent only by a publisher that still
+        # exists: before they go, wait (bounded) until every subscriber has taken them in (a
+        # subscriber the machine's load kept behind would otherwise lose the end of the bag)
+        deadline = time.monotonic() + ACK_TIMEOUT_S
+        for publisher in publishers.values():
+            publisher.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
