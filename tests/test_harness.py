@@ -198,3 +198,22 @@ def test_a_probe_recording_keeps_every_message_that_arrived_while_it_did_not_spi
             if probe is not None:
                 probe.shutdown()
         lease.release()
+
+
+def test_a_second_stop_signal_with_stderr_on_a_full_disk_does_not_raise_in_the_node(monkeypatch):
+    """A node's stderr is its log file, on the disk that may be full (the recorder's failure):
+    the note a second stop signal writes there must not raise from the signal handler, in the
+    middle of the teardown that ship-gnc run's failure stop is waiting for."""
+    from ship_gnc_common import ros_main
+
+    monkeypatch.setattr(ros_main, "STOP_SIGNALS", [])
+    saved = os.dup(2)
+    try:
+        with open("/dev/full", "w") as full:  # every write: ENOSPC
+            os.dup2(full.fileno(), 2)
+            ros_main._note_signal(signal.SIGINT, None)
+            ros_main._note_signal(signal.SIGTERM, None)
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+    assert ros_main.STOP_SIGNALS == ["SIGINT", "SIGTERM"]

@@ -15,6 +15,7 @@ SIGTERM -- only lets the teardown finish, which the watchdog bounds.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -93,7 +94,10 @@ def _note_signal(signum: int, _frame: object) -> None:
     name = signal.Signals(signum).name
     STOP_SIGNALS.append(name)
     if len(STOP_SIGNALS) > 1:
-        os.write(2, f"{name} again: still stopping cleanly\n".encode())
+        # the note is best effort: stderr is the node's log file, which may be on the disk that
+        # is full (the recorder's failure); a handler that raised would break the teardown
+        with contextlib.suppress(OSError):
+            os.write(2, f"{name} again: still stopping cleanly\n".encode())
 
 
 def install_stop_signal_handlers() -> None:
@@ -107,8 +111,9 @@ def _teardown_watchdog(label: str) -> None:
     needed SIGKILL after a clean stop).  The node's own clean-up (a recorder closes its
     bag first) runs before the middleware's; only the hang is cut short, and it is said."""
     def expire() -> None:
-        print(f"{label}: middleware teardown did not finish in {TEARDOWN_TIMEOUT_S} s; exiting",
-              file=sys.stderr, flush=True)
+        with contextlib.suppress(OSError):  # a full disk under the log must not keep the process
+            print(f"{label}: middleware teardown did not finish in {TEARDOWN_TIMEOUT_S} s; exiting",
+                  file=sys.stderr, flush=True)
         os._exit(EXIT_OK)
 
     timer = threading.Timer(TEARDOWN_TIMEOUT_S, expire)
