@@ -78,7 +78,9 @@ def test_lockstep_steps_exactly_and_matches_the_model():
     steps = 25
     taus = [np.array([4e6, 2e5 * math.sin(k / 3.0), 1e8 * math.cos(k / 5.0)]) for k in range(steps)]
     with Graph() as graph:
-        graph.start(plant({"start_pose.yaw_enu_deg": 90.0}))
+        # every /clock from t = 0: the plant starts once this probe's clock subscription is
+        # matched (under load it was matched after the pose's, and the first clock went unseen)
+        graph.start(plant({"start_pose.yaw_enu_deg": 90.0, "lockstep_wait_for_subscribers": "clock:1"}))
         cmd = Commander(graph, lambda k, stamp: [command(taus[k], stamp)] if k < steps else [])
         clock = graph.probe.record("/clock", Clock)
         # by stamp: a measurement the plant re-publishes while it waits is a second message

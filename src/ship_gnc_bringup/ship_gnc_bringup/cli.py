@@ -226,7 +226,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 print(exc.details, file=sys.stderr)
             # stop at once; the orderly stop below then finds nothing left to wait for
             graph.stop(StopTimeouts(sigint_s=FAILURE_STOP_SIGINT_S, sigterm_s=FAILURE_STOP_SIGTERM_S))
-        except NodeDied as exc:  # the harness's wait saw the death before the monitor did
+        except NodeDied as exc:  # a death the monitor let pass (wait_until asks it first; kept as a guard)
             outcome, code = _died_outcome(graph, f"{NODE_FAILED}: {exc.description}")
             run_wall = time.monotonic() - started
             if exc.tail:

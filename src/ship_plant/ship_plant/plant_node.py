@@ -107,7 +107,10 @@ class PlantNode(Node):
     # --- lockstep -------------------------------------------------------------------------
     def run_lockstep(self, executor: SingleThreadedExecutor) -> None:
         """Step forever: publish t_k, wait for the command stamped t_k, integrate."""
-        publishers = {p.topic_name: p for p in (self.pose_pub, self.twist_pub, self.thrust_pub, self.truth_pub)}
+        # /clock too: a consumer that must see every step's time from t = 0 waits like one of
+        # the measurements (its subscription may be matched after theirs)
+        publishers = {p.topic_name: p for p in (self.pose_pub, self.twist_pub, self.thrust_pub, self.truth_pub,
+                                                self.clock_pub)}
         wanted = []
         for topic, count in self.cfg.lockstep_wait_for_subscribers:
             if self.resolve_topic_name(topic) not in publishers:
