@@ -70,8 +70,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     from ship_gnc_bringup.harness import Graph, HarnessError, NodeDied, NodeSpec, Recorder, StopTimeouts
     from ship_gnc_bringup.input_check import check_run_inputs
-    from ship_gnc_bringup.outcome import DOCKED, HullJudge, final_outcome
+    from ship_gnc_bringup.outcome import HullJudge
     from ship_gnc_bringup.report import RUN_INFO, build_report, format_report, write_figures
+    from ship_gnc_bringup.run_end import RunEnd
     from ship_gnc_bringup.run_monitor import RunMonitor, RunStopped, heartbeat_overrides, safe_write_text
     from ship_gnc_common import frames
     from ship_gnc_common.stack_config import node_defaults, resolve_scenario_file
@@ -119,7 +120,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     started = time.monotonic()
     connected = run_wall = started
     truth = mission_states = diags = Recorder()  # replaced by the live recordings once the graph is up
-    judge = HullJudge.for_map(scenario.harbour, vessel.length_m, vessel.beam_m)
+    # a contact, the time limit, docked or the abort hold (held the stand-off point), as direct
+    run_end = RunEnd(HullJudge.for_map(scenario.harbour, vessel.length_m, vessel.beam_m), mission.time_limit_s,
+                     abort_hold_s)
     outcome, code = "time limit", EXIT_NOT_DOCKED
     mpc = dict(stack.mpc_overrides)
     recorder = {"bag_directory": str(bag_dir)}
@@ -179,17 +182,24 @@ def cmd_run(args: argparse.Namespace) -> int:
             monitor.arm()
             print(f"graph connected in {connected - started:.1f} s")
             berth = scenario.berth
-            state = {"last_print": 0.0, "judged": 0}
+            state = {"last_print": 0.0, "judged": 0, "missions": 0}
 
             def progress() -> bool:
-                # the hull judge sees EVERY ground truth received, not only the latest one
+                # in sim-time order, not arrival order (run_end.py): every mission state and
+                # EVERY ground truth received, not only the latest one, goes to the hull judge
+                for array in mission_states.messages[state["missions"]:]:
+                    for status in array.status:
+                        if status.name == "guidance: mission":
+                            values = {kv.key: kv.value for kv in status.values}
+                            run_end.mission(status.message, _stamp_s(array.header.stamp),
+                                            _float_or_none(values.get("since_s")), values.get("reason", ""))
+                state["missions"] = len(mission_states.messages)
                 for m in truth.messages[state["judged"]:]:
-                    t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
                     q = m.pose.pose.orientation
-                    judge.step(t, m.pose.pose.position.x, m.pose.pose.position.y,
-                               frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w))
+                    run_end.truth(_stamp_s(m.header.stamp), m.pose.pose.position.x, m.pose.pose.position.y,
+                                  frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w))
                 state["judged"] = len(truth.messages)
-                if judge.touched or _mission_state(mission_states) == DOCKED:
+                if run_end.ended:
                     return True
                 if not truth.messages:
                     return False
@@ -206,16 +216,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                     print(f"t = {t:7.0f} s  to berth {math.hypot(px - berth[0], py - berth[1]):7.1f} m "
                           f"{math.degrees(frames.wrap_angle(heading - berth[2])):6.1f} deg  waypoint {active:>2}"
                           f"  x{rtf:6.0f} real time", flush=True)
-                if _mission_state(mission_states) == "aborted":  # held the stand-off point: done, as direct
-                    since = _mission_value(mission_states, "since_s")
-                    if since is not None and t - since >= abort_hold_s - 1e-6:
-                        return True
-                return t >= mission.time_limit_s
+                return False
 
             graph.wait_until(progress, args.wall_timeout, "docking, a collision or the scenario's time limit")
-            current = _mission_state(mission_states)
-            aborted = _mission_reason(mission_states) if current == "aborted" else None
-            outcome, code = final_outcome(judge.contact, current == DOCKED, aborted_reason=aborted)
+            outcome, code = run_end.outcome()
             run_wall = time.monotonic() - connected
         except RunStopped as exc:  # a node died or froze, the recorder failed, interference
             failure, outcome, code = exc, exc.outcome, exc.exit_code
@@ -250,6 +254,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             graph.stop(only={"guidance", "navigation", "mpc"})
             report_codes = graph.stop()
     sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
+    if run_end.ended:
+        sim_end = round(run_end.ended_at_s)  # the step the run ended on (the graph stepped on while it stopped)
     if failure is None:  # a failure's outcome line came as soon as it was found
         print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
               f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {connected - started:.1f} s")
@@ -270,33 +276,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     return code
 
 
-def _mission_state(recording) -> str | None:
-    """The latest ``guidance/mission_state`` (contract 3) received, or None."""
-    for array in reversed(recording.messages):
-        for status in array.status:
-            if status.name == "guidance: mission":
-                return status.message
-    return None
+def _stamp_s(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
 
 
-def _mission_value(recording, key: str) -> float | None:
-    """A numeric value of the latest mission state, or None."""
-    for array in reversed(recording.messages):
-        for status in array.status:
-            if status.name == "guidance: mission":
-                try:
-                    return float({kv.key: kv.value for kv in status.values}[key])
-                except (KeyError, ValueError):
-                    return None
-    return None
-
-
-def _mission_reason(recording) -> str:
-    for array in reversed(recording.messages):
-        for status in array.status:
-            if status.name == "guidance: mission":
-                return {kv.key: kv.value for kv in status.values}.get("reason", "")
-    return ""
+def _float_or_none(text: str | None) -> float | None:
+    try:
+        return float(text) if text is not None else None
+    except ValueError:
+        return None
 
 
 def cmd_run_direct(args: argparse.Namespace) -> int:

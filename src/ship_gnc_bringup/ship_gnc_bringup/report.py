@@ -120,6 +120,10 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
             rep.docked = False  # docked means docked with no contact on the way
     if str(info.get("outcome", "")).startswith("collision"):
         rep.docked = False
+    elif info.get("outcome") not in (None, "running", "docked"):
+        # the run ended otherwise (e.g. on its time limit) before the graph, still stepping while
+        # it was stopped, docked: the bag's docked state comes after the end
+        rep.docked = False
     thrust = [m for _, m in data["/ship/thrust"]]
     if thrust and truth:
         by_stamp = {_stamp(m): (m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z) for m in thrust}
