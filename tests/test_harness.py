@@ -164,7 +164,8 @@ def test_a_probe_recording_keeps_every_message_that_arrived_while_it_did_not_spi
     """A recording loses nothing while its Python thread is busy (a loaded machine, a long
     monitor check): the middleware's threads receive and acknowledge a burst of 300 steps
     meanwhile, and every one is there when the probe spins again.  With a keep-last-100 queue
-    only the newest 100 were (ship-gnc run's hull judge would miss the steps between)."""
+    only the newest 100 were (ship-gnc run's hull judge would miss the steps between).  One
+    wait step then takes all of them, not one per check of its condition."""
     from rclpy.duration import Duration
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import UInt32
@@ -187,11 +188,9 @@ def test_a_probe_recording_keeps_every_message_that_arrived_while_it_did_not_spi
         for k in range(300):  # the receiver does not spin meanwhile
             publisher.publish(UInt32(data=k))
         assert publisher.wait_for_all_acked(Duration(seconds=30.0))  # all in the receiver's queue
-        for _ in range(1000):
-            before = len(received.messages)
-            receiver.spin_once(0.0)
-            if len(received.messages) == before == 300:
-                break
+        receiver.spin_once(0.0)
+        assert len(received.messages) == 1  # spin_once takes one
+        receiver.spin_pending(0.0)  # what a wait_until does between two checks: all that is queued
         assert [m.data for m in received.messages] == list(range(300))
     finally:
         for probe in (sender, receiver):

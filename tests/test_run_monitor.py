@@ -299,3 +299,38 @@ def test_a_recorder_dying_at_start_up_names_the_reason_it_printed(tmp_path):
                             output=lambda: "")
     assert _died_outcome(SimpleNamespace(processes=[plant]), f"{NODE_FAILED}: plant") == \
         (f"{NODE_FAILED}: plant", EXIT_CODES[NODE_FAILED])
+
+
+def test_the_monitor_takes_every_queued_heartbeat_before_it_judges_ages():
+    """After a stall the heartbeats queued in the middleware are all taken in one check (it
+    took one per check: a node whose fresh heartbeat sat behind 49 others looked stale)."""
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from ship_gnc_bringup.harness import DomainLease, Probe
+
+    lease = DomainLease()
+    sender = heartbeats = None
+    try:
+        sender, heartbeats = Probe(lease.domain_id, name="nodes"), Probe(lease.domain_id, name="run_monitor")
+        graph = SimpleNamespace(processes=[], probe=SimpleNamespace(node=FakeNode()), domain_id=lease.domain_id,
+                                watch=None)
+        monitor = RunMonitor(graph, clock=Clock(), heartbeat_probe=heartbeats)
+        publisher = sender.node.create_publisher(DiagnosticArray, "/diagnostics",
+                                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        subscription = list(heartbeats.node.subscriptions)[-1]
+        deadline = time.monotonic() + 30.0
+        while not (publisher.get_subscription_count() and subscription.get_publisher_count()):
+            assert time.monotonic() < deadline, "never matched"
+            sender.spin_once(0.02)
+        for k in range(50):
+            name = "mpc" if k == 49 else "plant"
+            publisher.publish(DiagnosticArray(status=[DiagnosticStatus(name=f"{name}: status", message="ok")]))
+        assert publisher.wait_for_all_acked(Duration(seconds=30.0))
+        monitor.drain()
+        assert monitor.received == 50 and set(monitor.last_beat) == {"plant", "mpc"}
+    finally:
+        for probe in (sender, heartbeats):
+            if probe is not None:
+                probe.shutdown()
+        lease.release()

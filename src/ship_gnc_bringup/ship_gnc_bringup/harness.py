@@ -330,7 +330,7 @@ class Graph:
                 raise
             if time.monotonic() > deadline:
                 raise HarnessError(f"timed out after {timeout_s} s waiting for {what}")
-            self.probe.spin_once(0.02)
+            self.probe.spin_pending(0.02)
 
     def wait_for_message(self, topic: str, msg_type: type, timeout_s: float,
                          qos: Any = None) -> Any:
@@ -377,6 +377,26 @@ class Graph:
         self.close()
 
 
+PENDING_LIMIT = 1000  # queued messages a wait takes between two checks of its condition
+
+
+def drain_queued(spin_once: Callable[[float], None], taken: Callable[[], int], limit: int) -> None:
+    """Spin (without waiting) until nothing more is taken, at most ``limit`` times.
+
+    ``taken()`` counts the messages handled so far.  One spin that takes nothing does not
+    mean the queue is empty: rclpy's executor ends its previous wait's round of ready handles
+    on such a spin (every other spin with a zero timeout takes nothing while messages are
+    still queued), so draining stops only after two spins in a row took nothing.
+    """
+    idle = 0
+    for _ in range(limit):
+        before = taken()
+        spin_once(0.0)
+        idle = idle + 1 if taken() == before else 0
+        if idle >= 2:
+            return
+
+
 class Recorder:
     """Keeps every message of one subscription, in arrival order."""
 
@@ -402,6 +422,7 @@ class Probe:
         self.node = rclpy.create_node(f"{name}_{os.getpid()}", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self.received = 0  # messages taken by this probe's recordings
 
     def record(self, topic: str, msg_type: type, qos: Any = None) -> Recorder:
         """Subscribe to ``topic`` and keep every message (reliable, keep-all by default).
@@ -415,12 +436,24 @@ class Probe:
 
         recorder = Recorder()
         qos = qos or QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(msg_type, topic, recorder, qos)
+
+        def take(msg: Any) -> None:
+            recorder(msg)
+            self.received += 1
+        self.node.create_subscription(msg_type, topic, take, qos)
         return recorder
 
     def spin_once(self, timeout_s: float) -> None:
-        """Handle what has arrived, waiting at most ``timeout_s``."""
+        """Handle one thing that has arrived, waiting at most ``timeout_s``."""
         self.executor.spin_once(timeout_sec=timeout_s)
+
+    def spin_pending(self, timeout_s: float, limit: int = PENDING_LIMIT) -> None:
+        """Handle what has arrived (waiting at most ``timeout_s`` for it), then every recorded
+        message already queued behind it (at most ``limit``): a waiter that handled one message
+        per check fell behind a lockstep graph on a loaded machine by hundreds of steps, and
+        the graph stepped on that far past the end of its run."""
+        self.spin_once(timeout_s)
+        drain_queued(self.spin_once, lambda: self.received, limit)
 
     def shutdown(self) -> None:
         """Destroy the node and shut the context down."""

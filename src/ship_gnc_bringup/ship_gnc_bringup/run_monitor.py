@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ship_gnc_bringup.harness import describe_exit
+from ship_gnc_bringup.harness import describe_exit, drain_queued
 from ship_gnc_bringup.outcome import EXIT_CODES, INTERFERENCE, NODE_FAILED, RECORDER_FAILED, exit_code
 
 # every node's diagnostics period (wall s) under ship-gnc run: its heartbeat
@@ -293,12 +293,10 @@ class RunMonitor:
         self.heartbeat_probe.shutdown()
 
     def drain(self) -> None:
-        """Take every heartbeat that has arrived (bounded), so ages are judged on all of them."""
-        for _ in range(DRAIN_LIMIT):
-            before = self.received
-            self.heartbeat_probe.spin_once(0.0)
-            if self.received == before:
-                return
+        """Take every heartbeat that has arrived (bounded), so ages are judged on all of them
+        (it took one per check: after a stall, a node's fresh heartbeat queued behind the
+        others' was not yet seen when its age was judged)."""
+        drain_queued(self.heartbeat_probe.spin_once, lambda: self.received, DRAIN_LIMIT)
 
     @property
     def node_labels(self) -> list[str]:
