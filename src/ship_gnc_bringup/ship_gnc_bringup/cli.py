@@ -256,6 +256,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
     if run_end.ended:
         sim_end = round(run_end.ended_at_s)  # the step the run ended on (the graph stepped on while it stopped)
+    missed = _float_or_none(latest_status_values(diags.messages, "plant").get("missed_steps"))
+    if failure is None and not realtime and missed:
+        # said, not hidden: the deterministic lockstep run (the direct one's twin) needs every answer
+        print(f"warning: the plant missed {missed:.0f} step(s): no command within lockstep_wait_timeout_s of wall "
+              "time, it held the last one; this lockstep run is not the deterministic one (a loaded machine?)",
+              file=sys.stderr)
     if failure is None:  # a failure's outcome line came as soon as it was found
         print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
               f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {connected - started:.1f} s")
