@@ -15,6 +15,7 @@ plant:
     lockstep_wait_for_commander: true  # lockstep: start stepping once a command publisher exists
     lockstep_wait_for_subscribers: ""  # lockstep: also wait for subscribers on these topics, as
                                        # "topic[:count]" comma-separated, e.g. "ship/ground_truth:2"
+                                       # (a measurement topic or clock)
     command_timeout_s: 30.0          # sim seconds without a valid command -> zero thrust
     command_max_age_s: 1.0           # realtime: a command older than this (sim s) is stale
     diagnostics_period_s: 1.0        # wall seconds between /diagnostics messages
