@@ -267,6 +267,21 @@ def test_monitor_turns_a_recorder_error_or_exit_6_into_recorder_failed():
     assert stopped.value.outcome == f"{RECORDER_FAILED}: cannot create the bag in b: read-only file system (EROFS)"
 
 
+def test_a_node_that_said_why_it_stopped_is_named_in_the_direct_runs_words():
+    """The plant ends itself when its state diverges, saying why: the graph's outcome is then
+    the direct simulator's ('node failed: plant: <why>'), not only an exit code."""
+    why = "the plant's state is not finite at t = 120.0 s (step 12)"
+    procs = [FakeProc("plant", os.getpid(), code=4, log=f"[INFO] starting\nplant: stopping: {why}\n")]
+    monitor, *_ = monitor_on(procs)
+    with pytest.raises(RunStopped) as stopped:
+        monitor.check()
+    assert stopped.value.outcome == f"{NODE_FAILED}: plant: {why}" and stopped.value.exit_code == 3
+    procs = [FakeProc("mpc", os.getpid(), code=-9, log="mpc: stopping: not this one (killed, not ended)\n")]
+    monitor, *_ = monitor_on(procs)
+    with pytest.raises(RunStopped, match=r"'mpc' exited early with code -9 \(SIGKILL\)"):
+        monitor.check()
+
+
 def test_monitor_stops_on_a_publisher_from_another_process():
     me = os.getpid()
     procs = [FakeProc("plant", me)]

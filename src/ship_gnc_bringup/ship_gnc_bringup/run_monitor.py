@@ -211,6 +211,14 @@ def recorder_failure_reason(output: str, code: int) -> str:
     return lines[-1].split(f"{RECORDER_FAILED}:", 1)[-1].strip() if lines else f"exit code {code}"
 
 
+def stop_reason(output: str, label: str) -> str | None:
+    """Why a node ended itself, from its last ``<label>: stopping: <why>`` line (the plant
+    prints one when its state diverged), else None."""
+    prefix = f"{label}: stopping:"
+    lines = [ln.strip() for ln in output.splitlines() if ln.strip().startswith(prefix)]
+    return lines[-1].removeprefix(prefix).strip() or None if lines else None
+
+
 def recorder_problem(statuses: Iterable[tuple[str, int, str]]) -> str | None:
     """What went wrong, from the first recorder status at level ERROR among (name, level,
     message), without the recorder's own ``recorder failed:`` prefix; else None."""
@@ -381,6 +389,9 @@ class RunMonitor:
         tail = "\n".join(proc.output().splitlines()[-20:])
         if label == "recorder" and code == RECORDER_EXIT_CODE:
             return RunStopped(f"{RECORDER_FAILED}: {recorder_failure_reason(proc.output(), code)}", label, tail)
+        why = stop_reason(proc.output(), label) if code > 0 else None
+        if why is not None:  # the node said why it stopped: the direct run's words ('plant: <why>')
+            return RunStopped(f"{NODE_FAILED}: {label}: {why}", label, tail)
         return RunStopped(f"{NODE_FAILED}: {describe_exit(label, code)}", label, tail)
 
     def _suspicious(self) -> dict[tuple[str, tuple[int, ...]], Suspect]:
