@@ -135,6 +135,16 @@ def test_two_lockstep_runs_are_identical(tmp_path):
     assert np.array_equal(a[:n], b[:n])
 
 
+def test_a_lockstep_run_whose_plant_missed_steps_says_so(tmp_path):
+    """A lockstep run is the direct run's twin only if every step was answered: a plant that
+    held a command because none came within lockstep_wait_timeout_s (a loaded machine) is
+    named on stderr, not left to show up as a different trajectory (here forced: 1 ms)."""
+    scenario = scenario_copy(tmp_path, "open_water_step", extra="  plant: {lockstep_wait_timeout_s: 0.001}\n")
+    result = ship_gnc("run", str(scenario), "--out", str(tmp_path / "run"), "--no-report")
+    assert result.returncode in (0, 1), result.stdout[-2000:] + result.stderr[-2000:]
+    assert "warning: the plant missed" in result.stderr and "not the deterministic one" in result.stderr
+
+
 def test_bag_reads_back_with_rosbags_mcap_ros2_and_rclpy(south_harbour_run):
     from rclpy.serialization import deserialize_message
     from rosbags.highlevel import AnyReader
@@ -309,6 +319,52 @@ def test_replay_republishes_the_bag(south_harbour_run):
     assert proc.returncode == 0 and "replayed" in out
     stamps = [m.header.stamp.sec for m in received.messages]
     assert stamps == sorted(stamps)  # in the original order
+
+
+def test_replay_returns_only_once_a_subscriber_that_fell_behind_has_every_message(tmp_path, monkeypatch):
+    """The replay's publishers go only after every subscriber acknowledged every message: a
+    subscriber that does not spin during the whole replay (its process held up by load) still
+    finds all of them once it does (a reliable message is re-sent only by a live publisher)."""
+    import threading
+
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+
+    from ship_gnc_bringup.bag_format import BagWriter, QosProfile
+    from ship_gnc_bringup.harness import DomainLease, Probe
+    from ship_gnc_bringup.replay import replay
+
+    bag = BagWriter(tmp_path / "bag")
+    for topic in ("/ship/ground_truth", "/ship/pose"):
+        bag.add_topic(topic, "nav_msgs/msg/Odometry", [QosProfile()])
+    for k in range(300):
+        msg = Odometry()
+        msg.header.stamp.sec = k
+        for topic in ("/ship/ground_truth", "/ship/pose"):
+            bag.write(topic, serialize_message(msg), k * 10**9)
+    bag.close()
+    lease = DomainLease()
+    probe = None
+    try:
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(lease.domain_id))
+        probe = Probe(lease.domain_id, name="behind")
+        truth, pose = probe.record("/ship/ground_truth", Odometry), probe.record("/ship/pose", Odometry)
+        sent: list[int] = []
+        worker = threading.Thread(target=lambda: sent.append(replay(tmp_path / "bag", 1000.0, 30.0)))
+        worker.start()
+        worker.join(120.0)  # the probe does not spin meanwhile
+        assert sent == [600]
+        for _ in range(2000):
+            before = len(truth.messages) + len(pose.messages)
+            probe.spin_once(0.0)
+            if len(truth.messages) + len(pose.messages) == before == 600:
+                break
+        assert [m.header.stamp.sec for m in truth.messages] == list(range(300)) == \
+            [m.header.stamp.sec for m in pose.messages]
+    finally:
+        if probe is not None:
+            probe.shutdown()
+        lease.release()
 
 
 DOCKING_STUDY = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "docking_study"

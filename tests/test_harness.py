@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import sys
+import time
+from types import SimpleNamespace
+
 import pytest
 
 from conftest import CONFIG
@@ -51,6 +57,46 @@ def test_the_harness_and_the_run_monitor_name_a_death_in_the_same_words():
     assert NodeDied("plant", -200).description == "'plant' exited early with code -200"  # no such signal
 
 
+class DiesBetweenPolls:
+    """A process handle that runs at its first poll and has been SIGKILLed at every later one:
+    the death falls between the run monitor's poll and the harness's liveness check."""
+
+    def __init__(self) -> None:
+        self.pid, self.polls = os.getpid(), 0  # a live pid that is never stopped (process state)
+
+    def poll(self) -> int | None:
+        self.polls += 1
+        return None if self.polls == 1 else -signal.SIGKILL
+
+
+def test_a_death_between_the_monitors_poll_and_the_liveness_check_is_the_monitors_outcome():
+    """The CI race of test_runtime_faults, made deterministic: the monitor (graph.watch) polls
+    first and sees the node alive, the harness's own check then sees it dead.  The wait still
+    ends with the monitor's RunStopped (ship-gnc run stops at once, the same outcome line and
+    exit code), not with the harness's NodeDied."""
+    from ship_gnc_bringup.run_monitor import RunMonitor, RunStopped
+
+    with Graph() as graph:
+        popen = DiesBetweenPolls()
+        graph.processes.append(SimpleNamespace(spec=NodeSpec("ship_mpc", "mpc_node", name="mpc"), popen=popen,
+                                               output=lambda: "last words"))
+        RunMonitor(graph)
+        with pytest.raises(RunStopped) as stopped:
+            graph.wait_until(lambda: False, 30.0, "nothing")
+    assert popen.polls >= 3  # the monitor was asked again after the harness saw the death
+    assert stopped.value.outcome == "node failed: 'mpc' exited early with code -9 (SIGKILL)"
+    assert stopped.value.exit_code == 3 and stopped.value.details == "last words"
+
+
+def test_without_a_watch_a_death_is_the_harness_s_node_died():
+    with Graph() as graph:
+        graph.processes.append(SimpleNamespace(spec=NodeSpec("ship_mpc", "mpc_node", name="mpc"),
+                                               popen=DiesBetweenPolls(), output=lambda: ""))
+        graph.processes[0].popen.poll()  # past its first poll: dead from now on
+        with pytest.raises(NodeDied, match=r"'mpc' exited early with code -9 \(SIGKILL\)"):
+            graph.wait_until(lambda: False, 30.0, "nothing")
+
+
 def test_children_get_the_private_domain_and_localhost_discovery():
     with Graph() as graph:
         assert graph.env["ROS_DOMAIN_ID"] == str(graph.domain_id)
@@ -78,11 +124,95 @@ while True:
 
 @pytest.mark.parametrize(("mode", "final_signal"), [("int", "SIGTERM"), ("term", "SIGKILL")])
 def test_stop_escalates_to_sigterm_then_sigkill(mode, final_signal):
-    import sys
-
     with Graph() as graph:
         proc = graph.start_command("stubborn", [sys.executable, "-c", STUBBORN, mode])
         graph.wait_until(lambda: "ready" in proc.output(), 30.0, "the stubborn process")
         report = graph.stop(StopTimeouts(sigint_s=0.5, sigterm_s=0.5, sigkill_s=5.0))
     code, signal_name = report["stubborn"]
     assert signal_name == final_signal and code is not None and code < 0
+
+
+SLOW_CLEAN_STOP = """
+import signal, sys, time
+def stop(*_):
+    time.sleep(2.5)  # a clean teardown on a loaded machine: slower than usual, well inside 5 s
+    sys.exit(0)
+signal.signal(signal.SIGINT, stop)
+signal.signal(signal.SIGTERM, lambda *_: None)  # as ros_main: a second signal lets the stop finish
+print('ready', flush=True)
+while True:
+    signal.pause()
+"""
+
+
+def test_the_failure_stop_lets_a_slow_clean_teardown_finish():
+    """ship-gnc run's stop after a runtime fault sends SIGKILL only after the nodes' own
+    teardown watchdog; a node that takes 2.5 s to stop cleanly exits 0 (it was SIGKILLed
+    2 s in, and the frozen-node test, which expects exit code 0, failed on a slow machine)."""
+    from ship_gnc_bringup.cli import FAILURE_STOP_SIGINT_S, FAILURE_STOP_SIGTERM_S
+    from ship_gnc_common.ros_main import TEARDOWN_TIMEOUT_S
+
+    assert FAILURE_STOP_SIGINT_S + FAILURE_STOP_SIGTERM_S >= TEARDOWN_TIMEOUT_S + 1.0
+    with Graph() as graph:
+        proc = graph.start_command("slow", [sys.executable, "-c", SLOW_CLEAN_STOP])
+        graph.wait_until(lambda: "ready" in proc.output(), 30.0, "the slow process")
+        report = graph.stop(StopTimeouts(sigint_s=FAILURE_STOP_SIGINT_S, sigterm_s=FAILURE_STOP_SIGTERM_S))
+    assert report["slow"] == (0, "SIGTERM"), proc.output()
+
+
+def test_a_probe_recording_keeps_every_message_that_arrived_while_it_did_not_spin():
+    """A recording loses nothing while its Python thread is busy (a loaded machine, a long
+    monitor check): the middleware's threads receive and acknowledge a burst of 300 steps
+    meanwhile, and every one is there when the probe spins again.  With a keep-last-100 queue
+    only the newest 100 were (ship-gnc run's hull judge would miss the steps between).  One
+    wait step then takes all of them, not one per check of its condition."""
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import UInt32
+
+    from ship_gnc_bringup.harness import Probe
+
+    lease = DomainLease()
+    sender = receiver = None
+    try:
+        sender, receiver = Probe(lease.domain_id, name="sender"), Probe(lease.domain_id, name="receiver")
+        received = receiver.record("/steps", UInt32)
+        publisher = sender.node.create_publisher(UInt32, "/steps",
+                                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        subscription = list(receiver.node.subscriptions)[-1]
+        deadline = time.monotonic() + 30.0
+        while not (publisher.get_subscription_count() and subscription.get_publisher_count()):
+            assert time.monotonic() < deadline, "the two probes never matched"
+            sender.spin_once(0.02)
+            receiver.spin_once(0.02)
+        for k in range(300):  # the receiver does not spin meanwhile
+            publisher.publish(UInt32(data=k))
+        assert publisher.wait_for_all_acked(Duration(seconds=30.0))  # all in the receiver's queue
+        receiver.spin_once(0.0)
+        assert len(received.messages) == 1  # spin_once takes one
+        receiver.spin_pending(0.0)  # what a wait_until does between two checks: all that is queued
+        assert [m.data for m in received.messages] == list(range(300))
+    finally:
+        for probe in (sender, receiver):
+            if probe is not None:
+                probe.shutdown()
+        lease.release()
+
+
+def test_a_second_stop_signal_with_stderr_on_a_full_disk_does_not_raise_in_the_node(monkeypatch):
+    """A node's stderr is its log file, on the disk that may be full (the recorder's failure):
+    the note a second stop signal writes there must not raise from the signal handler, in the
+    middle of the teardown that ship-gnc run's failure stop is waiting for."""
+    from ship_gnc_common import ros_main
+
+    monkeypatch.setattr(ros_main, "STOP_SIGNALS", [])
+    saved = os.dup(2)
+    try:
+        with open("/dev/full", "w") as full:  # every write: ENOSPC
+            os.dup2(full.fileno(), 2)
+            ros_main._note_signal(signal.SIGINT, None)
+            ros_main._note_signal(signal.SIGTERM, None)
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+    assert ros_main.STOP_SIGNALS == ["SIGINT", "SIGTERM"]

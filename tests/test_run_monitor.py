@@ -218,6 +218,29 @@ def test_monitor_names_the_node_whose_heartbeat_stopped():
     assert stopped.value.exit_code == EXIT_CODES[NODE_FAILED] and stopped.value.node == "mpc"
 
 
+def test_a_stopped_node_whose_heartbeat_age_is_confirmed_first_is_still_named_frozen(monkeypatch):
+    """Two ways to see one SIGSTOP: the kernel's stopped state (named after 0.5 s of it) and the
+    heartbeat's age (named 0.25 s after it passed the limit).  A monitor that ran late (a
+    loaded machine held this process for seconds after the stop) looks at the state for the
+    first time when the age is already past the limit; it still names the freeze as one."""
+    from ship_gnc_bringup import run_monitor
+
+    mpc_pid = os.getpid() + 1
+    monkeypatch.setattr(run_monitor, "process_state", lambda pid: "T" if pid == mpc_pid else "S")
+    procs = [FakeProc("plant", os.getpid()), FakeProc("mpc", mpc_pid)]
+    monitor, _, node, clock = monitor_on(procs)
+    monitor.arm()
+    clock.t += 3.0  # the mpc was stopped right after arming; this process ran again 3 s later
+    beat(node, "plant")  # the plant's heartbeats queued meanwhile
+    monitor.check()  # stale, and stopped, both seen for the first time
+    clock.t += 0.3
+    beat(node, "plant")
+    with pytest.raises(RunStopped) as stopped:
+        monitor.check()  # the age is confirmed (0.25 s) before the stopped state (0.5 s)
+    assert stopped.value.outcome.startswith(f"{NODE_FAILED}: 'mpc' froze (its process is stopped")
+    assert stopped.value.node == "mpc" and stopped.value.exit_code == EXIT_CODES[NODE_FAILED]
+
+
 def test_monitor_ignores_heartbeats_until_armed_and_names_exits():
     procs = [FakeProc("plant", os.getpid()), FakeProc("recorder", os.getpid())]
     monitor, _, node, clock = monitor_on(procs)
@@ -242,6 +265,21 @@ def test_monitor_turns_a_recorder_error_or_exit_6_into_recorder_failed():
     with pytest.raises(RunStopped) as stopped:
         monitor.check()
     assert stopped.value.outcome == f"{RECORDER_FAILED}: cannot create the bag in b: read-only file system (EROFS)"
+
+
+def test_a_node_that_said_why_it_stopped_is_named_in_the_direct_runs_words():
+    """The plant ends itself when its state diverges, saying why: the graph's outcome is then
+    the direct simulator's ('node failed: plant: <why>'), not only an exit code."""
+    why = "the plant's state is not finite at t = 120.0 s (step 12)"
+    procs = [FakeProc("plant", os.getpid(), code=4, log=f"[INFO] starting\nplant: stopping: {why}\n")]
+    monitor, *_ = monitor_on(procs)
+    with pytest.raises(RunStopped) as stopped:
+        monitor.check()
+    assert stopped.value.outcome == f"{NODE_FAILED}: plant: {why}" and stopped.value.exit_code == 3
+    procs = [FakeProc("mpc", os.getpid(), code=-9, log="mpc: stopping: not this one (killed, not ended)\n")]
+    monitor, *_ = monitor_on(procs)
+    with pytest.raises(RunStopped, match=r"'mpc' exited early with code -9 \(SIGKILL\)"):
+        monitor.check()
 
 
 def test_monitor_stops_on_a_publisher_from_another_process():
@@ -276,3 +314,38 @@ def test_a_recorder_dying_at_start_up_names_the_reason_it_printed(tmp_path):
                             output=lambda: "")
     assert _died_outcome(SimpleNamespace(processes=[plant]), f"{NODE_FAILED}: plant") == \
         (f"{NODE_FAILED}: plant", EXIT_CODES[NODE_FAILED])
+
+
+def test_the_monitor_takes_every_queued_heartbeat_before_it_judges_ages():
+    """After a stall the heartbeats queued in the middleware are all taken in one check (it
+    took one per check: a node whose fresh heartbeat sat behind 49 others looked stale)."""
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from ship_gnc_bringup.harness import DomainLease, Probe
+
+    lease = DomainLease()
+    sender = heartbeats = None
+    try:
+        sender, heartbeats = Probe(lease.domain_id, name="nodes"), Probe(lease.domain_id, name="run_monitor")
+        graph = SimpleNamespace(processes=[], probe=SimpleNamespace(node=FakeNode()), domain_id=lease.domain_id,
+                                watch=None)
+        monitor = RunMonitor(graph, clock=Clock(), heartbeat_probe=heartbeats)
+        publisher = sender.node.create_publisher(DiagnosticArray, "/diagnostics",
+                                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        subscription = list(heartbeats.node.subscriptions)[-1]
+        deadline = time.monotonic() + 30.0
+        while not (publisher.get_subscription_count() and subscription.get_publisher_count()):
+            assert time.monotonic() < deadline, "never matched"
+            sender.spin_once(0.02)
+        for k in range(50):
+            name = "mpc" if k == 49 else "plant"
+            publisher.publish(DiagnosticArray(status=[DiagnosticStatus(name=f"{name}: status", message="ok")]))
+        assert publisher.wait_for_all_acked(Duration(seconds=30.0))
+        monitor.drain()
+        assert monitor.received == 50 and set(monitor.last_beat) == {"plant", "mpc"}
+    finally:
+        for probe in (sender, heartbeats):
+            if probe is not None:
+                probe.shutdown()
+        lease.release()

@@ -225,8 +225,8 @@ class Graph:
         self.processes: list[ManagedProcess] = []
         self.stop_report: dict[str, tuple[int | None, str | None]] = {}
         self._probe: Probe | None = None
-        # called on every wait_until iteration before the liveness check; raises to end the
-        # wait (ship-gnc run installs a RunMonitor's check here)
+        # called on every wait_until iteration before the liveness check, and again when that
+        # check finds a death; raises to end the wait (ship-gnc run installs a RunMonitor's check)
         self.watch: Callable[[], None] | None = None
         self._closers: list[Callable[[], None]] = []
 
@@ -313,16 +313,24 @@ class Graph:
         """Spin the probe until ``condition()`` holds; fail naming ``what`` at the deadline.
 
         Fails at once, with the node's output, if any node process dies meanwhile, and with
-        whatever ``self.watch`` raises.
+        whatever ``self.watch`` raises.  A death is the watch's to name where there is one:
+        a process may die between the watch's poll and the liveness check, and the watch,
+        asked again, then sees it too and names it its own way (one outcome, however the two
+        polls interleave); :class:`NodeDied` only if the watch lets it pass.
         """
         deadline = time.monotonic() + timeout_s
         while not condition():
             if self.watch is not None:
                 self.watch()
-            self.check_alive()
+            try:
+                self.check_alive()
+            except NodeDied:
+                if self.watch is not None:
+                    self.watch()
+                raise
             if time.monotonic() > deadline:
                 raise HarnessError(f"timed out after {timeout_s} s waiting for {what}")
-            self.probe.spin_once(0.02)
+            self.probe.spin_pending(0.02)
 
     def wait_for_message(self, topic: str, msg_type: type, timeout_s: float,
                          qos: Any = None) -> Any:
@@ -369,6 +377,26 @@ class Graph:
         self.close()
 
 
+PENDING_LIMIT = 1000  # queued messages a wait takes between two checks of its condition
+
+
+def drain_queued(spin_once: Callable[[float], None], taken: Callable[[], int], limit: int) -> None:
+    """Spin (without waiting) until nothing more is taken, at most ``limit`` times.
+
+    ``taken()`` counts the messages handled so far.  One spin that takes nothing does not
+    mean the queue is empty: rclpy's executor ends its previous wait's round of ready handles
+    on such a spin (every other spin with a zero timeout takes nothing while messages are
+    still queued), so draining stops only after two spins in a row took nothing.
+    """
+    idle = 0
+    for _ in range(limit):
+        before = taken()
+        spin_once(0.0)
+        idle = idle + 1 if taken() == before else 0
+        if idle >= 2:
+            return
+
+
 class Recorder:
     """Keeps every message of one subscription, in arrival order."""
 
@@ -394,19 +422,38 @@ class Probe:
         self.node = rclpy.create_node(f"{name}_{os.getpid()}", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self.received = 0  # messages taken by this probe's recordings
 
     def record(self, topic: str, msg_type: type, qos: Any = None) -> Recorder:
-        """Subscribe to ``topic`` and keep every message (reliable, depth 100 by default)."""
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        """Subscribe to ``topic`` and keep every message (reliable, keep-all by default).
+
+        Keep-all: the middleware's own threads take and acknowledge what arrives while this
+        process's Python thread is busy (a loaded machine, a long check); a keep-last queue
+        would keep only its newest messages of such a burst (a lockstep plant does not wait
+        for this probe, and ``ship-gnc run``'s hull judge must see every step).
+        """
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         recorder = Recorder()
-        qos = qos or QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(msg_type, topic, recorder, qos)
+        qos = qos or QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+
+        def take(msg: Any) -> None:
+            recorder(msg)
+            self.received += 1
+        self.node.create_subscription(msg_type, topic, take, qos)
         return recorder
 
     def spin_once(self, timeout_s: float) -> None:
-        """Handle what has arrived, waiting at most ``timeout_s``."""
+        """Handle one thing that has arrived, waiting at most ``timeout_s``."""
         self.executor.spin_once(timeout_sec=timeout_s)
+
+    def spin_pending(self, timeout_s: float, limit: int = PENDING_LIMIT) -> None:
+        """Handle what has arrived (waiting at most ``timeout_s`` for it), then every recorded
+        message already queued behind it (at most ``limit``): a waiter that handled one message
+        per check fell behind a lockstep graph on a loaded machine by hundreds of steps, and
+        the graph stepped on that far past the end of its run."""
+        self.spin_once(timeout_s)
+        drain_queued(self.spin_once, lambda: self.received, limit)
 
     def shutdown(self) -> None:
         """Destroy the node and shut the context down."""

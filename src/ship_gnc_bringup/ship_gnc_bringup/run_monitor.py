@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ship_gnc_bringup.harness import describe_exit
+from ship_gnc_bringup.harness import describe_exit, drain_queued
 from ship_gnc_bringup.outcome import EXIT_CODES, INTERFERENCE, NODE_FAILED, RECORDER_FAILED, exit_code
 
 # every node's diagnostics period (wall s) under ship-gnc run: its heartbeat
@@ -211,6 +211,14 @@ def recorder_failure_reason(output: str, code: int) -> str:
     return lines[-1].split(f"{RECORDER_FAILED}:", 1)[-1].strip() if lines else f"exit code {code}"
 
 
+def stop_reason(output: str, label: str) -> str | None:
+    """Why a node ended itself, from its last ``<label>: stopping: <why>`` line (the plant
+    prints one when its state diverged), else None."""
+    prefix = f"{label}: stopping:"
+    lines = [ln.strip() for ln in output.splitlines() if ln.strip().startswith(prefix)]
+    return lines[-1].removeprefix(prefix).strip() or None if lines else None
+
+
 def recorder_problem(statuses: Iterable[tuple[str, int, str]]) -> str | None:
     """What went wrong, from the first recorder status at level ERROR among (name, level,
     message), without the recorder's own ``recorder failed:`` prefix; else None."""
@@ -293,12 +301,10 @@ class RunMonitor:
         self.heartbeat_probe.shutdown()
 
     def drain(self) -> None:
-        """Take every heartbeat that has arrived (bounded), so ages are judged on all of them."""
-        for _ in range(DRAIN_LIMIT):
-            before = self.received
-            self.heartbeat_probe.spin_once(0.0)
-            if self.received == before:
-                return
+        """Take every heartbeat that has arrived (bounded), so ages are judged on all of them
+        (it took one per check: after a stall, a node's fresh heartbeat queued behind the
+        others' was not yet seen when its age was judged)."""
+        drain_queued(self.heartbeat_probe.spin_once, lambda: self.received, DRAIN_LIMIT)
 
     @property
     def node_labels(self) -> list[str]:
@@ -343,14 +349,14 @@ class RunMonitor:
         now = self.clock()
         if self.recorder_error is not None:
             return RunStopped(f"{RECORDER_FAILED}: {self.recorder_error}", "recorder")
+        stopped_now = set()
         for proc in self.graph.processes:
             label = proc.spec.label
             if is_stopped(process_state(proc.popen.pid)):
+                stopped_now.add(label)
                 since = self.stopped_since.setdefault(label, now)
                 if now - since >= STOPPED_FOR_S:
-                    age = now - self.last_beat[label] if label in self.last_beat else math.nan
-                    return RunStopped(f"{NODE_FAILED}: '{label}' froze (its process is stopped, e.g. by SIGSTOP; "
-                                      f"last heartbeat {age:.1f} s ago)", label)
+                    return self._froze(label, now)
             else:
                 self.stopped_since.pop(label, None)
         if self.armed_at is not None:
@@ -360,6 +366,10 @@ class RunMonitor:
             confirmed = [label for label, t in self.stale_since.items() if now - t >= STALE_CONFIRM_S]
             if confirmed:
                 label = max(confirmed, key=lambda n: stale[n])
+                if label in stopped_now:
+                    # the same freeze, its heartbeat's age confirmed first (this process ran
+                    # late, its first look at the stopped state was just now): one wording
+                    return self._froze(label, now)
                 return RunStopped(f"{NODE_FAILED}: '{label}' stopped answering (no heartbeat for {stale[label]:.1f} s, "
                                   f"limit {self.limit_s:.1f} s)", label)
         if now >= self._next_scan:
@@ -369,11 +379,19 @@ class RunMonitor:
                 return RunStopped(f"{INTERFERENCE}: {reason} (ROS_DOMAIN_ID {self.graph.domain_id})")
         return None
 
+    def _froze(self, label: str, now: float) -> RunStopped:
+        age = now - self.last_beat[label] if label in self.last_beat else math.nan
+        return RunStopped(f"{NODE_FAILED}: '{label}' froze (its process is stopped, e.g. by SIGSTOP; "
+                          f"last heartbeat {age:.1f} s ago)", label)
+
     def _exited(self, proc: Any, code: int) -> RunStopped:
         label = proc.spec.label
         tail = "\n".join(proc.output().splitlines()[-20:])
         if label == "recorder" and code == RECORDER_EXIT_CODE:
             return RunStopped(f"{RECORDER_FAILED}: {recorder_failure_reason(proc.output(), code)}", label, tail)
+        why = stop_reason(proc.output(), label) if code > 0 else None
+        if why is not None:  # the node said why it stopped: the direct run's words ('plant: <why>')
+            return RunStopped(f"{NODE_FAILED}: {label}: {why}", label, tail)
         return RunStopped(f"{NODE_FAILED}: {describe_exit(label, code)}", label, tail)
 
     def _suspicious(self) -> dict[tuple[str, tuple[int, ...]], Suspect]:
