@@ -349,3 +349,36 @@ def test_the_monitor_takes_every_queued_heartbeat_before_it_judges_ages():
             if probe is not None:
                 probe.shutdown()
         lease.release()
+
+
+def test_the_start_up_wait_counts_a_topic_whose_publisher_is_not_seen_yet_as_not_recorded():
+    """ship-gnc run starts the plant only when the recorder takes every per-step topic: a
+    topic whose publisher this probe has not discovered yet is not taken (its first volatile
+    message would be lost: a loaded CI run's bag lacked step 0's thrust command, published by
+    the MPC, the slowest node to start), nor one the recorder has matched with fewer
+    publishers than the graph shows; with every publisher seen and matched nothing is missing."""
+    from diagnostic_msgs.msg import KeyValue
+
+    from ship_gnc_bringup.cli import RECORDED_BEFORE_START, _recorder_missing
+
+    publishers = {topic: 1 for topic in RECORDED_BEFORE_START}
+
+    class FakeNode:
+        def get_subscriptions_info_by_topic(self, topic):
+            return [SimpleNamespace(node_name="recorder")]
+
+        def get_publishers_info_by_topic(self, topic):
+            return [SimpleNamespace(node_name="x")] * publishers[topic]
+
+    def status(matched: dict[str, int]) -> SimpleNamespace:
+        array = DiagnosticArray()
+        array.status = [DiagnosticStatus(name="recorder: bag", values=[
+            KeyValue(key=f"matched {t}", value=str(n)) for t, n in matched.items()])]
+        return SimpleNamespace(messages=[array])
+
+    every = status({topic: 1 for topic in RECORDED_BEFORE_START})
+    assert _recorder_missing(FakeNode(), every) == []
+    publishers["/ship/thrust_cmd"] = 0  # the MPC's publisher not discovered yet
+    assert _recorder_missing(FakeNode(), every) == ["/ship/thrust_cmd"]
+    publishers["/ship/thrust_cmd"] = 2  # two publishers seen, one matched
+    assert _recorder_missing(FakeNode(), every) == ["/ship/thrust_cmd"]

@@ -362,14 +362,19 @@ def _died_outcome(graph, outcome: str) -> tuple[str, int]:
 
 def _recorder_missing(node, diags) -> list[str]:
     """Topics that must be complete in the bag but that the recorder does not take yet: no
-    subscription, or (its latest status says) one not yet matched with every publisher the
-    graph shows (a volatile message published before the match never reaches the bag)."""
+    subscription, no publisher seen yet (each has one in the graph, created at its node's
+    start), or (its latest status says) one not yet matched with every publisher the graph
+    shows (a volatile message published before the match never reaches the bag).
+
+    Without the publisher check a publisher that this probe had not discovered yet counted as
+    matched: the MPC, the slowest node to start, then sent its first command before the
+    recorder matched it, and the bag lacked step 0's thrust command (a loaded CI run)."""
     matched = latest_status_values(diags.messages, "recorder")
     missing = []
     for topic in RECORDED_BEFORE_START:
         subscribed = any(i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(topic))
         publishers = len(node.get_publishers_info_by_topic(topic))
-        if not subscribed or int(matched.get(f"matched {topic}", 0)) < publishers:
+        if not subscribed or publishers == 0 or int(matched.get(f"matched {topic}", 0)) < publishers:
             missing.append(topic)
     return missing
 
