@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -31,3 +32,13 @@ def supply():
     from ship_gnc_common.vessel import load_vessel
 
     return load_vessel(CONFIG / "vessels" / "supply_vessel.yaml")
+
+
+def wait_until_matched(publisher, subscription, probes, timeout_s: float = 30.0) -> None:
+    """Spin ``probes`` until ``publisher`` and ``subscription`` have matched each other
+    (discovery takes 0.1 to ~2 s here: a condition, never a fixed sleep)."""
+    deadline = time.monotonic() + timeout_s
+    while not (publisher.get_subscription_count() and subscription.get_publisher_count()):
+        assert time.monotonic() < deadline, "the publisher and the subscription never matched"
+        for probe in probes:
+            probe.spin_once(0.02)

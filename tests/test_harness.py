@@ -5,12 +5,11 @@ from __future__ import annotations
 import os
 import signal
 import sys
-import time
 from types import SimpleNamespace
 
 import pytest
 
-from conftest import CONFIG
+from conftest import CONFIG, wait_until_matched
 from ship_gnc_bringup.harness import DomainLease, Graph, HarnessError, NodeDied, NodeSpec, StopTimeouts, ros_args
 
 
@@ -180,11 +179,7 @@ def test_a_probe_recording_keeps_every_message_that_arrived_while_it_did_not_spi
         publisher = sender.node.create_publisher(UInt32, "/steps",
                                                  QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         subscription = list(receiver.node.subscriptions)[-1]
-        deadline = time.monotonic() + 30.0
-        while not (publisher.get_subscription_count() and subscription.get_publisher_count()):
-            assert time.monotonic() < deadline, "the two probes never matched"
-            sender.spin_once(0.02)
-            receiver.spin_once(0.02)
+        wait_until_matched(publisher, subscription, (sender, receiver))
         for k in range(300):  # the receiver does not spin meanwhile
             publisher.publish(UInt32(data=k))
         assert publisher.wait_for_all_acked(Duration(seconds=30.0))  # all in the receiver's queue

@@ -14,6 +14,7 @@ from types import SimpleNamespace
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
+from conftest import wait_until_matched
 from ship_gnc_bringup.outcome import EXIT_CODES, INTERFERENCE, NODE_FAILED, RECORDER_FAILED
 from ship_gnc_bringup.run_monitor import (
     Endpoint,
@@ -334,10 +335,7 @@ def test_the_monitor_takes_every_queued_heartbeat_before_it_judges_ages():
         publisher = sender.node.create_publisher(DiagnosticArray, "/diagnostics",
                                                  QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         subscription = list(heartbeats.node.subscriptions)[-1]
-        deadline = time.monotonic() + 30.0
-        while not (publisher.get_subscription_count() and subscription.get_publisher_count()):
-            assert time.monotonic() < deadline, "never matched"
-            sender.spin_once(0.02)
+        wait_until_matched(publisher, subscription, (sender,))
         for k in range(50):
             name = "mpc" if k == 49 else "plant"
             publisher.publish(DiagnosticArray(status=[DiagnosticStatus(name=f"{name}: status", message="ok")]))
