@@ -2,8 +2,8 @@
 
 The fork server imports it once and every worker forks from it with the direct simulator
 imported (numpy, scipy, shapely, the blocks) and numba's compiled plant RK4 and corridor cut
-loop loaded from its on-disk cache, instead of each worker paying them (~0.6 s and ~0.3 s
-each) on its first case.
+loop loaded from its on-disk cache, instead of each worker paying for them on its first case
+(~0.6 s for the imports, ~0.3 s a kernel).
 """
 
 from __future__ import annotations
