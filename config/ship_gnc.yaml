@@ -167,6 +167,9 @@ mpc:
                                      # its limit holds the track at that heading (no crab angle); turned into
                                      # the berth's axes it read a wind abeam of the route as 100 % of surge at
                                      # a berth needing 29 % (generated harbour 354, current 0.5 + wind 15 m/s)
+      saturated_max_heading_offset_deg: 20.0  # ... and only while its axes lie within this of the
+                                     # berth's (either way round): a limit held across them, turning onto a
+                                     # wall berth in a 20 m/s wind, read as 100 % at berths needing 23-66 %
     thesis:                          # thesis (4.2) and appendix A, raw SI units, y = all 9 states
       q_terminal: [1.0, 1.0, 1.0e10, 0.0, 0.0, 0.0, 1.0e8, 1.0e8, 1.0e8]   # Q_f2
       stage_factor: 0.05             # Q1 = 0.05 Q_f

@@ -289,6 +289,26 @@ def test_a_dof_at_its_limit_counts_only_while_the_ship_is_slow(ferry, surge_mps,
         assert max(needs[-1].share) == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize(("offset_deg", "counts"), [(0.0, True), (15.0, True), (45.0, False), (90.0, False),
+                                                   (170.0, True), (-165.0, True)])
+def test_a_dof_at_its_limit_counts_only_with_the_ship_near_the_berths_axes(ferry, offset_deg, counts):
+    """The rule turns the thrust a DOF holds at its limit into the berth's axes, which a wind
+    does not follow (its force goes with the angle of attack): held across the berth's axes
+    (a turn onto a wall berth in a 20 m/s wind) it read 100 % at berths needing 23-66 %, so
+    a step counts only while the ship's axes lie within ``saturated_max_heading_offset`` of
+    the berth's, either way round (berthing stern first is the same axes)."""
+    lo, hi = ferry.thrusters.min_force, ferry.thrusters.max_force
+    auth = ThrustAuthority(ferry, lo, hi, 10.0, 120.0, min_samples=10, saturated_steps=3,
+                           saturated_moving=(0.05, math.radians(0.05)),
+                           saturated_max_heading_offset_rad=math.radians(20.0))
+    state = np.zeros(18)
+    state[16] = hi[1]  # sway at its limit, the ship held sideways at rest
+    state[14] = math.radians(0.5)  # turning: no steady estimate, the rule alone
+    berth = 0.3
+    needs = [auth.update(state, berth + math.radians(offset_deg), berth) for _ in range(4)]
+    assert (needs[-1] is not None) == counts
+
+
 def test_force_model_keeps_a_bias_earth_fixed(ferry):
     """The thesis's bias: 1 MN north on a ship heading east (a sway force there) is a surge
     force of 1 MN at a berth heading north, whatever the damping (model force)."""

@@ -283,6 +283,8 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "thrust_need.saturated_turning_degps": _nonneg("deg/s", "the same for yaw: turning the ship its way faster"),
         "thrust_need.saturated_max_speed_mps": _nonneg("m/s", "saturated steps count only while the ship is slower "
                                                               "than this over ground (under way: holding a track)"),
+        "thrust_need.saturated_max_heading_offset_deg": _nonneg("deg", "... and only while its axes lie within this "
+                                                                       "of the berth's, either way round", 90.0),
         "thrust_need.saturated_s": _nonneg("s", "a DOF at its thrust limit this long needs at least the limit "
                                                 "(0: off)"),
     },

@@ -137,7 +137,8 @@ def thrust_authority(p: dict[str, ParamValue], vessel: Vessel, settings: MpcSett
                            str(p["thrust_need.model"]),
                            (float(p["thrust_need.saturated_moving_mps"]),
                             math.radians(float(p["thrust_need.saturated_turning_degps"]))),
-                           float(p["thrust_need.saturated_max_speed_mps"]))
+                           float(p["thrust_need.saturated_max_speed_mps"]),
+                           math.radians(float(p["thrust_need.saturated_max_heading_offset_deg"])))
 
 
 def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, object]:

@@ -69,7 +69,8 @@ class ThrustAuthority:
                  time_constant_s: float, steady_yaw_rate_radps: float = math.radians(0.05),
                  steady_accel_mps2: float = 2e-3, min_samples: int = 10, saturated_steps: int = 0,
                  model: str = "current", saturated_moving: tuple[float, float] = (math.inf, math.inf),
-                 saturated_max_speed_mps: float = math.inf) -> None:
+                 saturated_max_speed_mps: float = math.inf,
+                 saturated_max_heading_offset_rad: float = math.inf) -> None:
         if model not in MODELS:
             raise ValueError(f"thrust authority: model must be one of {MODELS}, got {model!r}")
         self.model = model
@@ -95,6 +96,11 @@ class ThrustAuthority:
         # is holding the track at that heading and speed (no crab angle), and the thrust it holds
         # says little about the berth heading (a wind abeam of the route may be ahead at the berth)
         self.saturated_max_speed = float(saturated_max_speed_mps)
+        # ... and only while its axes lie within this of the berth's (either way round): the rule
+        # turns the thrust it holds into the berth's axes, which a wind does not follow (its
+        # force goes with the angle of attack), so a limit held across the berth's axes (in a
+        # turn onto a wall berth) says nothing of what the berth needs
+        self.saturated_max_heading_offset = float(saturated_max_heading_offset_rad)
         # per DOF, Python numbers (three of them: numpy's per-call cost would dominate)
         self._saturated = [0, 0, 0]
         self._held_sign = [1.0, 1.0, 1.0]  # the side of the limit a saturated DOF is held at
@@ -122,7 +128,8 @@ class ThrustAuthority:
         hi, lo = self._saturated_at
         taus, nus = tau.tolist(), nu.tolist()
         # at the limit and held there or losing (not winning ground the thrust's way), slow
-        slow = math.hypot(nus[0], nus[1]) <= self.saturated_max_speed
+        turn = abs(math.remainder(float(psi_ned) - float(berth_psi_ned), math.pi))  # axes offset, either way round
+        slow = math.hypot(nus[0], nus[1]) <= self.saturated_max_speed and turn <= self.saturated_max_heading_offset
         at_limit = [slow and (t >= h or t <= low) and _sign(t) * v <= m
                     for t, h, low, v, m in zip(taus, hi, lo, nus, self.saturated_moving)]
         self._saturated = [n + 1 if a else 0 for n, a in zip(self._saturated, at_limit)]
