@@ -211,3 +211,23 @@ def test_a_second_stop_signal_with_stderr_on_a_full_disk_does_not_raise_in_the_n
         os.dup2(saved, 2)
         os.close(saved)
     assert ros_main.STOP_SIGNALS == ["SIGINT", "SIGTERM"]
+
+
+def test_the_waits_return_with_the_probes_own_endpoints_matched():
+    """wait_for_subscribers / wait_for_publishers return only once the probe's own publisher
+    and subscription on the topic have matched the node's endpoints, not when discovery
+    merely shows them: a state published before its writer matched the node's reader is
+    lost (a loaded CI run timed out waiting for a test's first command so)."""
+    from geometry_msgs.msg import WrenchStamped
+    from std_msgs.msg import Float64MultiArray
+
+    with Graph() as graph:
+        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=[CONFIG / "ship_gnc.yaml"],
+                             overrides={"use_sim_time": False}))
+        pub = graph.probe.node.create_publisher(Float64MultiArray, "/navigation/state", 10)
+        graph.probe.record("/ship/thrust_cmd", WrenchStamped)
+        graph.wait_for_subscribers("/navigation/state", 1, 30.0)
+        graph.wait_for_publishers("/ship/thrust_cmd", 1, 30.0)
+        assert pub.get_subscription_count() >= 1
+        sub = next(s for s in graph.probe.node.subscriptions if s.topic_name == "/ship/thrust_cmd")
+        assert sub.get_publisher_count() >= 1

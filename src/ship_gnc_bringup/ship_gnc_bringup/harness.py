@@ -345,14 +345,22 @@ class Graph:
         return {name: r.messages[0] for name, r in recorders.items()}
 
     def wait_for_publishers(self, topic: str, count: int, timeout_s: float) -> None:
-        """Until at least ``count`` publishers of ``topic`` are discovered."""
-        self.wait_until(lambda: self.probe.node.count_publishers(topic) >= count, timeout_s,
-                        f"{count} publisher(s) on {topic}")
+        """Until at least ``count`` publishers of ``topic`` are discovered and every probe
+        subscription on it has matched that many (discovery alone does not say the probe's
+        reader was matched: a node's first message could still be lost)."""
+        node = self.probe.node
+        self.wait_until(lambda: node.count_publishers(topic) >= count and all(
+            s.get_publisher_count() >= count for s in node.subscriptions if s.topic_name == topic),
+            timeout_s, f"{count} publisher(s) on {topic}")
 
     def wait_for_subscribers(self, topic: str, count: int, timeout_s: float) -> None:
-        """Until at least ``count`` subscribers of ``topic`` are discovered."""
-        self.wait_until(lambda: self.probe.node.count_subscribers(topic) >= count, timeout_s,
-                        f"{count} subscriber(s) on {topic}")
+        """Until at least ``count`` subscribers of ``topic`` are discovered and every probe
+        publisher on it has matched that many (a message published before its writer matched a
+        reader never reaches that reader: a loaded CI run lost a test's first state so)."""
+        node = self.probe.node
+        self.wait_until(lambda: node.count_subscribers(topic) >= count and all(
+            p.get_subscription_count() >= count for p in node.publishers if p.topic_name == topic),
+            timeout_s, f"{count} subscriber(s) on {topic}")
 
     def add_closer(self, closer: Callable[[], None]) -> None:
         """Call ``closer`` when the graph closes, after its processes stopped (e.g. a watcher's probe)."""
