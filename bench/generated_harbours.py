@@ -110,27 +110,24 @@ def disturbances(seed: int, current_mps: float, noise: bool, estimator: bool = T
 ABORT_JUDGED_SHARE = 0.80
 
 
-def true_need_share(vessel_name: str, berth: tuple[float, float, float], overrides: dict) -> tuple[float, str]:
+def true_need_share(scenario_file: Path, overrides: dict) -> tuple[float, str]:
     """(largest share of a thrust limit, its DOF) that holding the berth pose at rest needs in
-    the plant's own model under the case's current and wind: the abort's ground truth,
-    independent of the thrust authority's estimate (bias walks and noise aside)."""
-    from ship_gnc_bringup.direct import cached_vessel
-    from ship_plant.model import Environment, ShipModel
+    the plant's own model under the case's disturbances (the plant's settings and disturbance
+    process, as the run built them): the abort's ground truth, independent of the thrust
+    authority's estimate (bias walks and noise aside)."""
+    from ship_gnc_bringup.direct import cached_vessel, merged_scenario_file, stack_parameters
+    from ship_plant.disturbances import DisturbanceProcess
+    from ship_plant.model import ShipModel
+    from ship_plant.settings import plant_settings
 
-    vessel = cached_vessel(vessel_name)
-    dist = overrides.get("disturbances", {})
-    current, wind = dist.get("current"), dist.get("wind")
-    c_ned = (0.0, 0.0)
-    if current:
-        toward = math.radians(current["set_toward_deg"])  # nautical: clockwise from north
-        c_ned = (current["speed_mps"] * math.cos(toward), current["speed_mps"] * math.sin(toward))
-    w_ned = (0.0, 0.0)
-    if wind:
-        toward = math.radians(wind["from_deg"] + 180.0)  # the air moves away from where it blows from
-        w_ned = (wind["speed_mps"] * math.cos(toward), wind["speed_mps"] * math.sin(toward))
-    x, y, yaw = berth
+    with tempfile.TemporaryDirectory() as work:  # the merged copy, as run_direct makes it
+        path, extra = merged_scenario_file(scenario_file, overrides or None, Path(work))
+        params = stack_parameters(path, extra=extra)
+    plant = plant_settings(params.plant, str(scenario_file))
+    vessel = cached_vessel(params.plant["vessel"])
+    env = DisturbanceProcess(plant.disturbances, np.random.default_rng(0)).environment()  # the mean current
+    x, y, yaw = params.mission.scenario.berth
     state = np.array([y, x, 0.5 * math.pi - yaw, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # NED pose, at rest, no thrust
-    env = Environment(current_ned_mps=c_ned, wind_ned_mps=w_ned)
     accel = ShipModel(vessel).derivative(state, np.zeros(3), env)[3:6]
     need = -vessel.mass_matrix @ accel  # the thrust that makes the acceleration zero
     hi, lo = np.asarray(vessel.thrusters.max_force, float), np.asarray(vessel.thrusters.min_force, float)
@@ -159,7 +156,7 @@ def run_seed(seed: int, tmp: Path, overrides: dict | None = None) -> dict:
     docked = result.outcome == "docked"
     ok, note = docked and g.feasible, ""
     if result.outcome.startswith("aborted"):  # right when the sea really asks that much at the berth
-        share, dof = true_need_share("ropax_ferry", g.berth, overrides or {})
+        share, dof = true_need_share(scenario_file, overrides or {})
         ok = g.feasible and share >= ABORT_JUDGED_SHARE
         note = f"the berth needs {100.0 * share:.0f} % of {dof} (plant model)"
     row.update(outcome=result.outcome, ok=ok, underway_m=underway, final_mps=final,
