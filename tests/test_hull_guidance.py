@@ -17,7 +17,7 @@ from conftest import CONFIG
 from ship_gnc_common.stack_config import node_defaults
 from ship_guidance.harbour_generator import HullSpec, generate
 from ship_guidance.harbour_map import map_from_geojson
-from ship_guidance.hull_sweep import HullShape, hull_at, leg_sweeps, turn_sweep_parts
+from ship_guidance.hull_sweep import HullShape, ObstacleIndex, hull_at, leg_sweeps, turn_sweep_parts
 from ship_guidance.mission import build_mission
 from ship_guidance.settings import guidance_settings, planner_settings
 from ship_guidance.speed_schedule import SpeedSchedule, SpeedScheduleSettings
@@ -292,9 +292,9 @@ def test_guidance_step_gives_the_speed_limit_with_the_reference():
 
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 10_000), st.integers(1, 40))
-def test_least_clearance_is_the_least_of_the_clearances(seed, count):
-    """HarbourMap.least_clearance (one vectorised GEOS call per obstacle, the direct report's
-    hull clearance) equals the least of clearance() per geometry, hulls on land included."""
+def test_the_obstacle_index_gives_each_clearance_exactly(seed, count):
+    """ObstacleIndex.distances (one vectorised query, the direct report's hull clearance)
+    equals HarbourMap.clearance per geometry, hulls on land and afloat alike."""
     g = generate(seed)
     harbour = map_from_geojson(g.geojson, f"generated {seed}")
     rng = np.random.default_rng(seed)
@@ -302,7 +302,4 @@ def test_least_clearance_is_the_least_of_the_clearances(seed, count):
     hulls = [hull_at(HULL, rng.uniform(x0, x1), rng.uniform(y0, y1), rng.uniform(-math.pi, math.pi))
              for _ in range(count)]
     each = [harbour.clearance(h) for h in hulls]
-    assert harbour.least_clearance(hulls) == min(each)
-    assert [harbour.least_clearance([h]) for h in hulls] == each  # afloat ones (> 0) too
-    assert harbour.least_clearance(np.array(hulls, dtype=object)) == min(each)
-    assert harbour.least_clearance([]) == math.inf
+    assert ObstacleIndex(harbour).distances(np.array(hulls, dtype=object)).tolist() == each

@@ -53,6 +53,7 @@ from ship_gnc_common.stack_config import (
 from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
 from ship_gnc_common.vessel import load_vessel
 from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState
+from ship_guidance.hull_sweep import ObstacleIndex
 from ship_guidance.mission import Mission, build_mission, time_limit
 from ship_guidance.safety import SafetyMonitor, hull_points, safety_settings
 from ship_guidance.scenario import load_scenario
@@ -428,10 +429,11 @@ class DirectSimulator:
             x, y, yaw = tr.truth[-1]
             rep.final_position_error_m = float(math.hypot(x - berth.x_m, y - berth.y_m))
             rep.final_heading_error_deg = float(abs(math.degrees(frames.wrap_angle(yaw - berth.yaw_rad))))
-            # one polygon per step from one array (the same vertices as hull_outline's, one GEOS call)
+            # one polygon per step from one array (the same vertices as hull_outline's), their
+            # distances in one vectorised query (the same as HarbourMap.clearance per hull, tested)
             hulls = shapely.polygons(np.array([hull_points(px, py, a, self.vessel.length_m, self.vessel.beam_m)
                                                for px, py, a in tr.truth]))
-            rep.min_hull_clearance_m = self.scenario.harbour.least_clearance(hulls)
+            rep.min_hull_clearance_m = float(ObstacleIndex(self.scenario.harbour).distances(hulls).min())
         if tr.command:
             cmd = np.array([frames.frd_to_flu(u) for u in tr.command])
             rep.max_thrust = [float(v) for v in np.max(np.abs(cmd), axis=0)]

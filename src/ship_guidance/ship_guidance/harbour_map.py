@@ -28,7 +28,6 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPolygon, Polygon, shape
 from shapely.validation import explain_validity
@@ -82,15 +81,6 @@ class HarbourMap:
         """Distance (m) from ``geom`` to the nearest land or quay; 0 when touching."""
         obstacles = [self.land, *self.quays]
         return float(min(geom.distance(o) for o in obstacles if not o.is_empty))
-
-    def least_clearance(self, geoms: list[shapely.Geometry] | np.ndarray) -> float:
-        """``min(clearance(g) for g in geoms)`` in one GEOS call per obstacle (the same
-        distances, without a Python call per geometry); inf without obstacles or geometries."""
-        array = np.asarray(geoms, dtype=object).reshape(-1)
-        if not len(array):
-            return math.inf
-        least = [float(shapely.distance(array, o).min()) for o in (self.land, *self.quays) if not o.is_empty]
-        return min(least) if least else math.inf
 
     def is_on_land(self, x: float, y: float) -> bool:
         """True when the point lies on land."""
