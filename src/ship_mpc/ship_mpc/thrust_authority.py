@@ -127,10 +127,12 @@ class ThrustAuthority:
         nu, tau, d_nu = state[12:15], state[15:18], state[3:6]
         hi, lo = self._saturated_at
         taus, nus = tau.tolist(), nu.tolist()
-        # at the limit and held there or losing (not winning ground the thrust's way), slow
-        turn = abs(math.remainder(float(psi_ned) - float(berth_psi_ned), math.pi))  # axes offset, either way round
-        slow = math.hypot(nus[0], nus[1]) <= self.saturated_max_speed and turn <= self.saturated_max_heading_offset
-        at_limit = [slow and (t >= h or t <= low) and _sign(t) * v <= m
+        # at the limit and held there or losing (not winning ground the thrust's way), while slow
+        # and with the ship's axes near the berth's (either way round)
+        offset = abs(math.remainder(float(psi_ned) - float(berth_psi_ned), math.pi))
+        near_berth_pose = (math.hypot(nus[0], nus[1]) <= self.saturated_max_speed
+                           and offset <= self.saturated_max_heading_offset)
+        at_limit = [near_berth_pose and (t >= h or t <= low) and _sign(t) * v <= m
                     for t, h, low, v, m in zip(taus, hi, lo, nus, self.saturated_moving)]
         self._saturated = [n + 1 if a else 0 for n, a in zip(self._saturated, at_limit)]
         self._held_sign = [_sign(t) if a else held for t, a, held in zip(taus, at_limit, self._held_sign)]
