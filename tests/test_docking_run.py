@@ -138,11 +138,14 @@ def test_two_lockstep_runs_are_identical(tmp_path):
 def test_a_lockstep_run_whose_plant_missed_steps_says_so(tmp_path):
     """A lockstep run is the direct run's twin only if every step was answered: a plant that
     held a command because none came within lockstep_wait_timeout_s (a loaded machine) is
-    named on stderr, not left to show up as a different trajectory (here forced: 1 ms)."""
-    scenario = scenario_copy(tmp_path, "open_water_step", extra="  plant: {lockstep_wait_timeout_s: 0.001}\n")
+    named on stderr, not left to show up as a different trajectory (here forced: 0.1 ms, less
+    than the three hops plant -> navigation -> MPC -> plant take).  The run can be shorter than
+    the plant's diagnostics period: the warning must not depend on a status that happened to come."""
+    scenario = scenario_copy(tmp_path, "open_water_step", extra="  plant: {lockstep_wait_timeout_s: 0.0001}\n")
     result = ship_gnc("run", str(scenario), "--out", str(tmp_path / "run"), "--no-report")
     assert result.returncode in (0, 1), result.stdout[-2000:] + result.stderr[-2000:]
-    assert "warning: the plant missed" in result.stderr and "not the deterministic one" in result.stderr
+    assert "warning: the plant missed the step at t = " in result.stderr, result.stdout[-2000:] + result.stderr
+    assert "not the deterministic one" in result.stderr
 
 
 def test_bag_reads_back_with_rosbags_mcap_ros2_and_rclpy(south_harbour_run):

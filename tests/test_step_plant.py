@@ -45,9 +45,13 @@ def test_a_step_without_a_valid_command_is_missed_and_the_last_command_held(ferr
     block.offer_command(CommandInput(0, "base_link", np.array([1e6, 0, 0])))
     block.finish_step()
     block.measure()
+    assert "first_missed_step_s" not in block.diagnostics()[1]  # none missed yet
     block.finish_step()  # no command for t = 10 s
     assert block.missed_steps == 1 and np.array_equal(block.hold.current(block.sim_ns), [1e6, 0, 0])
-    block.finish_step()  # 30 s since the last valid command: beyond the 25 s timeout
+    block.finish_step()  # nor for t = 20 s: the first miss stays the one named
+    assert block.diagnostics()[1]["first_missed_step_s"] == "10.000"
+    assert block.diagnostics()[1]["missed_steps"] == "2"
+    block.finish_step()  # 40 s since the last valid command: beyond the 25 s timeout
     assert np.array_equal(block.hold.current(block.sim_ns), np.zeros(3)) and block.hold.timed_out
 
 

@@ -20,6 +20,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
@@ -243,6 +244,11 @@ def cmd_run(args: argparse.Namespace) -> int:
             # the recorder has not acknowledged is re-sent only by a publisher that exists.
             _drain_recorder(graph, diags, {"/ship/ground_truth": len(truth.messages),
                                            "/guidance/mission_state": len(mission_states.messages)})
+            if not realtime and run_end.ended:
+                # the plant's missed-step count is sent every diagnostics period of wall time, and a
+                # lockstep run can be shorter than that: take one that covers the run's last step
+                _wait_for_status(graph, diags, "plant",
+                                 lambda v: (_float_or_none(v.get("sim_time_s")) or -1.0) >= run_end.ended_at_s)
             graph.stop(only={"plant"})  # no more steps: what the bag holds now is the run
             # one more MPC status after its last step, so the bag's step and solve statistics
             # cover the whole run (a status comes every diagnostics period of wall time)
@@ -256,12 +262,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
     if run_end.ended:
         sim_end = round(run_end.ended_at_s)  # the step the run ended on (the graph stepped on while it stopped)
-    missed = _float_or_none(latest_status_values(diags.messages, "plant").get("missed_steps"))
-    if failure is None and not realtime and missed:
+    plant_values = latest_status_values(diags.messages, "plant")
+    first_missed = _float_or_none(plant_values.get("first_missed_step_s"))
+    if failure is None and not realtime and first_missed is not None and first_missed <= sim_end:
         # said, not hidden: the deterministic lockstep run (the direct one's twin) needs every answer
-        print(f"warning: the plant missed {missed:.0f} step(s): no command within lockstep_wait_timeout_s of wall "
-              "time, it held the last one; this lockstep run is not the deterministic one (a loaded machine?)",
-              file=sys.stderr)
+        missed = _float_or_none(plant_values.get("missed_steps")) or 0.0
+        print(f"warning: the plant missed the step at t = {first_missed:.0f} s ({missed:.0f} missed by "
+              f"t = {_float_or_none(plant_values.get('sim_time_s')) or 0.0:.0f} s): no command within "
+              "lockstep_wait_timeout_s of wall time, it held the last one; this lockstep run is not the "
+              "deterministic one (a loaded machine?)", file=sys.stderr)
     if failure is None:  # a failure's outcome line came as soon as it was found
         print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
               f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {connected - started:.1f} s")
@@ -377,6 +386,17 @@ def _recorder_missing(node, diags) -> list[str]:
         if not subscribed or publishers == 0 or int(matched.get(f"matched {topic}", 0)) < publishers:
             missing.append(topic)
     return missing
+
+
+def _wait_for_status(graph, diags, name_prefix: str, covers: Callable[[dict[str, str]], bool],
+                     timeout_s: float = 5.0) -> None:
+    """Wait (bounded) until the latest status from ``name_prefix`` satisfies ``covers``, while
+    that node lives."""
+    node = next((p for p in graph.processes if p.spec.label == name_prefix), None)
+    deadline = time.monotonic() + timeout_s
+    while (not covers(latest_status_values(diags.messages, name_prefix)) and node is not None and node.alive
+           and time.monotonic() < deadline):
+        graph.probe.spin_once(0.05)
 
 
 def _wait_for_fresh_status(graph, diags, name_prefix: str, timeout_s: float = 5.0) -> None:

@@ -64,6 +64,7 @@ class PlantBlock:
         self.max_age_ns = seconds_to_ns(cfg.command_max_age_s)
         self.sim_ns = 0
         self.missed_steps = 0
+        self.first_missed_ns: int | None = None  # the sim time of the first step that went unanswered
         self.gate = CommandGate(cfg.base_frame)
         self.hold = CommandHold(seconds_to_ns(cfg.command_timeout_s))
         self.command_received = False  # a valid command for the current step came
@@ -99,6 +100,8 @@ class PlantBlock:
         """Lockstep: integrate one control step with the held command (missed if none came)."""
         if not self.command_received:
             self.missed_steps += 1
+            if self.first_missed_ns is None:
+                self.first_missed_ns = self.sim_ns
         self._advance(self.step_ns)
 
     def tick(self) -> PlantOutput | None:
@@ -132,5 +135,7 @@ class PlantBlock:
             "missed_steps": str(self.missed_steps),
             "command_timed_out": str(self.hold.timed_out).lower(),
         }
+        if self.first_missed_ns is not None:
+            values["first_missed_step_s"] = f"{self.first_missed_ns / NS_PER_S:.3f}"
         values.update({f"rejected_{r.value}": str(n) for r, n in sorted(rejected.items())})
         return message, values
