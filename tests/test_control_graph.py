@@ -164,22 +164,29 @@ def test_mpc_rejects_bad_states_holds_then_zeroes():
         graph.wait_for_subscribers("/navigation/state", 1, 20.0)
         graph.wait_for_publishers("/ship/thrust_cmd", 1, 20.0)
 
-        def send_and_wait(msg, count):
-            pub.publish(msg)
-            graph.wait_until(lambda: len(cmds.messages) >= count, 10.0, f"command {count}")
-            return conv.wrench_from_msg(cmds.messages[count - 1])
+        def send_and_wait(msg, stamp_ns):
+            """The command answering ``msg`` (stamped ``stamp_ns``), sent again until it comes:
+            the MPC's writer may match the probe's reader after the probe's side matched."""
+            seen = len(cmds.messages)
 
-        good = send_and_wait(nav_msg(np.zeros(18), 10 * NS), 1)
+            def answer():
+                return next((m for m in cmds.messages[seen:] if conv.stamp_to_ns(m.header.stamp) == stamp_ns), None)
+            graph.publish_until(lambda: pub.publish(msg), lambda: answer() is not None, 20.0,
+                                f"the command of step {stamp_ns / NS:g} s")
+            return conv.wrench_from_msg(answer())
+
+        good = send_and_wait(nav_msg(np.zeros(18), 10 * NS), 10 * NS)
         assert good[0] > 0.0
         bad = np.zeros(18)
         bad[4] = math.nan
-        held = send_and_wait(nav_msg(bad, 20 * NS), 2)
-        zero = send_and_wait(nav_msg(bad, 30 * NS), 3)
+        held = send_and_wait(nav_msg(bad, 20 * NS), 20 * NS)
+        zero = send_and_wait(nav_msg(bad, 30 * NS), 30 * NS)
         assert np.array_equal(held, good) and np.array_equal(zero, np.zeros(3))
-        assert conv.stamp_to_ns(cmds.messages[2].header.stamp) == 30 * NS
         pub.publish(nav_msg(np.zeros(18), 5 * NS))  # older than the last step: stale
-        repeat = send_and_wait(nav_msg(bad, 30 * NS), 4)  # a repeat of step 30: same answer
+        repeat = send_and_wait(nav_msg(bad, 30 * NS), 30 * NS)  # a repeat of step 30: same answer
         assert np.array_equal(repeat, zero)
+        # every command answered a step that was sent (the stale one never was)
+        assert {conv.stamp_to_ns(m.header.stamp) for m in cmds.messages} == {10 * NS, 20 * NS, 30 * NS}
 
         def rejected() -> dict:
             return conv.latest_status_values(diags.messages, "mpc")
@@ -206,10 +213,21 @@ def test_mpc_keeps_answering_real_steps_after_a_future_stamped_state():
         pub.publish(nav_msg(np.zeros(18), t0 + 1000 * NS))
         for k in range(3):
             pub.publish(nav_msg(np.zeros(18), t0 + 10 * k * NS))
-        graph.wait_until(lambda: len(cmds.messages) >= 3, 20.0, "three commands")
-        assert [conv.stamp_to_ns(m.header.stamp) for m in cmds.messages] == [t0, t0 + 10 * NS, t0 + 20 * NS]
-        graph.wait_until(lambda: conv.latest_status_values(diags.messages, "mpc").get("rejected_future") == "1",
-                         10.0, "the future state counted")
+
+        def stamps() -> list[int]:
+            return [conv.stamp_to_ns(m.header.stamp) for m in cmds.messages]
+        # the last step sent again until answered (the MPC's writer may match the probe's reader
+        # late): a repeat of an answered stamp gets the same answer, a first answer completes it
+        graph.publish_until(lambda: pub.publish(nav_msg(np.zeros(18), t0 + 20 * NS)),
+                            lambda: t0 + 20 * NS in stamps(), 20.0, "the command of the third step")
+        answered = list(dict.fromkeys(stamps()))  # in order, repeats once
+        assert answered[-1] == t0 + 20 * NS and set(answered) <= {t0, t0 + 10 * NS, t0 + 20 * NS}
+        assert answered == sorted(answered)  # the future state stalled nothing and was never answered
+
+        def values() -> dict:
+            return conv.latest_status_values(diags.messages, "mpc")
+        graph.wait_until(lambda: values().get("rejected_future") == "1" and values().get("steps") == "3",
+                         10.0, "the future state counted and all three steps solved")
 
 
 @pytest.mark.parametrize(("override", "needle"), [
@@ -248,7 +266,10 @@ def test_navigation_rejects_non_finite_and_wrong_frame_measurements():
         pose_pub.publish(conv.pose_to_msg(np.zeros(3), 0, "map"))
         twist_pub.publish(conv.twist_to_msg(np.zeros(3), 0, "base_link"))
         thrust_pub.publish(conv.wrench_to_msg(np.zeros(3), 0, "base_link"))
-        graph.wait_until(lambda: len(states.messages) >= 1, 10.0, "one navigation state")
+        # the good pose again until the state comes (navigation's writer may match the probe's
+        # reader late): a pose of an answered stamp gets the same state again, counted once
+        graph.publish_until(lambda: pose_pub.publish(conv.pose_to_msg(np.zeros(3), 0, "map")),
+                            lambda: len(states.messages) >= 1, 20.0, "one navigation state")
         state = conv.nav_state_from_msg(states.messages[0])
         assert np.all(np.isfinite(state.state))
         # the reference 50 m north and 50 m east of a ship heading north

@@ -37,14 +37,10 @@ def test_route_is_latched_and_references_carry_the_pose_stamp():
         graph.wait_for_subscribers("/ship/pose", 1, 20.0)
         start = conv.pose_to_msg(frames.pose_enu_to_ned(150.0, -2200.0, math.radians(100.0)),
                                  70 * conv.NS_PER_S, "map")
-        # guidance may answer before it has matched the reference subscription made just now:
-        # send the pose again until a reference comes back (a repeated stamp gets the same answer)
-        def reference_arrived() -> bool:
-            if not refs.messages or not limits.messages:
-                pose_pub.publish(start)
-                graph.probe.spin_once(0.2)
-            return bool(refs.messages) and bool(limits.messages)
-        graph.wait_until(reference_arrived, 20.0, "a reference")
+        # guidance may answer before its writer has matched the reference subscription made just
+        # now: the pose again until a reference comes back (a repeated stamp gets the same answer)
+        graph.publish_until(lambda: pose_pub.publish(start), lambda: bool(refs.messages) and bool(limits.messages),
+                            20.0, "a reference")
         ref = refs.messages[0]
         assert conv.stamp_to_ns(ref.header.stamp) == 70 * conv.NS_PER_S and ref.header.frame_id == "map"
         assert np.all(np.isfinite(conv.pose_from_msg(ref)))
@@ -99,13 +95,9 @@ def test_mission_state_is_latched_and_no_non_finite_value_leaves_guidance():
         future = conv.pose_to_msg(frames.pose_enu_to_ned(150.0, -2200.0, 1.0), now_ns + 1000 * conv.NS_PER_S, "map")
         huge = conv.pose_to_msg(np.array([1e308, 1e308, 0.0]), now_ns, "map")
 
-        def answered(msg, count) -> bool:
-            if len(refs.messages) < count:
-                pose_pub.publish(msg)
-                graph.probe.spin_once(0.2)
-            return len(refs.messages) >= count
         pose_pub.publish(future)
-        graph.wait_until(lambda: answered(huge, 1), 20.0, "a reference to the huge pose")
+        graph.publish_until(lambda: pose_pub.publish(huge), lambda: len(refs.messages) >= 1, 20.0,
+                            "a reference to the huge pose")
         assert conv.stamp_to_ns(refs.messages[0].header.stamp) == now_ns  # the future stamp never answered
         assert np.all(np.isfinite(conv.pose_from_msg(refs.messages[0])))
 

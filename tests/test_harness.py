@@ -231,3 +231,18 @@ def test_the_waits_return_with_the_probes_own_endpoints_matched():
         assert pub.get_subscription_count() >= 1
         sub = next(s for s in graph.probe.node.subscriptions if s.topic_name == "/ship/thrust_cmd")
         assert sub.get_publisher_count() >= 1
+
+
+def test_publish_until_sends_again_until_answered_then_stops():
+    """A request whose answer is lost (the node's writer matched the probe's reader late) is
+    sent again every resend period until the answer comes, and not once more after it."""
+    with Graph() as graph:
+        sent: list[int] = []
+        graph.publish_until(lambda: sent.append(len(sent)), lambda: len(sent) >= 3, 30.0, "the third send",
+                            resend_s=0.001)
+        assert sent == [0, 1, 2]
+        graph.publish_until(lambda: sent.append(len(sent)), lambda: True, 30.0, "an answer already there")
+        assert sent == [0, 1, 2, 3]  # the request itself always goes out once
+        with pytest.raises(HarnessError, match="timed out after 0.05 s waiting for nothing"):
+            graph.publish_until(lambda: sent.append(len(sent)), lambda: False, 0.05, "nothing", resend_s=0.01)
+        assert len(sent) > 5  # resent while it waited

@@ -54,11 +54,8 @@ def test_guidance_applies_a_new_lookahead_at_the_next_pose_and_refuses_bad_sets(
             pose = conv.pose_to_msg(frames.pose_enu_to_ned(*START), stamp_s * conv.NS_PER_S, "map")
 
             def answered() -> bool:
-                if not any(conv.stamp_to_ns(r.header.stamp) == stamp_s * conv.NS_PER_S for r in refs.messages):
-                    pose_pub.publish(pose)
-                    graph.probe.spin_once(0.2)
                 return any(conv.stamp_to_ns(r.header.stamp) == stamp_s * conv.NS_PER_S for r in refs.messages)
-            graph.wait_until(answered, 20.0, f"the reference for t = {stamp_s} s")
+            graph.publish_until(lambda: pose_pub.publish(pose), answered, 20.0, f"the reference for t = {stamp_s} s")
             ref = next(r for r in refs.messages if conv.stamp_to_ns(r.header.stamp) == stamp_s * conv.NS_PER_S)
             return math.hypot(ref.pose.position.x - START[0], ref.pose.position.y - START[1])
 

@@ -26,22 +26,35 @@ FAST = {"lockstep_wait_timeout_s": 10.0, "lockstep_republish_period_s": 0.1, "di
 
 
 class Commander:
-    """Answers each new measurement stamp with ``policy(step_index, stamp_ns)`` messages."""
+    """Answers each new measurement stamp with ``policy(step_index, stamp_ns)`` messages.
+
+    The plant starts stepping once its reader sees this publisher, which can be before this
+    writer has matched that reader (discovery runs on each side separately), and an answer
+    sent then is lost: a measurement published again after such an answer is answered again
+    (the policy's last message, the valid command).  An answer sent while matched is reliable
+    (it is only late) and is never sent twice, so the plant's rejection counts stay exact.
+    """
 
     def __init__(self, graph: Graph, policy) -> None:
         node = graph.probe.node
         self.pub = node.create_publisher(WrenchStamped, "/ship/thrust_cmd", 10)
         self.policy = policy
         self.stamps: list[int] = []
+        self.sent_unmatched = False  # the last answer went out before this writer matched a reader
         self.truth: list[Odometry] = []
         node.create_subscription(PoseStamped, "/ship/pose", self._on_pose, 10)
         node.create_subscription(Odometry, "/ship/ground_truth", self.truth.append, 10)
 
     def _on_pose(self, msg: PoseStamped) -> None:
         stamp = conv.stamp_to_ns(msg.header.stamp)
-        if self.stamps and stamp == self.stamps[-1]:
-            return  # a re-publication of the step already answered
+        if self.stamps and stamp == self.stamps[-1]:  # a re-publication: the answer has not come
+            answer = self.policy(len(self.stamps) - 1, stamp)
+            if self.sent_unmatched and answer:
+                self.sent_unmatched = self.pub.get_subscription_count() == 0
+                self.pub.publish(answer[-1])
+            return
         self.stamps.append(stamp)
+        self.sent_unmatched = self.pub.get_subscription_count() == 0
         for command in self.policy(len(self.stamps) - 1, stamp):
             self.pub.publish(command)
 

@@ -33,6 +33,7 @@ from typing import Any
 from ship_gnc_common.realtime import checked_cores, pin_process
 
 DISCOVERY_RANGE = "LOCALHOST"
+RESEND_PERIOD_S = 0.5  # publish_until: wall seconds between resends of an unanswered input
 DOMAIN_RANGE = range(100, 200)  # Fast DDS allows domain ids up to 232 with default ports
 LOCK_DIR = Path(tempfile.gettempdir()) / "ship_gnc_domains"
 # set to a domain id to put a graph on that domain even if another graph holds it (e.g. to
@@ -331,6 +332,30 @@ class Graph:
             if time.monotonic() > deadline:
                 raise HarnessError(f"timed out after {timeout_s} s waiting for {what}")
             self.probe.spin_pending(0.02)
+
+    def publish_until(self, publish: Callable[[], None], condition: Callable[[], bool], timeout_s: float,
+                      what: str, resend_s: float = RESEND_PERIOD_S) -> None:
+        """``publish()``, then again every ``resend_s`` until ``condition()`` (e.g. the node's answer).
+
+        The probe's view of a match (:meth:`wait_for_publishers`) does not say that the node's
+        writer has matched the probe's reader: discovery runs on each side separately, and a
+        volatile sample sent before the writer's side matched never reaches that reader.  So a
+        request/answer check sends its input again, as the lockstep plant re-sends its step;
+        the nodes' repeat rule (a stamp already answered gets the same answer, counted once)
+        makes that safe.  Resend only inputs the node answers that way, not rejected ones.
+        """
+        publish()
+        due = time.monotonic() + resend_s
+
+        def answered() -> bool:
+            nonlocal due
+            if condition():
+                return True
+            if time.monotonic() >= due:
+                publish()
+                due = time.monotonic() + resend_s
+            return False
+        self.wait_until(answered, timeout_s, what)
 
     def wait_for_message(self, topic: str, msg_type: type, timeout_s: float,
                          qos: Any = None) -> Any:
