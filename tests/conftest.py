@@ -34,6 +34,21 @@ def supply():
     return load_vessel(CONFIG / "vessels" / "supply_vessel.yaml")
 
 
+@pytest.fixture
+def leased_domain():
+    """A ROS domain id of this test's own, leased as the harness leases a graph's (100-199,
+    file lock): a process a test starts outside a Graph (a node refusing to start, a replay)
+    never shares a domain with a graph another test or a parallel suite runs on this machine
+    (a fixed id such as 41 or 42, the Makefile's default, could be anyone's)."""
+    from ship_gnc_bringup.harness import DomainLease
+
+    lease = DomainLease()
+    try:
+        yield lease.domain_id
+    finally:
+        lease.release()
+
+
 def wait_until_matched(publisher, subscription, probes, timeout_s: float = 30.0) -> None:
     """Spin ``probes`` until ``publisher`` and ``subscription`` have matched each other
     (discovery takes 0.1 to ~2 s here: a condition, never a fixed sleep)."""

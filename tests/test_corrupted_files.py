@@ -98,10 +98,10 @@ def test_the_real_command_refuses_in_one_line_before_any_node_starts(tmp_path, m
     assert time.monotonic() - started < 60.0
 
 
-def test_a_node_refuses_the_same_files_at_its_own_start_up(tmp_path):
+def test_a_node_refuses_the_same_files_at_its_own_start_up(tmp_path, leased_domain):
     """The guidance node loads the scenario itself, the plant checks its own disturbances, the
     MPC loads its vessel: each refuses at its own start-up, in one line, exit 2."""
-    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "41"}
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(leased_domain)}
     scenario = _scenario(tmp_path, limits={"time_s": True})
     ferry = (CONFIG / "vessels" / "ropax_ferry.yaml").read_text()
     vessel = _write(tmp_path, "vessel.yaml", ferry.replace("- [0.0358, 0.0, 0.0]", "- [1.0e300, 0.0, 0.0]", 1))

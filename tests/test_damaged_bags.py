@@ -33,12 +33,12 @@ def test_the_damaged_bag_corpus_is_handled_cleanly(tmp_path):
     assert flagged and all(r["flagged"] and r["message"] for r in flagged)
 
 
-def _ship_gnc(*args: str) -> subprocess.CompletedProcess:
-    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "42"}
+def _ship_gnc(domain: int, *args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(domain)}
     return subprocess.run([str(SHIP_GNC), *args], capture_output=True, text=True, timeout=120, env=env)
 
 
-def test_the_real_commands_on_damaged_bags(tmp_path):
+def test_the_real_commands_on_damaged_bags(tmp_path, leased_domain):
     cases, _ = build_bag_corpus(tmp_path)
     by_name = {c.name: tmp_path / c.path for c in cases}
     flipped = next(tmp_path / c.path for c in cases if c.name.startswith("bit 3 flipped"))
@@ -47,21 +47,22 @@ def test_the_real_commands_on_damaged_bags(tmp_path):
                        ("late stamp", by_name["a log time 30 years after the others"]),
                        ("unknown type", by_name["foreign: an unknown ROS type"])):
         started = time.monotonic()
-        done = _ship_gnc("replay", str(path))
+        done = _ship_gnc(leased_domain, "replay", str(path))
         lines = done.stderr.strip().splitlines()
         assert done.returncode == 2 and len(lines) == 1 and str(path.name) in lines[0], (name, done.stderr)
         assert "Traceback" not in done.stdout + done.stderr and time.monotonic() - started < 60.0
     for name, path in (("garbage", by_name["garbage"]), ("empty", by_name["empty"]),
                        ("foreign", by_name["foreign: JSON messages"])):
-        done = _ship_gnc("report", str(path))
+        done = _ship_gnc(leased_domain, "report", str(path))
         lines = done.stderr.strip().splitlines()
         assert done.returncode == 2 and len(lines) == 1 and path.name in lines[0], (name, done.stderr)
         assert "Traceback" not in done.stdout + done.stderr
-    done = _ship_gnc("report", str(flipped))  # what is readable is reported, and the exit code says partial
+    # what is readable is reported, and the exit code says partial
+    done = _ship_gnc(leased_domain, "report", str(flipped))
     assert done.returncode == 2 and "DAMAGED" in done.stdout and "CRC" in done.stdout.replace("crc", "CRC")
     assert len(done.stderr.strip().splitlines()) == 1 and flipped.name in done.stderr
     assert "Traceback" not in done.stdout + done.stderr
-    done = _ship_gnc("replay", str(tmp_path / "pristine"), "--rate", "1000")
+    done = _ship_gnc(leased_domain, "replay", str(tmp_path / "pristine"), "--rate", "1000")
     assert done.returncode == 0 and "replayed 240 messages" in done.stdout, done.stderr
-    done = _ship_gnc("replay", str(tmp_path / "pristine"), "--rate", "0")
+    done = _ship_gnc(leased_domain, "replay", str(tmp_path / "pristine"), "--rate", "0")
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1 and "rate" in done.stderr

@@ -66,12 +66,12 @@ def test_specs_refuse_wrong_types_choices_and_elements():
 
 
 @pytest.fixture
-def context(monkeypatch):
+def context(monkeypatch, leased_domain):
     # as a node process started with these arguments (rclpy.init reads sys.argv)
     monkeypatch.setattr("sys.argv", ["node", "--ros-args", "-p", "guidance:lookahead_m:=50",
                                      "-p", "guidance:use_sim_time:=false"])
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=199)
+    rclpy.init(context=ctx, domain_id=leased_domain)
     yield ctx
     ctx.try_shutdown()
 
@@ -116,9 +116,9 @@ def test_overrides_are_found_without_private_attributes_and_checked(context):
         other.destroy_node()
 
 
-def test_bad_overrides_refuse_the_start_naming_the_parameter():
+def test_bad_overrides_refuse_the_start_naming_the_parameter(leased_domain):
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=199, args=["--ros-args", "-p", "recorder:flush_period_s:=-1.0"])
+    rclpy.init(context=ctx, domain_id=leased_domain, args=["--ros-args", "-p", "recorder:flush_period_s:=-1.0"])
     node = _node(ctx, "recorder")
     try:
         with pytest.raises(ConfigError, match="flush_period_s.*must be > 0"):
