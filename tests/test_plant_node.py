@@ -26,16 +26,23 @@ FAST = {"lockstep_wait_timeout_s": 10.0, "lockstep_republish_period_s": 0.1, "di
 
 
 class Commander:
-    """Answers each new measurement stamp with ``policy(step_index, stamp_ns)`` messages."""
+    """Answers each new measurement stamp with ``policy(step_index, stamp_ns)`` messages.
+
+    Keep-all subscriptions: a test process held up by load loses no measurement (a keep-last
+    queue of 10 dropped real-time steps behind a half-second stall).
+    """
 
     def __init__(self, graph: Graph, policy) -> None:
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
         node = graph.probe.node
         self.pub = node.create_publisher(WrenchStamped, "/ship/thrust_cmd", 10)
         self.policy = policy
         self.stamps: list[int] = []
         self.truth: list[Odometry] = []
-        node.create_subscription(PoseStamped, "/ship/pose", self._on_pose, 10)
-        node.create_subscription(Odometry, "/ship/ground_truth", self.truth.append, 10)
+        keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        node.create_subscription(PoseStamped, "/ship/pose", self._on_pose, keep_all)
+        node.create_subscription(Odometry, "/ship/ground_truth", self.truth.append, keep_all)
 
     def _on_pose(self, msg: PoseStamped) -> None:
         stamp = conv.stamp_to_ns(msg.header.stamp)
@@ -153,10 +160,12 @@ def test_command_timeout_drops_thrust_to_zero():
 
 
 def test_realtime_mode_accepts_fresh_commands_and_paces_the_clock():
-    # command_max_age_s is sim time: 30 s at 20x is 1.5 s of wall time for the answer to come
-    # back (1 s of sim time would be a 50 ms wall deadline)
+    # command_max_age_s is sim time: 300 s at 20x is 15 s of wall time for the answer to come
+    # back, far more than a loaded machine holds this test process up (30 s, 1.5 s of wall
+    # time, was a deadline: a stalled Commander's fresh answers arrived stale and were counted
+    # as rejected; 1 s of sim time would be a 50 ms wall deadline)
     overrides = {"clock_mode": "realtime", "real_time_factor": 20.0, "step_period_s": 1.0,
-                 "integration_dt_s": 0.1, "command_max_age_s": 30.0}
+                 "integration_dt_s": 0.1, "command_max_age_s": 300.0}
     with Graph() as graph:
         graph.start(plant(overrides))
         diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)
