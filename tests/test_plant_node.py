@@ -28,6 +28,11 @@ FAST = {"lockstep_wait_timeout_s": 10.0, "lockstep_republish_period_s": 0.1, "di
 class Commander:
     """Answers each new measurement stamp with ``policy(step_index, stamp_ns)`` messages.
 
+    A step is answered only once the command publisher has matched the plant's subscription:
+    the plant starts stepping as soon as it has discovered this publisher, and a command
+    published before the publisher's own side matched is lost (volatile), while each step is
+    answered once, so a lost first command left the lockstep plant waiting for ever.  The
+    plant re-publishes an unanswered measurement, which is answered once the match is there.
     Keep-all subscriptions: a test process held up by load loses no measurement (a keep-last
     queue of 10 dropped real-time steps behind a half-second stall).
     """
@@ -48,6 +53,8 @@ class Commander:
         stamp = conv.stamp_to_ns(msg.header.stamp)
         if self.stamps and stamp == self.stamps[-1]:
             return  # a re-publication of the step already answered
+        if self.pub.get_subscription_count() == 0:
+            return  # the answer would be lost: answer the plant's re-publication instead
         self.stamps.append(stamp)
         for command in self.policy(len(self.stamps) - 1, stamp):
             self.pub.publish(command)
