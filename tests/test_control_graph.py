@@ -28,6 +28,9 @@ from ship_gnc_common.nav_state import NavState
 DEG = math.pi / 180.0
 NS = conv.NS_PER_S
 PARAMS = [CONFIG / "ship_gnc.yaml"]
+# lockstep_wait_timeout_s of the tests that compare step by step: a dead node ends the run's
+# wait at once (liveness check), one stopped for good at the wait's own bound; a slow one is waited for
+LIVE_GRAPH_WAIT_S = 120.0
 REFERENCE = {"reference.mode": "fixed", "reference.x_east_m": 50.0, "reference.y_north_m": 50.0,
              "reference.yaw_enu_deg": 40.0}
 
@@ -39,8 +42,11 @@ def run_graph(duration_s: float, plant: dict | None = None, navigation: dict | N
     ``mpc_diagnostics``, if given, receives the MPC's last diagnostics values."""
     with Graph() as graph:
         # the plant steps only once the probe subscribes its ground truth, which the probe does
-        # after it has discovered the MPC's command publisher: the probe misses nothing
-        gate = {"lockstep_wait_for_subscribers": "ship/ground_truth"}
+        # after it has discovered the MPC's command publisher: the probe misses nothing.  It
+        # waits for each step's command as long as a live graph may take (the default 2 s of
+        # wall time was a deadline: an MPC held up that long by a loaded machine made the plant
+        # hold the last command, and the run was no longer the single-process loop's twin)
+        gate = {"lockstep_wait_for_subscribers": "ship/ground_truth", "lockstep_wait_timeout_s": LIVE_GRAPH_WAIT_S}
         graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=PARAMS,
                              overrides={**gate, **(plant or {})}))
         graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=PARAMS,
