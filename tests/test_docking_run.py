@@ -307,6 +307,7 @@ def _write_foreign_bag(directory: Path) -> None:
 
 
 def test_replay_republishes_the_bag(south_harbour_run):
+    from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
 
     from ship_gnc_bringup.harness import Graph
@@ -314,6 +315,10 @@ def test_replay_republishes_the_bag(south_harbour_run):
     expected = len(truth_series(south_harbour_run / "bag"))
     with Graph() as graph:
         received = graph.probe.record("/ship/ground_truth", Odometry)
+        # the replay starts once both topics a consumer of the run listens to have a matched
+        # subscriber (replay.WAITED_TOPICS): with the ground truth alone it waited the whole
+        # 30 s for a pose subscriber that never came, a fixed sleep instead of a condition
+        graph.probe.record("/ship/pose", PoseStamped)
         proc = subprocess.Popen([str(SHIP_GNC), "replay", str(south_harbour_run / "bag"), "--rate", "1000",
                                  "--wait-for-subscribers", "30"], env=graph.env, stdout=subprocess.PIPE, text=True)
         graph.wait_until(lambda: proc.poll() is not None, 120.0, "the replay to finish")
