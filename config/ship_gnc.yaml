@@ -11,6 +11,7 @@ plant:
     integration_dt_s: 0.1            # RK4 step (s)
     real_time_factor: 1.0            # realtime mode: sim seconds per wall second
     lockstep_wait_timeout_s: 2.0     # lockstep: wall seconds to wait for the step's command
+                                     # (time the plant itself was held up by load not counted)
     lockstep_republish_period_s: 0.25  # lockstep: re-send an unanswered step's measurement (wall s)
     lockstep_wait_for_commander: true  # lockstep: start stepping once a command publisher exists
     lockstep_wait_for_subscribers: ""  # lockstep: also wait for subscribers on these topics, as

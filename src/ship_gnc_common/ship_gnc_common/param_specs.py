@@ -148,7 +148,8 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "step_period_s": _pos("s", "control period: one state message and one command per step (= the MPC's Ts)"),
         "integration_dt_s": _pos("s", "RK4 step; step_period_s must be a whole multiple of it"),
         "real_time_factor": _pos("-", "realtime mode: simulated seconds per wall second", 1e6, live=True),
-        "lockstep_wait_timeout_s": _pos("s", "lockstep: wall seconds to wait for a step's command"),
+        "lockstep_wait_timeout_s": _pos("s", "lockstep: wall seconds to wait for a step's command (time the "
+                                               "plant's own process was held up does not count)"),
         "lockstep_republish_period_s": _pos("s", "lockstep: wall period of re-sending an unanswered measurement"),
         "lockstep_wait_for_commander": _b("lockstep: start stepping once a command publisher exists"),
         "lockstep_wait_for_subscribers": _s("lockstep: also wait for subscribers, 'topic[:count]' comma-separated"),

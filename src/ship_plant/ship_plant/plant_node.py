@@ -7,10 +7,10 @@ Two clock modes:
 
 * ``lockstep``: deterministic and as fast as the graph allows.  At each step the plant
   publishes /clock and the measurements stamped ``t_k``, then waits (wall time, at most
-  ``lockstep_wait_timeout_s``; for the very first command without limit, while the graph
-  connects) for the command stamped ``t_k``, re-publishing the same
-  measurement every ``lockstep_republish_period_s`` in case discovery dropped it, and
-  only then integrates one step.  Downstream nodes treat a repeated stamp as a repeat.
+  ``lockstep_wait_timeout_s`` while this process runs: see ``lockstep_wait.py``; for the very
+  first command without limit, while the graph connects) for the command stamped ``t_k``,
+  re-publishing the same measurement every ``lockstep_republish_period_s`` in case
+  discovery dropped it, and only then integrates one step.  Downstream nodes treat a repeated stamp as a repeat.
 * ``realtime``: integrates every ``integration_dt_s / real_time_factor`` wall seconds and
   applies the latest valid command (zero-order hold).
 
@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -49,6 +48,7 @@ from ship_gnc_common.topics import (
     STATE_QOS_DEPTH,
 )
 from ship_gnc_common.vessel import load_vessel
+from ship_plant.lockstep_wait import wait_for_command
 from ship_plant.model import ShipModel
 from ship_plant.plant_step import CommandInput, PlantBlock, PlantDiverged
 from ship_plant.settings import PlantSettings, plant_settings
@@ -127,24 +127,16 @@ class PlantNode(Node):
                                    f"{list(self.cfg.lockstep_wait_for_subscribers)}",
                                    throttle_duration_sec=self.cfg.log_throttle_s)
             executor.spin_once(timeout_sec=0.05)
-        republish_s = self.cfg.lockstep_republish_period_s
         while rclpy.ok():
             self.block.measure()
             self._publish_measurement()
-            start = time.monotonic()
-            next_republish = start + republish_s
             # Until the first valid command the graph is still connecting (discovery can take
             # seconds): wait as long as it takes, so every run starts from the same step.
             first = self.block.first_command_pending
-            deadline = math.inf if first else start + self.cfg.lockstep_wait_timeout_s
-            while rclpy.ok() and not self.block.command_received:
-                now = time.monotonic()
-                if now >= deadline:
-                    break
-                if now >= next_republish:
-                    self._publish_measurement()
-                    next_republish = now + republish_s
-                executor.spin_once(timeout_sec=min(deadline, next_republish) - now)
+            wait_for_command(lambda: self.block.command_received, lambda s: executor.spin_once(timeout_sec=s),
+                             self._publish_measurement, rclpy.ok,
+                             math.inf if first else self.cfg.lockstep_wait_timeout_s,
+                             self.cfg.lockstep_republish_period_s)
             if not self.block.command_received:
                 self.get_logger().warning(
                     f"no valid command for step t = {self.block.sim_ns / NS:.1f} s within "
