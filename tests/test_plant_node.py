@@ -147,23 +147,29 @@ def test_bad_commands_are_rejected_counted_and_never_integrated():
 
 
 def test_command_timeout_drops_thrust_to_zero():
+    """The last valid command is held for command_timeout_s (30 s), then the thrust is zero.
+    Each unanswered step costs one wait window (1 s of wall time); an answer that a loaded
+    machine delays past it is a missed step too (it held the last command, as designed), so
+    the hold is judged from the last command the plant accepted, as it reports it, not from
+    the step this test meant to answer last (a 1.5 s stall of the test process at step 2 made
+    that wrong)."""
     with Graph() as graph:
-        # each unanswered step costs one wait window (1 s of wall time): long enough that the
-        # three answered steps are never missed on a loaded machine
         graph.start(plant({"command_timeout_s": 30.0, "lockstep_wait_timeout_s": 1.0}))
         diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)
         thrust = graph.probe.record("/ship/thrust", WrenchStamped)
         Commander(graph, lambda k, stamp: [command([4e6, 0.0, 0.0], stamp)] if k < 3 else [])
-        # unanswered steps are re-published (same stamp) while the plant waits: wait on the stamp
-        graph.wait_until(lambda: any(conv.stamp_to_ns(m.header.stamp) >= 110 * NS for m in thrust.messages), 60.0,
-                         "the step at t = 110 s, most steps unanswered")
         values = latest_diagnostics(graph, diagnostics, "command_timed_out", lambda v: v == "true")
-    assert int(values["missed_steps"]) >= 2  # steps 3 and 4 went unanswered before the timeout
+        last = round(float(values["last_command_s"]))  # step 0 at least: the first command is waited for
+        zero_from = last + 30
+        # unanswered steps are re-published (same stamp) while the plant waits: wait on the stamp
+        graph.wait_until(lambda: any(conv.stamp_to_ns(m.header.stamp) >= (zero_from + 60) * NS
+                                     for m in thrust.messages), 60.0, f"the step at t = {zero_from + 60} s")
+    assert last in (0, 10, 20) and int(values["missed_steps"]) >= 2  # 2 steps at least went unanswered, held
     by_stamp = {conv.stamp_to_ns(m.header.stamp): m.wrench.force.x for m in thrust.messages}
-    rising = by_stamp[30 * NS]  # after three answered steps
-    # the command was held until t = 20 + 30 s, then zero: the thruster force decays
-    assert by_stamp[50 * NS] > rising
-    assert by_stamp[110 * NS] < 0.01 * by_stamp[50 * NS]
+    rising = by_stamp[(last + 10) * NS]  # after the last valid command
+    # the command was held until t = last + 30 s, then zero: the thruster force decays
+    assert by_stamp[zero_from * NS] > rising
+    assert by_stamp[(zero_from + 60) * NS] < 0.01 * by_stamp[zero_from * NS]
 
 
 def test_realtime_mode_accepts_fresh_commands_and_paces_the_clock():

@@ -137,5 +137,7 @@ class PlantBlock:
         }
         if self.first_missed_ns is not None:
             values["first_missed_step_s"] = f"{self.first_missed_ns / NS_PER_S:.3f}"
+        if self.hold.last_valid_ns is not None:  # the hold and its timeout run from here
+            values["last_command_s"] = f"{self.hold.last_valid_ns / NS_PER_S:.3f}"
         values.update({f"rejected_{r.value}": str(n) for r, n in sorted(rejected.items())})
         return message, values
