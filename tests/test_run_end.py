@@ -87,3 +87,37 @@ def test_a_contact_on_the_time_limit_step_is_a_collision():
     end = run_end(time_limit_s=500.0)
     feed(end, 600.0, x_at=lambda t: 960.0 if t >= 500.0 else 0.0)
     assert end.kind == "contact" and end.ended_at_s == 500.0
+
+
+def test_a_fresh_status_is_one_that_arrives_after_everything_already_queued():
+    """ship-gnc run stops the plant, then waits for one more MPC status so that the bag's
+    statistics cover every step.  A status already queued at the probe (published while the
+    plant still stepped, during the stop's wait) is not that one: the wait takes the queue
+    first, and returns on a status that arrives after it."""
+    from types import SimpleNamespace
+
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from ship_gnc_bringup.cli import _wait_for_fresh_status
+
+    def status(steps: int) -> DiagnosticArray:
+        return DiagnosticArray(status=[DiagnosticStatus(name="mpc: controller", message=str(steps))])
+
+    diags = SimpleNamespace(messages=[status(10)])
+    queued = [status(11), status(12)]  # arrived during the plant's stop, not taken yet
+    later = [status(20)]  # published after the plant's last step
+
+    def spin_pending(_timeout_s: float) -> None:
+        diags.messages.extend(queued)
+        queued.clear()
+
+    def spin_once(_timeout_s: float) -> None:
+        if queued:  # one queued message per spin, as rclpy takes them
+            diags.messages.append(queued.pop(0))
+        elif later:
+            diags.messages.append(later.pop(0))
+
+    mpc = SimpleNamespace(spec=SimpleNamespace(label="mpc"), alive=True)
+    graph = SimpleNamespace(processes=[mpc], probe=SimpleNamespace(spin_pending=spin_pending, spin_once=spin_once))
+    _wait_for_fresh_status(graph, diags, "mpc", timeout_s=5.0)
+    assert diags.messages[-1].status[0].message == "20"

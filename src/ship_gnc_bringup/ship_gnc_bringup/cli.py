@@ -401,9 +401,14 @@ def _wait_for_status(graph, diags, name_prefix: str, covers: Callable[[dict[str,
 
 def _wait_for_fresh_status(graph, diags, name_prefix: str, timeout_s: float = 5.0) -> None:
     """Wait (bounded) for a status from ``name_prefix`` newer than the ones received so far,
-    while that node lives."""
+    while that node lives.
+
+    "So far" includes every message already queued at this probe: the wait before this one
+    (the plant's stop) did not spin it, and a status taken from that queue was published
+    before it, while the plant still stepped, so it was no newer than the ones before."""
     def statuses() -> int:
         return sum(1 for a in diags.messages for s in a.status if s.name.startswith(name_prefix))
+    graph.probe.spin_pending(0.0)
     before = statuses()
     node = next((p for p in graph.processes if p.spec.label == name_prefix), None)
     deadline = time.monotonic() + timeout_s
