@@ -118,10 +118,18 @@ def test_dogleg_channel_docks(tmp_path):
     check_docked(tmp_path / "run")
 
 
+# a scenario addition for the runs that are compared step by step: the plant waits for each
+# step's command as long as a live graph may take (with the default 2 s of wall time, a node
+# held up that long by load, yet not long enough for the run monitor to call it frozen, made
+# the plant hold the last command: the runs were no longer each other's or the direct run's twin)
+PATIENT_PLANT = "  plant: {lockstep_wait_timeout_s: 120.0}\n"
+
+
 def test_two_lockstep_runs_are_identical(tmp_path):
     runs = []
+    scenario = scenario_copy(tmp_path, "open_water_step", extra=PATIENT_PLANT)
     for k in range(2):
-        result = ship_gnc("run", "open_water_step", "--out", str(tmp_path / f"run{k}"))
+        result = ship_gnc("run", str(scenario), "--out", str(tmp_path / f"run{k}"))
         assert result.returncode == 0, result.stdout[-2000:]
         series = truth_series(tmp_path / f"run{k}" / "bag")
         # a step the plant re-sent while the graph connected is recorded twice: keep one

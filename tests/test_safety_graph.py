@@ -4,7 +4,7 @@ thrust need, guidance aborts on it, and ``ship-gnc run`` ends as the direct simu
 from __future__ import annotations
 
 import numpy as np
-from test_docking_run import scenario_copy, ship_gnc
+from test_docking_run import PATIENT_PLANT, scenario_copy, ship_gnc
 
 from ship_gnc_bringup.bag_read import read_bag
 from ship_gnc_bringup.direct import run_direct
@@ -13,7 +13,7 @@ CROSS_CURRENT_1 = ("disturbances: {}", "disturbances: {current: {speed_mps: 1.0,
 
 
 def test_a_current_too_strong_for_the_thrusters_aborts_in_open_water_on_both_transports(tmp_path):
-    scenario = scenario_copy(tmp_path, "south_harbour", replace=CROSS_CURRENT_1)
+    scenario = scenario_copy(tmp_path, "south_harbour", replace=CROSS_CURRENT_1, extra=PATIENT_PLANT)
     graph = ship_gnc("run", str(scenario), "--out", str(tmp_path / "graph"), "--progress-period", "30")
     assert graph.returncode == 5 and "outcome: aborted: thrust authority: sway" in graph.stdout, \
         graph.stdout[-2000:] + graph.stderr
