@@ -339,7 +339,10 @@ def test_a_bad_study_file_stops_the_command_before_any_case(tmp_path):
 def test_the_graph_runs_a_case_as_the_direct_simulator_does(tmp_path):
     """--graph: the case through ship-gnc run's processes; outcome and figures from its
     report.json, equal to the direct run of the same case."""
-    study = load_study(study_file(tmp_path, {"base": {"limits": {"time_s": 400.0}},
+    # the plant waits for each command as long as a live graph may take (test_docking_run's
+    # PATIENT_PLANT): compared step by step, a silent missed step would be a different run
+    study = load_study(study_file(tmp_path, {"base": {"limits": {"time_s": 400.0},
+                                                      "plant": {"lockstep_wait_timeout_s": 120.0}},
                                              "grid": {"current_speed_mps": [0.3], "current_toward_deg": [90.0]}}),
                        PRESETS)
     check_cases(study, graph=True)
