@@ -10,7 +10,8 @@ Two clock modes:
   ``lockstep_wait_timeout_s`` while this process runs: see ``lockstep_wait.py``; for the very
   first command without limit, while the graph connects) for the command stamped ``t_k``,
   re-publishing the same measurement every ``lockstep_republish_period_s`` in case
-  discovery dropped it, and only then integrates one step.  Downstream nodes treat a repeated stamp as a repeat.
+  discovery dropped it, and only then integrates one step.  Downstream nodes treat a
+  repeated stamp as a repeat.
 * ``realtime``: integrates every ``integration_dt_s / real_time_factor`` wall seconds and
   applies the latest valid command (zero-order hold).
 
