@@ -118,10 +118,18 @@ def test_dogleg_channel_docks(tmp_path):
     check_docked(tmp_path / "run")
 
 
+# a scenario addition for the runs that are compared step by step: the plant waits for each
+# step's command as long as a live graph may take (with the default 2 s of wall time, a node
+# held up that long by load, yet not long enough for the run monitor to call it frozen, made
+# the plant hold the last command: the runs were no longer each other's or the direct run's twin)
+PATIENT_PLANT = "  plant: {lockstep_wait_timeout_s: 120.0}\n"
+
+
 def test_two_lockstep_runs_are_identical(tmp_path):
     runs = []
+    scenario = scenario_copy(tmp_path, "open_water_step", extra=PATIENT_PLANT)
     for k in range(2):
-        result = ship_gnc("run", "open_water_step", "--out", str(tmp_path / f"run{k}"))
+        result = ship_gnc("run", str(scenario), "--out", str(tmp_path / f"run{k}"))
         assert result.returncode == 0, result.stdout[-2000:]
         series = truth_series(tmp_path / f"run{k}" / "bag")
         # a step the plant re-sent while the graph connected is recorded twice: keep one
@@ -307,6 +315,7 @@ def _write_foreign_bag(directory: Path) -> None:
 
 
 def test_replay_republishes_the_bag(south_harbour_run):
+    from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
 
     from ship_gnc_bringup.harness import Graph
@@ -314,6 +323,10 @@ def test_replay_republishes_the_bag(south_harbour_run):
     expected = len(truth_series(south_harbour_run / "bag"))
     with Graph() as graph:
         received = graph.probe.record("/ship/ground_truth", Odometry)
+        # the replay starts once both topics a consumer of the run listens to have a matched
+        # subscriber (replay.WAITED_TOPICS): with the ground truth alone it waited the whole
+        # 30 s for a pose subscriber that never came, a fixed sleep instead of a condition
+        graph.probe.record("/ship/pose", PoseStamped)
         proc = subprocess.Popen([str(SHIP_GNC), "replay", str(south_harbour_run / "bag"), "--rate", "1000",
                                  "--wait-for-subscribers", "30"], env=graph.env, stdout=subprocess.PIPE, text=True)
         graph.wait_until(lambda: proc.poll() is not None, 120.0, "the replay to finish")

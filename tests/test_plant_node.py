@@ -28,33 +28,34 @@ FAST = {"lockstep_wait_timeout_s": 10.0, "lockstep_republish_period_s": 0.1, "di
 class Commander:
     """Answers each new measurement stamp with ``policy(step_index, stamp_ns)`` messages.
 
-    The plant starts stepping once its reader sees this publisher, which can be before this
-    writer has matched that reader (discovery runs on each side separately), and an answer
-    sent then is lost: a measurement published again after such an answer is answered again
-    (the policy's last message, the valid command).  An answer sent while matched is reliable
-    (it is only late) and is never sent twice, so the plant's rejection counts stay exact.
+    A step is answered only once the command publisher has matched the plant's subscription:
+    the plant starts stepping as soon as it has discovered this publisher, and a command
+    published before the publisher's own side matched is lost (volatile), while each step is
+    answered once, so a lost first command left the lockstep plant waiting for ever.  The
+    plant re-publishes an unanswered measurement, which is answered once the match is there.
+    Keep-all subscriptions: a test process held up by load loses no measurement (a keep-last
+    queue of 10 dropped real-time steps behind a half-second stall).
     """
 
     def __init__(self, graph: Graph, policy) -> None:
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
         node = graph.probe.node
         self.pub = node.create_publisher(WrenchStamped, "/ship/thrust_cmd", 10)
         self.policy = policy
         self.stamps: list[int] = []
-        self.sent_unmatched = False  # the last answer went out before this writer matched a reader
         self.truth: list[Odometry] = []
-        node.create_subscription(PoseStamped, "/ship/pose", self._on_pose, 10)
-        node.create_subscription(Odometry, "/ship/ground_truth", self.truth.append, 10)
+        keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        node.create_subscription(PoseStamped, "/ship/pose", self._on_pose, keep_all)
+        node.create_subscription(Odometry, "/ship/ground_truth", self.truth.append, keep_all)
 
     def _on_pose(self, msg: PoseStamped) -> None:
         stamp = conv.stamp_to_ns(msg.header.stamp)
-        if self.stamps and stamp == self.stamps[-1]:  # a re-publication: the answer has not come
-            answer = self.policy(len(self.stamps) - 1, stamp)
-            if self.sent_unmatched and answer:
-                self.sent_unmatched = self.pub.get_subscription_count() == 0
-                self.pub.publish(answer[-1])
-            return
+        if self.stamps and stamp == self.stamps[-1]:
+            return  # a re-publication of the step already answered
+        if self.pub.get_subscription_count() == 0:
+            return  # the answer would be lost: answer the plant's re-publication instead
         self.stamps.append(stamp)
-        self.sent_unmatched = self.pub.get_subscription_count() == 0
         for command in self.policy(len(self.stamps) - 1, stamp):
             self.pub.publish(command)
 
@@ -146,30 +147,38 @@ def test_bad_commands_are_rejected_counted_and_never_integrated():
 
 
 def test_command_timeout_drops_thrust_to_zero():
+    """The last valid command is held for command_timeout_s (30 s), then the thrust is zero.
+    Each unanswered step costs one wait window (1 s of wall time); an answer that a loaded
+    machine delays past it is a missed step too (it held the last command, as designed), so
+    the hold is judged from the last command the plant accepted, as it reports it, not from
+    the step this test meant to answer last (a 1.5 s stall of the test process at step 2 made
+    that wrong)."""
     with Graph() as graph:
-        # each unanswered step costs one wait window (1 s of wall time): long enough that the
-        # three answered steps are never missed on a loaded machine
         graph.start(plant({"command_timeout_s": 30.0, "lockstep_wait_timeout_s": 1.0}))
         diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)
         thrust = graph.probe.record("/ship/thrust", WrenchStamped)
         Commander(graph, lambda k, stamp: [command([4e6, 0.0, 0.0], stamp)] if k < 3 else [])
-        # unanswered steps are re-published (same stamp) while the plant waits: wait on the stamp
-        graph.wait_until(lambda: any(conv.stamp_to_ns(m.header.stamp) >= 110 * NS for m in thrust.messages), 60.0,
-                         "the step at t = 110 s, most steps unanswered")
         values = latest_diagnostics(graph, diagnostics, "command_timed_out", lambda v: v == "true")
-    assert int(values["missed_steps"]) >= 2  # steps 3 and 4 went unanswered before the timeout
+        last = round(float(values["last_command_s"]))  # step 0 at least: the first command is waited for
+        zero_from = last + 30
+        # unanswered steps are re-published (same stamp) while the plant waits: wait on the stamp
+        graph.wait_until(lambda: any(conv.stamp_to_ns(m.header.stamp) >= (zero_from + 60) * NS
+                                     for m in thrust.messages), 60.0, f"the step at t = {zero_from + 60} s")
+    assert last in (0, 10, 20) and int(values["missed_steps"]) >= 2  # 2 steps at least went unanswered, held
     by_stamp = {conv.stamp_to_ns(m.header.stamp): m.wrench.force.x for m in thrust.messages}
-    rising = by_stamp[30 * NS]  # after three answered steps
-    # the command was held until t = 20 + 30 s, then zero: the thruster force decays
-    assert by_stamp[50 * NS] > rising
-    assert by_stamp[110 * NS] < 0.01 * by_stamp[50 * NS]
+    rising = by_stamp[(last + 10) * NS]  # after the last valid command
+    # the command was held until t = last + 30 s, then zero: the thruster force decays
+    assert by_stamp[zero_from * NS] > rising
+    assert by_stamp[(zero_from + 60) * NS] < 0.01 * by_stamp[zero_from * NS]
 
 
 def test_realtime_mode_accepts_fresh_commands_and_paces_the_clock():
-    # command_max_age_s is sim time: 30 s at 20x is 1.5 s of wall time for the answer to come
-    # back (1 s of sim time would be a 50 ms wall deadline)
+    # command_max_age_s is sim time: 300 s at 20x is 15 s of wall time for the answer to come
+    # back, far more than a loaded machine holds this test process up (30 s, 1.5 s of wall
+    # time, was a deadline: a stalled Commander's fresh answers arrived stale and were counted
+    # as rejected; 1 s of sim time would be a 50 ms wall deadline)
     overrides = {"clock_mode": "realtime", "real_time_factor": 20.0, "step_period_s": 1.0,
-                 "integration_dt_s": 0.1, "command_max_age_s": 30.0}
+                 "integration_dt_s": 0.1, "command_max_age_s": 300.0}
     with Graph() as graph:
         graph.start(plant(overrides))
         diagnostics = graph.probe.record("/diagnostics", DiagnosticArray)
