@@ -240,7 +240,10 @@ def test_navigation_rejects_non_finite_and_wrong_frame_measurements():
         thrust_pub = node.create_publisher(WrenchStamped, "/ship/thrust", 10)
         states = graph.probe.record("/navigation/state", Float64MultiArray)
         diags = graph.probe.record("/diagnostics", DiagnosticArray)
-        graph.wait_for_subscribers("/ship/thrust", 1, 20.0)
+        # each of the three publishers matched: a message sent before its own writer matched
+        # the node's reader is lost (the thrust's match says nothing about the pose's)
+        for topic in ("/ship/pose", "/ship/twist", "/ship/thrust"):
+            graph.wait_for_subscribers(topic, 1, 20.0)
         graph.wait_for_publishers("/navigation/state", 1, 20.0)
         bad_pose = conv.pose_to_msg(np.array([math.nan, 0.0, 0.0]), 0, "map")
         pose_pub.publish(bad_pose)
