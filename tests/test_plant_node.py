@@ -89,7 +89,12 @@ def test_lockstep_steps_exactly_and_matches_the_model():
         report = graph.stop()
     assert report["plant"][0] == 0, "plant must exit cleanly on SIGINT"
     assert cmd.stamps[: steps + 1] == [k * 10 * NS for k in range(steps + 1)]
-    assert [conv.stamp_to_ns(c.clock) for c in clock.messages[:5]] == [k * 10 * NS for k in range(5)]
+    # while it waits for a step's command the plant re-sends that step's measurement and
+    # /clock (a loaded machine answers later than the 0.1 s re-publish period): the same
+    # time again, never an earlier one
+    times = [conv.stamp_to_ns(c.clock) for c in clock.messages]
+    assert times == sorted(times)
+    assert list(dict.fromkeys(times))[:5] == [k * 10 * NS for k in range(5)]
     expected = reference_trajectory(taus, 10.0)
     truth_by_stamp = {conv.stamp_to_ns(o.header.stamp): o for o in cmd.truth}
     for k in (1, 10, steps):
