@@ -34,14 +34,20 @@ class Commander:
         self.policy = policy
         self.stamps: list[int] = []
         self.truth: list[Odometry] = []
+        self.delivered = False  # the last step's answer went to a matched reader
         node.create_subscription(PoseStamped, "/ship/pose", self._on_pose, 10)
         node.create_subscription(Odometry, "/ship/ground_truth", self.truth.append, 10)
 
     def _on_pose(self, msg: PoseStamped) -> None:
         stamp = conv.stamp_to_ns(msg.header.stamp)
-        if self.stamps and stamp == self.stamps[-1]:
+        repeat = bool(self.stamps) and stamp == self.stamps[-1]
+        if repeat and self.delivered:
             return  # a re-publication of the step already answered
-        self.stamps.append(stamp)
+        # the plant may see this publisher (discovery) before the publisher has matched the
+        # plant's reader: an answer sent then is lost, so answer the re-publication again
+        if not repeat:
+            self.stamps.append(stamp)
+        self.delivered = self.pub.get_subscription_count() > 0
         for command in self.policy(len(self.stamps) - 1, stamp):
             self.pub.publish(command)
 
