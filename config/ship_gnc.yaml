@@ -209,7 +209,7 @@ guidance:
     entry_extension_ship_lengths: 4.0  # the berth line is extended this far behind the approach point
                                      # (steps of half a ship length) for entry points needing no turn
     turning_candidates: 4            # open-water turning points tried when no direct route fits the hull
-    planning_time_budget_s: 5.0      # route planning refuses (naming this) when it takes longer (wall s)
+    planning_time_budget_s: 5.0      # route planning refuses (naming this) when it takes longer (CPU s of the planner)
     thin_waypoints: true
     thin_keep_clearance_share: 0.75  # a thinned leg keeps this share of the skipped path's hull clearance
     thin_clearance_cap_m: 40.0       # ... up to safety margin + this (open water corners may be cut)

@@ -168,6 +168,24 @@ def test_planning_time_budget_is_a_named_refusal():
                    ferry(planning_time_budget_s=1e-4))
 
 
+def test_the_planning_budget_is_the_planners_cpu_time_not_the_wall_clock(monkeypatch):
+    """A loaded machine keeps the planner off its core for seconds (a 2 s dead-end refusal
+    took 3 to 8.5 s of wall time under load, past the 5 s budget): the same work must give
+    the same route or refusal.  Here the wall clock jumps a minute at every reading."""
+    import itertools
+    import time
+
+    harbour, y = wall_harbour(30.0)
+    start, berth = (1500.0, -1200.0, math.pi), (-500.0, y, 0.0)
+    idle = plan_route(harbour, start, berth, ferry())
+    readings = itertools.count(0.0, 60.0)
+    monkeypatch.setattr(time, "perf_counter", lambda: next(readings))
+    monkeypatch.setattr(time, "monotonic", lambda: next(readings))
+    held_off = plan_route(harbour, start, berth, ferry())
+    assert held_off.waypoints == idle.waypoints
+    assert held_off.planning_time_s >= 60.0  # the jumping clock was read; the budget did not use it
+
+
 def test_route_length_includes_the_first_leg():
     harbour, y = wall_harbour(30.0)
     start = (1500.0, -1200.0, math.pi)

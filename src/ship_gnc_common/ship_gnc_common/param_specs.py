@@ -307,7 +307,8 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "entry_extension_ship_lengths": _nonneg("ship lengths", "the berth line is extended this far behind the "
                                                 "approach point for entry points needing no turn"),
         "turning_candidates": _i("open-water turning points tried when no direct route fits the hull", 0, 100_000),
-        "planning_time_budget_s": _pos("s", "route planning refuses, naming this, when it takes longer (wall)"),
+        "planning_time_budget_s": _pos("s", "route planning refuses, naming this, when it takes more CPU time "
+                                       "of its thread (a loaded machine does not refuse more)"),
         "thin_waypoints": _b("drop waypoints the straight leg past them does not need"),
         "thin_keep_clearance_share": _f("-", "a thinned leg keeps this share of the skipped path's hull clearance",
                                         0.0, 1.0),

@@ -33,7 +33,7 @@
    when it turns; the start, at rest, the berth margin); legs keep it too, except within
    ``slow_zone_m`` of the berth along the route (three ship lengths, where the speed
    schedule holds the ship at 1 m/s or less), where they keep the berth margin.  The search
-   is bounded (expansions, ``planning_time_budget_s``).
+   is bounded (expansions, ``planning_time_budget_s`` of the planning thread's CPU time).
 6. Yaw per waypoint: the path tangent (or the slope of the nearest bound, thesis), the
    outgoing heading after turns over 45 deg (the ship turns at the pivot before it leaves).
 
@@ -190,14 +190,16 @@ class _Context:
     s: PlannerSettings
     index: ObstacleIndex
     hull: HullShape
-    deadline: float
-    started: float
+    deadline: float  # time.thread_time() at which the budget is spent (CPU s of the planning thread)
+    started: float  # time.perf_counter() at the start (the route reports its wall planning time)
     miss: _Miss = field(default_factory=_Miss)
     final_turn_limits: dict = field(default_factory=dict)
     expansions_left: int = MAX_EXPANSIONS_TOTAL
 
     def check_time(self, stage: str) -> None:
-        if time.perf_counter() > self.deadline:
+        # the planner's own CPU time, not wall time: a loaded machine that keeps the planner off
+        # its core for seconds must not turn a route that plans on an idle one into a refusal
+        if time.thread_time() > self.deadline:
             raise PlanningError(f"route planning exceeded planning_time_budget_s = {self.s.planning_time_budget_s:g} s "
                                 f"({stage}): raise planning_time_budget_s or sample_spacing_m")
 
@@ -261,7 +263,8 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
     if s.approach not in APPROACH_MODES:
         raise PlanningError(f"berth approach must be one of {APPROACH_MODES}, not {s.approach!r}")
     started = time.perf_counter()
-    ctx = _Context(harbour, s, ObstacleIndex(harbour), s.hull, started + s.planning_time_budget_s, started)
+    deadline = time.thread_time() + s.planning_time_budget_s
+    ctx = _Context(harbour, s, ObstacleIndex(harbour), s.hull, deadline, started)
     start_xy, berth_xy = np.array(start[:2], dtype=float), np.array(berth[:2], dtype=float)
     heading = np.array([math.cos(berth[2]), math.sin(berth[2])])
     sign = 1.0 if s.approach == "astern" else -1.0  # astern: the approach point lies ahead of the berth
