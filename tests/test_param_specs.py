@@ -14,6 +14,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from conftest import CONFIG
+from ship_gnc_bringup.harness import DomainLease
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.param_specs import ROS_OWNED, SPECS, ParamSpec
 from ship_gnc_common.ros_params import declare_live_parameters, declare_stack_parameters, given_overrides
@@ -66,12 +67,21 @@ def test_specs_refuse_wrong_types_choices_and_elements():
 
 
 @pytest.fixture
-def context(monkeypatch):
+def lease():
+    """A domain id leased like a graph's: these nodes are named plant, guidance, ... and a
+    fixed id from the harness's range could be a graph's of another suite on this machine."""
+    held = DomainLease()
+    yield held.domain_id
+    held.release()
+
+
+@pytest.fixture
+def context(monkeypatch, lease):
     # as a node process started with these arguments (rclpy.init reads sys.argv)
     monkeypatch.setattr("sys.argv", ["node", "--ros-args", "-p", "guidance:lookahead_m:=50",
                                      "-p", "guidance:use_sim_time:=false"])
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=199)
+    rclpy.init(context=ctx, domain_id=lease)
     yield ctx
     ctx.try_shutdown()
 
@@ -116,9 +126,9 @@ def test_overrides_are_found_without_private_attributes_and_checked(context):
         other.destroy_node()
 
 
-def test_bad_overrides_refuse_the_start_naming_the_parameter():
+def test_bad_overrides_refuse_the_start_naming_the_parameter(lease):
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=199, args=["--ros-args", "-p", "recorder:flush_period_s:=-1.0"])
+    rclpy.init(context=ctx, domain_id=lease, args=["--ros-args", "-p", "recorder:flush_period_s:=-1.0"])
     node = _node(ctx, "recorder")
     try:
         with pytest.raises(ConfigError, match="flush_period_s.*must be > 0"):
