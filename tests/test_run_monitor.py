@@ -380,3 +380,31 @@ def test_the_start_up_wait_counts_a_topic_whose_publisher_is_not_seen_yet_as_not
     assert _recorder_missing(FakeNode(), every) == ["/ship/thrust_cmd"]
     publishers["/ship/thrust_cmd"] = 2  # two publishers seen, one matched
     assert _recorder_missing(FakeNode(), every) == ["/ship/thrust_cmd"]
+
+
+def test_nodes_start_only_once_the_runs_two_probes_have_discovered_each_other():
+    """ship-gnc run starts no node before its probe and its monitor's probe list each other's
+    /diagnostics subscription by node name (one completed discovery round on the domain, then
+    an interference scan): a node started earlier could join a graph already there before
+    the monitor had found it, and that graph then stopped as well."""
+    from ship_gnc_bringup.cli import _probes_discovered
+
+    class Node:
+        def __init__(self, name: str) -> None:
+            self.name, self.sees = name, []
+
+        def get_name(self) -> str:
+            return self.name
+
+        def get_subscriptions_info_by_topic(self, topic: str) -> list:
+            assert topic == "/diagnostics"
+            return [SimpleNamespace(node_name=n) for n in (self.name, *self.sees)]
+
+    probe, heartbeat = Node("harness_probe_1"), Node("run_monitor_1")
+    assert not _probes_discovered(probe, heartbeat)  # each lists only its own subscription
+    probe.sees = ["run_monitor_1"]
+    assert not _probes_discovered(probe, heartbeat)  # one way round is not the round
+    heartbeat.sees = ["_NODE_NAME_UNKNOWN_"]
+    assert not _probes_discovered(probe, heartbeat)  # the endpoint, not yet its node's name
+    heartbeat.sees = ["harness_probe_1"]
+    assert _probes_discovered(probe, heartbeat)

@@ -155,6 +155,16 @@ def cmd_run(args: argparse.Namespace) -> int:
             # latched: never misses the change
             mission_states = graph.probe.record("/guidance/mission_state", DiagnosticArray, latched)
             diags = graph.probe.record("/diagnostics", DiagnosticArray)
+            # No node before one discovery round on the domain has completed: a node makes its
+            # endpoints as it starts, and a graph already on the domain that sees them stops
+            # too (a foreign /clock).  Under load the nodes started at once were up (the plant
+            # took the other graph's thrust commands) before this monitor had found the other
+            # graph, and both runs stopped.  This run's two probes, made just now, seeing each
+            # other's subscriptions by node name is that round; then one interference scan.
+            graph.wait_until(lambda: _probes_discovered(graph.probe.node, monitor.heartbeat_probe.node), 60.0,
+                             "this run's probes discovering each other")
+            monitor.scan_now()
+            monitor.check()
             graph.start(NodeSpec("ship_gnc_bringup", "recorder_node", name="recorder", params_files=[params],
                                  overrides=recorder, cpu_affinity=rest))
             graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params], overrides=plant,
@@ -367,6 +377,16 @@ def _died_outcome(graph, outcome: str) -> tuple[str, int]:
         why = recorder_failure_reason(recorder.output(), EXIT_RECORDER_FAILED)
         return f"{RECORDER_FAILED}: {why}", EXIT_RECORDER_FAILED
     return outcome, EXIT_NODE_FAILED
+
+
+def _probes_discovered(probe, heartbeat) -> bool:
+    """Each of the two probe nodes lists the other's /diagnostics subscription, named: one
+    discovery round (participants, endpoints, node names) has completed on the domain."""
+    from ship_gnc_bringup.run_monitor import DIAGNOSTICS_TOPIC
+
+    def sees(node, other) -> bool:
+        return any(i.node_name == other.get_name() for i in node.get_subscriptions_info_by_topic(DIAGNOSTICS_TOPIC))
+    return sees(probe, heartbeat) and sees(heartbeat, probe)
 
 
 def _recorder_missing(node, diags) -> list[str]:

@@ -379,6 +379,10 @@ class RunMonitor:
                 return RunStopped(f"{INTERFERENCE}: {reason} (ROS_DOMAIN_ID {self.graph.domain_id})")
         return None
 
+    def scan_now(self) -> None:
+        """Make the next check scan the graph's publishers (not one scan period later)."""
+        self._next_scan = -math.inf
+
     def _froze(self, label: str, now: float) -> RunStopped:
         age = now - self.last_beat[label] if label in self.last_beat else math.nan
         return RunStopped(f"{NODE_FAILED}: '{label}' froze (its process is stopped, e.g. by SIGSTOP; "
