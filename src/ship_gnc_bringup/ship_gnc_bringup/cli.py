@@ -54,6 +54,10 @@ LOCKSTEP_STATUS_PERIOD_S = 0.1
 # its bag, instead of both dying by SIGKILL two seconds in
 FAILURE_STOP_SIGINT_S = 1.5
 FAILURE_STOP_SIGTERM_S = 5.5
+# a run on a domain the user chose listens this long (wall s) before its nodes start: Fast
+# DDS's default participant announcement period (leaseDuration_announcementperiod, 3 s), so
+# a graph already there has announced itself at least once even if it answered us late
+SHARED_DOMAIN_LISTEN_S = 3.0
 
 
 def _config_file() -> Path:
@@ -165,6 +169,11 @@ def cmd_run(args: argparse.Namespace) -> int:
                              "this run's probes discovering each other")
             monitor.scan_now()
             monitor.check()
+            if graph.domain_chosen:
+                # a domain the user chose may hold a graph that this run has not discovered yet
+                # (a loaded machine answers a new participant late): listen for one of Fast
+                # DDS's periodic participant announcements before any node starts
+                _listen_for_other_graphs(graph, monitor, SHARED_DOMAIN_LISTEN_S)
             graph.start(NodeSpec("ship_gnc_bringup", "recorder_node", name="recorder", params_files=[params],
                                  overrides=recorder, cpu_affinity=rest))
             graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params], overrides=plant,
@@ -377,6 +386,18 @@ def _died_outcome(graph, outcome: str) -> tuple[str, int]:
         why = recorder_failure_reason(recorder.output(), EXIT_RECORDER_FAILED)
         return f"{RECORDER_FAILED}: {why}", EXIT_RECORDER_FAILED
     return outcome, EXIT_NODE_FAILED
+
+
+def _listen_for_other_graphs(graph, monitor, listen_s: float) -> None:
+    """Scan the domain for ``listen_s`` of wall time before the nodes start; raises the
+    monitor's :class:`RunStopped` (interference) when another graph's publishers show."""
+    until = time.monotonic() + listen_s
+
+    def listened() -> bool:
+        monitor.scan_now()
+        monitor.check()
+        return time.monotonic() >= until
+    graph.wait_until(listened, listen_s + 60.0, "the listen on the chosen domain")
 
 
 def _probes_discovered(probe, heartbeat) -> bool:

@@ -217,6 +217,9 @@ class Graph:
         else:
             self._lease = DomainLease(domain_id)
         self.domain_id = self._lease.domain_id
+        # an id chosen by the user (or forced) may carry other ROS traffic; a leased one is this
+        # machine's ship-gnc graphs' own, one graph at a time
+        self.domain_chosen = domain_id is not None or bool(forced)
         self.log_dir = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix="ship_gnc_graph_"))
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.env = {**os.environ, **(env or {}), "ROS_DOMAIN_ID": str(self.domain_id),
