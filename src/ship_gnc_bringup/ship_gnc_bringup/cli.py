@@ -429,15 +429,21 @@ def _recorder_missing(node, diags) -> list[str]:
     return missing
 
 
+def _wait_while_alive(graph, label: str, done: Callable[[], bool], timeout_s: float) -> None:
+    """Spin the probe until ``done()``, at most ``timeout_s``, while the node ``label`` lives
+    (the end-of-run waits: one that died has nothing more to send)."""
+    node = next((p for p in graph.processes if p.spec.label == label), None)
+    deadline = time.monotonic() + timeout_s
+    while not done() and node is not None and node.alive and time.monotonic() < deadline:
+        graph.probe.spin_once(0.05)
+
+
 def _wait_for_status(graph, diags, name_prefix: str, covers: Callable[[dict[str, str]], bool],
                      timeout_s: float = 5.0) -> None:
     """Wait (bounded) until the latest status from ``name_prefix`` satisfies ``covers``, while
     that node lives."""
-    node = next((p for p in graph.processes if p.spec.label == name_prefix), None)
-    deadline = time.monotonic() + timeout_s
-    while (not covers(latest_status_values(diags.messages, name_prefix)) and node is not None and node.alive
-           and time.monotonic() < deadline):
-        graph.probe.spin_once(0.05)
+    _wait_while_alive(graph, name_prefix, lambda: covers(latest_status_values(diags.messages, name_prefix)),
+                      timeout_s)
 
 
 def _wait_for_fresh_status(graph, diags, name_prefix: str, timeout_s: float = 5.0) -> None:
@@ -451,10 +457,7 @@ def _wait_for_fresh_status(graph, diags, name_prefix: str, timeout_s: float = 5.
         return sum(1 for a in diags.messages for s in a.status if s.name.startswith(name_prefix))
     graph.probe.spin_pending(0.0)
     before = statuses()
-    node = next((p for p in graph.processes if p.spec.label == name_prefix), None)
-    deadline = time.monotonic() + timeout_s
-    while statuses() == before and node is not None and node.alive and time.monotonic() < deadline:
-        graph.probe.spin_once(0.05)
+    _wait_while_alive(graph, name_prefix, lambda: statuses() != before, timeout_s)
 
 
 def _drain_recorder(graph, diags, expected: dict[str, int], timeout_s: float = 30.0) -> None:
@@ -463,11 +466,8 @@ def _drain_recorder(graph, diags, expected: dict[str, int], timeout_s: float = 3
     def behind() -> dict[str, int]:
         values = latest_status_values(diags.messages, "recorder")
         return {t: n for t, n in expected.items() if int(values.get(f"recorded {t}", 0)) < n}
-    recorder = next((p for p in graph.processes if p.spec.label == "recorder"), None)
-    deadline = time.monotonic() + timeout_s
     # a node may have died (that is what ended the run): only the recorder has to live
-    while behind() and recorder is not None and recorder.alive and time.monotonic() < deadline:
-        graph.probe.spin_once(0.05)
+    _wait_while_alive(graph, "recorder", lambda: not behind(), timeout_s)
     if behind():
         print(f"the recorder was still behind on {sorted(behind())} when it was stopped", file=sys.stderr)
 
