@@ -242,10 +242,10 @@ def test_many_random_directions_are_binned_around_the_circle(tmp_path):
 def test_table_columns_put_the_axes_before_the_results(tmp_path):
     study = small_study(tmp_path)
     columns = table_columns(study)
-    assert columns[:5] == ["index", "case_id", "current_speed_mps", "current_toward_deg", "noise_seed"]
+    assert columns[:6] == ["index", "case_id", "study", "current_speed_mps", "current_toward_deg", "noise_seed"]
     assert columns.count("current_speed_mps") == 1 and columns[-1] == "error"
     named = load_study(study_file(tmp_path, {"grid": {"wind_speed_mps": [1.0]}}), PRESETS)
-    assert table_columns(named)[:5] == ["index", "case_id", "wind_speed_mps", "current_speed_mps",
+    assert table_columns(named)[:6] == ["index", "case_id", "study", "wind_speed_mps", "current_speed_mps",
                                         "current_toward_deg"]
 
 

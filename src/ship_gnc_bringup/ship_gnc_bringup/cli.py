@@ -342,6 +342,9 @@ def cmd_run_direct(args: argparse.Namespace) -> int:
     result = run_direct(args.scenario, bag_dir=bag_dir)
     print(f"outcome: {result.outcome}; {result.sim_s:.0f} s simulated in {result.wall_s:.2f} s wall "
           f"(x{result.sim_s / max(result.wall_s, 1e-9):.0f}), direct")
+    if args.no_report:  # as the graph run: the bag is written, no report or figures
+        print(f"bag: {bag_dir}")
+        return result.exit_code
     try:
         rep, series = build_report(bag_dir)
         print(format_report(rep))
@@ -568,8 +571,8 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_BAD_INPUT
         print(f"ship-gnc run: recorder failed: {exc}", file=sys.stderr)
         return EXIT_RECORDER_FAILED
-    except KeyboardInterrupt:
-        return EXIT_NOT_DOCKED
+    except KeyboardInterrupt:  # before a command's own handling (a sweep's: 130 and the table kept)
+        return sweep_cli.EXIT_INTERRUPTED if args.command == "sweep" else EXIT_NOT_DOCKED
 
 
 if __name__ == "__main__":

@@ -10,46 +10,75 @@ history becomes ``unknown``/0, as rosbag2 writes it (play would warn on a zero d
 from __future__ import annotations
 
 import dataclasses
-import struct
 from pathlib import Path
 
 import yaml
-from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
 
 from ship_gnc_bringup.bag_format import BagWriter, QosProfile, parse_qos_yaml
-from ship_gnc_bringup.bag_read import BagScan, mcap_file
+from ship_gnc_bringup.bag_read import MCAP_MAGIC, BagScan, checked_mcap_file, records
 
 
 def recover(bag: str | Path, out: Path) -> tuple[int, BagScan]:
-    """Copy every complete record before the damage into a new bag directory ``out``."""
-    file = mcap_file(bag)
+    """Copy every readable message into a new bag directory ``out``.
+
+    The records come from :func:`bag_read.records`, the damaged-file path ``report`` and
+    ``replay`` share: a file that is not MCAP is refused (BagError) before ``out`` is made;
+    reading is bounded by the file's size (a length field no file holds is damage, not an
+    OverflowError or a huge read), a chunk whose CRC, compression or records are damaged is
+    skipped and counted (its messages are never copied), and the pass stops at the first
+    unreadable record outside chunks, saying where (``scan.problem``).  A channel whose
+    schema is missing or unreadable is left out and counted there too.  Only a failure to
+    write ``out`` (OSError) propagates."""
+    file, _ = checked_mcap_file(bag)
     scan = BagScan(file)
     writer = BagWriter(out)
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
+    dropped: list[str] = []
     count = 0
-    with open(file, "rb") as stream:
-        try:
-            for record in StreamReader(stream, skip_magic=False, emit_chunks=False).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                    schema = schemas[record.schema_id]
-                    writer.add_topic_as(record.topic, schema.name, schema.data.decode(),
-                                        _offered_qos(record.metadata.get("offered_qos_profiles", "")),
-                                        record.metadata.get("topic_type_hash", ""))
-                elif isinstance(record, Message) and record.channel_id in channels:
-                    writer.write(channels[record.channel_id].topic, record.data, record.log_time, record.publish_time)
-                    count += 1
-        except (McapError, EOFError, ValueError, OSError, KeyError, struct.error) as exc:
-            scan.truncated = True
-            scan.problem = f"stopped at a damaged or truncated record: {type(exc).__name__}: {exc}"
+    for record in records(file, scan):
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            if record.id in channels:
+                continue
+            if _add_channel(writer, record, schemas):
+                channels[record.id] = record
+            else:
+                dropped.append(record.topic)
+        elif isinstance(record, Message) and record.channel_id in channels:
+            writer.write(channels[record.channel_id].topic, record.data, record.log_time, record.publish_time)
+            count += 1
     writer.close()
+    if not scan.truncated and not _ends_complete(file):
+        scan.note("the file ends without its closing magic (cut after the data section): every message recovered")
+    if dropped:
+        scan.note(f"left out {len(dropped)} channels without a readable schema or topic name")
     scan.messages = count
     return count, scan
+
+
+def _ends_complete(file: Path) -> bool:
+    """True when the file ends with the MCAP magic, as a finished recording does."""
+    with open(file, "rb") as stream:
+        stream.seek(max(file.stat().st_size - len(MCAP_MAGIC), 0))
+        return stream.read() == MCAP_MAGIC
+
+
+def _add_channel(writer: BagWriter, channel: Channel, schemas: dict[int, Schema]) -> bool:
+    """The channel as a topic of the new bag; False when its schema is missing or its
+    schema, topic or metadata are not readable text."""
+    schema = schemas.get(channel.schema_id)
+    if schema is None:
+        return False
+    try:
+        writer.add_topic_as(channel.topic, schema.name, schema.data.decode(),
+                            _offered_qos(channel.metadata.get("offered_qos_profiles", "")),
+                            channel.metadata.get("topic_type_hash", ""))
+    except (ValueError, KeyError, TypeError, UnicodeError):
+        return False
+    return True
 
 
 def _offered_qos(text: str) -> list[QosProfile]:

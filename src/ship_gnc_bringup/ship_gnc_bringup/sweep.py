@@ -17,6 +17,7 @@ import json
 import math
 import multiprocessing
 import os
+import re
 import resource
 import shutil
 import subprocess
@@ -25,7 +26,7 @@ import tempfile
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -50,9 +51,10 @@ _cases_in_this_process = 0
 
 
 def table_columns(study: Study) -> list[str]:
-    """The result table's header: index, id, the axes, the effective current, the results."""
+    """The result table's header: index, id, the study's hash, the axes, the effective
+    current, the results."""
     extra = [c for c in CURRENT_COLUMNS if c not in study.axes]
-    return ["index", "case_id", *study.axes, *extra, *RESULT_COLUMNS]
+    return ["index", "case_id", "study", *study.axes, *extra, *RESULT_COLUMNS]
 
 
 def _worker_memory() -> dict:
@@ -147,8 +149,15 @@ class GraphRunner:
                 *self.extra_args]
         env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
         children = resource.getrusage(resource.RUSAGE_CHILDREN)
+        from ship_gnc_bringup import sweep_worker
+
         with open(case_dir / "run.log", "w") as log:
-            code = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT, env=env).returncode
+            child = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env)
+            sweep_worker._children.add(child)  # stopped by the worker's lifeline if the sweep dies
+            try:
+                code = child.wait()
+            finally:
+                sweep_worker._children.discard(child)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)  # ship-gnc run and the nodes it waited for
         cpu_s = after.ru_utime + after.ru_stime - children.ru_utime - children.ru_stime
         report_file = run_dir / "report.json"
@@ -172,33 +181,43 @@ def _start_fork_server() -> multiprocessing.context.BaseContext:
     instead of loading them before its first case."""
     import multiprocessing.forkserver
 
+    from ship_gnc_bringup.sweep_worker import SWEEP_PID_ENV
+
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["ship_gnc_bringup.sweep", "ship_gnc_bringup.sweep_worker"])
-    saved = {name: os.environ.get(name) for name in SINGLE_THREADED}
-    os.environ.update({k: v for k, v in SINGLE_THREADED.items() if saved[k] is None})
+    extra = {**SINGLE_THREADED, SWEEP_PID_ENV: str(os.getpid())}  # the fork server dies with this process
+    saved = {name: os.environ.get(name) for name in extra}
+    os.environ.update({k: v for k, v in extra.items() if saved[k] is None or k == SWEEP_PID_ENV})
     try:
         multiprocessing.forkserver.ensure_running()
     finally:
         for name, value in saved.items():
             if value is None:
                 os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
     return context
 
 
 def run_pool(cases: Iterable[Case], runner: CaseRunner, workers: int) -> Iterator[dict]:
     """Rows of ``runner`` over ``cases`` on a local process pool, in the order they finish.
 
-    Workers start from a fork server (no threads of this process are copied).  A runner that
-    raises makes an ``error`` row; a worker process that dies ends the sweep with an error
-    (the rows finished so far are in the table: running again resumes).  On an interrupt
-    (Ctrl-C) or when the consumer stops, the cases not started are dropped and the workers
-    are stopped, so nothing runs on after the command returns.
+    Workers start from a fork server (no threads of this process are copied) and end with
+    this process however it ends (``sweep_worker.end_with``).  A runner that raises makes an
+    ``error`` row; a worker process that dies ends the sweep with an error (the rows finished
+    so far are in the table: running again resumes).  On an interrupt (Ctrl-C) or when the
+    consumer stops, the cases not started are dropped and the workers are killed (what they
+    were running would only be thrown away), without waiting on the pool's threads.
     """
     from concurrent.futures.process import BrokenProcessPool
 
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_start_fork_server())
-    futures = {pool.submit(runner, case): case for case in cases}
+    from ship_gnc_bringup.sweep_worker import worker_init
+
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_start_fork_server(), initializer=worker_init,
+                               initargs=(os.getpid(),))
+    finished = False
     try:
+        futures = {pool.submit(runner, case): case for case in cases}
         for future in as_completed(futures):
             try:
                 row = future.result()
@@ -208,19 +227,39 @@ def run_pool(cases: Iterable[Case], runner: CaseRunner, workers: int) -> Iterato
             except Exception as exc:  # noqa: BLE001 - the runner raised: one row, the sweep goes on
                 row = _error_row(futures[future], exc)
             yield row
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
-        for process in list((getattr(pool, "_processes", None) or {}).values()):
-            process.terminate()  # the cases they were running would only be thrown away
-        raise
+        finished = True
     finally:
-        pool.shutdown(wait=True)
+        if finished:
+            pool.shutdown(wait=True)
+        else:  # interrupted, a broken pool, or the consumer stopped
+            processes = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                process.kill()
+            for process in processes:
+                process.join(5.0)
 
 
 def _error_row(case: Case, exc: BaseException) -> dict:
     row = {"index": case.index, "case_id": case.case_id, **case.values, "outcome": ERROR, "exit_code": -1,
            "error": f"{type(exc).__name__}: {exc}"[:300]}
     return row
+
+
+DASK_SCHEMES = ("tcp", "tls", "inproc", "ws", "wss", "ucx")
+DASK_CONNECT_TIMEOUT_S = 10.0
+_DASK_ADDRESS = re.compile(r"(?P<scheme>[a-z]+)://(?P<host>[A-Za-z0-9.\-_\[\]:]+?)(:(?P<port>[0-9]{1,5}))?/?")
+
+
+def check_dask_address(address: str) -> None:
+    """``local`` or ``SCHEME://HOST[:PORT]`` with a scheme Dask speaks; ConfigError otherwise."""
+    if address == "local":
+        return
+    match = _DASK_ADDRESS.fullmatch(address)
+    if match is None or match["scheme"] not in DASK_SCHEMES or (match["port"] and not 0 < int(match["port"]) < 65536):
+        shown = address.encode("ascii", "backslashreplace").decode()[:80]
+        raise ConfigError("--dask", "dask", f"{shown!r} is not 'local' or a scheduler address "
+                          f"SCHEME://HOST:PORT with SCHEME one of {', '.join(DASK_SCHEMES)}")
 
 
 def run_dask(cases: Iterable[Case], runner: CaseRunner, address: str, workers: int) -> Iterator[dict]:
@@ -231,13 +270,21 @@ def run_dask(cases: Iterable[Case], runner: CaseRunner, address: str, workers: i
     from distributed import Client, LocalCluster
     from distributed import as_completed as dask_completed
 
+    from ship_gnc_bringup.sweep_worker import SweepLifeline
+
     cluster = None
     if address == "local":
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                                silence_logs=logging.ERROR)
         client = Client(cluster)
+        client.register_plugin(SweepLifeline(os.getpid()))  # its workers end with this process
     else:
-        client = Client(address)
+        check_dask_address(address)
+        try:
+            client = Client(address, timeout=DASK_CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError("--dask", "dask", f"no Dask scheduler answered at {address} within "
+                              f"{DASK_CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}: {exc})") from None
     try:
         cases = list(cases)
         futures = client.map(runner, cases, pure=False)
@@ -255,53 +302,181 @@ def run_dask(cases: Iterable[Case], runner: CaseRunner, address: str, workers: i
             cluster.close()
 
 
+class OutputError(Exception):
+    """The sweep's output (table, summary, figures) could not be written: a disk error, not a
+    bad study (``ship-gnc sweep`` exits with the recorder-failed code)."""
+
+
+NUMBER_COLUMNS = ("exit_code", "sim_s", "wall_s", "cpu_s", "time_to_dock_s", "final_position_error_m",
+                  "final_heading_error_deg", "min_hull_clearance_m", "energy_j", "saturated_surge",
+                  "saturated_sway", "saturated_yaw", "max_slack", "waypoint_switches", "worker_pid",
+                  "worker_cases", "worker_rss_mb", "worker_peak_rss_mb")
+_HASH = re.compile(r"[0-9a-f]{16}")
+
+
+@dataclass
+class TableScan:
+    """What a table holds, line by line: the rows kept (one per case, the first), and the
+    lines skipped with why (a garbage or duplicated row is never counted)."""
+
+    header: list[str]
+    kept: dict[str, tuple[int, list[str]]]  # case id -> (line number, cells)
+    skipped: list[tuple[int, str]]  # (line number, why)
+    earlier: int = 0  # kept rows written by an earlier version of the study (another study hash)
+    foreign: list[tuple[int, str]] = field(default_factory=list)  # well-formed rows of another study
+
+    def message(self, path: Path) -> str:
+        """One line on what was skipped, or ''."""
+        if not self.skipped:
+            return ""
+        shown = "; ".join(f"line {n}: {why}" for n, why in self.skipped[:3])
+        more = f"; and {len(self.skipped) - 3} more" if len(self.skipped) > 3 else ""
+        return f"{path}: {len(self.skipped)} lines skipped, not counted ({shown}{more})"
+
+
+def _cells(line: str) -> list[str]:
+    """One CSV line's cells (an unterminated quote ends at the line's end)."""
+    try:
+        return next(csv.reader([line]), [])
+    except csv.Error:
+        return []
+
+
+def _row_problem(cells: list[str], columns: list[str]) -> str | None:
+    """Why a line of the table is not a row of it, or None (checks only the form)."""
+    if len(cells) != len(columns):
+        return f"{len(cells)} fields, not {len(columns)}"
+    row = dict(zip(columns, cells))
+    if not row["index"].isdigit():
+        return f"index {row['index'][:20]!r} is not a case number"
+    if not row["case_id"]:
+        return "no case id"
+    if not row.get("outcome", "x"):
+        return "no outcome"
+    for name in NUMBER_COLUMNS:
+        text = row.get(name, "")
+        if text:
+            try:
+                float(text)
+            except ValueError:
+                return f"{name} {text[:20]!r} is not a number"
+    return None
+
+
+def scan_table(text: str, columns: list[str], study: Study | None = None) -> TableScan:
+    """The rows of a table's text.  With ``study``: a row's case must be one of the study's
+    cases (by id, and its ``study`` hash is the study's or an earlier version's); a
+    well-formed row of a case the study does not have, under another study hash, is another
+    study's (``foreign``); one that claims this study's hash is skipped as garbage."""
+    lines = text.split("\n")  # a row is one line (no cell holds a line break: the study refuses them)
+    header = _cells(lines[0])
+    scan = TableScan(header, {}, [])
+    if header != columns:
+        return scan
+    ids = {c.case_id: c for c in study.cases} if study is not None else {}
+    for number, line in enumerate(lines[1:], start=2):
+        if not line:
+            continue
+        cells = _cells(line)
+        problem = _row_problem(cells, columns)
+        row = dict(zip(columns, cells))
+        if problem is None and study is not None:
+            if not _HASH.fullmatch(row["case_id"]) or not _HASH.fullmatch(row.get("study", "")):
+                problem = "case id or study hash is not 16 hex digits"
+            elif row["case_id"] not in ids:
+                if row["study"] != study.study_hash:
+                    scan.foreign.append((number, f"case {row['case_id']} of study {row['study']}"))
+                    continue
+                problem = f"case {row['case_id']} is not a case of this study"
+            elif row["study"] == study.study_hash and int(row["index"]) != ids[row["case_id"]].index:
+                problem = f"index {row['index']} is not the index of case {row['case_id']}"
+        if problem is None and row["case_id"] in scan.kept:
+            problem = f"a second row of case {row['case_id']} (line {scan.kept[row['case_id']][0]} counts)"
+        if problem is not None:
+            scan.skipped.append((number, problem))
+            continue
+        scan.kept[row["case_id"]] = (number, cells)
+        if study is not None and row["study"] != study.study_hash:
+            scan.earlier += 1
+    return scan
+
+
 class ResultTable:
     """The sweep's CSV table: one row per finished case, appended and flushed at once, so
-    what is in the file survives a kill; reopening it gives the ids already done."""
+    what is in the file survives a kill; reopening it gives the ids already done.
 
-    def __init__(self, path: Path, columns: list[str]) -> None:
+    With ``study``, each row carries the study's hash (column ``study``) and reopening checks
+    every line (:func:`scan_table`): a table of another study is refused, a garbage or a
+    duplicated line is skipped and said (``scan.message``), never counted.  Every write
+    error is an :class:`OutputError`."""
+
+    def __init__(self, path: Path, columns: list[str], study: Study | None = None) -> None:
         self.path = Path(path)
         self.columns = columns
+        self.study = study
+        self.scan = TableScan(columns, {}, [])
         self._file: TextIO | None = None
 
     def open(self) -> set[str]:
         """Open for appending; the ids of the cases already in the table.  A table with
         another header is refused (it belongs to another study); a last line cut by a kill
         is dropped (its case runs again)."""
-        done: set[str] = set()
+        try:
+            return self._open()
+        except OSError as exc:
+            raise OutputError(f"{self.path}: cannot be read or written: {exc}") from None
+
+    def _open(self) -> set[str]:
         if self.path.is_file() and self.path.stat().st_size:
-            text = self.path.read_text()
+            raw = self.path.read_bytes()
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError:
+                raise ConfigError(str(self.path), "table", "not UTF-8 text: not a sweep's table; choose "
+                                  "another --out or --restart") from None
             if not text.endswith("\n"):
                 text = text[: text.rfind("\n") + 1]
                 self.path.write_text(text)
-            reader = csv.reader(io.StringIO(text))
-            header = next(reader, [])
-            if header != self.columns:
+            self.scan = scan_table(text, self.columns, self.study)
+            if self.scan.header != self.columns:
                 raise ConfigError(str(self.path), "header", "the table has other columns: it is from another "
                                   "study or version; choose another --out or --restart")
-            done = {r[1] for r in reader if len(r) == len(self.columns)}
+            if self.scan.foreign:
+                line, what = self.scan.foreign[0]
+                study = self.study.study_hash if self.study is not None else "?"
+                raise ConfigError(str(self.path), "study", f"{len(self.scan.foreign)} rows are of another "
+                                  f"study (line {line}: {what}; this study is {study}): choose another --out "
+                                  "or --restart")
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fresh = not self.path.is_file() or not self.path.stat().st_size
         self._file = open(self.path, "a", newline="")  # noqa: SIM115 - held open for the whole sweep
         if fresh:
             self._write(self.columns)
-        return done
+        return set(self.scan.kept)
 
     def append(self, row: Mapping) -> None:
         """Write one row (missing columns empty) and flush it to the OS."""
+        if self.study is not None:
+            row = {**row, "study": self.study.study_hash}
         self._write([_cell(row.get(c)) for c in self.columns])
 
     def _write(self, cells: list) -> None:
         buffer = io.StringIO()
         csv.writer(buffer, lineterminator="\n").writerow(cells)
         assert self._file is not None
-        self._file.write(buffer.getvalue())  # one write per line: a kill cannot split a row
-        self._file.flush()
+        try:
+            self._file.write(buffer.getvalue())  # one write per line: a kill cannot split a row
+            self._file.flush()
+        except OSError as exc:
+            raise OutputError(f"{self.path}: a row could not be written: {exc}") from None
 
     def close(self) -> None:
         if self._file is not None:
-            self._file.close()
-            self._file = None
+            file, self._file = self._file, None
+            try:
+                file.close()
+            except OSError as exc:
+                raise OutputError(f"{self.path}: could not be closed: {exc}") from None
 
 
 def _cell(value: Any) -> Any:
@@ -409,17 +584,27 @@ def run_sweep(study: Study, out: Path, runner: CaseRunner, *, workers: int, dask
     finishes.  ``dask``: a scheduler address or ``local``; otherwise a local process pool of
     ``workers`` (1: in this process, no pool)."""
     out = Path(out)
-    table = ResultTable(out / "results.csv", table_columns(study))
-    if restart and table.path.exists():
-        table.path.unlink()
+    table = ResultTable(out / "results.csv", table_columns(study), study)
+    try:
+        if restart and table.path.exists():
+            table.path.unlink()
+    except OSError as exc:
+        raise OutputError(f"{table.path}: cannot be removed: {exc}") from None
     started = time.monotonic()
     done = table.open()
+    if table.scan.skipped:
+        print(table.scan.message(table.path), file=sys.stderr)
     todo = [c for c in study.cases if c.case_id not in done]
     resumed = len(study.cases) - len(todo)
     if progress is not None:
         progress.total, progress.resumed, progress.done = len(study.cases), resumed, resumed
-    (out / "study.json").write_text(json.dumps({"name": study.name, "source": study.source, "cases":
-                                                len(study.cases), "axes": list(study.axes)}, indent=1))
+    try:
+        (out / "study.json").write_text(json.dumps({"name": study.name, "source": study.source, "study_hash":
+                                                    study.study_hash, "cases": len(study.cases),
+                                                    "axes": list(study.axes)}, indent=1))
+    except OSError as exc:
+        table.close()
+        raise OutputError(f"{out / 'study.json'}: cannot be written: {exc}") from None
     if dask:
         rows = run_dask(todo, runner, dask, workers)
     elif workers <= 1:

@@ -7,20 +7,42 @@ left by an interrupted sweep.
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from ship_gnc_bringup.sweep import NUMBER_COLUMNS, scan_table, table_columns
+from ship_gnc_bringup.sweep_study import Study
+
 DOCKED = "docked"
 MAX_LISTED_VALUES = 12  # an axis with more distinct values (random draws) is not tabulated per value
 DIRECT_BINS, SPEED_BINS = 12, 8  # cells of the envelope when the values are too many to list
 
 
-def read_table(path: str | Path) -> pd.DataFrame:
-    """The result table, outcome names trimmed to the outcome (``collision: ...`` -> ``collision``)."""
-    frame = pd.read_csv(path)
+def read_table(path: str | Path, study: Study | None = None) -> pd.DataFrame:
+    """The result table, outcome names trimmed to the outcome (``collision: ...`` -> ``collision``).
+
+    With ``study``: only its rows, one per case (``sweep.scan_table``: a garbage or a
+    duplicated line is left out, never counted twice nor a crash of the summary); the lines
+    left out are in ``frame.attrs["skipped"]`` (line number, why)."""
+    if study is None:
+        frame = pd.read_csv(path)
+    else:
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
+        columns = table_columns(study)
+        scan = scan_table(text, columns, study)
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(columns)
+        writer.writerows(cells for _, cells in sorted(scan.kept.values()))
+        frame = pd.read_csv(io.StringIO(buffer.getvalue()), dtype={"case_id": str, "study": str})
+        for name in NUMBER_COLUMNS:
+            frame[name] = pd.to_numeric(frame[name], errors="coerce")
+        frame.attrs["skipped"] = scan.skipped + scan.foreign
     frame["outcome"] = frame["outcome"].astype(str).str.split(":").str[0]
     return frame
 

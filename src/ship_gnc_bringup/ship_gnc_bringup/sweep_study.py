@@ -16,6 +16,12 @@
           wind_speed_mps: {uniform: [0.0, 20.0]}
           noise_seed: {integers: [0, 999]}
 
+One validation pass runs before anything is expanded or run (:func:`check_document`): no
+NaN or infinity anywhere, integers within 64 bits, text without lone surrogates, the name a
+safe path component (it names the default output directory), and the number of cases
+counted from the axes' lengths (a range's from its start, stop and step) before a single
+case is made, so a 10^7-case grid or a ``step: 1e-9`` range is refused in milliseconds.
+
 Axes (the accepted range is checked for every value before the first case runs):
 current, wind, bias per DOF, noise seeds, the estimator, vessels, start poses, time limits,
 and named presets (``weights``: Qf1/Qf2..., ``soft_constraints``: S1/S2, ``switching``:
@@ -37,6 +43,7 @@ import hashlib
 import itertools
 import json
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,7 +59,13 @@ SECTIONS = ("disturbances", "guidance", "navigation", "mpc", "plant", "limits", 
 PARAMETER_SECTIONS = ("guidance", "navigation", "mpc", "plant")  # flat ROS parameter names inside
 REPLACED_WHOLE = ("start", "berth")  # a pose given as lat/lon must not merge with x/y
 PRESET_GROUPS = ("weights", "soft_constraints", "switching")
-MAX_CASES = 1_000_000
+MAX_CASES = 100_000  # ~10 s to expand here; at ~0.3 s a case, 4 hours on 32 cores
+MAX_RANGE_VALUES = 10_000  # values of one range (start/stop/step or num)
+MAX_INT = 2**63 - 1  # integers beyond 64 bits are no parameter of a run
+CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,127}")
+NAME_ACCEPTED = ("1-128 characters from letters, digits, '_', '-' and '.', starting with a letter or digit "
+                 "(it names the output directory)")
 
 
 @dataclass(frozen=True)
@@ -100,7 +113,7 @@ for _group in PRESET_GROUPS:
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=False)
+    model_config = ConfigDict(extra="forbid", strict=False, allow_inf_nan=False)
 
 
 class RangeSpec(_Strict):
@@ -121,13 +134,22 @@ class RangeSpec(_Strict):
             raise ValueError("'num' must be in [1, 10000]")
         if self.stop < self.start:
             raise ValueError("'stop' must be >= 'start'")
+        if self.count() > MAX_RANGE_VALUES:
+            raise ValueError(f"'step' {self.step!r} makes more than {MAX_RANGE_VALUES} values from "
+                             f"{self.start!r} to {self.stop!r}; at most {MAX_RANGE_VALUES} (a larger step)")
         return self
+
+    def count(self) -> int:
+        """How many values, without making them (huge for a tiny step: checked before)."""
+        if self.num is not None:
+            return self.num
+        span = (self.stop - self.start) / self.step
+        return int(math.floor(span + 1e-9)) + 1 if math.isfinite(span) and span < 1e18 else 10**18
 
     def values(self) -> list[float]:
         if self.num is not None:
             return [float(v) for v in np.linspace(self.start, self.stop, self.num)]
-        count = int(math.floor((self.stop - self.start) / self.step + 1e-9)) + 1
-        return [self.start + i * self.step for i in range(count)]
+        return [self.start + i * self.step for i in range(self.count())]
 
 
 class Distribution(_Strict):
@@ -146,6 +168,10 @@ class Distribution(_Strict):
         pair = self.uniform or self.integers
         if pair is not None and pair[1] < pair[0]:
             raise ValueError("high must be >= low")
+        if self.uniform is not None and not math.isfinite(self.uniform[1] - self.uniform[0]):
+            raise ValueError("high - low must be a finite number (|bounds| below ~1e308)")
+        if self.integers is not None and not (self.integers[0] >= -MAX_INT - 1 and self.integers[1] < MAX_INT):
+            raise ValueError(f"integers must lie in [{-MAX_INT - 1}, {MAX_INT - 1}]")
         if self.choice is not None and not self.choice:
             raise ValueError("choice needs at least one value")
         return self
@@ -211,6 +237,7 @@ class Study:
     scenario_file: Path
     axes: tuple[str, ...]
     cases: tuple[Case, ...]
+    study_hash: str = ""  # of the study's definition and scenario file: marks its table's rows
 
 
 def deep_merge(base: Mapping, extra: Mapping) -> dict:
@@ -263,16 +290,27 @@ def _axis(name: str, source: str, key: str) -> Axis:
                       f"{', '.join(SECTIONS)})")
 
 
+def _check_cell(value: Any, source: str, key: str) -> None:
+    """A value shown in the table (a case name, an axis value) holds no control character:
+    the table is one row per line."""
+    if isinstance(value, str) and CONTROL.search(value):
+        raise ConfigError(source, key, f"{_safe_key(value)!r}: a line break or other control character; "
+                          "a value shown in the table is one line of printable text")
+
+
 def _check_value(axis: Axis, value: Any, presets: Mapping, group: str, source: str, key: str) -> None:
     """One value against its axis's accepted range (ConfigError in one line otherwise)."""
     def bad() -> ConfigError:
-        return ConfigError(source, key, f"{value!r} is not {axis.accepted}")
+        return ConfigError(source, key, f"{_safe_key(repr(value))[:80]} is not {axis.accepted}")
+    _check_cell(value, source, key)
     if axis.kind in ("float", "int"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise bad()
-        if axis.kind == "int" and float(value) != int(value):
+        if isinstance(value, float) and not math.isfinite(value):
             raise bad()
-        if not (math.isfinite(float(value)) and axis.low <= float(value) <= axis.high):
+        if not axis.low <= value <= axis.high:  # ints compared exactly (no float() of a huge one)
+            raise bad()
+        if axis.kind == "int" and not float(value).is_integer():
             raise bad()
     elif axis.kind == "bool" and not isinstance(value, bool):
         raise bad()
@@ -286,10 +324,20 @@ def _check_value(axis: Axis, value: Any, presets: Mapping, group: str, source: s
         raise bad()
 
 
-def _expand_grid(spec: SweepSpec) -> tuple[list[str], list[tuple]]:
-    names = list(spec.grid)
-    lists = [v.values() if isinstance(v, RangeSpec) else list(v) for v in spec.grid.values()]
-    return names, list(itertools.product(*lists)) if names else [()]
+def _grid_lists(spec: SweepSpec) -> dict[str, list]:
+    """Each grid axis's values (ranges made into lists: their count is checked before)."""
+    return {n: v.values() if isinstance(v, RangeSpec) else list(v) for n, v in spec.grid.items()}
+
+
+def case_count(spec: SweepSpec, named: int) -> tuple[int, str]:
+    """How many cases the study makes, and the product that says so, counted from the axes'
+    lengths without expanding anything (exact integers: no overflow)."""
+    factors = [(n, v.count() if isinstance(v, RangeSpec) else len(v)) for n, v in spec.grid.items()]
+    if spec.random is not None:
+        factors.append(("random.draws", spec.random.draws))
+    if named:
+        factors.append(("cases", named))
+    return math.prod(f for _, f in factors), " x ".join(f"{f} ({n})" for n, f in factors)
 
 
 def _draws(spec: RandomSpec | None) -> tuple[list[str], list[tuple]]:
@@ -305,14 +353,66 @@ def _draws(spec: RandomSpec | None) -> tuple[list[str], list[tuple]]:
     return names, rows
 
 
+def _problem(value: Any) -> str | None:
+    """What makes one scalar unusable in a study, or None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return f"{value!r} is not a finite number (NaN and infinity are no parameter of a run)"
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_INT:
+        return f"an integer of {value.bit_length()} bits; integers must lie in [-2^63, 2^63-1]"
+    if isinstance(value, str):
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            return "text with a lone surrogate character (not valid UTF-8): write the character itself"
+    if value is not None and not isinstance(value, (bool, int, float, str, dict, list)):
+        return f"a YAML {type(value).__name__} is not a value of a study (numbers, text, lists, mappings)"
+    return None
+
+
+def _safe_key(key: Any) -> str:
+    """A mapping key as it may appear in a one-line message (ASCII, short)."""
+    text = key if isinstance(key, str) else repr(key)
+    return text.encode("ascii", "backslashreplace").decode()[:80]
+
+
+def check_document(raw: Any, source: str, prefix: str = "sweep") -> None:
+    """The one pass over every value of the study before anything is built from it: no
+    NaN/inf, integers within 64 bits, valid text (keys too), only YAML's plain types.
+    ConfigError (one line naming file and key) on the first problem.  Iterative: the YAML
+    loader already bounds the size and depth."""
+    stack: list[tuple[str, Any]] = [(prefix, raw)]
+    while stack:
+        where, value = stack.pop()
+        if isinstance(value, dict):
+            for key, item in value.items():
+                problem = _problem(key) if isinstance(key, (str, int, float)) else "a key is text or a number"
+                if problem is not None:
+                    raise ConfigError(source, f"{where}.{_safe_key(key)}", f"bad key: {problem}")
+                stack.append((f"{where}.{_safe_key(key)}", item))
+        elif isinstance(value, list):
+            stack.extend((f"{where}[{i}]", item) for i, item in enumerate(value))
+        else:
+            problem = _problem(value)
+            if problem is not None:
+                raise ConfigError(source, where, problem)
+
+
+def _check_name(name: str, source: str) -> None:
+    """The study's name names ``runs/sweep_<name>``: one safe path component."""
+    if not NAME_PATTERN.fullmatch(name):
+        shown = name.encode("ascii", "backslashreplace").decode()[:60]
+        raise ConfigError(source, "sweep.name", f"{shown!r} is not a name: {NAME_ACCEPTED}")
+
+
 def _validated(model: type[BaseModel], raw: object, source: str, prefix: str) -> Any:
     """``model`` from ``raw``, or ConfigError naming the first bad key (one line)."""
     try:
         return model.model_validate(raw)
     except ValidationError as exc:
         err = exc.errors()[0]
-        where = ".".join(str(p) for p in (prefix, *err["loc"]))
-        raise ConfigError(source, where, err["msg"].removeprefix("Value error, ")) from None
+        where = ".".join(_safe_key(p) for p in (prefix, *err["loc"]))
+        problem = "a required key is missing" if err["type"] == "missing" else err["msg"]
+        raise ConfigError(source, where, problem.removeprefix("Value error, ")) from None
 
 
 def _named_cases(raw: list[dict[str, Any]], source: str) -> list[tuple[str, dict]]:
@@ -322,6 +422,7 @@ def _named_cases(raw: list[dict[str, Any]], source: str) -> list[tuple[str, dict
         key = f"sweep.cases[{index}]"
         if not isinstance(case, dict) or not isinstance(case.get("name"), str) or not case["name"]:
             raise ConfigError(source, key, "a case is a mapping with a non-empty 'name' and override sections")
+        _check_cell(case["name"], source, f"{key}.name")
         if case["name"] in names:
             raise ConfigError(source, f"{key}.name", f"two cases are named '{case['name']}'")
         names.add(case["name"])
@@ -347,7 +448,9 @@ def load_study(path: str | Path, presets_file: Path | None = None) -> Study:
     doc = load_yaml_file(path)
     if not isinstance(doc, dict) or set(doc) != {"sweep"}:
         raise ConfigError(source, "", "expected one top-level mapping 'sweep'")
+    check_document(doc["sweep"], source)
     spec = _validated(SweepSpec, doc["sweep"], source, "sweep")
+    _check_name(spec.name, source)
     for axis, values in spec.grid.items():
         if isinstance(values, dict):
             spec.grid[axis] = _validated(RangeSpec, values, source, f"sweep.grid.{axis}")
@@ -370,21 +473,24 @@ def load_study(path: str | Path, presets_file: Path | None = None) -> Study:
     if not spec.grid and spec.random is None and not spec.cases:
         raise ConfigError(source, "sweep", "give named 'cases', a 'grid' of axis values, 'random' draws, or some")
     named = _named_cases(spec.cases, source)
-    grid_names, grid_rows = _expand_grid(spec)
-    draw_names, draw_rows = _draws(spec.random)
-    both = set(grid_names) & set(draw_names)
+    count, product = case_count(spec, len(named))
+    if count > MAX_CASES:
+        raise ConfigError(source, "sweep", f"{count} cases ({product}); at most {MAX_CASES}: split the study")
+    grid = _grid_lists(spec)
+    draw_names = list(spec.random.axes) if spec.random is not None else []
+    both = set(grid) & set(draw_names)
     if both:
         raise ConfigError(source, f"sweep.random.axes.{sorted(both)[0]}", "this axis is also in the grid")
-    checks = [(n, f"sweep.grid.{n}", [v for row in grid_rows for v in row[i:i + 1]]) for i, n in enumerate(grid_names)]
+    checks = [(n, f"sweep.grid.{n}", values) for n, values in grid.items()]
     if spec.random is not None:
         checks += [(n, f"sweep.random.axes.{n}", spec.random.axes[n].support()) for n in draw_names]
     for name, key, values in checks:
         axis = _axis(name, source, key)
         for value in values:
             _check_value(axis, value, presets, name, source, key)
-    count = len(grid_rows) * len(draw_rows)
-    if count > MAX_CASES:
-        raise ConfigError(source, "sweep", f"{count} cases; at most {MAX_CASES}")
+    grid_names = list(grid)
+    grid_rows = list(itertools.product(*grid.values())) if grid else [()]
+    draw_rows = _draws(spec.random)[1]
     scenario_file = resolve_scenario_file(spec.scenario).resolve()
     if not scenario_file.is_file():
         raise ConfigError(source, "sweep.scenario", f"no scenario file {scenario_file}")
@@ -403,7 +509,15 @@ def load_study(path: str | Path, presets_file: Path | None = None) -> Study:
             raise ConfigError(source, "sweep", f"cases {seen[cid]} and {index} are the same case ({values})")
         seen[cid] = index
         cases.append(Case(index, cid, str(scenario_file), overrides, {k: _display(v) for k, v in values.items()}))
-    return Study(spec.name, source, scenario_file, tuple(names), tuple(cases))
+    return Study(spec.name, source, scenario_file, tuple(names), tuple(cases),
+                 study_hash(doc["sweep"], scenario_file))
+
+
+def study_hash(definition: Mapping, scenario_file: Path) -> str:
+    """16 hex digits of the study's definition (as read, keys sorted) and its scenario file's
+    path: the same file gives the same hash; any edit (a grown ``draws`` too) another."""
+    text = json.dumps({"sweep": definition, "scenario_file": str(scenario_file)}, sort_keys=True, default=str)
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
 @functools.lru_cache(maxsize=16)
