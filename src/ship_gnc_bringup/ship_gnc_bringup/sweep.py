@@ -20,6 +20,7 @@ import os
 import re
 import resource
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -152,7 +153,8 @@ class GraphRunner:
         from ship_gnc_bringup import sweep_worker
 
         with open(case_dir / "run.log", "w") as log:
-            child = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env)
+            child = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                     preexec_fn=sweep_worker.child_death_signal(signal.SIGINT))
             sweep_worker._children.add(child)  # stopped by the worker's lifeline if the sweep dies
             try:
                 code = child.wait()

@@ -12,7 +12,9 @@ lives on.  So every process a sweep starts ties its life to the sweep's: the for
 a parent-death signal (Linux ``prctl(PR_SET_PDEATHSIG)``: the kernel sends SIGKILL when its
 parent ends), each worker by the same signal on the fork server and by a thread that waits on
 a pidfd of the sweep process (readable when it ends) and then stops the worker's own child
-processes (a graph case's ``ship-gnc run``) and the worker.  A Dask worker is spawned by a
+processes (a graph case's ``ship-gnc run``) and the worker.  That ``ship-gnc run`` also has
+SIGINT, its clean stop, as its parent-death signal, so it stops its nodes when whatever
+started it dies (a worker, or the sweep itself with one worker and no pool).  A Dask worker is spawned by a
 start-up thread of its nanny, which ends at once (the parent-death signal follows the thread,
 not the process), so it has the pidfd thread only.
 """
@@ -73,14 +75,31 @@ CHILD_STOP_S = 20.0  # a graph case's ship-gnc run stops its nodes on SIGINT wit
 _children: set[subprocess.Popen] = set()  # this worker's running child processes (graph cases)
 
 
+def _prctl():
+    """libc's prctl, or None where there is none (not Linux)."""
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
 def parent_death_signal(sig: int = signal.SIGKILL) -> bool:
     """Ask the kernel to send ``sig`` to this process when its parent (the thread that
     forked it) ends; False where prctl is not available (not Linux)."""
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        return libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) == 0
-    except (OSError, AttributeError):
-        return False
+    prctl = _prctl()
+    return prctl is not None and prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) == 0
+
+
+def child_death_signal(sig: int = signal.SIGINT):
+    """A ``preexec_fn`` giving a child process the parent-death signal ``sig`` (a graph
+    case's ``ship-gnc run`` gets SIGINT, its clean stop, when the worker or the sweep that
+    started it dies).  prctl is looked up here, before the fork: the child only calls it."""
+    prctl = _prctl()
+
+    def preexec() -> None:
+        if prctl is not None:
+            prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
+    return preexec
 
 
 def _wait_for_exit(pid: int) -> None:
