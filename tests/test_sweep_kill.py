@@ -41,6 +41,15 @@ def _stat(pid: int) -> tuple[str, int, int] | None:
     return fields[0], int(fields[1]), int(fields[2])
 
 
+def _start_time(pid: int) -> str:
+    """The process's start time (clock ticks after boot), '' when gone."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return ""
+    return text[text.rfind(")") + 2:].split()[19]
+
+
 def living(pgid: int) -> list[int]:
     """Processes of process group ``pgid`` that are not zombies (a /proc scan: orphans
     reparented to init are found too)."""
@@ -169,3 +178,51 @@ def test_a_disk_error_exits_with_the_recorder_failed_code(tmp_path):
                           text=True, timeout=300)
     assert done.returncode == EXIT_RECORDER_FAILED, done.stderr
     assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return ""
+
+
+def test_sigkill_of_a_graph_sweep_stops_its_runs_and_their_nodes(tmp_path):
+    """--graph on the pool: each worker runs a case's ``ship-gnc run``, whose nodes are in
+    sessions of their own (not the sweep's process group), so every process below the sweep
+    is taken from /proc before the kill and each must end (the runs stop their nodes on the
+    SIGINT of their parent-death signal; before, a pool worker's ignored SIGINT was inherited
+    and the runs went on)."""
+    study = tmp_path / "graph.yaml"
+    scenario = REPO / "config" / "scenarios" / "open_water_step.yaml"
+    study.write_text(f"sweep:\n  name: graph_kill\n  scenario: {scenario}\n"
+                     "  base: {limits: {time_s: 600.0}}\n  grid: {current_speed_mps: [0.1, 0.2]}\n")
+    proc = subprocess.Popen(sweep_command(str(study), "--graph", "--workers", "2", "--out", str(tmp_path / "out"),
+                                          "--no-figures"), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    below: set[int] = set()
+    started: dict[int, str] = {}  # pid -> its start time: a pid reused by another process is not ours
+
+    def note(pids: set[int]) -> None:
+        below.update(pids)
+        for pid in pids:
+            started.setdefault(pid, _start_time(pid))
+    try:
+        def both_graphs_up() -> bool:
+            note(descendants(proc.pid))
+            runs = [p for p in below if " run " in _cmdline(p) and "ship-gnc" in _cmdline(p)]
+            return proc.poll() is not None or (len(runs) == 2 and len(below) >= 2 + 2 + 2 * 5)
+        wait_for(both_graphs_up, 300.0, "two graphs (pool, fork server, two ship-gnc run with five nodes each)")
+        assert proc.poll() is None
+        note(descendants(proc.pid))
+        proc.kill()
+        proc.wait(10)
+
+        def alive() -> list[int]:
+            return [p for p in below if (s := _stat(p)) is not None and s[0] not in ("Z", "X")]
+        wait_for(lambda: not alive(), 90.0, "every process of the graph sweep to end")
+    finally:
+        cleanup(proc)
+        for pid in below:
+            if _stat(pid) is not None and _start_time(pid) == started.get(pid):
+                os.kill(pid, signal.SIGKILL)

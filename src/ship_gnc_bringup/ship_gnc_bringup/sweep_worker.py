@@ -93,10 +93,14 @@ def parent_death_signal(sig: int = signal.SIGKILL) -> bool:
 def child_death_signal(sig: int = signal.SIGINT):
     """A ``preexec_fn`` giving a child process the parent-death signal ``sig`` (a graph
     case's ``ship-gnc run`` gets SIGINT, its clean stop, when the worker or the sweep that
-    started it dies).  prctl is looked up here, before the fork: the child only calls it."""
+    started it dies).  The child's SIGINT is reset to the default: a pool worker ignores
+    SIGINT, and an ignored signal stays ignored across exec (Python then installs no
+    KeyboardInterrupt handler: the ``ship-gnc run`` would not stop on it).  prctl is looked up
+    here, before the fork: the child only calls it."""
     prctl = _prctl()
 
     def preexec() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
         if prctl is not None:
             prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
     return preexec
