@@ -130,8 +130,10 @@ def _ignore_sigint() -> None:
     ("at start-up", "command", ("--workers", "2")),
     ("launched ignoring SIGINT", "command", ("--workers", "2")),  # as `sweep &` in a script: SIG_IGN inherited
     ("after two rows", "group", ("--workers", "2", "--dask", "local")),
-], ids=["pool-command", "pool-group", "pool-start-up", "pool-inherited-ignore", "dask-group"])
+    ("after two rows", "sigterm", ("--workers", "2")),  # exit 143, the same stop
+], ids=["pool-command", "pool-group", "pool-start-up", "pool-inherited-ignore", "dask-group", "pool-sigterm"])
 def test_sigint_exits_130_keeps_the_table_and_leaves_nothing(tmp_path, when, target, executor):
+    """SIGINT (or SIGTERM: 143) at several moments and to the command or its whole group."""
     out = tmp_path / "out"
     table = out / "results.csv"
     proc = start_sweep(out, *executor, preexec_fn=_ignore_sigint if "ignoring" in when else None)
@@ -144,9 +146,9 @@ def test_sigint_exits_130_keeps_the_table_and_leaves_nothing(tmp_path, when, tar
         if target == "group":
             os.killpg(proc.pid, signal.SIGINT)
         else:
-            proc.send_signal(signal.SIGINT)
+            proc.send_signal(signal.SIGTERM if target == "sigterm" else signal.SIGINT)
         _, err = proc.communicate(timeout=60)
-        assert proc.returncode == 130, err
+        assert proc.returncode == (143 if target == "sigterm" else 130), err
         assert "run the same command to resume" in err and "Traceback" not in err, err
         wait_for(lambda: not living(proc.pid), LEFT_DEADLINE_S, f"the sweep's processes {living(proc.pid)} to end")
     finally:

@@ -63,8 +63,9 @@ class _Signals:
         return 128 + (self.received or signal.SIGINT)
 
     def __exit__(self, *exc: object) -> None:
-        for sig, handler in self._saved.items():
-            signal.signal(sig, handler)
+        if self.received is None:  # after a signal, later ones stay ignored until the process ends
+            for sig, handler in self._saved.items():
+                signal.signal(sig, handler)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
