@@ -1,5 +1,7 @@
-# ship-gnc: `make demo` sets everything up and runs the demo, `make test` runs the suite,
-# `make bench` the benchmarks.  Everything runs inside .venv, created on first use.
+# ship-gnc: `make demo` sets everything up and runs the demo, `make test` runs the suite
+# (`make test-pure` all but the multi-process graph tests, `make test-package PKG=ship_mpc`
+# one package's tests through colcon), `make bench` the benchmarks.  Everything runs inside
+# .venv, created on first use.
 #
 # Every process that touches DDS stays on loopback and on its own domain: the harness gives
 # each graph a fresh ROS_DOMAIN_ID; the variables below are the default for anything else.
@@ -10,7 +12,9 @@ PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.ship-gnc-installed
-SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg') $(shell find config -type f)
+# what colcon installs (the packages' tests in src/<pkg>/test/ are not installed: editing one rebuilds nothing)
+SOURCES := $(shell find src -path '*/test' -prune -o \( -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' \) -print) \
+	$(shell find config -type f)
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 USER_AMENT_PREFIX_PATH := $(AMENT_PREFIX_PATH)  # as the caller had it (a sourced ROS install), for interop
@@ -19,7 +23,7 @@ export ROS_DOMAIN_ID ?= 42
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: setup demo test bench lint clean step-experiment experiments study interop
+.PHONY: setup demo test test-pure test-package bench lint clean step-experiment experiments study interop
 
 setup: $(STAMP) $(VENV)/bin/ship-gnc
 
@@ -49,13 +53,26 @@ step-experiment: $(STAMP)
 	$(VENV)/lib/ship_plant/step_experiment --vessel ropax_ferry --out runs/step_experiment
 
 experiments: $(STAMP)
-	$(VENV)/lib/ship_gnc_bringup/mpc_experiments --json runs/mpc_experiments.json
+	$(VENV)/lib/ship_gnc_sim/mpc_experiments --json runs/mpc_experiments.json
 
 study: $(STAMP)
 	$(VENV)/lib/ship_gnc_bringup/ship-gnc sweep south_harbour_envelope --out runs/study
 
+# every package's tests (src/<pkg>/test/) and the tools' (tools/test/): pyproject's testpaths
 test: setup
-	$(VENV)/bin/pytest -q tests
+	$(VENV)/bin/pytest -q
+
+# the same without the tests marked `graph` (node processes, ship-gnc commands): under a minute
+test-pure: setup
+	$(VENV)/bin/pytest -q -m "not graph"
+
+# one package's tests as a ROS user runs them: colcon test on the workspace installed in .venv
+PKG ?= ship_mpc
+test-package: setup
+	$(VENV)/bin/colcon --log-base $(VENV)/colcon-log test --base-paths src --packages-select $(PKG) \
+		--build-base $(VENV)/colcon-build --install-base $(VENV) --merge-install \
+		--test-result-base $(VENV)/colcon-test-results --return-code-on-test-failure --event-handlers console_direct+
+	$(VENV)/bin/colcon --log-base $(VENV)/colcon-log test-result --test-result-base $(VENV)/colcon-test-results
 
 # against the real ROS 2 tools: whatever `ros2` is on PATH (a Jazzy install, or the build of
 # ../shared/ros-tools, see README "Interop"); fails when there is none
@@ -67,7 +84,7 @@ bench: $(STAMP)
 	$(PY) bench/run_all.py
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests bench interop
+	$(VENV)/bin/ruff check src tools bench interop conftest.py
 
 clean:
 	rm -rf $(VENV) runs

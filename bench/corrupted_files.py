@@ -1,7 +1,7 @@
 """Benchmark: the corrupted-file and damaged-bag corpora (issue 11 targets), counted.
 
-Generates both corpora (tests/file_corpus.py: scenario, map, vessel and study files;
-tests/bag_corpus.py: bags made from a small bag written here), puts every case through the
+Generates both corpora (tools/file_corpus.py: scenario, map, vessel and study files;
+tools/bag_corpus.py: bags made from a small bag written here), puts every case through the
 check path with a per-case wall bound, and prints the counts the targets name: cases,
 tracebacks, hangs, accepted wrongly, multi-line errors (target: 0 of each but cases).
 Times are put beside the checks of the valid controls in the same run (the baseline):
@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO / "tests"))
+sys.path.insert(0, str(REPO / "tools"))
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 from bag_corpus import bag_counts, format_bag_counts, run_bag_corpus  # noqa: E402

@@ -32,8 +32,9 @@ from threadpoolctl import threadpool_limits
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
-from ship_gnc_bringup.bag_read import read_bag  # noqa: E402
-from ship_gnc_bringup.direct import DirectSimulator, run_direct, stack_parameters  # noqa: E402
+from ship_gnc_bag.bag_read import read_bag  # noqa: E402
+from ship_gnc_run.stack import stack_parameters  # noqa: E402
+from ship_gnc_sim.direct import DirectSimulator, run_direct  # noqa: E402
 
 SHIP_GNC = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
 TARGET = 20_000.0

@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ship_gnc_bringup.direct import DirectSimulator, merged_scenario_file, stack_parameters
+from ship_gnc_run.stack import stack_parameters
+from ship_gnc_sim.direct import DirectSimulator, merged_scenario_file
 
 NOISE_ESTIMATOR = {"noise": {"enabled": True}}
 CASES: dict[str, tuple[str, dict | None]] = {

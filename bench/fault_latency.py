@@ -14,8 +14,10 @@ import os
 import signal
 import sys
 import tempfile
+from pathlib import Path
 
-from ship_gnc_bringup.fault_run import FaultRun
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))  # the fault injector is a tool
+from fault_run import FaultRun  # noqa: E402
 
 CASES = (("mpc", signal.SIGSTOP), ("plant", signal.SIGSTOP), ("guidance", signal.SIGSTOP),
          ("mpc", signal.SIGKILL), ("navigation", signal.SIGKILL))

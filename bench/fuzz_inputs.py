@@ -14,9 +14,12 @@ from __future__ import annotations
 import os
 import sys
 import time
+from pathlib import Path
 
 from ship_gnc_bringup.harness import Graph
-from ship_gnc_bringup.input_fuzz import FuzzCampaign, start_fuzz_graph
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))  # the fuzzer is a tool, not product code
+from input_fuzz import FuzzCampaign, start_fuzz_graph  # noqa: E402
 
 
 def _arg(name: str, default: float) -> float:

@@ -3,7 +3,7 @@
 Each seed of :mod:`ship_guidance.harbour_generator` gives a harbour (islands, a wall, a basin,
 a pier, quays, a harbour speed zone) with a berth whose feasibility is known by construction,
 a random start and heading.  Every scenario is checked and, when it plans, run to its end
-with the direct simulator (``ship_gnc_bringup.direct.run_direct``, the same step objects and
+with the direct simulator (``ship_gnc_sim.direct.run_direct``, the same step objects and
 hull judge as the graph; TEAM contract 2), lockstep, calm.  Printed per scenario and in sum:
 
 * **docked safely**: outcome ``docked`` (the judge never saw the hull touch land or a quay);
@@ -18,7 +18,7 @@ hull judge as the graph; TEAM contract 2), lockstep, calm.  Printed per scenario
 Targets: 100 % docked safely or refused correctly, refused <= 10 %.  Then South Harbour from
 random starts and headings (issue 8: one start in eight hit land).  ``--false-refusals N``:
 planning only, N seeded scenes per family where a hull-fitting route is shown to exist
-without the planner (tests/test_guidance_pure.py's witness: legs and turns checked with the
+without the planner (src/ship_guidance/test/test_guidance_pure.py's witness: legs and turns checked with the
 hull sweeps): one island with a corner beside the straight line from the start to the
 approach point, and a lagoon entered through a gap; each must plan (target 0 false refusals).
 Run: .venv/bin/python bench/generated_harbours.py [--seeds N] [--first K] [--south-harbour-starts M]
@@ -45,9 +45,9 @@ import yaml
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
-from ship_gnc_bringup.direct import run_direct  # noqa: E402
 from ship_gnc_common.errors import ConfigError  # noqa: E402
 from ship_gnc_common.stack_config import node_defaults  # noqa: E402
+from ship_gnc_sim.direct import run_direct  # noqa: E402
 from ship_guidance.harbour_generator import HullSpec, generate  # noqa: E402
 from ship_guidance.harbour_map import map_from_geojson  # noqa: E402
 from ship_guidance.hull_sweep import HullShape, ObstacleIndex, hull_at, leg_sweeps  # noqa: E402
@@ -115,7 +115,8 @@ def true_need_share(scenario_file: Path, overrides: dict) -> tuple[float, str]:
     the plant's own model under the case's disturbances (the plant's settings and disturbance
     process, as the run built them): the abort's ground truth, independent of the thrust
     authority's estimate (bias walks and noise aside)."""
-    from ship_gnc_bringup.direct import cached_vessel, merged_scenario_file, stack_parameters
+    from ship_gnc_run.stack import cached_vessel, stack_parameters
+    from ship_gnc_sim.direct import merged_scenario_file
     from ship_plant.disturbances import DisturbanceProcess
     from ship_plant.model import ShipModel
     from ship_plant.settings import plant_settings
@@ -201,7 +202,7 @@ def south_harbour_starts(count: int) -> None:
 def false_refusals(count: int) -> None:
     """Scenes with a route shown to exist (a witness checked with the hull sweeps, no planner):
     the planner must plan every one.  Two families, each for a one-beam hull and the ferry."""
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "src" / "ship_guidance" / "test"))
     from shapely.geometry import box
     from test_guidance_pure import chain_fits, geojson, land, planner, witness_route
 

@@ -37,9 +37,9 @@ REPO = Path(__file__).resolve().parent.parent
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
-from ship_gnc_bringup.closed_loop import fixed_reference_loop  # noqa: E402
-from ship_gnc_bringup.experiments import STEP_REFERENCE, controller_settings  # noqa: E402
 from ship_gnc_common.vessel import load_vessel  # noqa: E402
+from ship_gnc_sim.closed_loop import fixed_reference_loop  # noqa: E402
+from ship_gnc_sim.experiments import STEP_REFERENCE, controller_settings  # noqa: E402
 from ship_mpc.controller import MpcController  # noqa: E402
 from ship_mpc.qp_backends import solve_exact  # noqa: E402
 
@@ -262,7 +262,8 @@ CPU_TIMES: dict[str, np.ndarray] = {}
 def record_harbour_steps(overrides=None):
     """(state, eta_ref_b, u_prev, limits, previous plan) of every MPC step of a direct
     South Harbour docking, with the guidance rows (corridor and speed limit) it saw."""
-    from ship_gnc_bringup.direct import DirectSimulator, merged_scenario_file, stack_parameters
+    from ship_gnc_run.stack import stack_parameters
+    from ship_gnc_sim.direct import DirectSimulator, merged_scenario_file
 
     with tempfile.TemporaryDirectory() as tmp:
         path, extra = merged_scenario_file("south_harbour", overrides or {}, Path(tmp))

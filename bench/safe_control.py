@@ -25,9 +25,10 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
-from ship_gnc_bringup.direct import DirectSimulator, merged_scenario_file, stack_parameters  # noqa: E402
 from ship_gnc_bringup.hull import hull_outline  # noqa: E402
 from ship_gnc_common.safe_yaml import load_yaml_file  # noqa: E402
+from ship_gnc_run.stack import stack_parameters  # noqa: E402
+from ship_gnc_sim.direct import DirectSimulator, merged_scenario_file  # noqa: E402
 from ship_guidance.corridor import obstacles_of  # noqa: E402
 
 STUDY = REPO / "config" / "studies" / "south_harbour_safe_control.yaml"

@@ -39,8 +39,8 @@ from pathlib import Path  # noqa: E402
 import pandas as pd  # noqa: E402
 import yaml  # noqa: E402
 
-from ship_gnc_bringup.sweep import _start_fork_server, run_case_direct, run_sweep  # noqa: E402
-from ship_gnc_bringup.sweep_study import load_study  # noqa: E402
+from ship_gnc_sim.sweep import _start_fork_server, run_case_direct, run_sweep  # noqa: E402
+from ship_gnc_sim.sweep_study import load_study  # noqa: E402
 
 
 def study(directory: Path, draws: int, time_limit_s: float, seed: int = 11):

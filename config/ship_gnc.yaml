@@ -84,7 +84,7 @@ navigation:
                                                # lagged 2.3 deg in such a turn and the hull touched the quay
                                                # (study south_harbour_wind). The force's walk stays well
                                                # under that rate (5e4 N/sqrt(s)) so that a constant bias and a
-                                               # current stay apart (tests/test_navigation_pure.py)
+                                               # current stay apart (src/ship_navigation/test/test_navigation_pure.py)
       initial_bias_sigma_n: 1.0e6
       initial_bias_moment_sigma_nm: 1.0e8
       current_sigma_mps_per_sqrt_s: 0.0002     # random walk of the earth-fixed current c (estimate: 0.006 m/s drift in 15 min)

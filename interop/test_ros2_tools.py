@@ -18,9 +18,9 @@ from conftest import REPO, VENV, run_tool
 
 CONFIG = VENV / "share" / "ship_gnc_common" / "config" / "ship_gnc.yaml"
 NODES = {"ship_plant": "plant_node", "ship_navigation": "navigation_node", "ship_mpc": "mpc_node",
-         "ship_guidance": "guidance_node", "ship_gnc_bringup": "recorder_node"}
-TOOLS = {"ship_plant": ["step_experiment"],
-         "ship_gnc_bringup": ["ship-gnc", "docking_study", "mpc_experiments", "launch_parameters"]}
+         "ship_guidance": "guidance_node", "ship_gnc_bag": "recorder_node"}
+TOOLS = {"ship_plant": ["step_experiment"], "ship_gnc_sim": ["docking_study", "mpc_experiments"],
+         "ship_gnc_bringup": ["ship-gnc", "launch_parameters"]}
 ERRORS = re.compile(r"\[ERROR\]|\[WARN\]|Failed|Traceback|Exception")
 
 
@@ -180,5 +180,5 @@ def test_ros2_run_of_every_other_executable(ros2, ros_env, package, executable):
 
 
 def test_the_interop_suite_is_not_part_of_make_test():
-    assert not (REPO / "tests" / "test_ros2_tools.py").exists()
+    assert not list(REPO.glob("src/*/test/test_ros2_tools.py"))
     assert "interop" not in (REPO / "Makefile").read_text().split("test: setup")[1].split("\n\n")[0]

@@ -14,16 +14,17 @@ setup(
         (f"share/{PACKAGE}/launch", ["launch/docking.launch.py"]),
     ],
     install_requires=["setuptools"],
+    extras_require={"test": ["pytest"]},  # colcon test runs pytest in the package (tests in test/)
     zip_safe=True,
     maintainer="ship-gnc maintainers",
     maintainer_email="maintainers@users.noreply.shipgnc.example",
-    description="Multi-process harness for the ship-gnc node graph.",
+    description="The ship-gnc command, the multi-process harness, the run monitor and the launch file.",
     license="Apache-2.0",
     entry_points={"console_scripts": [
-        "docking_study = ship_gnc_bringup.study:main",
+        "docking_study = ship_gnc_sim.study:main",
         "launch_parameters = ship_gnc_bringup.launch_graph:main",
-        "mpc_experiments = ship_gnc_bringup.experiments:main",
-        "recorder_node = ship_gnc_bringup.recorder_node:main",
+        "mpc_experiments = ship_gnc_sim.experiments:main",
+        "recorder_node = ship_gnc_bag.recorder_node:main",
         "ship-gnc = ship_gnc_bringup.cli:main",
     ]},
 )

@@ -31,6 +31,7 @@ setup(
         *config_data_files(),
     ],
     install_requires=["setuptools"],
+    extras_require={"test": ["pytest"]},  # colcon test runs pytest in the package (tests in test/)
     zip_safe=True,
     maintainer="ship-gnc maintainers",
     maintainer_email="maintainers@users.noreply.shipgnc.example",

@@ -13,6 +13,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
     ],
     install_requires=["setuptools"],
+    extras_require={"test": ["pytest"]},  # colcon test runs pytest in the package (tests in test/)
     zip_safe=True,
     maintainer="ship-gnc maintainers",
     maintainer_email="maintainers@users.noreply.shipgnc.example",

@@ -26,9 +26,10 @@ from pathlib import Path
 
 import yaml
 
-from ship_gnc_bringup import sweep_cli
-from ship_gnc_bringup.bag_read import BagError
-from ship_gnc_bringup.outcome import (
+from ship_gnc_bag.bag_read import BagError
+from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.ros_conversions import latest_status_values
+from ship_gnc_run.outcome import (
     EXIT_BAD_INPUT,
     EXIT_NODE_FAILED,
     EXIT_RECORDER_FAILED,
@@ -36,8 +37,7 @@ from ship_gnc_bringup.outcome import (
     NODE_FAILED,
     RECORDER_FAILED,
 )
-from ship_gnc_common.errors import ConfigError
-from ship_gnc_common.ros_conversions import latest_status_values
+from ship_gnc_sim import sweep_cli
 
 EXIT_NOT_DOCKED = EXIT_TIME_LIMIT  # an interrupted run ends like one that ran out of time
 # --low-latency: the MPC's busy-poll window, well above the ~2 ms a lockstep step takes in
@@ -73,14 +73,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
 
+    from ship_gnc_bag.report import RUN_INFO, build_report, format_report, write_figures
     from ship_gnc_bringup.harness import Graph, HarnessError, NodeDied, NodeSpec, Recorder, StopTimeouts
-    from ship_gnc_bringup.input_check import check_run_inputs
-    from ship_gnc_bringup.outcome import HullJudge
-    from ship_gnc_bringup.report import RUN_INFO, build_report, format_report, write_figures
     from ship_gnc_bringup.run_end import RunEnd
     from ship_gnc_bringup.run_monitor import RunMonitor, RunStopped, heartbeat_overrides, safe_write_text
     from ship_gnc_common import frames
     from ship_gnc_common.stack_config import node_defaults, resolve_scenario_file
+    from ship_gnc_run.outcome import HullJudge
+    from ship_gnc_run.stack import check_run_inputs
 
     params = _config_file()
     realtime = args.real_time is not None
@@ -111,7 +111,7 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"hull clearance of the route {route.hull_clearance_m:.1f} m "
           f"(approach {route.approach_hull_clearance_m:.1f} m), "
           f"time limit {mission.time_limit_s:.0f} s; bag {bag_dir}")
-    from ship_gnc_bringup.direct import stack_warnings
+    from ship_gnc_run.stack import stack_warnings
 
     for warning in stack_warnings(stack):
         print(f"warning: {warning}")
@@ -174,7 +174,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                 # (a loaded machine answers a new participant late): listen for one of Fast
                 # DDS's periodic participant announcements before any node starts
                 _listen_for_other_graphs(graph, monitor, SHARED_DOMAIN_LISTEN_S)
-            graph.start(NodeSpec("ship_gnc_bringup", "recorder_node", name="recorder", params_files=[params],
+            graph.start(NodeSpec("ship_gnc_bag", "recorder_node", name="recorder", params_files=[params],
                                  overrides=recorder, cpu_affinity=rest))
             graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params], overrides=plant,
                                  cpu_affinity=rest))
@@ -323,9 +323,10 @@ def _float_or_none(text: str | None) -> float | None:
 
 def cmd_run_direct(args: argparse.Namespace) -> int:
     """``ship-gnc run SCENARIO --direct``: the same mission, blocks and bag in one process."""
-    from ship_gnc_bringup.direct import run_direct, stack_parameters, stack_warnings
-    from ship_gnc_bringup.report import build_report, format_report, write_figures
+    from ship_gnc_bag.report import build_report, format_report, write_figures
     from ship_gnc_common.stack_config import resolve_scenario_file
+    from ship_gnc_run.stack import stack_parameters, stack_warnings
+    from ship_gnc_sim.direct import run_direct
 
     if args.real_time is not None or args.low_latency:
         raise ConfigError("--direct", "--real-time/--low-latency", "the direct simulator runs in lockstep only")
@@ -473,7 +474,7 @@ def _drain_recorder(graph, diags, expected: dict[str, int], timeout_s: float = 3
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from ship_gnc_bringup.report import build_report, format_report, write_figures
+    from ship_gnc_bag.report import build_report, format_report, write_figures
 
     rep, series = build_report(args.bag)
     print(format_report(rep))
@@ -494,7 +495,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_recover(args: argparse.Namespace) -> int:
-    from ship_gnc_bringup.recovery import recover
+    from ship_gnc_bag.recovery import recover
 
     count, scan = recover(args.bag, Path(args.out))
     print(f"recovered {count} messages into {args.out}" + (f" ({scan.problem})" if scan.truncated else ""))
@@ -502,7 +503,7 @@ def cmd_recover(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from ship_gnc_bringup.replay import replay
+    from ship_gnc_bag.replay import replay
 
     sent = replay(args.bag, args.rate, args.wait_for_subscribers)
     print(f"replayed {sent} messages")

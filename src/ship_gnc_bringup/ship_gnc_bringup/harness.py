@@ -22,7 +22,6 @@ import os
 import random
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -30,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ship_gnc_common.executables import NotInstalled, default_ament_prefix_path, executable_path
 from ship_gnc_common.realtime import checked_cores, pin_process
 
 DISCOVERY_RANGE = "LOCALHOST"
@@ -84,29 +84,6 @@ class NodeSpec:
     def label(self) -> str:
         """Name used in reports: the node name, else the executable."""
         return self.name or self.executable
-
-
-def default_ament_prefix_path() -> str:
-    """AMENT_PREFIX_PATH, or this interpreter's prefix (the venv ship-gnc is installed in)."""
-    return os.environ.get("AMENT_PREFIX_PATH") or sys.prefix
-
-
-def executable_path(package: str, executable: str) -> Path:
-    """``<prefix>/lib/<package>/<executable>`` as ros2cli resolves it via AMENT_PREFIX_PATH."""
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
-
-    os.environ["AMENT_PREFIX_PATH"] = default_ament_prefix_path()
-
-    try:
-        prefix = Path(get_package_prefix(package))
-    except PackageNotFoundError:
-        raise HarnessError(
-            f"package '{package}' is not in the ament index "
-            f"(AMENT_PREFIX_PATH={os.environ.get('AMENT_PREFIX_PATH', '')!r})") from None
-    path = prefix / "lib" / package / executable
-    if not (path.is_file() and os.access(path, os.X_OK)):
-        raise HarnessError(f"no executable {path} for '{package} {executable}'")
-    return path
 
 
 def format_override(value: Any) -> str:
@@ -237,7 +214,10 @@ class Graph:
     # --- processes ------------------------------------------------------------------------
     def start(self, spec: NodeSpec) -> ManagedProcess:
         """Start ``spec`` as its own process, output to ``<log_dir>/<label>.log``."""
-        exe = executable_path(spec.package, spec.executable)
+        try:
+            exe = executable_path(spec.package, spec.executable)
+        except NotInstalled as exc:
+            raise HarnessError(str(exc)) from None
         return self._spawn(spec, [str(exe), *ros_args(spec)])
 
     def start_command(self, label: str, argv: list[str]) -> ManagedProcess:

@@ -1,7 +1,7 @@
 """What ``docking.launch.py`` starts: the five nodes and their parameters (no launch, no rclpy).
 
 The parameters are those ``ship-gnc run`` gives its node processes (one place builds them:
-:func:`ship_gnc_bringup.direct.stack_parameters`, which also plans the route and checks
+:func:`ship_gnc_sim.direct.stack_parameters`, which also plans the route and checks
 every file, so a bad scenario fails before any node starts).  Unlike ``ship-gnc run`` the
 launch has no harness probe: nothing ends the run at docked; Ctrl-C stops every node
 cleanly and the recorder finishes the bag.
@@ -38,7 +38,7 @@ def default_bag_directory(now: datetime.datetime | None = None) -> Path:
 def launch_nodes(scenario: str, clock_mode: str = "realtime", real_time_factor: float = 1.0,
                  bag_directory: str | Path | None = None, record: bool = True) -> list[LaunchNode]:
     """The nodes of one docking run, the recorder first so the bag starts with the graph."""
-    from ship_gnc_bringup.direct import stack_parameters
+    from ship_gnc_run.stack import stack_parameters
 
     if clock_mode not in CLOCK_MODES:
         raise ConfigError("docking.launch.py", "clock_mode", f"must be one of {list(CLOCK_MODES)}, got {clock_mode!r}")
@@ -57,7 +57,7 @@ def launch_nodes(scenario: str, clock_mode: str = "realtime", real_time_factor: 
         bag = Path(bag_directory) if bag_directory else default_bag_directory()
         if bag.exists() and any(bag.iterdir()):
             raise ConfigError(str(bag), "bag_directory", "a bag is already there; choose another")
-        nodes.insert(0, LaunchNode("ship_gnc_bringup", "recorder_node", "recorder", {"bag_directory": str(bag)}))
+        nodes.insert(0, LaunchNode("ship_gnc_bag", "recorder_node", "recorder", {"bag_directory": str(bag)}))
     return nodes
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ship_gnc_bringup.outcome import ABORTED, DOCKED, TIME_LIMIT, HullJudge, final_outcome
+from ship_gnc_run.outcome import ABORTED, DOCKED, TIME_LIMIT, HullJudge, final_outcome
 
 CONTACT = "contact"
 HOLD_EPS_S = 1e-6  # sim seconds of rounding in the abort hold's comparison (as the direct run)

@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from ship_gnc_bringup.harness import describe_exit, drain_queued
-from ship_gnc_bringup.outcome import EXIT_CODES, INTERFERENCE, NODE_FAILED, RECORDER_FAILED, exit_code
+from ship_gnc_run.outcome import EXIT_CODES, INTERFERENCE, NODE_FAILED, RECORDER_FAILED, exit_code
 
 # every node's diagnostics period (wall s) under ship-gnc run: its heartbeat
 HEARTBEAT_PERIOD_S = 0.5

@@ -2,7 +2,7 @@
 
 Every file a user writes (scenario, map, vessel, study) is validated here, or by a model
 built from these pieces in the package that owns the file type
-(``ship_guidance.file_schemas`` for scenarios and maps, ``ship_gnc_bringup.study`` for
+(``ship_guidance.file_schemas`` for scenarios and maps, ``ship_gnc_sim.study`` for
 studies, the vessel model below), before anything uses it:
 
 * **types, strictly**: no bool for a number (``true`` is not a time limit), no float for

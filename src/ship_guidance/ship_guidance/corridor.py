@@ -277,7 +277,7 @@ def _clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -> np.ndar
     """The parts of the edges strictly on the seed's side of the cut ``normal' (p - q) <= 0``.
 
     A handful of edges: all on Python floats (the same IEEE operations, in the same order, as
-    the array form; tests/test_fast_geometry_exact.py)."""
+    the array form; src/ship_gnc_sim/test/test_fast_geometry_exact.py)."""
     qx, qy = float(q[0]), float(q[1])
     nx, ny = float(normal[0]), float(normal[1])
     out = []

@@ -5,7 +5,7 @@ within reach of the seed, five seed vertices).  On arrays that small numpy's per
 is nearly all of the work: the loop spent ~50 us per cut in :func:`corridor.nearest_edge`
 alone.  :func:`_cut_kernel` is the same loop in numba's subset of Python, scalar by scalar,
 every operation the numpy form's in the same order (no fast-math: IEEE operations as
-written), so its cuts are the same to the last bit; ``tests/test_corridor_cuts.py`` checks
+written), so its cuts are the same to the last bit; ``src/ship_guidance/test/test_corridor_cuts.py`` checks
 it against :func:`corridor.cut_loop`, compiled and as plain Python.  Without numba the
 numpy loop runs.
 """

@@ -64,7 +64,7 @@ class IncrementObserver:
             return self._estimate.copy()
         # no turn of d_eta between the two steps' axes: d_eta is the step's displacement in the
         # axes of its end, which a steady turn leaves unchanged (turning the prediction by the
-        # heading change doubled the error in a turn: tests/test_increment_observer.py)
+        # heading change doubled the error in a turn: src/ship_mpc/test/test_increment_observer.py)
         pred = self.a @ self._estimate + self.b @ du_applied
         self._estimate = pred + self.gains * (dx_meas - pred)
         return self._estimate.copy()

@@ -1,0 +1,99 @@
+"""``ship-gnc replay``: republish a bag's messages with their original timing (or a factor).
+
+The bag is read whole first, through the one damaged-file path of ``bag_read``
+(:func:`~ship_gnc_bag.bag_read.load_for_replay`): a truncated, bit-flipped, garbage,
+empty or foreign bag is refused in one line before anything is published, and the
+pacing is bounded by the bag's own (checked) time span.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ship_gnc_bag.bag_read import BagError, ReplayBag, load_for_replay
+from ship_gnc_common.errors import ConfigError
+
+WAITED_TOPICS = ("/ship/ground_truth", "/ship/pose")  # a consumer of the run listens to these
+ACK_TIMEOUT_S = 10.0  # after the last message: how long subscribers may take to acknowledge all
+
+
+def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0.0) -> int:
+    """Publish every message (serialized, as recorded) on its topic; returns the count.
+
+    With ``wait_for_subscribers_s`` > 0 it first waits (at most that long) until the ship's
+    pose and ground truth have a subscriber, so a consumer started first misses nothing.
+    """
+    if not (rate > 0.0 and rate < float("inf")):
+        raise ConfigError("--rate", "rate", f"the replay rate must be a finite number > 0, got {rate}")
+    if not (wait_for_subscribers_s >= 0.0 and wait_for_subscribers_s < float("inf")):
+        raise ConfigError("--wait-for-subscribers", "seconds", f"must be finite and >= 0, got {wait_for_subscribers_s}")
+    content, classes = prepare_replay(bag)  # everything checked before rclpy starts
+
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    rclpy.init()
+    node = rclpy.create_node("ship_gnc_replay")
+    publishers = {}
+    sent = 0
+    try:
+        for cid, channel in content.channels.items():
+            latched = "transient_local" in channel.metadata.get("offered_qos_profiles", "")
+            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            try:
+                publishers[cid] = node.create_publisher(classes[cid], channel.topic, qos)
+            except Exception as exc:  # noqa: BLE001 - rclpy refuses e.g. an invalid topic name
+                raise BagError(f"{content.path}: cannot publish topic {channel.topic!r:.60}: "
+                               f"{' '.join(str(exc).split())[:200]}") from None
+        deadline = time.monotonic() + wait_for_subscribers_s
+        while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in publishers.values()
+                                                   if p.topic_name in WAITED_TOPICS):
+            rclpy.spin_once(node, timeout_sec=0.05)
+        start = time.monotonic()
+        first_log = min(t for _, t, _ in content.messages)
+        for channel_id, log_time, data in content.messages:
+            due = start + (log_time - first_log) / 1e9 / rate  # bounded: the span was checked
+            while time.monotonic() < due:  # pacing to the recorded timing, not a wait on a condition
+                time.sleep(min(due - time.monotonic(), 0.05))
+            publishers[channel_id].publish(data)  # serialized bytes as recorded
+            sent += 1
+        # a reliable message not yet acknowledged is re-sent only by a publisher that still
+        # exists: before they go, wait (bounded) until every subscriber has taken them in (a
+        # subscriber the machine's load kept behind would otherwise lose the end of the bag)
+        deadline = time.monotonic() + ACK_TIMEOUT_S
+        for publisher in publishers.values():
+            publisher.wait_for_all_acked(Duration(seconds=max(deadline - time.monotonic(), 0.0)))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return sent
+
+
+def prepare_replay(bag: str | Path) -> tuple[ReplayBag, dict[int, type]]:
+    """The bag's messages and each channel's message class, or a BagError: the bag is intact,
+    every type is installed here and every topic a valid ROS name (checked without rclpy.init)."""
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    content = load_for_replay(bag)
+    classes = {}
+    for cid, channel in content.channels.items():
+        try:
+            validate_full_topic_name(channel.topic)
+        except Exception as exc:  # noqa: BLE001 - rclpy's InvalidTopicNameException and friends
+            raise BagError(f"{content.path}: topic {channel.topic!r:.60} is not a valid ROS topic name "
+                           f"({' '.join(str(exc).split())[:120]})") from None
+        classes[cid] = _message_class(content.schemas[channel.schema_id].name, content.path)
+    return content, classes
+
+
+def _message_class(type_name: str, path: Path) -> type:
+    """The Python class of a ROS type named in the bag, or a BagError naming it."""
+    from ship_gnc_bag.recorder_node import message_class
+
+    try:
+        return message_class(type_name)
+    except Exception:  # noqa: BLE001 - a foreign, unknown or damaged type name
+        raise BagError(f"{path}: message type {type_name!r:.80} is not a ROS message type installed here") from None

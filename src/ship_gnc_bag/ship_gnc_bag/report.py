@@ -1,0 +1,305 @@
+"""``ship-gnc report BAG``: what happened in a run, from the MCAP alone (no in-memory state).
+
+Reads any bag with the ship-gnc topics (ours or a foreign one: missing topics make their
+figures ``null``), computes the figures below, and draws thesis-style PNGs: the map with
+the trajectory, hull outlines and waypoints (Fig. 4.8), states and references over time
+(Fig. 4.10) and the thruster forces (Fig. 4.9).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString
+
+from ship_gnc_bag.bag_read import BagScan, read_bag
+from ship_gnc_common import frames
+from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.safe_yaml import load_yaml_file
+from ship_guidance.safety import hull_polygon as hull_outline
+
+RUN_INFO = "ship_gnc_run.yaml"  # written beside the bag by ship-gnc run: vessel and berth
+
+
+@dataclass
+class Report:
+    """The figures of one run (SI; headings in degrees)."""
+
+    bag: str
+    messages_read: int
+    truncated: bool
+    problem: str
+    docked: bool | None = None
+    time_to_dock_s: float | None = None
+    duration_s: float | None = None
+    final_position_error_m: float | None = None
+    final_heading_error_deg: float | None = None
+    min_hull_clearance_m: float | None = None
+    energy_j: float | None = None
+    max_thrust: list[float] | None = None  # |X| N, |Y| N, |N| N*m
+    saturated_share: list[float] | None = None
+    max_slack: float | None = None
+    waypoint_switches: int | None = None
+    mpc_solve_time_median_ms: float | None = None  # the MPC's window of steps (else its 1 Hz samples)
+    mpc_solve_time_p99_ms: float | None = None
+    mpc_step_time_median_ms: float | None = None
+    mpc_step_time_p99_ms: float | None = None
+    rejected_messages: dict[str, int] | None = None
+
+
+def _yaw(q) -> float:
+    return frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w)
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def collect(bag: str | Path) -> tuple[BagScan, dict[str, list]]:
+    """All messages of the topics the report uses, by topic, in order."""
+    scan = BagScan(Path(bag))
+    wanted = {"/ship/ground_truth", "/ship/thrust", "/ship/thrust_cmd", "/guidance/route", "/guidance/markers",
+              "/guidance/mission_state", "/guidance/docked", "/guidance/reference", "/diagnostics"}
+    out: dict[str, list] = {t: [] for t in wanted}
+    for topic, log_time, msg in read_bag(bag, scan, wanted):
+        out[topic].append((log_time, msg))
+    return scan, out
+
+
+def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report, dict]:
+    """The report and the series the figures need."""
+    scan, data = collect(bag)
+    rep = Report(bag=str(bag), messages_read=scan.messages, truncated=scan.truncated, problem=scan.problem)
+    info = run_info if run_info is not None else _run_info(bag)
+    if not info.get("length_m") or not info.get("beam_m"):
+        info = {k: v for k, v in info.items() if k not in ("length_m", "beam_m")}
+    truth = [m for _, m in data["/ship/ground_truth"]]
+    series: dict = {"truth": truth, "info": info}
+    if truth:
+        t = np.array([_stamp(m) for m in truth])
+        xy = np.array([(m.pose.pose.position.x, m.pose.pose.position.y) for m in truth])
+        yaw = np.array([_yaw(m.pose.pose.orientation) for m in truth])
+        vel = np.array([(m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.angular.z) for m in truth])
+        series.update(t=t, xy=xy, yaw=yaw, vel=vel)
+        rep.duration_s = float(t[-1] - t[0])
+    route = data["/guidance/route"]
+    berth = None
+    if route:
+        p = route[-1][1].poses[-1].pose
+        berth = (p.position.x, p.position.y, _yaw(p.orientation))
+        series["waypoints"] = [(q.pose.position.x, q.pose.position.y) for q in route[-1][1].poses]
+    if berth is not None and truth:
+        rep.final_position_error_m = float(math.hypot(*(xy[-1] - berth[:2])))
+        rep.final_heading_error_deg = float(abs(math.degrees(frames.wrap_angle(yaw[-1] - berth[2]))))
+    mission = [(m.header.stamp, m.status[0].message) for _, m in data["/guidance/mission_state"] if m.status]
+    docked = data["/guidance/docked"]  # bags written before guidance/mission_state existed
+    if mission:
+        rep.docked = mission[-1][1] == "docked"
+        first = next((stamp for stamp, state in mission if state == "docked"), None)
+        # the sim time at which the docked criterion was met (the state's own stamp)
+        rep.time_to_dock_s = None if first is None else first.sec + 1e-9 * first.nanosec
+    elif docked:
+        rep.docked = bool(docked[-1][1].data)
+        first = next((lt for lt, m in docked if m.data), None)
+        rep.time_to_dock_s = None if first is None else first / 1e9
+    boundaries = []
+    for _, markers in data["/guidance/markers"][-1:]:
+        for marker in markers.markers:
+            if marker.ns in ("land", "quay") and len(marker.points) >= 2:
+                boundaries.append(LineString([(p.x, p.y) for p in marker.points]))
+    series["boundaries"] = boundaries
+    if boundaries and truth and info.get("length_m") and info.get("beam_m"):
+        land = shapely.union_all(boundaries)
+        hulls = [hull_outline(x, y, a, info["length_m"], info["beam_m"]) for (x, y), a in zip(xy, yaw)]
+        rep.min_hull_clearance_m = float(min(shapely.distance(np.array(hulls, dtype=object), land)))
+        if rep.min_hull_clearance_m <= 0.0:
+            rep.docked = False  # docked means docked with no contact on the way
+    if str(info.get("outcome", "")).startswith("collision"):
+        rep.docked = False
+    elif info.get("outcome") not in (None, "running", "docked"):
+        # the run ended otherwise (e.g. on its time limit) before the graph, still stepping while
+        # it was stopped, docked: the bag's docked state comes after the end
+        rep.docked = False
+    thrust = [m for _, m in data["/ship/thrust"]]
+    if thrust and truth:
+        by_stamp = {_stamp(m): (m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z) for m in thrust}
+        tau = np.array([by_stamp.get(s, (0.0, 0.0, 0.0)) for s in t])
+        power = np.abs(np.sum(tau * vel, axis=1))
+        rep.energy_j = float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
+        series["tau"] = tau
+    cmds = [m for _, m in data["/ship/thrust_cmd"]]
+    if cmds:
+        cmd = np.array([(m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z) for m in cmds])
+        series["cmd"], series["cmd_t"] = cmd, np.array([_stamp(m) for m in cmds])
+        rep.max_thrust = [float(v) for v in np.max(np.abs(cmd), axis=0)]
+        bounds = info.get("thrust_max")
+        if bounds:
+            rep.saturated_share = [float(v) for v in np.mean(np.abs(cmd) >= 0.999 * np.array(bounds), axis=0)]
+    refs = data["/guidance/reference"]
+    if refs:
+        series["ref_t"] = np.array([_stamp(m) for _, m in refs])
+        series["ref"] = np.array([(m.pose.position.x, m.pose.position.y, _yaw(m.pose.orientation)) for _, m in refs])
+    _diagnostics(rep, [m for _, m in data["/diagnostics"]])
+    return rep, series
+
+
+def _number(value: object) -> float | None:
+    """A diagnostics value as a finite float, or None (a foreign or damaged bag's text)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) else None
+
+
+def _diagnostics(rep: Report, arrays: list) -> None:
+    last: dict[str, dict[str, str]] = {}
+    slack, solve = [], []
+    for array in arrays:
+        for status in array.status:
+            values = {kv.key: kv.value for kv in status.values}
+            last[status.name.split(":")[0]] = values
+            if _number(values.get("slack")) is not None:
+                slack.append(_number(values["slack"]))
+            if status.name.startswith("mpc") and _number(values.get("solve_time_ms")) is not None:
+                solve.append(_number(values["solve_time_ms"]))
+    if slack:
+        rep.max_slack = max(slack)
+    if solve:
+        rep.mpc_solve_time_median_ms = float(np.median(solve))
+        rep.mpc_solve_time_p99_ms = float(np.percentile(solve, 99))
+    switches = _number(last.get("guidance", {}).get("switches"))
+    if switches is not None:
+        rep.waypoint_switches = int(switches)
+    mpc = last.get("mpc", {})
+    # the MPC's own statistics over its last steps (every step, not the 1 Hz samples above)
+    median, p99 = _number(mpc.get("solve_time_median_ms")), _number(mpc.get("solve_time_p99_ms"))
+    if median is not None and p99 is not None:
+        rep.mpc_solve_time_median_ms, rep.mpc_solve_time_p99_ms = median, p99
+    slack_max = _number(mpc.get("slack_max"))
+    if slack_max is not None:
+        rep.max_slack = max(rep.max_slack or 0.0, slack_max)
+    median, p99 = _number(mpc.get("step_time_median_ms")), _number(mpc.get("step_time_p99_ms"))
+    if median is not None and p99 is not None:
+        rep.mpc_step_time_median_ms, rep.mpc_step_time_p99_ms = median, p99
+    rejected = {}
+    for node, values in last.items():
+        for key in ("rejected", "commands_rejected"):
+            count = _number(values.get(key))
+            if count is not None:
+                rejected[node] = int(count)
+    rep.rejected_messages = rejected or None
+
+
+def _run_info(bag: str | Path) -> dict:
+    """``ship_gnc_run.yaml`` beside the bag, keeping only values of the types the report uses
+    (a damaged or hand-edited file must not break the report of a good bag)."""
+    path = Path(bag)
+    for candidate in (path / RUN_INFO, path.parent / RUN_INFO):
+        if candidate.is_file():
+            try:
+                info = load_yaml_file(candidate)
+            except ConfigError:  # damaged: the bag is still reported, without what the file adds
+                return {}
+            return _checked_info(info) if isinstance(info, dict) else {}
+    return {}
+
+
+def _checked_info(info: dict) -> dict:
+    def positive(value: object) -> bool:
+        return _number(value) is not None and not isinstance(value, bool) and float(value) > 0.0
+
+    out = {k: v for k, v in info.items() if k not in ("length_m", "beam_m", "thrust_max")}
+    for key in ("length_m", "beam_m"):
+        if positive(info.get(key)):
+            out[key] = float(info[key])
+    bounds = info.get("thrust_max")
+    if isinstance(bounds, list) and len(bounds) == 3 and all(positive(b) for b in bounds):
+        out["thrust_max"] = [float(b) for b in bounds]
+    return out
+
+
+def format_report(rep: Report) -> str:
+    """Human-readable lines."""
+    lines = [f"bag {rep.bag}: {rep.messages_read} messages read" + (" (TRUNCATED or DAMAGED: only what was "
+                                                                   "readable is reported: " + rep.problem + ")"
+                                                                   if rep.truncated else "")]
+    for name, value in asdict(rep).items():
+        if name in ("bag", "messages_read", "truncated", "problem"):
+            continue
+        text = "not in this bag" if value is None else (f"{value:.3f}" if isinstance(value, float) else str(value))
+        lines.append(f"  {name:26}: {text}")
+    return "\n".join(lines)
+
+
+def write_figures(rep: Report, series: dict, out: Path, hull_every_s: float = 120.0) -> list[Path]:
+    """Fig. 4.8/4.9/4.10-style PNGs; returns the files written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    if "xy" in series:
+        fig, ax = plt.subplots(figsize=(8, 8))
+        for line in series.get("boundaries", []):
+            ax.plot(*line.xy, color="saddlebrown", lw=1.0)
+        ax.plot(series["xy"][:, 0], series["xy"][:, 1], "r-", lw=1.2, label="centre of gravity")
+        info = series["info"]
+        if info.get("length_m"):
+            last = -math.inf
+            for (x, y), a, t in zip(series["xy"], series["yaw"], series["t"]):
+                if t - last >= hull_every_s:
+                    ax.plot(*hull_outline(x, y, a, info["length_m"], info["beam_m"]).exterior.xy, "g-", lw=0.6)
+                    last = t
+        if series.get("waypoints"):
+            wps = np.array(series["waypoints"])
+            ax.plot(wps[:, 0], wps[:, 1], "b^", label="waypoints")
+        ax.set_aspect("equal")
+        ax.set_xlabel("east (m)")
+        ax.set_ylabel("north (m)")
+        ax.legend()
+        ax.set_title("Trajectory and hull outlines (cf. thesis Fig. 4.8)")
+        written.append(_save(plt, fig, out / "trajectory.png"))
+        fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+        for i, (name, unit) in enumerate((("east", "m"), ("north", "m"), ("yaw", "deg"))):
+            y = series["xy"][:, i] if i < 2 else np.degrees(series["yaw"])
+            axes[i].plot(series["t"], y, "b-", label="state")
+            if "ref" in series:
+                r = series["ref"][:, i] if i < 2 else np.degrees(series["ref"][:, 2])
+                axes[i].plot(series["ref_t"], r, "r--", label="reference")
+            axes[i].set_ylabel(f"{name} ({unit})")
+            axes[i].grid(True)
+        written.append(_save_time_panels(plt, fig, axes, "States and references (cf. thesis Fig. 4.10)",
+                                         out / "states.png"))
+    if "cmd" in series:
+        fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+        for i, name in enumerate(("surge force X (N)", "sway force Y (N)", "yaw moment N (N m)")):
+            axes[i].plot(series["cmd_t"], series["cmd"][:, i], "b-", label="command")
+            if "tau" in series:
+                axes[i].plot(series["t"], series["tau"][:, i], "g-", label="actual")
+            axes[i].set_ylabel(name)
+            axes[i].grid(True)
+        written.append(_save_time_panels(plt, fig, axes, "Thruster forces, FLU (cf. thesis Fig. 4.9)",
+                                         out / "thrust.png"))
+    return written
+
+
+def _save_time_panels(plt, fig, axes, title: str, path: Path) -> Path:
+    """Finish a stack of panels over time (legend on top, time axis below) and save it."""
+    axes[0].legend()
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(title)
+    return _save(plt, fig, path)
+
+
+def _save(plt, fig, path: Path) -> Path:
+    """Write ``fig`` as PNG and free it."""
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

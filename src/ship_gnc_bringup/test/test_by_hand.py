@@ -1,0 +1,33 @@
+"""The graph started node by node as a user would with `ros2 run`, in real time, in an
+unusual order with gaps between the starts (each waits for the previous one to be up)."""
+
+from __future__ import annotations
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from gnc_testkit import CONFIG
+from ship_gnc_bringup.harness import Graph, NodeSpec
+
+pytestmark = pytest.mark.graph  # node processes on a leased domain (not in `make test-pure`)
+
+PARAMS = [CONFIG / "ship_gnc.yaml", CONFIG / "south_harbour_by_hand.yaml"]
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def test_nodes_started_by_hand_in_real_time_dock():
+    with Graph() as graph:
+        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS))
+        graph.wait_for_publishers("/ship/thrust_cmd", 1, 30.0)
+        graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=PARAMS))
+        graph.wait_for_publishers("/guidance/route", 1, 30.0)
+        graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=PARAMS,
+                             overrides={"real_time_factor": 100.0}))
+        graph.wait_for_publishers("/ship/pose", 1, 30.0)  # the ship already drifts in real time
+        graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=PARAMS))
+        mission = graph.probe.record("/guidance/mission_state", DiagnosticArray, LATCHED)
+        graph.wait_until(lambda: bool(mission.messages) and mission.messages[-1].status[0].message == "docked",
+                         240.0, "docked in real time")  # ~4200 s sim at 100x, with the speed schedule
+        report = graph.stop()
+    assert all(code == 0 for code, _ in report.values()), report

@@ -1,0 +1,26 @@
+"""ament_python package ship_gnc_sim."""
+
+from setuptools import find_packages, setup
+
+PACKAGE = "ship_gnc_sim"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    extras_require={"test": ["pytest"]},
+    zip_safe=True,
+    maintainer="ship-gnc maintainers",
+    maintainer_email="maintainers@users.noreply.shipgnc.example",
+    description="Direct simulator, closed loop, sweeps, studies and experiments of ship-gnc.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": [
+        "docking_study = ship_gnc_sim.study:main",
+        "mpc_experiments = ship_gnc_sim.experiments:main",
+    ]},
+)
