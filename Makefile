@@ -55,7 +55,7 @@ study: $(STAMP)
 	$(VENV)/lib/ship_gnc_bringup/ship-gnc sweep south_harbour_envelope --out runs/study
 
 test: setup
-	$(VENV)/bin/pytest -q tests
+	$(VENV)/bin/pytest -q tests src/ship_gnc_model/test
 
 # against the real ROS 2 tools: whatever `ros2` is on PATH (a Jazzy install, or the build of
 # ../shared/ros-tools, see README "Interop"); fails when there is none

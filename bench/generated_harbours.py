@@ -48,9 +48,10 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 from ship_gnc_bringup.direct import run_direct  # noqa: E402
 from ship_gnc_common.errors import ConfigError  # noqa: E402
 from ship_gnc_common.stack_config import node_defaults  # noqa: E402
+from ship_gnc_model.hull import HullShape, hull_at, leg_sweeps  # noqa: E402
 from ship_guidance.harbour_generator import HullSpec, generate  # noqa: E402
 from ship_guidance.harbour_map import map_from_geojson  # noqa: E402
-from ship_guidance.hull_sweep import HullShape, ObstacleIndex, hull_at, leg_sweeps  # noqa: E402
+from ship_guidance.hull_sweep import ObstacleIndex  # noqa: E402
 from ship_guidance.mission import build_mission  # noqa: E402
 
 HULL = HullSpec()  # the ferry (config/vessels/ropax_ferry.yaml) and the default margins
@@ -116,8 +117,8 @@ def true_need_share(scenario_file: Path, overrides: dict) -> tuple[float, str]:
     process, as the run built them): the abort's ground truth, independent of the thrust
     authority's estimate (bias walks and noise aside)."""
     from ship_gnc_bringup.direct import cached_vessel, merged_scenario_file, stack_parameters
+    from ship_gnc_model.dynamics import ShipModel
     from ship_plant.disturbances import DisturbanceProcess
-    from ship_plant.model import ShipModel
     from ship_plant.settings import plant_settings
 
     with tempfile.TemporaryDirectory() as work:  # the merged copy, as run_direct makes it

@@ -39,7 +39,7 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 from ship_gnc_bringup.closed_loop import fixed_reference_loop  # noqa: E402
 from ship_gnc_bringup.experiments import STEP_REFERENCE, controller_settings  # noqa: E402
-from ship_gnc_common.vessel import load_vessel  # noqa: E402
+from ship_gnc_model.vessel import load_vessel  # noqa: E402
 from ship_mpc.controller import MpcController  # noqa: E402
 from ship_mpc.qp_backends import solve_exact  # noqa: E402
 

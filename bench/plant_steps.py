@@ -23,8 +23,8 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 from ship_gnc_common.integrators import rk4_step  # noqa: E402
-from ship_gnc_common.vessel import load_vessel  # noqa: E402
-from ship_plant.model import Environment, ShipModel  # noqa: E402
+from ship_gnc_model.dynamics import Environment, ShipModel  # noqa: E402
+from ship_gnc_model.vessel import load_vessel  # noqa: E402
 from ship_plant.simulator import PlantSimulator  # noqa: E402
 
 

@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parent.parent
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 from ship_gnc_common.stack_config import node_defaults  # noqa: E402
-from ship_gnc_common.vessel import load_vessel  # noqa: E402
+from ship_gnc_model.vessel import load_vessel  # noqa: E402
 from ship_guidance.harbour_generator import generate  # noqa: E402
 from ship_guidance.harbour_map import map_from_geojson  # noqa: E402
 from ship_guidance.scenario import load_scenario  # noqa: E402

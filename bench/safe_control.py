@@ -26,8 +26,8 @@ REPO = Path(__file__).resolve().parent.parent
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 from ship_gnc_bringup.direct import DirectSimulator, merged_scenario_file, stack_parameters  # noqa: E402
-from ship_gnc_bringup.hull import hull_outline  # noqa: E402
 from ship_gnc_common.safe_yaml import load_yaml_file  # noqa: E402
+from ship_gnc_model.hull import hull_polygon  # noqa: E402
 from ship_guidance.corridor import obstacles_of  # noqa: E402
 
 STUDY = REPO / "config" / "studies" / "south_harbour_safe_control.yaml"
@@ -53,7 +53,7 @@ def run_case(scenario: str, case: dict) -> dict:
     outcome, _ = sim.outcome()
     tr, v = sim.trace, sim.vessel
     obstacles = obstacles_of(sim.scenario.harbour.land, list(sim.scenario.harbour.quays))
-    clear = np.array([obstacles.distance(hull_outline(x, y, a, v.length_m, v.beam_m)) for x, y, a in tr.truth])
+    clear = np.array([obstacles.distance(hull_polygon(x, y, a, v.length_m, v.beam_m)) for x, y, a in tr.truth])
     speed = np.array([math.hypot(u, w) for u, w, _ in tr.speed_mps])
     bx, by = sim.scenario.berth[0], sim.scenario.berth[1]
     near = np.nonzero(np.hypot(*(np.array([t[:2] for t in tr.truth]) - [bx, by]).T)

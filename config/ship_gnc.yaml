@@ -89,6 +89,8 @@ navigation:
       initial_bias_moment_sigma_nm: 1.0e8
       current_sigma_mps_per_sqrt_s: 0.0002     # random walk of the earth-fixed current c (estimate: 0.006 m/s drift in 15 min)
       initial_current_sigma_mps: 1.0           # initial std of the current (harbour currents stay below ~1.5 m/s)
+      model_damping_scale: 1.0       # model mismatch: the filter's damping D, d = this x the vessel file's [0.25, 4]
+      model_added_mass_scale: 1.0    # model mismatch: the filter's added mass M_A = this x the vessel file's [0.25, 4]
 
 mpc:
   ros__parameters:

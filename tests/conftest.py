@@ -21,7 +21,7 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 @pytest.fixture(scope="session")
 def ferry():
     """The ro-pax ferry as loaded from config/vessels."""
-    from ship_gnc_common.vessel import load_vessel
+    from ship_gnc_model.vessel import load_vessel
 
     return load_vessel(CONFIG / "vessels" / "ropax_ferry.yaml")
 
@@ -29,7 +29,7 @@ def ferry():
 @pytest.fixture(scope="session")
 def supply():
     """Fossen's supply vessel as loaded from config/vessels."""
-    from ship_gnc_common.vessel import load_vessel
+    from ship_gnc_model.vessel import load_vessel
 
     return load_vessel(CONFIG / "vessels" / "supply_vessel.yaml")
 

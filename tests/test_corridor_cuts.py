@@ -1,9 +1,9 @@
-"""The compiled corridor cut loop gives the numpy loop's cuts to the last bit (issue 10).
-
-``corridor_cuts._cut_kernel`` is :func:`corridor.cut_loop` written scalar by scalar for numba;
-both run on random seeds and edges, including the degenerate cases the loop has branches for
-(an edge touching the seed, a zero-length edge on it, an end on a cut line, ties), compiled and
-as plain Python.  The corridors of a whole docking are compared too."""
+"""The corridor cut loop, one source (``corridor_cuts._cut_kernel``) run compiled by numba and
+as plain Python: the same cuts to the last bit on random seeds and edges, including the
+degenerate cases the loop has branches for (an edge touching the seed, a zero-length edge on
+it, an end on a cut line, ties), and over a whole docking; and the cuts' geometry against
+shapely (each cut keeps the seed, the first passes through the nearest obstacle point, the
+region left holds no obstacle)."""
 
 from __future__ import annotations
 
@@ -44,8 +44,8 @@ def random_edges(rng: np.random.Generator, seed: np.ndarray) -> np.ndarray:
     return edges
 
 
-def by_numpy(edges: np.ndarray, seed: np.ndarray) -> tuple[list, int]:
-    return cor.cut_loop(edges.copy(), seed, MAX_CUTS)
+def by_python(edges: np.ndarray, seed: np.ndarray) -> tuple[list, int]:
+    return by_kernel(cc._cut_kernel, edges, seed)
 
 
 def by_kernel(kernel, edges: np.ndarray, seed: np.ndarray) -> tuple[list, int]:
@@ -65,59 +65,79 @@ def compiled():
 
 
 @pytest.mark.parametrize("seed_value", range(4))
-def test_the_compiled_loop_gives_the_numpy_loops_cuts_bit_for_bit(compiled, seed_value):
+def test_the_compiled_loop_gives_the_python_loops_cuts_bit_for_bit(compiled, seed_value):
     rng = np.random.default_rng(seed_value)
     endings = set()
     for _ in range(700):
         seed = random_seed(rng)
         edges = random_edges(rng, seed)
-        want_cuts, want_end = by_numpy(edges, seed)
+        want_cuts, want_end = by_python(edges, seed)
         got_cuts, got_end = by_kernel(compiled, edges, seed)
         assert got_end == want_end and bits(got_cuts) == bits(want_cuts)
         endings.add(want_end)
     assert endings >= {cc.NO_EDGE_LEFT, cc.REACHES_INTO_SEED}  # the generator reaches the branches
 
 
-def test_the_kernel_as_plain_python_is_the_same_loop():
-    """Without numba the module falls back to the numpy loop; the kernel's source is Python
-    that runs unchanged, and gives the same cuts (what numba compiles is what is read)."""
-    rng = np.random.default_rng(7)
-    for _ in range(150):
+def test_the_cuts_keep_the_seed_start_at_the_nearest_obstacle_and_leave_no_obstacle_inside():
+    """Independent of the loop's code (shapely distances and GEOS clipping)."""
+    import shapely
+    from shapely.geometry import LineString, MultiLineString, Polygon
+
+    rng = np.random.default_rng(12)
+    checked = 0
+    for _ in range(300):
         seed = random_seed(rng)
         edges = random_edges(rng, seed)
-        want = by_numpy(edges, seed)
-        got = by_kernel(cc._cut_kernel, edges, seed)
-        assert got[1] == want[1] and bits(got[0]) == bits(want[0])
+        cuts, ending = cc.cut_loop(edges, seed, MAX_CUTS, cor.INSIDE_TOLERANCE_M)
+        if ending != cc.NO_EDGE_LEFT or not cuts:
+            continue
+        seed_poly = Polygon(seed)
+        lines = MultiLineString([LineString(e) if np.any(e[0] != e[1]) else LineString([e[0], e[0] + 1e-9])
+                                 for e in edges])
+        if seed_poly.distance(lines) <= 10 * cor.INSIDE_TOLERANCE_M:
+            continue  # touching: the cut runs along the edge (its own branch, bit-checked above)
+        for q, n in cuts:  # every cut keeps the whole seed
+            assert np.max((seed - q) @ np.asarray(n)) <= cor.INSIDE_TOLERANCE_M + 1e-9
+            assert math.hypot(*n) == pytest.approx(1.0, abs=1e-12)
+        q0 = shapely.Point(cuts[0][0])  # the first cut: through the obstacle point nearest to the seed
+        assert lines.distance(q0) == pytest.approx(0.0, abs=1e-6)
+        assert seed_poly.distance(q0) == pytest.approx(seed_poly.distance(lines), rel=1e-9, abs=1e-6)
+        lo, hi = seed.min(axis=0) - 2e3, seed.max(axis=0) + 2e3
+        region = cor.clip_convex([(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])], cuts)
+        assert region and Polygon(region).contains(seed_poly.buffer(-1e-6))
+        assert not Polygon(region).buffer(-2 * cor.INSIDE_TOLERANCE_M).intersects(lines)
+        checked += 1
+    assert checked > 100
 
 
 def test_a_ragged_coast_uses_the_cuts_up(compiled):
-    """Many short edges on an arc round the seed and few cuts allowed: both loops stop with
+    """Many short edges on an arc round the seed and few cuts allowed: both paths stop with
     edges left, after the same cuts."""
     seed = np.array([[0.0, 0.0], [40.0, 0.0], [40.0, 10.0], [0.0, 10.0]])
     ang = np.linspace(0.0, 2.0 * np.pi, 200, endpoint=False)
     ring = np.column_stack([np.cos(ang), np.sin(ang)]) * 300.0 + [20.0, 5.0]
     edges = np.stack([ring, np.roll(ring, -1, axis=0)], axis=1)
-    want_cuts, want_end = cor.cut_loop(edges.copy(), seed, 5)
+    want_cuts, want_end = cc.cut_loop(edges.copy(), seed, 5, cor.INSIDE_TOLERANCE_M)
     cuts, n, ending = compiled(edges.copy(), seed, 5, cor.INSIDE_TOLERANCE_M)
     assert want_end == ending == cc.CUTS_USED_UP and n == 5
     assert bits([((c[0], c[1]), (c[2], c[3])) for c in cuts[:n].tolist()]) == bits(want_cuts)
 
 
-def test_a_dockings_corridors_are_the_same_with_and_without_the_kernel(monkeypatch):
-    """South Harbour's calm docking: every grown corridor, compiled against the numpy loop."""
+def test_a_dockings_corridors_are_the_same_compiled_and_in_python(monkeypatch):
+    """South Harbour's calm docking: every grown corridor, compiled against the Python loop."""
     from ship_gnc_bringup.direct import DirectSimulator, stack_parameters
 
     seen: list[tuple[np.ndarray, np.ndarray]] = []
-    original = cor.cut_loop_compiled
+    original = cc.cut_loop
 
-    def both(local, seed_vertices, max_cuts, tolerance):
-        got = original(local, seed_vertices, max_cuts, tolerance)
-        want = cor.cut_loop(local.copy(), seed_vertices, max_cuts)
+    def both(local, seed_vertices, max_cuts, tolerance, compiled=False):
+        got = original(local, seed_vertices, max_cuts, tolerance, compiled=True)
+        want = original(local.copy(), seed_vertices, max_cuts, tolerance, compiled=False)
         seen.append((np.array(got[0]).ravel(), np.array(want[0]).ravel()))
         assert got[1] == want[1]
         return got
 
-    monkeypatch.setattr(cor, "cut_loop_compiled", both)
+    monkeypatch.setattr(cor, "cut_loop", both)
     sim = DirectSimulator(stack_parameters("south_harbour"))
     sim.run()
     assert sim.outcome()[0] == "docked"

@@ -153,7 +153,7 @@ def test_map_speed_zones_are_polygons_with_their_limit(tmp_path):
 
 
 def test_berth_approach_overrides_and_astern_thrust_are_loaded(tmp_path):
-    from ship_gnc_common.vessel import load_vessel
+    from ship_gnc_model.vessel import load_vessel
     from ship_guidance.scenario import load_scenario
 
     scenario = load_scenario(_scenario(tmp_path, berth__approach="astern", berth__approach_length_m=400,

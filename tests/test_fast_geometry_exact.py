@@ -121,7 +121,12 @@ def reference_nearest_edge(v: np.ndarray, edges: np.ndarray):
     return s, feet_e[end, ie[end]], ends[end]
 
 
-def test_nearest_edge_matches_the_plain_form_bit_for_bit():
+def test_the_first_cut_is_at_the_nearest_pair_of_the_plain_form_bit_for_bit():
+    """The cut loop's first cut (``corridor_cuts._cut_kernel``, one cut allowed) passes through
+    the obstacle point of the nearest (seed, edge) pair the array form finds, normal along their
+    difference."""
+    from ship_guidance import corridor_cuts as cc
+
     rng = np.random.default_rng(11)
     for _ in range(1000):
         seed = convex_polygon(rng)[:, :] * 0.1
@@ -130,9 +135,14 @@ def test_nearest_edge_matches_the_plain_form_bit_for_bit():
         if rng.random() < 0.3:  # an edge end on a seed vertex, a zero-length edge: ties and degenerate cases
             edges[0, 0] = seed[0]
             edges[-1, 1] = edges[-1, 0]
-        got = cor.nearest_edge(seed, edges)
-        want = reference_nearest_edge(seed, edges)
-        assert got[0] == want[0] and np.array_equal(got[1], want[1]) and np.array_equal(got[2], want[2])
+        _, on_seed, q = reference_nearest_edge(seed, edges)
+        cuts, ending = cc.cut_loop(edges.copy(), seed, 1, cor.INSIDE_TOLERANCE_M)
+        gap = float(np.linalg.norm(q - on_seed))
+        if ending == cc.REACHES_INTO_SEED or gap <= cor.INSIDE_TOLERANCE_M:
+            continue  # touching: the cut runs along the edge instead
+        (got_q, normal), = cuts
+        assert got_q == (float(q[0]), float(q[1]))
+        assert np.allclose(normal, (q - on_seed) / gap, rtol=1e-12, atol=1e-12)
 
 
 def test_rows_cleared_by_the_bound_are_kept_by_the_prepared_rows(ferry_controller):
@@ -194,7 +204,7 @@ def test_all_finite_matches_numpy_on_small_and_large_arrays():
 
 def test_plant_saturation_in_floats_is_np_clip():
     from ship_gnc_bringup.direct import cached_vessel
-    from ship_plant.model import ShipModel
+    from ship_gnc_model.dynamics import ShipModel
 
     model = ShipModel(cached_vessel("ropax_ferry"))
     rng = np.random.default_rng(23)
@@ -256,23 +266,6 @@ def test_state_generator_and_vessel_frame_reference_match_the_array_forms():
         assert reference_in_vessel_frame(ref, eta).tobytes() == want.tobytes()
 
 
-def test_outward_half_planes_match_the_array_form_bit_for_bit():
-    from ship_guidance.safety import outward_half_planes
-
-    rng = np.random.default_rng(26)
-    for _ in range(300):
-        v = convex_polygon(rng)
-        if np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]) < 0:
-            v = v[::-1].copy()  # counter-clockwise, as corridors come
-        e = np.concatenate((v[1:], v[:1])) - v
-        length = np.hypot(e[:, 0], e[:, 1])
-        keep = length > 1e-9
-        normals = np.column_stack([e[keep, 1], -e[keep, 0]]) / length[keep, None]
-        got_n, got_o = outward_half_planes(v)
-        assert got_n.tobytes() == normals.tobytes()
-        assert got_o.tobytes() == np.einsum("ij,ij->i", normals, v[keep]).tobytes()
-
-
 def reference_clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """The corridor's edge clipping in array form (n'(p - q) as two products and a sum)."""
     rel = edges - q
@@ -294,15 +287,25 @@ def reference_clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -
     return edges
 
 
-def test_clip_edges_matches_the_array_form_bit_for_bit():
+def test_the_cut_loop_clips_the_edges_as_the_array_form():
+    """After its first cut the loop keeps (in place, compacted) the edge parts on the seed's
+    side of it: the array form's clipping of the edges by that cut.  The loop clips with the
+    normal before its last rescaling to unit length (the cut it returns is rescaled: an ulp
+    apart), so the two agree to rounding, not to the bit."""
+    from ship_guidance import corridor_cuts as cc
+
     rng = np.random.default_rng(27)
     for _ in range(3000):
-        edges = rng.uniform(-500.0, 500.0, (int(rng.integers(0, 9)), 2, 2))
-        q, normal = rng.uniform(-100.0, 100.0, 2), rng.normal(size=2)
-        normal /= np.sqrt(normal @ normal)
-        if len(edges) and rng.random() < 0.3:  # an end on the cut line, a zero-length edge
-            edges[0, 0] -= ((edges[0, 0] - q) @ normal) * normal
+        seed = convex_polygon(rng) * 0.05
+        seed = seed[np.linalg.norm(np.roll(seed, -1, axis=0) - seed, axis=1) > 0.0]
+        edges = rng.uniform(-500.0, 500.0, (int(rng.integers(1, 9)), 2, 2))
+        if rng.random() < 0.3:  # a zero-length edge
             edges[-1, 1] = edges[-1, 0]
-        got = cor._clip_edges(edges.copy(), q, normal)
+        work = edges.copy()
+        cuts, n, ending = cc._cut_kernel(work, seed, 1, cor.INSIDE_TOLERANCE_M)
+        if n != 1:
+            continue
+        q, normal = cuts[0, :2], cuts[0, 2:]
         want = reference_clip_edges(edges.copy(), q, normal)
-        assert got.shape == want.shape and got.tobytes() == want.tobytes()
+        assert (ending == cc.NO_EDGE_LEFT) == (len(want) == 0)
+        assert np.allclose(work[:len(want)], want, rtol=1e-12, atol=1e-9)

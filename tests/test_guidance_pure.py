@@ -18,8 +18,9 @@ from shapely.ops import nearest_points
 from conftest import CONFIG
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import node_defaults
+from ship_gnc_model.hull import leg_sweeps, turn_sweep_parts
 from ship_guidance.harbour_map import Origin, load_map, map_from_geojson, project_wgs84
-from ship_guidance.hull_sweep import ObstacleIndex, leg_sweeps, turn_sweep_parts
+from ship_guidance.hull_sweep import ObstacleIndex
 from ship_guidance.scenario import load_scenario
 from ship_guidance.settings import planner_settings
 from ship_guidance.switcher import DockingCriterion, WaypointSwitcher, lookahead_reference, tolerance_schedule

@@ -15,9 +15,10 @@ from shapely.geometry import LineString, Polygon, box
 
 from conftest import CONFIG
 from ship_gnc_common.stack_config import node_defaults
+from ship_gnc_model.hull import HullShape, hull_at, leg_sweeps, turn_sweep_parts
 from ship_guidance.harbour_generator import HullSpec, generate
 from ship_guidance.harbour_map import map_from_geojson
-from ship_guidance.hull_sweep import HullShape, ObstacleIndex, hull_at, leg_sweeps, turn_sweep_parts
+from ship_guidance.hull_sweep import ObstacleIndex
 from ship_guidance.mission import build_mission
 from ship_guidance.settings import guidance_settings, planner_settings
 from ship_guidance.speed_schedule import SpeedSchedule, SpeedScheduleSettings

@@ -12,12 +12,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ship_gnc_bringup.experiments import controller_settings
+from ship_gnc_model.dynamics import ShipModel
 from ship_mpc.controller import MpcController
 from ship_mpc.increment_observer import IncrementObserver
 from ship_mpc.linear_model import thruster_model
 from ship_navigation.state_generator import StateGenerator
 from ship_plant.disturbances import NoiseSettings
-from ship_plant.model import ShipModel
 from ship_plant.simulator import PlantSimulator
 
 TS = 10.0

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from ship_gnc_bringup.experiments import controller_settings
+from ship_gnc_model.dynamics import ShipModel
 from ship_mpc.controller import MpcController, StepLimits
-from ship_mpc.obstacle_rows import half_planes, hull_corners_frd, hull_points_prediction
+from ship_mpc.obstacle_rows import half_planes, hull_points_prediction
 from ship_mpc.qp_backends import hard_box_upper, solve_exact
 from ship_mpc.settings import thrust_bounds
 from ship_navigation.state_generator import StateGenerator, reference_in_vessel_frame
-from ship_plant.model import ShipModel
 from ship_plant.simulator import PlantSimulator
 
 DEG = math.pi / 180.0
@@ -27,7 +27,7 @@ WALL_AHEAD = np.array([[-400.0, -300.0], [450.0, -300.0], [450.0, 300.0], [-400.
 def moving_state(ferry, surge_mps: float, ts_s: float = 10.0) -> np.ndarray:
     """Navigation state of a ship steady at ``surge_mps`` on its heading: it sailed
     ``surge_mps * Ts`` in the last step, with the thrust that balances its damping."""
-    from ship_mpc.thrust_authority import damping_force
+    from ship_gnc_model.dynamics import damping_force
 
     state = np.zeros(18)
     state[0] = surge_mps * ts_s
@@ -309,9 +309,9 @@ def test_condensed_qp_matches_an_independent_direct_formulation(ferry, wall_m):
 
 
 def test_hull_corners_match_the_judges_pentagon(ferry):
-    from ship_gnc_bringup.hull import hull_outline
+    from ship_gnc_model.hull import HullShape, hull_polygon
 
-    pts = hull_corners_frd(ferry.length_m, ferry.beam_m)
-    outline = hull_outline(0.0, 0.0, 0.0, ferry.length_m, ferry.beam_m)  # ENU yaw 0: x forward, y left
+    pts = HullShape(ferry.length_m, ferry.beam_m).outline_frd
+    outline = hull_polygon(0.0, 0.0, 0.0, ferry.length_m, ferry.beam_m)  # ENU yaw 0: x forward, y left
     flu = {(round(x, 9), round(y, 9)) for x, y in outline.exterior.coords[:-1]}
     assert flu == {(round(x, 9), round(-y, 9)) for x, y in pts}

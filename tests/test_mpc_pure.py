@@ -12,13 +12,13 @@ from ship_gnc_bringup.closed_loop import converged, fixed_reference_loop, simula
 from ship_gnc_bringup.experiments import STEP_REFERENCE, controller_settings
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import node_defaults
+from ship_gnc_model.dynamics import ShipModel
 from ship_mpc.controller import MpcController
 from ship_mpc.linear_model import integral_action, thruster_model
 from ship_mpc.qp_backends import solve_exact
 from ship_mpc.settings import mpc_settings
 from ship_navigation.state_generator import StateGenerator
 from ship_plant.disturbances import DisturbanceSettings
-from ship_plant.model import ShipModel
 from ship_plant.simulator import PlantSimulator
 
 DEG = math.pi / 180.0
@@ -36,7 +36,7 @@ def test_condensed_qp_has_60_inputs_and_a_slack_per_soft_group_for_n_20(ferry):
 
 def test_thruster_model_is_the_plants_linear_part(ferry):
     """ZOH of (2.37) (made consistent) equals the plant without Coriolis and quadratic damping."""
-    from ship_plant.model import ModelOptions
+    from ship_gnc_model.dynamics import ModelOptions
 
     model = thruster_model(ferry, 10.0)
     x0 = np.array([0, 0, 0, 0.5, 0.1, 0.002, 1e6, 2e5, 3e7])

@@ -11,12 +11,12 @@ from hypothesis import strategies as st
 from conftest import CONFIG
 from ship_gnc_common.nav_state import LABELS, NavState, pack, unpack
 from ship_gnc_common.stack_config import node_defaults
+from ship_gnc_model.dynamics import ModelOptions, ShipModel
 from ship_mpc.linear_model import thruster_model
 from ship_navigation.estimator import ShipEkf
 from ship_navigation.settings import navigation_settings
 from ship_navigation.state_generator import StateGenerator, reference_in_vessel_frame
 from ship_plant.disturbances import NoiseSettings
-from ship_plant.model import ModelOptions, ShipModel
 from ship_plant.simulator import PlantSimulator
 
 DEG = math.pi / 180.0

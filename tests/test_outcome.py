@@ -10,7 +10,6 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
 
-from ship_gnc_bringup.hull import hull_outline
 from ship_gnc_bringup.outcome import (
     EXIT_CODES,
     Contact,
@@ -18,6 +17,7 @@ from ship_gnc_bringup.outcome import (
     exit_code,
     final_outcome,
 )
+from ship_gnc_model.hull import hull_polygon
 
 LAND = Polygon([(200, -500), (600, -500), (600, 500), (200, 500)])
 QUAY = LineString([(-300, 100), (-100, 100)])
@@ -32,13 +32,13 @@ def brute_first_contact(path):
     """First step whose hull, or the hull swept from the step before, touches (no skipping)."""
     radius = math.hypot(L / 2, B / 2)
     for k, (x, y, yaw) in enumerate(path):
-        hull = hull_outline(x, y, yaw, L, B)
+        hull = hull_polygon(x, y, yaw, L, B)
         if touches(hull):
             return k
         if k:
             px, py, pyaw = path[k - 1]
             turn = abs(math.remainder(yaw - pyaw, math.tau))
-            before = hull_outline(px, py, pyaw, L, B)
+            before = hull_polygon(px, py, pyaw, L, B)
             chord = hull.centroid.distance(before.centroid)
             swept = hull.union(before).convex_hull.buffer((radius * turn + chord) * turn / 8)
             if touches(swept):
@@ -64,7 +64,7 @@ def test_a_contact_between_two_steps_is_found_and_said_so():
     stub = LineString([(0.0, -5.0), (0.0, 5.0)])  # a mooring post's line, 20 m clear of either pose
     judge = HullJudge(Polygon(), [stub], L, B)
     assert judge.step(0.0, -70.0, 0.0, 0.0) is None
-    assert hull_outline(70.0, 0.0, 0.0, L, B).distance(stub) > 0.0  # clear at both steps
+    assert hull_polygon(70.0, 0.0, 0.0, L, B).distance(stub) > 0.0  # clear at both steps
     contact = judge.step(10.0, 70.0, 0.0, 0.0)
     assert contact is not None and contact.since_s == 0.0 and "between t = 0.0 and 10.0 s" in contact.describe()
 
@@ -80,7 +80,7 @@ def test_the_swept_hull_finds_every_contact_of_a_finely_sampled_path(seed, speed
     fine = None
     for k in range(1, len(path)):
         (ax, ay, ayaw), (bx, by, byaw) = path[k - 1], path[k]
-        if any(touches(hull_outline(ax + f * (bx - ax), ay + f * (by - ay), ayaw + f * (byaw - ayaw), L, B))
+        if any(touches(hull_polygon(ax + f * (bx - ax), ay + f * (by - ay), ayaw + f * (byaw - ayaw), L, B))
                for f in np.linspace(0.0, 1.0, 51)):
             fine = k
             break
@@ -168,7 +168,7 @@ def test_a_post_passed_between_two_steps_is_found_with_the_skip(d, off, angle, t
     fast, always = HullJudge(Polygon(), [post], L, B), HullJudge(Polygon(), [post], L, B)
     always._sweep_reach = lambda *args: math.inf
     poses = [(0.0, -d, off, 0.0), (10.0, d, off, turn)]
-    assume(all(hull_outline(x, y, yaw, L, B).distance(post) > 0.0 for _, x, y, yaw in poses))
+    assume(all(hull_polygon(x, y, yaw, L, B).distance(post) > 0.0 for _, x, y, yaw in poses))
     results = [(fast.step(*p), always.step(*p)) for p in poses]
     assert all(a == b for a, b in results)
     assert fast.min_clearance_m == always.min_clearance_m

@@ -9,8 +9,8 @@ import pytest
 import scipy.linalg
 
 from ship_gnc_common.integrators import integrate, rk4_step
+from ship_gnc_model.dynamics import Environment, ModelOptions, ShipModel
 from ship_plant.disturbances import DisturbanceSettings
-from ship_plant.model import Environment, ModelOptions, ShipModel
 from ship_plant.simulator import PlantSimulator
 from ship_plant.step_experiment import run_experiment, step_response
 
@@ -116,9 +116,9 @@ def test_energy_is_dissipated_without_thrust(ferry):
 
 def test_coriolis_does_no_work(ferry):
     """C_RB + C_A are skew-symmetric: with D = 0 the power nu^T M nu_dot is zero."""
-    model = ShipModel(ferry)
-    model._dl = [0.0] * 9
-    model._dql = [0.0] * 3
+    import dataclasses
+
+    model = ShipModel(dataclasses.replace(ferry, damping_matrix=np.zeros((3, 3)), quadratic_damping=np.zeros(3)))
     x = np.array([0, 0, 0.4, 4.0, -0.7, 0.03, 0, 0, 0])
     nu_dot = model.derivative(x, np.zeros(3), Environment())[3:6]
     power = x[3:6] @ ferry.mass_matrix @ nu_dot

@@ -14,8 +14,8 @@ from rosgraph_msgs.msg import Clock
 from conftest import CONFIG
 from ship_gnc_bringup.harness import Graph, NodeSpec
 from ship_gnc_common import ros_conversions as conv
-from ship_gnc_common.vessel import load_vessel
-from ship_plant.model import ShipModel
+from ship_gnc_model.dynamics import ShipModel
+from ship_gnc_model.vessel import load_vessel
 from ship_plant.simulator import PlantSimulator
 
 NS = conv.NS_PER_S

@@ -12,10 +12,12 @@ from shapely.geometry import LineString, MultiPolygon, Point, Polygon
 
 from ship_gnc_common.frames import wrap_angle
 from ship_gnc_common.nav_state import NavState
+from ship_gnc_model.dynamics import damping_force
+from ship_gnc_model.hull import hull_polygon
 from ship_guidance.corridor import CorridorSettings, corridor, obstacles_of, route_ahead, route_polyline
-from ship_guidance.safety import SafetyMonitor, SafetySettings, hull_polygon
+from ship_guidance.safety import SafetyMonitor, SafetySettings
 from ship_mpc.obstacle_rows import corridor_in_vessel_frame, half_planes
-from ship_mpc.thrust_authority import ThrustAuthority, damping_force
+from ship_mpc.thrust_authority import ThrustAuthority
 
 NS = 1_000_000_000
 

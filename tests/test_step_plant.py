@@ -9,8 +9,8 @@ import pytest
 
 from conftest import CONFIG
 from ship_gnc_common.stack_config import node_defaults
+from ship_gnc_model.dynamics import ShipModel
 from ship_plant.command_gate import Rejection
-from ship_plant.model import ShipModel
 from ship_plant.plant_step import CommandInput, PlantBlock, PlantDiverged
 from ship_plant.settings import plant_settings
 

@@ -368,9 +368,9 @@ def test_the_graph_runs_a_case_as_the_direct_simulator_does(tmp_path):
 
 def test_the_fork_servers_module_loads_the_compiled_kernels_for_the_workers():
     from ship_gnc_bringup import sweep_worker
+    from ship_gnc_model.dynamics import compiled_rk4
     from ship_guidance.corridor_cuts import compiled_cut_kernel
-    from ship_plant.fused_rk4 import compiled_kernel
 
     assert sweep_worker.warm_compiled_plant() and sweep_worker.warm_compiled_corridor()
     # compiled (or loaded from numba's cache) before any case, for the types the blocks pass
-    assert compiled_kernel().signatures and compiled_cut_kernel().signatures
+    assert compiled_rk4().signatures and compiled_cut_kernel().signatures

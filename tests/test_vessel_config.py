@@ -12,7 +12,7 @@ from conftest import CONFIG
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_text
 from ship_gnc_common.stack_config import check_known, flatten, node_defaults
-from ship_gnc_common.vessel import load_vessel
+from ship_gnc_model.vessel import load_vessel
 
 FERRY = (CONFIG / "vessels" / "ropax_ferry.yaml").read_text()
 

@@ -19,7 +19,8 @@ import numpy as np
 from ship_gnc_common import frames
 from ship_gnc_common.stack_config import node_defaults
 from ship_gnc_common.stamps import NS_PER_S, TIME_MAX_NS, all_finite
-from ship_gnc_common.vessel import Vessel
+from ship_gnc_model.dynamics import ModelOptions, ShipModel
+from ship_gnc_model.vessel import Vessel
 from ship_guidance.guidance_step import GuidanceBlock, MissionState, PoseInput, ReferenceOutput, TwistInput
 from ship_mpc.controller import MpcController, MpcSettings
 from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput, Stamped
@@ -27,7 +28,6 @@ from ship_navigation.estimator import EstimatorSettings, ShipEkf
 from ship_navigation.navigation_step import NavigationBlock, NavigationOutput, StampedInput, thrust_bound
 from ship_navigation.settings import navigation_settings
 from ship_plant.disturbances import DisturbanceSettings, NoiseSettings
-from ship_plant.model import ModelOptions, ShipModel
 from ship_plant.plant_step import CommandInput, PlantBlock, PlantOutput
 from ship_plant.settings import plant_settings
 

@@ -51,11 +51,13 @@ from ship_gnc_common.stack_config import (
     resolve_vessel_file,
 )
 from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
-from ship_gnc_common.vessel import load_vessel
+from ship_gnc_model.dynamics import ShipModel
+from ship_gnc_model.hull import hull_points
+from ship_gnc_model.vessel import load_vessel
 from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState
 from ship_guidance.hull_sweep import ObstacleIndex
 from ship_guidance.mission import Mission, build_mission, time_limit
-from ship_guidance.safety import SafetyMonitor, hull_points, safety_settings
+from ship_guidance.safety import SafetyMonitor, safety_settings
 from ship_guidance.scenario import load_scenario
 from ship_mpc.controller import MpcController
 from ship_mpc.mpc_step import MpcBlock, Stamped
@@ -63,7 +65,6 @@ from ship_mpc.settings import mpc_settings, node_settings, thrust_authority, thr
 from ship_navigation.estimator import ShipEkf
 from ship_navigation.navigation_step import NavigationBlock, thrust_bound
 from ship_navigation.settings import navigation_settings
-from ship_plant.model import ShipModel
 from ship_plant.plant_step import PlantBlock, PlantDiverged
 from ship_plant.settings import plant_settings
 
@@ -429,7 +430,7 @@ class DirectSimulator:
             x, y, yaw = tr.truth[-1]
             rep.final_position_error_m = float(math.hypot(x - berth.x_m, y - berth.y_m))
             rep.final_heading_error_deg = float(abs(math.degrees(frames.wrap_angle(yaw - berth.yaw_rad))))
-            # one polygon per step from one array (the same vertices as hull_outline's), their
+            # one polygon per step from one array (the same vertices as hull_polygon's), their
             # distances in one vectorised query (the same as HarbourMap.clearance per hull, tested)
             hulls = shapely.polygons(np.array([hull_points(px, py, a, self.vessel.length_m, self.vessel.beam_m)
                                                for px, py, a in tr.truth]))

@@ -23,7 +23,7 @@ import numpy as np
 from ship_gnc_bringup.closed_loop import ClosedLoopRun, converged, simulate, step_metrics
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import node_defaults, resolve_vessel_file
-from ship_gnc_common.vessel import Vessel, load_vessel
+from ship_gnc_model.vessel import Vessel, load_vessel
 from ship_mpc.controller import MpcSettings
 from ship_mpc.settings import mpc_settings
 from ship_navigation.settings import navigation_settings

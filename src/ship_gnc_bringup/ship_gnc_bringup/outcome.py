@@ -13,7 +13,7 @@ Exit codes of ``ship-gnc run`` (TEAM contract 8)::
     6 recorder failed   disk full, permission (bag finalised as far as possible)
     7 interference      a foreign publisher or a second clock on the graph's topics
 
-The judge checks the hull polygon (``hull.hull_outline``) on **every** plant step against the
+The judge checks the hull polygon (``ship_gnc_model.hull.hull_polygon``) on **every** plant step against the
 land and every quay of the map.  Once any contact happened, ``docked`` can never be the
 outcome: a ship that scraped a quay on its way in is not docked.
 """
@@ -27,7 +27,7 @@ import shapely
 from shapely.geometry import Point
 from shapely.prepared import prep
 
-from ship_gnc_bringup.hull import hull_outline
+from ship_gnc_model.hull import hull_polygon
 
 DOCKED = "docked"
 TIME_LIMIT = "time limit"
@@ -135,7 +135,7 @@ class HullJudge:
             if math.hypot(x - ax, y - ay) + self.radius_m * turn < free:
                 return self.contact
         self.checks += 1
-        hull = hull_outline(x, y, yaw, self.length_m, self.beam_m)
+        hull = hull_polygon(x, y, yaw, self.length_m, self.beam_m)
         touched, since, clearance = self._touched(hull), None, None
         if touched is None and previous is not None:
             clearance = self._clearance(hull)
@@ -155,7 +155,7 @@ class HullJudge:
 
     def _swept(self, previous: tuple[float, float, float], yaw: float, hull: shapely.Geometry) -> shapely.Geometry:
         """The water the hull sweeps from the ``previous`` pose (x, y, yaw) to ``hull`` at ``yaw``."""
-        before = hull_outline(*previous, self.length_m, self.beam_m)
+        before = hull_polygon(*previous, self.length_m, self.beam_m)
         swept = shapely.convex_hull(shapely.union(before, hull))
         turn = abs(math.remainder(yaw - previous[2], math.tau))
         # a corner turning about the reference point leaves the chord by at most radius * turn^2 / 8,

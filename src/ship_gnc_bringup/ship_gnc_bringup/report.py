@@ -17,10 +17,10 @@ import shapely
 from shapely.geometry import LineString
 
 from ship_gnc_bringup.bag_read import BagScan, read_bag
-from ship_gnc_bringup.hull import hull_outline
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
+from ship_gnc_model.hull import hull_polygon
 
 RUN_INFO = "ship_gnc_run.yaml"  # written beside the bag by ship-gnc run: vessel and berth
 
@@ -114,7 +114,7 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
     series["boundaries"] = boundaries
     if boundaries and truth and info.get("length_m") and info.get("beam_m"):
         land = shapely.union_all(boundaries)
-        hulls = [hull_outline(x, y, a, info["length_m"], info["beam_m"]) for (x, y), a in zip(xy, yaw)]
+        hulls = [hull_polygon(x, y, a, info["length_m"], info["beam_m"]) for (x, y), a in zip(xy, yaw)]
         rep.min_hull_clearance_m = float(min(shapely.distance(np.array(hulls, dtype=object), land)))
         if rep.min_hull_clearance_m <= 0.0:
             rep.docked = False  # docked means docked with no contact on the way
@@ -255,7 +255,7 @@ def write_figures(rep: Report, series: dict, out: Path, hull_every_s: float = 12
             last = -math.inf
             for (x, y), a, t in zip(series["xy"], series["yaw"], series["t"]):
                 if t - last >= hull_every_s:
-                    ax.plot(*hull_outline(x, y, a, info["length_m"], info["beam_m"]).exterior.xy, "g-", lw=0.6)
+                    ax.plot(*hull_polygon(x, y, a, info["length_m"], info["beam_m"]).exterior.xy, "g-", lw=0.6)
                     last = t
         if series.get("waypoints"):
             wps = np.array(series["waypoints"])

@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 import ship_gnc_bringup.direct  # noqa: F401 - imported for the workers that fork from here
+from ship_gnc_model.dynamics import warm_compiled_rk4
 from ship_guidance.corridor import INSIDE_TOLERANCE_M
 from ship_guidance.corridor_cuts import compiled_cut_kernel
-from ship_plant.fused_rk4 import compiled_kernel
 
 
 def warm_compiled_plant() -> bool:
@@ -21,13 +21,9 @@ def warm_compiled_plant() -> bool:
     False without numba or when it fails here (the fork server must not die of it: the
     workers then compile on first use, as without this module)."""
     try:
-        kernel = compiled_kernel()
-        if kernel is None:
-            return False
-        kernel(np.zeros(9), np.zeros(3), 0.1, 1, np.zeros(35), 0.0, 0.0, 0.0, 0.0, 0.0, True)
+        return warm_compiled_rk4()
     except Exception:  # noqa: BLE001 - a warm-up only
         return False
-    return True
 
 
 def warm_compiled_corridor() -> bool:

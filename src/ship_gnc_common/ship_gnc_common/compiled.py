@@ -1,10 +1,14 @@
 """numba for the direct simulator's hot loops, where it is installed. No ROS.
 
-The plant's RK4 (:mod:`ship_plant.fused_rk4`) and the corridor's cut loop
-(:mod:`ship_guidance.corridor_cuts`) are written in numba's subset of Python and compiled
-the same way: no fast-math (IEEE operations in the written order, so the same bits as the
-Python they are tested against) and cached on disk beside their source (a process loads
-them in ~0.3 s instead of compiling). Without numba the callers run their Python loops.
+The equations of motion and their RK4 (:mod:`ship_gnc_model.dynamics`) and the corridor's
+cut loop (:mod:`ship_guidance.corridor_cuts`) are written once, in numba's subset of Python,
+and run two ways from that one source: called from Python they are plain Python functions;
+:func:`compiled_or_none` compiles the same function with numba.  A helper such a function
+calls is marked :func:`jitable` (numba's ``register_jitable``: the function itself for Python,
+and compiled into any numba function that calls it).  No fast-math (IEEE operations in the
+written order, so the compiled path gives the same bits as the Python path, tested); cached
+on disk beside their source (a process loads them in ~0.3 s instead of compiling).  Without
+numba the callers run the Python functions.
 """
 
 from __future__ import annotations
@@ -19,3 +23,13 @@ def compiled_or_none(function: Callable) -> Callable | None:
     except ImportError:
         return None
     return njit(cache=True, fastmath=False)(function)
+
+
+def jitable(function: Callable) -> Callable:
+    """``function`` itself, registered with numba (where installed) so that a compiled caller
+    compiles it too (no fast-math, as :func:`compiled_or_none`)."""
+    try:
+        from numba.extending import register_jitable
+    except ImportError:
+        return function
+    return register_jitable(fastmath=False)(function)

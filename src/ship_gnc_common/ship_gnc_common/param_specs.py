@@ -209,6 +209,10 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "estimator.initial_bias_moment_sigma_nm": _pos("N*m", "initial std of the bias moment"),
         "estimator.current_sigma_mps_per_sqrt_s": _pos("m/s/sqrt(s)", "random walk of the earth-fixed current"),
         "estimator.initial_current_sigma_mps": _pos("m/s", "initial std of the current"),
+        "estimator.model_damping_scale": _f("", "model mismatch: the filter's damping (D and d) over the vessel's",
+                                            0.25, 4.0),
+        "estimator.model_added_mass_scale": _f("", "model mismatch: the filter's added mass M_A over the vessel's",
+                                               0.25, 4.0),
     },
     "mpc": {
         "vessel": _s("a vessel name in config/vessels/ or a path (the prediction model)"),

@@ -257,7 +257,7 @@ def check_plant_ranges(params: dict[str, object], source: str) -> None:
 # ---- vessel files (config/vessels/*.yaml) ----------------------------------------------
 # The structure is checked here; each {value, unit} quantity is converted and checked for
 # its dimension by ship_gnc_common.units, and the SI values against VESSEL_RANGES in
-# ship_gnc_common.vessel (ranges there depend on the vessel's own length and mass).
+# ship_gnc_model.vessel (ranges there depend on the vessel's own length and mass).
 
 class Quantity(StrictModel):
     """``{value: ..., unit: ...}``; value and unit are checked with the key's dimension."""

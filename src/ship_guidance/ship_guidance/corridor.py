@@ -22,7 +22,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
-from ship_guidance.corridor_cuts import CUTS_USED_UP, NO_EDGE_LEFT, REACHES_INTO_SEED, cut_loop_compiled
+from ship_guidance.corridor_cuts import CUTS_USED_UP, REACHES_INTO_SEED, cut_loop
 
 INSIDE_TOLERANCE_M = 1e-3  # an obstacle closer than this to the inside of a cut counts as touching
 
@@ -196,68 +196,6 @@ def obstacle_edges(obstacles: shapely.Geometry) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, 2, 2))
 
 
-def _point_to_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distances and feet of points ``p`` on segments ``a``-``b`` (all broadcast to (..., 2))."""
-    ab = b - a
-    return _feet(p, a, ab, np.maximum(np.einsum("...i,...i->...", ab, ab), 1e-300))
-
-
-def _feet(p: np.ndarray, a: np.ndarray, ab: np.ndarray, length2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_point_to_segments` with the segments' vectors ``ab`` and squared lengths given
-    (``length2`` at least 1e-300).  ``sqrt(d'd)`` is the arithmetic ``np.linalg.norm(d, axis=-1)``
-    does (squares summed in order), and clamping is ``np.clip``'s, in two calls."""
-    t = np.einsum("...i,...i->...", p - a, ab)
-    t /= length2
-    np.maximum(t, 0.0, out=t)
-    np.minimum(t, 1.0, out=t)
-    foot = a + t[..., None] * ab
-    d = p - foot
-    return np.sqrt(np.einsum("...i,...i->...", d, d)), foot
-
-
-class _SeedSides:
-    """A convex seed polygon's vertices and sides, for :func:`nearest_edge` (built once per
-    corridor: every cut measures from the same seed)."""
-
-    def __init__(self, vertices: np.ndarray) -> None:
-        self.v = v = vertices
-        self.a = v[None]
-        self.ab = (np.concatenate((v[1:], v[:1])) - v)[None]
-        self.length2 = np.maximum(np.einsum("...i,...i->...", self.ab, self.ab), 1e-300)
-
-
-def nearest_edge(seed_vertices: np.ndarray | _SeedSides, edges: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
-    """The edge nearest to a convex polygon that no edge crosses, and the nearest pair of points
-    (on the polygon, on the edge): the least of every polygon vertex to every edge and every
-    edge end to every polygon side, which is the exact distance of two disjoint convex sets.
-    Ties go to the lowest edge index, then to a vertex over an edge end, then to the first."""
-    sides = seed_vertices if isinstance(seed_vertices, _SeedSides) else _SeedSides(np.asarray(seed_vertices))
-    v = sides.v
-    a = edges[:, 0]
-    ab = edges[:, 1] - a
-    length2 = np.maximum(np.einsum("...i,...i->...", ab, ab), 1e-300)
-    d_v, feet_v = _feet(v[:, None, :], a[None], ab[None], length2[None])  # (m, S): vertex -> edge
-    ends = edges.reshape(-1, 2)  # (2S, 2)
-    d_e, feet_e = _feet(ends[:, None, :], sides.a, sides.ab, sides.length2)  # (2S, m): end -> side
-    # the choice among a few dozen distances in Python (numpy's reductions cost more here);
-    # first minima as np.argmin takes them
-    rows_v, rows_e = d_v.T.tolist(), d_e.tolist()  # per edge: its vertices' distances; per end: its sides'
-    best_v = [min(r) for r in rows_v]  # per edge, from its nearest vertex
-    per_end = [min(r) for r in rows_e]  # per edge end, from its nearest side
-    best = [min(dv, per_end[2 * i], per_end[2 * i + 1]) for i, dv in enumerate(best_v)]
-    s = _first_min(best)
-    if best_v[s] <= min(per_end[2 * s], per_end[2 * s + 1]):
-        iv = _first_min(rows_v[s])
-        return s, v[iv].copy(), feet_v[iv, s].copy()
-    end = 2 * s + (1 if per_end[2 * s + 1] < per_end[2 * s] else 0)
-    return s, feet_e[end, _first_min(rows_e[end])].copy(), ends[end].copy()
-
-
-def _first_min(values: list[float]) -> int:
-    """The index of the first least value (np.argmin's choice for numbers without NaN)."""
-    return values.index(min(values))
-
-
 def edge_boxes(edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per edge the bounding box's low and high corner (S, 2) each (once per map)."""
     edges = np.asarray(edges, dtype=float).reshape(-1, 2, 2)
@@ -271,59 +209,6 @@ def _edges_in(edges: np.ndarray, window: tuple[float, float, float, float],
     minx, miny, maxx, maxy = window
     keep = (hi[:, 0] >= minx) & (lo[:, 0] <= maxx) & (hi[:, 1] >= miny) & (lo[:, 1] <= maxy)
     return edges[keep]
-
-
-def _clip_edges(edges: np.ndarray, q: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """The parts of the edges strictly on the seed's side of the cut ``normal' (p - q) <= 0``.
-
-    A handful of edges: all on Python floats (the same IEEE operations, in the same order, as
-    the array form; tests/test_fast_geometry_exact.py)."""
-    qx, qy = float(q[0]), float(q[1])
-    nx, ny = float(normal[0]), float(normal[1])
-    out = []
-    for p0, p1 in edges.tolist():
-        # n'(p - q) as two products and a sum (numpy's matmul may fuse them: other bits)
-        s0 = (p0[0] - qx) * nx + (p0[1] - qy) * ny
-        s1 = (p1[0] - qx) * nx + (p1[1] - qy) * ny
-        in0, in1 = s0 < -INSIDE_TOLERANCE_M, s1 < -INSIDE_TOLERANCE_M
-        if not (in0 or in1):
-            continue
-        if in0 != in1:  # crossing: the end beyond (or on) the line moves to where the edge meets it
-            t = s0 / (s0 - s1)
-            meet = [a + t * (b - a) for a, b in zip(p0, p1)]
-            p0, p1 = (p0, meet) if in0 else (meet, p1)
-        out.append((p0, p1))
-    return np.array(out, dtype=float).reshape(-1, 2, 2)
-
-
-def cut_loop(local: np.ndarray, seed_vertices: np.ndarray,
-             max_cuts: int) -> tuple[list[tuple[tuple[float, float], tuple[float, float]]], int]:
-    """The cuts ((q, unit normal) pairs) of the edges ``local`` (S, 2, 2) around the convex seed
-    ``seed_vertices`` (m, 2), and how the loop ended (:mod:`corridor_cuts`' codes): each cut is
-    the separating line of the seed and the nearest edge left, the edges beyond it dropped and
-    those crossing it clipped.  The numpy form, and the reference of the compiled kernel."""
-    sides = _SeedSides(seed_vertices)
-    cuts: list[tuple[tuple[float, float], tuple[float, float]]] = []
-    for _ in range(max_cuts):
-        if not len(local):
-            return cuts, NO_EDGE_LEFT
-        i, on_seed, q = nearest_edge(sides, local)
-        normal = q - on_seed
-        gap = _length(normal)
-        if gap > INSIDE_TOLERANCE_M:
-            normal = normal / gap
-        else:  # the edge touches the seed: cut along the edge itself, on the far side of the seed
-            along = local[i, 1] - local[i, 0]
-            length = _length(along)
-            if not length > 0.0:
-                return cuts, REACHES_INTO_SEED
-            normal = np.array([along[1], -along[0]]) / length
-            away = q - seed_vertices.mean(axis=0)
-            if float(normal[0]) * float(away[0]) + float(normal[1]) * float(away[1]) < 0.0:
-                normal = -normal
-        cuts.append(((float(q[0]), float(q[1])), _unit(normal)))
-        local = _clip_edges(local, q, normal)
-    return cuts, CUTS_USED_UP if len(local) else NO_EDGE_LEFT
 
 
 def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
@@ -340,8 +225,8 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     convex, so every cut keeps the whole seed and drops at least the edge it came from; when
     no edge is left the region holds no obstacle boundary and, containing the free seed, is
     free water.  ``edge_bounds``: :func:`edge_boxes` of ``edges`` (once per map; computed
-    here when None).  ``compiled``: the cut loop by numba's kernel where numba is installed
-    (:mod:`corridor_cuts`: the same cuts to the bit).  Raises ValueError when the ship's centre
+    here when None).  ``compiled``: the cut loop (:mod:`corridor_cuts`) compiled by numba where
+    it is installed (the same function, the same cuts to the bit).  Raises ValueError when the ship's centre
     is inside an obstacle.
     """
     path = np.asarray(path, dtype=float).reshape(-1, 2)
@@ -359,8 +244,7 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
     bounds = (minx - w, miny - w, maxx + w, maxy + w)
     local = _edges_in(np.asarray(edges, dtype=float).reshape(-1, 2, 2), bounds, edge_bounds)
     seed_vertices = shapely.get_coordinates(seed)[:-1]
-    found = cut_loop_compiled(local, seed_vertices, settings.max_cuts, INSIDE_TOLERANCE_M) if compiled else None
-    cuts, ending = found if found is not None else cut_loop(local, seed_vertices, settings.max_cuts)
+    cuts, ending = cut_loop(local, seed_vertices, settings.max_cuts, INSIDE_TOLERANCE_M, compiled)
     if ending == REACHES_INTO_SEED:
         raise ValueError("corridor: an obstacle reaches into the seed")
     if ending == CUTS_USED_UP:  # a ragged coast used up the cuts: take the seed itself, which is free water
@@ -373,15 +257,3 @@ def corridor(obstacles: shapely.Geometry, hull: Polygon, path: np.ndarray,
         raise ValueError("corridor: no free region around the seed")
     return np.array(region, dtype=float)
 
-
-def _length(v: np.ndarray) -> float:
-    """``sqrt(v0^2 + v1^2)`` as written: the compiled loop's arithmetic (``v.dot(v)`` goes
-    through BLAS, which may fuse the multiply and add: other bits)."""
-    v0, v1 = float(v[0]), float(v[1])
-    return math.sqrt(v0 * v0 + v1 * v1)
-
-
-def _unit(normal: np.ndarray) -> tuple[float, float]:
-    """``normal`` scaled to unit length, in Python floats."""
-    length = _length(normal)
-    return float(normal[0]) / length, float(normal[1]) / length

@@ -1,13 +1,13 @@
-"""The corridor's cut loop compiled: nearest edge, cut, clip, repeated (see :mod:`corridor`).
+"""The corridor's cut loop, written once: nearest edge, cut, clip, repeated (see :mod:`corridor`).
 
 A corridor near a quay takes two to four cuts against a handful of edges (a median of four
 within reach of the seed, five seed vertices).  On arrays that small numpy's per-call cost
-is nearly all of the work: the loop spent ~50 us per cut in :func:`corridor.nearest_edge`
-alone.  :func:`_cut_kernel` is the same loop in numba's subset of Python, scalar by scalar,
-every operation the numpy form's in the same order (no fast-math: IEEE operations as
-written), so its cuts are the same to the last bit; ``tests/test_corridor_cuts.py`` checks
-it against :func:`corridor.cut_loop`, compiled and as plain Python.  Without numba the
-numpy loop runs.
+would be nearly all of the work, so :func:`_cut_kernel` is the loop scalar by scalar, in
+numba's subset of Python.  It runs two ways from this one source (:mod:`ship_gnc_common.compiled`):
+compiled by numba (the direct simulator) or as the plain Python function it is (the guidance
+node, and without numba); no fast-math, IEEE operations as written, so the same cuts to the
+last bit either way (``tests/test_corridor_cuts.py`` checks that, and the cuts' geometry
+against shapely).
 """
 
 from __future__ import annotations
@@ -151,12 +151,13 @@ def compiled_cut_kernel():
     return compiled_or_none(_cut_kernel)
 
 
-def cut_loop_compiled(edges: np.ndarray, seed_vertices: np.ndarray, max_cuts: int,
-                      tolerance: float) -> tuple[list[tuple[tuple[float, float], tuple[float, float]]], int] | None:
-    """The cuts ((q, unit normal) pairs) and the ending, by the compiled kernel; None without numba."""
-    kernel = compiled_cut_kernel()
-    if kernel is None:
-        return None
+def cut_loop(edges: np.ndarray, seed_vertices: np.ndarray, max_cuts: int, tolerance: float,
+             compiled: bool = False) -> tuple[list[tuple[tuple[float, float], tuple[float, float]]], int]:
+    """The cuts ((q, unit normal) pairs) of the edges (S, 2, 2) around the convex seed
+    (m, 2), and how the loop ended (the codes above): each cut is the separating line of the
+    seed and the nearest edge left, the edges beyond it dropped and those crossing it clipped.
+    ``compiled``: by numba's compilation of :func:`_cut_kernel` where numba is installed."""
+    kernel = (compiled_cut_kernel() if compiled else None) or _cut_kernel
     work = np.array(edges, dtype=float, order="C").reshape(-1, 2, 2)
     cuts, n, ending = kernel(work, np.ascontiguousarray(seed_vertices, dtype=float), int(max_cuts), float(tolerance))
     return [((c[0], c[1]), (c[2], c[3])) for c in cuts[:n].tolist()], int(ending)

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, coerce, resolve_scenario_file, resolve_vessel_file
-from ship_gnc_common.vessel import Vessel, load_vessel
+from ship_gnc_model.vessel import Vessel, load_vessel
 from ship_guidance.planner_limits import check_planner_work
 from ship_guidance.scenario import Scenario, load_scenario
 from ship_guidance.settings import GuidanceSettings, guidance_settings, planner_settings

@@ -18,11 +18,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import LineString, Point
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, coerce
 from ship_gnc_common.stamps import all_finite
+from ship_gnc_model.hull import hull_points
+from ship_gnc_model.polygon import half_planes
 from ship_guidance.corridor import (
     INSIDE_TOLERANCE_M,
     CorridorSettings,
@@ -88,37 +90,6 @@ def safety_settings(p: dict[str, ParamValue], source: str, scenario=None) -> Saf
         abort_search_back_m=positive("abort.search_back_m"),
         abort_current_heading_mps=positive("abort.current_heading_mps"),
         abort_legs_checked=legs)
-
-
-def hull_points(x: float, y: float, yaw: float, length_m: float, beam_m: float) -> list[tuple[float, float]]:
-    """The vertices (ENU) of :func:`hull_polygon`, counter-clockwise."""
-    half_l, half_b = 0.5 * length_m, 0.5 * beam_m
-    body = [(-half_l, -half_b), (half_l - beam_m, -half_b), (half_l, 0.0), (half_l - beam_m, half_b),
-            (-half_l, half_b)]
-    c, s = math.cos(yaw), math.sin(yaw)
-    return [(x + c * px - s * py, y + s * px + c * py) for px, py in body]
-
-
-def hull_polygon(x: float, y: float, yaw: float, length_m: float, beam_m: float) -> Polygon:
-    """The pentagon hull (ENU) the outcome judge uses: a rectangle aft, a point at the bow."""
-    return shapely.polygons(hull_points(x, y, yaw, length_m, beam_m))
-
-
-def outward_half_planes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit outward normals (M, 2) and offsets (M,), ``n' p <= d`` inside, of a convex
-    counter-clockwise polygon (a corridor as :func:`ship_guidance.corridor.corridor` returns
-    it); edges shorter than 1e-9 m carry no direction and are left out."""
-    v = np.asarray(vertices, dtype=float)
-    e = np.concatenate((v[1:], v[:1])) - v
-    lengths = np.hypot(e[:, 0], e[:, 1]).tolist()  # numpy's hypot (not math.hypot: other rounding)
-    normals, offsets = [], []
-    # a handful of sides: the division and the 2-term dot product in Python floats, as numpy does them
-    for (ex, ey), (vx, vy), length in zip(e.tolist(), v.tolist(), lengths):
-        if length > 1e-9:
-            nx, ny = ey / length, -ex / length
-            normals.append((nx, ny))
-            offsets.append(nx * vx + ny * vy)
-    return np.array(normals).reshape(-1, 2), np.array(offsets)
 
 
 @dataclass
@@ -213,7 +184,7 @@ class SafetyMonitor:
             return None
         if cs.reuse_steps > 0:
             vertices.flags.writeable = False  # answered again as it is: nobody may change it
-            self._grown = _GrownCorridor(vertices, *outward_half_planes(vertices), active)
+            self._grown = _GrownCorridor(vertices, *half_planes(vertices), active)
         return vertices
 
     def current_of_need(self, need_frd: np.ndarray) -> np.ndarray | None:

@@ -15,7 +15,7 @@
 4. Start, entry points and approach point are linked to nearby kept vertices; Dijkstra with
    cost ``length * (1 + clearance_penalty * required / clearance)``; the path's points are
    the midpoints of consecutive Voronoi vertices (3.1).
-5. **Hull-aware thinning** (:mod:`ship_guidance.hull_sweep`): from each waypoint the next is
+5. **Hull-aware thinning** (:mod:`ship_gnc_model.hull`, :mod:`ship_guidance.hull_sweep`): from each waypoint the next is
    the farthest path point such that the leg's hull sweep and the turn about the waypoint
    (from the heading of the leg before to the leg after) keep the safety margin; the last
    turn onto the berth heading, at the approach or an entry point, keeps its margin too.
@@ -54,8 +54,9 @@ from scipy.spatial import Voronoi, cKDTree
 from shapely.geometry import LineString, Point
 
 from ship_gnc_common.frames import wrap_angle
+from ship_gnc_model.hull import HullShape, hull_at, leg_sweeps, turn_sweep_parts
 from ship_guidance.harbour_map import HarbourMap, as_polygons
-from ship_guidance.hull_sweep import HullShape, ObstacleIndex, describe, hull_at, leg_sweeps, turn_sweep_parts
+from ship_guidance.hull_sweep import ObstacleIndex, describe
 
 APPROACH_MODES = ("ahead", "astern")
 STRAIGHT_ON_RAD = math.radians(1.0)  # smaller heading changes are no turn: the legs' sweeps cover them

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from ship_gnc_common.vessel import Vessel
+from ship_gnc_model.vessel import Vessel
 from ship_mpc.condensed_qp import INACTIVE_ROW, QpData, build_qp
 from ship_mpc.increment_observer import IncrementObserver
 from ship_mpc.linear_model import DiscreteModel, integral_action, plain_model, thruster_model

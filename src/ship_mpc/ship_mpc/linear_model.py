@@ -1,6 +1,8 @@
 """The MPC's prediction models (thesis 2.36, 2.37, 3.16), discretised by zero-order hold.
 
 All in the vessel-parallel frame (Fossen's ``eta_p``, thesis 2.34), NED/FRD axes, SI units.
+The continuous matrices (M, D and the thruster lag of the one vessel model) come from
+:mod:`ship_gnc_model.linear`; here they are sampled and augmented.
 
 * :func:`plain_model` - thesis (2.36): ``x = [eta_p, nu]``, ``u = tau`` (no thruster lag).
 * :func:`thruster_model` - thesis (2.37): ``x = [eta_p, nu, tau]``, ``u = tau_cmd``.  As
@@ -18,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ship_gnc_common.vessel import Vessel
+from ship_gnc_model.linear import plain_matrices, thruster_matrices
+from ship_gnc_model.vessel import Vessel
 
 
 @dataclass(frozen=True)
@@ -52,10 +55,7 @@ def zero_order_hold(a: np.ndarray, b: np.ndarray, ts_s: float) -> tuple[np.ndarr
 
 def plain_model(vessel: Vessel, ts_s: float) -> DiscreteModel:
     """Thesis (2.36): ``[eta_p, nu]`` driven directly by ``tau``; output the 6 states."""
-    m_inv = np.linalg.inv(vessel.mass_matrix)
-    a = np.block([[np.zeros((3, 3)), np.eye(3)], [np.zeros((3, 3)), -m_inv @ vessel.damping_matrix]])
-    b = np.vstack([np.zeros((3, 3)), m_inv])
-    ad, bd = zero_order_hold(a, b, ts_s)
+    ad, bd = zero_order_hold(*plain_matrices(vessel), ts_s)
     return DiscreteModel(ad, bd, np.eye(6), ts_s)
 
 
@@ -64,12 +64,7 @@ def thruster_model(vessel: Vessel, ts_s: float, output: np.ndarray | None = None
 
     ``output`` (ny x 9) selects the tracked outputs; the thesis tracks all 9 states.
     """
-    m_inv = np.linalg.inv(vessel.mass_matrix)
-    a_thr = np.diag(1.0 / vessel.thrusters.time_constants_s)
-    z = np.zeros((3, 3))
-    a = np.block([[z, np.eye(3), z], [z, -m_inv @ vessel.damping_matrix, m_inv], [z, z, -a_thr]])
-    b = np.vstack([z, z, a_thr])
-    ad, bd = zero_order_hold(a, b, ts_s)
+    ad, bd = zero_order_hold(*thruster_matrices(vessel), ts_s)
     return DiscreteModel(ad, bd, np.eye(9) if output is None else np.asarray(output, dtype=float), ts_s)
 
 

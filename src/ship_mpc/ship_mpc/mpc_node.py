@@ -42,7 +42,7 @@ from ship_gnc_common.topics import (
     SHIP_THRUST_CMD,
     STATE_QOS_DEPTH,
 )
-from ship_gnc_common.vessel import load_vessel
+from ship_gnc_model.vessel import load_vessel
 from ship_mpc.controller import MpcController
 from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput, Stamped
 from ship_mpc.settings import mpc_settings, node_settings, thrust_authority

@@ -18,69 +18,15 @@ nearest candidates per step become rows.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ship_gnc_common.frames import rotation_3dof, vectors_enu_to_ned
+from ship_gnc_model.polygon import MIN_EDGE_M, half_planes
 from ship_mpc.condensed_qp import INACTIVE_ROW, QpData
 
-MIN_EDGE_M = 1e-6  # shorter polygon edges carry no direction and are dropped
+__all__ = ["CORNERS_PER_EDGE", "MIN_EDGE_M", "ObstacleRows", "corridor_in_vessel_frame", "half_planes",
+           "hull_points_prediction"]
 CORNERS_PER_EDGE = 2  # candidate rows per edge and step: the hull points leaning furthest across it
-
-
-def hull_corners_frd(length_m: float, beam_m: float) -> np.ndarray:
-    """The vertices (5 x 2, FRD: forward, starboard) of the pentagon hull that the outcome
-    judge also uses: a rectangle aft tapering to the bow over one beam."""
-    half_l, half_b = 0.5 * length_m, 0.5 * beam_m
-    return np.array([[half_l, 0.0], [half_l - beam_m, half_b], [-half_l, half_b], [-half_l, -half_b],
-                     [half_l - beam_m, -half_b]])
-
-
-def half_planes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Outward unit normals (M, 2) and offsets (M,) with ``n' p <= d`` inside a convex polygon.
-
-    Either orientation; a repeated closing vertex and zero-length edges are dropped.
-    Raises ValueError for fewer than three distinct vertices, non-finite or non-convex input.
-    A corridor has a handful of vertices, so numpy's per-call overhead would dominate: the
-    arithmetic runs on Python floats (the same IEEE operations in the same order as the
-    array form: ``sqrt(dx^2 + dy^2)``, the edge turned right, divided by its length), and
-    only the orientation's sum is numpy's (its pairwise order).
-    """
-    pts = np.asarray(vertices, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise ValueError("corridor vertices must be finite (x, y) pairs")
-    xs, ys = pts[:, 0].tolist(), pts[:, 1].tolist()
-    if not (all(map(math.isfinite, xs)) and all(map(math.isfinite, ys))):
-        raise ValueError("corridor vertices must be finite (x, y) pairs")
-    ex, ey = _edges(xs, ys)
-    keep = [math.sqrt(a * a + b * b) > MIN_EDGE_M for a, b in zip(ex, ey)]
-    if not all(keep):
-        xs = [v for v, k in zip(xs, keep) if k]
-        ys = [v for v, k in zip(ys, keep) if k]
-        ex, ey = _edges(xs, ys)
-    m = len(xs)
-    if m < 3:
-        raise ValueError(f"corridor needs at least 3 distinct vertices, got {m}")
-    cross = [ex[i] * ey[i + 1 - m] - ey[i] * ex[i + 1 - m] for i in range(m)]
-    scale = max(max(map(abs, ex)), max(map(abs, ey))) ** 2
-    total = float(np.array(cross).sum())
-    if not (all(c >= -1e-9 * scale for c in cross) or all(c <= 1e-9 * scale for c in cross)) or abs(total) == 0.0:
-        raise ValueError("corridor polygon is not convex")
-    # counter-clockwise: the outward normal is the edge turned right
-    nx, ny = (ey, [-v for v in ex]) if total > 0 else ([-v for v in ey], ex)
-    normals, offsets = [], []
-    for a, b, px, py in zip(nx, ny, xs, ys):
-        length = math.sqrt(a * a + b * b)
-        a, b = a / length, b / length
-        normals.append((a, b))
-        offsets.append(a * px + b * py)
-    return np.array(normals), np.array(offsets)
-
-
-def _edges(xs: list[float], ys: list[float]) -> tuple[list[float], list[float]]:
-    """Edge vectors ``p[i+1] - p[i]`` (closing edge last) of a polygon's vertex lists."""
-    return ([b - a for a, b in zip(xs, xs[1:] + xs[:1])], [b - a for a, b in zip(ys, ys[1:] + ys[:1])])
 
 
 def corridor_in_vessel_frame(vertices_enu: np.ndarray, origin_ned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

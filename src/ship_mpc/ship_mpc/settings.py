@@ -10,7 +10,8 @@ import numpy as np
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue
-from ship_gnc_common.vessel import Vessel
+from ship_gnc_model.hull import HullShape
+from ship_gnc_model.vessel import Vessel
 from ship_mpc.controller import MpcSettings, validate
 from ship_mpc.thrust_authority import ThrustAuthority
 
@@ -143,8 +144,6 @@ def thrust_authority(p: dict[str, ParamValue], vessel: Vessel, settings: MpcSett
 
 def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, object]:
     """The speed and obstacle rows' settings (``constraints.*``) as MpcSettings fields."""
-    from ship_mpc.obstacle_rows import hull_corners_frd
-
     rows = int(p["constraints.obstacle.rows_per_step"]) if bool(p["constraints.obstacle.enabled"]) else 0
     return dict(speed_rows=bool(p["constraints.speed.enabled"]),
                 speed_slack=(float(p["constraints.speed.slack_quadratic_per_mps2"]),
@@ -156,7 +155,7 @@ def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, o
                 obstacle_margin_per_mps=float(p["constraints.obstacle.margin_per_mps"]),
                 obstacle_margin_max_m=float(p["constraints.obstacle.margin_max_m"]),
                 obstacle_steps=int(p["constraints.obstacle.horizon_steps"]),
-                hull_points_body=hull_corners_frd(vessel.length_m, vessel.beam_m))
+                hull_points_body=HullShape(vessel.length_m, vessel.beam_m).outline_frd)
 
 
 def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:

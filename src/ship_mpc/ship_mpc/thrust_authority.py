@@ -30,26 +30,11 @@ import numpy as np
 
 from ship_gnc_common.frames import rotation_3dof
 from ship_gnc_common.stamps import all_finite
-from ship_gnc_common.vessel import Vessel
+from ship_gnc_model.dynamics import damping_force, relative_velocity
+from ship_gnc_model.vessel import Vessel
 
-NEWTON_STEPS = 8
 MODELS = ("current", "force")
 SATURATED_SHARE = 0.999  # thrust at this share of a limit counts as saturated
-
-
-def damping_force(vessel: Vessel, nu_r: np.ndarray) -> np.ndarray:
-    """``D nu_r + d(nu_r)``, the plant's damping (FRD, N and N m)."""
-    return vessel.damping_matrix @ nu_r + vessel.quadratic_damping * np.abs(nu_r) * nu_r
-
-
-def relative_velocity(vessel: Vessel, force: np.ndarray) -> np.ndarray:
-    """The ``nu_r`` whose damping is ``force`` (Newton from the linear solution)."""
-    d_lin, dq = vessel.damping_matrix, vessel.quadratic_damping
-    nu_r = np.linalg.solve(d_lin, force)
-    for _ in range(NEWTON_STEPS):
-        jac = d_lin + np.diag(2.0 * dq * np.abs(nu_r))
-        nu_r = nu_r - np.linalg.solve(jac, damping_force(vessel, nu_r) - force)
-    return nu_r
 
 
 @dataclass(frozen=True)

@@ -2,10 +2,12 @@
 
 State ``s = [N, E, psi, u, v, r, b_N, b_E, b_psi, c_N, c_E]``: pose (NED), body velocity
 (FRD over ground), the thesis's bias ``b`` of (2.30), which stands for wind and model error,
-and the current ``c`` (NED, m/s), both random walks.  Process model: the plant's own
-:class:`ShipModel` (thesis 2.27-2.30 with Coriolis and quadratic damping, no wind: ``b``
-takes its place) with the current in the relative velocity, the bias added as
-``R(psi)^T b``, and ``b_dot = w_b``, ``c_dot = w_c``.
+and the current ``c`` (NED, m/s), both random walks.  Process model: the one vessel model,
+:class:`ship_gnc_model.dynamics.ShipModel` (thesis 2.27-2.30 with Coriolis and quadratic
+damping, no wind: ``b`` takes its place) with the current in the relative velocity, the bias
+added as ``R(psi)^T b``, and ``b_dot = w_b``, ``c_dot = w_c``.  The filter's vessel may differ
+from the plant's: ``model_damping_scale`` and ``model_added_mass_scale`` scale its damping
+and added mass (:func:`ship_gnc_model.vessel.scaled_vessel`; 1 and 1: the plant's own model).
 
 Why a current and not only a force: the force of a current on a hull turns with the
 heading (the damping is anisotropic, the Munk moment grows with the drift angle), so in a
@@ -29,8 +31,8 @@ import numpy as np
 
 from ship_gnc_common.frames import wrap_angle
 from ship_gnc_common.integrators import rk4_step
-from ship_gnc_common.vessel import Vessel
-from ship_plant.model import Environment, ShipModel
+from ship_gnc_model.dynamics import Environment, ShipModel
+from ship_gnc_model.vessel import Vessel, scaled_vessel
 
 STATES = 11  # pose 3, velocity 3, bias 3, current 2
 
@@ -52,6 +54,8 @@ class EstimatorSettings:
     initial_bias_moment_sigma_nm: float
     current_sigma: float = 1e-3  # m/s / sqrt(s): random walk of the current
     initial_current_sigma_mps: float = 1.0
+    model_damping_scale: float = 1.0  # the filter's D and d = this x the vessel's (model mismatch)
+    model_added_mass_scale: float = 1.0  # the filter's M_A = this x the vessel's
 
 
 class ShipEkf:
@@ -59,7 +63,8 @@ class ShipEkf:
 
     def __init__(self, vessel: Vessel, settings: EstimatorSettings) -> None:
         self.settings = s = settings
-        self._model = ShipModel(vessel)
+        self.model_vessel = scaled_vessel(vessel, s.model_damping_scale, s.model_added_mass_scale)
+        self._model = ShipModel(self.model_vessel)
         self._r = np.diag(np.array([s.position_sigma_m, s.position_sigma_m, s.heading_sigma_rad,
                                     s.velocity_sigma_mps, s.velocity_sigma_mps, s.yaw_rate_sigma_radps]) ** 2)
         # continuous white-noise intensities: accelerations on nu, random walk on b

@@ -33,7 +33,7 @@ from ship_gnc_common.topics import (
     SHIP_TWIST,
     STATE_QOS_DEPTH,
 )
-from ship_gnc_common.vessel import load_vessel
+from ship_gnc_model.vessel import load_vessel
 from ship_navigation.estimator import ShipEkf
 from ship_navigation.navigation_step import NavigationBlock, NavigationOutput, StampedInput, thrust_bound
 from ship_navigation.settings import NavigationSettings, navigation_settings

@@ -11,6 +11,7 @@ from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.param_checks import ParamChecks
 from ship_gnc_common.stack_config import ParamValue
+from ship_gnc_model.vessel import MISMATCH_SCALE_RANGE
 from ship_navigation.estimator import EstimatorSettings
 
 REFERENCE_MODES = ("topic", "fixed")
@@ -53,6 +54,11 @@ def _settings(p: dict[str, ParamValue], source: str) -> NavigationSettings:
             raise ConfigError(source, name, "must be finite")
     deg = math.radians
     e = "estimator."
+    lo, hi = MISMATCH_SCALE_RANGE
+    for name in ("model_damping_scale", "model_added_mass_scale"):
+        value = float(p[e + name])
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise ConfigError(source, e + name, f"{value!r} is outside the accepted range [{lo:g}, {hi:g}]")
     est = EstimatorSettings(
         integration_dt_s=positive(e + "integration_dt_s"),
         position_sigma_m=positive(e + "position_sigma_m"),
@@ -67,6 +73,8 @@ def _settings(p: dict[str, ParamValue], source: str) -> NavigationSettings:
         initial_bias_moment_sigma_nm=positive(e + "initial_bias_moment_sigma_nm"),
         current_sigma=positive(e + "current_sigma_mps_per_sqrt_s"),
         initial_current_sigma_mps=positive(e + "initial_current_sigma_mps"),
+        model_damping_scale=float(p[e + "model_damping_scale"]),
+        model_added_mass_scale=float(p[e + "model_added_mass_scale"]),
     )
     return NavigationSettings(
         vessel=str(p["vessel"]), map_frame=str(p["map_frame"]), base_frame=str(p["base_frame"]),

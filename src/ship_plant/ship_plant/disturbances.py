@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ship_gnc_common.frames import wrap_angle
-from ship_plant.model import Environment
+from ship_gnc_model.dynamics import Environment
 
 
 @dataclass(frozen=True)

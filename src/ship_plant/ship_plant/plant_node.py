@@ -48,9 +48,9 @@ from ship_gnc_common.topics import (
     SHIP_TWIST,
     STATE_QOS_DEPTH,
 )
-from ship_gnc_common.vessel import load_vessel
+from ship_gnc_model.dynamics import ShipModel
+from ship_gnc_model.vessel import load_vessel
 from ship_plant.lockstep_wait import wait_for_command
-from ship_plant.model import ShipModel
 from ship_plant.plant_step import CommandInput, PlantBlock, PlantDiverged
 from ship_plant.settings import PlantSettings, plant_settings
 

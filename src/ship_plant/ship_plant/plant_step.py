@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ship_gnc_common.stamps import NS_PER_S, TIME_MAX_NS, all_finite, seconds_to_ns
+from ship_gnc_model.dynamics import ShipModel
 from ship_plant.command_gate import CommandGate, CommandHold, Rejection
-from ship_plant.model import ShipModel
 from ship_plant.settings import PlantSettings
 from ship_plant.simulator import Measurement, PlantSimulator
 

@@ -12,8 +12,8 @@ from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.param_checks import ParamChecks
 from ship_gnc_common.schemas import check_plant_ranges
 from ship_gnc_common.stack_config import ParamValue
+from ship_gnc_model.dynamics import ModelOptions
 from ship_plant.disturbances import DisturbanceSettings, NoiseSettings
-from ship_plant.model import ModelOptions
 
 CLOCK_MODES = ("lockstep", "realtime")
 

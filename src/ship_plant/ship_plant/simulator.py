@@ -8,16 +8,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ship_gnc_common.frames import wrap_angle
-from ship_gnc_common.integrators import rk4_step_floats
 from ship_gnc_common.stamps import all_finite
+from ship_gnc_model.dynamics import STATE_SIZE, ShipModel
 from ship_plant.disturbances import (
     DisturbanceProcess,
     DisturbanceSettings,
     MeasurementNoise,
     NoiseSettings,
 )
-from ship_plant.fused_rk4 import compiled_rk4_steps, fused_rk4_steps, fused_supported
-from ship_plant.model import STATE_SIZE, ShipModel
 
 
 @dataclass(frozen=True)
@@ -70,20 +68,12 @@ class PlantSimulator:
         h = duration_s / steps
         x = self.x.tolist()  # float64: the same Python floats
         process = self._disturbances
-        varying = process.settings.current_variation_sigma_mps > 0.0
-        compiled = None
-        if self.compiled and not varying and fused_supported(self.model, process.environment()):
-            compiled = compiled_rk4_steps(self.model, x, command, h, steps, process.environment())
-        if compiled is not None:
-            x = compiled
-        elif fused_supported(self.model, process.environment()):  # the same arithmetic, fewer allocations
-            x = fused_rk4_steps(self.model, x, command, h, steps, process.environment, process.advance, varying)
-        else:
-            f = self.model.derivative_fast
+        if process.settings.current_variation_sigma_mps > 0.0:  # the current changes every sub-step
             for _ in range(steps):
-                env = process.environment()
-                x = rk4_step_floats(lambda y, env=env: f(y, command, env), x, h)
+                x = self.model.rk4(x, command, h, 1, process.environment())
                 process.advance(h)
+        else:  # one environment for the whole hold: all sub-steps in one call (numba's, where compiled)
+            x = self.model.rk4(x, command, h, steps, process.environment(), compiled=self.compiled)
         x[2] = wrap_angle(x[2])
         self.x = np.array(x)
         self.time_s += duration_s

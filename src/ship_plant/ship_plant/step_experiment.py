@@ -19,8 +19,8 @@ import numpy as np
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import resolve_vessel_file
-from ship_gnc_common.vessel import Vessel, load_vessel
-from ship_plant.model import ModelOptions, ShipModel
+from ship_gnc_model.dynamics import ModelOptions, ShipModel
+from ship_gnc_model.vessel import Vessel, load_vessel
 from ship_plant.simulator import PlantSimulator
 
 DOF_NAMES = ("surge", "sway", "yaw")

@@ -1,4 +1,5 @@
-"""Vessel parameters from a YAML file: load, convert to SI, validate, derive M, D.
+"""Vessel parameters from a YAML file: load, convert to SI, validate, derive M, D (and a
+mismatched copy for a model that is not the plant's: :func:`scaled_vessel`).
 
 A user adds a vessel by writing a YAML file (see ``config/vessels/``); no code.
 The hydrodynamic matrices may be given non-dimensionally in Fossen's Bis system
@@ -13,6 +14,7 @@ Bis system, as MSS ``VESSELS/supply.m`` applies it (T = diag(1, 1, 1/L)):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -85,6 +87,26 @@ class Vessel:
     def linear_time_constants_s(self) -> np.ndarray:
         """1/|lambda| of the eigenvalues of M^-1 D, sorted fastest first (inf: undamped)."""
         return _time_constants(self.mass_matrix, self.damping_matrix)
+
+
+MISMATCH_SCALE_RANGE = (0.25, 4.0)  # a model's damping or added mass off by up to 4x either way
+
+
+def scaled_vessel(vessel: Vessel, damping: float = 1.0, added_mass: float = 1.0) -> Vessel:
+    """The vessel with its damping (D and d) times ``damping`` and its added mass M_A times
+    ``added_mass`` (M = M_RB + M_A follows): a model that differs from the plant's, e.g. the
+    estimator's (a mismatch is a parameter, not a code change).  The vessel itself for 1, 1.
+    Raises ValueError for a factor outside :data:`MISMATCH_SCALE_RANGE`."""
+    lo, hi = MISMATCH_SCALE_RANGE
+    for name, value in (("damping", damping), ("added_mass", added_mass)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
+            raise ValueError(f"{name} scale {value!r} is outside the accepted range [{lo:g}, {hi:g}]")
+    if damping == 1.0 and added_mass == 1.0:
+        return vessel
+    added = vessel.added_mass_matrix * float(added_mass)
+    return dataclasses.replace(vessel, damping_matrix=vessel.damping_matrix * float(damping),
+                               quadratic_damping=vessel.quadratic_damping * float(damping),
+                               added_mass_matrix=added, mass_matrix=vessel.rigid_body_mass_matrix + added)
 
 
 def _time_constants(mass_matrix: np.ndarray, damping_matrix: np.ndarray) -> np.ndarray:

@@ -1,0 +1,1 @@
+"""The vessel model once, without ROS (see docs/model.md)."""
