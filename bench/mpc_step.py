@@ -37,7 +37,7 @@ REPO = Path(__file__).resolve().parent.parent
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
-from ship_gnc_common.vessel import load_vessel  # noqa: E402
+from ship_gnc_model.vessel import load_vessel  # noqa: E402
 from ship_gnc_sim.closed_loop import fixed_reference_loop  # noqa: E402
 from ship_gnc_sim.experiments import STEP_REFERENCE, controller_settings  # noqa: E402
 from ship_mpc.controller import MpcController  # noqa: E402

@@ -11,6 +11,7 @@
   <exec_depend>ship_gnc_run</exec_depend>
   <exec_depend>ship_gnc_bag</exec_depend>
   <exec_depend>ship_gnc_sim</exec_depend>
+  <exec_depend>ship_gnc_model</exec_depend>
   <exec_depend>ship_plant</exec_depend>
   <exec_depend>ship_navigation</exec_depend>
   <exec_depend>ship_mpc</exec_depend>

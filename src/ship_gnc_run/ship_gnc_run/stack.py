@@ -23,7 +23,7 @@ from ship_gnc_common.stack_config import (
     resolve_vessel_file,
 )
 from ship_gnc_common.stamps import seconds_to_ns
-from ship_gnc_common.vessel import load_vessel
+from ship_gnc_model.vessel import load_vessel
 from ship_gnc_run.input_check import ScenarioNamed, check_node_settings
 from ship_guidance.mission import Mission, build_mission, time_limit
 from ship_guidance.scenario import load_scenario
