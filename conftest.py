@@ -9,8 +9,15 @@ import os
 import sys
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from gnc_testkit import CONFIG
+
+# Property tests judge results, never speed (speed goals are benchmarks): hypothesis' default
+# 200 ms deadline per example failed test_qos_round_trips_through_the_channel_string at 293 ms
+# on a loaded machine.  No deadline, and no too-slow health check, for every property test.
+settings.register_profile("ship_gnc", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("ship_gnc")
 
 # Any rclpy context this test process makes stays on loopback (the harness also sets it).
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
