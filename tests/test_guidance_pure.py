@@ -330,7 +330,7 @@ def test_wgs84_map_projects_to_metres_and_osm_style_land_tags_load():
                     "geometry": {"type": "Polygon", "coordinates": [ring]}},
                    {"type": "Feature", "properties": {"highway": "road"},
                     "geometry": {"type": "LineString", "coordinates": [[25.0, 60.0], [25.1, 60.1]]}}], frame="wgs84")
-    harbour = map_from_geojson(doc, "osm", land_property="natural", land_values=("coastline",))
+    harbour = map_from_geojson(doc, "osm", land_property="natural", land_values=("coastline",), ignore=("highway",))
     x0, y0, x1, y1 = harbour.land.bounds
     assert abs(x0) < 1e-6 and abs(y0) < 1e-6
     assert x1 == pytest.approx(0.01 * math.pi / 180 * 6394209 * math.cos(math.radians(60.0)), rel=1e-3)

@@ -12,7 +12,9 @@ reporting a success that changes nothing.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+from ship_gnc_common.errors import ConfigError
 
 KINDS = ("bool", "int", "float", "str", "float[]")
 ROS_OWNED = frozenset({"use_sim_time"})  # declared by rclpy itself, with its own descriptor
@@ -137,6 +139,39 @@ def _arr(unit: str, text: str, low: float | None = None, *, above: float | None 
     return ParamSpec("float[]", unit, text, low, None, above, live=live)
 
 
+# ---- physical ceilings --------------------------------------------------------------------
+# A value is bounded by physics, not by the float range (issue 18: ``scaled.slack_linear 1e308``
+# was accepted and every later MPC step answered the fallback; ``lookahead_m 1e308`` too).
+# Every number whose spec gives no upper bound gets its unit's ceiling below (and, when it
+# has no lower bound either, minus it): far above any use, far below where the arithmetic
+# breaks.  The weights' ceiling is what the QP's conditioning allows: a cost of weight 1e13
+# next to one of weight 1 keeps 3 of double precision's 16 digits for the small one.
+MAX_WEIGHT = 1.0e13
+UNIT_CEILINGS: dict[str, float] = {
+    "s": 1.0e6,  # 11.6 days, the scenario time limit's ceiling
+    "m": 2.0e5,  # the map's coordinate limit (file_schemas.MAX_COORDINATE_M)
+    "m/s": 50.0, "m/s^2": 10.0, "deg": 360.0, "deg/s": 90.0, "deg/s^2": 90.0, "kg/m^3": 10.0,
+    "N": 1.0e9, "N*m": 1.0e12, "N/sqrt(s)": 1.0e9, "N*m/sqrt(s)": 1.0e12, "m/s/sqrt(s)": 10.0,
+    "N/s, N/s, N*m/s": 1.0e12, "ship lengths": 1000.0,
+    "-": MAX_WEIGHT, "1/m^2": MAX_WEIGHT, "1/deg^2": MAX_WEIGHT, "s^2/m^2": MAX_WEIGHT, "s^2/deg^2": MAX_WEIGHT,
+    "SI": MAX_WEIGHT, "1/m": MAX_WEIGHT, "s/m": MAX_WEIGHT,
+}
+# the MPC's horizon, after min_horizon_s raised it: the condensed QP's prediction maps grow
+# as N^2 (18 states x 3N inputs per step): N = 500 is ~110 MB, N = 10^6 died with MemoryError
+MAX_HORIZON_STEPS = 500
+
+
+def _bounded(spec: ParamSpec) -> ParamSpec:
+    """``spec`` with its unit's ceiling where it gives no upper bound (numbers only)."""
+    if spec.kind not in ("float", "float[]") or spec.high is not None:
+        return spec
+    ceiling = UNIT_CEILINGS.get(spec.unit)
+    if ceiling is None:
+        raise ValueError(f"no physical ceiling for the unit {spec.unit!r}: add it to UNIT_CEILINGS")
+    low = -ceiling if spec.low is None and spec.above is None else spec.low
+    return replace(spec, low=low, high=ceiling)
+
+
 _PERIOD = "wall seconds between /diagnostics messages"
 _THROTTLE = "wall seconds between repeated warnings"
 
@@ -215,7 +250,8 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "formulation": _s("integral_action (thesis 4.3, model 2.37) or plain (thesis 4.2, model 2.36)",
                           "integral_action", "plain"),
         "sample_time_s": _pos("s", "Ts of the prediction model; must equal the plant's step_period_s"),
-        "horizon_steps": _i("prediction horizon N (raised to cover min_horizon_s)", 1, 10_000, "steps"),
+        "horizon_steps": _i("prediction horizon N (raised to cover min_horizon_s, at most MAX_HORIZON_STEPS)", 1,
+                            MAX_HORIZON_STEPS, "steps"),
         "min_horizon_s": _nonneg("s", "the horizon covers at least this (braking under the rate bounds)"),
         "terminal_cost": _s("riccati (DARE) or weight", "riccati", "weight"),
         "weights_preset": _s("scaled (the weights below) or thesis (raw SI, thesis 4.3 / appendix A)",
@@ -249,16 +285,17 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "osqp.eps_abs": _pos("-", "OSQP absolute tolerance", 1.0),
         "osqp.eps_rel": _pos("-", "OSQP relative tolerance", 1.0),
         "osqp.polish": _b("OSQP solution polishing"),
-        "osqp.max_iter": _i("OSQP iteration limit", 1, 2**31 - 1),
+        "osqp.max_iter": _i("OSQP iteration limit (a step's solve time grows with it)", 1, 1_000_000),
         "osqp.adaptive_rho_interval": _i("iterations between rho updates (0: OSQP's choice)", 0, 2**31 - 1),
-        "daqp.iter_limit": _i("DAQP iteration limit", 1, 2**31 - 1),
+        "daqp.iter_limit": _i("DAQP iteration limit (a step's solve time grows with it)", 1, 1_000_000),
         "daqp.primal_tol": _pos("-", "DAQP primal feasibility tolerance", 1.0),
         "constraints.speed.enabled": _b("|surge|, |sway| <= guidance/speed_limit over the horizon (soft rows)"),
         "constraints.speed.slack_quadratic_per_mps2": _nonneg("s^2/m^2", "weight of the speed rows' slack squared"),
         "constraints.speed.slack_linear_per_mps": _nonneg("s/m", "exact-penalty weight of the speed rows' slack"),
         "constraints.obstacle.enabled": _b("hull corners inside guidance/corridor over the horizon (soft rows)"),
-        "constraints.obstacle.rows_per_step": _i("corridor edges kept per predicted step (the nearest)", 0, 1000),
-        "constraints.obstacle.horizon_steps": _i("predicted steps with corridor rows (0: all N)", 0, 10_000, "steps"),
+        "constraints.obstacle.rows_per_step": _i("corridor edges kept per predicted step (the nearest)", 0, 100),
+        "constraints.obstacle.horizon_steps": _i("predicted steps with corridor rows (0: all N)", 0, MAX_HORIZON_STEPS,
+                                                 "steps"),
         "constraints.obstacle.margin_m": _nonneg("m", "hull corners keep this far inside the corridor at rest"),
         "constraints.obstacle.margin_per_mps": _nonneg("s", "... plus this per m/s of the planned speed"),
         "constraints.obstacle.margin_max_m": _nonneg("m", "... up to this"),
@@ -299,15 +336,15 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "berth_margin_m": _nonneg("m", "clearance at start, berth and on the approach leg = half beam + this"),
         "sample_spacing_m": _pos("m", "boundary sampling for the Voronoi diagram"),
         "frame_padding_m": _pos("m", "bounding frame around the scene (bounds the diagram only)"),
-        "clearance_penalty": _nonneg("-", "edge cost = length * (1 + penalty * required / clearance)"),
-        "connect_neighbours": _i("Voronoi vertices tried when linking start and approach", 1, 100_000),
+        "clearance_penalty": _nonneg("-", "edge cost = length * (1 + penalty * required / clearance)", 1.0e6),
+        "connect_neighbours": _i("Voronoi vertices tried when linking start and approach", 1, 10_000),
         "approach_distance_m": _nonneg("m", "approach leg along the berth heading (0: none); a berth's "
                                        "approach_length_m overrides it"),
         "approach": _s("ahead, or astern (the last leg stern first); a berth's own approach overrides it",
                        "ahead", "astern"),
         "entry_extension_ship_lengths": _nonneg("ship lengths", "the berth line is extended this far behind the "
                                                 "approach point for entry points needing no turn"),
-        "turning_candidates": _i("open-water turning points tried when no direct route fits the hull", 0, 100_000),
+        "turning_candidates": _i("open-water turning points tried when no direct route fits the hull", 0, 10_000),
         "planning_time_budget_s": _pos("s", "route planning refuses, naming this, when it takes more CPU time "
                                        "of its thread (a loaded machine does not refuse more)"),
         "thin_waypoints": _b("drop waypoints the straight leg past them does not need"),
@@ -321,7 +358,7 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "lookahead_m": _nonneg("m", "lookahead mode: distance of the reference point ahead on the leg", live=True),
         "reference_lead_s": _nonneg("s", "lookahead: the reference is min(lookahead_m, speed limit * this) ahead"),
         "time_limit_factor": _f("-", "no limits.time_s in the scenario: limit = factor * (schedule time + hold)",
-                                1.0),
+                                1.0, 100.0),
         "speed.cruise_mps": _pos("m/s", "speed schedule: open water"),
         "speed.near_berth_mps": _pos("m/s", "speed schedule: within speed.near_berth_ship_lengths of the berth"),
         "speed.near_berth_ship_lengths": _nonneg("ship lengths", "speed schedule: the near-berth stretch"),
@@ -357,7 +394,7 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "corridor.min_lookahead_m": _pos("m", "... and at least this"),
         "corridor.max_half_width_m": _pos("m", "the region reaches at most this far from ship and route"),
         "corridor.sample_spacing_m": _pos("m", "route samples of the seed"),
-        "corridor.max_cuts": _i("half-planes at most", 1, 10**6),
+        "corridor.max_cuts": _i("half-planes at most", 1, 10_000),
         "corridor.reuse_steps": _i("the last corridor answers again at most this many steps in a row while the "
                                    "waypoint is the same and ship and route ahead lie inside it (0: never)",
                                    0, 10**6, "steps"),
@@ -378,6 +415,19 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "diagnostics_period_s": _pos("s", "wall seconds between its per-topic counts on /diagnostics"),
     },
 }
+
+
+SPECS = {section: {name: _bounded(spec) for name, spec in specs.items()} for section, specs in SPECS.items()}
+
+
+def check_spec(section: str, name: str, value: object, source: str, key: str) -> None:
+    """Refuse ``value`` for parameter ``name`` of ``section`` outside its spec (type, finiteness,
+    range, choices): one line naming ``source`` and ``key``.  The same rule the node applies
+    at its start-up, applied at the check, before any node starts."""
+    spec = SPECS.get(section, {}).get(name)
+    problem = spec.problem(value) if spec is not None else None
+    if problem:
+        raise ConfigError(source, key, problem)
 
 
 def section_specs(section: str) -> dict[str, ParamSpec]:

@@ -157,6 +157,8 @@ class ScenarioBody(StrictModel):
     map: Text(4096)
     land_property: Text(100) = "kind"
     land_values: Annotated[list[Text(100)], Field(min_length=1, max_length=50)] = ["land", "obstacle"]
+    # the map's features these match ("key" or "key=value") are counted and listed, not used
+    map_ignore: Annotated[list[Text(201)], Field(max_length=100)] = []
     vessel: Text(4096)
     start: Pose
     berth: Berth
@@ -268,6 +270,8 @@ class MapMeta(StrictModel):
     note: Text(2000) = None
     source: Text(2000) = None
     name: Text(200) = None
+    # ignore rules ("key" or "key=value"): features they match are counted and listed, not used
+    ignore: Annotated[list[Text(201)], Field(max_length=100)] = None
 
 
 class Feature(BaseModel):
@@ -283,6 +287,14 @@ class FeatureCollection(BaseModel):
     model_config = ConfigDict(strict=True, extra="allow", frozen=True)
     type: Literal["FeatureCollection"]
     ship_gnc: MapMeta
+    features: Annotated[list[Any], Field(max_length=MAX_FEATURES)]
+
+
+class PlainFeatureCollection(BaseModel):
+    """An RFC 7946 FeatureCollection without a ``ship_gnc`` member (read as WGS84)."""
+
+    model_config = ConfigDict(strict=True, extra="allow", frozen=True)
+    type: Literal["FeatureCollection"]
     features: Annotated[list[Any], Field(max_length=MAX_FEATURES)]
 
 

@@ -9,10 +9,13 @@ A map is a GeoJSON FeatureCollection with a ``ship_gnc`` member that declares it
 ``[lon, lat]`` degrees, projected here to the local tangent plane at the origin (WGS84
 radii of curvature; good to about 1e-4 of the distance over a harbour's few km).
 
-Land and fixed obstacles are Polygons/MultiPolygons whose ``properties[land_property]``
-is one of ``land_values`` (default ``kind: land | obstacle``), so an OpenStreetMap export
-loads once its land features are marked.  Quays are LineStrings with ``kind: quay``.
-Speed zones are Polygons/MultiPolygons with a numeric ``max_speed_mps`` property (m/s).
+A file without a ``ship_gnc`` member is plain RFC 7946: WGS84 by definition, its origin the
+middle of its positions' lon/lat bounds.
+
+Every feature is land, a quay, a speed zone or explicitly ignored, by the rules of
+:mod:`ship_guidance.map_features` (the project's ``kind``, the scenario's ``land_property``,
+ignore rules, ``max_speed_mps``, OpenStreetMap tags); one that no rule classifies is an error
+naming it, and :meth:`HarbourMap.summary` counts each class and lists what was ignored.
 
 The document is validated by :mod:`ship_guidance.file_schemas` first (strict types, every
 coordinate a finite number in range, rings closed with 4 or more positions, no empty
@@ -44,6 +47,18 @@ from ship_guidance.file_schemas import (
     FeatureCollection,
     SpeedLimit,
 )
+from ship_guidance.file_schemas import PlainFeatureCollection as _PlainCollection
+from ship_guidance.map_features import (
+    IGNORED,
+    LAND,
+    QUAY,
+    SPEED_ZONE,
+    FeatureError,
+    Rules,
+    check_ignore_rules,
+    classify,
+    line_width_m,
+)
 
 SUPPORTED = {"Polygon", "MultiPolygon", "LineString", "MultiLineString", "Point", "MultiPoint"}
 MAP_GRID_M = 1e-3  # map coordinates are snapped to this grid (metres) when a map is loaded
@@ -70,6 +85,15 @@ class HarbourMap:
     names: list[str] = field(default_factory=list)
     # (zone, its max_speed_mps): the map's speed limits, in the order of the features
     speed_zones: tuple[tuple[Polygon, float], ...] = ()
+    counts: dict[str, int] = field(default_factory=dict)  # features per class (map_features)
+    ignored: tuple[str, ...] = ()  # each ignored feature and the rule that ignored it
+
+    def summary(self) -> str:
+        """One line: how many features are land, quay, speed zone and ignored (and which)."""
+        total = sum(self.counts.values())
+        shown = "; ".join(self.ignored[:5]) + ("; ..." if len(self.ignored) > 5 else "")
+        return (f"map {self.source}: {total} features: " + ", ".join(f"{n} {k}" for k, n in self.counts.items())
+                + (f" (ignored: {shown})" if self.ignored else ""))
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -99,8 +123,10 @@ def project_wgs84(lon_deg: float, lat_deg: float, origin: Origin) -> tuple[float
 
 
 def load_map(path: str | Path, land_property: str = "kind",
-             land_values: tuple[str, ...] = ("land", "obstacle")) -> HarbourMap:
-    """Load and validate a GeoJSON harbour map (JSON only: nothing is evaluated)."""
+             land_values: tuple[str, ...] = ("land", "obstacle"), ignore: tuple[str, ...] = ()) -> HarbourMap:
+    """Load and validate a GeoJSON harbour map (JSON only: nothing is evaluated); every
+    feature classified by :mod:`ship_guidance.map_features` (``ignore``: the scenario's
+    ignore rules, added to the map's own)."""
     path = Path(path)
     source = str(path)
     text = read_text_bounded(path, MAX_MAP_BYTES, "map file")
@@ -112,7 +138,7 @@ def load_map(path: str | Path, land_property: str = "kind",
         raise ConfigError(source, "", "not valid GeoJSON: nested too deeply") from None
     except ValueError as exc:  # NaN/Infinity (below), an integer of thousands of digits
         raise ConfigError(source, "", f"not valid GeoJSON: {exc}") from None
-    return _map_from_json(doc, source, land_property, land_values)
+    return _map_from_json(doc, source, Rules(land_property, tuple(land_values), tuple(ignore)))
 
 
 def _refuse_constant(name: str) -> float:
@@ -133,7 +159,7 @@ def _count_positions(coordinates: object) -> int:
 
 
 def map_from_geojson(doc: object, source: str, land_property: str = "kind",
-                     land_values: tuple[str, ...] = ("land", "obstacle")) -> HarbourMap:
+                     land_values: tuple[str, ...] = ("land", "obstacle"), ignore: tuple[str, ...] = ()) -> HarbourMap:
     """Build a :class:`HarbourMap` from a GeoJSON document built in memory (e.g. shapely's
     ``mapping()``, whose coordinates are tuples): normalised to what JSON holds, then as
     :func:`load_map` (NaN and infinities refused the same way)."""
@@ -143,31 +169,73 @@ def map_from_geojson(doc: object, source: str, land_property: str = "kind",
         raise ConfigError(source, "", f"not a GeoJSON document: {exc}") from None
     except RecursionError:
         raise ConfigError(source, "", "not valid GeoJSON: nested too deeply") from None
-    return _map_from_json(doc, source, land_property, land_values)
+    return _map_from_json(doc, source, Rules(land_property, tuple(land_values), tuple(ignore)))
 
 
-def _map_from_json(doc: object, source: str, land_property: str, land_values: tuple[str, ...]) -> HarbourMap:
+def _meta(doc: dict, source: str) -> tuple[str, Origin, tuple[str, ...]]:
+    """(frame, origin, ignore rules) from the ``ship_gnc`` member; a file without one is plain
+    RFC 7946: WGS84 by definition, its origin the middle of its positions' lon/lat bounds."""
+    if "ship_gnc" not in doc:
+        validate(_PlainCollection, doc, source)
+        return "wgs84", _derived_origin(doc, source), ()
+    if not isinstance(doc["ship_gnc"], dict) or doc["ship_gnc"].get("frame") not in ("local", "wgs84"):
+        raise ConfigError(source, "ship_gnc.frame", "declare the frame: \"local\" (metres) or \"wgs84\"")
+    meta = validate(FeatureCollection, doc, source).ship_gnc
+    try:
+        ignore = check_ignore_rules(meta.ignore or ())
+    except ValueError as exc:
+        raise ConfigError(source, "ship_gnc.ignore", str(exc)) from None
+    return meta.frame, Origin(meta.origin.lat_deg, meta.origin.lon_deg), ignore
+
+
+def _derived_origin(doc: dict, source: str) -> Origin:
+    lons, lats = [], []
+    for feature in doc.get("features") or []:
+        geometry = feature.get("geometry") if isinstance(feature, dict) else None
+        coordinates = geometry.get("coordinates") if isinstance(geometry, dict) else None
+        stack = [coordinates]
+        while stack:
+            item = stack.pop()
+            if isinstance(item, list) and item and not isinstance(item[0], list):
+                if len(item) >= 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in item[:2]):
+                    lons.append(float(item[0]))
+                    lats.append(float(item[1]))
+            elif isinstance(item, list):
+                stack.extend(item)
+    if not lons:
+        raise ConfigError(source, "features", "the map is empty: no positions to derive its origin from")
+    lon, lat = (min(lons) + max(lons)) / 2.0, (min(lats) + max(lats)) / 2.0
+    if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
+        raise ConfigError(source, "features", "a file without a ship_gnc member is RFC 7946 (WGS84 lon/lat "
+                                              f"degrees), but its positions centre on [{lon:.6g}, {lat:.6g}]")
+    return Origin(lat, lon)
+
+
+def _map_from_json(doc: object, source: str, rules: Rules) -> HarbourMap:
     """Build a :class:`HarbourMap` from a document as ``json`` parses it (lists, not tuples)."""
     if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
         raise ConfigError(source, "type", "a map must be a GeoJSON FeatureCollection")
-    if not isinstance(doc.get("ship_gnc"), dict) or doc["ship_gnc"].get("frame") not in ("local", "wgs84"):
-        raise ConfigError(source, "ship_gnc.frame", "declare the frame: \"local\" (metres) or \"wgs84\"")
-    collection = validate(FeatureCollection, doc, source)
-    meta = collection.ship_gnc
-    origin = Origin(meta.origin.lat_deg, meta.origin.lon_deg)
-    features = collection.features
+    frame, origin, map_ignore = _meta(doc, source)
+    rules = Rules(rules.land_property, rules.land_values, (*map_ignore, *rules.ignore))
+    features = doc.get("features")
     if not features:
         raise ConfigError(source, "features", "the map is empty: no features")
-    wgs84 = meta.frame == "wgs84"
+    wgs84 = frame == "wgs84"
     land_parts, quays, names, zones = [], [], [], []
+    counts = {LAND: 0, QUAY: 0, SPEED_ZONE: 0, IGNORED: 0}
+    ignored: list[str] = []
     vertices = 0
     for index, raw_feature in enumerate(features):
         where = f"features[{index}]"
         if not isinstance(raw_feature, dict) or not isinstance(raw_feature.get("geometry"), dict):
             raise ConfigError(source, where, "not a GeoJSON Feature with a geometry")
         props = raw_feature.get("properties") or {}
-        name = str(props.get("name", f"#{index}")) if isinstance(props, dict) else f"#{index}"
-        where = f"{where} ('{name[:80]}')"
+        if not isinstance(props, dict):
+            raise ConfigError(source, f"{where}.properties", "properties must be a mapping (or null)")
+        name = str(props.get("name", f"#{index}"))
+        fid = raw_feature.get("id")
+        label = f"id {str(fid)[:40]}, '{name[:80]}'" if isinstance(fid, (str, int)) else f"'{name[:80]}'"
+        where = f"{where} ({label})"
         validate(Feature, raw_feature, source, where)
         geometry = raw_feature["geometry"]
         gtype = geometry.get("type")
@@ -178,7 +246,15 @@ def _map_from_json(doc: object, source: str, land_property: str, land_values: tu
         vertices += _count_positions(geometry["coordinates"])
         if vertices > MAX_MAP_VERTICES:
             raise ConfigError(source, where, f"the map has more than {MAX_MAP_VERTICES} positions (the limit)")
-        kind = props.get(land_property)
+        try:
+            cls, why = classify(props, gtype, rules)
+            width = line_width_m(props) if cls == LAND and gtype in ("LineString", "MultiLineString") else None
+        except FeatureError as exc:
+            raise ConfigError(source, f"{where}.{exc.key}", exc.problem) from None
+        counts[cls] += 1
+        if cls == IGNORED:
+            ignored.append(f"{where}: {why}")
+            continue
         if wgs84:
             _check_degrees(geometry["coordinates"], source, where)
             geometry = _projected(geometry, origin, source, where)
@@ -187,7 +263,10 @@ def _map_from_json(doc: object, source: str, land_property: str, land_values: tu
         except (ValueError, TypeError, AttributeError, shapely.errors.GeometryTypeError) as exc:
             raise ConfigError(source, where, f"invalid geometry: {exc}") from None
         polygonal = gtype in ("Polygon", "MultiPolygon")
-        if "max_speed_mps" in props:
+        if cls == SPEED_ZONE:
+            if "max_speed_mps" not in props:
+                raise ConfigError(source, f"{where}.properties.max_speed_mps",
+                                  "a speed zone needs its max_speed_mps (m/s)")
             limit = validate(_SpeedZoneProps, {"max_speed_mps": props["max_speed_mps"]}, source,
                              f"{where}.properties").max_speed_mps
             if not polygonal:
@@ -196,27 +275,59 @@ def _map_from_json(doc: object, source: str, land_property: str, land_values: tu
             if not geom.is_valid:
                 raise ConfigError(source, where, f"invalid speed zone polygon: {explain_validity(geom)}")
             zones.extend((shapely.set_precision(p, MAP_GRID_M), limit) for p in as_polygons(geom))
-        if polygonal and kind in land_values:
-            if not geom.is_valid:
-                raise ConfigError(source, where, f"invalid polygon: {explain_validity(geom)}")
-            if geom.is_empty or geom.area <= 0.0:
-                raise ConfigError(source, where, "a land polygon with no area")
-            land_parts.append(geom)
+        elif cls == QUAY:
+            if gtype not in ("LineString", "MultiLineString"):
+                raise ConfigError(source, f"{where}.geometry.type",
+                                  f"a quay ({why}) is a LineString or a MultiLineString, not a {gtype}")
+            for part in _lines(geom):
+                if part.length <= 0.0:
+                    raise ConfigError(source, where, "a quay needs two distinct points")
+                quays.append(part)
+        else:
+            land_parts.append(_land_area(geom, gtype, width, source, where, why))
             names.append(name)
-        elif gtype == "LineString" and kind == "quay":
-            if geom.length <= 0.0:
-                raise ConfigError(source, where, "a quay needs two distinct points")
-            quays.append(geom)
-        # anything else is not marked as land or quay (e.g. the rest of an OSM export): ignored
+        # (land) every feature is now one of the four classes: none is dropped unnamed
     if not land_parts and not quays:
-        raise ConfigError(source, "features", f"no land: mark polygons with {land_property}: {list(land_values)}")
+        raise ConfigError(source, "features", "no land: mark polygons kind: land (or use OpenStreetMap land "
+                                              f"tags, or the scenario's {rules.land_property}: "
+                                              f"{list(rules.land_values)[:10]})")
     # on a 1 mm grid: vertices closer than that (e.g. 5e-324 apart, found by the property
     # tests) make GEOS's distance and union divide by zero; a millimetre is far below any
     # map's accuracy
     land = shapely.union_all(land_parts, grid_size=MAP_GRID_M) if land_parts else MultiPolygon()
     quays = [shapely.set_precision(q, MAP_GRID_M) for q in quays]
     return HarbourMap(land=land, quays=quays, origin=origin, source=source, names=names,
-                      speed_zones=tuple(zones))
+                      speed_zones=tuple(zones), counts=counts, ignored=tuple(ignored))
+
+
+def _lines(geom: shapely.Geometry) -> list[LineString]:
+    return [geom] if isinstance(geom, LineString) else [g for g in geom.geoms if isinstance(g, LineString)]
+
+
+def _land_area(geom: shapely.Geometry, gtype: str, width: float | None, source: str, where: str,
+               why: str) -> shapely.Geometry:
+    """The area a land feature covers: a polygon as it is, a closed line as the ring it draws,
+    an open line as a strip ``width`` m wide; a point is refused (it has no size)."""
+    if gtype in ("Point", "MultiPoint"):
+        raise ConfigError(source, f"{where}.geometry.type",
+                          f"a land feature ({why}) that is a {gtype} has no size to avoid: give it an area or a "
+                          "line, or declare an ignore rule for it")
+    if gtype in ("LineString", "MultiLineString"):
+        parts = []
+        for line in _lines(geom):
+            if line.is_closed and len(line.coords) >= 4:
+                ring = Polygon(line.coords)
+                if not ring.is_valid:
+                    raise ConfigError(source, where, f"invalid closed line (as an area): {explain_validity(ring)}")
+                parts.append(ring)
+            else:
+                parts.append(line.buffer(width / 2.0, cap_style="flat"))
+        geom = shapely.union_all(parts, grid_size=MAP_GRID_M)
+    if not geom.is_valid:
+        raise ConfigError(source, where, f"invalid polygon: {explain_validity(geom)}")
+    if geom.is_empty or geom.area <= 0.0:
+        raise ConfigError(source, where, "a land polygon with no area")
+    return geom
 
 
 class _SpeedZoneProps(StrictModel):

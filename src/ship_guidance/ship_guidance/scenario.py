@@ -37,11 +37,13 @@ from pathlib import Path
 
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.param_specs import check_spec
 from ship_gnc_common.safe_yaml import load_yaml_file
 from ship_gnc_common.schemas import validate
 from ship_gnc_common.stack_config import coerce, flatten, resolve_vessel_file
 from ship_guidance.file_schemas import EXTENT_MARGIN_M, Pose, ScenarioFile
 from ship_guidance.harbour_map import HarbourMap, load_map, project_wgs84
+from ship_guidance.map_features import check_ignore_rules
 
 OVERRIDE_SECTIONS = ("guidance", "navigation", "mpc", "plant")
 # set by the scenario's own keys (vessel, start), so an override section may not set them
@@ -68,6 +70,7 @@ class Scenario:
     time_limit_given: bool = True  # False: no limits.time_s; the mission may derive one from the route
     land_property: str = "kind"
     land_values: tuple[str, ...] = ("land", "obstacle")
+    map_ignore: tuple[str, ...] = ()
     berth_approach: str = "ahead"  # ahead | astern: how the last leg onto the berth is sailed
     approach_length_m: float | None = None  # that leg's length; None: the guidance parameter
 
@@ -88,7 +91,11 @@ def load_scenario(path: str | Path) -> Scenario:
     if not vessel_file.is_file():
         raise ConfigError(source, "scenario.vessel", f"vessel file {vessel_file} does not exist (a name in "
                                                      "config/vessels or a path to a vessel YAML)")
-    harbour = load_map(map_path, body.land_property, tuple(body.land_values))
+    try:
+        ignore = check_ignore_rules(body.map_ignore)
+    except ValueError as exc:
+        raise ConfigError(source, "scenario.map_ignore", str(exc)) from None
+    harbour = load_map(map_path, body.land_property, tuple(body.land_values), ignore)
     start = _pose(body.start, harbour, source, "scenario.start")
     berth = _pose(body.berth, harbour, source, "scenario.berth")
     overrides = {section: _overrides(getattr(body, section), section, source) for section in OVERRIDE_SECTIONS}
@@ -101,7 +108,7 @@ def load_scenario(path: str | Path) -> Scenario:
                     navigation_overrides=overrides["navigation"], mpc_overrides=overrides["mpc"],
                     time_limit_s=body.limits.time_s, time_limit_given="time_s" in body.limits.model_fields_set,
                     land_property=body.land_property,
-                    land_values=tuple(body.land_values), berth_approach=body.berth.approach,
+                    land_values=tuple(body.land_values), map_ignore=ignore, berth_approach=body.berth.approach,
                     approach_length_m=body.berth.approach_length_m)
 
 
@@ -122,6 +129,7 @@ def _overrides(values: dict, section: str, source: str) -> dict[str, object]:
         if name not in defaults or name == "use_sim_time":
             raise ConfigError(source, key, f"unknown {section} parameter (see config/ship_gnc.yaml)")
         out[name] = coerce(value, defaults[name], source, key)
+        check_spec(section, name, out[name], source, key)  # the node's range, here at the check
     return out
 
 
