@@ -77,7 +77,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from ship_gnc_bringup.input_check import check_run_inputs
     from ship_gnc_bringup.outcome import HullJudge
     from ship_gnc_bringup.report import RUN_INFO, build_report, format_report, write_figures
-    from ship_gnc_bringup.run_end import RunEnd
+    from ship_gnc_bringup.run_end import BerthCheck, RunEnd
     from ship_gnc_bringup.run_monitor import RunMonitor, RunStopped, heartbeat_overrides, safe_write_text
     from ship_gnc_common import frames
     from ship_gnc_common.stack_config import node_defaults, resolve_scenario_file
@@ -105,12 +105,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     info = {"scenario": scenario.name, "scenario_file": str(resolve_scenario_file(args.scenario)),
             "vessel": vessel.name, "length_m": vessel.length_m, "beam_m": vessel.beam_m,
             "thrust_max": [float(v) for v in vessel.thrusters.max_force],
-            "berth": [float(v) for v in scenario.berth], "outcome": "running"}
+            "berth": [float(v) for v in scenario.berth], "outcome": "running",
+            "docked_position_m": mission.settings.docking.position_m,
+            "docked_heading_deg": math.degrees(mission.settings.docking.heading_rad)}
     safe_write_text(run_dir / RUN_INFO, yaml.safe_dump(info, sort_keys=False), "the run information")
     print(f"scenario '{scenario.name}': {len(route.waypoints)} waypoints, {route.length_m:.0f} m from the start, "
           f"hull clearance of the route {route.hull_clearance_m:.1f} m "
           f"(approach {route.approach_hull_clearance_m:.1f} m), "
           f"time limit {mission.time_limit_s:.0f} s; bag {bag_dir}")
+    print(scenario.harbour.summary())  # every feature of the map counted, what was ignored listed
     from ship_gnc_bringup.direct import stack_warnings
 
     for warning in stack_warnings(stack):
@@ -127,7 +130,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     truth = mission_states = diags = Recorder()  # replaced by the live recordings once the graph is up
     # a contact, the time limit, docked or the abort hold (held the stand-off point), as direct
     run_end = RunEnd(HullJudge.for_map(scenario.harbour, vessel.length_m, vessel.beam_m), mission.time_limit_s,
-                     abort_hold_s)
+                     abort_hold_s, berth=BerthCheck.for_mission(mission))
     outcome, code = "time limit", EXIT_NOT_DOCKED
     mpc = dict(stack.mpc_overrides)
     recorder = {"bag_directory": str(bag_dir)}
@@ -219,6 +222,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                     run_end.truth(_stamp_s(m.header.stamp), m.pose.pose.position.x, m.pose.pose.position.y,
                                   frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w))
                 state["judged"] = len(truth.messages)
+                _check_mpc_fallbacks(diags.messages[state.get("diags", 0):])
+                state["diags"] = len(diags.messages)
                 if run_end.ended:
                     return True
                 if not truth.messages:
@@ -239,6 +244,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                 return False
 
             graph.wait_until(progress, args.wall_timeout, "docking, a collision or the scenario's time limit")
+            # a foreign publisher on the graph's topics ends the run as interference before any
+            # other outcome is taken: one more scan of the publishers, now
+            monitor.scan_now()
+            monitor.check()
             outcome, code = run_end.outcome()
             run_wall = time.monotonic() - connected
         except RunStopped as exc:  # a node died or froze, the recorder failed, interference
@@ -290,6 +299,9 @@ def cmd_run(args: argparse.Namespace) -> int:
               f"t = {_float_or_none(plant_values.get('sim_time_s')) or 0.0:.0f} s): no command within "
               "lockstep_wait_timeout_s of wall time, it held the last one; this lockstep run is not the "
               "deterministic one (a loaded machine?)", file=sys.stderr)
+    if run_end.unconfirmed_docked:
+        print("warning: guidance's mission state said docked where the ground truth was not within the berth's "
+              "docking tolerance: not taken as docked", file=sys.stderr)
     if failure is None:  # a failure's outcome line came as soon as it was found
         print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
               f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {connected - started:.1f} s")
@@ -308,6 +320,24 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"report: {exc}" + (f"; try ship-gnc recover {bag_dir}" if failure is not None else ""),
               file=sys.stderr)
     return code
+
+
+def _check_mpc_fallbacks(arrays: list) -> None:
+    """Raise ``RunStopped`` (node failed) when an MPC status says its fallback answered
+    ``mpc_step.FALLBACK_STREAK_LIMIT`` steps in a row: the direct run's rule, named, never a
+    silent time limit."""
+    from ship_gnc_bringup.run_monitor import RunStopped
+    from ship_mpc.mpc_step import FALLBACK_STREAK_LIMIT
+
+    for array in arrays:
+        for status in array.status:
+            if status.name.split(":", 1)[0] != "mpc":
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            streak = _float_or_none(values.get("fallback_streak_max")) or 0.0
+            if streak >= FALLBACK_STREAK_LIMIT:
+                raise RunStopped(f"{NODE_FAILED}: mpc: answered its fallback {streak:.0f} steps in a row "
+                                 f"(last: {values.get('fallback_streak_why', '?')})", "mpc")
 
 
 def _stamp_s(stamp) -> float:
@@ -336,6 +366,7 @@ def cmd_run_direct(args: argparse.Namespace) -> int:
     if bag_dir.exists() and any(bag_dir.iterdir()):
         raise ConfigError(str(bag_dir), "--out", "a bag is already there; choose another --out")
     params = stack_parameters(args.scenario)  # checked (and cached) before anything runs
+    print(params.mission.scenario.harbour.summary())
     for warning in stack_warnings(params):
         print(f"warning: {warning}")
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -40,8 +40,10 @@ from threadpoolctl import threadpool_limits
 from ship_gnc_bringup.closed_loop import ControlLoop, wire_pose
 from ship_gnc_bringup.input_check import check_node_settings
 from ship_gnc_bringup.outcome import EXIT_NODE_FAILED, NODE_FAILED, HullJudge, final_outcome
+from ship_gnc_bringup.run_end import BerthCheck
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.param_specs import check_spec
 from ship_gnc_common.safe_yaml import load_yaml_file
 from ship_gnc_common.stack_config import (
     coerce,
@@ -115,6 +117,7 @@ def _checked(overrides: Mapping, defaults: dict, source: str, section: str) -> d
         if name not in defaults:
             raise ConfigError(source, key, f"unknown {section} parameter (see config/ship_gnc.yaml)")
         out[name] = coerce(value, defaults[name], source, key)
+        check_spec(section, name, out[name], source, key)
     return out
 
 
@@ -153,7 +156,7 @@ def cached_mission(scenario_file: Path, guidance_params: dict) -> Mission:
     every time, so a case's disturbances, limits and navigation overrides are its own."""
     scenario = load_scenario(scenario_file)
     key = (_file_key(scenario.map_path), scenario.start, scenario.berth, scenario.land_property,
-           scenario.land_values, _file_key(resolve_vessel_file(scenario.vessel)),
+           scenario.land_values, scenario.map_ignore, _file_key(resolve_vessel_file(scenario.vessel)),
            scenario.berth_approach, scenario.approach_length_m,
            tuple(sorted((k, repr(v)) for k, v in scenario.guidance_overrides.items())),
            tuple(sorted((k, repr(v)) for k, v in guidance_params.items() if k != "scenario")))
@@ -325,6 +328,8 @@ class DirectSimulator:
         self.loop = ControlLoop(self.plant, self.navigation, self.mpc, self.guidance, self.map_frame, self.base_frame,
                                 berth_psi_ned=self.berth_psi_ned)
         self.judge = HullJudge.for_map(self.scenario.harbour, self.vessel.length_m, self.vessel.beam_m)
+        self.berth = BerthCheck.for_mission(mission)  # docked is confirmed on the ground truth (run_end)
+        self.docked_confirmed = False
         self.time_limit_ns = seconds_to_ns(mission.time_limit_s)  # given, or what route and schedule need
         self.trace = DirectTrace()
         self.failure: str | None = None
@@ -389,7 +394,14 @@ class DirectSimulator:
                 bag.diagnostics(t)
             elif t % seconds_to_ns(DIAGNOSTICS_EVERY_S) == 0:
                 bag.diagnostics(t)
-        if self.guidance.mission_state.state == DOCKED or self.guidance.abort_held(t):
+        failed = self.mpc.failure()
+        if failed is not None:  # the fallback answered step after step: named, not a silent time limit
+            self.failure = f"mpc: {failed}"
+            return True
+        if self.guidance.mission_state.state == DOCKED and self.berth.within(x, y, yaw):
+            self.docked_confirmed = True  # docked by the run's own judgement of the ground truth
+            return True
+        if self.guidance.abort_held(t):
             return True
         self.loop.finish_step()
         return False
@@ -405,7 +417,7 @@ class DirectSimulator:
             return f"{NODE_FAILED}: {self.failure}", EXIT_NODE_FAILED
         state = self.guidance.mission_state
         aborted = state.reason if state.state == "aborted" else None
-        return final_outcome(self.judge.contact, state.state == DOCKED, aborted_reason=aborted)
+        return final_outcome(self.judge.contact, self.docked_confirmed, aborted_reason=aborted)
 
     def run_info(self, outcome: str) -> dict:
         """What ``ship-gnc run`` writes beside the bag (the report reads it)."""
@@ -422,8 +434,8 @@ class DirectSimulator:
         tr = self.trace
         berth = self.guidance.switcher.waypoints[-1]
         state = self.guidance.mission_state
-        rep.docked = state.state == DOCKED and not self.judge.touched
-        rep.time_to_dock_s = state.since_s if state.state == DOCKED else None
+        rep.docked = self.docked_confirmed and not self.judge.touched
+        rep.time_to_dock_s = state.since_s if self.docked_confirmed else None
         if tr.t_s:
             rep.duration_s = tr.t_s[-1] - tr.t_s[0]
             x, y, yaw = tr.truth[-1]

@@ -59,6 +59,22 @@ def _stamp(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
+def _docked_in_truth(info: dict, berth, t: np.ndarray, xy: np.ndarray, yaw: np.ndarray, since_s: float) -> bool:
+    """Whether some ground truth at or after the docked state's stamp lies within the berth's
+    docking tolerance (``run_end.BerthCheck``: the run's berth, guidance's docked.* values)."""
+    from ship_gnc_bringup.run_end import BerthCheck
+    from ship_gnc_common.stack_config import node_defaults
+
+    pose = info.get("berth") or berth
+    if pose is None or len(pose) != 3:
+        return False
+    defaults = node_defaults("guidance")
+    check = BerthCheck(float(pose[0]), float(pose[1]), float(pose[2]),
+                       float(info.get("docked_position_m", defaults["docked.position_m"])),
+                       math.radians(float(info.get("docked_heading_deg", defaults["docked.heading_deg"]))))
+    return any(check.within(float(x), float(y), float(a)) for tt, (x, y), a in zip(t, xy, yaw) if tt >= since_s - 1e-9)
+
+
 def collect(bag: str | Path) -> tuple[BagScan, dict[str, list]]:
     """All messages of the topics the report uses, by topic, in order."""
     scan = BagScan(Path(bag))
@@ -106,6 +122,10 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
         rep.docked = bool(docked[-1][1].data)
         first = next((lt for lt, m in docked if m.data), None)
         rep.time_to_dock_s = None if first is None else first / 1e9
+    if rep.docked and truth and rep.time_to_dock_s is not None and not _docked_in_truth(
+            info, berth, series["t"], series["xy"], series["yaw"], rep.time_to_dock_s):
+        # guidance's state is a claim on a topic any process can publish: the ground truth decides
+        rep.docked, rep.time_to_dock_s = False, None
     boundaries = []
     for _, markers in data["/guidance/markers"][-1:]:
         for marker in markers.markers:

@@ -13,16 +13,47 @@ Per step ``t`` the direct simulator judges the hull, ends on a contact or on ``t
 time limit, and only then lets guidance answer, which may reach docked (stamped ``t``) or end
 the abort hold (``t - since >= hold``).  A docked state counts once every step up to its stamp
 is judged; one stamped at or after the time limit never counts.
+
+A docked state is only guidance's claim, on a topic another process can publish (issue 18: a
+foreign "docked" ended a run docked 2.7 km from the berth).  The run's own judgement decides:
+the run ends docked at the first step at or after the claim whose *ground truth* lies within
+the berth's docking tolerance (:class:`BerthCheck`, the guidance criterion's position and
+heading); a claim the truth does not bear out ends nothing (counted in ``unconfirmed_docked``).
+The direct simulator applies the same rule (``direct.DirectRun.step``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 from ship_gnc_bringup.outcome import ABORTED, DOCKED, TIME_LIMIT, HullJudge, final_outcome
 
 CONTACT = "contact"
 HOLD_EPS_S = 1e-6  # sim seconds of rounding in the abort hold's comparison (as the direct run)
+WITHIN_KEPT = 5000  # steps of ground truth remembered for a docked claim that arrives late
+
+
+@dataclass(frozen=True)
+class BerthCheck:
+    """The berth (ENU x, y, ROS yaw) and the docking tolerance, judged on ground truth."""
+
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    position_m: float
+    heading_rad: float
+
+    def within(self, x: float, y: float, yaw: float) -> bool:
+        """True when the pose lies within the tolerance of the berth."""
+        turn = math.remainder(yaw - self.yaw_rad, math.tau)
+        return math.hypot(x - self.x_m, y - self.y_m) < self.position_m and abs(turn) < self.heading_rad
+
+    @classmethod
+    def for_mission(cls, mission) -> BerthCheck:
+        """From a planned :class:`ship_guidance.mission.Mission`: its berth and docking criterion."""
+        berth, docking = mission.route.waypoints[-1], mission.settings.docking
+        return cls(berth.x_m, berth.y_m, berth.yaw_rad, docking.position_m, docking.heading_rad)
 
 
 @dataclass
@@ -32,6 +63,9 @@ class RunEnd:
     judge: HullJudge
     time_limit_s: float
     abort_hold_s: float
+    berth: BerthCheck | None = None  # None: guidance's docked state is taken as it is (no truth check)
+    unconfirmed_docked: int = 0  # docked states the ground truth did not bear out
+    within: dict = field(default_factory=dict)  # sim time -> the truth within the berth tolerance
     docked_at_s: float | None = None  # the stamp of a docked state reached before the time limit
     aborted_since_s: float | None = None
     aborted_reason: str | None = None
@@ -49,10 +83,10 @@ class RunEnd:
         if self.ended:
             return
         if state == DOCKED:
-            if stamp_s < self.time_limit_s:  # else the run ended on the time limit first
+            if stamp_s < self.time_limit_s and self.docked_at_s is None:  # else the time limit came first
                 self.docked_at_s = stamp_s
                 if self.last_truth_s is not None and self.last_truth_s >= stamp_s:
-                    self._end(DOCKED, stamp_s)  # every step up to it judged, none ended the run
+                    self._confirm_judged()  # every step up to it judged, none ended the run
         elif state == ABORTED:
             self.aborted_since_s = stamp_s if since_s is None else since_s
             self.aborted_reason = reason
@@ -63,19 +97,40 @@ class RunEnd:
         """One step's ground truth (ENU pose), in step order."""
         if self.ended:
             return
-        if self.docked_at_s is not None and self.docked_at_s < t_s:
+        if self.berth is None and self.docked_at_s is not None and self.docked_at_s < t_s:
             self._end(DOCKED, self.docked_at_s)  # docked on an earlier step (its truth never came)
             return
         self.judge.step(t_s, x, y, yaw)
         self.last_truth_s = t_s
+        if self.berth is not None:
+            self._remember(t_s, x, y, yaw)
         if self.judge.touched:
             self._end(CONTACT, t_s)
         elif t_s >= self.time_limit_s:
             self._end(TIME_LIMIT, t_s)
         elif self.docked_at_s is not None and self.docked_at_s <= t_s:
-            self._end(DOCKED, self.docked_at_s)  # guidance reached docked answering this step
-        elif self.aborted_since_s is not None and t_s - self.aborted_since_s >= self.abort_hold_s - HOLD_EPS_S:
+            self._confirm_judged()  # guidance reached docked answering this step (or before)
+        if not self.ended and self.aborted_since_s is not None and \
+                t_s - self.aborted_since_s >= self.abort_hold_s - HOLD_EPS_S:
             self._end(ABORTED, t_s)
+
+    def _remember(self, t_s: float, x: float, y: float, yaw: float) -> None:
+        self.within[t_s] = self.berth.within(x, y, yaw)
+        if len(self.within) > WITHIN_KEPT:
+            del self.within[next(iter(self.within))]
+
+    def _confirm_judged(self) -> None:
+        """End docked at the first judged step at or after the claim whose truth is within the
+        berth's tolerance; a claim none bears out is counted (once) and waited on."""
+        if self.berth is None:
+            self._end(DOCKED, self.docked_at_s)
+            return
+        for t_s in sorted(t for t in self.within if t >= self.docked_at_s):
+            if self.within[t_s]:
+                self._end(DOCKED, t_s)
+                return
+        if self.unconfirmed_docked == 0:
+            self.unconfirmed_docked = 1
 
     def outcome(self) -> tuple[str, int]:
         """The outcome line and exit code of the ended run (``outcome.final_outcome``)."""

@@ -91,7 +91,19 @@ def _declare(node: Node, section: str, live: bool) -> dict[str, ParamValue]:
         node.declare_parameter(name, value, descriptor(name, spec, read_only=not (live and spec.live)),
                                ignore_override=True)
         values[name] = value
+    node.add_on_set_parameters_callback(refuse_ros_owned)
     return values
+
+
+def refuse_ros_owned(parameters: list[Parameter]) -> SetParametersResult:
+    """A set of a parameter rclpy declares itself (``use_sim_time``) is refused on every node:
+    it is read once at start-up, and a node switched to wall time mid-run stamped 246
+    messages 57 years after sim time 0 (issue 18)."""
+    for p in parameters:
+        if p.name in ROS_OWNED:
+            return SetParametersResult(successful=False, reason=f"{p.name} is read once at start-up (the node's "
+                                                                "clock cannot change under it); restart the node")
+    return SetParametersResult(successful=True)
 
 
 def given_overrides(node: Node) -> dict[str, ParamValue]:

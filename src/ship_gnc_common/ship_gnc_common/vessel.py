@@ -260,8 +260,13 @@ def _windage(raw: object, where: Where) -> Windage:
     data = _mapping(raw, where, required={"frontal_area", "lateral_area", "cx", "cy", "cn"})
     areas = {k: _in_range(to_si(data[k], "area", where.child(k)), where.child(k), 0.0, WIND_AREA_MAX_M2, "m^2")
              for k in ("frontal_area", "lateral_area")}
+    # Fossen (2011, 8.1, the plant's model.py): X = -cx cos(gamma) ..., Y = cy sin(gamma) ...: cx and cy
+    # are drag magnitudes (0.5-0.9 and 0.7-0.95 there), so >= 0 (a negative one made the wind
+    # pull the ship upwind, issue 18); cn's sign says whether the lateral area's centre lies
+    # ahead of or behind midships, so either sign is physical
     coeff = {k: _in_range(to_si(data[k], "dimensionless", where.child(k)), where.child(k),
-                          -WIND_COEFFICIENT_MAX, WIND_COEFFICIENT_MAX)
+                          0.0 if k in ("cx", "cy") else -WIND_COEFFICIENT_MAX, WIND_COEFFICIENT_MAX,
+                          "(a drag coefficient: not negative)" if k in ("cx", "cy") else "")
              for k in ("cx", "cy", "cn")}
     return Windage(areas["frontal_area"], areas["lateral_area"], coeff["cx"], coeff["cy"], coeff["cn"])
 

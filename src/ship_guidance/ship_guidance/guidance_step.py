@@ -82,6 +82,10 @@ class ReferenceOutput:
     speed_limit_mps: tuple[float, float] = (math.inf, math.inf)  # |surge|, |sway| (contract 4)
 
 
+NEED_MAX_AGE_NS = 30 * NS_PER_S  # a thrust need older than guidance's step by more is stale (sim s)
+NEED_MAX_SHARE = 100.0  # a need beyond this many thrust limits is malformed, not a need
+
+
 @dataclass
 class GuidanceBlock:
     """Switcher, reference mode and docked judgement behind one ``step`` per input."""
@@ -174,12 +178,30 @@ class GuidanceBlock:
         """Compare the MPC's thrust need with the limits; the new mission state on an abort."""
         if self.safety is None or self.mission_state.state in (DOCKED, ABORTED):
             return None
+        problem = self._need_problem(need_frd, stamp_ns)
+        if problem is not None:  # a need that is not this ship's, now: counted, never an abort
+            self.rejected[f"thrust_need_{problem}"] += 1
+            return None
         x, y, _ = self.last_pose
         abort = self.safety.check_need(need_frd, self.switcher.active, x, y)
         if abort is None:
             return None
         self.mission_state = MissionState(ABORTED, stamp_ns, abort.reason)
         return self.mission_state
+
+    def _need_problem(self, need_frd: np.ndarray, stamp_ns: int) -> str | None:
+        """``stale`` for a need not stamped near the step guidance is at (within
+        :data:`NEED_MAX_AGE_NS` before it, :attr:`future_tolerance_ns` after it: a need stamped 0
+        would start the abort hold 57 years early), ``out_of_range`` for one beyond
+        :data:`NEED_MAX_SHARE` times the thrust limit (no current or wind in the plant's ranges
+        needs that), else None."""
+        if self.last_stamp_ns is None or not (self.last_stamp_ns - NEED_MAX_AGE_NS <= stamp_ns
+                                              <= self.last_stamp_ns + self.future_tolerance_ns):
+            return "stale"
+        limit = np.maximum(np.abs(self.safety.u_max), np.abs(self.safety.u_min))
+        if not np.all(np.abs(np.asarray(need_frd, dtype=float)) <= NEED_MAX_SHARE * limit):
+            return "out_of_range"
+        return None
 
     def abort_held(self, now_ns: int) -> bool:
         """Aborted and the stand-off point held for ``abort.hold_s``: the run may end."""

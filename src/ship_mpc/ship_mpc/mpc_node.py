@@ -117,10 +117,10 @@ class MpcNode(Node):
                 return (f"{name} has no effect in this run (weights_preset {candidate['weights_preset']}, "
                         f"formulation {candidate['formulation']}); both are read once at start-up")
         try:
-            MpcController(self.vessel, mpc_settings(candidate, self.vessel, source))
+            trial = MpcController(self.vessel, mpc_settings(candidate, self.vessel, source))
         except Exception as exc:  # noqa: BLE001 - any failure to build refuses the set, with its reason
             return f"the controller cannot be built with these weights: {exc}"
-        return None
+        return self.block.trial_problem(trial)  # tried: one solve on the current state
 
     def _apply_live_changes(self) -> None:
         """Weights set at run time (checked when set): a controller rebuilt with them takes
@@ -190,15 +190,21 @@ class MpcNode(Node):
         if msg.header.frame_id != self.cfg.map_frame:
             self.block.rejected["corridor_wrong_frame"] += 1
             return self._log_rejections()
-        self._corridor = Stamped(conv.stamp_to_ns(msg.header.stamp), conv.polygon_from_msg(msg))
+        got = Stamped(conv.stamp_to_ns(msg.header.stamp), conv.polygon_from_msg(msg))
+        if not self.block.admit("corridor", self._corridor, got):
+            return self._log_rejections()
+        self._corridor = got
         self._release_pending()
 
     def _on_speed_limit(self, msg: TwistStamped) -> None:
         if msg.header.frame_id != self.cfg.base_frame:
             self.block.rejected["speed_limit_wrong_frame"] += 1
             return self._log_rejections()
-        self._speed_limit = Stamped(conv.stamp_to_ns(msg.header.stamp),
-                                    np.array([msg.twist.linear.x, msg.twist.linear.y], dtype=float))
+        got = Stamped(conv.stamp_to_ns(msg.header.stamp),
+                      np.array([msg.twist.linear.x, msg.twist.linear.y], dtype=float))
+        if not self.block.admit("speed_limit", self._speed_limit, got):
+            return self._log_rejections()
+        self._speed_limit = got
         self._release_pending()
 
     def _on_route(self, msg: Path) -> None:

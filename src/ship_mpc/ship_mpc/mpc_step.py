@@ -14,6 +14,8 @@ Per-step rules owned here (the node only decodes the message and publishes the a
   (``guidance/speed_limit``) become the controller's obstacle and speed rows; once one has
   arrived, a stale one (older than ``corridor_max_age`` against the state) or a malformed
   one is handled like a stale state: counted, and the fallback answers;
+* a corridor that does not hold the ship's own hull at the state (``corridor_check``) is
+  refused the same way (``corridor_off_hull``);
 * the thrust need (``mpc/thrust_need``) is estimated from every solved state;
 * output guard: a command is finite or it is zero (counted).
 """
@@ -29,10 +31,19 @@ import numpy as np
 from ship_gnc_common.nav_state import NavState
 from ship_gnc_common.stamps import NS_PER_S, StampCheck, all_finite, finite_diagnostics, seconds_to_ns
 from ship_mpc.controller import MpcController, MpcStep, StepLimits
+from ship_mpc.corridor_check import off_hull
 from ship_mpc.obstacle_rows import corridor_in_vessel_frame
 from ship_mpc.thrust_authority import ThrustAuthority, ThrustNeed
 
+# steps in a row answered by a fallback (a rejected input or an unsolved QP) after which the
+# MPC has failed: ``ship-gnc run`` and the direct run name it (outcome ``node failed``) instead
+# of a silent time limit (issue 18: 328 fallback steps, nothing named).  5 steps are 50 s at
+# the default Ts; the scenarios' runs have at most one in a row (docs/safety.md)
+FALLBACK_STREAK_LIMIT = 5
 NO_SPEED_LIMIT_MPS = 1e3  # an infinite limit (none in force) becomes this
+# a speed limit below this (m/s) is malformed, not a limit: 1 cm/s is below any speed a
+# ship's log or GNSS resolves, and a 1e-300 m/s row would make the QP's speed rows degenerate
+SPEED_LIMIT_FLOOR_MPS = 0.01
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,6 +114,10 @@ class MpcBlock:
         self._bad_in_a_row = 0
         self._started = False
         self._had = {"corridor": False, "speed_limit": False}
+        self.fallback_streak = self.fallback_streak_max = 0  # steps answered by a fallback in a row
+        self.fallback_why = ""
+        self._last_solved: tuple | None = None  # (nav, limits) of the last step the controller solved
+        self.last_off_hull_m = 0.0  # how far outside its corridor the hull stood, at the last refusal
         self._u_limits: tuple | None = None  # _guard's: (the settings, u_min, u_max as Python floats)
 
     def _arrival(self, name: str, got: Stamped | None, stamp_ns: int) -> str | None:
@@ -131,6 +146,12 @@ class MpcBlock:
                 normals, offsets = corridor_in_vessel_frame(got.value, inp.nav.origin_ned)
             except ValueError:
                 return None, "corridor_malformed"
+            hull = self.controller.settings.hull_points_body
+            if hull is not None and len(hull):  # the corridor must hold this ship, here (corridor_check)
+                outside = off_hull(normals, offsets, inp.nav.state[9:12], hull, 2.0 * float(np.abs(hull[:, 1]).max()))
+                if outside is not None:
+                    self.last_off_hull_m = outside
+                    return None, "corridor_off_hull"
         got = inp.speed_limit
         problem = self._arrival("speed_limit", got, stamp)
         if problem is not None:
@@ -139,7 +160,7 @@ class MpcBlock:
             values = got.value.ravel().tolist()  # a few numbers: Python's tests cost less than numpy's
             if any(map(math.isnan, values)):  # an infinite limit is none in force
                 return None, "speed_limit_non_finite"
-            if got.value.shape != (2,) or any(v <= 0.0 for v in values):
+            if got.value.shape != (2,) or any(not v >= SPEED_LIMIT_FLOOR_MPS for v in values):
                 return None, "speed_limit_malformed"
             surge, sway = float(values[0]), float(values[1])
             speed = (min(surge, NO_SPEED_LIMIT_MPS), min(sway, NO_SPEED_LIMIT_MPS))
@@ -170,6 +191,7 @@ class MpcBlock:
         if not self._started:
             self.controller.reset(nav.state[15:18])  # continue from the thrust the ship has
             self._started = True
+        self._last_solved = (nav, limits)
         step = self.controller.step(nav.state, nav.reference_b, limits)
         self.last_step = step
         self.max_slack = max(self.max_slack, step.slack)
@@ -184,9 +206,53 @@ class MpcBlock:
                 self.last_need, self.last_need_stamp_ns = need, stamp
         self.status_counts[step.status] += 1
         self._bad_in_a_row = 0
+        self._streak(step.status != "optimal", f"QP {step.status} ({step.solver_status})")
         u = self._guard(step.u)
         self._safe_u = u
         return self._answer(MpcAnswer(stamp, u, step=step))
+
+    def _streak(self, fallback: bool, why: str) -> None:
+        self.fallback_streak = self.fallback_streak + 1 if fallback else 0
+        if self.fallback_streak > self.fallback_streak_max:
+            self.fallback_streak_max, self.fallback_why = self.fallback_streak, why
+
+    def failure(self) -> str | None:
+        """Why the MPC has failed (its fallback answered :data:`FALLBACK_STREAK_LIMIT` steps in
+        a row at some point of the run), or None."""
+        if self.fallback_streak_max < FALLBACK_STREAK_LIMIT:
+            return None
+        return f"answered its fallback {self.fallback_streak_max} steps in a row (last: {self.fallback_why})"
+
+    def trial_problem(self, candidate: MpcController) -> str | None:
+        """Why ``candidate`` (a controller built with a live parameter set) must not take over:
+        one solve on the last solved state and limits does not come back optimal with a finite
+        command (``scaled.slack_linear 1e308`` made every later step the fallback, issue 18).
+        None when it solves, or when no step has been solved yet (nothing to try it on)."""
+        if self._last_solved is None:
+            return None
+        nav, limits = self._last_solved
+        candidate.reset(self.controller.u_prev)
+        try:
+            step = candidate.step(nav.state, nav.reference_b, limits)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            return f"one solve on the current state failed: {exc}"
+        if step.status != "optimal" or not np.all(np.isfinite(step.u)):
+            return (f"one solve on the current state with these values gave {step.status} "
+                    f"({step.solver_status}), not an optimal finite command")
+        return None
+
+    def admit(self, name: str, held: Stamped | None, got: Stamped) -> bool:
+        """Whether guidance's ``got`` (``corridor`` or ``speed_limit``) may replace ``held``: not
+        when it is stamped before the one held or before the step already answered (counted as
+        ``<name>_out_of_order``).  An old one kept would make a lockstep state wait for its step's
+        input (a corridor stamped 0 stalled the loop, issue 18); refused, it is never waited on."""
+        if (held is not None and got.stamp_ns < held.stamp_ns) or \
+                (self.last_stamp_ns is not None and got.stamp_ns < self.last_stamp_ns):
+            self.rejected[f"{name}_out_of_order"] += 1
+            self.last_problem = (f"rejected {name} stamped {got.stamp_ns / NS_PER_S:.3f} s "
+                                 "(older than the step answered)")
+            return False
+        return True
 
     def reject_malformed(self, detail: str) -> None:
         """Count a message that could not be decoded (wrong size, layout or stamp field)."""
@@ -200,6 +266,7 @@ class MpcBlock:
         """Hold the last safe command for one bad step, then zero; the step counts as answered."""
         self._reject(reason, detail)
         self._bad_in_a_row += 1
+        self._streak(True, f"{reason}: {detail}")
         u = self._safe_u if self._bad_in_a_row == 1 else np.zeros(3)
         self.controller.reset(u)
         self._started = True
@@ -235,6 +302,9 @@ class MpcBlock:
         values.update({f"rejected_{k}": str(v) for k, v in sorted(self.rejected.items())})
         values.update({f"status_{k}": str(v) for k, v in sorted(self.status_counts.items())})
         values["slack_max"] = f"{self.max_slack:.6g}"
+        values["fallback_streak_max"] = str(self.fallback_streak_max)
+        if self.fallback_streak_max:
+            values["fallback_streak_why"] = self.fallback_why[:200]
         values.update({f"slack_steps_{k}": str(v) for k, v in sorted(self.slack_counts.items())})
         values["slack_while_feasible_steps"] = str(self.penalty_inexact)  # re-solved hard, counted
         values["hard_infeasible_steps"] = str(self.hard_infeasible)

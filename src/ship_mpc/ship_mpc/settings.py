@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.param_specs import MAX_HORIZON_STEPS
 from ship_gnc_common.stack_config import ParamValue
 from ship_gnc_common.vessel import Vessel
 from ship_mpc.controller import MpcSettings, validate
@@ -97,7 +98,13 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
     # slacks come back at its tolerance, which must not trigger the exact-penalty re-solve)
     rows["slack_tolerance"] = 1e-9 if p["solver"] == "daqp" else 100.0 * float(p["osqp.eps_abs"])
     rows["increment_gains"] = tuple(float(p[f"increment_observer.{k}_gain"]) for k in ("pose", "velocity", "thrust"))
-    result = MpcSettings(formulation=formulation, sample_time_s=ts, horizon_steps=horizon_steps(p),
+    n_steps = horizon_steps(p)
+    if n_steps > MAX_HORIZON_STEPS:  # the QP grows as N^2: refused at the check, not a MemoryError at start-up
+        raise ConfigError(source, "min_horizon_s" if int(p["horizon_steps"]) <= MAX_HORIZON_STEPS else "horizon_steps",
+                          f"the horizon would be {n_steps} steps (horizon_steps {p['horizon_steps']}, raised to "
+                          f"cover min_horizon_s {p['min_horizon_s']} s at sample_time_s {ts:g} s); at most "
+                          f"{MAX_HORIZON_STEPS} (the condensed QP grows as N^2)")
+    result = MpcSettings(formulation=formulation, sample_time_s=ts, horizon_steps=n_steps,
                          terminal_cost=terminal, u_min=lo, u_max=hi, du_max=du_max,
                          solver=str(p["solver"]), solver_settings=solver_settings,
                          max_failures=int(p["max_consecutive_failures"]), **settings, **rows)

@@ -1,0 +1,84 @@
+"""Trust boundaries on real node processes (issue 18): a foreign ``guidance/mission_state``
+"docked" ends the run as interference, never docked; ``use_sim_time`` is read-only on every
+node.  Graph tests: run this file on its own."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from rclpy.parameter import Parameter
+
+from conftest import CONFIG
+from ship_gnc_bringup.fault_run import FaultRun
+from ship_gnc_bringup.harness import FORCE_DOMAIN_ENV, DomainLease, Graph, NodeSpec
+
+PARAMS = [CONFIG / "ship_gnc.yaml"]
+
+
+@pytest.mark.parametrize("stamp", ["zero", "now"])
+def test_a_foreign_docked_mission_state_ends_the_run_as_interference(tmp_path, stamp):
+    """The attack: a second process publishes a latched "docked" (stamp 0 or the graph's sim
+    time) once the run steps; it ended the run docked, exit 0, 2.7 km from the berth."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    from ship_gnc_bringup.harness import Probe
+
+    lease = DomainLease()
+    try:
+        run = FaultRun(["south_harbour", "--out", str(tmp_path / "run"), "--no-report", "--progress-period", "0.5"],
+                       env={FORCE_DOMAIN_ENV: str(lease.domain_id)})
+        probe = None
+        try:
+            run.wait_for_line("graph connected", 180.0)
+            probe = Probe(lease.domain_id)  # this test's process: foreign to the run's graph
+            clock = probe.record("/clock", Clock)
+            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            publisher = probe.node.create_publisher(DiagnosticArray, "/guidance/mission_state", latched)
+            appeared = time.monotonic()
+            while run.exited_at is None and time.monotonic() < appeared + 60.0:
+                msg = DiagnosticArray()
+                if stamp == "now" and clock.messages:
+                    msg.header.stamp = clock.messages[-1].clock
+                msg.status = [DiagnosticStatus(name="guidance: mission", message="docked",
+                                               values=[KeyValue(key="since_s", value="0.0")])]
+                publisher.publish(msg)
+                probe.spin_once(0.05)
+            code = run.wait(60.0)
+        finally:
+            run.kill()
+            if probe is not None:
+                probe.shutdown()
+    finally:
+        lease.release()
+    outcome = next((text for _, text in run.lines if text.startswith("outcome:")), "")
+    print(f"\nforeign docked ({stamp}): {outcome}")
+    assert code == 7, run.output[-3000:]
+    assert outcome.startswith("outcome: interference: /guidance/mission_state has a publisher"), outcome
+    assert "Traceback" not in run.output
+
+
+def test_use_sim_time_is_read_only_on_every_node():
+    from rclpy.parameter_client import AsyncParameterClient
+
+    nodes = [("ship_navigation", "navigation_node", "navigation"), ("ship_gnc_bringup", "recorder_node", "recorder"),
+             ("ship_mpc", "mpc_node", "mpc"), ("ship_plant", "plant_node", "plant")]
+    with Graph() as graph:
+        for package, executable, name in nodes:
+            overrides = {"bag_directory": str(graph.log_dir / "bag")} if name == "recorder" else {}
+            if name == "plant":
+                overrides["lockstep_wait_for_commander"] = True
+            graph.start(NodeSpec(package, executable, name=name, params_files=PARAMS, overrides=overrides))
+        for _, _, name in nodes:
+            client = AsyncParameterClient(graph.probe.node, name)
+            graph.wait_until(lambda c=client: c.services_are_ready(), 60.0, f"the parameter services of {name}")
+            future = client.set_parameters([Parameter("use_sim_time", value=False)])
+            graph.wait_until(future.done, 30.0, f"the answer to setting use_sim_time on {name}")
+            result = future.result().results[0]
+            assert not result.successful and "read once at start-up" in result.reason, (name, result.reason)
+            got = client.get_parameters(["use_sim_time"])
+            graph.wait_until(got.done, 30.0, f"use_sim_time of {name}")
+            assert got.result().values[0].bool_value is True, name  # unchanged
