@@ -75,10 +75,15 @@ def test_use_sim_time_is_read_only_on_every_node():
         for _, _, name in nodes:
             client = AsyncParameterClient(graph.probe.node, name)
             graph.wait_until(lambda c=client: c.services_are_ready(), 60.0, f"the parameter services of {name}")
-            future = client.set_parameters([Parameter("use_sim_time", value=False)])
+
+            def value(c=client, n=name) -> bool:
+                got = c.get_parameters(["use_sim_time"])
+                graph.wait_until(got.done, 30.0, f"use_sim_time of {n}")
+                return got.result().values[0].bool_value
+
+            before = value()
+            future = client.set_parameters([Parameter("use_sim_time", value=not before)])
             graph.wait_until(future.done, 30.0, f"the answer to setting use_sim_time on {name}")
             result = future.result().results[0]
             assert not result.successful and "read once at start-up" in result.reason, (name, result.reason)
-            got = client.get_parameters(["use_sim_time"])
-            graph.wait_until(got.done, 30.0, f"use_sim_time of {name}")
-            assert got.result().values[0].bool_value is True, name  # unchanged
+            assert value() is before, name  # unchanged
