@@ -126,13 +126,40 @@ class Clearance:
     obstacle_xy: tuple[float, float]
 
 
+CHAIN_VERTICES = 16  # the land's boundary is indexed in chains of this many vertices
+
+
+def boundary_chains(lines: list, size: int = CHAIN_VERTICES) -> list:
+    """Every line (a ring or a quay) as consecutive chains of ``size`` vertices sharing their
+    end vertices: together exactly the line's segments, so the nearest chain's distance is
+    the line's distance, bit for bit (the same segments, the same arithmetic)."""
+    out = []
+    for line in lines:
+        coords = shapely.get_coordinates(line)
+        if len(coords) < 2:
+            continue
+        starts = range(0, len(coords) - 1, size - 1)
+        out.extend(shapely.linestrings(coords[i:i + size]) for i in starts)
+    return out
+
+
 class ObstacleIndex:
-    """Land polygons and quay lines of a map in an STRtree, for exact vectorised distances."""
+    """Land and quays of a map for exact vectorised distances, in time that grows with the
+    log of the vertex count: the boundary (every land ring, every quay) in an STRtree of
+    short chains, and the land (prepared) for what lies on it.  An area's distance to the
+    obstacles is 0 where it touches the land, else its distance to the nearest chain.  (The
+    land as whole polygons made each nearest query cost every vertex of the island it found:
+    a valid 150,000-vertex island did not plan in 300 s, issue 18.)"""
 
     def __init__(self, harbour: HarbourMap) -> None:
-        parts = [*as_polygons(harbour.land), *[q for q in harbour.quays if not q.is_empty]]
-        self.parts = np.array(parts, dtype=object)
-        self.tree = shapely.STRtree(self.parts) if parts else None
+        polygons = as_polygons(harbour.land)
+        rings = [ring for poly in polygons for ring in (poly.exterior, *poly.interiors)]
+        quays = [q for q in harbour.quays if not q.is_empty]
+        self.parts = np.array(boundary_chains(rings + quays), dtype=object)
+        self.tree = shapely.STRtree(self.parts) if len(self.parts) else None
+        self.land = harbour.land if polygons else None
+        if self.land is not None:
+            shapely.prepare(self.land)
 
     def distances(self, areas: np.ndarray) -> np.ndarray:
         """Distance (m) of each area from the nearest obstacle part (0 when touching)."""
@@ -142,6 +169,8 @@ class ObstacleIndex:
         idx, dist = self.tree.query_nearest(areas, return_distance=True, all_matches=False)
         out = np.full(len(areas), math.inf)
         np.minimum.at(out, idx[0], dist)
+        if self.land is not None:
+            out[shapely.intersects(self.land, areas)] = 0.0  # on (or inside) the land
         return out
 
     def nearest(self, area: shapely.Geometry) -> Clearance:
@@ -151,6 +180,8 @@ class ObstacleIndex:
         j = int(self.tree.query_nearest(area)[0])
         part = self.parts[j]
         p = nearest_points(area, part)[1]
+        if self.land is not None and shapely.intersects(self.land, area):
+            return Clearance(0.0, (float(p.x), float(p.y)))
         return Clearance(float(area.distance(part)), (float(p.x), float(p.y)))
 
 

@@ -166,8 +166,26 @@ def sample_boundaries(harbour: HarbourMap, spacing_m: float) -> np.ndarray:
     for line in lines:
         n = max(int(math.ceil(line.length / spacing_m)), 1)
         distances = np.linspace(0.0, line.length, n, endpoint=False)
-        points.extend((p.x, p.y) for p in shapely.line_interpolate_point(line, distances))
+        if shapely.get_num_coordinates(line) > LONG_LINE_VERTICES:
+            points.extend(map(tuple, _along(shapely.get_coordinates(line), distances)))
+        else:
+            points.extend((p.x, p.y) for p in shapely.line_interpolate_point(line, distances))
     return np.array(points)
+
+
+# GEOS interpolates each point by walking the line from its start: n points on a line of m
+# vertices cost n * m (a 150,000-vertex island took minutes).  Longer lines than this use
+# one arc-length table instead (the maps in config/ are far shorter and keep GEOS's bits)
+LONG_LINE_VERTICES = 10_000
+
+
+def _along(coords: np.ndarray, distances: np.ndarray) -> np.ndarray:
+    """Points at ``distances`` (m, ascending) along the polyline ``coords`` (m x 2)."""
+    seg = np.hypot(*np.diff(coords, axis=0).T)
+    start = np.concatenate([[0.0], np.cumsum(seg)])
+    i = np.clip(np.searchsorted(start, distances, side="right") - 1, 0, len(seg) - 1)
+    frac = np.where(seg[i] > 0.0, (distances - start[i]) / np.where(seg[i] > 0.0, seg[i], 1.0), 0.0)
+    return coords[i] + frac[:, None] * (coords[i + 1] - coords[i])
 
 
 def _heading(a: np.ndarray, b: np.ndarray) -> np.ndarray:
