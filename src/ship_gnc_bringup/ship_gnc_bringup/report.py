@@ -132,10 +132,16 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
             if marker.ns in ("land", "quay") and len(marker.points) >= 2:
                 boundaries.append(LineString([(p.x, p.y) for p in marker.points]))
     series["boundaries"] = boundaries
-    if boundaries and truth and info.get("length_m") and info.get("beam_m"):
-        land = shapely.union_all(boundaries)
-        hulls = [hull_outline(x, y, a, info["length_m"], info["beam_m"]) for (x, y), a in zip(xy, yaw)]
-        rep.min_hull_clearance_m = float(min(shapely.distance(np.array(hulls, dtype=object), land)))
+    harbour = _run_map(info)
+    if (harbour is not None or boundaries) and truth and info.get("length_m") and info.get("beam_m"):
+        hulls = np.array([hull_outline(x, y, a, info["length_m"], info["beam_m"]) for (x, y), a in zip(xy, yaw)],
+                         dtype=object)
+        if harbour is not None:  # the run's own map object, as the planner and the judge had it
+            from ship_guidance.hull_sweep import ObstacleIndex
+
+            rep.min_hull_clearance_m = float(ObstacleIndex(harbour).distances(hulls).min())
+        else:  # a bag without its run's scenario: the land and quay markers guidance published
+            rep.min_hull_clearance_m = float(min(shapely.distance(hulls, shapely.union_all(boundaries))))
         if rep.min_hull_clearance_m <= 0.0:
             rep.docked = False  # docked means docked with no contact on the way
     if str(info.get("outcome", "")).startswith("collision"):
@@ -227,6 +233,21 @@ def _run_info(bag: str | Path) -> dict:
                 return {}
             return _checked_info(info) if isinstance(info, dict) else {}
     return {}
+
+
+def _run_map(info: dict):
+    """The run's map (``ship_guidance.scenario.load_scenario(info['scenario_file']).harbour``,
+    the one loader the planner, guidance and the judge use), or None when the run information
+    names no scenario file that still loads."""
+    path = info.get("scenario_file")
+    if not isinstance(path, str) or not Path(path).is_file():
+        return None
+    from ship_guidance.scenario import load_scenario
+
+    try:
+        return load_scenario(path).harbour
+    except (ConfigError, OSError):
+        return None
 
 
 def _checked_info(info: dict) -> dict:
