@@ -24,36 +24,13 @@ The direct simulator applies the same rule (``direct.DirectRun.step``).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
-from ship_gnc_bringup.outcome import ABORTED, DOCKED, TIME_LIMIT, HullJudge, final_outcome
+from ship_gnc_run.outcome import ABORTED, DOCKED, TIME_LIMIT, BerthCheck, HullJudge, final_outcome
 
 CONTACT = "contact"
 HOLD_EPS_S = 1e-6  # sim seconds of rounding in the abort hold's comparison (as the direct run)
 WITHIN_KEPT = 5000  # steps of ground truth remembered for a docked claim that arrives late
-
-
-@dataclass(frozen=True)
-class BerthCheck:
-    """The berth (ENU x, y, ROS yaw) and the docking tolerance, judged on ground truth."""
-
-    x_m: float
-    y_m: float
-    yaw_rad: float
-    position_m: float
-    heading_rad: float
-
-    def within(self, x: float, y: float, yaw: float) -> bool:
-        """True when the pose lies within the tolerance of the berth."""
-        turn = math.remainder(yaw - self.yaw_rad, math.tau)
-        return math.hypot(x - self.x_m, y - self.y_m) < self.position_m and abs(turn) < self.heading_rad
-
-    @classmethod
-    def for_mission(cls, mission) -> BerthCheck:
-        """From a planned :class:`ship_guidance.mission.Mission`: its berth and docking criterion."""
-        berth, docking = mission.route.waypoints[-1], mission.settings.docking
-        return cls(berth.x_m, berth.y_m, berth.yaw_rad, docking.position_m, docking.heading_rad)
 
 
 @dataclass

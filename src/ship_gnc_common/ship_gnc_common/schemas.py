@@ -2,7 +2,7 @@
 
 Every file a user writes (scenario, map, vessel, study) is validated here, or by a model
 built from these pieces in the package that owns the file type
-(``ship_guidance.file_schemas`` for scenarios and maps, ``ship_gnc_bringup.study`` for
+(``ship_guidance.file_schemas`` for scenarios and maps, ``ship_gnc_sim.study`` for
 studies, the vessel model below), before anything uses it:
 
 * **types, strictly**: no bool for a number (``true`` is not a time limit), no float for
@@ -257,7 +257,7 @@ def check_plant_ranges(params: dict[str, object], source: str) -> None:
 # ---- vessel files (config/vessels/*.yaml) ----------------------------------------------
 # The structure is checked here; each {value, unit} quantity is converted and checked for
 # its dimension by ship_gnc_common.units, and the SI values against VESSEL_RANGES in
-# ship_gnc_common.vessel (ranges there depend on the vessel's own length and mass).
+# ship_gnc_model.vessel (ranges there depend on the vessel's own length and mass).
 
 class Quantity(StrictModel):
     """``{value: ..., unit: ...}``; value and unit are checked with the key's dimension."""
