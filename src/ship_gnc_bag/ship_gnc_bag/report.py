@@ -59,6 +59,22 @@ def _stamp(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
+def _docked_in_truth(info: dict, berth, t: np.ndarray, xy: np.ndarray, yaw: np.ndarray, since_s: float) -> bool:
+    """Whether some ground truth at or after the docked state's stamp lies within the berth's
+    docking tolerance (``ship_gnc_run.outcome.BerthCheck``: the run's berth, guidance's docked.* values)."""
+    from ship_gnc_common.stack_config import node_defaults
+    from ship_gnc_run.outcome import BerthCheck
+
+    pose = info.get("berth") or berth
+    if pose is None or len(pose) != 3:
+        return False
+    defaults = node_defaults("guidance")
+    check = BerthCheck(float(pose[0]), float(pose[1]), float(pose[2]),
+                       float(info.get("docked_position_m", defaults["docked.position_m"])),
+                       math.radians(float(info.get("docked_heading_deg", defaults["docked.heading_deg"]))))
+    return any(check.within(float(x), float(y), float(a)) for tt, (x, y), a in zip(t, xy, yaw) if tt >= since_s - 1e-9)
+
+
 def collect(bag: str | Path) -> tuple[BagScan, dict[str, list]]:
     """All messages of the topics the report uses, by topic, in order."""
     scan = BagScan(Path(bag))
@@ -106,16 +122,26 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
         rep.docked = bool(docked[-1][1].data)
         first = next((lt for lt, m in docked if m.data), None)
         rep.time_to_dock_s = None if first is None else first / 1e9
+    if rep.docked and truth and rep.time_to_dock_s is not None and not _docked_in_truth(
+            info, berth, series["t"], series["xy"], series["yaw"], rep.time_to_dock_s):
+        # guidance's state is a claim on a topic any process can publish: the ground truth decides
+        rep.docked, rep.time_to_dock_s = False, None
     boundaries = []
     for _, markers in data["/guidance/markers"][-1:]:
         for marker in markers.markers:
             if marker.ns in ("land", "quay") and len(marker.points) >= 2:
                 boundaries.append(LineString([(p.x, p.y) for p in marker.points]))
     series["boundaries"] = boundaries
-    if boundaries and truth and info.get("length_m") and info.get("beam_m"):
-        land = shapely.union_all(boundaries)
-        hulls = [hull_polygon(x, y, a, info["length_m"], info["beam_m"]) for (x, y), a in zip(xy, yaw)]
-        rep.min_hull_clearance_m = float(min(shapely.distance(np.array(hulls, dtype=object), land)))
+    harbour = _run_map(info)
+    if (harbour is not None or boundaries) and truth and info.get("length_m") and info.get("beam_m"):
+        hulls = np.array([hull_polygon(x, y, a, info["length_m"], info["beam_m"]) for (x, y), a in zip(xy, yaw)],
+                         dtype=object)
+        if harbour is not None:  # the run's own map object, as the planner and the judge had it
+            from ship_guidance.hull_sweep import ObstacleIndex
+
+            rep.min_hull_clearance_m = float(ObstacleIndex(harbour).distances(hulls).min())
+        else:  # a bag without its run's scenario: the land and quay markers guidance published
+            rep.min_hull_clearance_m = float(min(shapely.distance(hulls, shapely.union_all(boundaries))))
         if rep.min_hull_clearance_m <= 0.0:
             rep.docked = False  # docked means docked with no contact on the way
     if str(info.get("outcome", "")).startswith("collision"):
@@ -207,6 +233,21 @@ def _run_info(bag: str | Path) -> dict:
                 return {}
             return _checked_info(info) if isinstance(info, dict) else {}
     return {}
+
+
+def _run_map(info: dict):
+    """The run's map (``ship_guidance.scenario.load_scenario(info['scenario_file']).harbour``,
+    the one loader the planner, guidance and the judge use), or None when the run information
+    names no scenario file that still loads."""
+    path = info.get("scenario_file")
+    if not isinstance(path, str) or not Path(path).is_file():
+        return None
+    from ship_guidance.scenario import load_scenario
+
+    try:
+        return load_scenario(path).harbour
+    except (ConfigError, OSError):
+        return None
 
 
 def _checked_info(info: dict) -> dict:

@@ -213,3 +213,25 @@ def final_outcome(contact: Contact | None, docked: bool, *, aborted_reason: str 
 def point_clearance(harbour, x: float, y: float) -> float:
     """Distance (m) from a point to the nearest land or quay (a helper for tests and reports)."""
     return harbour.clearance(Point(x, y))
+
+
+@dataclass(frozen=True)
+class BerthCheck:
+    """The berth (ENU x, y, ROS yaw) and the docking tolerance, judged on ground truth."""
+
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    position_m: float
+    heading_rad: float
+
+    def within(self, x: float, y: float, yaw: float) -> bool:
+        """True when the pose lies within the tolerance of the berth."""
+        turn = math.remainder(yaw - self.yaw_rad, math.tau)
+        return math.hypot(x - self.x_m, y - self.y_m) < self.position_m and abs(turn) < self.heading_rad
+
+    @classmethod
+    def for_mission(cls, mission) -> BerthCheck:
+        """From a planned :class:`ship_guidance.mission.Mission`: its berth and docking criterion."""
+        berth, docking = mission.route.waypoints[-1], mission.settings.docking
+        return cls(berth.x_m, berth.y_m, berth.yaw_rad, docking.position_m, docking.heading_rad)

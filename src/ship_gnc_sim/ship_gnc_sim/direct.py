@@ -46,7 +46,7 @@ from ship_gnc_common.stack_config import (
 from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
 from ship_gnc_model.dynamics import ShipModel
 from ship_gnc_model.hull import hull_points
-from ship_gnc_run.outcome import EXIT_NODE_FAILED, NODE_FAILED, HullJudge, final_outcome
+from ship_gnc_run.outcome import EXIT_NODE_FAILED, NODE_FAILED, BerthCheck, HullJudge, final_outcome
 from ship_gnc_run.stack import StackParameters, cached_vessel, stack_parameters
 from ship_gnc_sim.closed_loop import ControlLoop, wire_pose
 from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState
@@ -171,6 +171,8 @@ class DirectSimulator:
         self.loop = ControlLoop(self.plant, self.navigation, self.mpc, self.guidance, self.map_frame, self.base_frame,
                                 berth_psi_ned=self.berth_psi_ned)
         self.judge = HullJudge.for_map(self.scenario.harbour, self.vessel.length_m, self.vessel.beam_m)
+        self.berth = BerthCheck.for_mission(mission)  # docked is confirmed on the ground truth (run_end)
+        self.docked_confirmed = False
         self.time_limit_ns = seconds_to_ns(mission.time_limit_s)  # given, or what route and schedule need
         self.trace = DirectTrace()
         self.failure: str | None = None
@@ -235,7 +237,14 @@ class DirectSimulator:
                 bag.diagnostics(t)
             elif t % seconds_to_ns(DIAGNOSTICS_EVERY_S) == 0:
                 bag.diagnostics(t)
-        if self.guidance.mission_state.state == DOCKED or self.guidance.abort_held(t):
+        failed = self.mpc.failure()
+        if failed is not None:  # the fallback answered step after step: named, not a silent time limit
+            self.failure = f"mpc: {failed}"
+            return True
+        if self.guidance.mission_state.state == DOCKED and self.berth.within(x, y, yaw):
+            self.docked_confirmed = True  # docked by the run's own judgement of the ground truth
+            return True
+        if self.guidance.abort_held(t):
             return True
         self.loop.finish_step()
         return False
@@ -251,7 +260,7 @@ class DirectSimulator:
             return f"{NODE_FAILED}: {self.failure}", EXIT_NODE_FAILED
         state = self.guidance.mission_state
         aborted = state.reason if state.state == "aborted" else None
-        return final_outcome(self.judge.contact, state.state == DOCKED, aborted_reason=aborted)
+        return final_outcome(self.judge.contact, self.docked_confirmed, aborted_reason=aborted)
 
     def run_info(self, outcome: str) -> dict:
         """What ``ship-gnc run`` writes beside the bag (the report reads it)."""
@@ -268,8 +277,8 @@ class DirectSimulator:
         tr = self.trace
         berth = self.guidance.switcher.waypoints[-1]
         state = self.guidance.mission_state
-        rep.docked = state.state == DOCKED and not self.judge.touched
-        rep.time_to_dock_s = state.since_s if state.state == DOCKED else None
+        rep.docked = self.docked_confirmed and not self.judge.touched
+        rep.time_to_dock_s = state.since_s if self.docked_confirmed else None
         if tr.t_s:
             rep.duration_s = tr.t_s[-1] - tr.t_s[0]
             x, y, yaw = tr.truth[-1]
