@@ -188,6 +188,11 @@ def node_step_times(backend: str, low_latency: bool = False, busy_poll_s: float 
     own, rest = (cores[-1], tuple(cores[:-1])) if low_latency and len(cores) > 1 else (-1, ())
     mpc = {"solver": backend, "diagnostics_period_s": 0.1, "busy_poll_s": busy_poll_s if low_latency else 0.0,
            "executor_cpu_core": own}
+    if backend == "osqp":
+        # the node refuses OSQP with the corridor rows (ship_mpc/settings.py); this graph has no
+        # guidance, so no corridor ever comes and no such row is built with either backend: turning
+        # them off changes nothing that is solved, only lets the OSQP node start
+        mpc["constraints.obstacle.enabled"] = False
     saved = os.sched_getaffinity(0)
     if rest:
         os.sched_setaffinity(0, rest)  # the probe too stays off the MPC's core
