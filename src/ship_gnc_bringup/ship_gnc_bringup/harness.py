@@ -34,7 +34,11 @@ from ship_gnc_common.realtime import checked_cores, pin_process
 
 DISCOVERY_RANGE = "LOCALHOST"
 RESEND_PERIOD_S = 0.5  # publish_until: wall seconds between resends of an unanswered input
-DOMAIN_RANGE = range(100, 200)  # Fast DDS allows domain ids up to 232 with default ports
+# ROS 2 advises domain ids 0-101 (on Linux, higher ones can collide with the ephemeral ports);
+# 0 is every ROS install's default, 42 the Makefile's and 77 .ci/run's default for anything
+# outside the harness: leased graphs never join those
+RESERVED_DOMAINS = frozenset({0, 42, 77})
+DOMAIN_RANGE = tuple(d for d in range(0, 102) if d not in RESERVED_DOMAINS)
 LOCK_DIR = Path(tempfile.gettempdir()) / "ship_gnc_domains"
 # set to a domain id to put a graph on that domain even if another graph holds it (e.g. to
 # watch it with ros2cli, or to test that two graphs on one domain notice each other)
@@ -140,7 +144,12 @@ def poll_until(condition: Callable[[], bool], timeout_s: float, what: str, perio
 
 
 class DomainLease:
-    """Exclusive use of one ROS domain id on this machine, held by a file lock.
+    """Exclusive use of one ROS domain id on this machine.
+
+    Two claims, both held until :meth:`release`: a file lock in :data:`LOCK_DIR` (other
+    ship-gnc graphs) and domain_coordinator's scheme (the package ROS 2's own test tools use:
+    a TCP port ``PORT_BASE + id`` bound, never listened on, no traffic), so a ROS test run
+    under launch_testing or ament's isolation on this machine does not pick the same id.
 
     ``shared=True`` (a forced domain) never fails: it takes the lock shared where it can, so
     automatic leases do not pick the id while a forced graph uses it, and joins the domain
@@ -151,8 +160,9 @@ class DomainLease:
     def __init__(self, domain_id: int | None = None, shared: bool = False) -> None:
         LOCK_DIR.mkdir(parents=True, exist_ok=True)
         mode = fcntl.LOCK_SH if shared else fcntl.LOCK_EX
-        candidates = [domain_id] if domain_id is not None else random.sample(list(DOMAIN_RANGE), len(DOMAIN_RANGE))
+        candidates = [domain_id] if domain_id is not None else random.sample(DOMAIN_RANGE, len(DOMAIN_RANGE))
         self._handle = None
+        self._coordinator = contextlib.ExitStack()
         for candidate in candidates:
             handle = open(LOCK_DIR / f"{candidate}.lock", "w")  # noqa: SIM115 - held until release
             try:
@@ -163,12 +173,37 @@ class DomainLease:
                     self.domain_id = candidate
                     return
                 continue
+            if not shared and domain_id is None and not self._claim_port(candidate):
+                handle.close()  # a ROS test elsewhere on this machine uses it
+                continue
             self.domain_id, self._handle = candidate, handle
             return
         raise HarnessError(f"no free ROS domain id among {candidates[:5]}...")
 
+    def _claim_port(self, candidate: int) -> bool:
+        """Hold domain_coordinator's port for ``candidate`` (False: someone holds it)."""
+        from domain_coordinator import domain_id as coordinated_domain
+
+        class Taken(Exception):
+            """The one candidate offered was refused."""
+
+        offered = []
+
+        def selector() -> int:  # offers ``candidate`` once; a second call means it was taken
+            if offered:
+                raise Taken
+            offered.append(candidate)
+            return candidate
+
+        try:
+            self._coordinator.enter_context(coordinated_domain(selector))
+        except Taken:
+            return False
+        return True
+
     def release(self) -> None:
         """Give the domain id back."""
+        self._coordinator.close()
         if self._handle is not None:
             fcntl.flock(self._handle, fcntl.LOCK_UN)
             self._handle.close()
