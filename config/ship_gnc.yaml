@@ -283,7 +283,21 @@ recorder:
   ros__parameters:
     use_sim_time: true
     bag_directory: runs/bag          # must not exist yet (or be empty); ship-gnc run sets it per run
-    topics: "/clock,/diagnostics,/ship/pose,/ship/twist,/ship/thrust,/ship/ground_truth,/ship/thrust_cmd,/guidance/reference,/guidance/speed_limit,/guidance/route,/guidance/markers,/guidance/mission_state,/guidance/corridor,/navigation/state,/navigation/odom,/mpc/predicted_path,/mpc/thrust_need"
+    topics: "/clock,/diagnostics,/ship/pose,/ship/twist,/ship/thrust,/ship/ground_truth,/ship/thrust_cmd,/guidance/reference,/guidance/speed_limit,/guidance/route,/guidance/markers,/guidance/mission_state,/guidance/run_files,/guidance/corridor,/navigation/state,/navigation/odom,/mpc/predicted_path,/mpc/thrust_need"
     flush_period_s: 0.5              # wall seconds between chunk flushes (what SIGKILL can lose)
     discovery_period_s: 0.2          # wall seconds between topic discovery passes
     diagnostics_period_s: 0.5        # wall seconds between its per-topic counts on /diagnostics
+    transforms_from: /navigation/odom  # nav_msgs/Odometry whose pose becomes odom -> base_link on /tf
+                                     # (and map -> odom on /tf_static) in the bag; "": no /tf
+    odom_frame: odom                 # the navigation estimate's frame (REP-105), = map here
+
+live_view:                           # ship-gnc run --live / live_view_node: Foxglove WebSocket server
+  ros__parameters:
+    use_sim_time: true
+    host: 127.0.0.1                  # loopback: this machine only (0.0.0.0 would serve the network)
+    port: 8765                       # Foxglove's default; 0: the system chooses (logged)
+    topics: "/clock,/diagnostics,/ship/pose,/ship/twist,/ship/thrust,/ship/ground_truth,/ship/thrust_cmd,/guidance/reference,/guidance/speed_limit,/guidance/route,/guidance/markers,/guidance/mission_state,/guidance/corridor,/navigation/odom,/mpc/predicted_path,/mpc/thrust_need"
+    transforms_from: /navigation/odom  # nav_msgs/Odometry sent as odom -> base_link on /tf; "": no /tf
+    odom_frame: odom                 # the navigation estimate's frame (REP-105), = map here
+    discovery_period_s: 0.2          # wall seconds between topic discovery passes
+    diagnostics_period_s: 1.0        # wall seconds between its status (clients, messages) on /diagnostics

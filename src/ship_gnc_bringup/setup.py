@@ -22,6 +22,7 @@ setup(
     entry_points={"console_scripts": [
         "docking_study = ship_gnc_bringup.study:main",
         "launch_parameters = ship_gnc_bringup.launch_graph:main",
+        "live_view_node = ship_gnc_bringup.live_view:main",
         "mpc_experiments = ship_gnc_bringup.experiments:main",
         "recorder_node = ship_gnc_bringup.recorder_node:main",
         "ship-gnc = ship_gnc_bringup.cli:main",

@@ -86,8 +86,13 @@ def _dependencies(pkg: str, text: str) -> list[str]:
 
 def message_definition(type_name: str) -> str:
     """The ``ros2msg`` schema text of ``type_name`` (e.g. ``geometry_msgs/msg/PoseStamped``)."""
+    return definition_from_text(type_name, _interface_file(type_name, ".msg").read_text())
+
+
+def definition_from_text(type_name: str, top: str) -> str:
+    """The ``ros2msg`` schema text of ``type_name`` whose own .msg text is ``top`` (a type not
+    installed here, e.g. tf2_msgs/msg/TFMessage); its dependencies must be installed."""
     pkg, _, _ = _split(type_name)
-    top = _interface_file(type_name, ".msg").read_text()
     sections, seen, queue = [], {type_name}, list(_dependencies(pkg, top))
     while queue:
         dep = queue.pop(0)
@@ -224,6 +229,7 @@ class BagWriter:
         self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=CompressionType.NONE)
         self._writer.start(profile="ros2", library="ship-gnc recorder")
         self._closed = False
+        self.attachments: list[str] = []
 
     def add_topic(self, name: str, type_name: str, qos: list[QosProfile]) -> None:
         """Register a topic (once) with the QoS its publishers offer."""
@@ -250,6 +256,13 @@ class BagWriter:
         entry.count += 1
         self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
         self._end_ns = max(self._end_ns, log_time_ns)
+
+    def attach(self, name: str, media_type: str, data: bytes, log_time_ns: int) -> None:
+        """An MCAP attachment (a file the run used; rosbag2 ignores attachments, Foxglove and
+        ``mcap`` list them)."""
+        self._writer.add_attachment(create_time=log_time_ns, log_time=log_time_ns, name=name, media_type=media_type,
+                                    data=data)
+        self.attachments.append(name)
 
     def counts(self) -> dict[str, int]:
         """Messages written so far, per topic."""

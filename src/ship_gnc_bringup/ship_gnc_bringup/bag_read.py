@@ -24,7 +24,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
+from mcap.records import Attachment, Channel, Chunk, DataEnd, Footer, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
 
@@ -47,6 +47,7 @@ class BagScan:
     topics: dict[str, str] = field(default_factory=dict)  # topic -> type
     undecodable: dict[str, int] = field(default_factory=dict)
     damaged_chunks: int = 0
+    attachments: dict[str, bytes] = field(default_factory=dict)  # name -> data (CRC checked by the reader)
 
     def note(self, problem: str) -> None:
         """Record a problem (the first one is kept: it is where the damage starts)."""
@@ -112,6 +113,8 @@ def records(path: str | Path, scan: BagScan) -> Iterator[object]:
                     yield from _chunk_records(record, scan)
                 elif isinstance(record, (Schema, Channel, Message)):
                     yield record
+                elif isinstance(record, Attachment):
+                    scan.attachments[record.name] = record.data
                 elif isinstance(record, (DataEnd, Footer)):
                     return  # the summary section only repeats what the data section had
         except Exception as exc:  # noqa: BLE001 - any parser failure on damaged bytes ends the pass, named

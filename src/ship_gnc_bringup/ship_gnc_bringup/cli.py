@@ -1,6 +1,7 @@
 """``ship-gnc``: run a docking scenario as a graph of processes, report, recover, replay.
 
     ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]] [--low-latency] [--direct] [--domain-id N]
+                          [--live [PORT]]
                                                                exit 0 only when docked
     ship-gnc report BAG [--json FILE] [--figures DIR]
     ship-gnc recover BAG_OR_MCAP --out DIR                     rebuild a killed recorder's bag
@@ -69,6 +70,8 @@ def _config_file() -> Path:
 def cmd_run(args: argparse.Namespace) -> int:
     """Plan, start the graph, run to docked / collision / time limit, stop, report."""
     if args.direct:
+        if getattr(args, "live", None) is not None:
+            raise ConfigError("ship-gnc run", "--live", "serves a graph's topics; --direct runs without a graph")
         return cmd_run_direct(args)
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
@@ -176,6 +179,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                 _listen_for_other_graphs(graph, monitor, SHARED_DOMAIN_LISTEN_S)
             graph.start(NodeSpec("ship_gnc_bringup", "recorder_node", name="recorder", params_files=[params],
                                  overrides=recorder, cpu_affinity=rest))
+            if getattr(args, "live", None) is not None:  # the Foxglove WebSocket server (docs/frames_and_live_view.md)
+                graph.start(NodeSpec("ship_gnc_bringup", "live_view_node", name="live_view", params_files=[params],
+                                     overrides={"port": args.live, **heartbeat_overrides()}, cpu_affinity=rest))
+                print(f"live view: ws://127.0.0.1:{args.live} (Foxglove: Open connection, Foxglove WebSocket)")
             graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params], overrides=plant,
                                  cpu_affinity=rest))
             graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=[params],
@@ -520,6 +527,17 @@ def _domain_id(text: str) -> int:
     return value
 
 
+def _port(text: str) -> int:
+    """``--live``: a TCP port 1-65535."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port must be an integer in 1..65535, got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ship-gnc``."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -536,7 +554,9 @@ def main(argv: list[str] | None = None) -> int:
                      help="after the run, skip the report and figures (exit as soon as the graph stopped)")
     run.add_argument("--domain-id", type=_domain_id, default=None, metavar="N",
                      help="run the graph on ROS domain N (e.g. to watch it with ros2 topic echo; "
-                          "default: a free domain leased among 100-199)")
+                          "default: a free domain leased among 1-101, not 42 or 77)")
+    run.add_argument("--live", nargs="?", const=8765, type=_port, default=None, metavar="PORT",
+                     help="serve the run live to Foxglove over a WebSocket on 127.0.0.1:PORT (default 8765)")
     run.add_argument("--low-latency", action="store_true",
                      help="the MPC's control thread alone on the last core, busy polling (README 'Low latency')")
     run.add_argument("--direct", action="store_true",

@@ -40,6 +40,7 @@ from threadpoolctl import threadpool_limits
 from ship_gnc_bringup.closed_loop import ControlLoop, wire_pose
 from ship_gnc_bringup.input_check import check_node_settings
 from ship_gnc_bringup.outcome import EXIT_NODE_FAILED, NODE_FAILED, HullJudge, final_outcome
+from ship_gnc_bringup.tf_frames import BagTransforms
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
@@ -475,8 +476,8 @@ def _run_direct(scenario: str | Path, overrides: Mapping | None, *, bag_dir: Pat
             # name the user's file, not the merged copy
             raise ConfigError(f"{resolve_scenario_file(str(scenario))} (with overrides)", exc.key,
                               exc.problem) from None
-    params = replace(params, scenario_file=resolve_scenario_file(str(scenario)))
-    sim = DirectSimulator(params, bag_dir)
+        params = replace(params, scenario_file=resolve_scenario_file(str(scenario)))
+        sim = DirectSimulator(params, bag_dir)  # while the merged scenario exists: the bag takes its text
     sim.run()
     outcome, code = sim.outcome()
     wall = time.perf_counter() - started
@@ -497,8 +498,14 @@ class _DirectBag:
 
     def __init__(self, directory: Path, sim: DirectSimulator) -> None:
         from ship_gnc_bringup.bag_format import BagWriter
+        from ship_gnc_common.run_files import read_run_files
+        from ship_gnc_common.stack_config import resolve_vessel_file
 
         self.sim = sim
+        self.transforms: BagTransforms | None = None
+        scenario = sim.params.mission.scenario
+        # the files as planned from (a merged scenario is a temporary file: read it now)
+        self.run_files = read_run_files(scenario.source, scenario.map_path, resolve_vessel_file(scenario.vessel))
         self.writer = BagWriter(directory)
         self._path_msg = None  # the predicted path's message, reused as the MPC node reuses its own
 
@@ -523,6 +530,7 @@ class _DirectBag:
             "/guidance/route": ("nav_msgs/msg/Path", latched),
             "/guidance/markers": ("visualization_msgs/msg/MarkerArray", latched),
             "/guidance/mission_state": ("diagnostic_msgs/msg/DiagnosticArray", latched),
+            "/guidance/run_files": ("std_msgs/msg/String", latched),
             "/navigation/state": ("std_msgs/msg/Float64MultiArray", state),
             "/navigation/odom": ("nav_msgs/msg/Odometry", state),
             "/mpc/predicted_path": ("nav_msgs/msg/Path", QosProfile(depth=1)),
@@ -531,6 +539,8 @@ class _DirectBag:
         }
         for name, (type_name, qos) in topics.items():
             self.writer.add_topic(name, type_name, [qos])
+        self.transforms = BagTransforms(self.writer)  # /tf from /navigation/odom, as the recorder derives it
+        self._run_files()
         self._route_and_markers()
         self.mission_state(self.sim.guidance.mission_state)
 
@@ -538,6 +548,16 @@ class _DirectBag:
         from rclpy.serialization import serialize_message
 
         self.writer.write(topic, serialize_message(msg), t_ns)
+
+    def _run_files(self) -> None:
+        """The scenario, map and vessel files, as guidance publishes them and the recorder attaches them."""
+        from std_msgs.msg import String
+
+        from ship_gnc_common.run_files import run_files_text
+
+        self._write("/guidance/run_files", String(data=run_files_text(self.run_files)), 0)
+        for f in self.run_files:
+            self.writer.attach(f"{f.role}/{f.name}", f.media_type, f.text.encode(), 0)
 
     def _route_and_markers(self) -> None:
         from ship_gnc_common import ros_conversions as conv
@@ -582,8 +602,9 @@ class _DirectBag:
 
         sim = self.sim
         self._write("/navigation/state", conv.nav_state_to_msg(out.nav), out.stamp_ns)
-        self._write("/navigation/odom", conv.odometry_to_msg(out.eta, out.nu, out.stamp_ns, sim.map_frame,
-                                                             sim.base_frame), out.stamp_ns)
+        odom = conv.odometry_to_msg(out.eta, out.nu, out.stamp_ns, sim.map_frame, sim.base_frame)
+        self._write("/navigation/odom", odom, out.stamp_ns)
+        self.transforms.odometry(odom, out.stamp_ns)
 
     def command(self, answer, origin_ned: np.ndarray) -> None:
         from nav_msgs.msg import Path as PathMsg

@@ -10,6 +10,12 @@ summary, ``rosbag2`` record, then metadata.yaml written atomically), and a secon
 SIGTERM meanwhile does not interrupt that (see ``ros_main``).
 
 
+Derived records (docs/bags.md): each message on ``transforms_from`` (the navigation estimate,
+nav_msgs/Odometry) also becomes an ``odom -> base_link`` transform on ``/tf``, after the fixed
+``map -> odom`` on ``/tf_static`` (tf_frames.py: tf2_msgs/msg/TFMessage, which no node can
+publish with the PyPI wheels); the run's input files on ``guidance/run_files`` are also stored
+as MCAP attachments (scenario, map, vessel).
+
 A write that fails (disk full, permission, file size limit) stops the recording: the status
 on /diagnostics turns ERROR with ``recorder failed: ...`` (``ship-gnc run`` ends the run with
 that outcome), the bag is finalised as far as the disk allows (``ship-gnc recover`` rebuilds
@@ -26,16 +32,22 @@ import sys
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import String
 
 from ship_gnc_bringup.bag_format import BagWriter, QosProfile, duration_from_ns
 from ship_gnc_bringup.outcome import EXIT_CODES, RECORDER_FAILED
+from ship_gnc_bringup.tf_frames import BagTransforms
 from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
-from ship_gnc_common.topics import DIAGNOSTICS
+from ship_gnc_common.run_files import parse_run_files
+from ship_gnc_common.status_gate import StatusGate, status_signature
+from ship_gnc_common.topics import DIAGNOSTICS, GUIDANCE_RUN_FILES
 
 RECORDER_EXIT_CODE = EXIT_CODES[RECORDER_FAILED]  # the bag could not be created
 
@@ -93,12 +105,17 @@ class RecorderNode(Node):
             print(f"recorder: {RECORDER_FAILED}: cannot create the bag in {p['bag_directory']}: "
                   f"{describe_os_error(exc)}", file=sys.stderr, flush=True)
             raise SystemExit(RECORDER_EXIT_CODE) from None
+        source_topic = str(p["transforms_from"]).strip()
+        self._transforms_from = self.resolve_topic_name(source_topic) if source_topic else None
+        self._run_files_topic = self.resolve_topic_name(GUIDANCE_RUN_FILES)
+        self.transforms = BagTransforms(self.bag, str(p["odom_frame"])) if self._transforms_from else None
         self.failure: str | None = None  # set once a write failed: nothing more is recorded
         self.dropped = 0  # messages received after the failure
         self._recording: dict[str, object] = {}
         self.create_timer(float(p["discovery_period_s"]), self._discover, clock=wall_clock())
         self.create_timer(float(p["flush_period_s"]), self._flush, clock=wall_clock())
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0)  # start-up: no flood at t = 0
         self.create_timer(float(p["diagnostics_period_s"]), self._publish_diagnostics, clock=wall_clock())
         self._discover()
         what = "all topics" if self._all else sorted(self._wanted)
@@ -121,10 +138,26 @@ class RecorderNode(Node):
         if self.failure is not None:
             self.dropped += 1
             return
+        now = self.get_clock().now().nanoseconds
         try:
-            self.bag.write(topic, data, self.get_clock().now().nanoseconds)
+            self.bag.write(topic, data, now)
+            if topic == self._transforms_from and self.transforms is not None:
+                self.transforms.odometry(deserialize_message(data, Odometry), now)
+            elif topic == self._run_files_topic and not self.bag.attachments:
+                self._attach_run_files(deserialize_message(data, String).data, now)
         except OSError as exc:
             self._fail(exc)
+
+    def _attach_run_files(self, text: str, now_ns: int) -> None:
+        """The run's scenario, map and vessel files as MCAP attachments (a damaged text is
+        logged and left as the message it came in)."""
+        try:
+            files = parse_run_files(text, GUIDANCE_RUN_FILES)
+        except ConfigError as exc:
+            self.get_logger().error(f"not attached: {exc}")
+            return
+        for f in files:
+            self.bag.attach(f"{f.role}/{f.name}", f.media_type, f.text.encode(), now_ns)
 
     def _flush(self) -> None:
         if self.failure is None:
@@ -160,6 +193,11 @@ class RecorderNode(Node):
         if self.failure is not None:
             level, message = DiagnosticStatus.ERROR, f"{RECORDER_FAILED}: {self.failure}"
             values["dropped after the failure"] = str(self.dropped)
+        # before the first step only a change of what the harness waits on (its subscriptions'
+        # matches) is news: its own recorded statuses would otherwise change the counts each time
+        said = {k: v for k, v in values.items() if k.startswith("matched ")}
+        if not self._status_gate.allow(status_signature(level, message, said)):
+            return
         self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: bag", level, message,
                                                    "ship_gnc_bringup", values, self.get_clock().now().to_msg()))
 

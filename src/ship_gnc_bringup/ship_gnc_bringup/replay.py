@@ -3,7 +3,9 @@
 The bag is read whole first, through the one damaged-file path of ``bag_read``
 (:func:`~ship_gnc_bringup.bag_read.load_for_replay`): a truncated, bit-flipped, garbage,
 empty or foreign bag is refused in one line before anything is published, and the
-pacing is bounded by the bag's own (checked) time span.
+pacing is bounded by the bag's own (checked) time span.  A topic whose type is not installed
+here (``/tf``: tf2_msgs is not in the PyPI wheels) is left out and named, as ``ros2 bag
+play`` does; a bag with no topic that can be published is refused.
 """
 
 from __future__ import annotations
@@ -29,6 +31,10 @@ def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0
     if not (wait_for_subscribers_s >= 0.0 and wait_for_subscribers_s < float("inf")):
         raise ConfigError("--wait-for-subscribers", "seconds", f"must be finite and >= 0, got {wait_for_subscribers_s}")
     content, classes = prepare_replay(bag)  # everything checked before rclpy starts
+    left_out = sorted({(ch.topic, content.schemas[ch.schema_id].name) for cid, ch in content.channels.items()
+                       if cid not in classes})
+    for topic, type_name in left_out:
+        print(f"not replayed: {topic} ({type_name} is not installed here)")
 
     import rclpy
     from rclpy.duration import Duration
@@ -40,6 +46,8 @@ def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0
     sent = 0
     try:
         for cid, channel in content.channels.items():
+            if cid not in classes:
+                continue
             latched = "transient_local" in channel.metadata.get("offered_qos_profiles", "")
             qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
@@ -55,6 +63,8 @@ def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0
         start = time.monotonic()
         first_log = min(t for _, t, _ in content.messages)
         for channel_id, log_time, data in content.messages:
+            if channel_id not in publishers:
+                continue
             due = start + (log_time - first_log) / 1e9 / rate  # bounded: the span was checked
             while time.monotonic() < due:  # pacing to the recorded timing, not a wait on a condition
                 time.sleep(min(due - time.monotonic(), 0.05))
@@ -73,19 +83,25 @@ def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0
 
 
 def prepare_replay(bag: str | Path) -> tuple[ReplayBag, dict[int, type]]:
-    """The bag's messages and each channel's message class, or a BagError: the bag is intact,
-    every type is installed here and every topic a valid ROS name (checked without rclpy.init)."""
+    """The bag's messages and the message class of each channel whose type is installed here,
+    or a BagError: the bag is intact, every topic a valid ROS name and at least one type
+    installed (checked without rclpy.init)."""
     from rclpy.validate_full_topic_name import validate_full_topic_name
 
     content = load_for_replay(bag)
-    classes = {}
+    classes, missing = {}, None
     for cid, channel in content.channels.items():
         try:
             validate_full_topic_name(channel.topic)
         except Exception as exc:  # noqa: BLE001 - rclpy's InvalidTopicNameException and friends
             raise BagError(f"{content.path}: topic {channel.topic!r:.60} is not a valid ROS topic name "
                            f"({' '.join(str(exc).split())[:120]})") from None
-        classes[cid] = _message_class(content.schemas[channel.schema_id].name, content.path)
+        try:
+            classes[cid] = _message_class(content.schemas[channel.schema_id].name, content.path)
+        except BagError as exc:
+            missing = missing or exc
+    if not classes and missing is not None:
+        raise missing
     return content, classes
 
 

@@ -22,7 +22,8 @@ from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
 
-RUN_INFO = "ship_gnc_run.yaml"  # written beside the bag by ship-gnc run: vessel and berth
+RUN_INFO = "ship_gnc_run.yaml"  # written beside the bag by ship-gnc run: vessel, berth and outcome
+RUN_FILES_TOPIC = "/guidance/run_files"  # the run's scenario, map and vessel files (in every bag)
 
 
 @dataclass
@@ -63,7 +64,7 @@ def collect(bag: str | Path) -> tuple[BagScan, dict[str, list]]:
     """All messages of the topics the report uses, by topic, in order."""
     scan = BagScan(Path(bag))
     wanted = {"/ship/ground_truth", "/ship/thrust", "/ship/thrust_cmd", "/guidance/route", "/guidance/markers",
-              "/guidance/mission_state", "/guidance/docked", "/guidance/reference", "/diagnostics"}
+              "/guidance/mission_state", "/guidance/docked", "/guidance/reference", "/diagnostics", RUN_FILES_TOPIC}
     out: dict[str, list] = {t: [] for t in wanted}
     for topic, log_time, msg in read_bag(bag, scan, wanted):
         out[topic].append((log_time, msg))
@@ -74,7 +75,10 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
     """The report and the series the figures need."""
     scan, data = collect(bag)
     rep = Report(bag=str(bag), messages_read=scan.messages, truncated=scan.truncated, problem=scan.problem)
-    info = run_info if run_info is not None else _run_info(bag)
+    # what the bag itself holds about its run (any recorder's bag), completed by the file beside
+    # it (ship-gnc run's: the outcome), which wins where both name a value
+    in_bag = bag_run_info(data[RUN_FILES_TOPIC], scan.attachments)
+    info = {**in_bag, **(run_info if run_info is not None else _run_info(bag))}
     if not info.get("length_m") or not info.get("beam_m"):
         info = {k: v for k, v in info.items() if k not in ("length_m", "beam_m")}
     truth = [m for _, m in data["/ship/ground_truth"]]
@@ -193,6 +197,40 @@ def _diagnostics(rep: Report, arrays: list) -> None:
             if count is not None:
                 rejected[node] = int(count)
     rep.rejected_messages = rejected or None
+
+
+def bag_run_info(messages: list, attachments: dict[str, bytes]) -> dict:
+    """Scenario name, vessel, its size and thrust limits from the run's files in the bag: the
+    ``guidance/run_files`` message (any recorder), else the recorder's attachments.  A damaged
+    text gives ``{}`` (the bag is still reported, without what the files add)."""
+    from ship_gnc_common.run_files import RunFile, parse_run_files
+    from ship_gnc_common.safe_yaml import load_yaml_text
+    from ship_gnc_common.vessel import vessel_from_dict
+
+    try:
+        if messages:
+            files = parse_run_files(messages[-1][1].data, RUN_FILES_TOPIC)
+        else:
+            files = [RunFile(name.split("/", 1)[0], name.split("/", 1)[1], data.decode())
+                     for name, data in attachments.items()
+                     if name.split("/", 1)[0] in ("scenario", "vessel") and "/" in name]
+        by_role = {f.role: f for f in files}
+        info: dict = {}
+        if "scenario" in by_role:
+            doc = load_yaml_text(by_role["scenario"].text, f"bag: scenario/{by_role['scenario'].name}")
+            if isinstance(doc, dict) and isinstance(doc.get("scenario"), dict):
+                info["scenario"] = str(doc["scenario"].get("name", ""))
+        if "vessel" in by_role:
+            source = f"bag: vessel/{by_role['vessel'].name}"
+            doc = load_yaml_text(by_role["vessel"].text, source)
+            if not isinstance(doc, dict) or "vessel" not in doc:
+                raise ConfigError(source, "", "expected one top-level key 'vessel'")
+            vessel = vessel_from_dict(doc["vessel"], source)
+            info.update(vessel=vessel.name, length_m=float(vessel.length_m), beam_m=float(vessel.beam_m),
+                        thrust_max=[float(v) for v in vessel.thrusters.max_force])
+        return _checked_info(info)
+    except (ConfigError, UnicodeDecodeError, ValueError):
+        return {}
 
 
 def _run_info(bag: str | Path) -> dict:

@@ -376,6 +376,18 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "flush_period_s": _pos("s", "wall seconds between chunk flushes (what a SIGKILL can lose)"),
         "discovery_period_s": _pos("s", "wall seconds between topic discovery passes"),
         "diagnostics_period_s": _pos("s", "wall seconds between its per-topic counts on /diagnostics"),
+        "transforms_from": _s("nav_msgs/Odometry topic whose pose becomes odom -> base_link on /tf in the bag "
+                              "(and map -> odom on /tf_static); empty: no /tf"),
+        "odom_frame": _s("the navigation estimate's frame (REP-105 odom; it coincides with map here)"),
+    },
+    "live_view": {
+        "host": _s("address the Foxglove WebSocket server listens on (127.0.0.1: this machine only)"),
+        "port": _i("port of the Foxglove WebSocket server (0: the system chooses, logged)", 0, 65535),
+        "topics": _s("topics served, comma-separated"),
+        "transforms_from": _s("nav_msgs/Odometry topic sent as odom -> base_link on /tf; empty: no /tf"),
+        "odom_frame": _s("the navigation estimate's frame (REP-105 odom; it coincides with map here)"),
+        "discovery_period_s": _pos("s", "wall seconds between topic discovery passes"),
+        "diagnostics_period_s": _pos("s", "wall seconds between its status on /diagnostics"),
     },
 }
 

@@ -22,6 +22,9 @@ GUIDANCE_MISSION_STATE = "guidance/mission_state"  # diagnostic_msgs/DiagnosticA
 GUIDANCE_SPEED_LIMIT = "guidance/speed_limit"  # geometry_msgs/TwistStamped, base_link, stamped t_k:
 # linear.x / linear.y = largest allowed |surge| / |sway| (m/s) ahead (TEAM contract 4)
 
+GUIDANCE_RUN_FILES = "guidance/run_files"  # std_msgs/String, transient local: the scenario, map and vessel
+# files the route was planned with, one YAML text (ship_gnc_common/run_files.py), so a bag holds its inputs
+
 GUIDANCE_CORRIDOR = "guidance/corridor"  # geometry_msgs/PolygonStamped, map, stamped t_k: convex free
 # water around the ship and its route ahead (TEAM contract 5)
 

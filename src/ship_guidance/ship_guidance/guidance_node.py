@@ -19,6 +19,7 @@ from geometry_msgs.msg import PolygonStamped, PoseStamped, TwistStamped, WrenchS
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from ship_gnc_common import frames
@@ -26,7 +27,10 @@ from ship_gnc_common import ros_conversions as conv
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_live_parameters, wall_clock
+from ship_gnc_common.run_files import read_run_files, run_files_text
+from ship_gnc_common.stack_config import resolve_vessel_file
 from ship_gnc_common.stamps import clock_reading, future_tolerance_ns
+from ship_gnc_common.status_gate import StatusGate, status_signature
 from ship_gnc_common.topics import (
     DIAGNOSTICS,
     GUIDANCE_CORRIDOR,
@@ -34,6 +38,7 @@ from ship_gnc_common.topics import (
     GUIDANCE_MISSION_STATE,
     GUIDANCE_REFERENCE,
     GUIDANCE_ROUTE,
+    GUIDANCE_RUN_FILES,
     GUIDANCE_SPEED_LIMIT,
     MPC_THRUST_NEED,
     SHIP_POSE,
@@ -110,12 +115,15 @@ class GuidanceNode(Node):
         self.route_pub = self.create_publisher(Path, GUIDANCE_ROUTE, latched)
         self.markers_pub = self.create_publisher(MarkerArray, GUIDANCE_MARKERS, latched)
         self.mission_pub = self.create_publisher(DiagnosticArray, GUIDANCE_MISSION_STATE, latched)
+        self.run_files_pub = self.create_publisher(String, GUIDANCE_RUN_FILES, latched)
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
         self.create_subscription(PoseStamped, SHIP_POSE, self._on_pose, qos)
         self.create_subscription(TwistStamped, SHIP_TWIST, self._on_twist, qos)
         self.create_subscription(WrenchStamped, MPC_THRUST_NEED, self._on_thrust_need, qos)
+        self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0)  # start-up: no flood at t = 0
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self._publish_route()
+        self._publish_run_files()
         self.mission_pub.publish(mission_state_msg(self.block.mission_state))
         route = self.mission.route
         self.get_logger().info(
@@ -130,6 +138,13 @@ class GuidanceNode(Node):
         tolerances = [*tolerance_schedule(self.cfg.position_tolerances_m, len(wps) - 1), self.cfg.docking.position_m]
         self.markers_pub.publish(map_and_route_markers(self.mission.scenario.harbour, self.mission.route, tolerances,
                                                        self.cfg.map_frame))
+
+    def _publish_run_files(self) -> None:
+        """The scenario, map and vessel files the route was planned with, latched: any
+        recorder then puts the run's inputs into its bag (``ship-gnc report`` reads them)."""
+        scenario = self.mission.scenario
+        files = read_run_files(scenario.source, scenario.map_path, resolve_vessel_file(scenario.vessel))
+        self.run_files_pub.publish(String(data=run_files_text(files)))
 
     def _warn_rejections(self) -> None:
         total = sum(self.block.rejected.values())
@@ -195,6 +210,8 @@ class GuidanceNode(Node):
         """The one place diagnostics leave this node: the block's values are finite-guarded."""
         values = self.block.diagnostics()
         message = self.block.mission_state.state
+        if not self._status_gate.allow(status_signature(DiagnosticStatus.OK, message, values)):
+            return
         self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: waypoints", DiagnosticStatus.OK, message,
                                                    "ship_guidance", values, self.get_clock().now().to_msg()))
 

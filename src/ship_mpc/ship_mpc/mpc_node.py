@@ -31,6 +31,7 @@ from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_live_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
 from ship_gnc_common.stamps import clock_reading, finite_diagnostics, future_tolerance_ns, seconds_to_ns
+from ship_gnc_common.status_gate import StatusGate, status_signature
 from ship_gnc_common.topics import (
     DIAGNOSTICS,
     GUIDANCE_CORRIDOR,
@@ -100,6 +101,7 @@ class MpcNode(Node):
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(Path, GUIDANCE_ROUTE, self._on_route, latched)
+        self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0)  # start-up: no flood at t = 0
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self.get_logger().info(
             f"{settings.formulation}, N = {settings.horizon_steps} at Ts = {settings.sample_time_s} s, "
@@ -257,6 +259,8 @@ class MpcNode(Node):
         values, _ = finite_diagnostics(values)
         bad = sum(self.block.rejected.values()) or values["fallbacks"] != "0"
         level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
+        if not self._status_gate.allow(status_signature(level, str(bad), values)):
+            return
         self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: controller", level, "degraded" if bad else "ok",
                                                    "ship_mpc", values, self.get_clock().now().to_msg()))
 

@@ -23,6 +23,7 @@ from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_stack_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
 from ship_gnc_common.stamps import clock_reading, future_tolerance_ns
+from ship_gnc_common.status_gate import StatusGate, status_signature
 from ship_gnc_common.topics import (
     DIAGNOSTICS,
     GUIDANCE_REFERENCE,
@@ -63,6 +64,7 @@ class NavigationNode(Node):
         self.create_subscription(WrenchStamped, SHIP_THRUST, self._on_thrust, qos)
         if self.cfg.reference_mode == "topic":
             self.create_subscription(PoseStamped, GUIDANCE_REFERENCE, self._on_reference, qos)
+        self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0)  # start-up: no flood at t = 0
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self.get_logger().info(f"reference {self.cfg.reference_mode}/{self.cfg.reference_match}, "
                                f"estimator {'on' if ekf else 'off'}")
@@ -110,6 +112,8 @@ class NavigationNode(Node):
         rejected = sum(self.block.rejected.values())
         level = DiagnosticStatus.WARN if rejected else DiagnosticStatus.OK
         message = "inputs rejected" if rejected else "ok"
+        if not self._status_gate.allow(status_signature(level, message, values)):
+            return
         self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: state generator", level, message,
                                                    "ship_navigation", values, self.get_clock().now().to_msg()))
 

@@ -38,6 +38,7 @@ from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_live_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
+from ship_gnc_common.status_gate import StatusGate, status_signature
 from ship_gnc_common.topics import (
     CLOCK,
     DIAGNOSTICS,
@@ -83,6 +84,7 @@ class PlantNode(Node):
         self.clock_pub = self.create_publisher(Clock, CLOCK, QoSProfile(depth=1))
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
         self.cmd_sub = self.create_subscription(WrenchStamped, SHIP_THRUST_CMD, self._on_command, qos)
+        self._status_gate = StatusGate(lambda: self.block.sim_ns > 0)  # start-up: no flood at t = 0
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())  # heartbeat
         if self.cfg.clock_mode == "realtime":
             self._tick_timer = self.create_timer(self.cfg.integration_dt_s / self.cfg.real_time_factor,
@@ -174,6 +176,8 @@ class PlantNode(Node):
     def _publish_diagnostics(self) -> None:
         message, values = self.block.diagnostics()
         level = DiagnosticStatus.OK if message == "ok" else DiagnosticStatus.WARN
+        if not self._status_gate.allow(status_signature(level, message, values)):
+            return
         self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: thrust commands", level, message,
                                                    "ship_plant", values, self.get_clock().now().to_msg()))
 

@@ -1,0 +1,117 @@
+"""Self-contained bags: the scenario, map and vessel of the run are in the bag (the latched
+``/guidance/run_files`` message, and MCAP attachments in the recorder's and direct's bags), so
+``ship-gnc report`` gives every figure, hull clearance included, without the file that
+``ship-gnc run`` writes beside the bag, for a bag of any recorder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from ship_gnc_bringup.bag_format import BagWriter, QosProfile, parse_qos_yaml
+from ship_gnc_bringup.direct import run_direct
+from ship_gnc_bringup.report import RUN_INFO, build_report
+from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.run_files import RunFile, parse_run_files, run_files_text
+from ship_gnc_common.vessel import load_vessel
+
+REPO = Path(__file__).resolve().parent.parent
+FIGURES = ("min_hull_clearance_m", "saturated_share", "final_position_error_m", "energy_j", "waypoint_switches")
+
+
+@pytest.fixture(scope="module")
+def direct_bag(tmp_path_factory) -> Path:
+    """A short South Harbour run's bag (ends on its 600 s time limit), as ``ship-gnc run --direct`` writes it."""
+    bag = tmp_path_factory.mktemp("direct") / "run" / "bag"
+    run_direct("south_harbour", {"limits": {"time_s": 600.0}}, bag_dir=bag)
+    return bag
+
+
+def copy_bag(source: Path, target: Path, keep_topic=lambda topic: True, attachments: bool = False) -> Path:
+    """The bag's channels and messages re-written as rosbag2's recorder writes them: the same
+    schemas, QoS and hashes, no attachments (unless asked), no file beside it."""
+    writer = BagWriter(target)
+    with open(next(source.glob("*.mcap")), "rb") as stream:
+        reader = make_reader(stream)
+        for schema, channel, message in reader.iter_messages():
+            if not keep_topic(channel.topic):
+                continue
+            writer.add_topic_as(channel.topic, schema.name, schema.data.decode(),
+                                parse_qos_yaml(channel.metadata["offered_qos_profiles"]),
+                                channel.metadata["topic_type_hash"])
+            writer.write(channel.topic, message.data, message.log_time, message.publish_time)
+        if attachments:
+            stream.seek(0)
+            for attachment in make_reader(stream).iter_attachments():
+                writer.attach(attachment.name, attachment.media_type, attachment.data, attachment.log_time)
+    writer.close()
+    return target
+
+
+def test_run_files_round_trip_and_damage_is_named():
+    files = [RunFile("scenario", "s.yaml", "scenario: {name: x}\n"), RunFile("vessel", "v.yaml", "vessel: {}\n")]
+    assert parse_run_files(run_files_text(files), "t") == files
+    for bad in ("[1, 2]", "run_files: 3", "run_files: [{role: cargo, name: a, text: b}]",
+                "run_files: [{role: map, name: 1, text: b}]"):
+        with pytest.raises(ConfigError, match="run_files"):
+            parse_run_files(bad, "t")
+
+
+def test_the_bag_holds_the_run_files_as_a_latched_message_and_as_attachments(direct_bag):
+    with open(next(direct_bag.glob("*.mcap")), "rb") as stream:
+        reader = make_reader(stream)
+        attachments = {a.name: a for a in reader.iter_attachments()}
+        stream.seek(0)
+        channel = next(c for c in make_reader(stream).get_summary().channels.values()
+                       if c.topic == "/guidance/run_files")
+    assert set(attachments) == {"scenario/south_harbour.yaml", "map/helsinki_south_harbour.geojson",
+                                "vessel/ropax_ferry.yaml"}
+    assert attachments["map/helsinki_south_harbour.geojson"].media_type == "application/geo+json"
+    assert attachments["vessel/ropax_ferry.yaml"].data == (REPO / "config/vessels/ropax_ferry.yaml").read_bytes()
+    assert parse_qos_yaml(channel.metadata["offered_qos_profiles"])[0].durability == "transient_local"
+
+
+def test_report_without_the_side_file_gives_every_figure_of_the_run(direct_bag, tmp_path):
+    with_side_file, _ = build_report(direct_bag)
+    assert (direct_bag.parent / RUN_INFO).is_file()
+    alone = copy_bag(direct_bag, tmp_path / "alone", attachments=True)  # no ship_gnc_run.yaml beside it
+    report, series = build_report(alone)
+    vessel = load_vessel(REPO / "config/vessels/ropax_ferry.yaml")
+    assert (series["info"]["length_m"], series["info"]["beam_m"]) == (vessel.length_m, vessel.beam_m)
+    for name in FIGURES:
+        assert getattr(report, name) is not None, name
+        assert getattr(report, name) == getattr(with_side_file, name), name
+    assert 0.0 < report.min_hull_clearance_m < 1000.0
+
+
+def test_a_bag_like_rosbag2s_own_recorder_writes_it_gives_the_same_figures(direct_bag, tmp_path):
+    """rosbag2 records topics only: no attachments, no /tf (no node publishes it on DDS)."""
+    reference, _ = build_report(copy_bag(direct_bag, tmp_path / "ours", attachments=True))
+    rosbag2_like = copy_bag(direct_bag, tmp_path / "rosbag2", keep_topic=lambda t: t not in ("/tf", "/tf_static"))
+    with open(rosbag2_like / "rosbag2_0.mcap", "rb") as stream:
+        assert not list(make_reader(stream).iter_attachments())
+    report, _ = build_report(rosbag2_like)
+    for name in FIGURES:
+        assert getattr(report, name) == getattr(reference, name), name
+
+
+def test_attachments_alone_give_the_vessel_and_a_damaged_run_files_text_loses_only_what_it_adds(direct_bag,
+                                                                                                tmp_path):
+    only_attachments = copy_bag(direct_bag, tmp_path / "attached", keep_topic=lambda t: t != "/guidance/run_files",
+                                attachments=True)
+    assert build_report(only_attachments)[0].min_hull_clearance_m is not None
+    neither = copy_bag(direct_bag, tmp_path / "neither", keep_topic=lambda t: t != "/guidance/run_files")
+    report, _ = build_report(neither)
+    assert report.min_hull_clearance_m is None and report.final_position_error_m is not None
+    damaged = tmp_path / "damaged"
+    writer = BagWriter(damaged)
+    writer.add_topic("/guidance/run_files", "std_msgs/msg/String", [QosProfile(durability="transient_local")])
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    writer.write("/guidance/run_files", serialize_message(String(data="run_files: [{role: vessel")), 0)
+    writer.close()
+    report, series = build_report(damaged)
+    assert series["info"] == {} and report.messages_read == 1
