@@ -22,6 +22,7 @@ NODES = {"ship_plant": "plant_node", "ship_navigation": "navigation_node", "ship
 TOOLS = {"ship_plant": ["step_experiment"],
          "ship_gnc_bringup": ["ship-gnc", "docking_study", "mpc_experiments", "launch_parameters"]}
 ERRORS = re.compile(r"\[ERROR\]|\[WARN\]|Failed|Traceback|Exception")
+TF_IGNORED = re.compile(r"\[WARN\].*Ignoring a topic '/tf(_static)?', reason: .*tf2_msgs")
 
 
 def _counts(info_text: str) -> dict[str, int]:
@@ -89,7 +90,9 @@ def test_ros2_bag_play_publishes_every_message_without_an_error(ros2, ros_env, d
         executor.shutdown()
         node.destroy_node()
         context.try_shutdown()
-    # play exits 0 even when it logs "Failed to play": its output is the verdict
+    # play exits 0 even when it logs "Failed to play": its output is the verdict; /tf and
+    # /tf_static are ignored with a warning where tf2_msgs is not installed (test_bags_and_frames.py)
+    output = "\n".join(line for line in output.splitlines() if not TF_IGNORED.search(line))
     assert play.returncode == 0 and not ERRORS.search(output), output
     assert len(received) == expected, (len(received), expected)
     stamps = [m.header.stamp.sec for m in received]

@@ -23,9 +23,9 @@ FIGURES = ("min_hull_clearance_m", "saturated_share", "final_position_error_m", 
 
 @pytest.fixture(scope="module")
 def direct_bag(tmp_path_factory) -> Path:
-    """A short South Harbour run's bag (ends on its 600 s time limit), as ``ship-gnc run --direct`` writes it."""
+    """A short South Harbour run's bag (ends on its 300 s time limit), as ``ship-gnc run --direct`` writes it."""
     bag = tmp_path_factory.mktemp("direct") / "run" / "bag"
-    run_direct("south_harbour", {"limits": {"time_s": 600.0}}, bag_dir=bag)
+    run_direct("south_harbour", {"limits": {"time_s": 300.0}}, bag_dir=bag)
     return bag
 
 
@@ -115,3 +115,16 @@ def test_attachments_alone_give_the_vessel_and_a_damaged_run_files_text_loses_on
     writer.close()
     report, series = build_report(damaged)
     assert series["info"] == {} and report.messages_read == 1
+
+
+def test_a_killed_recorders_bag_recovered_keeps_the_run_files(direct_bag, tmp_path):
+    from ship_gnc_bringup.recovery import recover
+
+    source = next(direct_bag.glob("*.mcap"))
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(source.read_bytes()[:-64])  # killed while closing: the summary cut, no footer
+    count, scan = recover(cut, tmp_path / "recovered")
+    assert scan.truncated and count > 0
+    with open(tmp_path / "recovered" / "recovered_0.mcap", "rb") as stream:
+        assert {a.name.split("/")[0] for a in make_reader(stream).iter_attachments()} == {"scenario", "map", "vessel"}
+    assert build_report(tmp_path / "recovered")[0].min_hull_clearance_m is not None

@@ -1,7 +1,8 @@
 """``ship-gnc recover``: a complete bag from the readable part of a killed recorder's file.
 
 The new bag is written by :class:`BagWriter`, so it has an MCAP footer, summary and
-``rosbag2`` record, and a metadata.yaml (version 9) rebuilt from the messages recovered.
+``rosbag2`` record, and a metadata.yaml (version 9) rebuilt from the messages recovered; the
+old file's attachments (the run's files) are carried over.
 Channel QoS strings of any metadata version are carried over in the version-9 form; the
 ``keep_last``/depth 0 that recorders before this version wrote for discovery's unknown
 history becomes ``unknown``/0, as rosbag2 writes it (play would warn on a zero depth).
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import yaml
 from mcap.exceptions import McapError
-from mcap.records import Channel, Message, Schema
+from mcap.records import Attachment, Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from ship_gnc_bringup.bag_format import BagWriter, QosProfile, parse_qos_yaml
@@ -44,6 +45,8 @@ def recover(bag: str | Path, out: Path) -> tuple[int, BagScan]:
                 elif isinstance(record, Message) and record.channel_id in channels:
                     writer.write(channels[record.channel_id].topic, record.data, record.log_time, record.publish_time)
                     count += 1
+                elif isinstance(record, Attachment):  # the run's files (docs/bags.md)
+                    writer.attach(record.name, record.media_type, record.data, record.log_time)
         except (McapError, EOFError, ValueError, OSError, KeyError, struct.error) as exc:
             scan.truncated = True
             scan.problem = f"stopped at a damaged or truncated record: {type(exc).__name__}: {exc}"
