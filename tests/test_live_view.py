@@ -142,3 +142,40 @@ def test_the_layout_names_only_topics_the_bags_and_the_live_view_carry():
     layout = json.loads(text)
     assert named - {"/move_base_simple/goal", "/clicked_point", "/initialpose"} <= served & recorded
     assert any(panel.get("followTf") == "base_link" for panel in layout["configById"].values())
+
+
+def test_ship_gnc_run_live_serves_the_run_and_the_run_still_docks(tmp_path):
+    """``ship-gnc run --live PORT``: the live view runs in the graph beside the nodes (its
+    heartbeat watched like theirs), serves on 127.0.0.1:PORT while the run lasts, and the run
+    ends as without it; a client connected during the run gets the latched route."""
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as s:  # a port free a moment ago (loopback only)
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    ship_gnc = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
+    run = subprocess.Popen([str(ship_gnc), "run", "dogleg_channel", "--live", str(port), "--out", str(tmp_path / "run"),
+                            "--no-report"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    route = []
+    deadline = time.monotonic() + 120.0
+    while not route and run.poll() is None and time.monotonic() < deadline:
+        try:
+            with connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=2.0) as ws:
+                client = Client(ws)
+                while "/guidance/route" not in client.channels and time.monotonic() < deadline:
+                    client.pump(0.1)
+                client.subscribe("/guidance/route")
+                while not client.received.get("/guidance/route") and time.monotonic() < deadline:
+                    client.pump(0.1)
+                route = client.received.get("/guidance/route", [])
+        except (OSError, TimeoutError):
+            time.sleep(0.1)  # not serving yet
+    out = run.communicate(timeout=600)[0]
+    assert run.returncode == 0 and "outcome: docked" in out, out[-3000:]
+    assert f"live view: ws://127.0.0.1:{port}" in out
+    from nav_msgs.msg import Path as PathMsg
+
+    assert route and len(deserialize_message(route[0][1], PathMsg).poses) >= 2
+    assert f"live view on ws://127.0.0.1:{port}" in (tmp_path / "run" / "logs" / "live_view.log").read_text()
