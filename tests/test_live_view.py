@@ -179,3 +179,30 @@ def test_ship_gnc_run_live_serves_the_run_and_the_run_still_docks(tmp_path):
 
     assert route and len(deserialize_message(route[0][1], PathMsg).poses) >= 2
     assert f"live view on ws://127.0.0.1:{port}" in (tmp_path / "run" / "logs" / "live_view.log").read_text()
+
+
+def test_serve_from_python_serves_on_loopback_and_stops_on_ctrl_c(leased_domain):
+    import os
+    import select
+    import signal
+    import subprocess
+    import sys
+
+    code = f"from ship_gnc_bringup.live_view import serve; raise SystemExit(serve({leased_domain}, port=0))"
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    try:
+        lines = []
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            if not select.select([proc.stdout], [], [], 0.5)[0]:
+                continue  # nothing printed yet: the deadline bounds the wait, not a blocking read
+            line = proc.stdout.readline()
+            lines.append(line)
+            if "live view on ws://127.0.0.1:" in line:
+                break
+        assert any("live view on ws://127.0.0.1:" in line for line in lines), "".join(lines)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        rest = proc.communicate(timeout=30)[0]
+    assert proc.returncode == 0 and "Traceback" not in rest, rest
