@@ -110,7 +110,7 @@ def _tf2_msgs_prefix(tmp_path: Path, env: dict[str, str]) -> Path | None:
     if not prefix or not colcon:
         print("no ROS_TOOLS_PREFIX/colcon: tf2_msgs not built")
         return None
-    from ship_gnc_bringup.tf_frames import TF_MSG_TEXT
+    from ship_gnc_bag.tf_frames import TF_MSG_TEXT
 
     package = tmp_path / "ws" / "src" / "tf2_msgs"
     (package / "msg").mkdir(parents=True)
@@ -187,7 +187,7 @@ def test_report_of_rosbag2s_own_bag_gives_every_figure_of_ours(ros2, ros_env, tw
 
 
 def test_start_up_statuses_are_not_a_burst_at_t0(ros2, ros_env, two_bags):
-    from ship_gnc_bringup.bag_read import read_bag
+    from ship_gnc_bag.bag_read import read_bag
 
     for bag in two_bags:
         times = [t for _, t, _ in read_bag(bag, topics={"/diagnostics"})]

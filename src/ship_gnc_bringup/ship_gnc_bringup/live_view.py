@@ -29,9 +29,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
-from ship_gnc_bringup.bag_format import message_definition
-from ship_gnc_bringup.recorder_node import _offered, message_class
-from ship_gnc_bringup.tf_frames import (
+from ship_gnc_bag.bag_format import message_definition
+from ship_gnc_bag.recorder_node import _offered, message_class
+from ship_gnc_bag.tf_frames import (
     TF_STATIC_TOPIC,
     TF_TOPIC,
     TF_TYPE,
