@@ -46,11 +46,23 @@ from ship_mpc.qp_backends import solve_exact  # noqa: E402
 DEG = math.pi / 180.0
 
 
+def lti_settings(vessel, **overrides):
+    """The default controller on the thesis's vessel-parallel model with a set-point: the QP
+    that cvxpy, do-mpc and quadprog are built for here (the turning prediction's QP changes
+    every step, ship_mpc/rti_model.py)."""
+    return controller_settings(vessel, prediction="parallel", reference_mode="setpoint", **overrides)
+
+
 def record_run(vessel, references, steps_per_reference):
-    """(state, eta_ref_b, u_prev) of every step of the one closed loop with the default MPC."""
+    """(state, eta_ref_b, u_prev, increments the QP saw) of every step of one closed loop.
+
+    The increments are the controller's observer estimate (increment_observer): the QP of a
+    step is built from it, not from the measured increments in ``state[:9]``; a replay that
+    rebuilt the QP from the measured ones solved another problem than the controller (the
+    1.6-2.0 rate bounds between its first moves and quadprog's, issue 17)."""
     from dataclasses import replace
 
-    loop = fixed_reference_loop(vessel, controller_settings(vessel), references[0])
+    loop = fixed_reference_loop(vessel, lti_settings(vessel), references[0])
     mpc = loop.mpc.controller
     out = []
     for ref in references:
@@ -59,17 +71,22 @@ def record_run(vessel, references, steps_per_reference):
             u_prev = mpc.u_prev.copy()
             rec = loop.respond(loop.measure())
             nav = rec.answers[-1][1].nav
-            out.append((nav.state, nav.reference_b, u_prev))
+            obs = mpc.increments
+            seen = nav.state[:9].copy() if obs is None or obs.passthrough else obs._estimate.copy()
+            out.append((nav.state, nav.reference_b, u_prev, seen))
             loop.finish_step()
     return out
 
 
 def time_controller(vessel, solver, samples):
     """Step times (s), iterations and first moves of MpcController with ``solver``."""
-    mpc = MpcController(vessel, controller_settings(vessel, solver=solver))
+    mpc = MpcController(vessel, lti_settings(vessel, solver=solver))
     times, iters, moves = [], [], []
-    for state, ref_b, u_prev in samples:
+    for state, ref_b, u_prev, seen in samples:
         mpc.u_prev = u_prev.copy()
+        if mpc.increments is not None:  # replay the run's observer estimate, so the QP is the run's
+            mpc.increments.update = lambda measured, du, est=seen: est.copy()
+            mpc.increments.passthrough = False
         start = time.perf_counter()
         step = mpc.step(state, ref_b)
         times.append(time.perf_counter() - start)
@@ -80,7 +97,9 @@ def time_controller(vessel, solver, samples):
 
 def qp_vectors(mpc, samples):
     out = []
-    for state, ref_b, u_prev in samples:
+    for state, ref_b, u_prev, seen in samples:
+        state = state.copy()
+        state[:9] = seen
         x0 = mpc.initial_state(state)
         out.append((x0, mpc.qp.linear_term(x0, mpc.reference_vector(state, ref_b)), mpc.qp.row_upper(u_prev)))
     return out
@@ -150,7 +169,7 @@ def time_do_mpc(vessel, mpc, vectors, limit):
     controller.setup()
     ny = mpc.model.c.shape[0]
     times, moves = [], []
-    for (x0, _, _), (state, ref_b, u_prev) in zip(vectors[:limit], SAMPLES[:limit]):
+    for (x0, _, _), (state, ref_b, u_prev, *_) in zip(vectors[:limit], SAMPLES[:limit]):
         x_ref = np.concatenate([np.zeros(nx - ny), mpc.reference_vector(state, ref_b)])
         x_init = np.concatenate([x0 - x_ref, u_prev]).reshape(-1, 1)
         controller.x0 = x_init
@@ -272,10 +291,10 @@ def record_harbour_steps(overrides=None):
     out = []
     solve = ctrl.step
 
-    def recording(state, ref, limits=None):
+    def recording(state, ref, limits=None, reference=None):
         row = [state.copy(), ref.copy(), ctrl.u_prev.copy(), limits,
                None if ctrl._plan_eta is None else ctrl._plan_eta.copy()]
-        step = solve(state, ref, limits)
+        step = solve(state, ref, limits, reference)
         # the increments the QP started from (the increment observer's estimate of this step)
         observer = ctrl.increments
         row.append(state[:9].copy() if observer is None or observer.passthrough else observer._estimate.copy())
@@ -290,7 +309,7 @@ def record_harbour_steps(overrides=None):
 
 def time_constrained(vessel, solver, samples, with_limits=True):
     """Step times, iterations, first moves and the controller, replaying ``samples``."""
-    mpc = MpcController(vessel, controller_settings(vessel, solver=solver))
+    mpc = MpcController(vessel, lti_settings(vessel, solver=solver))
     times, iters, moves, qps, cpu = [], [], [], [], []
     for state, ref, u_prev, limits, plan_eta, increments in samples:
         mpc.u_prev, mpc._plan_eta = u_prev.copy(), plan_eta
@@ -319,9 +338,10 @@ def time_constrained(vessel, solver, samples, with_limits=True):
 
 def constrained_section(vessel, quick: bool) -> None:
     """Issue 9's QP targets: obstacle + speed rows, DAQP median/p99, ratio to do-mpc."""
-    samples, outcome = record_harbour_steps()
+    # the thesis's set-point on the parallel model: the QP the exact and do-mpc baselines are built for
+    samples, outcome = record_harbour_steps({"mpc": {"prediction": "parallel", "reference_mode": "setpoint"}})
     print(f"== constrained QP: South Harbour direct docking ({len(samples)} steps, {outcome}), "
-          f"corridor + speed rows")
+          f"corridor + speed rows, set-point and parallel prediction")
     results = {}
     for solver in ("daqp", "osqp"):
         times, iters, moves, mpc, qps = time_constrained(vessel, solver, samples)

@@ -66,7 +66,7 @@ def run_case(scenario: str, case: dict) -> dict:
             "fast_min_clear_m": float(clear[fast].min()) if fast.any() else math.nan,
             "arrival_mps": float(speed[near[0]]) if len(near) else math.nan,
             "sway_saturated": sway_sat, "energy_mj": energy / 1e6,
-            "slack_steps": dict(sim.mpc.slack_counts), "slack_while_feasible": sim.mpc.penalty_inexact,
+            "slack_steps": dict(sim.mpc.slack_counts), "iteration_limit": sim.mpc.hard_iteration_limit,
             "hard_infeasible": sim.mpc.hard_infeasible, "mpc_steps": sum(sim.mpc.status_counts.values())}
 
 
@@ -74,14 +74,14 @@ def main() -> None:
     study = load_yaml_file(STUDY)["sweep"]
     wanted = sys.argv[1:]
     print(f"{'case':58s} {'outcome':10s} {'t (s)':>6s} {'min clr':>8s} {'>1m/s':>7s} {'arrive':>7s} "
-          f"{'sway sat':>8s} {'E (MJ)':>7s}  slack steps / while feasible / infeasible")
+          f"{'sway sat':>8s} {'E (MJ)':>7s}  slack steps / hard iteration limit / infeasible")
     for case in study["cases"]:
         if wanted and not any(w in case["name"] for w in wanted):
             continue
         r = run_case(study["scenario"], case)
         print(f"{r['case']:58s} {r['outcome'].split(':')[0]:10s} {r['sim_s']:6.0f} {r['min_clear_m']:8.2f} "
               f"{r['fast_min_clear_m']:7.2f} {r['arrival_mps']:7.3f} {r['sway_saturated']:8.1%} "
-              f"{r['energy_mj']:7.0f}  {r['slack_steps']} / {r['slack_while_feasible']} / {r['hard_infeasible']}"
+              f"{r['energy_mj']:7.0f}  {r['slack_steps']} / {r['iteration_limit']} / {r['hard_infeasible']}"
               f"   [{r['mpc_steps']} steps, {r['wall_s']:.1f} s wall]", flush=True)
         if r["outcome"].startswith("aborted"):
             print(f"{'':58s} {r['outcome']}")

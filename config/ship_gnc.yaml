@@ -96,6 +96,11 @@ mpc:
     vessel: ropax_ferry
     formulation: integral_action     # integral_action (thesis 4.3, model 2.37) | plain (thesis 4.2, 2.36)
     sample_time_s: 10.0              # Ts; must equal the plant's step_period_s
+    prediction: turning              # turning: predicted positions rotated with the planned headings,
+                                     # linearised about the last plan (ship_mpc/rti_model.py, docs/mpc.md) |
+                                     # parallel: the thesis's vessel-parallel model (integral action only)
+    reference_mode: trajectory       # trajectory: track guidance/reference_path (poses at t_k + j Ts) |
+                                     # setpoint: the one reference pose of navigation/state (thesis)
     horizon_steps: 20                # N
     min_horizon_s: 40.0              # N is raised to cover at least this (braking under rate bounds)
     terminal_cost: riccati           # riccati (DARE) | weight; the thesis and plain presets use their own
@@ -220,6 +225,12 @@ guidance:
     reference_lead_s: 30.0           # lookahead: the carrot is min(lookahead_m, speed limit * this) ahead;
                                      # measured: the MPC closes an error e at ~e / 33 s (80 m -> 2.4 m/s);
                                      # 30 s keeps the ship ~10 % under the limit
+    trajectory:                      # guidance/reference_path: the intended poses over the MPC's horizon
+      step_s: 10.0                   # spacing in time (s): the MPC's Ts
+      horizon_s: 200.0               # time covered after t_k (s): at least the MPC's N Ts
+      acceleration_mps2: 0.01        # largest gain of speed along the route (m/s^2), from the ship's speed.
+                                     # Estimate: 7 % of the ferry's full-ahead 4 MN over its mass with surge
+                                     # added mass (2.8e7 kg: 0.14 m/s^2), so the plan never outruns the ship
     time_limit_factor: 2.0           # no limits.time_s in the scenario: limit = factor * (schedule time + hold).
                                      # Estimate: the schedule leaves out turns and speeding up; 229 docked
                                      # generated-harbour runs (calm, current, noise, wind) took 1.32x it

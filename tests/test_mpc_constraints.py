@@ -20,6 +20,13 @@ from ship_plant.model import ShipModel
 from ship_plant.simulator import PlantSimulator
 
 DEG = math.pi / 180.0
+
+
+def lti_settings(vessel, **overrides):
+    """The stack's settings on the thesis's vessel-parallel prediction with a set-point: the QP
+    built once, which these tests compare with independent formulations (the turning
+    prediction's own tests: tests/test_mpc_turning.py)."""
+    return controller_settings(vessel, **{"prediction": "parallel", "reference_mode": "setpoint", **overrides})
 # a wall across the bow 450 m ahead (vessel-parallel frame: x forward, y starboard) in a wide box
 WALL_AHEAD = np.array([[-400.0, -300.0], [450.0, -300.0], [450.0, 300.0], [-400.0, 300.0]])
 
@@ -52,7 +59,7 @@ def documented_cost(mpc: MpcController, w: np.ndarray, eps: float) -> float:
 def test_qp_objective_is_half_the_documented_cost_including_the_slack(ferry):
     """0.5 z'Hz + f'z is the documented cost times one constant for every z, the slack's
     linear term included (it was doubled against the docstring before issue 9)."""
-    mpc = MpcController(ferry, controller_settings(ferry))
+    mpc = MpcController(ferry, lti_settings(ferry))
     qp = mpc.qp
     thrust = qp.group("thrust").slack_index
     rng = np.random.default_rng(3)
@@ -69,7 +76,7 @@ def test_qp_objective_is_half_the_documented_cost_including_the_slack(ferry):
 
 def recorded_states(ferry, steps: int = 150):
     """(state, reference) of a closed loop pushed hard against the thrust bounds."""
-    mpc = MpcController(ferry, controller_settings(ferry))
+    mpc = MpcController(ferry, lti_settings(ferry))
     sim = PlantSimulator(ShipModel(ferry), 0.1, np.zeros(9))
     gen = StateGenerator()
     targets = [np.array([400.0 * k, 150.0 * (k % 2), 20.0 * k * DEG]) for k in range(1, 6)]
@@ -86,7 +93,7 @@ def recorded_states(ferry, steps: int = 150):
 def test_default_penalty_is_exact_over_a_run_pressing_the_thrust_bounds(ferry):
     """With the default weights and no re-solve, the soft QP's slack is zero in every step
     of the run (the hard problem is always feasible there) and its solution is the hard one."""
-    mpc = MpcController(ferry, controller_settings(ferry))
+    mpc = MpcController(ferry, lti_settings(ferry))
     qp, hard_box = mpc.qp, hard_box_upper(mpc.qp)
     pressed = 0
     for state, ref, u_prev in recorded_states(ferry):
@@ -102,24 +109,20 @@ def test_default_penalty_is_exact_over_a_run_pressing_the_thrust_bounds(ferry):
     assert pressed > 5, "the run must press the thrust bounds"
 
 
-def test_a_too_small_penalty_is_detected_resolved_hard_and_raised(ferry):
-    """The exact-penalty check: with a linear weight far below the multipliers a slack comes
-    back although the hard problem is feasible; the controller uses the hard solution
-    (slack zero, counted) and lifts the weight, so later steps need no re-solve."""
-    weak = controller_settings(ferry, **{"scaled.slack_linear": 1.0, "scaled.slack_quadratic": 1.0})
+def test_a_too_small_penalty_never_shows_while_the_hard_problem_is_feasible(ferry):
+    """Exact by construction (issue 17): the hard problem is solved first, so even a linear
+    weight far below the multipliers never lets a slack through on a feasible step, and the
+    weights stay as configured (no ratchet across steps)."""
+    weak = lti_settings(ferry, **{"scaled.slack_linear": 1.0, "scaled.slack_quadratic": 1.0})
     mpc = MpcController(ferry, weak)
-    inexact, steps = 0, recorded_states(ferry)
-    for state, ref, u_prev in steps:
+    weights = mpc.f_const.copy()
+    for state, ref, u_prev in recorded_states(ferry):
         mpc.u_prev = u_prev
         step = mpc.step(state, ref)
         assert step.status == "optimal"
         assert max(step.slacks.values()) <= 1e-9  # the hard problem is feasible in every step here
-        inexact += int(step.penalty_inexact)
-    assert inexact >= 1
-    raised = mpc.f_const[mpc.qp.group("thrust").slack_index]
-    assert raised > mpc.qp.f_const[mpc.qp.group("thrust").slack_index]
-    again = sum(int(MpcController.step(mpc, s, r).penalty_inexact) for s, r, _ in steps[:40])
-    assert again < inexact
+        assert not step.hard_infeasible and not step.hard_iteration_limit
+    assert np.array_equal(mpc.f_const, weights)
 
 
 def bow_crossing(mpc: MpcController, step, normals, offsets) -> float:
@@ -134,8 +137,8 @@ def test_constrained_controller_keeps_the_hull_out_of_a_half_plane_the_unconstra
     wall by the margin (after one step the rows are linearised at the plan's own headings)."""
     normals, offsets = half_planes(WALL_AHEAD)
     state, ref = moving_state(ferry, 4.0), np.array([900.0, 0.0, 0.0])
-    free = MpcController(ferry, controller_settings(ferry)).step(state, ref)
-    mpc = MpcController(ferry, controller_settings(ferry))
+    free = MpcController(ferry, lti_settings(ferry)).step(state, ref)
+    mpc = MpcController(ferry, lti_settings(ferry))
     assert bow_crossing(mpc, free, normals, offsets) > 50.0
     limits = StepLimits(normals, offsets)
     mpc.step(state, ref, limits)
@@ -147,9 +150,9 @@ def test_constrained_controller_keeps_the_hull_out_of_a_half_plane_the_unconstra
 
 
 def test_speed_rows_bound_predicted_surge_and_sway(ferry):
-    mpc = MpcController(ferry, controller_settings(ferry))
+    mpc = MpcController(ferry, lti_settings(ferry))
     state, ref = moving_state(ferry, 0.5), np.array([2000.0, 300.0, 0.0])
-    free = MpcController(ferry, controller_settings(ferry)).step(state, ref)
+    free = MpcController(ferry, lti_settings(ferry)).step(state, ref)
     nu_free = (free.x0 @ mpc.qp.nu_x0.T + mpc.qp.nu_w @ free.z).reshape(-1, 3)[:, :2] + state[12:14]
     assert np.max(np.abs(nu_free[:, 0])) > 1.5
     step = mpc.step(state, ref, StepLimits(speed_limit_mps=(1.5, 0.2)))
@@ -283,7 +286,7 @@ def test_condensed_qp_matches_an_independent_direct_formulation(ferry, wall_m):
     box[1:3, 0] = wall_m
     normals, offsets = half_planes(box)
     limits = StepLimits(normals, offsets)
-    mpc = MpcController(ferry, controller_settings(ferry, **{"constraints.obstacle.slack_linear_per_m": 1e6,
+    mpc = MpcController(ferry, lti_settings(ferry, **{"constraints.obstacle.slack_linear_per_m": 1e6,
                                                              "constraints.obstacle.slack_quadratic_per_m2": 1e4}))
     state, ref = moving_state(ferry, 4.0), np.array([900.0, 30.0, 5.0 * DEG])
     u_prev = np.array([3.5e6, 0.0, 0.0])

@@ -82,7 +82,9 @@ def recorded_qps(ferry, solver):
 
     Returns the controller and, per step, (f, row upper bounds, first move of the backend).
     """
-    loop = fixed_reference_loop(ferry, controller_settings(ferry, solver=solver), FAR_REFERENCE,
+    # the parallel prediction with a set-point: the QP built once, which linear_term rebuilds here
+    settings = controller_settings(ferry, solver=solver, prediction="parallel", reference_mode="setpoint")
+    loop = fixed_reference_loop(ferry, settings, FAR_REFERENCE,
                                 disturbances=DisturbanceSettings(bias_ned=np.array([1e6, 1e5, 1e5])))
     mpc = loop.mpc.controller
     out = []
@@ -170,6 +172,9 @@ def test_failed_solves_shift_the_plan_then_command_zero(ferry):
         def solve(self, f, upper, obstacle_rows=None, hard=False):
             from ship_mpc.qp_backends import QpSolution
             return QpSolution(np.full(mpc.qp.nz, np.nan), False, "forced failure", 0, 0.0)
+
+        def set_inputs_hessian(self, h_inputs):
+            pass
 
     mpc.backend = Failing()
     first = mpc.step(state, np.array([50.0, 0.0, 0.0]))

@@ -44,6 +44,14 @@ def wire_pose(eta: np.ndarray) -> np.ndarray:
     return frames.pose_enu_to_ned(x, y, frames.quaternion_xyzw_to_yaw(qx, qy, qz, qw))
 
 
+def wire_path(etas: np.ndarray) -> np.ndarray:
+    """Finite poses ``[N, E, psi]`` (n, 3) after a nav_msgs/Path: :func:`wire_pose` per pose, in
+    its arithmetic (north and east only swap places, exact; the heading goes through a quaternion)."""
+    psi = [frames.enu_yaw_to_ned_heading(frames.quaternion_xyzw_to_yaw(
+        *frames.yaw_to_quaternion_xyzw(frames.ned_heading_to_enu_yaw(p)))) for p in etas[:, 2].tolist()]
+    return np.column_stack([etas[:, 0], etas[:, 1], psi])
+
+
 def wire_body(vec_frd: np.ndarray) -> np.ndarray:
     """A body vector (FRD) after a Twist/Wrench message (FLU, float64 fields) and back:
     ``flu_to_frd(frd_to_flu(v))``.  The reflection negates two components twice, and IEEE
@@ -75,6 +83,7 @@ class ControlLoop:
         self.berth_psi_ned = berth_psi_ned  # for the thrust need (the MPC node reads it from guidance/route)
         self.corridor: Stamped | None = None  # guidance/corridor as the MPC node last received it
         self._speed_limit: Stamped | None = None  # guidance/speed_limit likewise
+        self._reference_path: Stamped | None = None  # guidance/reference_path likewise
         self._corridor_sent: np.ndarray | None = None  # the last corridor array decoded, and its decoding
         self._corridor_wired = np.zeros((0, 2))
         self._need_sent_ns: int | None = None  # the stamp of the last mpc/thrust_need handed to guidance
@@ -109,7 +118,8 @@ class ControlLoop:
             if nav_out is None:
                 continue
             rec.navigation.append(nav_out)
-            answer = self.mpc.step(MpcInput(nav_out.nav, self.corridor, self._speed_limit, self.berth_psi_ned), t)
+            answer = self.mpc.step(MpcInput(nav_out.nav, self.corridor, self._speed_limit, self.berth_psi_ned,
+                                            self._reference_path), t)
             if answer is None:
                 continue
             rec.answers.append((answer, nav_out))
@@ -124,6 +134,9 @@ class ControlLoop:
         if safety is not None and safety.settings.corridor_enabled:  # Point32 on the wire: float32
             self.corridor = Stamped(t, self._wire_corridor(self.guidance.last_corridor))
         self._speed_limit = Stamped(t, np.array(ref.speed_limit_mps, dtype=float))
+        if ref.path_ned is not None:  # each pose through a PoseStamped, its time from its own stamp
+            times = [j * ref.path_step_ns / NS for j in range(len(ref.path_ned))]
+            self._reference_path = Stamped(t, np.column_stack([times, wire_path(ref.path_ned)]))
 
     def _wire_corridor(self, corridor: np.ndarray | None) -> np.ndarray:
         """The corridor's vertices as the MPC node decodes them (float32 points), read-only; a

@@ -600,8 +600,10 @@ class _DirectBag:
                 if np.all(np.isfinite(poses)):
                     if self._path_msg is None:
                         self._path_msg = PathMsg()
-                    self._write("/mpc/predicted_path", conv.update_path_msg(self._path_msg, poses, answer.stamp_ns,
-                                                                            sim.map_frame), answer.stamp_ns)
+                    step_ns = round(sim.controller.settings.sample_time_s * 1e9)  # pose j at t_k + (j + 1) Ts
+                    self._write("/mpc/predicted_path", conv.timed_path_to_msg(self._path_msg, poses, answer.stamp_ns,
+                                                                              step_ns, sim.map_frame, 1),
+                                answer.stamp_ns)
 
     def corridor(self, corridor: Stamped) -> None:
         from ship_gnc_common import ros_conversions as conv

@@ -71,7 +71,9 @@ def step_tests(vessel: Vessel, duration_s: float) -> list[StepRow]:
     """Thesis 4.2 and 4.3 on ``vessel`` plus the default controller."""
     variants = {
         "plain (thesis 4.2)": controller_settings(vessel, formulation="plain"),
-        "integral action, thesis weights": controller_settings(vessel, weights_preset="thesis"),
+        # the thesis's controller: its weights, its set-point and its vessel-parallel prediction
+        "integral action, thesis weights": controller_settings(vessel, weights_preset="thesis", prediction="parallel",
+                                                               reference_mode="setpoint"),
         "integral action, scaled (default)": controller_settings(vessel),
     }
     return [step_row(name, simulate(vessel, s, STEP_REFERENCE, duration_s)) for name, s in variants.items()]

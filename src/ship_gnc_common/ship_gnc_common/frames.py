@@ -48,6 +48,13 @@ def pose_enu_to_ned(x_east_m: float, y_north_m: float, yaw_enu_rad: float) -> np
     return np.array([y_north_m, x_east_m, enu_yaw_to_ned_heading(yaw_enu_rad)])
 
 
+def poses_enu_to_ned(poses_enu: np.ndarray) -> np.ndarray:
+    """(n, 3) ROS map poses ``[x east, y north, yaw]`` to ``[N, E, psi]``, headings kept continuous
+    (not wrapped: a sequence turning through north stays a smooth sequence)."""
+    p = np.asarray(poses_enu, dtype=float)
+    return np.column_stack([p[:, 1], p[:, 0], 0.5 * np.pi - p[:, 2]])
+
+
 def pose_ned_to_enu(eta: np.ndarray) -> tuple[float, float, float]:
     """Fossen ``eta = [N, E, psi]`` to ROS map pose ``(x east, y north, yaw)``."""
     north, east, psi = eta.tolist() if isinstance(eta, np.ndarray) else eta  # tolist: no numpy scalars

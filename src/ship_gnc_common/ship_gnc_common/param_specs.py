@@ -215,6 +215,11 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "formulation": _s("integral_action (thesis 4.3, model 2.37) or plain (thesis 4.2, model 2.36)",
                           "integral_action", "plain"),
         "sample_time_s": _pos("s", "Ts of the prediction model; must equal the plant's step_period_s"),
+        "prediction": _s("turning: positions rotated with the planned headings, linearised about the last plan "
+                         "(ship_mpc/rti_model.py); parallel: the thesis's vessel-parallel model (integral action only)",
+                         "turning", "parallel"),
+        "reference_mode": _s("trajectory: track guidance/reference_path over the horizon; setpoint: hold the "
+                             "navigation state's one reference pose (the thesis)", "trajectory", "setpoint"),
         "horizon_steps": _i("prediction horizon N (raised to cover min_horizon_s)", 1, 10_000, "steps"),
         "min_horizon_s": _nonneg("s", "the horizon covers at least this (braking under the rate bounds)"),
         "terminal_cost": _s("riccati (DARE) or weight", "riccati", "weight"),
@@ -319,6 +324,10 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "reference_mode": _s("waypoint: the active waypoint (thesis); lookahead: a point ahead on the leg",
                              "waypoint", "lookahead"),
         "lookahead_m": _nonneg("m", "lookahead mode: distance of the reference point ahead on the leg", live=True),
+        "trajectory.step_s": _pos("s", "guidance/reference_path: spacing of its poses in time (the MPC's Ts)"),
+        "trajectory.horizon_s": _pos("s", "guidance/reference_path: time covered after t_k (>= the MPC's N Ts)"),
+        "trajectory.acceleration_mps2": _pos("m/s^2", "guidance/reference_path: largest gain of speed along "
+                                                   "the route, from the ship's present speed"),
         "reference_lead_s": _nonneg("s", "lookahead: the reference is min(lookahead_m, speed limit * this) ahead"),
         "time_limit_factor": _f("-", "no limits.time_s in the scenario: limit = factor * (schedule time + hold)",
                                 1.0),

@@ -152,6 +152,27 @@ def update_path_msg(msg: Path, etas: np.ndarray, stamp_ns: int, frame_id: str) -
     return msg
 
 
+def timed_path_to_msg(msg: Path, etas: np.ndarray, stamp_ns: int, step_ns: int, frame_id: str,
+                      first_step: int = 0) -> Path:
+    """Poses ``[N, E, psi]`` (NED) at ``stamp_ns + (first_step + j) step_ns`` as a nav_msgs/Path in
+    ENU ``frame_id`` stamped ``stamp_ns``, each pose stamped with its own time
+    (``guidance/reference_path`` from j = 0, ``mpc/predicted_path`` from 1); ``msg`` and its poses are reused."""
+    _stamped(msg, stamp_ns, frame_id)
+    if len(msg.poses) != len(etas):
+        msg.poses = [PoseStamped() for _ in etas]
+    for j, (pose, eta) in enumerate(zip(msg.poses, etas)):
+        _stamped(pose, stamp_ns + (first_step + j) * step_ns, frame_id)
+        _fill_pose(pose.pose, eta)
+    return msg
+
+
+def timed_path_from_msg(msg: Path) -> np.ndarray:
+    """(n, 4): each pose's time after the header stamp (s), then ``[N, E, psi]`` (NaN stays NaN)."""
+    start = stamp_to_ns(msg.header.stamp)
+    rows = [[(stamp_to_ns(p.header.stamp) - start) / 1e9, *pose_from_msg(p)] for p in msg.poses]
+    return np.array(rows, dtype=float).reshape(-1, 4)
+
+
 def diagnostics_msg(name: str, level: int, message: str, hardware_id: str, values: dict[str, str],
                     stamp) -> DiagnosticArray:
     """One-status DiagnosticArray with ``values`` as key/value pairs, stamped ``stamp``."""

@@ -25,9 +25,12 @@ GUIDANCE_SPEED_LIMIT = "guidance/speed_limit"  # geometry_msgs/TwistStamped, bas
 GUIDANCE_CORRIDOR = "guidance/corridor"  # geometry_msgs/PolygonStamped, map, stamped t_k: convex free
 # water around the ship and its route ahead (TEAM contract 5)
 
+GUIDANCE_REFERENCE_PATH = "guidance/reference_path"  # nav_msgs/Path, map, stamped t_k: the intended poses
+# over the MPC's horizon, each stamped with its own time t_k + j Ts (contract 8)
+
 NAVIGATION_STATE = "navigation/state"  # std_msgs/Float64MultiArray, layout in nav_state.py
 NAVIGATION_ODOM = "navigation/odom"  # nav_msgs/Odometry, map -> base_link, estimate
 
-MPC_PREDICTED_PATH = "mpc/predicted_path"  # nav_msgs/Path, map
+MPC_PREDICTED_PATH = "mpc/predicted_path"  # nav_msgs/Path, map, stamped t_k; pose j stamped t_k + (j + 1) Ts
 MPC_THRUST_NEED = "mpc/thrust_need"  # geometry_msgs/WrenchStamped, base_link at the berth heading (FLU),
 # stamped t_k: thrust needed to hold the berth under the present disturbance (TEAM contract 6)

@@ -33,6 +33,7 @@ from ship_gnc_common.topics import (
     GUIDANCE_MARKERS,
     GUIDANCE_MISSION_STATE,
     GUIDANCE_REFERENCE,
+    GUIDANCE_REFERENCE_PATH,
     GUIDANCE_ROUTE,
     GUIDANCE_SPEED_LIMIT,
     MPC_THRUST_NEED,
@@ -107,6 +108,8 @@ class GuidanceNode(Node):
         self.reference_pub = self.create_publisher(PoseStamped, GUIDANCE_REFERENCE, qos)
         self.speed_limit_pub = self.create_publisher(TwistStamped, GUIDANCE_SPEED_LIMIT, qos)
         self.corridor_pub = self.create_publisher(PolygonStamped, GUIDANCE_CORRIDOR, qos)
+        self.reference_path_pub = self.create_publisher(Path, GUIDANCE_REFERENCE_PATH, qos)
+        self._reference_path_msg = Path()  # reused: 21 poses built anew each step cost more than the rest
         self.route_pub = self.create_publisher(Path, GUIDANCE_ROUTE, latched)
         self.markers_pub = self.create_publisher(MarkerArray, GUIDANCE_MARKERS, latched)
         self.mission_pub = self.create_publisher(DiagnosticArray, GUIDANCE_MISSION_STATE, latched)
@@ -165,6 +168,9 @@ class GuidanceNode(Node):
             vertices = self.block.last_corridor if self.block.last_corridor is not None else np.zeros((0, 2))
             self.corridor_pub.publish(conv.polygon_to_msg(vertices, out.stamp_ns, self.cfg.map_frame))
         self.speed_limit_pub.publish(speed_limit_msg(out.speed_limit_mps, out.stamp_ns, self.block.base_frame))
+        if out.path_ned is not None:  # before the reference too: the MPC's step takes it with the corridor
+            self.reference_path_pub.publish(conv.timed_path_to_msg(self._reference_path_msg, out.path_ned,
+                                                                   out.stamp_ns, out.path_step_ns, self.cfg.map_frame))
         self.reference_pub.publish(conv.pose_to_msg(out.eta_ref, out.stamp_ns, self.cfg.map_frame))
         if out.switched:
             wp = self.block.switcher.active_waypoint

@@ -32,6 +32,7 @@ import numpy as np
 from ship_gnc_common import frames
 from ship_gnc_common.stamps import NS_PER_S, StampCheck, all_finite, finite_diagnostics
 from ship_guidance.mission import Mission
+from ship_guidance.reference_trajectory import ReferenceTrajectory
 from ship_guidance.safety import SafetyMonitor
 from ship_guidance.switcher import lookahead_reference
 
@@ -80,6 +81,8 @@ class ReferenceOutput:
     repeat: bool = False  # the answer to a repeated stamp (nothing advanced)
     switched: bool = False  # the active waypoint changed on this step
     speed_limit_mps: tuple[float, float] = (math.inf, math.inf)  # |surge|, |sway| (contract 4)
+    path_ned: np.ndarray | None = None  # guidance/reference_path: (steps + 1, 3) poses NED at t_k + j step_s
+    path_step_ns: int = 0  # their spacing in time
 
 
 @dataclass
@@ -103,13 +106,18 @@ class GuidanceBlock:
         self.last_pose: tuple[float, float, float] = (float(start[0]), float(start[1]), float(start[2]))
         self.mission_state = MissionState(UNDERWAY, 0, "on the route")
         self.last_corridor: np.ndarray | None = None  # vertices (ENU) of this step's corridor
+        self.trajectory = ReferenceTrajectory(self.mission.speed_schedule, self.mission.route.waypoints,
+                                              self.cfg.trajectory)
+        self._path_step_ns = round(self.cfg.trajectory.step_s * NS_PER_S)
+        self._speed_mps = 0.0  # the ship's speed over ground at the last twist (the trajectory starts from it)
 
     # --- inputs -------------------------------------------------------------------------
     def step_pose(self, pose: PoseInput, now_ns: int | None) -> ReferenceOutput | None:
         """The reference for ``pose``'s step, or None when the pose is rejected (counted)."""
         if pose.stamp_ns == self.last_stamp_ns and self.last_reference is not None:
-            return ReferenceOutput(self.last_reference.stamp_ns, self.last_reference.eta_ref, repeat=True,
-                                   speed_limit_mps=self.last_reference.speed_limit_mps)
+            last = self.last_reference
+            return ReferenceOutput(last.stamp_ns, last.eta_ref, repeat=True, speed_limit_mps=last.speed_limit_mps,
+                                   path_ned=last.path_ned, path_step_ns=last.path_step_ns)
         reason = self._stamps.check(pose.stamp_ns, self.last_stamp_ns, now_ns)
         if reason is None and not all_finite(pose.eta):
             reason = "non_finite"
@@ -142,7 +150,16 @@ class GuidanceBlock:
         if not all_finite(speed_limit):  # output guard: the schedule is finite by construction
             self.non_finite_outputs += 1
             speed_limit = (self.cfg.speed.arrival_mps, self.cfg.speed.arrival_mps)
-        out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched, speed_limit_mps=speed_limit)
+        if aborted is not None:
+            path = np.tile(frames.pose_enu_to_ned(*aborted.stand_off), (self.trajectory.steps + 1, 1))
+        else:
+            enu = self.trajectory.poses(along, self.switcher.active, self._speed_mps)
+            path = frames.poses_enu_to_ned(enu)
+        if not all_finite(path):  # output guard: the set-point held instead
+            self.non_finite_outputs += 1
+            path = np.tile(eta_ref, (self.trajectory.steps + 1, 1))
+        out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched, speed_limit_mps=speed_limit,
+                              path_ned=path, path_step_ns=self._path_step_ns)
         self.last_stamp_ns, self.last_reference, self.last_pose = pose.stamp_ns, out, (x, y, yaw)
         return out
 
@@ -159,6 +176,7 @@ class GuidanceBlock:
             self.rejected["twist_wrong_frame"] += 1
             return None
         x, y, yaw = self.last_pose
+        self._speed_mps = math.hypot(twist.nu[0], twist.nu[1])
         was_docked = self.switcher.docked
         self.switcher.check_docked(twist.stamp_ns / NS_PER_S, x, y, yaw, math.hypot(twist.nu[0], twist.nu[1]))
         if self.switcher.docked and not was_docked:

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.param_checks import ParamChecks
 from ship_gnc_common.stack_config import ParamValue
+from ship_guidance.reference_trajectory import TrajectorySettings
 from ship_guidance.speed_schedule import SpeedScheduleSettings
 from ship_guidance.switcher import DockingCriterion
 from ship_guidance.voronoi_planner import APPROACH_MODES, PlannerSettings
@@ -35,6 +36,7 @@ class GuidanceSettings:
     time_limit_factor: float = 2.0  # config/ship_gnc.yaml gives the default and why
     line_up_position_tolerance_m: float = 5.0
     line_up_yaw_tolerance_rad: float = math.radians(3.0)
+    trajectory: TrajectorySettings = TrajectorySettings()  # guidance/reference_path
 
 
 def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, length_m: float = 0.0) -> PlannerSettings:
@@ -107,6 +109,10 @@ def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings
             raise ConfigError(source, "lookahead_m", "must be >= 0")
         checks = ParamChecks(p, source)
         speed = speed_settings(checks)
+        trajectory = TrajectorySettings(checks.positive("trajectory.step_s"), checks.positive("trajectory.horizon_s"),
+                                        checks.positive("trajectory.acceleration_mps2"))
+        if trajectory.horizon_s < trajectory.step_s:
+            raise ConfigError(source, "trajectory.horizon_s", "must be >= trajectory.step_s")
         if not checks.positive("time_limit_factor") >= 1.0:
             raise ConfigError(source, "time_limit_factor", "must be >= 1 (the limit covers the schedule's time)")
         return GuidanceSettings(scenario=str(p["scenario"]), map_frame=str(p["map_frame"]),
@@ -117,6 +123,6 @@ def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings
                                 reference_mode=str(p["reference_mode"]), lookahead_m=float(p["lookahead_m"]),
                                 diagnostics_period_s=float(p["diagnostics_period_s"]),
                                 log_throttle_s=float(p["log_throttle_s"]), position_tolerances_m=position,
-                                yaw_tolerances_rad=yaw, docking=docking)
+                                yaw_tolerances_rad=yaw, docking=docking, trajectory=trajectory)
     except KeyError as exc:
         raise ConfigError(source, str(exc.args[0]), "missing parameter") from None

@@ -10,12 +10,13 @@ Optional per-step limits (:class:`StepLimits`): a convex corridor of free water 
 in the vessel-parallel frame) that the predicted hull corners must keep inside, and a speed
 limit on predicted surge and sway; both soft with their own slack.
 
-Exact penalty, checked every step: a slack is only allowed when the hard problem (all
-slacks zero) is infeasible.  When a solve returns a slack, the hard problem is solved too;
-if it is feasible, its solution is used, the step is counted as ``penalty_inexact`` and the
-offending group's linear weight is raised above twice the l1 norm of the hard problem's
-multipliers of its rows (the exact-penalty threshold, computed); if not, the soft solution
-stands and the step counts as ``infeasible``.
+Exact by construction: the hard problem (every slack fixed at zero) is solved first, and
+its solution is the step's whenever it has one, so a slack can only come back on a step whose
+hard problem has none.  Only then (the solver proved it infeasible, or stopped at its
+iteration limit: counted apart, feasibility unknown) is the soft problem solved; its slack
+weights shape that compromise alone and never change (no ratchet across steps).  This is
+the exact-penalty property without needing a weight above the multipliers: the soft
+problem is only ever asked where no weight could have made its slack zero.
 """
 
 from __future__ import annotations
@@ -32,12 +33,15 @@ from ship_mpc.condensed_qp import INACTIVE_ROW, QpData, build_qp
 from ship_mpc.increment_observer import IncrementObserver
 from ship_mpc.linear_model import DiscreteModel, integral_action, plain_model, thruster_model
 from ship_mpc.qp_backends import QpBackend, QpSolution, make_backend
+from ship_mpc.rti_model import TurnedPrediction, TurningPrediction
 
 FORMULATIONS = ("integral_action", "plain")
 OBSTACLE_ROW_TOLERANCE_M = 1e-7  # a relaxed solution this close to every obstacle row satisfies them
 TERMINAL_COSTS = ("riccati", "weight")
 OUTPUT_SETS = ("pose", "full")  # integral action tracks y = eta (3) or, as the thesis, y = x (9)
 OUTPUT_MATRICES = {"pose": np.hstack([np.eye(3), np.zeros((3, 6))]), "full": np.eye(9)}
+PREDICTIONS = ("turning", "parallel")  # positions rotated with the planned headings (rti_model) | thesis
+REFERENCE_MODES = ("trajectory", "setpoint")  # guidance's poses over the horizon | one pose held (thesis)
 
 
 @dataclass(frozen=True)
@@ -73,6 +77,8 @@ class MpcSettings:
     slack_tolerance: float = 1e-9  # a slack above this is a violation to be checked
     increment_gains: tuple[float, float, float] = (1.0, 1.0, 1.0)  # observer of dx (pose, velocity,
     # thrust increments; 1: measured, the thesis): see increment_observer
+    prediction: str = "parallel"  # turning (rti_model, integral action only) | parallel (thesis 2.37)
+    reference_mode: str = "setpoint"  # trajectory (guidance/reference_path) | setpoint (one pose, thesis)
 
 
 @dataclass(frozen=True)
@@ -103,8 +109,9 @@ class MpcStep:
     x0: np.ndarray | None = None  # the QP's initial state and solution, for predicted_eta()
     z: np.ndarray | None = None
     slacks: dict[str, float] = field(default_factory=dict)  # every soft group's slack
-    penalty_inexact: bool = False  # a slack came back although the hard problem was feasible
-    hard_infeasible: bool = False  # the hard problem had no solution: the slack stands
+    hard_infeasible: bool = False  # the hard problem had no solution: the soft one answered
+    hard_iteration_limit: bool = False  # the hard solve stopped at the iteration limit: the soft one answered
+    prediction: TurnedPrediction | None = None  # the turned pose maps of this step (turning prediction)
 
 
 def validate(settings: MpcSettings) -> list[tuple[str, str]]:
@@ -139,6 +146,15 @@ def validate(settings: MpcSettings) -> list[tuple[str, str]]:
         problems.append(("u_min", "thrust bounds: min must be below max"))
     if np.any(np.asarray(s.du_max) <= 0.0):
         problems.append(("du_max", "input-rate bounds must be > 0 (min < max)"))
+    if s.prediction not in PREDICTIONS:
+        problems.append(("prediction", f"must be one of {PREDICTIONS}"))
+    elif s.prediction == "turning" and s.formulation != "integral_action":
+        problems.append(("prediction", "turning needs formulation integral_action (the plain form has no "
+                                       "velocity-form pose rows to turn); use parallel"))
+    if s.reference_mode not in REFERENCE_MODES:
+        problems.append(("reference_mode", f"must be one of {REFERENCE_MODES}"))
+    elif s.reference_mode == "trajectory" and s.formulation != "integral_action":
+        problems.append(("reference_mode", "trajectory needs formulation integral_action; use setpoint"))
     if s.max_failures < 1:
         problems.append(("max_failures", "must be >= 1"))
     for name in ("speed_slack", "obstacle_slack"):
@@ -197,9 +213,17 @@ class MpcController:
                                    obstacle_slack=s.obstacle_slack, pose_index=self.model.nx - ny,
                                    nu_index=3)
         self.p_terminal = p_terminal
+        self.turning: TurningPrediction | None = None
+        self._guide: tuple[np.ndarray, np.ndarray] | None = None  # last plan's headings and displacements
+        self._turns = s.prediction == "turning"
+        if self.rate_form and (self._turns or s.reference_mode == "trajectory"):
+            # a trajectory on the parallel model: the same maps with a zero guide (the LTI prediction)
+            self.turning = TurningPrediction(self.qp, q_stage, p_terminal, r_in, self.model.nx - ny)
+            self._x_ref_map = x_ref_map
+            self._pose_w_nz = np.zeros((self.qp.horizon, 3, self.qp.nz))
         self.backend: QpBackend = make_backend(s.solver, self.qp, s.solver_settings)
         self._fold_linear_term()
-        self.f_const = self.qp.f_const.copy()  # slack weights; raised when a penalty proves inexact
+        self.f_const = self.qp.f_const.copy()  # the slacks' linear weights (constant)
         self.u_prev = np.zeros(3)
         self._plan: np.ndarray | None = None  # last accepted v sequence (N x 3)
         self._plan_eta: np.ndarray | None = None  # its predicted poses (N x 3), vessel-parallel
@@ -229,6 +253,7 @@ class MpcController:
             self.increments.reset()
         self._plan = None
         self._plan_eta = None
+        self._guide = None
         self.failures = 0
 
     def reference_vector(self, state: np.ndarray, eta_ref_b: np.ndarray) -> np.ndarray:
@@ -251,8 +276,13 @@ class MpcController:
             return np.concatenate([state[:9], OUTPUT_MATRICES[self.settings.output_set] @ state[9:18]])
         return state[9:15]
 
-    def step(self, state: np.ndarray, eta_ref_b: np.ndarray, limits: StepLimits | None = None) -> MpcStep:
-        """One control step from the navigation block's 18-element state."""
+    def step(self, state: np.ndarray, eta_ref_b: np.ndarray, limits: StepLimits | None = None,
+             reference: np.ndarray | None = None) -> MpcStep:
+        """One control step from the navigation block's 18-element state.
+
+        ``reference``: the intended poses ``[x, y, psi]`` (N + 1, 3, vessel-parallel frame of
+        this step, headings continuous) at ``t_k + j Ts``, j = 0..N (guidance/reference_path);
+        None: ``eta_ref_b`` held over the horizon (the thesis's set-point)."""
         state = np.asarray(state, dtype=float)
         eta_ref_b = np.asarray(eta_ref_b, dtype=float)
         if state.shape != (18,) or eta_ref_b.shape != (3,):
@@ -266,25 +296,42 @@ class MpcController:
             state = state.copy()
             state[:9] = self.increments.update(measured[:9], self._du_applied)
         x0 = self._x0_of_state @ state
-        # f = F x0 + G r + f_c with x0 and r linear in (state, reference): F and G folded into
-        # two constant maps in __init__, so a step costs two products (see _fold_linear_term)
-        f = self._f_of_state @ state + self._f_of_ref @ eta_ref_b + self.f_const
+        if self._turns:
+            # the turned model's displacements are the body's over a step; the state's is the
+            # last step's in this step's axes, turned by half the step's heading change from it
+            half = 0.5 * float(x0[2])
+            c, s_ = math.cos(half), math.sin(half)
+            x0[0], x0[1] = c * x0[0] - s_ * x0[1], s_ * x0[0] + c * x0[1]
+        pred = None
+        if self.turning is not None:
+            if reference is not None and (reference.shape != (self.qp.horizon + 1, 3)
+                                          or not math.isfinite(float(reference.sum()))):
+                return self._fallback(x0, "reference trajectory not (N + 1) x 3 finite poses", 0, 0.0)
+            pred = self._turned(state, x0, eta_ref_b, reference)
+            f = self.f_const.copy()
+            f[:self.turning.nv] += pred.linear
+            if self._turns:  # on the parallel model the Hessian is the QP's own (a zero guide)
+                self.backend.set_inputs_hessian(pred.hessian)
+            if self.obstacle_rows is not None:
+                self._pose_w_nz[:, :, :self.turning.nv] = pred.w
+                self.obstacle_rows.use_prediction(pred.free, self._pose_w_nz)
+        else:
+            # f = F x0 + G r + f_c with x0 and r linear in (state, reference): F and G folded into
+            # two constant maps in __init__, so a step costs two products (see _fold_linear_term)
+            f = self._f_of_state @ state + self._f_of_ref @ eta_ref_b + self.f_const
         upper, obstacles = self._bounds(measured, x0, limits)
-        sol = self._solve(f, upper, x0, obstacles)
+        soft_groups = bool(self.qp.groups)
+        sol = self._solve(f, upper, x0, obstacles, pred, hard=soft_groups)
+        infeasible = limit = False
+        if soft_groups and not sol.ok and (sol.infeasible or sol.iteration_limit):
+            infeasible, limit = sol.infeasible, sol.iteration_limit
+            soft = self._solve(f, upper, x0, obstacles, pred, hard=False)
+            sol = dataclasses.replace(soft, iterations=soft.iterations + sol.iterations,
+                                      solve_time_s=soft.solve_time_s + sol.solve_time_s)
         if not sol.ok:
             return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s)
-        inexact = infeasible = False
-        if self.qp.groups and max(sol.z[self._slack_index].tolist()) > self.settings.slack_tolerance:
-            if obstacles and self._a_rows is None:  # the relaxed solve stood: the rows are not in A yet
-                self._a_rows, upper[self.qp.group("obstacle").rows] = self.obstacle_rows.block()
-            hard = self.backend.solve(f, upper, self._a_rows, hard=True)
-            if hard.ok:
-                inexact = True
-                self._raise_penalties(hard)
-                sol = dataclasses.replace(hard, iterations=hard.iterations + sol.iterations,
-                                          solve_time_s=hard.solve_time_s + sol.solve_time_s)
-            else:
-                infeasible = True
+        if soft_groups and not (infeasible or limit):  # the hard problem's: its slacks are fixed at zero
+            sol.z[self._slack_index] = 0.0
         plan = self.qp.inputs(sol.z)
         u = self.u_prev + plan[0] if self.rate_form else plan[0]
         if not math.isfinite(float(u.sum())):
@@ -295,30 +342,64 @@ class MpcController:
         self.u_prev = u
         slacks = {name: max(value, 0.0) for name, value in zip(self._slack_names, sol.z[self._slack_index].tolist())}
         step = MpcStep(u.copy(), "optimal", sol.status, sol.iterations, sol.solve_time_s,
-                       slacks.get("thrust", 0.0), x0, sol.z, slacks, inexact, infeasible)
+                       slacks.get("thrust", 0.0), x0, sol.z, slacks, infeasible, limit, pred)
+        if self.turning is not None:
+            self._guide = self.turning.guide_from_plan(x0, sol.z[:self.turning.nv])
         if self.obstacle_rows is not None:
             self._plan_eta = self.predicted_eta(step)
         return step
 
-    def _solve(self, f: np.ndarray, upper: np.ndarray, x0: np.ndarray, obstacles: bool) -> QpSolution:
+    def _turned(self, state: np.ndarray, x0: np.ndarray, eta_ref_b: np.ndarray,
+                reference: np.ndarray | None) -> TurnedPrediction:
+        """This step's turned prediction: the state reference from the poses (their steps as
+        the reference increments, so the trajectory's speed is tracked too), linearised about
+        the last plan shifted by one step, else the reference, else the free response."""
+        turning, n = self.turning, self.qp.horizon
+        ref = np.tile(eta_ref_b, (n + 1, 1)) if reference is None else np.asarray(reference, dtype=float)
+        ry = ref[1:]
+        if self.settings.output_set == "full":
+            ry = np.hstack([ry, np.zeros((n, 3)), np.tile(state[15:18], (n, 1))])
+        x_ref = ry @ self._x_ref_map.T
+        if reference is not None:
+            mid_r, disp_r = turning.guide_from_poses(ref)
+            x_ref[:, 0:2] = disp_r
+            x_ref[:, 2] = np.diff(ref[:, 2])
+        if not self._turns:
+            mid, disp = np.zeros(n), np.zeros((n, 2))
+        elif self._guide is not None:
+            psi_old, disp_old = self._guide
+            psi = np.concatenate([psi_old[1:], psi_old[-1:]]) - float(state[2])
+            mid, disp = 0.5 * (psi[:-1] + psi[1:]), np.vstack([disp_old[1:], disp_old[-1:]])
+        elif reference is not None:
+            mid, disp = mid_r, disp_r
+        else:
+            psi, disp = turning.guide_from_plan(x0, np.zeros(turning.nv))
+            mid = 0.5 * (psi[:-1] + psi[1:])
+        return turning.predict(x0, x_ref, mid, disp)
+
+    def _solve(self, f: np.ndarray, upper: np.ndarray, x0: np.ndarray, obstacles: bool,
+               pred: TurnedPrediction | None = None, hard: bool = False) -> QpSolution:
         """Solve, trying the obstacle rows relaxed first: changing those rows of ``A`` costs the
         solver a refactorisation, and when the relaxed optimum keeps every prepared row (all
         edges, every step) it is the optimum of the full problem too (a convex QP whose optimum
         over the larger set lies in the smaller one), so most steps in open water skip it."""
         self._a_rows = None
         if not obstacles:
-            return self.backend.solve(f, upper, None)
+            return self.backend.solve(f, upper, None, hard=hard)
         rows = self._obstacle_group.rows
         upper[rows] = INACTIVE_ROW
-        relaxed = self.backend.solve(f, upper, None)
+        relaxed = self.backend.solve(f, upper, None, hard=hard)
+        if not relaxed.ok and relaxed.infeasible:  # infeasible without the rows: with them too
+            return relaxed
         if relaxed.ok:
-            pose = (self.qp.pose_x0 @ x0 + self.qp.pose_w @ relaxed.z).reshape(self.qp.horizon, 3)
+            pose = pred.poses(relaxed.z) if pred is not None else \
+                (self.qp.pose_x0 @ x0 + self.qp.pose_w @ relaxed.z).reshape(self.qp.horizon, 3)
             # clears(): a bound proving every row kept, without forming the rows (the answer is the
             # one violation() would give; most steps in open water end here)
             if self.obstacle_rows.clears(pose) or self.obstacle_rows.violation(pose) <= OBSTACLE_ROW_TOLERANCE_M:
                 return relaxed
         self._a_rows, upper[rows] = self.obstacle_rows.block()
-        full = self.backend.solve(f, upper, self._a_rows)
+        full = self.backend.solve(f, upper, self._a_rows, hard=hard)
         return dataclasses.replace(full, iterations=full.iterations + relaxed.iterations,
                                    solve_time_s=full.solve_time_s + relaxed.solve_time_s)
 
@@ -375,16 +456,6 @@ class MpcController:
             out[-1] = out[-2]
         return out
 
-    def _raise_penalties(self, hard: QpSolution) -> None:
-        """Lift each group's linear weight above twice its rows' multipliers in the hard solution."""
-        if hard.duals is None:
-            return
-        row_duals = np.abs(hard.duals[self.qp.nz:])
-        for g in self.qp.groups:
-            needed = 2.0 * float(np.sum(row_duals[g.rows]))
-            if needed > self.f_const[g.slack_index]:
-                self.f_const[g.slack_index] = needed
-
     def _fold_linear_term(self) -> None:
         """Constant maps with ``initial_state(s) = X s`` and ``f = Fs s + Fr ref + f_c``.
 
@@ -403,6 +474,7 @@ class MpcController:
         """Previous plan shifted by one step; zero thrust after ``max_failures`` in a row."""
         self.failures += 1
         self._plan_eta = None
+        self._guide = None
         if self._plan is not None and self.failures < self.settings.max_failures:
             self._plan = np.vstack([self._plan[1:], np.zeros((1, 3)) if self.rate_form else self._plan[-1:]])
             u = self.u_prev + self._plan[0] if self.rate_form else self._plan[0]
@@ -421,6 +493,8 @@ class MpcController:
         for a fallback.  Kept out of :meth:`step` so it costs nothing on the command path."""
         if step.z is None:
             return np.zeros((0, 3))
+        if step.prediction is not None:
+            return step.prediction.poses(step.z)
         states = self.qp.predict(step.x0, step.z)
         if self.rate_form:
             ny = self.model.c.shape[0]

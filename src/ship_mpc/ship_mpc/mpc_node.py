@@ -34,6 +34,7 @@ from ship_gnc_common.stamps import clock_reading, finite_diagnostics, future_tol
 from ship_gnc_common.topics import (
     DIAGNOSTICS,
     GUIDANCE_CORRIDOR,
+    GUIDANCE_REFERENCE_PATH,
     GUIDANCE_ROUTE,
     GUIDANCE_SPEED_LIMIT,
     MPC_PREDICTED_PATH,
@@ -76,6 +77,8 @@ class MpcNode(Node):
                               authority=thrust_authority(params, vessel, settings))
         self._corridor: Stamped | None = None  # the latest guidance/corridor, map (ENU) vertices
         self._speed_limit: Stamped | None = None  # the latest guidance/speed_limit [surge, sway]
+        self._reference_path: Stamped | None = None  # the latest guidance/reference_path (reference_mode trajectory)
+        self._path_step_ns = seconds_to_ns(settings.sample_time_s)
         self._berth_psi_ned: float | None = None  # from the last pose of guidance/route
         self._need_stamp = -1
         self._match_exact = str(params["constraints.match"]) == "exact"
@@ -97,6 +100,8 @@ class MpcNode(Node):
         self._state_sub = self.create_subscription(Float64MultiArray, NAVIGATION_STATE, self._on_state, qos)
         self.create_subscription(PolygonStamped, GUIDANCE_CORRIDOR, self._on_corridor, qos)
         self.create_subscription(TwistStamped, GUIDANCE_SPEED_LIMIT, self._on_speed_limit, qos)
+        if settings.reference_mode == "trajectory":
+            self.create_subscription(Path, GUIDANCE_REFERENCE_PATH, self._on_reference_path, qos)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(Path, GUIDANCE_ROUTE, self._on_route, latched)
@@ -137,7 +142,8 @@ class MpcNode(Node):
         the state follows, yet across topics DDS does not order them, so the state waits."""
         if not self._match_exact:
             return False
-        return any(g is not None and g.stamp_ns < stamp_ns for g in (self._corridor, self._speed_limit))
+        return any(g is not None and g.stamp_ns < stamp_ns
+                   for g in (self._corridor, self._speed_limit, self._reference_path))
 
     def _on_state(self, msg: Float64MultiArray) -> None:
         start = time.perf_counter()
@@ -161,7 +167,8 @@ class MpcNode(Node):
             self._step(*pending)
 
     def _step(self, nav, start: float) -> None:
-        answer = self.block.step(MpcInput(nav, self._corridor, self._speed_limit, self._berth_psi_ned),
+        answer = self.block.step(MpcInput(nav, self._corridor, self._speed_limit, self._berth_psi_ned,
+                                          self._reference_path),
                                  clock_reading(self._clock.now().nanoseconds))
         if answer is None:
             return self._log_rejections()
@@ -180,7 +187,8 @@ class MpcNode(Node):
         if predicted.size:
             poses = predicted_poses_ned(nav.origin_ned, predicted)
             if np.all(np.isfinite(poses)):  # output guard
-                self.path_pub.publish(conv.update_path_msg(self._path_msg, poses, nav.stamp_ns, self.cfg.map_frame))
+                self.path_pub.publish(conv.timed_path_to_msg(self._path_msg, poses, nav.stamp_ns, self._path_step_ns,
+                                                             self.cfg.map_frame, 1))  # pose j at t_k + (j + 1) Ts
         if step.status != "optimal":
             self.get_logger().warning(f"QP not solved ({step.solver_status}): {step.status} command",
                                       throttle_duration_sec=self.cfg.log_throttle_s)
@@ -191,6 +199,14 @@ class MpcNode(Node):
             self.block.rejected["corridor_wrong_frame"] += 1
             return self._log_rejections()
         self._corridor = Stamped(conv.stamp_to_ns(msg.header.stamp), conv.polygon_from_msg(msg))
+        self._release_pending()
+
+    def _on_reference_path(self, msg: Path) -> None:
+        """Keep the latest reference path; the block judges its age and shape at the next state."""
+        if msg.header.frame_id != self.cfg.map_frame:
+            self.block.rejected["reference_path_wrong_frame"] += 1
+            return self._log_rejections()
+        self._reference_path = Stamped(conv.stamp_to_ns(msg.header.stamp), conv.timed_path_from_msg(msg))
         self._release_pending()
 
     def _on_speed_limit(self, msg: TwistStamped) -> None:

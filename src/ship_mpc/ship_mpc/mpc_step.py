@@ -30,6 +30,7 @@ from ship_gnc_common.nav_state import NavState
 from ship_gnc_common.stamps import NS_PER_S, StampCheck, all_finite, finite_diagnostics, seconds_to_ns
 from ship_mpc.controller import MpcController, MpcStep, StepLimits
 from ship_mpc.obstacle_rows import corridor_in_vessel_frame
+from ship_mpc.reference_path import sample_path
 from ship_mpc.thrust_authority import ThrustAuthority, ThrustNeed
 
 NO_SPEED_LIMIT_MPS = 1e3  # an infinite limit (none in force) becomes this
@@ -37,8 +38,9 @@ NO_SPEED_LIMIT_MPS = 1e3  # an infinite limit (none in force) becomes this
 
 @dataclass(frozen=True, slots=True)
 class Stamped:
-    """A guidance input with its stamp: the corridor's vertices (M, 2, map ENU) or the
-    speed limit ``[surge, sway]`` (m/s)."""
+    """A guidance input with its stamp: the corridor's vertices (M, 2, map ENU), the
+    speed limit ``[surge, sway]`` (m/s) or the reference path (n, 4: each pose's time after
+    the stamp in s, then ``[N, E, psi]``)."""
 
     stamp_ns: int
     value: np.ndarray
@@ -53,6 +55,7 @@ class MpcInput:
     corridor: Stamped | None = None
     speed_limit: Stamped | None = None
     berth_psi_ned: float | None = None
+    reference_path: Stamped | None = None  # guidance/reference_path (reference_mode trajectory)
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,8 +92,8 @@ class MpcBlock:
     last_need: ThrustNeed | None = None
     last_need_stamp_ns: int = 0  # the step whose state gave ``last_need``
     slack_counts: Counter = field(default_factory=Counter)  # steps with a slack, per group
-    penalty_inexact: int = 0  # steps whose slack came back while the hard problem was feasible
-    hard_infeasible: int = 0  # steps whose hard problem was infeasible (the slack stood)
+    hard_infeasible: int = 0  # steps whose hard problem was infeasible (the soft one answered)
+    hard_iteration_limit: int = 0  # steps whose hard solve stopped at the iteration limit (the soft one answered)
 
     def __post_init__(self) -> None:
         self.ts_ns = seconds_to_ns(self.controller.settings.sample_time_s)
@@ -102,7 +105,7 @@ class MpcBlock:
         self._safe_u = np.zeros(3)
         self._bad_in_a_row = 0
         self._started = False
-        self._had = {"corridor": False, "speed_limit": False}
+        self._had = {"corridor": False, "speed_limit": False, "reference_path": False}
         self._u_limits: tuple | None = None  # _guard's: (the settings, u_min, u_max as Python floats)
 
     def _arrival(self, name: str, got: Stamped | None, stamp_ns: int) -> str | None:
@@ -147,6 +150,27 @@ class MpcBlock:
             return None, None
         return StepLimits(normals, offsets, speed), None
 
+    def _reference(self, inp: MpcInput) -> tuple[np.ndarray | None, str | None]:
+        """The reference over the horizon (N + 1, 3, vessel-parallel) from guidance/reference_path,
+        sampled at this step's prediction times; None before any path came (the navigation
+        state's set-point then stands, e.g. the fixed-reference experiments); or the reason
+        to fall back (lost, stale, malformed: as the corridor's)."""
+        got = inp.reference_path
+        stamp = inp.nav.stamp_ns
+        problem = self._arrival("reference_path", got, stamp)
+        if problem is not None or got is None:
+            return None, problem
+        value = got.value
+        if value.ndim != 2 or value.shape[1] != 4:
+            return None, "reference_path_malformed"
+        s = self.controller.settings
+        try:
+            ref = sample_path(value[:, 0] + (got.stamp_ns - stamp) / NS_PER_S, value[:, 1:], inp.nav.origin_ned,
+                              s.sample_time_s, s.horizon_steps)
+        except ValueError:
+            return None, "reference_path_malformed"
+        return ref, None
+
     def step(self, inp: MpcInput, now_ns: int | None) -> MpcAnswer | None:
         """The command for ``inp``'s step, or None when the stamp itself is refused."""
         nav = inp.nav
@@ -167,17 +191,22 @@ class MpcBlock:
         limits, problem = self._limits(inp)
         if problem is not None:
             return self._fallback(stamp, problem, f"guidance input refused ({problem})")
+        reference = None
+        if self.controller.settings.reference_mode == "trajectory":
+            reference, problem = self._reference(inp)
+            if problem is not None:
+                return self._fallback(stamp, problem, f"guidance input refused ({problem})")
         if not self._started:
             self.controller.reset(nav.state[15:18])  # continue from the thrust the ship has
             self._started = True
-        step = self.controller.step(nav.state, nav.reference_b, limits)
+        step = self.controller.step(nav.state, nav.reference_b, limits, reference)
         self.last_step = step
         self.max_slack = max(self.max_slack, step.slack)
         for group, value in step.slacks.items():
             if value > self.controller.settings.slack_tolerance:
                 self.slack_counts[group] += 1
-        self.penalty_inexact += int(step.penalty_inexact)
         self.hard_infeasible += int(step.hard_infeasible)
+        self.hard_iteration_limit += int(step.hard_iteration_limit)
         if self.authority is not None and inp.berth_psi_ned is not None:
             need = self.authority.update(nav.state, float(nav.origin_ned[2]), inp.berth_psi_ned)
             if need is not None and all_finite(need.need):
@@ -236,8 +265,9 @@ class MpcBlock:
         values.update({f"status_{k}": str(v) for k, v in sorted(self.status_counts.items())})
         values["slack_max"] = f"{self.max_slack:.6g}"
         values.update({f"slack_steps_{k}": str(v) for k, v in sorted(self.slack_counts.items())})
-        values["slack_while_feasible_steps"] = str(self.penalty_inexact)  # re-solved hard, counted
-        values["hard_infeasible_steps"] = str(self.hard_infeasible)
+        values["hard_infeasible_steps"] = str(self.hard_infeasible)  # each re-solved soft
+        values["hard_iteration_limit_steps"] = str(self.hard_iteration_limit)  # likewise
+        values["soft_resolves"] = str(self.hard_infeasible + self.hard_iteration_limit)
         if self.last_need is not None:
             values.update({f"thrust_need_share_{d}": f"{v:.4f}" for d, v in zip("XYN", self.last_need.share)})
         if self.last_step is not None:

@@ -123,6 +123,14 @@ class ObstacleRows:
         self.radius = float(np.max(np.hypot(self.points[:, 0], self.points[:, 1])))  # of the hull points (m)
         self._deferred: tuple | None = None  # defer()'s arguments until the rows are needed
         self.prepared = 0  # steps whose rows were formed (diagnostics, benchmarks)
+        self._lti_pose_w = self._pose_w
+        self._turned_free: np.ndarray | None = None  # this step's turned prediction (use_prediction)
+
+    def use_prediction(self, free: np.ndarray | None, pose_w: np.ndarray | None) -> None:
+        """This step's pose prediction (ship_mpc.rti_model): ``free`` (N, 3) and ``pose_w``
+        (N, 3, nz); None for both: the QP's linear (vessel-parallel) prediction."""
+        self._turned_free = None if free is None else np.asarray(free, dtype=float)
+        self._pose_w = self._lti_pose_w if pose_w is None else pose_w
 
     def prepare(self, normals: np.ndarray, offsets: np.ndarray, x0: np.ndarray,
                 previous: np.ndarray | None) -> None:
@@ -138,7 +146,8 @@ class ObstacleRows:
         self._deferred = None
         self.prepared += 1
         normals = np.asarray(normals, dtype=float)
-        self._free = free = (qp.pose_x0 @ x0).reshape(n, 3)  # the prediction with zero input changes
+        # the prediction with zero input changes
+        self._free = free = (qp.pose_x0 @ x0).reshape(n, 3) if self._turned_free is None else self._turned_free
         guide = free if previous is None else previous
         # margin per step from the planned speed: wider where the plan is fast
         step = np.empty((n, 2))

@@ -34,6 +34,8 @@ class QpSolution:
     iterations: int
     solve_time_s: float
     duals: np.ndarray | None = None  # multipliers: nz box bounds, then the general rows
+    infeasible: bool = False  # the solver proved the problem infeasible
+    iteration_limit: bool = False  # the solver stopped at its iteration limit (feasibility unknown)
 
 
 class QpBackend(Protocol):
@@ -45,6 +47,11 @@ class QpBackend(Protocol):
               hard: bool = False) -> QpSolution:
         """Solve with the linear term ``f`` and general-row upper bounds ``row_upper``;
         ``obstacle_rows`` replaces the obstacle block of ``A``; ``hard`` zeroes the slacks."""
+        ...
+
+    def set_inputs_hessian(self, h_inputs: np.ndarray) -> None:
+        """Replace the inputs' block of ``H`` (nv x nv) for the next solves (the turning
+        prediction's per-step cost, ship_mpc.rti_model); the slacks' block stays."""
         ...
 
 
@@ -60,6 +67,10 @@ def hard_box_upper(qp: QpData) -> np.ndarray:
     for g in qp.groups:
         upper[g.slack_index] = 0.0
     return upper
+
+
+DAQP_INFEASIBLE = -1  # DAQP's exit flags (daqp/include/constants.h: EXIT_INFEASIBLE, EXIT_ITERLIMIT)
+DAQP_ITERATION_LIMIT = -4
 
 
 class DaqpBackend:
@@ -83,25 +94,35 @@ class DaqpBackend:
         self._block = obstacle_block(qp)
         self._soft_box = self._upper[:n_box].copy()
         self._hard_box = np.minimum(hard_box_upper(qp), 1e30)
+        self._h = qp.h.copy()
+        self._h_changed = False
         flag, _ = self._model.setup(qp.h, np.zeros(qp.nz), self._a, self._upper.copy(), self._lower.copy())
         if flag < 0:
             raise RuntimeError(f"DAQP setup failed with exit flag {flag}")
+
+    def set_inputs_hessian(self, h_inputs: np.ndarray) -> None:
+        nv = h_inputs.shape[0]
+        self._h[:nv, :nv] = h_inputs
+        self._h_changed = True
 
     def solve(self, f: np.ndarray, row_upper: np.ndarray, obstacle_rows: np.ndarray | None = None,
               hard: bool = False) -> QpSolution:
         start = time.perf_counter()
         self._upper[self._n_box:] = row_upper
         self._upper[:self._n_box] = self._hard_box if hard else self._soft_box
+        h = None
+        if self._h_changed:
+            h, self._h_changed = self._h, False
         if obstacle_rows is not None:
             self._a[self._block] = obstacle_rows
-            self._model.update(f=f, A=self._a, bupper=self._upper)
+            self._model.update(H=h, f=f, A=self._a, bupper=self._upper)
         else:
-            self._model.update(f=f, bupper=self._upper)  # the lower bounds never change
+            self._model.update(H=h, f=f, bupper=self._upper)  # the lower bounds never change
         z, _, flag, info = self._model.solve()
         elapsed = time.perf_counter() - start
         ok = flag >= 1
         return QpSolution(np.asarray(z, dtype=float), ok, f"exitflag {flag}", int(info["iterations"]), elapsed,
-                          np.asarray(info["lam"], dtype=float))
+                          np.asarray(info["lam"], dtype=float), flag == DAQP_INFEASIBLE, flag == DAQP_ITERATION_LIMIT)
 
 
 def osqp_column_scale(qp: QpData) -> np.ndarray:
@@ -155,10 +176,22 @@ class OsqpBackend:
         self._n_box = qp.nz
         self._solver = osqp.OSQP()
         p_scaled = qp.h * np.outer(d, d)
-        self._solver.setup(P=sp.triu(sp.csc_matrix(p_scaled), format="csc"), q=np.zeros(qp.nz), A=a,
+        p_upper = np.triu(np.ones((qp.nz, qp.nz)))  # the full upper triangle in the pattern (updates keep it)
+        self._p_pattern = np.nonzero(p_upper.T)  # column-major order, as CSC stores it
+        self._p_dense = p_scaled.copy()
+        p_csc = sp.csc_matrix((p_scaled.T[self._p_pattern], (self._p_pattern[1], self._p_pattern[0])),
+                              shape=(qp.nz, qp.nz))
+        p_csc.sort_indices()
+        self._solver.setup(P=p_csc, q=np.zeros(qp.nz), A=a,
                            l=self._lower, u=self._upper.copy(), eps_abs=eps_abs, eps_rel=eps_rel,
                            polishing=polish, max_iter=int(max_iter), warm_starting=True, verbose=False,
                            adaptive_rho_interval=int(adaptive_rho_interval))
+        self._p_new: np.ndarray | None = None
+
+    def set_inputs_hessian(self, h_inputs: np.ndarray) -> None:
+        nv = h_inputs.shape[0]
+        self._p_dense[:nv, :nv] = h_inputs * np.outer(self._d[:nv], self._d[:nv])
+        self._p_new = self._p_dense.T[self._p_pattern]
 
     def solve(self, f: np.ndarray, row_upper: np.ndarray, obstacle_rows: np.ndarray | None = None,
               hard: bool = False) -> QpSolution:
@@ -166,6 +199,9 @@ class OsqpBackend:
         self._upper[self._n_box:] = np.where(row_upper >= 1e30, np.inf, row_upper)
         self._upper[:self._n_box] = self._hard_box if hard else self._soft_box
         q = f * self._d
+        if self._p_new is not None:
+            self._solver.update(Px=self._p_new)
+            self._p_new = None
         if obstacle_rows is not None:
             self._dense[self._n_box + self._block.start:self._n_box + self._block.stop] = obstacle_rows * self._d
             self._solver.update(q=q, u=self._upper, Ax=self._dense.T[self._pattern_t])
@@ -179,7 +215,9 @@ class OsqpBackend:
         if ok and result.y is not None:
             duals = np.asarray(result.y, dtype=float).copy()
             duals[:self._n_box] /= self._d  # a box row bounds y = z / d: its multiplier on z is y's / d
-        return QpSolution(z, bool(ok), str(result.info.status), int(result.info.iter), elapsed, duals)
+        status = str(result.info.status)
+        return QpSolution(z, bool(ok), status, int(result.info.iter), elapsed, duals,
+                          "primal infeasible" in status.lower(), "maximum iterations" in status.lower())
 
 
 def make_backend(name: str, qp: QpData, settings: dict[str, float]) -> QpBackend:

@@ -96,6 +96,9 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
     # a slack counts as a violation above the solver's own accuracy (DAQP is exact; OSQP's
     # slacks come back at its tolerance, which must not trigger the exact-penalty re-solve)
     rows["slack_tolerance"] = 1e-9 if p["solver"] == "daqp" else 100.0 * float(p["osqp.eps_abs"])
+    # the turning prediction turns the velocity form's pose rows; like the rows above, integral action only
+    rows["prediction"] = str(p["prediction"]) if formulation == "integral_action" else "parallel"
+    rows["reference_mode"] = str(p["reference_mode"]) if formulation == "integral_action" else "setpoint"
     rows["increment_gains"] = tuple(float(p[f"increment_observer.{k}_gain"]) for k in ("pose", "velocity", "thrust"))
     result = MpcSettings(formulation=formulation, sample_time_s=ts, horizon_steps=horizon_steps(p),
                          terminal_cost=terminal, u_min=lo, u_max=hi, du_max=du_max,

@@ -1,0 +1,48 @@
+"""guidance/reference_path's poses (issue 17): the route sailed at the speed schedule from the
+ship's projection and speed, through the approach to the berth, then held."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ship_guidance.reference_trajectory import ReferenceTrajectory, TrajectorySettings
+from ship_guidance.speed_schedule import SpeedSchedule, SpeedScheduleSettings
+from ship_guidance.voronoi_planner import Waypoint
+
+POINTS = np.array([[0.0, 0.0], [1000.0, 0.0], [1000.0, 400.0]])  # east 1 km, then north 400 m (ENU)
+WAYPOINTS = [Waypoint(1000.0, 0.0, 0.5 * math.pi, "voronoi"),
+             Waypoint(1000.0, 400.0, -0.5 * math.pi, "berth", leg_yaw_rad=-0.5 * math.pi)]  # stern first
+
+
+def trajectory(**kw) -> ReferenceTrajectory:
+    schedule = SpeedSchedule(POINTS, SpeedScheduleSettings(), 180.0)
+    return ReferenceTrajectory(schedule, WAYPOINTS, TrajectorySettings(**kw))
+
+
+def test_the_poses_keep_the_schedule_and_the_acceleration_limit():
+    traj = trajectory(step_s=10.0, horizon_s=2000.0, acceleration_mps2=0.01)
+    s = traj.distances(0.0, 0.0)
+    assert len(s) == 201 and s[0] == 0.0
+    speed = np.diff(s) / 10.0
+    assert np.all(speed >= 0.0)
+    assert np.all(np.diff(speed) <= 0.01 * 10.0 * 1.02)  # the acceleration limit (2 %: the distance grid)
+    mid = 0.5 * (s[:-1] + s[1:])
+    limit = np.array([max(traj.schedule.limit_at(a), traj.schedule.limit_at(b)) for a, b in zip(s[:-1], s[1:])])
+    assert np.all(speed <= limit + 1e-6), float(np.max(speed - limit))
+    assert s[-1] == traj.schedule.total_m  # the berth reached within the horizon, then held
+    assert mid[0] < mid[-1]
+
+
+def test_headings_follow_the_legs_and_the_berth_is_held():
+    traj = trajectory(step_s=10.0, horizon_s=3000.0)
+    poses = traj.poses(100.0, 0, 2.0)
+    on_first = poses[:, 1] < 1e-9
+    assert np.allclose(poses[on_first & (poses[:, 0] < 999.0), 2], 0.0)  # along the first leg: east
+    approach = poses[:, 1] > 1e-6
+    assert np.allclose(np.mod(poses[approach, 2] + math.pi, 2 * math.pi), 0.5 * math.pi)  # berth heading, stern first
+    assert np.allclose(poses[-1, :2], [1000.0, 400.0])
+    assert np.all(np.abs(np.diff(poses[:, 2])) <= math.pi)  # continuous: no wrap jumps
+    # from the ship's speed: it starts at 2 m/s, not from rest
+    assert abs((poses[1, 0] - poses[0, 0]) / 10.0 - 2.0) < 0.2
