@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 
 from ship_gnc_bringup.experiments import controller_settings
+from ship_gnc_model.dynamics import ShipModel
 from ship_mpc.controller import MpcController, StepLimits
 from ship_mpc.qp_backends import hard_box_upper, solve_exact
 from ship_navigation.state_generator import StateGenerator, reference_in_vessel_frame
-from ship_plant.model import ShipModel
 from ship_plant.simulator import PlantSimulator
 
 

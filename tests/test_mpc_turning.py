@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 
 from ship_gnc_bringup.experiments import controller_settings
+from ship_gnc_model.dynamics import Environment, ModelOptions, ShipModel
+from ship_gnc_model.hull import HullShape
 from ship_mpc.controller import MpcController, StepLimits
 from ship_mpc.mpc_node import predicted_poses_ned
-from ship_mpc.obstacle_rows import corridor_in_vessel_frame, hull_corners_frd
+from ship_mpc.obstacle_rows import corridor_in_vessel_frame
 from ship_mpc.reference_path import sample_path
 from ship_mpc.rti_model import TurningPrediction
 from ship_navigation.state_generator import StateGenerator
-from ship_plant.model import Environment, ModelOptions, ShipModel
 from ship_plant.simulator import PlantSimulator
 
 DEG = math.pi / 180.0
@@ -34,7 +35,7 @@ def balance_thrust(ferry, nu: np.ndarray) -> np.ndarray:
 def corners_ned(eta: np.ndarray, ferry) -> np.ndarray:
     """Hull corners (5, 2) in NED of a pose."""
     c, s = math.cos(eta[2]), math.sin(eta[2])
-    pts = hull_corners_frd(ferry.length_m, ferry.beam_m)
+    pts = HullShape(ferry.length_m, ferry.beam_m).outline_frd
     return np.column_stack([eta[0] + c * pts[:, 0] - s * pts[:, 1], eta[1] + s * pts[:, 0] + c * pts[:, 1]])
 
 
