@@ -247,3 +247,22 @@ def test_setpoint_preset_is_the_thesis_controller(ferry):
     assert mpc.turning is None
     turning = MpcController(ferry, dataclasses.replace(settings, prediction="turning"))
     assert turning.turning is not None
+
+
+def test_paths_carry_each_pose_at_its_own_time():
+    """guidance/reference_path from j = 0 and mpc/predicted_path from j = 1: pose j stamped
+    t_k + (first + j) Ts; the MPC node's decoding gives the times back after the header stamp."""
+    from nav_msgs.msg import Path
+
+    from ship_gnc_common import ros_conversions as conv
+
+    etas = np.array([[0.0, 0.0, 0.1], [10.0, 1.0, 0.2], [20.0, 3.0, 3.1]])
+    t_k, ts = 1_234_000_000_000, 10_000_000_000
+    predicted = conv.timed_path_to_msg(Path(), etas, t_k, ts, "map", 1)
+    assert conv.stamp_to_ns(predicted.header.stamp) == t_k
+    assert [conv.stamp_to_ns(p.header.stamp) for p in predicted.poses] == [t_k + ts, t_k + 2 * ts, t_k + 3 * ts]
+    reference = conv.timed_path_to_msg(Path(), etas, t_k, ts, "map")
+    decoded = conv.timed_path_from_msg(reference)
+    assert np.allclose(decoded[:, 0], [0.0, 10.0, 20.0])
+    assert np.allclose(decoded[:, 1:3], etas[:, :2])
+    assert np.allclose(np.angle(np.exp(1j * (decoded[:, 3] - etas[:, 2]))), 0.0, atol=1e-12)
