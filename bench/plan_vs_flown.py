@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from ship_gnc_bringup.bag_read import read_bag
+from ship_gnc_bag.bag_read import read_bag
 from ship_gnc_common import ros_conversions as conv
 
 AHEAD_S = (10.0, 30.0, 50.0)

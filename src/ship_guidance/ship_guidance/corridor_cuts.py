@@ -6,7 +6,7 @@ would be nearly all of the work, so :func:`_cut_kernel` is the loop scalar by sc
 numba's subset of Python.  It runs two ways from this one source (:mod:`ship_gnc_common.compiled`):
 compiled by numba (the direct simulator) or as the plain Python function it is (the guidance
 node, and without numba); no fast-math, IEEE operations as written, so the same cuts to the
-last bit either way (``tests/test_corridor_cuts.py`` checks that, and the cuts' geometry
+last bit either way (``src/ship_guidance/test/test_corridor_cuts.py`` checks that, and the cuts' geometry
 against shapely).
 """
 
