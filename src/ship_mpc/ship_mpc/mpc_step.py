@@ -33,6 +33,7 @@ from ship_gnc_common.stamps import NS_PER_S, StampCheck, all_finite, finite_diag
 from ship_mpc.controller import MpcController, MpcStep, StepLimits
 from ship_mpc.corridor_check import off_hull
 from ship_mpc.obstacle_rows import corridor_in_vessel_frame
+from ship_mpc.reference_path import sample_path
 from ship_mpc.thrust_authority import ThrustAuthority, ThrustNeed
 
 # steps in a row answered by a fallback (a rejected input or an unsolved QP) after which the
@@ -48,8 +49,9 @@ SPEED_LIMIT_FLOOR_MPS = 0.01
 
 @dataclass(frozen=True, slots=True)
 class Stamped:
-    """A guidance input with its stamp: the corridor's vertices (M, 2, map ENU) or the
-    speed limit ``[surge, sway]`` (m/s)."""
+    """A guidance input with its stamp: the corridor's vertices (M, 2, map ENU), the
+    speed limit ``[surge, sway]`` (m/s) or the reference path (n, 4: each pose's time after
+    the stamp in s, then ``[N, E, psi]``)."""
 
     stamp_ns: int
     value: np.ndarray
@@ -64,6 +66,7 @@ class MpcInput:
     corridor: Stamped | None = None
     speed_limit: Stamped | None = None
     berth_psi_ned: float | None = None
+    reference_path: Stamped | None = None  # guidance/reference_path (reference_mode trajectory)
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,8 +103,8 @@ class MpcBlock:
     last_need: ThrustNeed | None = None
     last_need_stamp_ns: int = 0  # the step whose state gave ``last_need``
     slack_counts: Counter = field(default_factory=Counter)  # steps with a slack, per group
-    penalty_inexact: int = 0  # steps whose slack came back while the hard problem was feasible
-    hard_infeasible: int = 0  # steps whose hard problem was infeasible (the slack stood)
+    hard_infeasible: int = 0  # steps whose hard problem was infeasible (the soft one answered)
+    hard_iteration_limit: int = 0  # steps whose hard solve stopped at the iteration limit (the soft one answered)
 
     def __post_init__(self) -> None:
         self.ts_ns = seconds_to_ns(self.controller.settings.sample_time_s)
@@ -113,10 +116,10 @@ class MpcBlock:
         self._safe_u = np.zeros(3)
         self._bad_in_a_row = 0
         self._started = False
-        self._had = {"corridor": False, "speed_limit": False}
+        self._had = {"corridor": False, "speed_limit": False, "reference_path": False}
         self.fallback_streak = self.fallback_streak_max = 0  # steps answered by a fallback in a row
         self.fallback_why = ""
-        self._last_solved: tuple | None = None  # (nav, limits) of the last step the controller solved
+        self._last_solved: tuple | None = None  # (nav, limits, reference) of the last step solved
         self.last_off_hull_m = 0.0  # how far outside its corridor the hull stood, at the last refusal
         self._u_limits: tuple | None = None  # _guard's: (the settings, u_min, u_max as Python floats)
 
@@ -168,6 +171,27 @@ class MpcBlock:
             return None, None
         return StepLimits(normals, offsets, speed), None
 
+    def _reference(self, inp: MpcInput) -> tuple[np.ndarray | None, str | None]:
+        """The reference over the horizon (N + 1, 3, vessel-parallel) from guidance/reference_path,
+        sampled at this step's prediction times; None before any path came (the navigation
+        state's set-point then stands, e.g. the fixed-reference experiments); or the reason
+        to fall back (lost, stale, malformed: as the corridor's)."""
+        got = inp.reference_path
+        stamp = inp.nav.stamp_ns
+        problem = self._arrival("reference_path", got, stamp)
+        if problem is not None or got is None:
+            return None, problem
+        value = got.value
+        if value.ndim != 2 or value.shape[1] != 4:
+            return None, "reference_path_malformed"
+        s = self.controller.settings
+        try:
+            ref = sample_path(value[:, 0] + (got.stamp_ns - stamp) / NS_PER_S, value[:, 1:], inp.nav.origin_ned,
+                              s.sample_time_s, s.horizon_steps)
+        except ValueError:
+            return None, "reference_path_malformed"
+        return ref, None
+
     def step(self, inp: MpcInput, now_ns: int | None) -> MpcAnswer | None:
         """The command for ``inp``'s step, or None when the stamp itself is refused."""
         nav = inp.nav
@@ -188,18 +212,23 @@ class MpcBlock:
         limits, problem = self._limits(inp)
         if problem is not None:
             return self._fallback(stamp, problem, f"guidance input refused ({problem})")
+        reference = None
+        if self.controller.settings.reference_mode == "trajectory":
+            reference, problem = self._reference(inp)
+            if problem is not None:
+                return self._fallback(stamp, problem, f"guidance input refused ({problem})")
         if not self._started:
             self.controller.reset(nav.state[15:18])  # continue from the thrust the ship has
             self._started = True
-        self._last_solved = (nav, limits)
-        step = self.controller.step(nav.state, nav.reference_b, limits)
+        self._last_solved = (nav, limits, reference)
+        step = self.controller.step(nav.state, nav.reference_b, limits, reference)
         self.last_step = step
         self.max_slack = max(self.max_slack, step.slack)
         for group, value in step.slacks.items():
             if value > self.controller.settings.slack_tolerance:
                 self.slack_counts[group] += 1
-        self.penalty_inexact += int(step.penalty_inexact)
         self.hard_infeasible += int(step.hard_infeasible)
+        self.hard_iteration_limit += int(step.hard_iteration_limit)
         if self.authority is not None and inp.berth_psi_ned is not None:
             need = self.authority.update(nav.state, float(nav.origin_ned[2]), inp.berth_psi_ned)
             if need is not None and all_finite(need.need):
@@ -225,15 +254,15 @@ class MpcBlock:
 
     def trial_problem(self, candidate: MpcController) -> str | None:
         """Why ``candidate`` (a controller built with a live parameter set) must not take over:
-        one solve on the last solved state and limits does not come back optimal with a finite
+        one solve on the last solved state, limits and reference does not come back optimal with a finite
         command (``scaled.slack_linear 1e308`` made every later step the fallback, issue 18).
         None when it solves, or when no step has been solved yet (nothing to try it on)."""
         if self._last_solved is None:
             return None
-        nav, limits = self._last_solved
+        nav, limits, reference = self._last_solved
         candidate.reset(self.controller.u_prev)
         try:
-            step = candidate.step(nav.state, nav.reference_b, limits)
+            step = candidate.step(nav.state, nav.reference_b, limits, reference)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             return f"one solve on the current state failed: {exc}"
         if step.status != "optimal" or not np.all(np.isfinite(step.u)):
@@ -306,8 +335,9 @@ class MpcBlock:
         if self.fallback_streak_max:
             values["fallback_streak_why"] = self.fallback_why[:200]
         values.update({f"slack_steps_{k}": str(v) for k, v in sorted(self.slack_counts.items())})
-        values["slack_while_feasible_steps"] = str(self.penalty_inexact)  # re-solved hard, counted
-        values["hard_infeasible_steps"] = str(self.hard_infeasible)
+        values["hard_infeasible_steps"] = str(self.hard_infeasible)  # each re-solved soft
+        values["hard_iteration_limit_steps"] = str(self.hard_iteration_limit)  # likewise
+        values["soft_resolves"] = str(self.hard_infeasible + self.hard_iteration_limit)
         if self.last_need is not None:
             values.update({f"thrust_need_share_{d}": f"{v:.4f}" for d, v in zip("XYN", self.last_need.share)})
         if self.last_step is not None:
