@@ -1,7 +1,7 @@
 # ship-gnc: `make demo` sets everything up and runs the demo, `make test` runs the suite
-# (`make test-pure` all but the multi-process graph tests, `make test-package PKG=ship_mpc`
-# one package's tests through colcon), `make bench` the benchmarks.  Everything runs inside
-# .venv, created on first use.
+# (`make test-pure` all but the multi-process graph tests, `make test-quick` also without the
+# slow pure ones, `make test-package PKG=ship_mpc` one package's tests through colcon),
+# `make bench` the benchmarks.  Everything runs inside .venv, created on first use.
 #
 # Every process that touches DDS stays on loopback and on its own domain: the harness gives
 # each graph a fresh ROS_DOMAIN_ID; the variables below are the default for anything else.
@@ -23,7 +23,7 @@ export ROS_DOMAIN_ID ?= 42
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: setup demo test test-pure test-package bench lint clean step-experiment experiments study interop
+.PHONY: setup demo test test-pure test-quick test-package bench lint clean step-experiment experiments study interop
 
 setup: $(STAMP) $(VENV)/bin/ship-gnc
 
@@ -62,9 +62,13 @@ study: $(STAMP)
 test: setup
 	$(VENV)/bin/pytest -q
 
-# the same without the tests marked `graph` (node processes, ship-gnc commands): under a minute
+# the same without the tests marked `graph` (node processes, ship-gnc commands, DDS)
 test-pure: setup
 	$(VENV)/bin/pytest -q -m "not graph"
+
+# and without those marked `slow` (whole dockings, corpora, dask clusters): under a minute
+test-quick: setup
+	$(VENV)/bin/pytest -q -m "not graph and not slow"
 
 # one package's tests as a ROS user runs them: colcon test on the workspace installed in .venv
 PKG ?= ship_mpc

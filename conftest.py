@@ -9,8 +9,15 @@ import os
 import sys
 
 import pytest
+from hypothesis import settings
 
 from gnc_testkit import CONFIG
+
+# No per-example time limit (hypothesis' default is 200 ms): on a loaded machine a correct
+# example took 260 ms and failed as "flaky"; speed goals belong in bench/, not in tests.
+# A test that sets its own deadline keeps it.
+settings.register_profile("ship-gnc", deadline=None)
+settings.load_profile("ship-gnc")
 
 # Any rclpy context this test process makes stays on loopback (the harness also sets it).
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

@@ -2,7 +2,7 @@
 # them one at a time; here also combined and past what the thrusters can hold).
 # Each case replaces these sections of the base scenario: disturbances, navigation,
 # guidance, limits. Headings nautical: current sets *toward*, wind blows *from*.
-# Run: make study   (or .venv/lib/ship_gnc_bringup/docking_study south_harbour_disturbances)
+# Run: make study   (or .venv/lib/ship_gnc_sim/docking_study south_harbour_disturbances)
 study:
   name: south_harbour_disturbances
   scenario: south_harbour

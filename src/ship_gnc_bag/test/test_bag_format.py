@@ -91,6 +91,7 @@ def test_unknown_policy_names_are_refused():
         QosProfile(reliability="sometimes")
 
 
+@pytest.mark.slow
 @given(history=st.sampled_from(sorted(HISTORY_NAMES.values())), depth=st.integers(0, 10_000),
        reliability=st.sampled_from(sorted(RELIABILITY_NAMES.values())),
        durability=st.sampled_from(sorted(DURABILITY_NAMES.values())),

@@ -18,6 +18,7 @@ SHIP_GNC = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
 MIN_DAMAGED = 45
 
 
+@pytest.mark.slow
 def test_the_damaged_bag_corpus_is_handled_cleanly(tmp_path):
     results = run_bag_corpus(tmp_path)
     counts = bag_counts(results)

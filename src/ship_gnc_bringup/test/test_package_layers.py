@@ -8,6 +8,7 @@ is still a dependency), so the rule holds for what the code does, not for what i
 from __future__ import annotations
 
 import ast
+import functools
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -62,8 +63,9 @@ def imported_names(path: Path) -> set[str]:
     return names
 
 
+@functools.cache
 def package_imports() -> dict[str, dict[str, str]]:
-    """{package: {imported first-party package: the first source that imports it}}."""
+    """{package: {imported first-party package: the first source that imports it}} (read once)."""
     ours = set(packages())
     out: dict[str, dict[str, str]] = {}
     for package in ours:

@@ -35,6 +35,7 @@ SHIP_GNC = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
 MIN_CASES = 170
 
 
+@pytest.mark.slow
 def test_the_corrupted_file_corpus_is_refused_cleanly(tmp_path):
     cases = build_corpus()
     damaged = [c for c in cases if c.valid is False]
@@ -190,6 +191,7 @@ ANY_VALUE = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integer
                       st.none(), st.text(alphabet="xyz", max_size=5), st.lists(st.integers(), max_size=2))
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(ANY_VALUE, st.floats(-1e6, 1e6), st.floats(0.0, 1e6))
 def test_a_number_field_accepts_exactly_the_finite_numbers_in_its_range(value, lo, width):

@@ -69,6 +69,7 @@ def test_a_contact_between_two_steps_is_found_and_said_so():
     assert contact is not None and contact.since_s == 0.0 and "between t = 0.0 and 10.0 s" in contact.describe()
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), speed=st.floats(1.0, 30.0), turn=st.floats(-0.2, 0.2))
 def test_the_swept_hull_finds_every_contact_of_a_finely_sampled_path(seed, speed, turn):
@@ -129,6 +130,7 @@ def test_a_non_finite_pose_counts_as_contact_never_docked():
     assert final_outcome(judge.contact, docked=True)[1] == 4
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), speed=st.floats(0.5, 30.0), turn=st.floats(-0.3, 0.3))
 def test_skipping_exact_checks_never_misses_a_contact(seed, speed, turn):

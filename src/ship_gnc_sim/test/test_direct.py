@@ -74,6 +74,7 @@ def test_direct_and_lockstep_graph_give_the_same_run(tmp_path):
     assert direct.report["waypoint_switches"] == len(direct.trace.switches)
 
 
+@pytest.mark.slow
 def test_run_direct_docks_south_harbour_and_reports_without_a_bag():
     result = run_direct("south_harbour")
     assert result.outcome == "docked" and result.exit_code == 0
@@ -149,6 +150,7 @@ def test_the_planning_cache_is_keyed_by_what_planning_reads(tmp_path):
     assert again.scenario.plant_overrides == {"current.speed_mps": 0.2}  # the case's own disturbances
 
 
+@pytest.mark.slow
 @settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(current=st.floats(0.0, 1.5), toward=st.floats(0.0, 360.0), wind=st.floats(0.0, 15.0),
        wind_from=st.floats(0.0, 360.0), seed=st.integers(0, 2**16), noise=st.booleans())
@@ -214,6 +216,7 @@ def test_osqp_with_the_corridor_rows_is_refused_before_the_run():
     assert result.exit_code == 1  # the time limit: it ran
 
 
+@pytest.mark.slow
 def test_run_direct_runs_blas_on_one_thread_and_restores_it(monkeypatch):
     from threadpoolctl import threadpool_info, threadpool_limits
 
@@ -238,6 +241,7 @@ def test_run_direct_runs_blas_on_one_thread_and_restores_it(monkeypatch):
         assert all(n == 2 for n in blas_threads())  # restored after the run
 
 
+@pytest.mark.slow
 def test_guidance_checks_each_thrust_need_once_as_the_graph_delivers_it(monkeypatch):
     """The MPC node publishes mpc/thrust_need once per new need and guidance checks each
     message once; the direct loop hands guidance the same sequence (a need kept from long ago,

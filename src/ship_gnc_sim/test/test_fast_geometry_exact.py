@@ -122,6 +122,7 @@ def reference_nearest_edge(v: np.ndarray, edges: np.ndarray):
     return s, feet_e[end, ie[end]], ends[end]
 
 
+@pytest.mark.slow
 def test_nearest_edge_matches_the_plain_form_bit_for_bit():
     rng = np.random.default_rng(11)
     for _ in range(1000):

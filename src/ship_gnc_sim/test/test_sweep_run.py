@@ -71,6 +71,7 @@ def comparable(table: Path) -> pd.DataFrame:
     return frame.sort_values("index").reset_index(drop=True)
 
 
+@pytest.mark.slow
 def test_serial_pool_and_dask_run_the_same_cases_to_the_same_table(tmp_path):
     """Real direct runs (short open-water dockings under current and noise): the process
     pool and a Dask LocalCluster give exactly the rows of running them one by one here."""
@@ -96,6 +97,7 @@ def test_serial_pool_and_dask_run_the_same_cases_to_the_same_table(tmp_path):
     assert os.getpid() not in set(pids)
 
 
+@pytest.mark.slow
 def test_pool_and_dask_yield_rows_as_cases_finish(tmp_path):
     study = small_study(tmp_path)
     seen = [row["case_id"] for row in run_pool(study.cases[:6], formula_runner, 2)]
@@ -104,6 +106,7 @@ def test_pool_and_dask_yield_rows_as_cases_finish(tmp_path):
     assert sorted(seen) == sorted(c.case_id for c in study.cases[:4])
 
 
+@pytest.mark.slow
 def test_dask_by_scheduler_address_runs_on_that_cluster(tmp_path):
     from distributed import LocalCluster
 
@@ -121,6 +124,7 @@ def raising_runner(case):
     return formula_runner(case)
 
 
+@pytest.mark.slow
 def test_a_runner_that_raises_makes_an_error_row_and_the_rest_run(tmp_path):
     study = small_study(tmp_path)
     rows = {r["index"]: r for r in run_pool(study.cases[:5], raising_runner, 2)}
@@ -205,6 +209,7 @@ def test_progress_line_counts_rate_eta_and_outcomes():
     assert "collision 1" in line and "docked 1" in line
 
 
+@pytest.mark.slow
 def test_envelope_cells_hold_the_share_docked_and_the_smallest_clearance(tmp_path):
     frame = pd.DataFrame({
         "current_speed_mps": [0.0, 0.0, 0.5, 0.5, 0.5, 1.0],

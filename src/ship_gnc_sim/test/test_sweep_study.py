@@ -151,6 +151,7 @@ def test_a_range_includes_its_ends_and_steps_evenly(start, span, step):
     assert all(math.isclose(b - a, step, rel_tol=1e-9, abs_tol=1e-9) for a, b in zip(values, values[1:]))
 
 
+@pytest.mark.slow
 @given(st.recursive(st.dictionaries(st.sampled_from("abc"), st.integers(), max_size=3),
                     lambda inner: st.dictionaries(st.sampled_from("abcd"), inner, max_size=3), max_leaves=8),
        st.dictionaries(st.sampled_from("abcd"), st.integers(), max_size=3))

@@ -64,6 +64,7 @@ def compiled():
     return kernel
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed_value", range(4))
 def test_the_compiled_loop_gives_the_numpy_loops_cuts_bit_for_bit(compiled, seed_value):
     rng = np.random.default_rng(seed_value)
@@ -103,6 +104,7 @@ def test_a_ragged_coast_uses_the_cuts_up(compiled):
     assert bits([((c[0], c[1]), (c[2], c[3])) for c in cuts[:n].tolist()]) == bits(want_cuts)
 
 
+@pytest.mark.slow
 def test_a_dockings_corridors_are_the_same_with_and_without_the_kernel(monkeypatch):
     """South Harbour's calm docking: every grown corridor, compiled against the numpy loop."""
     from ship_gnc_run.stack import stack_parameters

@@ -158,6 +158,7 @@ def island_maps(draw):
     return islands
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(island_maps(), st.floats(0, 2 * math.pi))
 def test_random_maps_plan_whenever_a_hull_fitting_route_exists(islands, berth_yaw):
@@ -256,6 +257,7 @@ def single_island_scenes(draw):
     return rect, start, (float(berth_xy[0]), float(berth_xy[1]), yaw), s
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(single_island_scenes())
 def test_single_island_in_open_water_always_plans(scene):

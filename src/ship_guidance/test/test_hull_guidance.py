@@ -137,6 +137,7 @@ def test_astern_approach_puts_the_approach_point_ahead_of_the_berth():
 
 
 # --- refusals that name the place ------------------------------------------------------------
+@pytest.mark.slow
 def test_a_turn_without_room_is_refused_naming_turn_place_room_need_and_parameter():
     """A dead-end channel too narrow to turn in, with the berth heading out of it: arriving
     bow first the ship would have to turn 180 deg inside."""
@@ -226,6 +227,7 @@ def test_speed_limited_lookahead_is_closer_at_lower_limits():
     assert far[0] == pytest.approx(175.0) and slow[0] == pytest.approx(109.0)  # min(80, 2.5 * 30), 0.3 * 30
 
 
+@pytest.mark.slow
 def test_south_harbour_mission_schedule_zone_and_time_limit(tmp_path):
     mission = build_mission({**PARAMS, "scenario": str(CONFIG / "scenarios" / "south_harbour.yaml")}, "test")
     sch = mission.speed_schedule
@@ -250,6 +252,7 @@ def test_south_harbour_mission_schedule_zone_and_time_limit(tmp_path):
 
 
 # --- generated harbours (property) -----------------------------------------------------------
+@pytest.mark.slow
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10_000), st.sampled_from(["basin_end", "basin_end_astern", "wall", "pier", "narrow_basin"]))
 def test_generated_harbours_plan_hull_clear_or_refuse_naming_the_place(seed, kind):

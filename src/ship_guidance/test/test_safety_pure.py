@@ -135,6 +135,7 @@ def test_thrust_need_turns_the_estimated_current_into_the_berth_frame(ferry):
     assert np.all(need.share >= 0.0)
 
 
+@pytest.mark.slow
 def test_thrust_need_of_a_simulated_current_matches_the_thrust_that_holds(ferry):
     """Closed loop holding a pose in 0.5 m/s across the bow: the need at that heading is the
     steady thrust the integral action settles on (within 5 % of the sway limit)."""
@@ -390,6 +391,7 @@ def reuse_along_a_random_route(seed: int) -> int:
     return reusing.corridor_reused
 
 
+@pytest.mark.slow
 def test_a_reused_corridor_is_free_water_holding_ship_and_route_and_is_regrown_by_the_rule():
     """corridor.reuse_steps: along random routes, every answer (grown or reused) is convex free
     water holding the hull (a reused one the whole route ahead too); a reuse keeps the waypoint

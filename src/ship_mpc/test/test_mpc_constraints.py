@@ -83,6 +83,7 @@ def recorded_states(ferry, steps: int = 150):
     return out
 
 
+@pytest.mark.slow
 def test_default_penalty_is_exact_over_a_run_pressing_the_thrust_bounds(ferry):
     """With the default weights and no re-solve, the soft QP's slack is zero in every step
     of the run (the hard problem is always feasible there) and its solution is the hard one."""
@@ -102,6 +103,7 @@ def test_default_penalty_is_exact_over_a_run_pressing_the_thrust_bounds(ferry):
     assert pressed > 5, "the run must press the thrust bounds"
 
 
+@pytest.mark.slow
 def test_a_too_small_penalty_is_detected_resolved_hard_and_raised(ferry):
     """The exact-penalty check: with a linear weight far below the multipliers a slack comes
     back although the hard problem is feasible; the controller uses the hard solution
@@ -272,6 +274,7 @@ def direct_first_move(mpc: MpcController, state, ref, limits: StepLimits, previo
     return s.du_max * sol[iw(0)], float(sol[eo])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("wall_m", [200.0, 110.0])
 def test_condensed_qp_matches_an_independent_direct_formulation(ferry, wall_m):
     """Thrust bounds pressed and obstacle rows active, the ship at 4 m/s toward a wall (200 m:

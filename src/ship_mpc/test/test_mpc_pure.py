@@ -99,6 +99,7 @@ def recorded_qps(ferry, solver):
     return mpc, out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("solver", "tolerance"), [("daqp", 1e-6), ("osqp", 1e-2)])
 def test_backend_first_move_matches_exact_solver_over_a_run(ferry, solver, tolerance):
     """First move vs quadprog at every step of a run, as a share of the rate bound.
@@ -116,6 +117,7 @@ def test_backend_first_move_matches_exact_solver_over_a_run(ferry, solver, toler
     assert worst < tolerance
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ts", [1.0, 10.0])
 def test_riccati_terminal_cost_is_stable_at_both_sample_times(ferry, ts):
     settings = controller_settings(ferry, sample_time_s=ts, min_horizon_s=0.0)
@@ -124,6 +126,7 @@ def test_riccati_terminal_cost_is_stable_at_both_sample_times(ferry, ts):
     assert converged(run, STEP_REFERENCE, 0.5, 0.5 * DEG)
 
 
+@pytest.mark.slow
 def test_without_terminal_cost_20_steps_of_1_s_do_not_settle(ferry):
     """The failure the Riccati terminal cost fixes (20 s horizon, no terminal weight)."""
     settings = controller_settings(ferry, sample_time_s=1.0, min_horizon_s=0.0, terminal_cost="weight")
@@ -131,6 +134,7 @@ def test_without_terminal_cost_20_steps_of_1_s_do_not_settle(ferry):
     assert not converged(run, STEP_REFERENCE, 0.5, 0.5 * DEG)
 
 
+@pytest.mark.slow
 def test_plain_mpc_leaves_a_static_error_and_integral_action_removes_it(ferry):
     plain = simulate(ferry, controller_settings(ferry, formulation="plain"), STEP_REFERENCE, 2000.0)
     final = plain.array("eta")[-1] - STEP_REFERENCE
@@ -139,6 +143,7 @@ def test_plain_mpc_leaves_a_static_error_and_integral_action_removes_it(ferry):
     assert converged(ia, STEP_REFERENCE, 0.5, 0.5 * DEG)
 
 
+@pytest.mark.slow
 def test_thesis_bias_is_rejected(ferry):
     run = simulate(ferry, controller_settings(ferry), STEP_REFERENCE, 3000.0,
                    disturbances=DisturbanceSettings(bias_ned=np.array([1e6, 1e5, 1e5])))

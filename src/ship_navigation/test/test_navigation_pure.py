@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -96,6 +97,7 @@ def test_nav_state_pack_unpack_round_trip():
     assert back.stamp_ns == nav.stamp_ns and np.array_equal(back.state, nav.state)
 
 
+@pytest.mark.slow
 def test_ekf_estimates_better_than_the_raw_measurement(ferry):
     est = navigation_settings(node_defaults("navigation", CONFIG / "ship_gnc.yaml"), "test").estimator
     noise = NoiseSettings(enabled=True, position_sigma_m=0.5, heading_sigma_rad=0.5 * DEG,
@@ -114,6 +116,7 @@ def test_ekf_estimates_better_than_the_raw_measurement(ferry):
     assert np.all(est_rms < raw_rms), (est_rms, raw_rms)
 
 
+@pytest.mark.slow
 def test_ekf_finds_a_constant_bias(ferry):
     from ship_plant.disturbances import DisturbanceSettings
 
@@ -150,6 +153,7 @@ def _turn_in_current(ferry, est, seed: int) -> tuple[float, np.ndarray]:
     return worst, ekf.current
 
 
+@pytest.mark.slow
 def test_ekf_follows_a_turn_in_a_current_and_finds_it(ferry):
     """The current's force turns with the hull; an earth-fixed force alone cannot follow a turn.
     With the current in the filter the estimate stays within a couple of sigma of the truth."""

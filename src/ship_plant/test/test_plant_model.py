@@ -48,6 +48,7 @@ def test_small_step_matches_linear_model(request, vessel_name, dof):
     assert np.max(np.abs(nu_sim[:, dof] - nu_lin[:, dof])) < 0.02 * scale
 
 
+@pytest.mark.slow
 def test_response_times_follow_the_eigenvalues_of_m_inv_d(ferry):
     """Yaw is the fastest DOF, as thesis 4.1 observes, because M^-1 D's yaw mode is fastest."""
     results = run_experiment(ferry, duration_s=3000.0, dt_s=0.2, sample_s=1.0)
@@ -80,6 +81,7 @@ def test_steady_state_speed_matches_damping_balance(ferry, dof):
         assert math.isclose(nu[0], u_expected, rel_tol=1e-6)
 
 
+@pytest.mark.slow
 def test_top_speed_under_full_thrust_is_physical(ferry, supply):
     for vessel, low_kn, high_kn in ((ferry, 18.0, 30.0), (supply, 12.0, 20.0)):
         sim = PlantSimulator(ShipModel(vessel), 0.2, np.zeros(9))
