@@ -122,6 +122,7 @@ def reference_nearest_edge(v: np.ndarray, edges: np.ndarray):
     return s, feet_e[end, ie[end]], ends[end]
 
 
+@pytest.mark.slow
 def test_the_first_cut_is_at_the_nearest_pair_of_the_plain_form_bit_for_bit():
     """The cut loop's first cut (``corridor_cuts._cut_kernel``, one cut allowed) passes through
     the obstacle point of the nearest (seed, edge) pair the array form finds, normal along their

@@ -90,6 +90,7 @@ def recorded_states(ferry, steps: int = 150):
     return out
 
 
+@pytest.mark.slow
 def test_default_penalty_is_exact_over_a_run_pressing_the_thrust_bounds(ferry):
     """With the default weights and no re-solve, the soft QP's slack is zero in every step
     of the run (the hard problem is always feasible there) and its solution is the hard one."""
@@ -109,6 +110,7 @@ def test_default_penalty_is_exact_over_a_run_pressing_the_thrust_bounds(ferry):
     assert pressed > 5, "the run must press the thrust bounds"
 
 
+@pytest.mark.slow
 def test_a_too_small_penalty_never_shows_while_the_hard_problem_is_feasible(ferry):
     """Exact by construction (issue 17): the hard problem is solved first, so even a linear
     weight far below the multipliers never lets a slack through on a feasible step, and the
@@ -275,6 +277,7 @@ def direct_first_move(mpc: MpcController, state, ref, limits: StepLimits, previo
     return s.du_max * sol[iw(0)], float(sol[eo])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("wall_m", [200.0, 110.0])
 def test_condensed_qp_matches_an_independent_direct_formulation(ferry, wall_m):
     """Thrust bounds pressed and obstacle rows active, the ship at 4 m/s toward a wall (200 m:
