@@ -13,6 +13,7 @@ numba the callers run the Python functions.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 
 
@@ -27,9 +28,17 @@ def compiled_or_none(function: Callable) -> Callable | None:
 
 def jitable(function: Callable) -> Callable:
     """``function`` itself, registered with numba (where installed) so that a compiled caller
-    compiles it too (no fast-math, as :func:`compiled_or_none`)."""
+    compiles it in, inlined (no fast-math, as :func:`compiled_or_none`).
+
+    Inlined in numba's IR: called as separate functions, the RK4's four right-hand sides
+    (44 constants and 21 arguments each) took twice as long (46 against 23 us for 100
+    sub-steps).  numba's inliner trips its own pedantic SSA check ("variable ... is not in
+    scope", a ``NumbaIRAssumptionWarning`` that numba calls an internal check); the compiled
+    result is tested bit for bit against the Python function, so that warning is silenced."""
     try:
+        from numba.core.errors import NumbaIRAssumptionWarning
         from numba.extending import register_jitable
     except ImportError:
         return function
-    return register_jitable(fastmath=False)(function)
+    warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
+    return register_jitable(fastmath=False, inline="always")(function)

@@ -53,10 +53,15 @@ class Environment:
     bias_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)  # b of thesis 2.30: N, N, N*m
 
     def floats(self) -> tuple[float, float, float, float, float, float, float, float]:
-        """``(c_N, c_E, b_X, b_Y, b_N, w_N, w_E, rho)``: the arguments :func:`state_rates` takes."""
-        (cn, ce), (b0, b1, b2), (wn, we) = self.current_ned_mps, self.bias_ned, self.wind_ned_mps
-        return (float(cn), float(ce), float(b0), float(b1), float(b2), float(wn), float(we),
-                float(self.air_density_kg_m3))
+        """``(c_N, c_E, b_X, b_Y, b_N, w_N, w_E, rho)``: the arguments :func:`state_rates` takes
+        (formed once per environment: the plant reuses one for every step of a constant one)."""
+        found = self.__dict__.get("_floats")
+        if found is None:
+            (cn, ce), (b0, b1, b2), (wn, we) = self.current_ned_mps, self.bias_ned, self.wind_ned_mps
+            found = (float(cn), float(ce), float(b0), float(b1), float(b2), float(wn), float(we),
+                     float(self.air_density_kg_m3))
+            object.__setattr__(self, "_floats", found)  # a cache, not a field: frozen stays frozen
+        return found
 
 
 @dataclass(frozen=True)
@@ -212,7 +217,7 @@ def warm_compiled_rk4() -> bool:
     kernel = compiled_rk4()
     if kernel is None:
         return False
-    kernel(np.zeros(9), np.zeros(3), 0.1, 1, *Environment().floats(), (0.0,) * CONSTANTS_SIZE, True, False)
+    kernel((0.0,) * STATE_SIZE, (0.0,) * 3, 0.1, 1, *Environment().floats(), (0.0,) * CONSTANTS_SIZE, True, False)
     return True
 
 
@@ -261,8 +266,8 @@ class ShipModel:
         if kernel is None:
             return list(rk4_steps(x, command, h, steps, *env.floats(), self.constants, o.coriolis,
                                   o.thruster_rate_limit))
-        return list(kernel(np.array(x, dtype=float), np.array(command, dtype=float), float(h), int(steps),
-                           *env.floats(), self.constants, o.coriolis, o.thruster_rate_limit))
+        return list(kernel(tuple(map(float, x)), tuple(map(float, command)), float(h), int(steps), *env.floats(),
+                           self.constants, o.coriolis, o.thruster_rate_limit))
 
     def wind_force(self, psi: float, nu: np.ndarray, env: Environment) -> np.ndarray:
         """:func:`wind_load` on a ship at heading ``psi`` with velocity ``nu`` (FRD, N and N*m)."""
