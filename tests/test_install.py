@@ -16,7 +16,8 @@ from conftest import REPO
 EXECUTABLES = {"ship_plant": ["plant_node", "step_experiment"], "ship_navigation": ["navigation_node"],
                "ship_mpc": ["mpc_node"], "ship_guidance": ["guidance_node"],
                "ship_gnc_bringup": ["recorder_node", "ship-gnc", "docking_study", "mpc_experiments"]}
-PACKAGES = ["ship_gnc_common", "ship_plant", "ship_gnc_bringup", "ship_navigation", "ship_mpc", "ship_guidance"]
+PACKAGES = ["ship_gnc_common", "ship_gnc_model", "ship_plant", "ship_gnc_bringup", "ship_navigation", "ship_mpc",
+            "ship_guidance"]
 
 # Every third-party import of the packages, in one table: import name -> (the PyPI
 # distribution requirements.txt pins, the key package.xml declares).  Keys are those a
