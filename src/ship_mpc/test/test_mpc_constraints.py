@@ -25,7 +25,7 @@ DEG = math.pi / 180.0
 def lti_settings(vessel, **overrides):
     """The stack's settings on the thesis's vessel-parallel prediction with a set-point: the QP
     built once, which these tests compare with independent formulations (the turning
-    prediction's own tests: tests/test_mpc_turning.py)."""
+    prediction's own tests: src/ship_mpc/test/test_mpc_turning.py)."""
     return controller_settings(vessel, **{"prediction": "parallel", "reference_mode": "setpoint", **overrides})
 # a wall across the bow 450 m ahead (vessel-parallel frame: x forward, y starboard) in a wide box
 WALL_AHEAD = np.array([[-400.0, -300.0], [450.0, -300.0], [450.0, 300.0], [-400.0, 300.0]])
