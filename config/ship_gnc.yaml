@@ -98,11 +98,12 @@ mpc:
     vessel: ropax_ferry
     formulation: integral_action     # integral_action (thesis 4.3, model 2.37) | plain (thesis 4.2, 2.36)
     sample_time_s: 10.0              # Ts; must equal the plant's step_period_s
-    prediction: turning              # turning: predicted positions rotated with the planned headings,
-                                     # linearised about the last plan (ship_mpc/rti_model.py, docs/mpc.md) |
-                                     # parallel: the thesis's vessel-parallel model (integral action only)
-    reference_mode: trajectory       # trajectory: track guidance/reference_path (poses at t_k + j Ts) |
-                                     # setpoint: the one reference pose of navigation/state (thesis)
+    prediction: parallel             # parallel: the thesis's vessel-parallel model (the validated default) |
+                                     # turning: predicted positions rotated with the planned headings,
+                                     # linearised about the last plan (ship_mpc/rti_model.py, docs/mpc.md;
+                                     # opt-in until its p95 error in turns and its cost meet issue 17's targets)
+    reference_mode: setpoint         # setpoint: the one reference pose of navigation/state (thesis, validated) |
+                                     # trajectory: track guidance/reference_path (poses at t_k + j Ts; opt-in)
     horizon_steps: 20                # N
     min_horizon_s: 40.0              # N is raised to cover at least this (braking under rate bounds)
     terminal_cost: riccati           # riccati (DARE) | weight; the thesis and plain presets use their own

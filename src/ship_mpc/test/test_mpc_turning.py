@@ -61,7 +61,8 @@ def arc_path(speed_mps: float, turn_rad: float, turn_s: float, start_s: float):
     return pose
 
 
-MEASURED = {"increment_observer.pose_gain": 1.0, "increment_observer.velocity_gain": 1.0}  # noise-free runs
+TURNING = {"prediction": "turning", "reference_mode": "trajectory"}  # opt-in (config keeps the thesis's model)
+MEASURED = {**TURNING, "increment_observer.pose_gain": 1.0, "increment_observer.velocity_gain": 1.0}  # noise-free
 LINEAR_PLANT = ModelOptions(coriolis=False, quadratic_damping=False)  # the plant's linear part: the MPC's model
 
 
@@ -140,7 +141,7 @@ def test_a_zero_guide_is_the_linear_prediction(ferry):
 def test_the_linearisation_is_exact_on_its_guide(ferry):
     """Linearised about a plan's own headings and displacements, the turned poses are the plan's
     displacements rotated and summed exactly (midpoint headings)."""
-    mpc = MpcController(ferry, controller_settings(ferry))
+    mpc = MpcController(ferry, controller_settings(ferry, **TURNING))
     turning = mpc.turning
     rng = np.random.default_rng(5)
     x0 = np.zeros(mpc.model.nx)
@@ -199,7 +200,7 @@ def test_the_turned_prediction_beats_the_parallel_one_on_the_full_plant(ferry):
     """On the full plant (Coriolis, quadratic damping: not in the MPC's linear model) the turned
     prediction is still the nearer in a turn at cruise; the full plant's numbers are in docs/mpc.md."""
     turning = worst_plan_errors(ferry, controller_settings(ferry, **MEASURED), "turn_90_at_cruise", None)
-    parallel = worst_plan_errors(ferry, controller_settings(ferry, prediction="parallel", **MEASURED),
+    parallel = worst_plan_errors(ferry, controller_settings(ferry, **{**MEASURED, "prediction": "parallel"}),
                                  "turn_90_at_cruise", None)
     assert turning[1] < 0.5 * parallel[1], f"turning {turning[1]:.2f} m vs parallel {parallel[1]:.2f} m at 50 s"
 
