@@ -11,7 +11,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/launch", ["launch/docking.launch.py"]),
+        (f"share/{PACKAGE}/launch", ["launch/docking.launch.py", "launch/mission_end.py"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -22,6 +22,7 @@ setup(
     entry_points={"console_scripts": [
         "docking_study = ship_gnc_bringup.study:main",
         "launch_parameters = ship_gnc_bringup.launch_graph:main",
+        "mission_supervisor = ship_gnc_bringup.mission_supervisor:main",
         "mpc_experiments = ship_gnc_bringup.experiments:main",
         "recorder_node = ship_gnc_bringup.recorder_node:main",
         "ship-gnc = ship_gnc_bringup.cli:main",

@@ -1,54 +1,93 @@
-"""Dock a ship with the five ship-gnc nodes under ``ros2 launch``.
+"""Run one docking mission with the five ship-gnc nodes under ``ros2 launch``; it ends with the run.
 
     ros2 launch ship_gnc_bringup docking.launch.py [scenario:=south_harbour] \
-        [clock_mode:=realtime|lockstep] [real_time_factor:=1.0] [bag_directory:=DIR] \
-        [record:=true] [params_file:=PATH]
+        [clock_mode:=lockstep|realtime] [real_time_factor:=1.0] [namespace:=NS] [use_sim_time:=true] \
+        [params_file:=PATH] [run_directory:=DIR] [bag_directory:=DIR] [record:=true]
 
-Each node gets the stack parameter file and the parameters ``ship-gnc run`` gives it for
-the scenario, computed by this package's ``launch_parameters`` executable (it plans the
-route and checks every file first, so a bad scenario stops the launch before any node
-starts; run as its own process, it works whatever Python ros2launch runs in).  The run
-does not end by itself: watch ``/guidance/mission_state`` and stop with Ctrl-C; every node
-then exits cleanly and the recorder finishes the bag (MCAP footer, metadata.yaml).  A node
-that exits on its own (e.g. refusing a bad parameter) shuts the whole launch down.
+Lockstep by default: the plant steps as soon as every node answered (South Harbour in about a
+minute).  ``mission_supervisor`` judges the run from ground truth; when the run ends (docked,
+time limit, collision, aborted, or a node that stops answering) it exits and the launch stops
+every node cleanly (the recorder finishes the bag).  The exit code of ``ros2 launch`` is the
+run's, as ``ship-gnc run``'s: 0 docked, 1 time limit (or Ctrl-C), 2 bad input (nothing
+started), 3 node failed (a node that exits or freezes), 4 collision, 5 aborted, 6 recorder
+failed, 7 interference.
+
+Parameters: each node gets one generated YAML keyed ``/**`` (in ``<run_directory>/params``),
+computed by this package's ``launch_parameters`` executable from the installed
+config/ship_gnc.yaml, the scenario and ``params_file``; it plans the route and checks every
+file first, so a bad scenario, a key of ``params_file`` that matches no node (``plant:`` with
+a namespace: write ``/**/plant:``) or an unknown parameter stops the launch before any node
+starts.  Run as its own process, it works whatever Python ros2launch runs in.
 """
 
+import importlib.util
 import json
 import os
 import subprocess
+from pathlib import Path
 
-from ament_index_python.packages import get_package_prefix, get_package_share_directory
+from ament_index_python.packages import get_package_prefix
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
+from launch.actions import DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction
+from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 PACKAGE = "ship_gnc_bringup"
 ARGUMENTS = {
     "scenario": ("south_harbour", "a scenario name in config/scenarios or a path to a scenario YAML"),
-    "clock_mode": ("realtime", "realtime (paced by the wall clock) or lockstep (as fast as possible)"),
-    "real_time_factor": ("1.0", "realtime: simulated seconds per wall second"),
-    "bag_directory": ("", "bag directory to create (default runs/launch_<time>/bag)"),
+    "clock_mode": ("lockstep", "lockstep (as fast as the nodes answer, deterministic) or realtime (wall clock)"),
+    "real_time_factor": ("1.0", "realtime: simulated seconds per wall second (input age limits scale with it)"),
+    "namespace": ("", "namespace of every node and of the graph's relative topics (/clock, /diagnostics stay global)"),
+    "use_sim_time": ("true", "every node on the plant's /clock (false is refused: the graph has no other time)"),
+    "params_file": ("", "ROS parameter file applied over config/ship_gnc.yaml (keys must match nodes: /**/mpc)"),
+    "run_directory": ("", "directory for the parameter files, run information and bag (default runs/launch_<time>)"),
+    "bag_directory": ("", "bag directory to create (default <run_directory>/bag)"),
     "record": ("true", "record the run with the recorder node"),
-    "params_file": ("", "stack parameter file (default: the installed config/ship_gnc.yaml)"),
 }
 
 
+def _mission_end():
+    """``mission_end.py`` beside this file (plain Python: loaded by path, whatever runs launch)."""
+    path = os.path.join(os.path.dirname(os.path.realpath(__file__)), "mission_end.py")
+    spec = importlib.util.spec_from_file_location("ship_gnc_mission_end", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def _nodes(context):
+    mission_end = _mission_end()
+    ending = mission_end.RunEnding()
+    ending.exit_at_interpreter_end()
     value = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
-    params_file = value["params_file"] or os.path.join(get_package_share_directory("ship_gnc_common"), "config",
-                                                       "ship_gnc.yaml")
     command = [os.path.join(get_package_prefix(PACKAGE), "lib", PACKAGE, "launch_parameters"), value["scenario"],
                "--clock-mode", value["clock_mode"], "--real-time-factor", value["real_time_factor"],
+               "--namespace", value["namespace"], "--use-sim-time", value["use_sim_time"],
+               "--params-file", value["params_file"], "--run-directory", value["run_directory"],
                "--bag-directory", value["bag_directory"]]
     if value["record"].strip().lower() not in ("true", "1", "yes"):
         command.append("--no-record")
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     if done.returncode != 0:
+        ending.bad_input(done.stderr.strip() or f"{command[0]} failed with exit code {done.returncode}")
         raise RuntimeError(done.stderr.strip() or f"{command[0]} failed with exit code {done.returncode}")
-    return [Node(package=n["package"], executable=n["executable"], name=n["name"], output="screen",
-                 parameters=[params_file, n["overrides"]], on_exit=Shutdown(reason=f"node '{n['name']}' exited"))
-            for n in json.loads(done.stdout)]
+    plan = json.loads(done.stdout)
+
+    def on_exit(name):
+        def handle(event, ctx):
+            if ending.process_exited(name, event.returncode, ctx.is_shutdown):
+                return [LogInfo(msg=ending.summary()), EmitEvent(event=Shutdown(reason=ending.summary()))]
+            return None
+        return handle
+
+    actions = [LogInfo(msg=f"ship-gnc: run directory {plan['run_directory']}; namespace "
+                           f"'{plan['namespace'] or '/'}'; parameters in {plan['run_directory']}/params")]
+    for n in plan["nodes"]:
+        actions.append(Node(package=n["package"], executable=n["executable"], name=n["name"],
+                            namespace=plan["namespace"] or None, output="screen",
+                            parameters=[Path(n["params_file"])], on_exit=on_exit(n["name"])))
+    return actions
 
 
 def generate_launch_description() -> LaunchDescription:
