@@ -1,5 +1,6 @@
 # ship-gnc: `make demo` sets everything up and runs the demo, `make test` runs the suite,
-# `make bench` the benchmarks.  Everything runs inside .venv, created on first use.
+# `make bench` the benchmarks.  Everything runs inside .venv, created on first use; each
+# target installs only what it needs (requirements.txt, -dev.txt, -bench.txt).
 #
 # Every process that touches DDS stays on loopback and on its own domain: the harness gives
 # each graph a fresh ROS_DOMAIN_ID; the variables below are the default for anything else.
@@ -23,10 +24,21 @@ export PYTHONDONTWRITEBYTECODE := 1
 
 setup: $(STAMP) $(VENV)/bin/ship-gnc
 
+# what the packages need to run (make demo): requirements.txt only
 $(VENV)/.deps-installed: requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip==23.2.1
 	$(PY) -m pip install --quiet -r requirements.txt
+	touch $@
+
+# the test and lint tools and the sweeps' Dask cluster support (make test, make lint, make interop)
+$(VENV)/.dev-installed: requirements-dev.txt $(VENV)/.deps-installed
+	$(PY) -m pip install --quiet -r requirements-dev.txt
+	touch $@
+
+# the benchmarks' baselines (cvxpy, do-mpc with casadi): make bench only
+$(VENV)/.bench-installed: requirements-bench.txt $(VENV)/.dev-installed
+	$(PY) -m pip install --quiet -r requirements-bench.txt
 	touch $@
 
 # colcon installs the ament_python packages into the venv itself (merged layout):
@@ -54,19 +66,19 @@ experiments: $(STAMP)
 study: $(STAMP)
 	$(VENV)/lib/ship_gnc_bringup/ship-gnc sweep south_harbour_envelope --out runs/study
 
-test: setup
+test: setup $(VENV)/.dev-installed
 	$(VENV)/bin/pytest -q tests
 
-# against the real ROS 2 tools: whatever `ros2` is on PATH (a Jazzy install, or the build of
-# ../shared/ros-tools, see README "Interop"); fails when there is none
-interop: setup
+# against the real ROS 2 tools: whatever `ros2` is on PATH (a ROS 2 Jazzy install with ros2cli,
+# launch and rosbag2 (mcap), see docs/ros.md); fails when there is none
+interop: setup $(VENV)/.dev-installed
 	AMENT_PREFIX_PATH=$(CURDIR)/$(VENV)$(if $(strip $(USER_AMENT_PREFIX_PATH)),:$(strip $(USER_AMENT_PREFIX_PATH))) \
 		$(VENV)/bin/pytest -q -p no:cacheprovider interop
 
-bench: $(STAMP)
+bench: $(STAMP) $(VENV)/.bench-installed
 	$(PY) bench/run_all.py
 
-lint: $(STAMP)
+lint: $(STAMP) $(VENV)/.dev-installed
 	$(VENV)/bin/ruff check src tests bench interop
 
 clean:

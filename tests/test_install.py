@@ -15,7 +15,8 @@ from conftest import REPO
 
 EXECUTABLES = {"ship_plant": ["plant_node", "step_experiment"], "ship_navigation": ["navigation_node"],
                "ship_mpc": ["mpc_node"], "ship_guidance": ["guidance_node"],
-               "ship_gnc_bringup": ["recorder_node", "ship-gnc", "docking_study", "mpc_experiments"]}
+               "ship_gnc_bringup": ["recorder_node", "ship-gnc", "docking_study", "mpc_experiments",
+                                    "mission_supervisor", "launch_parameters"]}
 PACKAGES = ["ship_gnc_common", "ship_plant", "ship_gnc_bringup", "ship_navigation", "ship_mpc", "ship_guidance"]
 
 # Every third-party import of the packages, in one table: import name -> (the PyPI
@@ -41,6 +42,8 @@ THIRD_PARTY = {
     "mcap": ("mcap", "python3-mcap-pip"),
     "mcap_ros2": ("mcap-ros2-support", "python3-mcap-ros2-support-pip"),
 }
+# the pinned requirements: to run (make demo), to test (make test), to benchmark (make bench)
+REQUIREMENTS = ("requirements.txt", "requirements-dev.txt", "requirements-bench.txt")
 # ROS packages the launch files import; they come with ros2launch, not with this venv
 ROS_TOOL_PACKAGES = {"launch", "launch_ros"}
 
@@ -139,10 +142,10 @@ def test_every_import_is_declared_in_package_xml(pkg):
 
 
 def test_every_third_party_module_is_pinned_in_requirements():
-    pinned = {line.split("==")[0].strip().lower() for line in (REPO / "requirements.txt").read_text().splitlines()
-              if "==" in line and not line.lstrip().startswith("#")}
+    pinned = {line.split("==")[0].strip().lower() for name in REQUIREMENTS
+              for line in (REPO / name).read_text().splitlines() if "==" in line and not line.lstrip().startswith("#")}
     for module, (distribution, _) in THIRD_PARTY.items():
-        assert distribution.lower() in pinned, f"{module}: {distribution} is not pinned in requirements.txt"
+        assert distribution.lower() in pinned, f"{module}: {distribution} is not pinned in {REQUIREMENTS}"
 
 
 def test_the_import_scan_sees_lazy_and_from_imports(tmp_path):
@@ -165,5 +168,6 @@ def test_ship_gnc_is_on_the_venv_path_and_where_ros2_run_looks():
 
 
 def test_the_launch_file_is_installed():
-    launch = Path(get_package_share_directory("ship_gnc_bringup")) / "launch" / "docking.launch.py"
-    assert launch.read_text() == (REPO / "src" / "ship_gnc_bringup" / "launch" / "docking.launch.py").read_text()
+    for name in ("docking.launch.py", "mission_end.py"):
+        launch = Path(get_package_share_directory("ship_gnc_bringup")) / "launch" / name
+        assert launch.read_text() == (REPO / "src" / "ship_gnc_bringup" / "launch" / name).read_text()

@@ -52,6 +52,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise ConfigError("--workers", "workers", f"must be >= 1, got {args.workers}")
     if args.graph and args.dask:
         raise ConfigError("--graph", "graph", "runs cases as local processes; it does not combine with --dask")
+    if args.dask:
+        import importlib.util
+
+        if importlib.util.find_spec("distributed") is None:  # an optional extra: requirements-dev.txt
+            raise ConfigError("--dask", "dask", "needs dask and distributed, which `make demo` does not install: "
+                                                ".venv/bin/pip install -r requirements-dev.txt")
     check_cases(study, graph=args.graph)
     out = Path(args.out) if args.out else Path("runs") / f"sweep_{study.name}"
     workers = args.workers or (1 if args.graph else len(os.sched_getaffinity(0)))
