@@ -20,9 +20,8 @@ def ros2() -> str:
     """Path of ``ros2``; every test fails (not skips) without it."""
     path = shutil.which("ros2")
     if path is None:
-        pytest.fail("no `ros2` on PATH: source a ROS 2 Jazzy install (e.g. `source /opt/ros/jazzy/setup.bash`, "
-                    "or `source ../shared/ros-tools/env.sh PREFIX` for the tools built from source) and rerun "
-                    "`make interop`", pytrace=False)
+        pytest.fail("no `ros2` on PATH: source a ROS 2 Jazzy install with ros2cli, launch and rosbag2 (mcap) "
+                    "(e.g. `source /opt/ros/jazzy/setup.bash`) and rerun `make interop`", pytrace=False)
     return path
 
 
