@@ -1,6 +1,7 @@
 """ship-gnc against the real ROS 2 tools: ``ros2 bag info/play`` on a fresh bag, ``ros2
-launch`` of the launch file to docked and through a terminal's Ctrl-C, ``ros2 param
-set/describe`` on live nodes, ``ros2 run`` of every executable.  Run with ``make interop``."""
+launch`` of the launch file through a terminal's Ctrl-C, ``ros2 param set/describe`` on live
+nodes, ``ros2 run`` of every executable (the launch's own ends: interop/test_ros2_launch.py).
+Run with ``make interop``."""
 
 from __future__ import annotations
 
@@ -110,19 +111,23 @@ def _mission_state(env) -> str:
     return found.group(1) if found else ""
 
 
-def test_ros2_launch_docks_answers_param_set_and_stops_cleanly_on_a_terminal_ctrl_c(ros2, ros_env, tmp_path):
+def test_ros2_launch_answers_param_set_and_stops_cleanly_on_a_terminal_ctrl_c(ros2, ros_env, tmp_path):
+    """In real time (x20, so the run outlasts the parameter calls) the nodes answer ros2 param as
+    declared; a terminal's Ctrl-C stops every node cleanly, the bag is complete, and ros2 launch
+    exits 1 (an interrupted run, as ship-gnc run)."""
     bag = tmp_path / "bag"
     log = tmp_path / "launch.log"
     with open(log, "w") as handle:  # its own process group: Ctrl-C in a terminal signals the whole group
         launch = subprocess.Popen(["ros2", "launch", "ship_gnc_bringup", "docking.launch.py",
-                                   "scenario:=dogleg_channel", "clock_mode:=lockstep", f"bag_directory:={bag}"],
+                                   "scenario:=dogleg_channel", "clock_mode:=realtime", "real_time_factor:=20.0",
+                                   f"bag_directory:={bag}"],
                                   env=ros_env, stdout=handle, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline = time.monotonic() + 180.0
         state = ""
-        while state != "docked" and time.monotonic() < deadline and launch.poll() is None:
+        while not state and time.monotonic() < deadline and launch.poll() is None:
             state = _mission_state(ros_env)
-        assert state == "docked", log.read_text()[-3000:]
+        assert state, log.read_text()[-3000:]
         described = _ros2_param(ros_env, "describe", "/guidance", "lookahead_m")
         assert "Type: double" in described and "[m]" in described and "Min value: 0.0" in described, described
         assert "Set parameter successful" in _ros2_param(ros_env, "set", "/guidance", "lookahead_m", "30.0")
@@ -134,20 +139,22 @@ def test_ros2_launch_docks_answers_param_set_and_stops_cleanly_on_a_terminal_ctr
         assert "Set parameter successful" in _ros2_param(ros_env, "set", "/mpc", "scaled.position_per_m", "2.0")
         refused = _ros2_param(ros_env, "set", "/mpc", "thesis.stage_factor", "0.1")
         assert "Setting parameter failed" in refused and "no effect" in refused, refused
-        refused = _ros2_param(ros_env, "set", "/plant", "real_time_factor", "5.0")
-        assert "Setting parameter failed" in refused and "lockstep" in refused, refused
+        # the staleness limit is a wall-time budget: scaled by the real-time factor
+        assert "20.0" in _ros2_param(ros_env, "get", "/plant", "command_max_age_s")
+        assert launch.poll() is None, log.read_text()[-3000:]  # still running: the parameter calls saw a live run
     finally:
         os.killpg(launch.pid, signal.SIGINT)  # the terminal's SIGINT to every process; launch sends its own too
         code = launch.wait(timeout=60)
     text = log.read_text()
-    assert code == 0 and "Traceback" not in text and "KeyboardInterrupt" not in text, text[-3000:]
-    for name in NODES.values():
+    assert code == 1 and "Traceback" not in text and "KeyboardInterrupt" not in text, (code, text[-3000:])
+    assert "run outcome: time limit (exit code 1): interrupted" in text, text[-3000:]
+    for name in [*NODES.values(), "mission_supervisor"]:
         assert re.search(rf"\[{name}-\d+\]: process has finished cleanly", text), f"{name}\n{text[-3000:]}"
     info = run_tool(ros_env, "ros2", "bag", "info", str(bag / "bag_0.mcap"), "-s", "mcap")
     assert info.returncode == 0 and _counts(info.stdout), info.stdout  # footer and rosbag2 record present
     assert (bag / "metadata.yaml").is_file()
-    print(f"\nros2 launch: docked, params refused/applied as declared; {text.count('finished cleanly')} nodes "
-          f"finished cleanly after the double SIGINT, 0 tracebacks, bag complete")
+    print(f"\nros2 launch: params refused/applied as declared; {text.count('finished cleanly')} processes "
+          f"finished cleanly after the double SIGINT, exit 1, 0 tracebacks, bag complete")
 
 
 @pytest.mark.parametrize(("package", "executable"), sorted(NODES.items()))

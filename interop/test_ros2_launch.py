@@ -1,0 +1,104 @@
+"""``ros2 launch ship_gnc_bringup docking.launch.py`` with the real launch: it ends with the
+mission, its exit code is the run's, every node stops cleanly, and parameters reach nodes in a
+namespace or the launch refuses before any node starts.  Run with ``make interop``."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import yaml
+
+from conftest import run_tool
+
+PROCESSES = ("recorder_node", "plant_node", "guidance_node", "navigation_node", "mpc_node", "mission_supervisor")
+
+
+def _launch(env: dict[str, str], log: Path, *arguments: str) -> subprocess.Popen:
+    with open(log, "w") as handle:  # its own process group, as a terminal would start it
+        return subprocess.Popen(["ros2", "launch", "ship_gnc_bringup", "docking.launch.py", *arguments], env=env,
+                                stdout=handle, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def _stop(launch: subprocess.Popen) -> None:
+    if launch.poll() is None:
+        os.killpg(launch.pid, signal.SIGINT)
+        launch.wait(timeout=60)
+
+
+def _param(env: dict[str, str], node: str, name: str) -> str:
+    return run_tool(env, "ros2", "param", "get", node, name, "--no-daemon", "--spin-time", "5", timeout=60).stdout
+
+
+def test_a_lockstep_launch_docks_ends_by_itself_and_exits_0(ros2, ros_env, tmp_path):
+    run = tmp_path / "run"
+    launch = _launch(ros_env, tmp_path / "launch.log", "scenario:=dogleg_channel", f"run_directory:={run}")
+    try:
+        code = launch.wait(timeout=900)
+    finally:
+        _stop(launch)
+    text = (tmp_path / "launch.log").read_text()
+    assert code == 0, (code, text[-4000:])
+    assert re.search(r"outcome: docked; 3110 s simulated", text), text[-4000:]
+    assert "run outcome: docked (exit code 0)" in text and "Traceback" not in text, text[-4000:]
+    for name in PROCESSES:
+        assert re.search(rf"\[{name}-\d+\]: process has finished cleanly", text), f"{name}\n{text[-4000:]}"
+    assert yaml.safe_load((run / "ship_gnc_run.yaml").read_text())["outcome"] == "docked"
+    info = run_tool(ros_env, "ros2", "bag", "info", str(run / "bag"))
+    counts = dict(re.findall(r"Topic: (\S+) \| Type: \S+ \| Count: (\d+)", info.stdout))
+    assert info.returncode == 0 and int(counts["/ship/ground_truth"]) >= 311, info.stdout
+    print(f"\nros2 launch, lockstep: docked, exit 0, {text.count('finished cleanly')} processes finished cleanly, "
+          f"{counts['/ship/ground_truth']} ground truths in the bag")
+
+
+def test_a_namespaced_launch_applies_the_users_parameters_and_a_killed_node_exits_3(ros2, ros_env, tmp_path):
+    user = tmp_path / "user.yaml"
+    user.write_text(yaml.safe_dump({"/**/guidance": {"ros__parameters": {"lookahead_m": 61.0}},
+                                    "/ship1/mpc": {"ros__parameters": {"scaled": {"position_per_m": 2.5}}}}))
+    log = tmp_path / "launch.log"
+    launch = _launch(ros_env, log, "scenario:=dogleg_channel", "namespace:=ship1", f"params_file:={user}",
+                     "clock_mode:=realtime", "real_time_factor:=10.0", f"run_directory:={tmp_path / 'run'}")
+    try:
+        deadline = time.monotonic() + 180.0
+        got = ""
+        while "61.0" not in got and time.monotonic() < deadline and launch.poll() is None:
+            got = _param(ros_env, "/ship1/guidance", "lookahead_m")
+        assert "61.0" in got, got + log.read_text()[-3000:]
+        assert "2.5" in _param(ros_env, "/ship1/mpc", "scaled.position_per_m")
+        assert "10.0" in _param(ros_env, "/ship1/plant", "command_max_age_s")  # 1 s x the real-time factor
+        pid = int(re.search(r"\[mpc_node-\d+\]: process started with pid \[(\d+)\]", log.read_text()).group(1))
+        os.kill(pid, signal.SIGKILL)
+        code = launch.wait(timeout=120)
+    finally:
+        _stop(launch)
+    text = log.read_text()
+    assert code == 3, (code, text[-3000:])
+    assert "run outcome: node failed (exit code 3): 'mpc' was killed by signal 9" in text, text[-3000:]
+    for name in [p for p in PROCESSES if p != "mpc_node"]:
+        assert re.search(rf"\[{name}-\d+\]: process has finished cleanly", text), f"{name}\n{text[-3000:]}"
+    print("\nros2 launch in /ship1: the file's values on /ship1/guidance and /ship1/mpc, the age scaled x10; "
+          "SIGKILL of the MPC: exit 3, every other process finished cleanly")
+
+
+def test_a_key_that_matches_no_node_stops_the_launch_before_any_node_starts(ros2, ros_env, tmp_path):
+    user = tmp_path / "user.yaml"
+    user.write_text(yaml.safe_dump({"plant": {"ros__parameters": {"seed": 3}}}))
+    log = tmp_path / "launch.log"
+    launch = _launch(ros_env, log, "scenario:=dogleg_channel", "namespace:=ship1", f"params_file:={user}",
+                     f"run_directory:={tmp_path / 'run'}")
+    try:
+        code = launch.wait(timeout=180)
+    finally:
+        _stop(launch)
+    text = log.read_text()
+    assert code == 2, (code, text)
+    assert "key 'plant': matches no node of this launch" in text and "/ship1/plant" in text, text
+    assert "process started" not in text, text
+    done = subprocess.run(["ros2", "launch", "ship_gnc_bringup", "docking.launch.py", "scenario:=atlantis"],
+                          env=ros_env, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 2 and "atlantis" in done.stdout + done.stderr, done.stdout + done.stderr
+    print("\nros2 launch: a key matching no node and an unknown scenario: exit 2, no node started")
