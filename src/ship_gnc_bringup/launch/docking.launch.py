@@ -34,6 +34,10 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 PACKAGE = "ship_gnc_bringup"
+# the stop: SIGINT, then SIGTERM (also a clean stop for these nodes), then SIGKILL.  Longer than
+# launch's 5 s + 5 s: a loaded machine took more than 5 s for a clean stop after SIGINT
+STOP_SIGTERM_AFTER_S = "20"
+STOP_SIGKILL_AFTER_S = "10"
 ARGUMENTS = {
     "scenario": ("south_harbour", "a scenario name in config/scenarios or a path to a scenario YAML"),
     "clock_mode": ("lockstep", "lockstep (as fast as the nodes answer, deterministic) or realtime (wall clock)"),
@@ -86,7 +90,8 @@ def _nodes(context):
     for n in plan["nodes"]:
         actions.append(Node(package=n["package"], executable=n["executable"], name=n["name"],
                             namespace=plan["namespace"] or None, output="screen",
-                            parameters=[Path(n["params_file"])], on_exit=on_exit(n["name"])))
+                            parameters=[Path(n["params_file"])], on_exit=on_exit(n["name"]),
+                            sigterm_timeout=STOP_SIGTERM_AFTER_S, sigkill_timeout=STOP_SIGKILL_AFTER_S))
     return actions
 
 

@@ -15,6 +15,7 @@ mission state it received, so the bag holds the run it judged.
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 import time
 
@@ -39,7 +40,7 @@ from ship_gnc_bringup.run_monitor import (
 )
 from ship_gnc_common import frames, topics
 from ship_gnc_common.errors import ConfigError
-from ship_gnc_common.ros_main import install_stop_signal_handlers
+from ship_gnc_common.ros_main import TEARDOWN_TIMEOUT_S, install_stop_signal_handlers
 from ship_gnc_common.ros_params import wall_clock
 
 CHECK_PERIOD_S = 0.02  # wall s between two looks at the run
@@ -226,7 +227,11 @@ class MissionSupervisor(Node):
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run ship_gnc_bringup mission_supervisor``: spin until the run
     ended, exit with its code (a stop signal first: the time limit's code, as ``ship-gnc run``
-    interrupted)."""
+    interrupted).  The stop is ``ros_main``'s: signals only note, the context's shutdown ends
+    the spin, and a middleware teardown that hangs is cut short, with the run's code."""
+    import signal
+    import threading
+
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
@@ -247,11 +252,19 @@ def main(args: list[str] | None = None) -> int:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():  # a signal during start-up is the requested stop, anything else is an error
+            raise
     finally:
+        watchdog = threading.Timer(TEARDOWN_TIMEOUT_S, lambda: os._exit(code))
+        watchdog.daemon = True
+        watchdog.start()
         if node is not None:
             node.destroy_node()
         with contextlib.suppress(RuntimeError):  # the signal handler shut the context down first
             rclpy.try_shutdown()
+        for sig in (signal.SIGINT, signal.SIGTERM):  # the launch's stop arriving now must not kill the exit
+            signal.signal(sig, signal.SIG_IGN)
     return code
 
 
