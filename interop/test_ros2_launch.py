@@ -78,8 +78,10 @@ def test_a_namespaced_launch_applies_the_users_parameters_and_a_killed_node_exit
     text = log.read_text()
     assert code == 3, (code, text[-3000:])
     assert "run outcome: node failed (exit code 3): 'mpc' was killed by signal 9" in text, text[-3000:]
-    for name in [p for p in PROCESSES if p != "mpc_node"]:
+    for name in [p for p in PROCESSES if p not in ("mpc_node", "mission_supervisor")]:
         assert re.search(rf"\[{name}-\d+\]: process has finished cleanly", text), f"{name}\n{text[-3000:]}"
+    # stopped before it judged an end, the supervisor exits 1 (an interrupted run), never 0
+    assert re.search(r"\[mission_supervisor-\d+\]: process has died \[pid \d+, exit code 1,", text), text[-3000:]
     print("\nros2 launch in /ship1: the file's values on /ship1/guidance and /ship1/mpc, the age scaled x10; "
           "SIGKILL of the MPC: exit 3, every other process finished cleanly")
 

@@ -148,8 +148,10 @@ def test_ros2_launch_answers_param_set_and_stops_cleanly_on_a_terminal_ctrl_c(ro
     text = log.read_text()
     assert code == 1 and "Traceback" not in text and "KeyboardInterrupt" not in text, (code, text[-3000:])
     assert "run outcome: time limit (exit code 1): interrupted" in text, text[-3000:]
-    for name in [*NODES.values(), "mission_supervisor"]:
+    for name in NODES.values():
         assert re.search(rf"\[{name}-\d+\]: process has finished cleanly", text), f"{name}\n{text[-3000:]}"
+    # stopped before it judged an end, the supervisor exits 1 (an interrupted run), never 0
+    assert re.search(r"\[mission_supervisor-\d+\]: process has died \[pid \d+, exit code 1,", text), text[-3000:]
     info = run_tool(ros_env, "ros2", "bag", "info", str(bag / "bag_0.mcap"), "-s", "mcap")
     assert info.returncode == 0 and _counts(info.stdout), info.stdout  # footer and rosbag2 record present
     assert (bag / "metadata.yaml").is_file()
