@@ -2,7 +2,7 @@
 
     ros2 launch ship_gnc_bringup docking.launch.py [scenario:=south_harbour] \
         [clock_mode:=lockstep|realtime] [real_time_factor:=1.0] [namespace:=NS] [use_sim_time:=true] \
-        [params_file:=PATH] [run_directory:=DIR] [bag_directory:=DIR] [record:=true]
+        [params_file:=PATH] [run_directory:=DIR] [bag_directory:=DIR] [record:=true] [live:=PORT]
 
 Lockstep by default: the plant steps as soon as every node answered (South Harbour in about a
 minute).  ``mission_supervisor`` judges the run from ground truth; when the run ends (docked,
@@ -48,6 +48,7 @@ ARGUMENTS = {
     "run_directory": ("", "directory for the parameter files, run information and bag (default runs/launch_<time>)"),
     "bag_directory": ("", "bag directory to create (default <run_directory>/bag)"),
     "record": ("true", "record the run with the recorder node"),
+    "live": ("", "serve the run over the Foxglove WebSocket protocol on this loopback port (live_view_node)"),
 }
 
 
@@ -65,6 +66,11 @@ def _nodes(context):
     ending = mission_end.RunEnding()
     ending.exit_at_interpreter_end()
     value = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
+    live = value["live"].strip()
+    if live and not (live.isdigit() and 0 < int(live) < 65536):  # refused before anything starts
+        ending.bad_input(f"live: expected a port number in 1..65535, got {live!r}")
+        raise RuntimeError(f"docking.launch.py: key 'live': expected a port number in 1..65535, got {live!r}")
+    port = int(live) if live else 0
     command = [os.path.join(get_package_prefix(PACKAGE), "lib", PACKAGE, "launch_parameters"), value["scenario"],
                "--clock-mode", value["clock_mode"], "--real-time-factor", value["real_time_factor"],
                "--namespace", value["namespace"], "--use-sim-time", value["use_sim_time"],
@@ -91,6 +97,13 @@ def _nodes(context):
         actions.append(Node(package=n["package"], executable=n["executable"], name=n["name"],
                             namespace=plan["namespace"] or None, output="screen",
                             parameters=[Path(n["params_file"])], on_exit=on_exit(n["name"]),
+                            sigterm_timeout=STOP_SIGTERM_AFTER_S, sigkill_timeout=STOP_SIGKILL_AFTER_S))
+    if port:
+        # the live view (ship_gnc_bringup live_view_node, docs/frames_and_live_view.md): not part of
+        # the run's judgement; it stops with the launch
+        actions.append(Node(package=PACKAGE, executable="live_view_node", name="live_view",
+                            namespace=plan["namespace"] or None, output="screen",
+                            parameters=[{"port": port, "host": "127.0.0.1"}],
                             sigterm_timeout=STOP_SIGTERM_AFTER_S, sigkill_timeout=STOP_SIGKILL_AFTER_S))
     return actions
 
