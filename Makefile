@@ -1,7 +1,8 @@
 # ship-gnc: `make demo` sets everything up and runs the demo, `make test` runs the suite
 # (`make test-pure` all but the multi-process graph tests, `make test-quick` also without the
 # slow pure ones, `make test-package PKG=ship_mpc` one package's tests through colcon),
-# `make bench` the benchmarks.  Everything runs inside .venv, created on first use.
+# `make bench` the benchmarks.  Everything runs inside .venv, created on first use; each
+# target installs only what it needs (requirements.txt, -dev.txt, -bench.txt).
 #
 # Every process that touches DDS stays on loopback and on its own domain: the harness gives
 # each graph a fresh ROS_DOMAIN_ID; the variables below are the default for anything else.
@@ -27,10 +28,21 @@ export PYTHONDONTWRITEBYTECODE := 1
 
 setup: $(STAMP) $(VENV)/bin/ship-gnc
 
+# what the packages need to run (make demo): requirements.txt only
 $(VENV)/.deps-installed: requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip==23.2.1
 	$(PY) -m pip install --quiet -r requirements.txt
+	touch $@
+
+# the test and lint tools and the sweeps' Dask cluster support (make test, make lint, make interop)
+$(VENV)/.dev-installed: requirements-dev.txt $(VENV)/.deps-installed
+	$(PY) -m pip install --quiet -r requirements-dev.txt
+	touch $@
+
+# the benchmarks' baselines (cvxpy, do-mpc with casadi): make bench only
+$(VENV)/.bench-installed: requirements-bench.txt $(VENV)/.dev-installed
+	$(PY) -m pip install --quiet -r requirements-bench.txt
 	touch $@
 
 # colcon installs the ament_python packages into the venv itself (merged layout):
@@ -59,35 +71,35 @@ study: $(STAMP)
 	$(VENV)/lib/ship_gnc_bringup/ship-gnc sweep south_harbour_envelope --out runs/study
 
 # every package's tests (src/<pkg>/test/) and the tools' (tools/test/): pyproject's testpaths
-test: setup
+test: setup $(VENV)/.dev-installed
 	$(VENV)/bin/pytest -q
 
 # the same without the tests marked `graph` (node processes, ship-gnc commands, DDS)
-test-pure: setup
+test-pure: setup $(VENV)/.dev-installed
 	$(VENV)/bin/pytest -q -m "not graph"
 
 # and without those marked `slow` (whole dockings, corpora, dask clusters): under a minute
-test-quick: setup
+test-quick: setup $(VENV)/.dev-installed
 	$(VENV)/bin/pytest -q -m "not graph and not slow"
 
 # one package's tests as a ROS user runs them: colcon test on the workspace installed in .venv
 PKG ?= ship_mpc
-test-package: setup
+test-package: setup $(VENV)/.dev-installed
 	$(VENV)/bin/colcon --log-base $(VENV)/colcon-log test --base-paths src --packages-select $(PKG) \
 		--build-base $(VENV)/colcon-build --install-base $(VENV) --merge-install \
 		--test-result-base $(VENV)/colcon-test-results --return-code-on-test-failure --event-handlers console_direct+
 	$(VENV)/bin/colcon --log-base $(VENV)/colcon-log test-result --test-result-base $(VENV)/colcon-test-results
 
-# against the real ROS 2 tools: whatever `ros2` is on PATH (a Jazzy install, or the build of
-# ../shared/ros-tools, see README "Interop"); fails when there is none
-interop: setup
+# against the real ROS 2 tools: whatever `ros2` is on PATH (a ROS 2 Jazzy install with ros2cli,
+# launch and rosbag2 (mcap), see docs/ros.md); fails when there is none
+interop: setup $(VENV)/.dev-installed
 	AMENT_PREFIX_PATH=$(CURDIR)/$(VENV)$(if $(strip $(USER_AMENT_PREFIX_PATH)),:$(strip $(USER_AMENT_PREFIX_PATH))) \
 		$(VENV)/bin/pytest -q -p no:cacheprovider interop
 
-bench: $(STAMP)
+bench: $(STAMP) $(VENV)/.bench-installed
 	$(PY) bench/run_all.py
 
-lint: $(STAMP)
+lint: $(STAMP) $(VENV)/.dev-installed
 	$(VENV)/bin/ruff check src tools bench interop conftest.py
 
 clean:

@@ -11,7 +11,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/launch", ["launch/docking.launch.py"]),
+        (f"share/{PACKAGE}/launch", ["launch/docking.launch.py", "launch/mission_end.py"]),
     ],
     install_requires=["setuptools"],
     extras_require={"test": ["pytest"]},  # colcon test runs pytest in the package (tests in test/)
@@ -26,6 +26,7 @@ setup(
         "live_view_node = ship_gnc_bringup.live_view:main",
         "mpc_experiments = ship_gnc_sim.experiments:main",
         "recorder_node = ship_gnc_bag.recorder_node:main",
+        "mission_supervisor = ship_gnc_bringup.mission_supervisor:main",
         "ship-gnc = ship_gnc_bringup.cli:main",
     ]},
 )

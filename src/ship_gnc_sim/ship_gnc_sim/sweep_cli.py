@@ -123,6 +123,11 @@ def check_sweep(args: argparse.Namespace):
         raise ConfigError("--graph", "graph", "runs cases as local processes; it does not combine with --dask")
     if args.dask is not None:
         check_dask_address(args.dask)
+        import importlib.util
+
+        if importlib.util.find_spec("distributed") is None:  # an optional extra: requirements-dev.txt
+            raise ConfigError("--dask", "dask", "needs dask and distributed, which `make demo` does not install: "
+                                                ".venv/bin/pip install -r requirements-dev.txt")
     check_cases(study, graph=args.graph)
     return study
 
