@@ -1,10 +1,10 @@
 """``ship-gnc recover`` on randomly damaged bags (issue 18, item 6): bit flips, truncations,
 runs of 0xff (lengths no file holds: an OverflowError traceback before), zeroed and spliced
-blocks, from a small real bag (tests/bag_corpus.py).  Asserted for each: no traceback, an
+blocks, from a small real bag (tools/bag_corpus.py).  Asserted for each: no traceback, an
 answer within a deadline, exit 0 or 2 with at most one line on stderr, and what it recovered
 is a bag the project's reader reads whole, holding only messages that were written (the
 chunk CRCs are checked: a damaged message is never copied).  Also the fixed corpus of
-tests/test_damaged_bags.py, and a few through the installed command.  SEED=N reruns."""
+test_damaged_bags.py, and a few through the installed command.  SEED=N reruns."""
 
 from __future__ import annotations
 
@@ -16,7 +16,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from bag_corpus import build_bag_corpus, write_small_bag
+
+pytestmark = pytest.mark.graph  # starts processes
 
 BAGS = 150
 CASE_DEADLINE_S = 60.0
@@ -25,8 +28,6 @@ CHILD = r"""
 import contextlib, io, json, sys, traceback
 from ship_gnc_bringup import cli
 from ship_gnc_bag.bag_read import BagScan, records
-
-pytestmark = pytest.mark.graph  # starts processes
 for line in sys.stdin:
     job = json.loads(line)
     out, err = io.StringIO(), io.StringIO()

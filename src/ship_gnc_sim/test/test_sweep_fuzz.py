@@ -23,7 +23,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
+
+pytestmark = pytest.mark.graph  # starts processes
 
 REPO = Path(__file__).resolve().parents[3]  # src/<package>/test/ -> the repository
 SCENARIO = str(REPO / "config" / "scenarios" / "open_water_step.yaml")
@@ -141,8 +144,6 @@ def campaign(seed: int, count: int, root: Path) -> list[dict]:
 CHILD = r"""
 import contextlib, io, json, sys, time, traceback
 from ship_gnc_sim import sweep_cli
-
-pytestmark = pytest.mark.graph  # starts processes
 for line in sys.stdin:
     job = json.loads(line)
     out, err = io.StringIO(), io.StringIO()

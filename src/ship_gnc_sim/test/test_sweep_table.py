@@ -1,7 +1,7 @@
 """The sweep table under attack (issue 18, item 5): every row carries its study's hash, so a
 resume never takes over another study's table (same columns or not) nor counts a row twice;
 a garbage line is skipped and said, never a crash of the summary; a disk error is an
-OutputError (the command's recorder-failed exit code, tests/test_sweep_kill.py)."""
+OutputError (the command's recorder-failed exit code, test_sweep_kill.py)."""
 
 from __future__ import annotations
 
