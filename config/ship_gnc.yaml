@@ -243,6 +243,16 @@ guidance:
       sway_max_mps: 0.5              # largest |sway| (guidance/speed_limit twist.linear.y)
       preview_s: 60.0                # guidance/speed_limit: least limit over this much sailing ahead
       grid_m: 5.0                    # resolution of the schedule along the route
+    berthing:                        # how the route ends (ship_guidance/berthing.py, docs/guidance.md)
+      manoeuvre: auto                # auto: alongside where a quay lies abeam, else along the berth line |
+                                     # line | alongside; a berth's own manoeuvre overrides it
+      standoff_beams: 1.5            # alongside: the pre-berth point lies this many beams abeam of the berth
+                                     # (42 m for the ferry: room for a 20 deg line-up turn beside the wall)
+      quay_detect_beams: 1.0         # a quay within this many beams of a hull side makes a berth alongside
+      lateral_mps: 0.15              # alongside: largest sideways speed closing the quay (pilots: <= 0.2)
+      lateral_final_mps: 0.08        # ... over the last lateral_final_distance_m (fender design: <= 0.1)
+      lateral_final_distance_m: 10.0
+      stop_mps: 0.1                  # alongside: speed at the pre-berth point, and the surge limit sideways
     line_up_position_tolerance_m: 5.0  # entry and approach points (onto the berth line): reached only
     line_up_yaw_tolerance_deg: 3.0   #   this close and this aligned, whatever the preset says
     tolerance_preset: cv2            # cv1 | cv2 | cv3 (thesis appendix A) | custom

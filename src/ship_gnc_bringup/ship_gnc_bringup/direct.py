@@ -154,13 +154,18 @@ def cached_mission(scenario_file: Path, guidance_params: dict) -> Mission:
     scenario = load_scenario(scenario_file)
     key = (_file_key(scenario.map_path), scenario.start, scenario.berth, scenario.land_property,
            scenario.land_values, _file_key(resolve_vessel_file(scenario.vessel)),
-           scenario.berth_approach, scenario.approach_length_m,
+           scenario.berth_approach, scenario.approach_length_m, scenario.berth_manoeuvre, scenario.berth_side,
+           # a berth "either" side to heads into the case's current: the current is part of the plan
+           (scenario.plant_overrides.get("current.speed_mps"), scenario.plant_overrides.get("current.set_toward_deg"))
+           if scenario.berth_side == "either" else None,
            tuple(sorted((k, repr(v)) for k, v in scenario.guidance_overrides.items())),
            tuple(sorted((k, repr(v)) for k, v in guidance_params.items() if k != "scenario")))
     hit = _MISSIONS.get(key)
     if hit is not None:  # the time limit is the case's own (its limits, or route and schedule)
         limit, warnings = time_limit(scenario, hit.speed_schedule, hit.settings)
-        return replace(hit, scenario=scenario, time_limit_s=limit, warnings=warnings)
+        # the berth as planned (its side may have turned the heading)
+        return replace(hit, scenario=replace(scenario, berth=hit.scenario.berth), time_limit_s=limit,
+                       warnings=warnings)
     mission = build_mission({**guidance_params, "scenario": str(scenario_file)}, "ship-gnc run")
     if len(_MISSIONS) >= CACHE_LIMIT:
         _MISSIONS.pop(next(iter(_MISSIONS)))

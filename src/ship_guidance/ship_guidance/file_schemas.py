@@ -1,7 +1,7 @@
 """Schemas of the files guidance owns: scenarios (YAML) and harbour maps (GeoJSON).
 
 Built from :mod:`ship_gnc_common.schemas` (strict types, finiteness, ranges, one-line
-errors).  What needs the loaded map (start and berth inside its extent, valid polygons)
+errors).  What needs the loaded map (valid polygons, start and berth in free water)
 is checked by the loaders after these models pass.
 """
 
@@ -25,7 +25,6 @@ from ship_gnc_common.schemas import (
 # ---- limits -----------------------------------------------------------------------------
 MAX_COORDINATE_M = 200_000.0  # |x|, |y| of any local map coordinate and of start and berth:
 # the tangent-plane projection is meant for a harbour's few km, not for a continent
-EXTENT_MARGIN_M = 5_000.0  # start and berth: within the map's bounds grown by this on every side
 MAX_MAP_BYTES = 32 << 20  # 32 MiB of GeoJSON
 MAX_MAP_VERTICES = 200_000  # positions over all features
 MAX_FEATURES = 20_000
@@ -126,6 +125,11 @@ class Pose(StrictModel):
 class Berth(Pose):
     approach: Literal["ahead", "astern"] = "ahead"  # astern: the last leg is sailed stern first
     approach_length_m: Number(0.0, MAX_APPROACH_LENGTH_M, "m", lo_open=True) = None
+    # the berthing manoeuvre (guidance berthing.manoeuvre when absent) and the side to the quay:
+    # port | starboard (the heading given or its reverse, whichever puts that side to the quay) |
+    # either (into the scenario's current when it has one); absent: the heading as given
+    manoeuvre: Literal["auto", "line", "alongside"] = None
+    side: Literal["port", "starboard", "either"] = None
 
 
 class Limits(StrictModel):

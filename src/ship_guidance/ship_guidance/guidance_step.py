@@ -124,8 +124,8 @@ class GuidanceBlock:
         wp = self.switcher.active_waypoint
         schedule = self.mission.speed_schedule
         along = schedule.along(x, y, self.switcher.active)  # leg k of the route runs to waypoint k
-        surge = schedule.preview_limit(along)
-        speed_limit = (surge, schedule.sway_limit(surge))
+        speed_limit = schedule.limits(along)
+        surge = schedule.along_limit(along)  # the speed along the leg (sideways on an alongside's last leg)
         if self.safety is not None:
             self.last_corridor = self.safety.corridor(x, y, yaw, self.switcher.active, speed_limit[0])
         if aborted is not None:  # hold station at the stand-off point

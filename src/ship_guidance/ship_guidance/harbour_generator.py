@@ -69,6 +69,7 @@ class GeneratedHarbour:
     approach_length_m: float
     feasible: bool
     expected_refusal: str  # a phrase the refusal names (the place) when infeasible
+    side: str | None = None  # the berth's side key (port | starboard | either), None: as its heading says
 
     def scenario(self, map_file: str, vessel: str = "ropax_ferry", time_limit_s: float | None = None) -> dict:
         """A scenario file's content (nautical headings) for ``ship-gnc run`` / the direct runner."""
@@ -79,6 +80,8 @@ class GeneratedHarbour:
 
         body = {"name": f"generated_{self.seed}_{self.kind}", "map": map_file, "vessel": vessel,
                 "start": pose(self.start), "berth": pose(self.berth)}
+        if self.side is not None:
+            body["berth"]["side"] = self.side
         if self.approach != "ahead":  # the guidance parameters (a berth's own keys: contract 7)
             body["guidance"] = {"approach": self.approach, "approach_distance_m": round(self.approach_length_m, 3)}
         if time_limit_s is not None:

@@ -4,19 +4,23 @@ used by the guidance node and by ``ship-gnc run`` (which checks everything befor
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
+from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, coerce, resolve_scenario_file, resolve_vessel_file
 from ship_gnc_common.vessel import Vessel, load_vessel
+from ship_guidance.berthing import BerthingSettings, heading_for_side, heading_into_current, plan_berthing
+from ship_guidance.hull_sweep import ObstacleIndex
 from ship_guidance.planner_limits import check_planner_work
 from ship_guidance.scenario import Scenario, load_scenario
 from ship_guidance.settings import GuidanceSettings, guidance_settings, planner_settings
 from ship_guidance.speed_schedule import SpeedSchedule, SpeedZone
 from ship_guidance.switcher import WaypointSwitcher, tolerance_schedule
-from ship_guidance.voronoi_planner import PlannerSettings, PlanningError, Route, plan_route
+from ship_guidance.voronoi_planner import PlannerSettings, PlanningError, Route
 
-LINE_UP_KINDS = ("entry", "approach")  # waypoints where the ship turns onto the berth line
+LINE_UP_KINDS = ("entry", "approach", "pre_berth")  # where the ship lines up on the berth line (or abeam of it)
 
 
 @dataclass(frozen=True)
@@ -83,6 +87,30 @@ def berth_planner_settings(scenario: Scenario, planner: PlannerSettings) -> Plan
     return dataclasses.replace(planner, **changes) if changes else planner
 
 
+def resolved_berth(scenario: Scenario, planner: PlannerSettings, b: BerthingSettings) -> tuple[float, float, float]:
+    """The berth pose with the heading its ``side`` asks for (``port``/``starboard``: the given
+    heading or its reverse, whichever puts that side to the quay; ``either``: into the
+    scenario's current when it has one, else as given)."""
+    x, y, yaw = scenario.berth
+    side = scenario.berth_side
+    if side in ("port", "starboard"):
+        reach = b.quay_detect_beams * planner.beam_m
+        out = heading_for_side(ObstacleIndex(scenario.harbour), planner.hull.length_m, planner.beam_m,
+                               scenario.berth, side, reach)
+        if out is None:
+            raise ConfigError(scenario.source, "scenario.berth.side",
+                              f"{side} side to: no quay or bank lies within {reach:.0f} m abeam of the berth "
+                              "(guidance berthing.quay_detect_beams); move the berth or leave side out")
+        return (x, y, out)
+    if side == "either":
+        speed = float(scenario.plant_overrides.get("current.speed_mps", 0.0))
+        if speed > 0.0:
+            toward = frames.ned_heading_to_enu_yaw(math.radians(float(
+                scenario.plant_overrides.get("current.set_toward_deg", 0.0))))
+            return (x, y, heading_into_current(yaw, toward))
+    return (x, y, yaw)
+
+
 def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     """Load the scenario named by ``params['scenario']``, apply its ``guidance`` section over
     the parameters (the scenario is the file a user edits for a harbour, so it wins), load
@@ -101,13 +129,18 @@ def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     vessel = load_vessel(resolve_vessel_file(scenario.vessel))
     planner = berth_planner_settings(scenario, planner_settings(merged, vessel.beam_m, source, vessel.length_m))
     overridden = "sample_spacing_m" in scenario.guidance_overrides or "frame_padding_m" in scenario.guidance_overrides
+    berth = resolved_berth(scenario, planner, settings.berthing)
+    if berth != scenario.berth:
+        scenario = dataclasses.replace(scenario, berth=berth)
     check_planner_work(scenario.harbour, scenario.start, scenario.berth, planner.sample_spacing_m,
                        planner.frame_padding_m, scenario.source if overridden else source,
                        "scenario.guidance.sample_spacing_m" if overridden else "sample_spacing_m")
     try:
-        route = plan_route(scenario.harbour, scenario.start, scenario.berth, planner)
+        route = plan_berthing(scenario.harbour, scenario.start, scenario.berth, planner, settings.berthing,
+                              scenario.berth_manoeuvre)
     except PlanningError as exc:
         raise ConfigError(scenario.source, "scenario", str(exc)) from None
-    schedule = SpeedSchedule(route.points, settings.speed, vessel.length_m, speed_zones(scenario))
+    schedule = SpeedSchedule(route.points, settings.speed, vessel.length_m, speed_zones(scenario),
+                             settings.lateral_leg if route.lateral else None)
     limit, warnings = time_limit(scenario, schedule, settings)
     return Mission(scenario, vessel, route, settings, schedule, limit, warnings)

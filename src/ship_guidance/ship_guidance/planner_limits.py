@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ship_gnc_common.errors import ConfigError
 from ship_guidance.harbour_map import HarbourMap, as_polygons
+from ship_guidance.voronoi_planner import sea_join
 
 MAX_VORONOI_POINTS = 100_000  # ~6 s of planning; the maps in config/ need 2 500-7 200 at 10 m
 
@@ -26,6 +29,9 @@ def voronoi_points(harbour: HarbourMap, start: tuple[float, ...], berth: tuple[f
         lengths.extend(ring.length for ring in poly.interiors)
     lengths.extend(q.length for q in harbour.quays)
     samples = sum(max(math.ceil(length / spacing_m), 1) for length in lengths)
+    join = sea_join(harbour, np.asarray(start[:2], dtype=float), np.asarray(berth[:2], dtype=float), padding_m)
+    if join is not None:  # the diagram is built from where the open-sea leg joins the map
+        start = (float(join[0]), float(join[1]))
     min_x, min_y, max_x, max_y = harbour.bounds
     width = max(max_x, start[0], berth[0]) - min(min_x, start[0], berth[0]) + 2.0 * padding_m
     height = max(max_y, start[1], berth[1]) - min(min_y, start[1], berth[1]) + 2.0 * padding_m

@@ -17,12 +17,17 @@
 
 The berth may say how it is approached: ``approach: ahead | astern`` (astern: the last leg
 is sailed stern first, as ro-pax ferries berth at a ramp) and ``approach_length_m`` (the
-length of that leg; default from the guidance parameters).
+length of that leg; default from the guidance parameters); how it ends, ``manoeuvre: auto |
+line | alongside`` (default: guidance ``berthing.manoeuvre``), and which side lies to the
+quay, ``side: port | starboard | either`` (the heading given or its reverse; ``either``: into
+the scenario's current).  See :mod:`ship_guidance.berthing`.
 
 Every key is validated by :class:`ship_guidance.file_schemas.ScenarioFile` (strict types,
 finite values in physical ranges); the override sections against the parameters of
-``config/ship_gnc.yaml`` (names and types); start and berth must lie within the map's
-extent.  Errors are one line naming the file and the key.
+``config/ship_gnc.yaml`` (names and types).  Start and berth may lie anywhere the schema's
+coordinate range allows: a start far out at sea gets an open-sea leg to the map (the
+planner); only a start or berth on land or inside an obstacle is refused (by the planner,
+naming the place).  Errors are one line naming the file and the key.
 
 Poses are in the map's local frame (metres east and north of its origin), or, for any
 map, as ``lat_deg``/``lon_deg``.  **Headings are nautical**: degrees clockwise from north
@@ -40,7 +45,7 @@ from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
 from ship_gnc_common.schemas import validate
 from ship_gnc_common.stack_config import coerce, flatten, resolve_vessel_file
-from ship_guidance.file_schemas import EXTENT_MARGIN_M, Pose, ScenarioFile
+from ship_guidance.file_schemas import MAX_COORDINATE_M, Pose, ScenarioFile
 from ship_guidance.harbour_map import HarbourMap, load_map, project_wgs84
 
 OVERRIDE_SECTIONS = ("guidance", "navigation", "mpc", "plant")
@@ -70,6 +75,8 @@ class Scenario:
     land_values: tuple[str, ...] = ("land", "obstacle")
     berth_approach: str = "ahead"  # ahead | astern: how the last leg onto the berth is sailed
     approach_length_m: float | None = None  # that leg's length; None: the guidance parameter
+    berth_manoeuvre: str | None = None  # auto | line | alongside; None: the guidance parameter
+    berth_side: str | None = None  # port | starboard | either; None: the heading as given
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -102,7 +109,8 @@ def load_scenario(path: str | Path) -> Scenario:
                     time_limit_s=body.limits.time_s, time_limit_given="time_s" in body.limits.model_fields_set,
                     land_property=body.land_property,
                     land_values=tuple(body.land_values), berth_approach=body.berth.approach,
-                    approach_length_m=body.berth.approach_length_m)
+                    approach_length_m=body.berth.approach_length_m, berth_manoeuvre=body.berth.manoeuvre,
+                    berth_side=body.berth.side)
 
 
 def _overrides(values: dict, section: str, source: str) -> dict[str, object]:
@@ -126,19 +134,20 @@ def _overrides(values: dict, section: str, source: str) -> dict[str, object]:
 
 
 def _pose(pose: Pose, harbour: HarbourMap, source: str, key: str) -> tuple[float, float, float]:
-    """The pose in the map frame (ROS yaw), refused outside the map's extent."""
+    """The pose in the map frame (ROS yaw).  No extent rule: ships come from open sea and a map
+    covers the harbour; the schema bounds the coordinates (``MAX_COORDINATE_M``) and a
+    geodetic pose is refused where it projects beyond that range."""
     if pose.x_east_m is not None and pose.y_north_m is not None:
         x, y = pose.x_east_m, pose.y_north_m
         names = ("x_east_m", "y_north_m")
     else:
         x, y = project_wgs84(pose.lon_deg, pose.lat_deg, harbour.origin)
         names = ("lon_deg", "lat_deg")
-    min_x, min_y, max_x, max_y = harbour.bounds
-    m = EXTENT_MARGIN_M
-    for name, value, lo, hi in ((names[0], x, min_x - m, max_x + m), (names[1], y, min_y - m, max_y + m)):
-        if not (math.isfinite(value) and lo <= value <= hi):
+    for name, value in ((names[0], x), (names[1], y)):
+        if not (math.isfinite(value) and abs(value) <= MAX_COORDINATE_M):
             raise ConfigError(source, f"{key}.{name}",
-                              f"{value:.6g} m is outside the map's extent [{lo:.0f}, {hi:.0f}] m "
-                              f"(the bounds of its land and quays, {m:.0f} m more on every side)")
+                              f"{value:.6g} m from the map origin is outside the accepted range "
+                              f"[-{MAX_COORDINATE_M:.0f}, {MAX_COORDINATE_M:.0f}] m (the tangent-plane projection "
+                              "is meant for a harbour's approaches)")
     yaw = frames.ned_heading_to_enu_yaw(math.radians(pose.heading_nautical_deg))
     return (x, y, yaw)

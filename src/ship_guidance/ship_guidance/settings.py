@@ -8,7 +8,8 @@ from dataclasses import dataclass
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.param_checks import ParamChecks
 from ship_gnc_common.stack_config import ParamValue
-from ship_guidance.speed_schedule import SpeedScheduleSettings
+from ship_guidance.berthing import MANOEUVRES, BerthingSettings
+from ship_guidance.speed_schedule import LateralLeg, SpeedScheduleSettings
 from ship_guidance.switcher import DockingCriterion
 from ship_guidance.voronoi_planner import APPROACH_MODES, PlannerSettings
 
@@ -35,6 +36,13 @@ class GuidanceSettings:
     time_limit_factor: float = 2.0  # config/ship_gnc.yaml gives the default and why
     line_up_position_tolerance_m: float = 5.0
     line_up_yaw_tolerance_rad: float = math.radians(3.0)
+    berthing: BerthingSettings = BerthingSettings()
+
+    @property
+    def lateral_leg(self) -> LateralLeg:
+        """The speed schedule's rules for an alongside manoeuvre's sideways leg."""
+        b = self.berthing
+        return LateralLeg(b.stop_mps, b.lateral_mps, b.lateral_final_mps, b.lateral_final_distance_m)
 
 
 def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, length_m: float = 0.0) -> PlannerSettings:
@@ -87,6 +95,32 @@ def speed_settings(checks: ParamChecks) -> SpeedScheduleSettings:
     return out
 
 
+def berthing_settings(checks: ParamChecks) -> BerthingSettings:
+    """The alongside manoeuvre's parameters (``berthing.*``), each in its range."""
+    p, source = checks.p, checks.source
+    manoeuvre = str(p["berthing.manoeuvre"])
+    if manoeuvre not in MANOEUVRES:
+        raise ConfigError(source, "berthing.manoeuvre", f"must be one of {MANOEUVRES}")
+
+    def within(name: str, lo: float, hi: float) -> float:
+        value = checks.positive(name)
+        if not lo <= value <= hi:
+            raise ConfigError(source, name, f"must be within [{lo:g}, {hi:g}], got {value:g}")
+        return value
+
+    out = BerthingSettings(
+        manoeuvre=manoeuvre, standoff_beams=within("berthing.standoff_beams", 0.5, 5.0),
+        quay_detect_beams=within("berthing.quay_detect_beams", 0.1, 5.0),
+        lateral_mps=within("berthing.lateral_mps", 0.01, 0.5),
+        lateral_final_mps=within("berthing.lateral_final_mps", 0.01, 0.5),
+        lateral_final_distance_m=within("berthing.lateral_final_distance_m", 0.1, 200.0),
+        stop_mps=within("berthing.stop_mps", 0.01, 0.5))
+    if out.lateral_final_mps > out.lateral_mps:
+        raise ConfigError(source, "berthing.lateral_final_mps", "must be <= berthing.lateral_mps (the ship slows "
+                                                                "down toward the quay)")
+    return out
+
+
 def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings:
     """Validate the node-level parameters."""
     try:
@@ -114,6 +148,7 @@ def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings
                                 time_limit_factor=checks.positive("time_limit_factor"),
                                 line_up_position_tolerance_m=checks.positive("line_up_position_tolerance_m"),
                                 line_up_yaw_tolerance_rad=math.radians(checks.positive("line_up_yaw_tolerance_deg")),
+                                berthing=berthing_settings(checks),
                                 reference_mode=str(p["reference_mode"]), lookahead_m=float(p["lookahead_m"]),
                                 diagnostics_period_s=float(p["diagnostics_period_s"]),
                                 log_throttle_s=float(p["log_throttle_s"]), position_tolerances_m=position,

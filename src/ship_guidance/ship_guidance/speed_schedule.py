@@ -51,11 +51,21 @@ class SpeedScheduleSettings:
     grid_m: float = 5.0
 
 
+@dataclass(frozen=True)
+class LateralLeg:
+    """The alongside manoeuvre's last leg, sailed sideways (ship_guidance.berthing); m/s, m."""
+
+    stop_mps: float = 0.1  # at the pre-berth point, and the surge limit on the leg
+    lateral_mps: float = 0.15
+    final_mps: float = 0.08
+    final_distance_m: float = 10.0
+
+
 class SpeedSchedule:
     """The schedule of one route (``points``: start, waypoints..., berth, k x 2, ENU m)."""
 
     def __init__(self, points: np.ndarray, settings: SpeedScheduleSettings, length_m: float,
-                 zones: Sequence[SpeedZone] = ()) -> None:
+                 zones: Sequence[SpeedZone] = (), lateral: LateralLeg | None = None) -> None:
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or len(pts) < 2:
             raise ValueError("a route needs at least a start and a berth")
@@ -73,6 +83,19 @@ class SpeedSchedule:
         limit = np.where(to_go <= settings.final_distance_m, np.minimum(limit, settings.final_mps), limit)
         limit = np.where(to_go <= settings.arrival_distance_m, np.minimum(limit, settings.arrival_mps), limit)
         limit[-1] = min(limit[-1], settings.arrival_mps)
+        self.lateral = lateral
+        self.lateral_from_m = math.inf  # where the sideways leg starts (alongside), along the route
+        if lateral is not None:
+            side_m = float(seg[-1])
+            self.lateral_from_m = self.total_m - side_m
+            on_leg = to_go <= side_m + 1e-9
+            limit = np.where(on_leg, np.minimum(limit, lateral.lateral_mps), limit)
+            limit = np.where(to_go <= lateral.final_distance_m, np.minimum(limit, lateral.final_mps), limit)
+            # stopped at the pre-berth point: the grid point at (or just past) it
+            k = int(np.searchsorted(self.s_grid, self.lateral_from_m - 1e-9))
+            limit[min(k, len(limit) - 1)] = min(limit[min(k, len(limit) - 1)], lateral.stop_mps)
+            if k > 0 and self.s_grid[k] - self.lateral_from_m > 1e-6:
+                limit[k - 1] = min(limit[k - 1], lateral.stop_mps)
         xy = self.position(self.s_grid)
         for polygon, max_speed in zones:
             inside = shapely.contains_xy(polygon, xy[:, 0], xy[:, 1]) | shapely.intersects_xy(polygon, xy[:, 0],
@@ -127,6 +150,19 @@ class SpeedSchedule:
         hi = bisect_right(self._grid, reach)
         window = self._limits[max(lo, 0):max(hi, lo + 1) + 1]
         return float(min(min(window), self.limit_at(s_m)))
+
+    def limits(self, s_m: float) -> tuple[float, float]:
+        """(|surge|, |sway|) limits at distance ``s_m`` (contract 4): on a sideways leg the
+        schedule's value bounds the sway and the surge is held to the stop speed; elsewhere the
+        schedule bounds the surge and the sway cap (never above it) the sway."""
+        along = self.preview_limit(s_m)
+        if self.lateral is not None and s_m >= self.lateral_from_m - 1e-6:
+            return float(min(self.lateral.stop_mps, along)), float(along)
+        return along, self.sway_limit(along)
+
+    def along_limit(self, s_m: float) -> float:
+        """The limit on the speed along the route at ``s_m`` (the sway on a sideways leg)."""
+        return self.preview_limit(s_m)
 
     def sway_limit(self, surge_limit_mps: float) -> float:
         """Largest allowed |sway| (m/s): the sway cap, never above the surge limit."""

@@ -55,7 +55,15 @@ from shapely.geometry import LineString, Point
 
 from ship_gnc_common.frames import wrap_angle
 from ship_guidance.harbour_map import HarbourMap, as_polygons
-from ship_guidance.hull_sweep import HullShape, ObstacleIndex, describe, hull_at, leg_sweeps, turn_sweep_parts
+from ship_guidance.hull_sweep import (
+    TURN_STEP_RAD,
+    HullShape,
+    ObstacleIndex,
+    describe,
+    hull_at,
+    leg_sweeps,
+    turn_sweep_parts,
+)
 
 APPROACH_MODES = ("ahead", "astern")
 STRAIGHT_ON_RAD = math.radians(1.0)  # smaller heading changes are no turn: the legs' sweeps cover them
@@ -119,7 +127,7 @@ class Waypoint:
     x_m: float
     y_m: float
     yaw_rad: float
-    kind: str  # voronoi | alignment | turning | entry | approach | berth
+    kind: str  # sea | voronoi | alignment | turning | entry | approach | pre_berth | berth
     leg_yaw_rad: float | None = None
 
 
@@ -139,6 +147,14 @@ class Route:
     approach_hull_clearance_m: float = math.nan  # approach leg, the turn onto it and the berth pose
     planning_time_s: float = math.nan
     approach: str = "ahead"
+    manoeuvre: str = "line"  # line | alongside (ship_guidance.berthing)
+    berth_side: str | None = None  # alongside: port | starboard side to
+    lateral_clearance_m: float = math.nan  # alongside: hull sweep of the lateral leg
+
+    @property
+    def lateral(self) -> bool:
+        """Whether the last leg is sailed sideways (alongside: pre-berth point -> berth)."""
+        return len(self.waypoints) >= 2 and self.waypoints[-2].kind == "pre_berth"
 
     @property
     def points(self) -> np.ndarray:
@@ -153,6 +169,24 @@ class Route:
         """Length sailed: from the start through every waypoint to the berth (the first leg included)."""
         pts = self.points
         return float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) if len(pts) > 1 else 0.0
+
+
+def sea_join(harbour: HarbourMap, start_xy: np.ndarray, berth_xy: np.ndarray,
+             padding_m: float) -> np.ndarray | None:
+    """Where a start far out at sea joins the map, or None when it lies near enough to plan directly.
+
+    The map's water begins at its features' bounds (and the berth) grown by ``padding_m`` (the
+    diagram's frame padding): a start outside that box sails straight to the nearest point of
+    it.  The leg lies wholly outside the box, at least ``padding_m`` from every feature, so it
+    is open sea whatever the start's distance (1 km or 50 km out); the planner's work then
+    depends on the map, not on how far out the ship comes from."""
+    min_x, min_y, max_x, max_y = harbour.bounds
+    min_x, max_x = min(min_x, berth_xy[0]) - padding_m, max(max_x, berth_xy[0]) + padding_m
+    min_y, max_y = min(min_y, berth_xy[1]) - padding_m, max(max_y, berth_xy[1]) + padding_m
+    x, y = float(start_xy[0]), float(start_xy[1])
+    if min_x <= x <= max_x and min_y <= y <= max_y:
+        return None
+    return np.array([min(max(x, min_x), max_x), min(max(y, min_y), max_y)])
 
 
 def sample_boundaries(harbour: HarbourMap, spacing_m: float) -> np.ndarray:
@@ -195,6 +229,7 @@ class _Context:
     miss: _Miss = field(default_factory=_Miss)
     final_turn_limits: dict = field(default_factory=dict)
     expansions_left: int = MAX_EXPANSIONS_TOTAL
+    pivot_clear: dict = field(default_factory=dict)
 
     def check_time(self, stage: str) -> None:
         # the planner's own CPU time, not wall time: a loaded machine that keeps the planner off
@@ -217,6 +252,22 @@ class _Context:
         out = np.full(len(pivots), math.inf)
         np.minimum.at(out, owner, self.index.distances(parts))
         return out
+
+    @property
+    def any_turn_room_m(self) -> float:
+        """Radius of the disc about the pivot that holds every turn's sweep parts (the outline's
+        farthest point, scaled as :func:`turn_sweep_parts` scales it)."""
+        return self.hull.turn_radius_m / math.cos(0.5 * TURN_STEP_RAD)
+
+    def pivot_clearance(self, pivot: np.ndarray) -> float:
+        """Centreline clearance of a pivot (cached per point): where it exceeds the room any
+        turn needs plus the margin, every turn there fits without computing its sweep."""
+        key = (float(pivot[0]), float(pivot[1]))
+        value = self.pivot_clear.get(key)
+        if value is None:
+            value = float(self.index.distances(np.array([shapely.points(pivot)]))[0])
+            self.pivot_clear[key] = value
+        return value
 
     def where(self, area) -> str:
         near = self.index.nearest(area)
@@ -271,6 +322,12 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
     approach_xy = berth_xy + sign * s.approach_distance_m * heading
     has_approach = s.approach_distance_m > 0.0
     _check_poses(ctx, start, berth, approach_xy if has_approach else None)
+    # a start far out at sea: an open-sea leg to the point where the map's water begins; the
+    # diagram (and the work) then covers the map, not the sea between it and the start
+    origin_xy, origin_yaw, origin_margin = start_xy, float(start[2]), s.berth_margin_m
+    join = sea_join(harbour, start_xy, berth_xy, s.frame_padding_m)
+    if join is not None:
+        origin_xy, origin_yaw, origin_margin = join, float(_heading(start_xy, join)[0]), s.safety_margin_m
 
     approach_clearance = approach_hull = math.inf
     terminals: list[_Terminal] = []
@@ -287,19 +344,21 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
         terminals.append(_Terminal(berth_xy, berth[2], s.safety_margin_m, "safety_margin_m", "berth", 0.0))
         approach_clearance = approach_hull = math.nan  # no approach leg
 
-    graph = _VoronoiGraph(ctx, start, berth)
+    graph = _VoronoiGraph(ctx, (*origin_xy, origin_yaw), berth)
     ctx.check_time("Voronoi diagram")
     points = kinds = None
     for modes in (PATH_MODES[:1], PATH_MODES[1:]):  # the shortest path first, directly or via a turning point
         ctx.expansions_left = MAX_EXPANSIONS_TOTAL  # each pass has its own search budget
-        points, kinds = _plan_segment(ctx, graph, start_xy, start[2], s.berth_margin_m, terminals, modes)
+        points, kinds = _plan_segment(ctx, graph, origin_xy, origin_yaw, origin_margin, terminals, modes)
         if points is None:
-            points, kinds = _via_turning_point(ctx, graph, start_xy, start[2], terminals, modes)
+            points, kinds = _via_turning_point(ctx, graph, origin_xy, origin_yaw, terminals, modes, origin_margin)
         if points is not None:
             break
     if points is None:
         raise PlanningError(_refusal(ctx, graph))
 
+    if join is not None:  # start -> the join point (open sea) -> the route planned from there
+        points, kinds = [start_xy, *points], ["start", "sea", *kinds[1:]]
     points, kinds = _merge_collinear(ctx, points, kinds)
     # points: start, inner waypoints..., the terminal (approach point, entry point or berth)
     if has_approach and kinds[-1] == "entry":
@@ -500,7 +559,7 @@ class _VoronoiGraph:
             node = -(gi + 3)
             if mode.hull_links:
                 def into(starts: np.ndarray, t: _Terminal = t) -> np.ndarray:
-                    return np.array([self._fits_into(a, t) for a in starts], dtype=bool)
+                    return self._all_fit_into(starts, t)
             for v, cost in self.links(g, need, subset, into):
                 extra.setdefault(v, []).append((node, cost))
             goal_of[node] = gi
@@ -534,6 +593,19 @@ class _VoronoiGraph:
             return np.zeros(0, dtype=bool)
         ok = ctx.leg_clear(from_xy, ends) >= ctx.s.safety_margin_m if check_leg else np.ones(len(ends), dtype=bool)
         return ok & _turns_that_fit(ctx, from_xy, from_yaw, _heading(from_xy, ends), from_margin)
+
+    def _all_fit_into(self, starts: np.ndarray, t: _Terminal) -> np.ndarray:
+        """:meth:`_fits_into` for many starts (the legs' sweeps in one batch)."""
+        starts = np.atleast_2d(starts)
+        if not len(starts):
+            return np.zeros(0, dtype=bool)
+        clear, need = _terminal_pairs_clear(self.ctx, starts, [t] * len(starts))
+        ok = clear >= need
+        if t.final_yaw is not None:
+            yaws = _heading(starts, t.xy)
+            for k in np.nonzero(ok)[0]:
+                ok[k] = _final_turn_fits(self.ctx, t, float(yaws[k]))
+        return ok
 
     def _fits_into(self, a: np.ndarray, t: _Terminal) -> bool:
         """Whether the leg a -> terminal keeps its need and the turn there onto the berth heading fits."""
@@ -604,6 +676,8 @@ def _turns_that_fit(ctx: _Context, pivot: np.ndarray, yaw_in: float | None, yaw_
     finds the largest turn that fits with a few sweeps instead of one per candidate."""
     if yaw_in is None or not len(yaw_out):
         return np.ones(len(yaw_out), dtype=bool)
+    if ctx.pivot_clearance(pivot) >= ctx.any_turn_room_m + margin_m:
+        return np.ones(len(yaw_out), dtype=bool)  # every sweep lies within the disc any turn sweeps
     turn = np.remainder(np.asarray(yaw_out) - yaw_in + math.pi, 2.0 * math.pi) - math.pi
     out = np.abs(turn) < STRAIGHT_ON_RAD  # the legs before and after cover the hull's end poses
     for side in (1.0, -1.0):
@@ -645,6 +719,36 @@ def _final_turn_fits(ctx: _Context, t: _Terminal, yaw_in: float) -> bool:
     return abs(turn) < STRAIGHT_ON_RAD or abs(turn) <= side_limit + 1e-12
 
 
+def _terminal_pairs_clear(ctx: _Context, a: np.ndarray, ts: list[_Terminal]) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_terminal_leg_clear` for the legs ``a[k] -> ts[k]`` (k of them), their sweeps in one batch."""
+    s = ctx.s
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    txy = np.array([t.xy for t in ts], dtype=float).reshape(-1, 2)
+    to_berth = np.array([t.to_berth_m for t in ts], dtype=float)
+    d = txy - a
+    length = np.hypot(d[:, 0], d[:, 1])
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    inside = s.slow_zone_m - to_berth  # how much of each leg's far end lies in the slow zone
+    safety = (inside <= 0.0) | (length < 1e-9)
+    whole = safety | (inside >= length)
+    split = ~whole
+    frac = np.where(split, inside / np.maximum(length, 1e-9), 0.0)
+    cut = txy + (a - txy) * frac[:, None]
+    starts = np.concatenate([a[whole], a[split], cut[split]])
+    ends = np.concatenate([txy[whole], cut[split], txy[split]])
+    yaws = np.concatenate([yaw[whole], yaw[split], yaw[split]])
+    dist = ctx.index.distances(leg_sweeps(ctx.hull, starts, ends, yaws)) if len(starts) else np.zeros(0)
+    clear = np.empty(len(ts))
+    need = np.where(safety, s.safety_margin_m, s.berth_margin_m)
+    n_whole, n_split = int(whole.sum()), int(split.sum())
+    clear[whole] = dist[:n_whole]
+    far, near = dist[n_whole:n_whole + n_split], dist[n_whole + n_split:]
+    use_far = far - s.safety_margin_m < near - s.berth_margin_m
+    clear[split] = np.where(use_far, far, near)
+    need[split] = np.where(use_far, s.safety_margin_m, s.berth_margin_m)
+    return clear, need
+
+
 def _terminal_leg_clear(ctx: _Context, a: np.ndarray, t: _Terminal) -> tuple[float, float]:
     """(clearance, need) of the leg a -> terminal: the stretch within ``slow_zone_m`` of the
     berth (along the route) keeps the berth margin, the rest the safety margin."""
@@ -680,6 +784,7 @@ def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: f
     term_xy = np.array([t.xy for t in terminals])
     n_term = len(terminals)
     failed: set[tuple[int, int | None]] = set()
+    final_misses: set[tuple[int, int]] = set()
     # hull clearance of the unthinned path around each point (its centreline clearance less half beam)
     own = ctx.index.distances(shapely.points(pts)) - 0.5 * s.beam_m
     berth_xy = terminals[0].xy
@@ -702,8 +807,7 @@ def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: f
         headings = _heading(pts[i], cand_xy)
         leg = np.empty(len(cand_xy))
         need = np.empty(len(cand_xy))
-        for c, t in enumerate(terminals):
-            leg[c], need[c] = _terminal_leg_clear(ctx, pts[i], t)
+        leg[:n_term], need[:n_term] = _terminal_pairs_clear(ctx, np.broadcast_to(pts[i], (n_term, 2)), terminals)
         if len(inner):
             leg[n_term:] = ctx.leg_clear(pts[i], pts[inner])
             # a leg that skips path points keeps a share of their clearance (up to the cap): thinning
@@ -734,6 +838,13 @@ def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: f
                     return [(t.xy, t.kind)]
                 if _final_turn_fits(ctx, t, float(headings[c])):
                     return [(t.xy, t.kind)]
+                # the miss, for a refusal's message: once per terminal and degree of heading, and
+                # only where it could be the closest miss (its sweep costs more than the search step)
+                seen_key = (int(c), int(round(math.degrees(float(headings[c])))))
+                if seen_key in final_misses or (round(-float(np.hypot(*(t.xy - berth_xy))), -1)
+                                                < round(ctx.miss.progress_m, -1)):
+                    continue
+                final_misses.add(seen_key)
                 fc = float(ctx.turn_clear(t.xy, headings[c], t.final_yaw)[0])
                 args = (t.xy, float(headings[c]), None, fc, t.margin_m, t.margin_name)
                 note(t.xy, fc - t.margin_m, lambda args=args, t=t: _turn_text(ctx, *args, final_yaw=t.final_yaw,
@@ -805,8 +916,8 @@ def _turn_text(ctx: _Context, pivot: np.ndarray, yaw_in: float, to_xy: np.ndarra
 
 
 def _via_turning_point(ctx: _Context, graph: _VoronoiGraph, start_xy: np.ndarray, start_yaw: float,
-                       terminals: list[_Terminal],
-                       modes: tuple[_PathMode, ...] = PATH_MODES) -> tuple[list, list] | tuple[None, None]:
+                       terminals: list[_Terminal], modes: tuple[_PathMode, ...] = PATH_MODES,
+                       start_margin_m: float | None = None) -> tuple[list, list] | tuple[None, None]:
     """Route through an open-water point where any turn fits: start -> T (any heading) -> terminals."""
     s = ctx.s
     room = ctx.hull.turn_radius_m + s.safety_margin_m
@@ -826,7 +937,8 @@ def _via_turning_point(ctx: _Context, graph: _VoronoiGraph, start_xy: np.ndarray
         tried.append(t)
         ctx.check_time("search for a turning point")
         pivot = _Terminal(t, None, s.safety_margin_m, "safety_margin_m", "turning")
-        first, k1 = _plan_segment(ctx, graph, start_xy, start_yaw, s.berth_margin_m, [pivot], modes)
+        margin = s.berth_margin_m if start_margin_m is None else start_margin_m
+        first, k1 = _plan_segment(ctx, graph, start_xy, start_yaw, margin, [pivot], modes)
         if first is None:
             continue
         second, k2 = _plan_segment(ctx, graph, t, None, s.safety_margin_m, terminals, modes)
