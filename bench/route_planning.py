@@ -4,13 +4,19 @@ For each scenario in config/scenarios: the median and max wall time of plan_rout
 several repetitions, the number of boundary samples, Voronoi vertices and kept edges, and
 the route's hull clearance (its legs' and turns' swept areas); then the planning time of
 ten generated harbours (ship_guidance.harbour_generator).  The baseline in the same run is the same planning with
-twice the boundary sampling density (half the spacing), to show how the cost scales.
-Run: make bench  (or .venv/bin/python bench/route_planning.py)
+twice the boundary sampling density (half the spacing), to show how the cost scales.  Then large
+maps (issue 21): generated fjords 20-50 km long with narrows and long banks
+(ship_guidance.quay_generator.generate_fjord), each planned with its alongside berth at the
+head; the planning thread's CPU time p50 / p95 (target p95 <= 2 s) and whether any refused
+(every one is feasible by construction; the budget is raised so that it cannot be the reason).
+Run: make bench  (or .venv/bin/python bench/route_planning.py [--large N])
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import math
 import os
 import sys
 import time
@@ -23,11 +29,13 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 from ship_gnc_common.stack_config import node_defaults  # noqa: E402
 from ship_gnc_common.vessel import load_vessel  # noqa: E402
+from ship_guidance.berthing import plan_berthing  # noqa: E402
 from ship_guidance.harbour_generator import generate  # noqa: E402
 from ship_guidance.harbour_map import map_from_geojson  # noqa: E402
+from ship_guidance.quay_generator import generate_fjord  # noqa: E402
 from ship_guidance.scenario import load_scenario  # noqa: E402
-from ship_guidance.settings import planner_settings  # noqa: E402
-from ship_guidance.voronoi_planner import plan_route, sample_boundaries  # noqa: E402
+from ship_guidance.settings import guidance_settings, planner_settings  # noqa: E402
+from ship_guidance.voronoi_planner import PlanningError, plan_route, sample_boundaries  # noqa: E402
 
 CPU: list[float] = []  # process CPU seconds of each timed plan (less disturbed by a loaded machine)
 
@@ -42,7 +50,47 @@ def timed(harbour, scenario, settings, repeats: int):
     return np.array(times), route
 
 
+def large_maps(count: int) -> None:
+    """Fjords of 20, 35 and 50 km (``count`` of each): planning CPU time of the thread, p50 / p95."""
+    defaults = node_defaults("guidance", REPO / "config" / "ship_gnc.yaml")
+    vessel = load_vessel(REPO / "config" / "vessels" / "ropax_ferry.yaml")
+    settings = dataclasses.replace(planner_settings(defaults, vessel.beam_m, "bench", vessel.length_m),
+                                   planning_time_budget_s=600.0)  # a guard only: never the reason here
+    berthing = guidance_settings(defaults, "bench").berthing
+    print(f"\nlarge maps: {count} generated fjords each of 20, 35 and 50 km (narrows 2.2-3 turn diameters wide)")
+    print(f"{'length':>7} {'maps':>5} {'refused':>8} {'CPU p50':>8} {'CPU p95':>8} {'CPU max':>8} {'route km':>9}")
+    every = []
+    for length in (20_000.0, 35_000.0, 50_000.0):
+        cpu, refused, routes = [], 0, []
+        for seed in range(count):
+            g = generate_fjord(seed, length)
+            harbour = map_from_geojson(g.geojson, f"fjord {seed}")
+            started = time.thread_time()
+            try:
+                routes.append(plan_berthing(harbour, g.start, g.berth, settings, berthing).length_m / 1e3)
+            except PlanningError as exc:
+                refused += 1
+                print(f"  REFUSED fjord {seed} ({length / 1e3:.0f} km): {exc}")
+            cpu.append(time.thread_time() - started)
+        every += cpu
+        print(f"{length / 1e3:5.0f} km {count:5d} {refused:8d} {np.percentile(cpu, 50):7.2f}s "
+              f"{np.percentile(cpu, 95):7.2f}s {max(cpu):7.2f}s {np.median(routes) if routes else math.nan:9.1f}")
+    print(f"all large maps: CPU p95 {np.percentile(every, 95):.2f} s (target <= 2 s), load average "
+          f"{os.getloadavg()[0]:.1f}")
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--large", type=int, default=5, help="fjords per length (0: none)")
+    parser.add_argument("--large-only", action="store_true", help="only the large maps")
+    args = parser.parse_args()
+    if not args.large_only:
+        small_maps()
+    if args.large:
+        large_maps(args.large)
+
+
+def small_maps() -> None:
     defaults = node_defaults("guidance", REPO / "config" / "ship_gnc.yaml")
     rows: list[float] = []
     print(f"{'scenario':18} {'samples':>8} {'vertices':>9} {'kept':>6} {'median':>9} {'max':>9} "

@@ -243,6 +243,9 @@ guidance:
       sway_max_mps: 0.5              # largest |sway| (guidance/speed_limit twist.linear.y)
       preview_s: 60.0                # guidance/speed_limit: least limit over this much sailing ahead
       grid_m: 5.0                    # resolution of the schedule along the route
+      narrow_width_beams: 3.0        # a passage (free width across the route) under this many beams ...
+      narrow_mps: 1.0                # ... is sailed at no more than this (PIANC 121 one-way channel: ~2.5-3 beams
+                                     # for a slow ship; ship_guidance/passages.py); 0 beams: off
     berthing:                        # how the route ends (ship_guidance/berthing.py, docs/guidance.md)
       manoeuvre: auto                # auto: alongside where a quay lies abeam, else along the berth line |
                                      # line | alongside; a berth's own manoeuvre overrides it

@@ -345,6 +345,9 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "speed.sway_max_mps": _pos("m/s", "largest |sway| (guidance/speed_limit twist.linear.y)"),
         "speed.preview_s": _nonneg("s", "guidance/speed_limit: least limit over this much sailing ahead"),
         "speed.grid_m": _pos("m", "resolution of the schedule along the route"),
+        "speed.narrow_width_beams": _f("beams", "a passage narrower than this (free width across the route) is "
+                                       "sailed at speed.narrow_mps (0: off)", 0.0, 20.0),
+        "speed.narrow_mps": _pos("m/s", "speed limit in a passage narrower than speed.narrow_width_beams"),
         "line_up_position_tolerance_m": _pos("m", "entry and approach points are reached only this close"),
         "line_up_yaw_tolerance_deg": _pos("deg", "entry and approach points are reached only this aligned"),
         "tolerance_preset": ParamSpec("str", "", "waypoint switching tolerances: cv1, cv2, cv3 (thesis appendix A) "

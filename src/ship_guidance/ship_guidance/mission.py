@@ -13,6 +13,7 @@ from ship_gnc_common.stack_config import ParamValue, coerce, resolve_scenario_fi
 from ship_gnc_common.vessel import Vessel, load_vessel
 from ship_guidance.berthing import BerthingSettings, heading_for_side, heading_into_current, plan_berthing
 from ship_guidance.hull_sweep import ObstacleIndex
+from ship_guidance.passages import free_widths
 from ship_guidance.planner_limits import check_planner_work
 from ship_guidance.scenario import Scenario, load_scenario
 from ship_guidance.settings import GuidanceSettings, guidance_settings, planner_settings
@@ -140,7 +141,13 @@ def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
                               scenario.berth_manoeuvre)
     except PlanningError as exc:
         raise ConfigError(scenario.source, "scenario", str(exc)) from None
+    index = ObstacleIndex(scenario.harbour)
+    reach = 2.0 * settings.speed.narrow_width_beams * vessel.beam_m
+
+    def widths(xy, headings):
+        return free_widths(index, xy, headings, reach)
+
     schedule = SpeedSchedule(route.points, settings.speed, vessel.length_m, speed_zones(scenario),
-                             settings.lateral_leg if route.lateral else None)
+                             settings.lateral_leg if route.lateral else None, widths, vessel.beam_m)
     limit, warnings = time_limit(scenario, schedule, settings)
     return Mission(scenario, vessel, route, settings, schedule, limit, warnings)

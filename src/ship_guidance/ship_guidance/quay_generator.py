@@ -141,3 +141,56 @@ def generate_alongside(seed: int, hull: HullSpec = FERRY, kind: str | None = Non
                                berth=berth, approach="ahead", approach_length_m=hull.approach_distance_m,
                                feasible=True, expected_refusal="", side=side)
     return harbour, disturbances
+
+
+def generate_fjord(seed: int, length_m: float, hull: HullSpec = FERRY) -> GeneratedHarbour:
+    """A long fjord (``length_m``, 20-50 km) for planning on large maps: a winding channel 500-1800 m
+    wide with one to three narrows 2.2-3 full-turn diameters wide (a hull passes, and turns
+    anywhere on the centreline), islands in the wide reaches, and an alongside berth on a bank at
+    the inner end; the start in open sea off the mouth."""
+    rng = np.random.default_rng(20_000 + seed)
+    L, B = hull.length_m, hull.beam_m
+    room = hull.turn_room_m
+    n = max(int(length_m / 2500.0), 4)
+    heading, x, y = 0.0, 0.0, 0.0
+    pts = [(-1000.0, 0.0), (0.0, 0.0)]
+    for _ in range(n):
+        heading = float(np.clip(heading + rng.uniform(-0.5, 0.5), -1.0, 1.0))
+        step = length_m / n
+        x, y = x + step * math.cos(heading), y + step * math.sin(heading)
+        pts.append((x, y))
+    centre = LineString(pts)
+    widths = rng.uniform(500.0, 1800.0, len(pts) - 1)
+    narrows = rng.choice(np.arange(1, len(pts) - 2), size=int(rng.integers(1, 4)), replace=False)
+    widths[narrows] = rng.uniform(2.2, 3.0, len(narrows)) * 2.0 * room
+    parts = [LineString([a, b]).buffer(0.5 * w, cap_style="round") for a, b, w in zip(pts[:-1], pts[1:], widths)]
+    channel = parts[0]
+    for p in parts[1:]:
+        channel = channel.union(p)
+    minx, miny, maxx, maxy = centre.bounds
+    land = box(0.0, miny - 3000.0, maxx + 3000.0, maxy + 3000.0).difference(channel)
+    geoms: list[tuple] = [(land, {"kind": "land", "name": "fjord shores"})]
+    # islands in the wide reaches, keeping two full-turn diameters from the shores
+    for k, (a, b, w) in enumerate(zip(pts[1:-1], pts[2:], widths[1:])):
+        if w < 1400.0 or rng.uniform() < 0.5:
+            continue
+        cx, cy = 0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])
+        island = box(cx - 120.0, cy - 80.0, cx + 120.0, cy + 80.0)
+        if island.buffer(2.0 * room).within(channel):
+            geoms.append((island, {"kind": "land", "name": f"island {k}"}))
+    # the berth: alongside the north bank of the last reach, bow toward the fjord's head
+    a, b = np.array(pts[-2]), np.array(pts[-1])
+    d = (b - a) / np.hypot(*(b - a))
+    normal = np.array([-d[1], d[0]])
+    mid = a + 0.4 * (b - a)
+    bank = mid + 0.5 * widths[-1] * normal
+    gap = float(rng.uniform(2.0, 6.0))
+    xy = bank - (0.5 * B + hull.berth_margin_m + gap) * normal
+    yaw = math.atan2(d[1], d[0])
+    geoms.append((LineString([bank - 1.5 * L * d, bank + 1.5 * L * d]), {"kind": "quay", "name": "fjord quay"}))
+    start = (float(rng.uniform(-6000.0, -3000.0)), float(rng.uniform(-4000.0, 4000.0)),
+             float(rng.uniform(-math.pi, math.pi)))
+    features = [_feature(g, **props) for g, props in geoms]
+    return GeneratedHarbour(seed=seed, kind="fjord", geojson=_document(seed, "fjord", features), start=start,
+                            berth=(float(xy[0]), float(xy[1]), yaw), approach="ahead",
+                            approach_length_m=hull.approach_distance_m, feasible=True, expected_refusal="")

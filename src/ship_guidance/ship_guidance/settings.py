@@ -88,7 +88,8 @@ def speed_settings(checks: ParamChecks) -> SpeedScheduleSettings:
         final_distance_m=non_negative("speed.final_distance_m"), arrival_mps=positive("speed.arrival_mps"),
         arrival_distance_m=non_negative("speed.arrival_distance_m"),
         deceleration_mps2=positive("speed.deceleration_mps2"), sway_max_mps=positive("speed.sway_max_mps"),
-        preview_s=non_negative("speed.preview_s"), grid_m=positive("speed.grid_m"))
+        preview_s=non_negative("speed.preview_s"), grid_m=positive("speed.grid_m"),
+        narrow_width_beams=non_negative("speed.narrow_width_beams"), narrow_mps=positive("speed.narrow_mps"))
     if not out.arrival_mps <= out.final_mps <= out.near_berth_mps:
         raise ConfigError(checks.source, "speed.arrival_mps",
                           "needs arrival_mps <= final_mps <= near_berth_mps (the approach slows down)")

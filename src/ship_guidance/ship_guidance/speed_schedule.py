@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +49,8 @@ class SpeedScheduleSettings:
     sway_max_mps: float = 0.5
     preview_s: float = 60.0
     grid_m: float = 5.0
+    narrow_width_beams: float = 3.0  # a passage narrower than this many beams (free width across the route) ...
+    narrow_mps: float = 1.0  # ... is sailed at no more than this (ship_guidance.passages)
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,10 @@ class SpeedSchedule:
     """The schedule of one route (``points``: start, waypoints..., berth, k x 2, ENU m)."""
 
     def __init__(self, points: np.ndarray, settings: SpeedScheduleSettings, length_m: float,
-                 zones: Sequence[SpeedZone] = (), lateral: LateralLeg | None = None) -> None:
+                 zones: Sequence[SpeedZone] = (), lateral: LateralLeg | None = None,
+                 widths: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None, beam_m: float = 0.0) -> None:
+        """``widths(xy, headings)``: the free width across the route at points (ship_guidance.passages);
+        where it is under ``narrow_width_beams * beam_m`` the limit is ``narrow_mps``."""
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or len(pts) < 2:
             raise ValueError("a route needs at least a start and a berth")
@@ -101,6 +106,16 @@ class SpeedSchedule:
             inside = shapely.contains_xy(polygon, xy[:, 0], xy[:, 1]) | shapely.intersects_xy(polygon, xy[:, 0],
                                                                                             xy[:, 1])
             limit = np.where(inside, np.minimum(limit, float(max_speed)), limit)
+        self.narrow_m = 0.0  # length of the route in narrows
+        if widths is not None and beam_m > 0.0:
+            leg = np.clip(np.searchsorted(self.cumulative_m, self.s_grid, side="right") - 1, 0, len(pts) - 2)
+            d = pts[leg + 1] - pts[leg]
+            width = widths(xy, np.arctan2(d[:, 1], d[:, 0]))
+            narrow = width < settings.narrow_width_beams * beam_m
+            if lateral is not None:  # the lateral leg lies beside the quay by design: its own limits
+                narrow &= self.s_grid < self.lateral_from_m
+            limit = np.where(narrow, np.minimum(limit, settings.narrow_mps), limit)
+            self.narrow_m = float(narrow.sum() * settings.grid_m)
         self.hard_limit = limit
         v = limit.copy()
         ds = np.diff(self.s_grid)

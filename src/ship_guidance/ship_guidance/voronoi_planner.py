@@ -200,8 +200,8 @@ def sample_boundaries(harbour: HarbourMap, spacing_m: float) -> np.ndarray:
     for line in lines:
         n = max(int(math.ceil(line.length / spacing_m)), 1)
         distances = np.linspace(0.0, line.length, n, endpoint=False)
-        points.extend((p.x, p.y) for p in shapely.line_interpolate_point(line, distances))
-    return np.array(points)
+        points.append(shapely.get_coordinates(shapely.line_interpolate_point(line, distances)))
+    return np.vstack(points) if points else np.zeros((0, 2))
 
 
 def _heading(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -436,6 +436,40 @@ def _entry_points(ctx: _Context, approach_xy: np.ndarray, heading: np.ndarray, b
     return out
 
 
+def _ridge_clearance(ctx: _Context, vertices: np.ndarray, ridges: np.ndarray, generators: np.ndarray,
+                     points: np.ndarray, n_samples: int) -> np.ndarray:
+    """Clearance of each Voronoi ridge from land and quays: exact wherever a decision hangs on it.
+
+    A ridge's points are nearest to its two generating samples, at least ``d`` (the ridge's
+    distance from one of them) away; every boundary point lies within one sample spacing of a
+    sample (rings and quays are sampled at that spacing or closer), so the ridge's true
+    clearance lies in ``[d - spacing, d]`` when a generator is a boundary sample (and is 0 if it
+    lies on land).  Ridges whose band straddles a threshold the graph uses (half beam + safety
+    margin; the room any turn needs) and ridges between two frame points are measured exactly;
+    the rest keep ``d`` (a ridge below a threshold by the bound is below it exactly; above it, a
+    point of it tells land from water).  On a 30 km fjord this measures a few per cent of the
+    ridges instead of every one."""
+    s = ctx.s
+    a, b = vertices[ridges[:, 0]], vertices[ridges[:, 1]]
+    p = points[generators[:, 0]]
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0.0, 1.0)
+    d = np.hypot(*(a + t[:, None] * ab - p).T)
+    band = s.sample_spacing_m
+    exact = (generators[:, 0] >= n_samples) & (generators[:, 1] >= n_samples)  # two frame points: no bound
+    for threshold in (s.required_clearance_m, ctx.hull.turn_radius_m + s.safety_margin_m):
+        exact |= (d >= threshold) & (d < threshold + band)
+    clearance = d.copy()
+    if exact.any():
+        clearance[exact] = ctx.index.distances(shapely.linestrings(np.stack([a[exact], b[exact]], axis=1)))
+    bounded = np.nonzero(~exact & (d >= s.required_clearance_m))[0]
+    land = ctx.index.land
+    if len(bounded) and land is not None:
+        mid = 0.5 * (a[bounded] + b[bounded])
+        clearance[bounded[shapely.contains_xy(land, mid[:, 0], mid[:, 1])]] = 0.0
+    return clearance
+
+
 class _VoronoiGraph:
     """Kept Voronoi edges as a graph; points are linked to it on demand."""
 
@@ -457,28 +491,38 @@ class _VoronoiGraph:
         vertices = vor.vertices
         inside = ((vertices[:, 0] > min_x) & (vertices[:, 0] < max_x) & (vertices[:, 1] > min_y)
                   & (vertices[:, 1] < max_y))
-        ridges = np.array([r for r in vor.ridge_vertices if len(r) == 2], dtype=int).reshape(-1, 2)
-        ridges = ridges[(ridges >= 0).all(axis=1)]
-        ridges = ridges[inside[ridges[:, 0]] & inside[ridges[:, 1]]
-                        & np.any(vertices[ridges[:, 0]] != vertices[ridges[:, 1]], axis=1)]  # no zero-length edges
+        ridges = np.asarray(vor.ridge_vertices, dtype=int).reshape(-1, 2)  # 2-D: two vertices each (-1: at infinity)
+        generators = np.asarray(vor.ridge_points, dtype=int).reshape(-1, 2)
+        usable = (ridges >= 0).all(axis=1)
+        ridges, generators = ridges[usable], generators[usable]
+        usable = (inside[ridges[:, 0]] & inside[ridges[:, 1]]
+                  & np.any(vertices[ridges[:, 0]] != vertices[ridges[:, 1]], axis=1))  # no zero-length edges
+        ridges, generators = ridges[usable], generators[usable]
         if not len(ridges):
             raise PlanningError("the Voronoi diagram has no usable edges")
-        segments = shapely.linestrings(np.stack([vertices[ridges[:, 0]], vertices[ridges[:, 1]]], axis=1))
-        clearance = ctx.index.distances(segments)
+        clearance = _ridge_clearance(ctx, vertices, ridges, generators, points, len(samples))
         keep = clearance >= required
         self.vertices, self.n_vertices, self.kept_edges = vertices, len(vertices), int(keep.sum())
         self.edges: dict[int, list[tuple[int, float]]] = {}
-        self.edge_rows = [(int(a), int(b), float(np.hypot(*(vertices[a] - vertices[b])))
-                           * (1.0 + s.clearance_penalty * required / max(c, 1e-9)), float(c))
-                          for (a, b), c in zip(ridges[keep], clearance[keep])]
+        kept, kept_clear = ridges[keep], clearance[keep]
+        costs = (np.hypot(*(vertices[kept[:, 0]] - vertices[kept[:, 1]]).T)
+                 * (1.0 + s.clearance_penalty * required / np.maximum(kept_clear, 1e-9)))
+        self.edge_rows = list(zip(kept[:, 0].tolist(), kept[:, 1].tolist(), costs.tolist(), kept_clear.tolist()))
         for a, b, cost, _ in self.edge_rows:
             self.edges.setdefault(a, []).append((b, cost))
             self.edges.setdefault(b, []).append((a, cost))
         self._wide: dict[float, tuple] = {}
         self.nodes = np.array(sorted(self.edges), dtype=int)
         self.tree = cKDTree(vertices[self.nodes]) if len(self.nodes) else None
-        self.node_clearance = (ctx.index.distances(shapely.points(vertices[self.nodes])) if len(self.nodes)
-                               else np.zeros(0))
+        self.node_clearance = np.zeros(0)
+        if len(self.nodes):  # exact only where it can reach the room any turn needs (the turning points)
+            node_xy = vertices[self.nodes]
+            upper = cKDTree(samples).query(node_xy)[0] if len(samples) else np.full(len(node_xy), math.inf)
+            self.node_clearance = upper.copy()
+            room = ctx.hull.turn_radius_m + s.safety_margin_m
+            near_enough = upper >= room
+            if near_enough.any():
+                self.node_clearance[near_enough] = ctx.index.distances(shapely.points(node_xy[near_enough]))
 
     def adjacency(self, min_clearance_m: float) -> tuple[dict[int, list[tuple[int, float]]], np.ndarray, cKDTree]:
         """(edges, their vertices, a KD-tree of those) of the kept edges with at least
