@@ -47,7 +47,15 @@ CLOSER_TOLERANCE_M = 0.5  # measured hull clearance below the berth's own by mor
 
 
 def run_case(seed: int, current_mps: float, noise: bool, kind: str | None) -> dict:
-    """Plan and run one case; the row of the report."""
+    """Plan and run one case; the row of the report (an unexpected error is a row too)."""
+    try:
+        return _run_case(seed, current_mps, noise, kind)
+    except Exception as exc:  # noqa: BLE001 - reported, never hidden: the bench goes on with the other cases
+        return {"seed": seed, "kind": kind or "?", "current_mps": current_mps, "outcome": "error", "plan_cpu_s": 0.0,
+                "note": f"{type(exc).__name__}: {exc}"[:160]}
+
+
+def _run_case(seed: int, current_mps: float, noise: bool, kind: str | None) -> dict:
     g, dist = generate_alongside(seed, HULL, kind, current_mps)
     with tempfile.TemporaryDirectory(prefix="alongside_") as tmp:
         map_file = Path(tmp) / "harbour.geojson"
@@ -102,19 +110,25 @@ def main() -> None:
     args = parser.parse_args()
     seeds = range(args.first, args.first + args.cases)
     started = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        rows = list(pool.map(run_case, seeds, [args.current_mps] * len(seeds), [args.noise] * len(seeds),
-                             [args.kind] * len(seeds)))
     print(f"{'seed':>4} {'kind':12} {'how':10} {'side':9} {'current':>7} {'outcome':10} {'least':>6} "
-          f"{'berth':>6} {'lat v':>6} {'dock':>6} {'plan CPU':>8}  note")
-    for r in rows:
-        dock = f"{r['dock_s']:.0f}" if r.get("dock_s") is not None else "-"
-        print(f"{r['seed']:4d} {r['kind']:12} {r.get('manoeuvre', '-'):10} {str(r.get('side')):9} "
-              f"{r['current_mps']:7.2f} {r['outcome']:10} {r.get('least_clear_m', math.nan):6.1f} "
-              f"{r.get('berth_clear_m', math.nan):6.1f} {r.get('arrival_lateral_mps', math.nan):6.3f} {dock:>6} "
-              f"{r['plan_cpu_s']:7.2f}s  {r.get('note', '')}")
+          f"{'berth':>6} {'lat v':>6} {'dock':>6} {'plan CPU':>8}  note", flush=True)
+    rows = []
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        for r in pool.map(run_case, seeds, [args.current_mps] * len(seeds), [args.noise] * len(seeds),
+                          [args.kind] * len(seeds)):
+            rows.append(r)
+            print_row(r)
     summary(rows)
     print(f"wall {time.perf_counter() - started:.0f} s, {args.workers} workers, load {os.getloadavg()[0]:.1f}")
+
+
+def print_row(r: dict) -> None:
+    """One case, as it completes."""
+    dock = f"{r['dock_s']:.0f}" if r.get("dock_s") is not None else "-"
+    print(f"{r['seed']:4d} {r['kind']:12} {r.get('manoeuvre', '-'):10} {str(r.get('side')):9} "
+          f"{r['current_mps']:7.2f} {r['outcome']:10} {r.get('least_clear_m', math.nan):6.1f} "
+          f"{r.get('berth_clear_m', math.nan):6.1f} {r.get('arrival_lateral_mps', math.nan):6.3f} {dock:>6} "
+          f"{r['plan_cpu_s']:7.2f}s  {r.get('note', '')}", flush=True)
 
 
 def summary(rows: list[dict]) -> None:

@@ -145,3 +145,17 @@ def test_a_named_side_without_a_quay_abeam_is_refused_naming_the_key(tmp_path):
 def test_bad_berthing_parameters_are_refused_naming_the_key(key, value):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         guidance_settings({**PARAMS, key: value}, "test")
+
+
+@pytest.mark.parametrize(("key", "value"), [("side", "left"), ("manoeuvre", "sideways"), ("side", None)])
+def test_bad_berth_keys_are_refused_naming_the_key(tmp_path, key, value):
+    from ship_guidance.scenario import load_scenario
+
+    g, _ = generate_alongside(0, HullSpec(), "quay_wall")
+    path = _scenario(tmp_path, g)
+    doc = yaml.safe_load(open(path))
+    doc["scenario"]["berth"][key] = value
+    with open(path, "w") as f:
+        yaml.safe_dump(doc, f)
+    with pytest.raises(ConfigError, match=rf"scenario\.berth\.{key}"):
+        load_scenario(path)
