@@ -153,7 +153,8 @@ def test_bad_berth_keys_are_refused_naming_the_key(tmp_path, key, value):
 
     g, _ = generate_alongside(0, HullSpec(), "quay_wall")
     path = _scenario(tmp_path, g)
-    doc = yaml.safe_load(open(path))
+    with open(path) as f:
+        doc = yaml.safe_load(f)
     doc["scenario"]["berth"][key] = value
     with open(path, "w") as f:
         yaml.safe_dump(doc, f)
