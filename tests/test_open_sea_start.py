@@ -43,7 +43,8 @@ def harbour_doc():
 BERTH = (0.0, 500.0, math.pi / 2)  # in the basin, bow to its end
 
 
-@pytest.mark.parametrize("start", [(0.0, -2500.0, 0.3),  # 1 km beyond the features' bounds: planned directly
+@pytest.mark.parametrize("start", [(0.0, -2500.0, 0.3),  # 1.6 km beyond the features' bounds: planned directly
+                                   (-7000.0, -4000.0, 0.3),  # 5 km beyond them: planned directly
                                    (-30000.0, -40000.0, 2.0),  # 50 km out: an open-sea leg first
                                    (45000.0, 300.0, -1.0)])
 def test_a_start_anywhere_at_sea_plans_and_every_sweep_keeps_the_margin(start):

@@ -171,22 +171,29 @@ class Route:
         return float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) if len(pts) > 1 else 0.0
 
 
+SEA_JOIN_BEYOND_M = 5000.0  # starts farther than this outside the map's features get an open-sea leg
+
+
 def sea_join(harbour: HarbourMap, start_xy: np.ndarray, berth_xy: np.ndarray,
              padding_m: float) -> np.ndarray | None:
     """Where a start far out at sea joins the map, or None when it lies near enough to plan directly.
 
-    The map's water begins at its features' bounds (and the berth) grown by ``padding_m`` (the
-    diagram's frame padding): a start outside that box sails straight to the nearest point of
-    it.  The leg lies wholly outside the box, at least ``padding_m`` from every feature, so it
-    is open sea whatever the start's distance (1 km or 50 km out); the planner's work then
+    A start more than ``SEA_JOIN_BEYOND_M`` (5 km, the old extent rule's margin: every start
+    that planned before plans as it did) outside the map's features (and the berth) sails
+    straight to the nearest point of their bounds grown by ``padding_m`` (the diagram's frame
+    padding), where the map's water begins.  The leg lies wholly outside that box, at least
+    ``padding_m`` from every feature, so it is open sea whatever the start's distance (10 km or
+    50 km out); the planner's work then
     depends on the map, not on how far out the ship comes from."""
     min_x, min_y, max_x, max_y = harbour.bounds
-    min_x, max_x = min(min_x, berth_xy[0]) - padding_m, max(max_x, berth_xy[0]) + padding_m
-    min_y, max_y = min(min_y, berth_xy[1]) - padding_m, max(max_y, berth_xy[1]) + padding_m
+    min_x, max_x = min(min_x, berth_xy[0]), max(max_x, berth_xy[0])
+    min_y, max_y = min(min_y, berth_xy[1]), max(max_y, berth_xy[1])
     x, y = float(start_xy[0]), float(start_xy[1])
-    if min_x <= x <= max_x and min_y <= y <= max_y:
+    near = max(padding_m, SEA_JOIN_BEYOND_M)  # closer starts plan directly, as they always did
+    if min_x - near <= x <= max_x + near and min_y - near <= y <= max_y + near:
         return None
-    return np.array([min(max(x, min_x), max_x), min(max(y, min_y), max_y)])
+    return np.array([min(max(x, min_x - padding_m), max_x + padding_m),
+                     min(max(y, min_y - padding_m), max_y + padding_m)])
 
 
 def sample_boundaries(harbour: HarbourMap, spacing_m: float) -> np.ndarray:
