@@ -372,6 +372,18 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "reference_lead_s": _nonneg("s", "lookahead: the reference is min(lookahead_m, speed limit * this) ahead"),
         "time_limit_factor": _f("-", "no limits.time_s in the scenario: limit = factor * (schedule time + hold)",
                                 1.0, 100.0),
+        "berthing.manoeuvre": _s("auto: alongside where a quay lies abeam, else along the berth line; line; "
+                                 "alongside (a berth's own manoeuvre overrides it)", "auto", "line", "alongside"),
+        "berthing.standoff_beams": _f("beams", "alongside: the pre-berth point's distance abeam of the berth",
+                                      0.5, 5.0),
+        "berthing.quay_detect_beams": _f("beams", "a quay within this of a hull side makes a berth alongside",
+                                         0.1, 5.0),
+        "berthing.lateral_mps": _f("m/s", "alongside: largest sideways speed closing the quay", 0.01, 0.5),
+        "berthing.lateral_final_mps": _f("m/s", "alongside: ... over the last berthing.lateral_final_distance_m",
+                                         0.01, 0.5),
+        "berthing.lateral_final_distance_m": _f("m", "alongside: the last stretch of the sideways leg", 0.1, 200.0),
+        "berthing.stop_mps": _f("m/s", "alongside: speed at the pre-berth point and surge limit sideways",
+                                0.01, 0.5),
         "speed.cruise_mps": _pos("m/s", "speed schedule: open water"),
         "speed.near_berth_mps": _pos("m/s", "speed schedule: within speed.near_berth_ship_lengths of the berth"),
         "speed.near_berth_ship_lengths": _nonneg("ship lengths", "speed schedule: the near-berth stretch"),
@@ -383,6 +395,9 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "speed.sway_max_mps": _pos("m/s", "largest |sway| (guidance/speed_limit twist.linear.y)"),
         "speed.preview_s": _nonneg("s", "guidance/speed_limit: least limit over this much sailing ahead"),
         "speed.grid_m": _pos("m", "resolution of the schedule along the route"),
+        "speed.narrow_width_beams": _f("beams", "a passage narrower than this (free width across the route) is "
+                                       "sailed at speed.narrow_mps (0: off)", 0.0, 20.0),
+        "speed.narrow_mps": _pos("m/s", "speed limit in a passage narrower than speed.narrow_width_beams"),
         "line_up_position_tolerance_m": _pos("m", "entry and approach points are reached only this close"),
         "line_up_yaw_tolerance_deg": _pos("deg", "entry and approach points are reached only this aligned"),
         "tolerance_preset": ParamSpec("str", "", "waypoint switching tolerances: cv1, cv2, cv3 (thesis appendix A) "

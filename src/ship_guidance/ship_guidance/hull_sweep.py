@@ -63,7 +63,7 @@ class ObstacleIndex:
             shapely.prepare(self.land)
 
     def distances(self, areas: np.ndarray) -> np.ndarray:
-        """Distance (m) of each area from the nearest obstacle part (0 when touching)."""
+        """Distance (m) of each area from the nearest obstacle (0 when touching or on land)."""
         areas = np.atleast_1d(np.asarray(areas, dtype=object))
         if self.tree is None or not len(areas):
             return np.full(len(areas), math.inf)
@@ -84,6 +84,13 @@ class ObstacleIndex:
         if self.land is not None and shapely.intersects(self.land, area):
             return Clearance(0.0, (float(p.x), float(p.y)))
         return Clearance(float(area.distance(part)), (float(p.x), float(p.y)))
+
+
+def _one_point(areas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(which areas, one vertex of each): the first coordinate of every non-empty geometry."""
+    coords, index = shapely.get_coordinates(areas, return_index=True)
+    owner, first = np.unique(index, return_index=True)
+    return owner, coords[first]
 
 
 def describe(point_xy: tuple[float, float] | np.ndarray) -> str:

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,13 +49,28 @@ class SpeedScheduleSettings:
     sway_max_mps: float = 0.5
     preview_s: float = 60.0
     grid_m: float = 5.0
+    narrow_width_beams: float = 3.0  # a passage narrower than this many beams (free width across the route) ...
+    narrow_mps: float = 1.0  # ... is sailed at no more than this (ship_guidance.passages)
+
+
+@dataclass(frozen=True)
+class LateralLeg:
+    """The alongside manoeuvre's last leg, sailed sideways (ship_guidance.berthing); m/s, m."""
+
+    stop_mps: float = 0.1  # at the pre-berth point, and the surge limit on the leg
+    lateral_mps: float = 0.15
+    final_mps: float = 0.08
+    final_distance_m: float = 10.0
 
 
 class SpeedSchedule:
     """The schedule of one route (``points``: start, waypoints..., berth, k x 2, ENU m)."""
 
     def __init__(self, points: np.ndarray, settings: SpeedScheduleSettings, length_m: float,
-                 zones: Sequence[SpeedZone] = ()) -> None:
+                 zones: Sequence[SpeedZone] = (), lateral: LateralLeg | None = None,
+                 widths: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None, beam_m: float = 0.0) -> None:
+        """``widths(xy, headings)``: the free width across the route at points (ship_guidance.passages);
+        where it is under ``narrow_width_beams * beam_m`` the limit is ``narrow_mps``."""
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or len(pts) < 2:
             raise ValueError("a route needs at least a start and a berth")
@@ -73,11 +88,34 @@ class SpeedSchedule:
         limit = np.where(to_go <= settings.final_distance_m, np.minimum(limit, settings.final_mps), limit)
         limit = np.where(to_go <= settings.arrival_distance_m, np.minimum(limit, settings.arrival_mps), limit)
         limit[-1] = min(limit[-1], settings.arrival_mps)
+        self.lateral = lateral
+        self.lateral_from_m = math.inf  # where the sideways leg starts (alongside), along the route
+        if lateral is not None:
+            side_m = float(seg[-1])
+            self.lateral_from_m = self.total_m - side_m
+            on_leg = to_go <= side_m + 1e-9
+            limit = np.where(on_leg, np.minimum(limit, lateral.lateral_mps), limit)
+            limit = np.where(to_go <= lateral.final_distance_m, np.minimum(limit, lateral.final_mps), limit)
+            # stopped at the pre-berth point: the grid point at (or just past) it
+            k = int(np.searchsorted(self.s_grid, self.lateral_from_m - 1e-9))
+            limit[min(k, len(limit) - 1)] = min(limit[min(k, len(limit) - 1)], lateral.stop_mps)
+            if k > 0 and self.s_grid[k] - self.lateral_from_m > 1e-6:
+                limit[k - 1] = min(limit[k - 1], lateral.stop_mps)
         xy = self.position(self.s_grid)
         for polygon, max_speed in zones:
             inside = shapely.contains_xy(polygon, xy[:, 0], xy[:, 1]) | shapely.intersects_xy(polygon, xy[:, 0],
                                                                                             xy[:, 1])
             limit = np.where(inside, np.minimum(limit, float(max_speed)), limit)
+        self.narrow_m = 0.0  # length of the route in narrows
+        if widths is not None and beam_m > 0.0:
+            leg = np.clip(np.searchsorted(self.cumulative_m, self.s_grid, side="right") - 1, 0, len(pts) - 2)
+            d = pts[leg + 1] - pts[leg]
+            width = widths(xy, np.arctan2(d[:, 1], d[:, 0]))
+            narrow = width < settings.narrow_width_beams * beam_m
+            if lateral is not None:  # the lateral leg lies beside the quay by design: its own limits
+                narrow &= self.s_grid < self.lateral_from_m
+            limit = np.where(narrow, np.minimum(limit, settings.narrow_mps), limit)
+            self.narrow_m = float(narrow.sum() * settings.grid_m)
         self.hard_limit = limit
         v = limit.copy()
         ds = np.diff(self.s_grid)
@@ -127,6 +165,19 @@ class SpeedSchedule:
         hi = bisect_right(self._grid, reach)
         window = self._limits[max(lo, 0):max(hi, lo + 1) + 1]
         return float(min(min(window), self.limit_at(s_m)))
+
+    def limits(self, s_m: float) -> tuple[float, float]:
+        """(|surge|, |sway|) limits at distance ``s_m`` (contract 4): on a sideways leg the
+        schedule's value bounds the sway and the surge is held to the stop speed; elsewhere the
+        schedule bounds the surge and the sway cap (never above it) the sway."""
+        along = self.preview_limit(s_m)
+        if self.lateral is not None and s_m >= self.lateral_from_m - 1e-6:
+            return float(min(self.lateral.stop_mps, along)), float(along)
+        return along, self.sway_limit(along)
+
+    def along_limit(self, s_m: float) -> float:
+        """The limit on the speed along the route at ``s_m`` (the sway on a sideways leg)."""
+        return self.preview_limit(s_m)
 
     def sway_limit(self, surge_limit_mps: float) -> float:
         """Largest allowed |sway| (m/s): the sway cap, never above the surge limit."""

@@ -56,6 +56,7 @@ from shapely.geometry import LineString, Point
 from ship_gnc_common.frames import wrap_angle
 from ship_gnc_model.hull import HullShape, hull_at, leg_sweeps, turn_sweep_parts
 from ship_guidance.harbour_map import HarbourMap, as_polygons
+from ship_gnc_model.hull import TURN_STEP_RAD, HullShape, hull_at, leg_sweeps, turn_sweep_parts
 from ship_guidance.hull_sweep import ObstacleIndex, describe
 
 APPROACH_MODES = ("ahead", "astern")
@@ -120,7 +121,7 @@ class Waypoint:
     x_m: float
     y_m: float
     yaw_rad: float
-    kind: str  # voronoi | alignment | turning | entry | approach | berth
+    kind: str  # sea | voronoi | alignment | turning | entry | approach | pre_berth | berth
     leg_yaw_rad: float | None = None
 
 
@@ -140,6 +141,14 @@ class Route:
     approach_hull_clearance_m: float = math.nan  # approach leg, the turn onto it and the berth pose
     planning_time_s: float = math.nan
     approach: str = "ahead"
+    manoeuvre: str = "line"  # line | alongside (ship_guidance.berthing)
+    berth_side: str | None = None  # alongside: port | starboard side to
+    lateral_clearance_m: float = math.nan  # alongside: hull sweep of the lateral leg
+
+    @property
+    def lateral(self) -> bool:
+        """Whether the last leg is sailed sideways (alongside: pre-berth point -> berth)."""
+        return len(self.waypoints) >= 2 and self.waypoints[-2].kind == "pre_berth"
 
     @property
     def points(self) -> np.ndarray:
@@ -156,6 +165,31 @@ class Route:
         return float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) if len(pts) > 1 else 0.0
 
 
+SEA_JOIN_BEYOND_M = 5000.0  # starts farther than this outside the map's features get an open-sea leg
+
+
+def sea_join(harbour: HarbourMap, start_xy: np.ndarray, berth_xy: np.ndarray,
+             padding_m: float) -> np.ndarray | None:
+    """Where a start far out at sea joins the map, or None when it lies near enough to plan directly.
+
+    A start more than ``SEA_JOIN_BEYOND_M`` (5 km, the old extent rule's margin: every start
+    that planned before plans as it did) outside the map's features (and the berth) sails
+    straight to the nearest point of their bounds grown by ``padding_m`` (the diagram's frame
+    padding), where the map's water begins.  The leg lies wholly outside that box, at least
+    ``padding_m`` from every feature, so it is open sea whatever the start's distance (10 km or
+    50 km out); the planner's work then
+    depends on the map, not on how far out the ship comes from."""
+    min_x, min_y, max_x, max_y = harbour.bounds
+    min_x, max_x = min(min_x, berth_xy[0]), max(max_x, berth_xy[0])
+    min_y, max_y = min(min_y, berth_xy[1]), max(max_y, berth_xy[1])
+    x, y = float(start_xy[0]), float(start_xy[1])
+    near = max(padding_m, SEA_JOIN_BEYOND_M)  # closer starts plan directly, as they always did
+    if min_x - near <= x <= max_x + near and min_y - near <= y <= max_y + near:
+        return None
+    return np.array([min(max(x, min_x - padding_m), max_x + padding_m),
+                     min(max(y, min_y - padding_m), max_y + padding_m)])
+
+
 def sample_boundaries(harbour: HarbourMap, spacing_m: float) -> np.ndarray:
     """Points every ``spacing_m`` along every land ring and quay."""
     lines = []
@@ -168,10 +202,10 @@ def sample_boundaries(harbour: HarbourMap, spacing_m: float) -> np.ndarray:
         n = max(int(math.ceil(line.length / spacing_m)), 1)
         distances = np.linspace(0.0, line.length, n, endpoint=False)
         if shapely.get_num_coordinates(line) > LONG_LINE_VERTICES:
-            points.extend(map(tuple, _along(shapely.get_coordinates(line), distances)))
+            points.append(_along(shapely.get_coordinates(line), distances))
         else:
-            points.extend((p.x, p.y) for p in shapely.line_interpolate_point(line, distances))
-    return np.array(points)
+            points.append(shapely.get_coordinates(shapely.line_interpolate_point(line, distances)))
+    return np.vstack(points) if points else np.zeros((0, 2))
 
 
 # GEOS interpolates each point by walking the line from its start: n points on a line of m
@@ -214,6 +248,7 @@ class _Context:
     miss: _Miss = field(default_factory=_Miss)
     final_turn_limits: dict = field(default_factory=dict)
     expansions_left: int = MAX_EXPANSIONS_TOTAL
+    pivot_clear: dict = field(default_factory=dict)
 
     def check_time(self, stage: str) -> None:
         # the planner's own CPU time, not wall time: a loaded machine that keeps the planner off
@@ -236,6 +271,22 @@ class _Context:
         out = np.full(len(pivots), math.inf)
         np.minimum.at(out, owner, self.index.distances(parts))
         return out
+
+    @property
+    def any_turn_room_m(self) -> float:
+        """Radius of the disc about the pivot that holds every turn's sweep parts (the outline's
+        farthest point, scaled as :func:`turn_sweep_parts` scales it)."""
+        return self.hull.turn_radius_m / math.cos(0.5 * TURN_STEP_RAD)
+
+    def pivot_clearance(self, pivot: np.ndarray) -> float:
+        """Centreline clearance of a pivot (cached per point): where it exceeds the room any
+        turn needs plus the margin, every turn there fits without computing its sweep."""
+        key = (float(pivot[0]), float(pivot[1]))
+        value = self.pivot_clear.get(key)
+        if value is None:
+            value = float(self.index.distances(np.array([shapely.points(pivot)]))[0])
+            self.pivot_clear[key] = value
+        return value
 
     def where(self, area) -> str:
         near = self.index.nearest(area)
@@ -290,6 +341,12 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
     approach_xy = berth_xy + sign * s.approach_distance_m * heading
     has_approach = s.approach_distance_m > 0.0
     _check_poses(ctx, start, berth, approach_xy if has_approach else None)
+    # a start far out at sea: an open-sea leg to the point where the map's water begins; the
+    # diagram (and the work) then covers the map, not the sea between it and the start
+    origin_xy, origin_yaw, origin_margin = start_xy, float(start[2]), s.berth_margin_m
+    join = sea_join(harbour, start_xy, berth_xy, s.frame_padding_m)
+    if join is not None:
+        origin_xy, origin_yaw, origin_margin = join, float(_heading(start_xy, join)[0]), s.safety_margin_m
 
     approach_clearance = approach_hull = math.inf
     terminals: list[_Terminal] = []
@@ -306,19 +363,21 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
         terminals.append(_Terminal(berth_xy, berth[2], s.safety_margin_m, "safety_margin_m", "berth", 0.0))
         approach_clearance = approach_hull = math.nan  # no approach leg
 
-    graph = _VoronoiGraph(ctx, start, berth)
+    graph = _VoronoiGraph(ctx, (*origin_xy, origin_yaw), berth)
     ctx.check_time("Voronoi diagram")
     points = kinds = None
     for modes in (PATH_MODES[:1], PATH_MODES[1:]):  # the shortest path first, directly or via a turning point
         ctx.expansions_left = MAX_EXPANSIONS_TOTAL  # each pass has its own search budget
-        points, kinds = _plan_segment(ctx, graph, start_xy, start[2], s.berth_margin_m, terminals, modes)
+        points, kinds = _plan_segment(ctx, graph, origin_xy, origin_yaw, origin_margin, terminals, modes)
         if points is None:
-            points, kinds = _via_turning_point(ctx, graph, start_xy, start[2], terminals, modes)
+            points, kinds = _via_turning_point(ctx, graph, origin_xy, origin_yaw, terminals, modes, origin_margin)
         if points is not None:
             break
     if points is None:
         raise PlanningError(_refusal(ctx, graph))
 
+    if join is not None:  # start -> the join point (open sea) -> the route planned from there
+        points, kinds = [start_xy, *points], ["start", "sea", *kinds[1:]]
     points, kinds = _merge_collinear(ctx, points, kinds)
     # points: start, inner waypoints..., the terminal (approach point, entry point or berth)
     if has_approach and kinds[-1] == "entry":
@@ -396,6 +455,40 @@ def _entry_points(ctx: _Context, approach_xy: np.ndarray, heading: np.ndarray, b
     return out
 
 
+def _ridge_clearance(ctx: _Context, vertices: np.ndarray, ridges: np.ndarray, generators: np.ndarray,
+                     points: np.ndarray, n_samples: int) -> np.ndarray:
+    """Clearance of each Voronoi ridge from land and quays: exact wherever a decision hangs on it.
+
+    A ridge's points are nearest to its two generating samples, at least ``d`` (the ridge's
+    distance from one of them) away; every boundary point lies within one sample spacing of a
+    sample (rings and quays are sampled at that spacing or closer), so the ridge's true
+    clearance lies in ``[d - spacing, d]`` when a generator is a boundary sample (and is 0 if it
+    lies on land).  Ridges whose band straddles a threshold the graph uses (half beam + safety
+    margin; the room any turn needs) and ridges between two frame points are measured exactly;
+    the rest keep ``d`` (a ridge below a threshold by the bound is below it exactly; above it, a
+    point of it tells land from water).  On a 30 km fjord this measures a few per cent of the
+    ridges instead of every one."""
+    s = ctx.s
+    a, b = vertices[ridges[:, 0]], vertices[ridges[:, 1]]
+    p = points[generators[:, 0]]
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0.0, 1.0)
+    d = np.hypot(*(a + t[:, None] * ab - p).T)
+    band = s.sample_spacing_m
+    exact = (generators[:, 0] >= n_samples) & (generators[:, 1] >= n_samples)  # two frame points: no bound
+    for threshold in (s.required_clearance_m, ctx.hull.turn_radius_m + s.safety_margin_m):
+        exact |= (d >= threshold) & (d < threshold + band)
+    clearance = d.copy()
+    if exact.any():
+        clearance[exact] = ctx.index.distances(shapely.linestrings(np.stack([a[exact], b[exact]], axis=1)))
+    bounded = np.nonzero(~exact & (d >= s.required_clearance_m))[0]
+    land = ctx.index.land
+    if len(bounded) and land is not None:
+        mid = 0.5 * (a[bounded] + b[bounded])
+        clearance[bounded[shapely.contains_xy(land, mid[:, 0], mid[:, 1])]] = 0.0
+    return clearance
+
+
 class _VoronoiGraph:
     """Kept Voronoi edges as a graph; points are linked to it on demand."""
 
@@ -417,28 +510,38 @@ class _VoronoiGraph:
         vertices = vor.vertices
         inside = ((vertices[:, 0] > min_x) & (vertices[:, 0] < max_x) & (vertices[:, 1] > min_y)
                   & (vertices[:, 1] < max_y))
-        ridges = np.array([r for r in vor.ridge_vertices if len(r) == 2], dtype=int).reshape(-1, 2)
-        ridges = ridges[(ridges >= 0).all(axis=1)]
-        ridges = ridges[inside[ridges[:, 0]] & inside[ridges[:, 1]]
-                        & np.any(vertices[ridges[:, 0]] != vertices[ridges[:, 1]], axis=1)]  # no zero-length edges
+        ridges = np.asarray(vor.ridge_vertices, dtype=int).reshape(-1, 2)  # 2-D: two vertices each (-1: at infinity)
+        generators = np.asarray(vor.ridge_points, dtype=int).reshape(-1, 2)
+        usable = (ridges >= 0).all(axis=1)
+        ridges, generators = ridges[usable], generators[usable]
+        usable = (inside[ridges[:, 0]] & inside[ridges[:, 1]]
+                  & np.any(vertices[ridges[:, 0]] != vertices[ridges[:, 1]], axis=1))  # no zero-length edges
+        ridges, generators = ridges[usable], generators[usable]
         if not len(ridges):
             raise PlanningError("the Voronoi diagram has no usable edges")
-        segments = shapely.linestrings(np.stack([vertices[ridges[:, 0]], vertices[ridges[:, 1]]], axis=1))
-        clearance = ctx.index.distances(segments)
+        clearance = _ridge_clearance(ctx, vertices, ridges, generators, points, len(samples))
         keep = clearance >= required
         self.vertices, self.n_vertices, self.kept_edges = vertices, len(vertices), int(keep.sum())
         self.edges: dict[int, list[tuple[int, float]]] = {}
-        self.edge_rows = [(int(a), int(b), float(np.hypot(*(vertices[a] - vertices[b])))
-                           * (1.0 + s.clearance_penalty * required / max(c, 1e-9)), float(c))
-                          for (a, b), c in zip(ridges[keep], clearance[keep])]
+        kept, kept_clear = ridges[keep], clearance[keep]
+        costs = (np.hypot(*(vertices[kept[:, 0]] - vertices[kept[:, 1]]).T)
+                 * (1.0 + s.clearance_penalty * required / np.maximum(kept_clear, 1e-9)))
+        self.edge_rows = list(zip(kept[:, 0].tolist(), kept[:, 1].tolist(), costs.tolist(), kept_clear.tolist()))
         for a, b, cost, _ in self.edge_rows:
             self.edges.setdefault(a, []).append((b, cost))
             self.edges.setdefault(b, []).append((a, cost))
         self._wide: dict[float, tuple] = {}
         self.nodes = np.array(sorted(self.edges), dtype=int)
         self.tree = cKDTree(vertices[self.nodes]) if len(self.nodes) else None
-        self.node_clearance = (ctx.index.distances(shapely.points(vertices[self.nodes])) if len(self.nodes)
-                               else np.zeros(0))
+        self.node_clearance = np.zeros(0)
+        if len(self.nodes):  # exact only where it can reach the room any turn needs (the turning points)
+            node_xy = vertices[self.nodes]
+            upper = cKDTree(samples).query(node_xy)[0] if len(samples) else np.full(len(node_xy), math.inf)
+            self.node_clearance = upper.copy()
+            room = ctx.hull.turn_radius_m + s.safety_margin_m
+            near_enough = upper >= room
+            if near_enough.any():
+                self.node_clearance[near_enough] = ctx.index.distances(shapely.points(node_xy[near_enough]))
 
     def adjacency(self, min_clearance_m: float) -> tuple[dict[int, list[tuple[int, float]]], np.ndarray, cKDTree]:
         """(edges, their vertices, a KD-tree of those) of the kept edges with at least
@@ -519,7 +622,7 @@ class _VoronoiGraph:
             node = -(gi + 3)
             if mode.hull_links:
                 def into(starts: np.ndarray, t: _Terminal = t) -> np.ndarray:
-                    return np.array([self._fits_into(a, t) for a in starts], dtype=bool)
+                    return self._all_fit_into(starts, t)
             for v, cost in self.links(g, need, subset, into):
                 extra.setdefault(v, []).append((node, cost))
             goal_of[node] = gi
@@ -553,6 +656,19 @@ class _VoronoiGraph:
             return np.zeros(0, dtype=bool)
         ok = ctx.leg_clear(from_xy, ends) >= ctx.s.safety_margin_m if check_leg else np.ones(len(ends), dtype=bool)
         return ok & _turns_that_fit(ctx, from_xy, from_yaw, _heading(from_xy, ends), from_margin)
+
+    def _all_fit_into(self, starts: np.ndarray, t: _Terminal) -> np.ndarray:
+        """:meth:`_fits_into` for many starts (the legs' sweeps in one batch)."""
+        starts = np.atleast_2d(starts)
+        if not len(starts):
+            return np.zeros(0, dtype=bool)
+        clear, need = _terminal_pairs_clear(self.ctx, starts, [t] * len(starts))
+        ok = clear >= need
+        if t.final_yaw is not None:
+            yaws = _heading(starts, t.xy)
+            for k in np.nonzero(ok)[0]:
+                ok[k] = _final_turn_fits(self.ctx, t, float(yaws[k]))
+        return ok
 
     def _fits_into(self, a: np.ndarray, t: _Terminal) -> bool:
         """Whether the leg a -> terminal keeps its need and the turn there onto the berth heading fits."""
@@ -623,6 +739,8 @@ def _turns_that_fit(ctx: _Context, pivot: np.ndarray, yaw_in: float | None, yaw_
     finds the largest turn that fits with a few sweeps instead of one per candidate."""
     if yaw_in is None or not len(yaw_out):
         return np.ones(len(yaw_out), dtype=bool)
+    if ctx.pivot_clearance(pivot) >= ctx.any_turn_room_m + margin_m:
+        return np.ones(len(yaw_out), dtype=bool)  # every sweep lies within the disc any turn sweeps
     turn = np.remainder(np.asarray(yaw_out) - yaw_in + math.pi, 2.0 * math.pi) - math.pi
     out = np.abs(turn) < STRAIGHT_ON_RAD  # the legs before and after cover the hull's end poses
     for side in (1.0, -1.0):
@@ -664,6 +782,36 @@ def _final_turn_fits(ctx: _Context, t: _Terminal, yaw_in: float) -> bool:
     return abs(turn) < STRAIGHT_ON_RAD or abs(turn) <= side_limit + 1e-12
 
 
+def _terminal_pairs_clear(ctx: _Context, a: np.ndarray, ts: list[_Terminal]) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_terminal_leg_clear` for the legs ``a[k] -> ts[k]`` (k of them), their sweeps in one batch."""
+    s = ctx.s
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    txy = np.array([t.xy for t in ts], dtype=float).reshape(-1, 2)
+    to_berth = np.array([t.to_berth_m for t in ts], dtype=float)
+    d = txy - a
+    length = np.hypot(d[:, 0], d[:, 1])
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    inside = s.slow_zone_m - to_berth  # how much of each leg's far end lies in the slow zone
+    safety = (inside <= 0.0) | (length < 1e-9)
+    whole = safety | (inside >= length)
+    split = ~whole
+    frac = np.where(split, inside / np.maximum(length, 1e-9), 0.0)
+    cut = txy + (a - txy) * frac[:, None]
+    starts = np.concatenate([a[whole], a[split], cut[split]])
+    ends = np.concatenate([txy[whole], cut[split], txy[split]])
+    yaws = np.concatenate([yaw[whole], yaw[split], yaw[split]])
+    dist = ctx.index.distances(leg_sweeps(ctx.hull, starts, ends, yaws)) if len(starts) else np.zeros(0)
+    clear = np.empty(len(ts))
+    need = np.where(safety, s.safety_margin_m, s.berth_margin_m)
+    n_whole, n_split = int(whole.sum()), int(split.sum())
+    clear[whole] = dist[:n_whole]
+    far, near = dist[n_whole:n_whole + n_split], dist[n_whole + n_split:]
+    use_far = far - s.safety_margin_m < near - s.berth_margin_m
+    clear[split] = np.where(use_far, far, near)
+    need[split] = np.where(use_far, s.safety_margin_m, s.berth_margin_m)
+    return clear, need
+
+
 def _terminal_leg_clear(ctx: _Context, a: np.ndarray, t: _Terminal) -> tuple[float, float]:
     """(clearance, need) of the leg a -> terminal: the stretch within ``slow_zone_m`` of the
     berth (along the route) keeps the berth margin, the rest the safety margin."""
@@ -699,6 +847,7 @@ def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: f
     term_xy = np.array([t.xy for t in terminals])
     n_term = len(terminals)
     failed: set[tuple[int, int | None]] = set()
+    final_misses: set[tuple[int, int]] = set()
     # hull clearance of the unthinned path around each point (its centreline clearance less half beam)
     own = ctx.index.distances(shapely.points(pts)) - 0.5 * s.beam_m
     berth_xy = terminals[0].xy
@@ -721,8 +870,7 @@ def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: f
         headings = _heading(pts[i], cand_xy)
         leg = np.empty(len(cand_xy))
         need = np.empty(len(cand_xy))
-        for c, t in enumerate(terminals):
-            leg[c], need[c] = _terminal_leg_clear(ctx, pts[i], t)
+        leg[:n_term], need[:n_term] = _terminal_pairs_clear(ctx, np.broadcast_to(pts[i], (n_term, 2)), terminals)
         if len(inner):
             leg[n_term:] = ctx.leg_clear(pts[i], pts[inner])
             # a leg that skips path points keeps a share of their clearance (up to the cap): thinning
@@ -753,6 +901,13 @@ def _thin(ctx: _Context, pts: np.ndarray, from_yaw: float | None, from_margin: f
                     return [(t.xy, t.kind)]
                 if _final_turn_fits(ctx, t, float(headings[c])):
                     return [(t.xy, t.kind)]
+                # the miss, for a refusal's message: once per terminal and degree of heading, and
+                # only where it could be the closest miss (its sweep costs more than the search step)
+                seen_key = (int(c), int(round(math.degrees(float(headings[c])))))
+                if seen_key in final_misses or (round(-float(np.hypot(*(t.xy - berth_xy))), -1)
+                                                < round(ctx.miss.progress_m, -1)):
+                    continue
+                final_misses.add(seen_key)
                 fc = float(ctx.turn_clear(t.xy, headings[c], t.final_yaw)[0])
                 args = (t.xy, float(headings[c]), None, fc, t.margin_m, t.margin_name)
                 note(t.xy, fc - t.margin_m, lambda args=args, t=t: _turn_text(ctx, *args, final_yaw=t.final_yaw,
@@ -824,8 +979,8 @@ def _turn_text(ctx: _Context, pivot: np.ndarray, yaw_in: float, to_xy: np.ndarra
 
 
 def _via_turning_point(ctx: _Context, graph: _VoronoiGraph, start_xy: np.ndarray, start_yaw: float,
-                       terminals: list[_Terminal],
-                       modes: tuple[_PathMode, ...] = PATH_MODES) -> tuple[list, list] | tuple[None, None]:
+                       terminals: list[_Terminal], modes: tuple[_PathMode, ...] = PATH_MODES,
+                       start_margin_m: float | None = None) -> tuple[list, list] | tuple[None, None]:
     """Route through an open-water point where any turn fits: start -> T (any heading) -> terminals."""
     s = ctx.s
     room = ctx.hull.turn_radius_m + s.safety_margin_m
@@ -845,7 +1000,8 @@ def _via_turning_point(ctx: _Context, graph: _VoronoiGraph, start_xy: np.ndarray
         tried.append(t)
         ctx.check_time("search for a turning point")
         pivot = _Terminal(t, None, s.safety_margin_m, "safety_margin_m", "turning")
-        first, k1 = _plan_segment(ctx, graph, start_xy, start_yaw, s.berth_margin_m, [pivot], modes)
+        margin = s.berth_margin_m if start_margin_m is None else start_margin_m
+        first, k1 = _plan_segment(ctx, graph, start_xy, start_yaw, margin, [pivot], modes)
         if first is None:
             continue
         second, k2 = _plan_segment(ctx, graph, t, None, s.safety_margin_m, terminals, modes)
