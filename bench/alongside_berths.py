@@ -32,12 +32,12 @@ import yaml
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
-from ship_gnc_sim.direct import run_direct  # noqa: E402
 from ship_gnc_common.errors import ConfigError  # noqa: E402
 from ship_gnc_common.stack_config import node_defaults  # noqa: E402
+from ship_gnc_model.hull import HullShape, hull_at  # noqa: E402
+from ship_gnc_sim.direct import run_direct  # noqa: E402
 from ship_guidance.harbour_generator import HullSpec  # noqa: E402
 from ship_guidance.harbour_map import map_from_geojson  # noqa: E402
-from ship_gnc_model.hull import HullShape, hull_at  # noqa: E402
 from ship_guidance.hull_sweep import ObstacleIndex  # noqa: E402
 from ship_guidance.mission import build_mission  # noqa: E402
 from ship_guidance.quay_generator import ALONGSIDE_KINDS, generate_alongside  # noqa: E402

@@ -132,12 +132,12 @@ def test_the_damping_balance_inverts(nu_r):
     assert np.allclose(relative_velocity(FERRY, force), nu_r, rtol=1e-7, atol=1e-9)
 
 
-@pytest.mark.skipif(compiled_rk4() is None, reason="numba is not installed")  # requirements.txt pins it
 @settings(max_examples=60, deadline=None)
 @given(state=states, env=environments, opts=options, cmd=st.tuples(st.floats(-2e6, 2e6), st.floats(-1e6, 1e6),
                                                                     st.floats(-1e8, 1e8)),
        steps=st.integers(1, 30), h=st.floats(0.01, 0.5))
 def test_the_compiled_integrator_is_the_python_one_to_the_bit(state, env, opts, cmd, steps, h):
+    assert compiled_rk4() is not None, "numba (pinned in requirements.txt) must compile the RK4"
     model = ShipModel(FERRY, opts)
     x = [3.0, -7.0, *state[:4], *state[4:]]
     python = model.rk4(x, list(cmd), h, steps, env, compiled=False)

@@ -36,8 +36,8 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from ship_guidance.harbour_map import HarbourMap
 from ship_gnc_model.hull import hull_at, leg_sweeps
+from ship_guidance.harbour_map import HarbourMap
 from ship_guidance.hull_sweep import ObstacleIndex, describe
 from ship_guidance.voronoi_planner import PlannerSettings, PlanningError, Route, Waypoint, plan_route
 

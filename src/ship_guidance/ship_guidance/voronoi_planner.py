@@ -54,9 +54,8 @@ from scipy.spatial import Voronoi, cKDTree
 from shapely.geometry import LineString, Point
 
 from ship_gnc_common.frames import wrap_angle
-from ship_gnc_model.hull import HullShape, hull_at, leg_sweeps, turn_sweep_parts
-from ship_guidance.harbour_map import HarbourMap, as_polygons
 from ship_gnc_model.hull import TURN_STEP_RAD, HullShape, hull_at, leg_sweeps, turn_sweep_parts
+from ship_guidance.harbour_map import HarbourMap, as_polygons
 from ship_guidance.hull_sweep import ObstacleIndex, describe
 
 APPROACH_MODES = ("ahead", "astern")

@@ -14,10 +14,10 @@ import yaml
 from gnc_testkit import CONFIG
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import node_defaults
+from ship_gnc_model.hull import HullShape, hull_at, leg_sweeps
 from ship_guidance.berthing import BerthingSettings, heading_into_current, plan_berthing, quay_side
 from ship_guidance.harbour_generator import HullSpec, generate
 from ship_guidance.harbour_map import map_from_geojson
-from ship_gnc_model.hull import HullShape, hull_at, leg_sweeps
 from ship_guidance.hull_sweep import ObstacleIndex
 from ship_guidance.mission import build_mission
 from ship_guidance.quay_generator import ALONGSIDE_KINDS, generate_alongside
