@@ -21,8 +21,9 @@ import os
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -70,32 +71,32 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Plan, start the graph, run to docked / collision / time limit, stop, report."""
     if args.direct:
         return cmd_run_direct(args)
-    from diagnostic_msgs.msg import DiagnosticArray
-    from nav_msgs.msg import Odometry
+    run = _GraphRun.prepare(args)  # every check and file before any process starts
+    graph = _lease_graph(args, run.run_dir)
+    with graph:
+        run.on(graph)
+    return run.report()
 
-    from ship_gnc_bag.report import RUN_INFO, build_report, format_report, write_figures
-    from ship_gnc_bringup.harness import Graph, HarnessError, NodeDied, NodeSpec, Recorder, StopTimeouts
-    from ship_gnc_bringup.run_end import RunEnd
-    from ship_gnc_bringup.run_monitor import RunMonitor, RunStopped, heartbeat_overrides, safe_write_text
-    from ship_gnc_common import frames
-    from ship_gnc_common.stack_config import node_defaults, resolve_scenario_file
-    from ship_gnc_run.outcome import HullJudge
-    from ship_gnc_run.stack import check_run_inputs
 
-    params = _config_file()
-    realtime = args.real_time is not None
-    stack = check_run_inputs(args.scenario, realtime=realtime)  # plans, checks every file and node setting
-    mission = stack.mission
-    from ship_guidance.safety import safety_settings
+def _low_latency_cores(args: argparse.Namespace) -> tuple[int | None, tuple[int, ...]]:
+    """--low-latency: the core of the MPC's control thread and the cores for everything else
+    (``(None, ())`` without it: no placement)."""
+    if not args.low_latency:
+        return None, ()
+    cores = sorted(os.sched_getaffinity(0))
+    if len(cores) < 2:
+        raise ConfigError("--low-latency", "cores", f"needs two cores, this process may use {cores}")
+    return cores[-1], tuple(cores[:-1])
 
-    abort_hold_s = safety_settings(stack.guidance, str(mission.scenario.source), mission.scenario).abort_hold_s
-    scenario, vessel, route = mission.scenario, mission.vessel, mission.route
-    rest: tuple[int, ...] = ()  # with --low-latency: the cores for all but the MPC's control thread
-    if args.low_latency:
-        cores = sorted(os.sched_getaffinity(0))
-        if len(cores) < 2:
-            raise ConfigError("--low-latency", "cores", f"needs two cores, this process may use {cores}")
-        own_core, rest = cores[-1], tuple(cores[:-1])
+
+def _open_run_dir(args: argparse.Namespace, mission) -> tuple[Path, dict]:
+    """The run's directory (refused if a bag is already there) with its run information
+    written, and that information ("outcome": "running" until the run ends)."""
+    from ship_gnc_bag.report import RUN_INFO
+    from ship_gnc_bringup.run_monitor import safe_write_text
+    from ship_gnc_common.stack_config import resolve_scenario_file
+
+    scenario, vessel = mission.scenario, mission.vessel
     stamp = datetime.datetime.now().strftime("%Y%m%d_%H%M%S")
     run_dir = Path(args.out) if args.out else Path("runs") / f"{scenario.name}_{stamp}"
     bag_dir = run_dir / "bag"
@@ -107,207 +108,315 @@ def cmd_run(args: argparse.Namespace) -> int:
             "thrust_max": [float(v) for v in vessel.thrusters.max_force],
             "berth": [float(v) for v in scenario.berth], "outcome": "running"}
     safe_write_text(run_dir / RUN_INFO, yaml.safe_dump(info, sort_keys=False), "the run information")
-    print(f"scenario '{scenario.name}': {len(route.waypoints)} waypoints, {route.length_m:.0f} m from the start, "
-          f"hull clearance of the route {route.hull_clearance_m:.1f} m "
-          f"(approach {route.approach_hull_clearance_m:.1f} m), "
-          f"time limit {mission.time_limit_s:.0f} s; bag {bag_dir}")
-    from ship_gnc_run.stack import stack_warnings
+    return run_dir, info
 
-    for warning in stack_warnings(stack):
-        print(f"warning: {warning}")
 
+def _node_overrides(args: argparse.Namespace, stack, bag_dir: Path, own_core: int | None) -> dict[str, dict]:
+    """Each node's parameter overrides for this run (node name -> overrides): the scenario's,
+    the clock mode's, the heartbeat's and --low-latency's."""
+    from ship_gnc_bringup.run_monitor import heartbeat_overrides
+
+    realtime = args.real_time is not None
     # the recorder and this command's own probe: the run starts once both listen
     plant = {**stack.plant_overrides, "lockstep_wait_for_subscribers": "ship/ground_truth:2"}
     if realtime:
         plant.update({"clock_mode": "realtime", "real_time_factor": float(args.real_time)})
-    guidance = dict(stack.guidance_overrides)
-    navigation = dict(stack.navigation_overrides)
-    started = time.monotonic()
-    connected = run_wall = started
-    truth = mission_states = diags = Recorder()  # replaced by the live recordings once the graph is up
-    # a contact, the time limit, docked or the abort hold (held the stand-off point), as direct
-    run_end = RunEnd(HullJudge.for_map(scenario.harbour, vessel.length_m, vessel.beam_m), mission.time_limit_s,
-                     abort_hold_s)
-    outcome, code = "time limit", EXIT_NOT_DOCKED
-    mpc = dict(stack.mpc_overrides)
-    recorder = {"bag_directory": str(bag_dir)}
-    for overrides in (plant, guidance, navigation, mpc, recorder):  # diagnostics are the heartbeat
-        overrides.update(heartbeat_overrides())
-    step_s = float({**node_defaults("plant"), **plant}["step_period_s"])
-    step_wall_s = step_s / float(args.real_time) if realtime else 0.0  # lockstep: as fast as the graph
-    failure = None
+    overrides = {"plant": plant, "guidance": dict(stack.guidance_overrides),
+                 "navigation": dict(stack.navigation_overrides), "mpc": dict(stack.mpc_overrides),
+                 "recorder": {"bag_directory": str(bag_dir)}}
+    for node in ("plant", "guidance", "navigation", "mpc", "recorder"):  # diagnostics are the heartbeat
+        overrides[node].update(heartbeat_overrides())
     if not realtime:
-        for overrides in (mpc, recorder):
-            overrides["diagnostics_period_s"] = LOCKSTEP_STATUS_PERIOD_S
-    if args.low_latency:
-        mpc.update({"executor_cpu_core": own_core, "busy_poll_s": LOW_LATENCY_POLL_S})
-        os.sched_setaffinity(0, rest)  # this command's probe too
+        for node in ("mpc", "recorder"):
+            overrides[node]["diagnostics_period_s"] = LOCKSTEP_STATUS_PERIOD_S
+    if own_core is not None:
+        overrides["mpc"].update({"executor_cpu_core": own_core, "busy_poll_s": LOW_LATENCY_POLL_S})
+    return overrides
+
+
+def _lease_graph(args: argparse.Namespace, run_dir: Path):
+    """The run's :class:`~ship_gnc_bringup.harness.Graph` on its own domain (or --domain-id)."""
+    from ship_gnc_bringup.harness import Graph, HarnessError
+
     try:
-        graph = Graph(log_dir=run_dir / "logs", domain_id=args.domain_id)
+        return Graph(log_dir=run_dir / "logs", domain_id=args.domain_id)
     except HarnessError as exc:  # that domain is leased by another graph on this machine
         raise ConfigError("ship-gnc run", "--domain-id", str(exc)) from None
-    with graph:
+
+
+@dataclass
+class _GraphRun:
+    """One ``ship-gnc run`` on the graph: what it was started with, what its probe recorded
+    and how it ended.  :meth:`prepare` checks and writes everything before any process starts,
+    :meth:`on` starts the nodes, watches the run and stops them, :meth:`report` says the
+    outcome and writes the report; the exit code is the outcome's."""
+
+    args: argparse.Namespace
+    stack: Any  # ship_gnc_run.stack.StackParameters
+    params: Path  # the stack parameter file every node gets
+    run_dir: Path
+    info: dict
+    overrides: dict[str, dict]
+    rest: tuple[int, ...]  # with --low-latency: the cores for all but the MPC's control thread
+    step_wall_s: float  # wall seconds a step is due in (realtime), 0 in lockstep (as fast as the graph)
+    run_end: Any  # ship_gnc_bringup.run_end.RunEnd: a contact, the time limit, docked or the abort hold
+    started: float
+    connected: float
+    run_wall: float
+    truth: Any = None  # the probe's recordings (harness.Recorder), live once the graph is up
+    mission_states: Any = None
+    diags: Any = None
+    outcome: str = "time limit"
+    code: int = EXIT_NOT_DOCKED
+    failure: Exception | None = None  # the RunStopped that ended the run early, if one did
+    report_codes: dict = field(default_factory=dict)
+
+    @property
+    def realtime(self) -> bool:
+        return self.args.real_time is not None
+
+    @property
+    def bag_dir(self) -> Path:
+        return self.run_dir / "bag"
+
+    @classmethod
+    def prepare(cls, args: argparse.Namespace) -> _GraphRun:
+        """Plan and check every file and node setting, open the run directory, say what will
+        run and build every node's overrides; no process started yet."""
+        from ship_gnc_bringup.harness import Recorder
+        from ship_gnc_bringup.run_end import RunEnd
+        from ship_gnc_common.stack_config import node_defaults
+        from ship_gnc_run.outcome import HullJudge
+        from ship_gnc_run.stack import check_run_inputs, stack_warnings
+        from ship_guidance.safety import safety_settings
+
+        params = _config_file()
+        realtime = args.real_time is not None
+        stack = check_run_inputs(args.scenario, realtime=realtime)  # plans, checks every file and node setting
+        mission = stack.mission
+        abort_hold_s = safety_settings(stack.guidance, str(mission.scenario.source), mission.scenario).abort_hold_s
+        scenario, vessel, route = mission.scenario, mission.vessel, mission.route
+        own_core, rest = _low_latency_cores(args)
+        run_dir, info = _open_run_dir(args, mission)
+        print(f"scenario '{scenario.name}': {len(route.waypoints)} waypoints, {route.length_m:.0f} m from the start, "
+              f"hull clearance of the route {route.hull_clearance_m:.1f} m "
+              f"(approach {route.approach_hull_clearance_m:.1f} m), "
+              f"time limit {mission.time_limit_s:.0f} s; bag {run_dir / 'bag'}")
+        for warning in stack_warnings(stack):
+            print(f"warning: {warning}")
+        overrides = _node_overrides(args, stack, run_dir / "bag", own_core)
+        started = time.monotonic()
+        recorder = Recorder()  # replaced by the live recordings once the graph is up
+        run_end = RunEnd(HullJudge.for_map(scenario.harbour, vessel.length_m, vessel.beam_m), mission.time_limit_s,
+                         abort_hold_s)
+        step_s = float({**node_defaults("plant"), **overrides["plant"]}["step_period_s"])
+        step_wall_s = step_s / float(args.real_time) if realtime else 0.0  # lockstep: as fast as the graph
+        if args.low_latency:
+            os.sched_setaffinity(0, rest)  # this command's probe too
+        return cls(args, stack, params, run_dir, info, overrides, rest, step_wall_s, run_end, started,
+                   connected=started, run_wall=started, truth=recorder, mission_states=recorder, diags=recorder)
+
+    def on(self, graph) -> None:
+        """Start the nodes on ``graph``, watch the run to its end (or a failure), stop them."""
+        from ship_gnc_bringup.harness import HarnessError, NodeDied, StopTimeouts
+        from ship_gnc_bringup.run_monitor import RunStopped
+
         try:
-            # every wait below checks liveness and interference.  The monitor and the probe are
-            # made before the nodes start, so their discovery of a graph already on the domain
-            # runs while the nodes still load (seconds before they publish), not after it
-            monitor = RunMonitor(graph, step_wall_s)
-            from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            # latched: never misses the change
-            mission_states = graph.probe.record("/guidance/mission_state", DiagnosticArray, latched)
-            diags = graph.probe.record("/diagnostics", DiagnosticArray)
-            # No node before one discovery round on the domain has completed: a node makes its
-            # endpoints as it starts, and a graph already on the domain that sees them stops
-            # too (a foreign /clock).  Under load the nodes started at once were up (the plant
-            # took the other graph's thrust commands) before this monitor had found the other
-            # graph, and both runs stopped.  This run's two probes, made just now, seeing each
-            # other's subscriptions by node name is that round; then one interference scan.
-            graph.wait_until(lambda: _probes_discovered(graph.probe.node, monitor.heartbeat_probe.node), 60.0,
-                             "this run's probes discovering each other")
-            monitor.scan_now()
-            monitor.check()
-            if graph.domain_chosen:
-                # a domain the user chose may hold a graph that this run has not discovered yet
-                # (a loaded machine answers a new participant late): listen for one of Fast
-                # DDS's periodic participant announcements before any node starts
-                _listen_for_other_graphs(graph, monitor, SHARED_DOMAIN_LISTEN_S)
-            graph.start(NodeSpec("ship_gnc_bag", "recorder_node", name="recorder", params_files=[params],
-                                 overrides=recorder, cpu_affinity=rest))
-            graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params], overrides=plant,
-                                 cpu_affinity=rest))
-            graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=[params],
-                                 overrides=guidance, cpu_affinity=rest))
-            graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=[params],
-                                 overrides=navigation, cpu_affinity=rest))
-            graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=[params], overrides=mpc))
-            # the plant steps once /ship/ground_truth has two subscribers: the recorder, once
-            # it records every topic that has a publisher, and then this probe
-            try:
-                graph.wait_until(lambda: not _recorder_missing(graph.probe.node, diags), 60.0,
-                                 "the recorder on every topic")
-            except NodeDied:
-                raise  # named as the death it is, not as a recorder that never subscribed
-            except HarnessError as exc:
-                raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node, diags)}") from None
-            # Guidance latches its mission state from the start: until it arrives this probe
-            # has not matched guidance (Fast DDS may lose a discovery announcement and find
-            # the peer seconds later), and a fast lockstep run would pass docked unseen.
-            graph.wait_until(lambda: bool(mission_states.messages), 60.0, "guidance's first mission state")
-            truth = graph.probe.record("/ship/ground_truth", Odometry)
-            graph.wait_until(lambda: bool(truth.messages), 60.0, "the first step")
-            connected = time.monotonic()
-            monitor.arm()
-            print(f"graph connected in {connected - started:.1f} s")
-            berth = scenario.berth
-            state = {"last_print": 0.0, "judged": 0, "missions": 0}
-
-            def progress() -> bool:
-                # in sim-time order, not arrival order (run_end.py): every mission state and
-                # EVERY ground truth received, not only the latest one, goes to the hull judge
-                for array in mission_states.messages[state["missions"]:]:
-                    for status in array.status:
-                        if status.name == "guidance: mission":
-                            values = {kv.key: kv.value for kv in status.values}
-                            run_end.mission(status.message, _stamp_s(array.header.stamp),
-                                            _float_or_none(values.get("since_s")), values.get("reason", ""))
-                state["missions"] = len(mission_states.messages)
-                for m in truth.messages[state["judged"]:]:
-                    q = m.pose.pose.orientation
-                    run_end.truth(_stamp_s(m.header.stamp), m.pose.pose.position.x, m.pose.pose.position.y,
-                                  frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w))
-                state["judged"] = len(truth.messages)
-                if run_end.ended:
-                    return True
-                if not truth.messages:
-                    return False
-                m = truth.messages[-1]
-                t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
-                px, py = m.pose.pose.position.x, m.pose.pose.position.y
-                q = m.pose.pose.orientation
-                heading = frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w)
-                now = time.monotonic()
-                if now - state["last_print"] > args.progress_period:
-                    state["last_print"] = now
-                    active = latest_status_values(diags.messages[-20:], "guidance").get("active_index", "?")
-                    rtf = t / max(now - connected, 1e-9)
-                    print(f"t = {t:7.0f} s  to berth {math.hypot(px - berth[0], py - berth[1]):7.1f} m "
-                          f"{math.degrees(frames.wrap_angle(heading - berth[2])):6.1f} deg  waypoint {active:>2}"
-                          f"  x{rtf:6.0f} real time", flush=True)
-                return False
-
-            graph.wait_until(progress, args.wall_timeout, "docking, a collision or the scenario's time limit")
-            outcome, code = run_end.outcome()
-            run_wall = time.monotonic() - connected
+            self._start(graph)
+            self._watch(graph)
         except RunStopped as exc:  # a node died or froze, the recorder failed, interference
-            failure, outcome, code = exc, exc.outcome, exc.exit_code
-            run_wall = time.monotonic() - started
-            sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
-            print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall", flush=True)
+            self.failure, self.outcome, self.code = exc, exc.outcome, exc.exit_code
+            self.run_wall = time.monotonic() - self.started
+            sim_end = self.truth.messages[-1].header.stamp.sec if self.truth.messages else 0
+            print(f"outcome: {self.outcome}; {sim_end} s simulated in {self.run_wall:.1f} s wall", flush=True)
             if exc.details:
                 print(exc.details, file=sys.stderr)
             # stop at once; the orderly stop below then finds nothing left to wait for
             graph.stop(StopTimeouts(sigint_s=FAILURE_STOP_SIGINT_S, sigterm_s=FAILURE_STOP_SIGTERM_S))
         except NodeDied as exc:  # a death the monitor let pass (wait_until asks it first; kept as a guard)
-            outcome, code = _died_outcome(graph, f"{NODE_FAILED}: {exc.description}")
-            run_wall = time.monotonic() - started
+            self.outcome, self.code = _died_outcome(graph, f"{NODE_FAILED}: {exc.description}")
+            self.run_wall = time.monotonic() - self.started
             if exc.tail:
                 print(exc.tail, file=sys.stderr)
         except HarnessError as exc:
-            outcome, code = _died_outcome(graph, f"{NODE_FAILED}: harness: {exc}")
-            run_wall = time.monotonic() - started
+            self.outcome, self.code = _died_outcome(graph, f"{NODE_FAILED}: harness: {exc}")
+            self.run_wall = time.monotonic() - self.started
         finally:
-            # Let the recorder catch up while the publishers still live: a reliable message
-            # the recorder has not acknowledged is re-sent only by a publisher that exists.
-            _drain_recorder(graph, diags, {"/ship/ground_truth": len(truth.messages),
-                                           "/guidance/mission_state": len(mission_states.messages)})
-            if not realtime and run_end.ended:
-                # the plant's missed-step count is sent every diagnostics period of wall time, and a
-                # lockstep run can be shorter than that: take one that covers the run's last step
-                _wait_for_status(graph, diags, "plant",
-                                 lambda v: (_float_or_none(v.get("sim_time_s")) or -1.0) >= run_end.ended_at_s)
-            graph.stop(only={"plant"})  # no more steps: what the bag holds now is the run
-            # one more MPC status after its last step, so the bag's step and solve statistics
-            # cover the whole run (a status comes every diagnostics period of wall time)
-            _wait_for_fresh_status(graph, diags, "mpc")
-            # the recorder's last count was reported before that status could be in it: one
-            # more diagnostics message recorded (the other nodes keep publishing) includes it
-            recorded = int(latest_status_values(diags.messages, "recorder").get("recorded /diagnostics", 0))
-            _drain_recorder(graph, diags, {"/diagnostics": recorded + 1})
-            graph.stop(only={"guidance", "navigation", "mpc"})
-            report_codes = graph.stop()
-    sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
-    if run_end.ended:
-        sim_end = round(run_end.ended_at_s)  # the step the run ended on (the graph stepped on while it stopped)
-    plant_values = latest_status_values(diags.messages, "plant")
-    first_missed = _float_or_none(plant_values.get("first_missed_step_s"))
-    if failure is None and not realtime and first_missed is not None and first_missed <= sim_end:
-        # said, not hidden: the deterministic lockstep run (the direct one's twin) needs every answer
-        missed = _float_or_none(plant_values.get("missed_steps")) or 0.0
-        print(f"warning: the plant missed the step at t = {first_missed:.0f} s ({missed:.0f} missed by "
-              f"t = {_float_or_none(plant_values.get('sim_time_s')) or 0.0:.0f} s): no command within "
-              "lockstep_wait_timeout_s of wall time, it held the last one; this lockstep run is not the "
-              "deterministic one (a loaded machine?)", file=sys.stderr)
-    if failure is None:  # a failure's outcome line came as soon as it was found
-        print(f"outcome: {outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
-              f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {connected - started:.1f} s")
-    print("node exit codes: " + ", ".join(f"{k} {v[0]}" for k, v in report_codes.items()))
-    info["outcome"] = outcome
-    safe_write_text(run_dir / RUN_INFO, yaml.safe_dump(info, sort_keys=False), "the run information")
-    if args.no_report:
-        return code
-    try:
-        rep, series = build_report(bag_dir, info)
-        print(format_report(rep))
-        if safe_write_text(run_dir / "report.json", json.dumps(asdict(rep), indent=1), "the report"):
-            for path in write_figures(rep, series, run_dir):
-                print(f"figure: {path}")
-    except (BagError, OSError) as exc:
-        print(f"report: {exc}" + (f"; try ship-gnc recover {bag_dir}" if failure is not None else ""),
-              file=sys.stderr)
-    return code
+            self._stop(graph)
+
+    def _start(self, graph) -> None:
+        """This run's probes first, then the five nodes; returns once the recorder takes every
+        topic, guidance's mission state has come and the plant has stepped once."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        from ship_gnc_bringup.harness import HarnessError, NodeDied, NodeSpec
+        from ship_gnc_bringup.run_monitor import RunMonitor
+
+        # every wait below checks liveness and interference.  The monitor and the probe are
+        # made before the nodes start, so their discovery of a graph already on the domain
+        # runs while the nodes still load (seconds before they publish), not after it
+        monitor = RunMonitor(graph, self.step_wall_s)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        # latched: never misses the change
+        self.mission_states = graph.probe.record("/guidance/mission_state", DiagnosticArray, latched)
+        self.diags = diags = graph.probe.record("/diagnostics", DiagnosticArray)
+        # No node before one discovery round on the domain has completed: a node makes its
+        # endpoints as it starts, and a graph already on the domain that sees them stops
+        # too (a foreign /clock).  Under load the nodes started at once were up (the plant
+        # took the other graph's thrust commands) before this monitor had found the other
+        # graph, and both runs stopped.  This run's two probes, made just now, seeing each
+        # other's subscriptions by node name is that round; then one interference scan.
+        graph.wait_until(lambda: _probes_discovered(graph.probe.node, monitor.heartbeat_probe.node), 60.0,
+                         "this run's probes discovering each other")
+        monitor.scan_now()
+        monitor.check()
+        if graph.domain_chosen:
+            # a domain the user chose may hold a graph that this run has not discovered yet
+            # (a loaded machine answers a new participant late): listen for one of Fast
+            # DDS's periodic participant announcements before any node starts
+            _listen_for_other_graphs(graph, monitor, SHARED_DOMAIN_LISTEN_S)
+        params, overrides, rest = self.params, self.overrides, self.rest
+        graph.start(NodeSpec("ship_gnc_bag", "recorder_node", name="recorder", params_files=[params],
+                             overrides=overrides["recorder"], cpu_affinity=rest))
+        graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params],
+                             overrides=overrides["plant"], cpu_affinity=rest))
+        graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=[params],
+                             overrides=overrides["guidance"], cpu_affinity=rest))
+        graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=[params],
+                             overrides=overrides["navigation"], cpu_affinity=rest))
+        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=[params], overrides=overrides["mpc"]))
+        # the plant steps once /ship/ground_truth has two subscribers: the recorder, once
+        # it records every topic that has a publisher, and then this probe
+        try:
+            graph.wait_until(lambda: not _recorder_missing(graph.probe.node, diags), 60.0,
+                             "the recorder on every topic")
+        except NodeDied:
+            raise  # named as the death it is, not as a recorder that never subscribed
+        except HarnessError as exc:
+            raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node, diags)}") from None
+        # Guidance latches its mission state from the start: until it arrives this probe
+        # has not matched guidance (Fast DDS may lose a discovery announcement and find
+        # the peer seconds later), and a fast lockstep run would pass docked unseen.
+        graph.wait_until(lambda: bool(self.mission_states.messages), 60.0, "guidance's first mission state")
+        self.truth = graph.probe.record("/ship/ground_truth", Odometry)
+        graph.wait_until(lambda: bool(self.truth.messages), 60.0, "the first step")
+        self.connected = time.monotonic()
+        monitor.arm()
+        print(f"graph connected in {self.connected - self.started:.1f} s")
+
+    def _watch(self, graph) -> None:
+        """Judge every mission state and ground truth as it comes, print progress, until the
+        run ends (docked, a contact, the time limit, the abort hold) or --wall-timeout."""
+        from ship_gnc_common import frames
+
+        args, run_end = self.args, self.run_end
+        mission_states, truth, diags = self.mission_states, self.truth, self.diags
+        berth = self.stack.mission.scenario.berth
+        state = {"last_print": 0.0, "judged": 0, "missions": 0}
+
+        def progress() -> bool:
+            # in sim-time order, not arrival order (run_end.py): every mission state and
+            # EVERY ground truth received, not only the latest one, goes to the hull judge
+            for array in mission_states.messages[state["missions"]:]:
+                for status in array.status:
+                    if status.name == "guidance: mission":
+                        values = {kv.key: kv.value for kv in status.values}
+                        run_end.mission(status.message, _stamp_s(array.header.stamp),
+                                        _float_or_none(values.get("since_s")), values.get("reason", ""))
+            state["missions"] = len(mission_states.messages)
+            for m in truth.messages[state["judged"]:]:
+                q = m.pose.pose.orientation
+                run_end.truth(_stamp_s(m.header.stamp), m.pose.pose.position.x, m.pose.pose.position.y,
+                              frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w))
+            state["judged"] = len(truth.messages)
+            if run_end.ended:
+                return True
+            if not truth.messages:
+                return False
+            m = truth.messages[-1]
+            t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+            px, py = m.pose.pose.position.x, m.pose.pose.position.y
+            q = m.pose.pose.orientation
+            heading = frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w)
+            now = time.monotonic()
+            if now - state["last_print"] > args.progress_period:
+                state["last_print"] = now
+                active = latest_status_values(diags.messages[-20:], "guidance").get("active_index", "?")
+                rtf = t / max(now - self.connected, 1e-9)
+                print(f"t = {t:7.0f} s  to berth {math.hypot(px - berth[0], py - berth[1]):7.1f} m "
+                      f"{math.degrees(frames.wrap_angle(heading - berth[2])):6.1f} deg  waypoint {active:>2}"
+                      f"  x{rtf:6.0f} real time", flush=True)
+            return False
+
+        graph.wait_until(progress, args.wall_timeout, "docking, a collision or the scenario's time limit")
+        self.outcome, self.code = run_end.outcome()
+        self.run_wall = time.monotonic() - self.connected
+
+    def _stop(self, graph) -> None:
+        """Stop the nodes in the order that leaves a complete bag: the plant first (what the
+        bag holds now is the run), the others once the MPC's and recorder's last statuses are in."""
+        diags, run_end = self.diags, self.run_end
+        # Let the recorder catch up while the publishers still live: a reliable message
+        # the recorder has not acknowledged is re-sent only by a publisher that exists.
+        _drain_recorder(graph, diags, {"/ship/ground_truth": len(self.truth.messages),
+                                       "/guidance/mission_state": len(self.mission_states.messages)})
+        if not self.realtime and run_end.ended:
+            # the plant's missed-step count is sent every diagnostics period of wall time, and a
+            # lockstep run can be shorter than that: take one that covers the run's last step
+            _wait_for_status(graph, diags, "plant",
+                             lambda v: (_float_or_none(v.get("sim_time_s")) or -1.0) >= run_end.ended_at_s)
+        graph.stop(only={"plant"})  # no more steps: what the bag holds now is the run
+        # one more MPC status after its last step, so the bag's step and solve statistics
+        # cover the whole run (a status comes every diagnostics period of wall time)
+        _wait_for_fresh_status(graph, diags, "mpc")
+        # the recorder's last count was reported before that status could be in it: one
+        # more diagnostics message recorded (the other nodes keep publishing) includes it
+        recorded = int(latest_status_values(diags.messages, "recorder").get("recorded /diagnostics", 0))
+        _drain_recorder(graph, diags, {"/diagnostics": recorded + 1})
+        graph.stop(only={"guidance", "navigation", "mpc"})
+        self.report_codes = graph.stop()
+
+    def report(self) -> int:
+        """Say the outcome (and a lockstep run's missed steps), record it in the run
+        information, build the report and figures from the bag; the exit code."""
+        from ship_gnc_bag.report import RUN_INFO, build_report, format_report, write_figures
+        from ship_gnc_bringup.run_monitor import safe_write_text
+
+        truth, run_end, failure, run_wall = self.truth, self.run_end, self.failure, self.run_wall
+        sim_end = truth.messages[-1].header.stamp.sec if truth.messages else 0
+        if run_end.ended:
+            sim_end = round(run_end.ended_at_s)  # the step the run ended on (the graph stepped on while it stopped)
+        plant_values = latest_status_values(self.diags.messages, "plant")
+        first_missed = _float_or_none(plant_values.get("first_missed_step_s"))
+        if failure is None and not self.realtime and first_missed is not None and first_missed <= sim_end:
+            # said, not hidden: the deterministic lockstep run (the direct one's twin) needs every answer
+            missed = _float_or_none(plant_values.get("missed_steps")) or 0.0
+            print(f"warning: the plant missed the step at t = {first_missed:.0f} s ({missed:.0f} missed by "
+                  f"t = {_float_or_none(plant_values.get('sim_time_s')) or 0.0:.0f} s): no command within "
+                  "lockstep_wait_timeout_s of wall time, it held the last one; this lockstep run is not the "
+                  "deterministic one (a loaded machine?)", file=sys.stderr)
+        if failure is None:  # a failure's outcome line came as soon as it was found
+            print(f"outcome: {self.outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
+                  f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {self.connected - self.started:.1f} s")
+        print("node exit codes: " + ", ".join(f"{k} {v[0]}" for k, v in self.report_codes.items()))
+        info, run_dir, bag_dir = self.info, self.run_dir, self.bag_dir
+        info["outcome"] = self.outcome
+        safe_write_text(run_dir / RUN_INFO, yaml.safe_dump(info, sort_keys=False), "the run information")
+        if self.args.no_report:
+            return self.code
+        try:
+            rep, series = build_report(bag_dir, info)
+            print(format_report(rep))
+            if safe_write_text(run_dir / "report.json", json.dumps(asdict(rep), indent=1), "the report"):
+                for path in write_figures(rep, series, run_dir):
+                    print(f"figure: {path}")
+        except (BagError, OSError) as exc:
+            print(f"report: {exc}" + (f"; try ship-gnc recover {bag_dir}" if failure is not None else ""),
+                  file=sys.stderr)
+        return self.code
 
 
 def _stamp_s(stamp) -> float:
