@@ -9,15 +9,15 @@ import os
 import sys
 
 import pytest
-from hypothesis import settings
+from hypothesis import HealthCheck, settings
 
 from gnc_testkit import CONFIG
 
-# No per-example time limit (hypothesis' default is 200 ms): on a loaded machine a correct
-# example took 260 ms and failed as "flaky"; speed goals belong in bench/, not in tests.
-# A test that sets its own deadline keeps it.
-settings.register_profile("ship-gnc", deadline=None)
-settings.load_profile("ship-gnc")
+# Property tests judge results, never speed (speed goals are benchmarks): hypothesis' default
+# 200 ms deadline per example failed test_qos_round_trips_through_the_channel_string at 293 ms
+# on a loaded machine.  No deadline, and no too-slow health check, for every property test.
+settings.register_profile("ship_gnc", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("ship_gnc")
 
 # Any rclpy context this test process makes stays on loopback (the harness also sets it).
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -28,7 +28,7 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 @pytest.fixture(scope="session")
 def ferry():
     """The ro-pax ferry as loaded from config/vessels."""
-    from ship_gnc_common.vessel import load_vessel
+    from ship_gnc_model.vessel import load_vessel
 
     return load_vessel(CONFIG / "vessels" / "ropax_ferry.yaml")
 
@@ -36,7 +36,7 @@ def ferry():
 @pytest.fixture(scope="session")
 def supply():
     """Fossen's supply vessel as loaded from config/vessels."""
-    from ship_gnc_common.vessel import load_vessel
+    from ship_gnc_model.vessel import load_vessel
 
     return load_vessel(CONFIG / "vessels" / "supply_vessel.yaml")
 

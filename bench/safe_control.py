@@ -25,8 +25,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
-from ship_gnc_bringup.hull import hull_outline  # noqa: E402
 from ship_gnc_common.safe_yaml import load_yaml_file  # noqa: E402
+from ship_gnc_model.hull import hull_polygon  # noqa: E402
 from ship_gnc_run.stack import stack_parameters  # noqa: E402
 from ship_gnc_sim.direct import DirectSimulator, merged_scenario_file  # noqa: E402
 from ship_guidance.corridor import obstacles_of  # noqa: E402
@@ -54,7 +54,7 @@ def run_case(scenario: str, case: dict) -> dict:
     outcome, _ = sim.outcome()
     tr, v = sim.trace, sim.vessel
     obstacles = obstacles_of(sim.scenario.harbour.land, list(sim.scenario.harbour.quays))
-    clear = np.array([obstacles.distance(hull_outline(x, y, a, v.length_m, v.beam_m)) for x, y, a in tr.truth])
+    clear = np.array([obstacles.distance(hull_polygon(x, y, a, v.length_m, v.beam_m)) for x, y, a in tr.truth])
     speed = np.array([math.hypot(u, w) for u, w, _ in tr.speed_mps])
     bx, by = sim.scenario.berth[0], sim.scenario.berth[1]
     near = np.nonzero(np.hypot(*(np.array([t[:2] for t in tr.truth]) - [bx, by]).T)
@@ -67,7 +67,7 @@ def run_case(scenario: str, case: dict) -> dict:
             "fast_min_clear_m": float(clear[fast].min()) if fast.any() else math.nan,
             "arrival_mps": float(speed[near[0]]) if len(near) else math.nan,
             "sway_saturated": sway_sat, "energy_mj": energy / 1e6,
-            "slack_steps": dict(sim.mpc.slack_counts), "slack_while_feasible": sim.mpc.penalty_inexact,
+            "slack_steps": dict(sim.mpc.slack_counts), "iteration_limit": sim.mpc.hard_iteration_limit,
             "hard_infeasible": sim.mpc.hard_infeasible, "mpc_steps": sum(sim.mpc.status_counts.values())}
 
 
@@ -75,14 +75,14 @@ def main() -> None:
     study = load_yaml_file(STUDY)["sweep"]
     wanted = sys.argv[1:]
     print(f"{'case':58s} {'outcome':10s} {'t (s)':>6s} {'min clr':>8s} {'>1m/s':>7s} {'arrive':>7s} "
-          f"{'sway sat':>8s} {'E (MJ)':>7s}  slack steps / while feasible / infeasible")
+          f"{'sway sat':>8s} {'E (MJ)':>7s}  slack steps / hard iteration limit / infeasible")
     for case in study["cases"]:
         if wanted and not any(w in case["name"] for w in wanted):
             continue
         r = run_case(study["scenario"], case)
         print(f"{r['case']:58s} {r['outcome'].split(':')[0]:10s} {r['sim_s']:6.0f} {r['min_clear_m']:8.2f} "
               f"{r['fast_min_clear_m']:7.2f} {r['arrival_mps']:7.3f} {r['sway_saturated']:8.1%} "
-              f"{r['energy_mj']:7.0f}  {r['slack_steps']} / {r['slack_while_feasible']} / {r['hard_infeasible']}"
+              f"{r['energy_mj']:7.0f}  {r['slack_steps']} / {r['iteration_limit']} / {r['hard_infeasible']}"
               f"   [{r['mpc_steps']} steps, {r['wall_s']:.1f} s wall]", flush=True)
         if r["outcome"].startswith("aborted"):
             print(f"{'':58s} {r['outcome']}")

@@ -89,6 +89,8 @@ navigation:
       initial_bias_moment_sigma_nm: 1.0e8
       current_sigma_mps_per_sqrt_s: 0.0002     # random walk of the earth-fixed current c (estimate: 0.006 m/s drift in 15 min)
       initial_current_sigma_mps: 1.0           # initial std of the current (harbour currents stay below ~1.5 m/s)
+      model_damping_scale: 1.0       # model mismatch: the filter's damping D, d = this x the vessel file's [0.25, 4]
+      model_added_mass_scale: 1.0    # model mismatch: the filter's added mass M_A = this x the vessel file's [0.25, 4]
 
 mpc:
   ros__parameters:
@@ -96,6 +98,11 @@ mpc:
     vessel: ropax_ferry
     formulation: integral_action     # integral_action (thesis 4.3, model 2.37) | plain (thesis 4.2, 2.36)
     sample_time_s: 10.0              # Ts; must equal the plant's step_period_s
+    prediction: turning              # turning: predicted positions rotated with the planned headings,
+                                     # linearised about the last plan (ship_mpc/rti_model.py, docs/mpc.md) |
+                                     # parallel: the thesis's vessel-parallel model (integral action only)
+    reference_mode: trajectory       # trajectory: track guidance/reference_path (poses at t_k + j Ts) |
+                                     # setpoint: the one reference pose of navigation/state (thesis)
     horizon_steps: 20                # N
     min_horizon_s: 40.0              # N is raised to cover at least this (braking under rate bounds)
     terminal_cost: riccati           # riccati (DARE) | weight; the thesis and plain presets use their own
@@ -220,6 +227,12 @@ guidance:
     reference_lead_s: 30.0           # lookahead: the carrot is min(lookahead_m, speed limit * this) ahead;
                                      # measured: the MPC closes an error e at ~e / 33 s (80 m -> 2.4 m/s);
                                      # 30 s keeps the ship ~10 % under the limit
+    trajectory:                      # guidance/reference_path: the intended poses over the MPC's horizon
+      step_s: 10.0                   # spacing in time (s): the MPC's Ts
+      horizon_s: 200.0               # time covered after t_k (s): at least the MPC's N Ts
+      acceleration_mps2: 0.01        # largest gain of speed along the route (m/s^2), from the ship's speed.
+                                     # Estimate: 7 % of the ferry's full-ahead 4 MN over its mass with surge
+                                     # added mass (2.8e7 kg: 0.14 m/s^2), so the plan never outruns the ship
     time_limit_factor: 2.0           # no limits.time_s in the scenario: limit = factor * (schedule time + hold).
                                      # Estimate: the schedule leaves out turns and speeding up; 229 docked
                                      # generated-harbour runs (calm, current, noise, wind) took 1.32x it
@@ -283,7 +296,21 @@ recorder:
   ros__parameters:
     use_sim_time: true
     bag_directory: runs/bag          # must not exist yet (or be empty); ship-gnc run sets it per run
-    topics: "/clock,/diagnostics,/ship/pose,/ship/twist,/ship/thrust,/ship/ground_truth,/ship/thrust_cmd,/guidance/reference,/guidance/speed_limit,/guidance/route,/guidance/markers,/guidance/mission_state,/guidance/corridor,/navigation/state,/navigation/odom,/mpc/predicted_path,/mpc/thrust_need"
+    topics: "/clock,/diagnostics,/ship/pose,/ship/twist,/ship/thrust,/ship/ground_truth,/ship/thrust_cmd,/guidance/reference,/guidance/speed_limit,/guidance/route,/guidance/markers,/guidance/mission_state,/guidance/run_files,/guidance/corridor,/navigation/state,/navigation/odom,/mpc/predicted_path,/mpc/thrust_need"
     flush_period_s: 0.5              # wall seconds between chunk flushes (what SIGKILL can lose)
     discovery_period_s: 0.2          # wall seconds between topic discovery passes
     diagnostics_period_s: 0.5        # wall seconds between its per-topic counts on /diagnostics
+    transforms_from: /navigation/odom  # nav_msgs/Odometry whose pose becomes odom -> base_link on /tf
+                                     # (and map -> odom on /tf_static) in the bag; "": no /tf
+    odom_frame: odom                 # the navigation estimate's frame (REP-105), = map here
+
+live_view:                           # ship-gnc run --live / live_view_node: Foxglove WebSocket server
+  ros__parameters:
+    use_sim_time: true
+    host: 127.0.0.1                  # loopback: this machine only (0.0.0.0 would serve the network)
+    port: 8765                       # Foxglove's default; 0: the system chooses (logged)
+    topics: "/clock,/diagnostics,/ship/pose,/ship/twist,/ship/thrust,/ship/ground_truth,/ship/thrust_cmd,/guidance/reference,/guidance/speed_limit,/guidance/route,/guidance/markers,/guidance/mission_state,/guidance/corridor,/navigation/odom,/mpc/predicted_path,/mpc/thrust_need"
+    transforms_from: /navigation/odom  # nav_msgs/Odometry sent as odom -> base_link on /tf; "": no /tf
+    odom_frame: odom                 # the navigation estimate's frame (REP-105), = map here
+    discovery_period_s: 0.2          # wall seconds between topic discovery passes
+    diagnostics_period_s: 1.0        # wall seconds between its status (clients, messages) on /diagnostics

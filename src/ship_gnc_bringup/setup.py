@@ -23,6 +23,7 @@ setup(
     entry_points={"console_scripts": [
         "docking_study = ship_gnc_sim.study:main",
         "launch_parameters = ship_gnc_bringup.launch_graph:main",
+        "live_view_node = ship_gnc_bringup.live_view:main",
         "mpc_experiments = ship_gnc_sim.experiments:main",
         "recorder_node = ship_gnc_bag.recorder_node:main",
         "ship-gnc = ship_gnc_bringup.cli:main",

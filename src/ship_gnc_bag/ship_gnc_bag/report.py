@@ -20,9 +20,10 @@ from ship_gnc_bag.bag_read import BagScan, read_bag
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
-from ship_guidance.safety import hull_polygon as hull_outline
+from ship_gnc_model.hull import hull_polygon
 
-RUN_INFO = "ship_gnc_run.yaml"  # written beside the bag by ship-gnc run: vessel and berth
+RUN_INFO = "ship_gnc_run.yaml"  # written beside the bag by ship-gnc run: vessel, berth and outcome
+RUN_FILES_TOPIC = "/guidance/run_files"  # the run's scenario, map and vessel files (in every bag)
 
 
 @dataclass
@@ -59,11 +60,27 @@ def _stamp(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
+def _docked_in_truth(info: dict, berth, t: np.ndarray, xy: np.ndarray, yaw: np.ndarray, since_s: float) -> bool:
+    """Whether some ground truth at or after the docked state's stamp lies within the berth's
+    docking tolerance (``ship_gnc_run.outcome.BerthCheck``: the run's berth, guidance's docked.* values)."""
+    from ship_gnc_common.stack_config import node_defaults
+    from ship_gnc_run.outcome import BerthCheck
+
+    pose = info.get("berth") or berth
+    if pose is None or len(pose) != 3:
+        return False
+    defaults = node_defaults("guidance")
+    check = BerthCheck(float(pose[0]), float(pose[1]), float(pose[2]),
+                       float(info.get("docked_position_m", defaults["docked.position_m"])),
+                       math.radians(float(info.get("docked_heading_deg", defaults["docked.heading_deg"]))))
+    return any(check.within(float(x), float(y), float(a)) for tt, (x, y), a in zip(t, xy, yaw) if tt >= since_s - 1e-9)
+
+
 def collect(bag: str | Path) -> tuple[BagScan, dict[str, list]]:
     """All messages of the topics the report uses, by topic, in order."""
     scan = BagScan(Path(bag))
     wanted = {"/ship/ground_truth", "/ship/thrust", "/ship/thrust_cmd", "/guidance/route", "/guidance/markers",
-              "/guidance/mission_state", "/guidance/docked", "/guidance/reference", "/diagnostics"}
+              "/guidance/mission_state", "/guidance/docked", "/guidance/reference", "/diagnostics", RUN_FILES_TOPIC}
     out: dict[str, list] = {t: [] for t in wanted}
     for topic, log_time, msg in read_bag(bag, scan, wanted):
         out[topic].append((log_time, msg))
@@ -74,7 +91,10 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
     """The report and the series the figures need."""
     scan, data = collect(bag)
     rep = Report(bag=str(bag), messages_read=scan.messages, truncated=scan.truncated, problem=scan.problem)
-    info = run_info if run_info is not None else _run_info(bag)
+    # what the bag itself holds about its run (any recorder's bag), completed by the file beside
+    # it (ship-gnc run's: the outcome), which wins where both name a value
+    in_bag = bag_run_info(data[RUN_FILES_TOPIC], scan.attachments)
+    info = {**in_bag, **(run_info if run_info is not None else _run_info(bag))}
     if not info.get("length_m") or not info.get("beam_m"):
         info = {k: v for k, v in info.items() if k not in ("length_m", "beam_m")}
     truth = [m for _, m in data["/ship/ground_truth"]]
@@ -106,16 +126,26 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
         rep.docked = bool(docked[-1][1].data)
         first = next((lt for lt, m in docked if m.data), None)
         rep.time_to_dock_s = None if first is None else first / 1e9
+    if rep.docked and truth and rep.time_to_dock_s is not None and not _docked_in_truth(
+            info, berth, series["t"], series["xy"], series["yaw"], rep.time_to_dock_s):
+        # guidance's state is a claim on a topic any process can publish: the ground truth decides
+        rep.docked, rep.time_to_dock_s = False, None
     boundaries = []
     for _, markers in data["/guidance/markers"][-1:]:
         for marker in markers.markers:
             if marker.ns in ("land", "quay") and len(marker.points) >= 2:
                 boundaries.append(LineString([(p.x, p.y) for p in marker.points]))
     series["boundaries"] = boundaries
-    if boundaries and truth and info.get("length_m") and info.get("beam_m"):
-        land = shapely.union_all(boundaries)
-        hulls = [hull_outline(x, y, a, info["length_m"], info["beam_m"]) for (x, y), a in zip(xy, yaw)]
-        rep.min_hull_clearance_m = float(min(shapely.distance(np.array(hulls, dtype=object), land)))
+    harbour = _run_map(info)
+    if (harbour is not None or boundaries) and truth and info.get("length_m") and info.get("beam_m"):
+        hulls = np.array([hull_polygon(x, y, a, info["length_m"], info["beam_m"]) for (x, y), a in zip(xy, yaw)],
+                         dtype=object)
+        if harbour is not None:  # the run's own map object, as the planner and the judge had it
+            from ship_guidance.hull_sweep import ObstacleIndex
+
+            rep.min_hull_clearance_m = float(ObstacleIndex(harbour).distances(hulls).min())
+        else:  # a bag without its run's scenario: the land and quay markers guidance published
+            rep.min_hull_clearance_m = float(min(shapely.distance(hulls, shapely.union_all(boundaries))))
         if rep.min_hull_clearance_m <= 0.0:
             rep.docked = False  # docked means docked with no contact on the way
     if str(info.get("outcome", "")).startswith("collision"):
@@ -195,6 +225,40 @@ def _diagnostics(rep: Report, arrays: list) -> None:
     rep.rejected_messages = rejected or None
 
 
+def bag_run_info(messages: list, attachments: dict[str, bytes]) -> dict:
+    """Scenario name, vessel, its size and thrust limits from the run's files in the bag: the
+    ``guidance/run_files`` message (any recorder), else the recorder's attachments.  A damaged
+    text gives ``{}`` (the bag is still reported, without what the files add)."""
+    from ship_gnc_common.run_files import RunFile, parse_run_files
+    from ship_gnc_common.safe_yaml import load_yaml_text
+    from ship_gnc_model.vessel import vessel_from_dict
+
+    try:
+        if messages:
+            files = parse_run_files(messages[-1][1].data, RUN_FILES_TOPIC)
+        else:
+            files = [RunFile(name.split("/", 1)[0], name.split("/", 1)[1], data.decode())
+                     for name, data in attachments.items()
+                     if name.split("/", 1)[0] in ("scenario", "vessel") and "/" in name]
+        by_role = {f.role: f for f in files}
+        info: dict = {}
+        if "scenario" in by_role:
+            doc = load_yaml_text(by_role["scenario"].text, f"bag: scenario/{by_role['scenario'].name}")
+            if isinstance(doc, dict) and isinstance(doc.get("scenario"), dict):
+                info["scenario"] = str(doc["scenario"].get("name", ""))
+        if "vessel" in by_role:
+            source = f"bag: vessel/{by_role['vessel'].name}"
+            doc = load_yaml_text(by_role["vessel"].text, source)
+            if not isinstance(doc, dict) or "vessel" not in doc:
+                raise ConfigError(source, "", "expected one top-level key 'vessel'")
+            vessel = vessel_from_dict(doc["vessel"], source)
+            info.update(vessel=vessel.name, length_m=float(vessel.length_m), beam_m=float(vessel.beam_m),
+                        thrust_max=[float(v) for v in vessel.thrusters.max_force])
+        return _checked_info(info)
+    except (ConfigError, UnicodeDecodeError, ValueError):
+        return {}
+
+
 def _run_info(bag: str | Path) -> dict:
     """``ship_gnc_run.yaml`` beside the bag, keeping only values of the types the report uses
     (a damaged or hand-edited file must not break the report of a good bag)."""
@@ -207,6 +271,21 @@ def _run_info(bag: str | Path) -> dict:
                 return {}
             return _checked_info(info) if isinstance(info, dict) else {}
     return {}
+
+
+def _run_map(info: dict):
+    """The run's map (``ship_guidance.scenario.load_scenario(info['scenario_file']).harbour``,
+    the one loader the planner, guidance and the judge use), or None when the run information
+    names no scenario file that still loads."""
+    path = info.get("scenario_file")
+    if not isinstance(path, str) or not Path(path).is_file():
+        return None
+    from ship_guidance.scenario import load_scenario
+
+    try:
+        return load_scenario(path).harbour
+    except (ConfigError, OSError):
+        return None
 
 
 def _checked_info(info: dict) -> dict:
@@ -255,7 +334,7 @@ def write_figures(rep: Report, series: dict, out: Path, hull_every_s: float = 12
             last = -math.inf
             for (x, y), a, t in zip(series["xy"], series["yaw"], series["t"]):
                 if t - last >= hull_every_s:
-                    ax.plot(*hull_outline(x, y, a, info["length_m"], info["beam_m"]).exterior.xy, "g-", lw=0.6)
+                    ax.plot(*hull_polygon(x, y, a, info["length_m"], info["beam_m"]).exterior.xy, "g-", lw=0.6)
                     last = t
         if series.get("waypoints"):
             wps = np.array(series["waypoints"])

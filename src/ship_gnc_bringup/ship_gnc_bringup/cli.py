@@ -1,6 +1,7 @@
 """``ship-gnc``: run a docking scenario as a graph of processes, report, recover, replay.
 
     ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]] [--low-latency] [--direct] [--domain-id N]
+                          [--live [PORT]]
                                                                exit 0 only when docked
     ship-gnc report BAG [--json FILE] [--figures DIR]
     ship-gnc recover BAG_OR_MCAP --out DIR                     rebuild a killed recorder's bag
@@ -70,6 +71,8 @@ def _config_file() -> Path:
 def cmd_run(args: argparse.Namespace) -> int:
     """Plan, start the graph, run to docked / collision / time limit, stop, report."""
     if args.direct:
+        if getattr(args, "live", None) is not None:
+            raise ConfigError("ship-gnc run", "--live", "serves a graph's topics; --direct runs without a graph")
         return cmd_run_direct(args)
     run = _GraphRun.prepare(args)  # every check and file before any process starts
     graph = _lease_graph(args, run.run_dir)
@@ -106,7 +109,9 @@ def _open_run_dir(args: argparse.Namespace, mission) -> tuple[Path, dict]:
     info = {"scenario": scenario.name, "scenario_file": str(resolve_scenario_file(args.scenario)),
             "vessel": vessel.name, "length_m": vessel.length_m, "beam_m": vessel.beam_m,
             "thrust_max": [float(v) for v in vessel.thrusters.max_force],
-            "berth": [float(v) for v in scenario.berth], "outcome": "running"}
+            "berth": [float(v) for v in scenario.berth], "outcome": "running",
+            "docked_position_m": mission.settings.docking.position_m,
+            "docked_heading_deg": math.degrees(mission.settings.docking.heading_rad)}
     safe_write_text(run_dir / RUN_INFO, yaml.safe_dump(info, sort_keys=False), "the run information")
     return run_dir, info
 
@@ -169,6 +174,7 @@ class _GraphRun:
     outcome: str = "time limit"
     code: int = EXIT_NOT_DOCKED
     failure: Exception | None = None  # the RunStopped that ended the run early, if one did
+    monitor: Any = None  # ship_gnc_bringup.run_monitor.RunMonitor, made as the graph starts
     report_codes: dict = field(default_factory=dict)
 
     @property
@@ -186,7 +192,7 @@ class _GraphRun:
         from ship_gnc_bringup.harness import Recorder
         from ship_gnc_bringup.run_end import RunEnd
         from ship_gnc_common.stack_config import node_defaults
-        from ship_gnc_run.outcome import HullJudge
+        from ship_gnc_run.outcome import BerthCheck, HullJudge
         from ship_gnc_run.stack import check_run_inputs, stack_warnings
         from ship_guidance.safety import safety_settings
 
@@ -202,13 +208,14 @@ class _GraphRun:
               f"hull clearance of the route {route.hull_clearance_m:.1f} m "
               f"(approach {route.approach_hull_clearance_m:.1f} m), "
               f"time limit {mission.time_limit_s:.0f} s; bag {run_dir / 'bag'}")
+        print(scenario.harbour.summary())  # every feature of the map counted, what was ignored listed
         for warning in stack_warnings(stack):
             print(f"warning: {warning}")
         overrides = _node_overrides(args, stack, run_dir / "bag", own_core)
         started = time.monotonic()
         recorder = Recorder()  # replaced by the live recordings once the graph is up
         run_end = RunEnd(HullJudge.for_map(scenario.harbour, vessel.length_m, vessel.beam_m), mission.time_limit_s,
-                         abort_hold_s)
+                         abort_hold_s, berth=BerthCheck.for_mission(mission))
         step_s = float({**node_defaults("plant"), **overrides["plant"]}["step_period_s"])
         step_wall_s = step_s / float(args.real_time) if realtime else 0.0  # lockstep: as fast as the graph
         if args.low_latency:
@@ -252,12 +259,12 @@ class _GraphRun:
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
         from ship_gnc_bringup.harness import HarnessError, NodeDied, NodeSpec
-        from ship_gnc_bringup.run_monitor import RunMonitor
+        from ship_gnc_bringup.run_monitor import RunMonitor, heartbeat_overrides
 
         # every wait below checks liveness and interference.  The monitor and the probe are
         # made before the nodes start, so their discovery of a graph already on the domain
         # runs while the nodes still load (seconds before they publish), not after it
-        monitor = RunMonitor(graph, self.step_wall_s)
+        self.monitor = monitor = RunMonitor(graph, self.step_wall_s)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         # latched: never misses the change
@@ -281,6 +288,10 @@ class _GraphRun:
         params, overrides, rest = self.params, self.overrides, self.rest
         graph.start(NodeSpec("ship_gnc_bag", "recorder_node", name="recorder", params_files=[params],
                              overrides=overrides["recorder"], cpu_affinity=rest))
+        if getattr(self.args, "live", None) is not None:  # the Foxglove WebSocket server (docs/frames_and_live_view.md)
+            graph.start(NodeSpec("ship_gnc_bringup", "live_view_node", name="live_view", params_files=[params],
+                                 overrides={"port": self.args.live, **heartbeat_overrides()}, cpu_affinity=rest))
+            print(f"live view: ws://127.0.0.1:{self.args.live} (Foxglove: Open connection, Foxglove WebSocket)")
         graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=[params],
                              overrides=overrides["plant"], cpu_affinity=rest))
         graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=[params],
@@ -332,6 +343,8 @@ class _GraphRun:
                 run_end.truth(_stamp_s(m.header.stamp), m.pose.pose.position.x, m.pose.pose.position.y,
                               frames.quaternion_xyzw_to_yaw(q.x, q.y, q.z, q.w))
             state["judged"] = len(truth.messages)
+            _check_mpc_fallbacks(diags.messages[state.get("diags", 0):])
+            state["diags"] = len(diags.messages)
             if run_end.ended:
                 return True
             if not truth.messages:
@@ -352,6 +365,10 @@ class _GraphRun:
             return False
 
         graph.wait_until(progress, args.wall_timeout, "docking, a collision or the scenario's time limit")
+        # a foreign publisher on the graph's topics ends the run as interference before any
+        # other outcome is taken: one more scan of the publishers, now
+        self.monitor.scan_now()
+        self.monitor.check()
         self.outcome, self.code = run_end.outcome()
         self.run_wall = time.monotonic() - self.connected
 
@@ -398,6 +415,9 @@ class _GraphRun:
                   f"t = {_float_or_none(plant_values.get('sim_time_s')) or 0.0:.0f} s): no command within "
                   "lockstep_wait_timeout_s of wall time, it held the last one; this lockstep run is not the "
                   "deterministic one (a loaded machine?)", file=sys.stderr)
+        if run_end.unconfirmed_docked:
+            print("warning: guidance's mission state said docked where the ground truth was not within the berth's "
+                  "docking tolerance: not taken as docked", file=sys.stderr)
         if failure is None:  # a failure's outcome line came as soon as it was found
             print(f"outcome: {self.outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
                   f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {self.connected - self.started:.1f} s")
@@ -417,6 +437,24 @@ class _GraphRun:
             print(f"report: {exc}" + (f"; try ship-gnc recover {bag_dir}" if failure is not None else ""),
                   file=sys.stderr)
         return self.code
+
+
+def _check_mpc_fallbacks(arrays: list) -> None:
+    """Raise ``RunStopped`` (node failed) when an MPC status says its fallback answered
+    ``mpc_step.FALLBACK_STREAK_LIMIT`` steps in a row: the direct run's rule, named, never a
+    silent time limit."""
+    from ship_gnc_bringup.run_monitor import RunStopped
+    from ship_mpc.mpc_step import FALLBACK_STREAK_LIMIT
+
+    for array in arrays:
+        for status in array.status:
+            if status.name.split(":", 1)[0] != "mpc":
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            streak = _float_or_none(values.get("fallback_streak_max")) or 0.0
+            if streak >= FALLBACK_STREAK_LIMIT:
+                raise RunStopped(f"{NODE_FAILED}: mpc: answered its fallback {streak:.0f} steps in a row "
+                                 f"(last: {values.get('fallback_streak_why', '?')})", "mpc")
 
 
 def _stamp_s(stamp) -> float:
@@ -446,12 +484,16 @@ def cmd_run_direct(args: argparse.Namespace) -> int:
     if bag_dir.exists() and any(bag_dir.iterdir()):
         raise ConfigError(str(bag_dir), "--out", "a bag is already there; choose another --out")
     params = stack_parameters(args.scenario)  # checked (and cached) before anything runs
+    print(params.mission.scenario.harbour.summary())
     for warning in stack_warnings(params):
         print(f"warning: {warning}")
     run_dir.mkdir(parents=True, exist_ok=True)
     result = run_direct(args.scenario, bag_dir=bag_dir)
     print(f"outcome: {result.outcome}; {result.sim_s:.0f} s simulated in {result.wall_s:.2f} s wall "
           f"(x{result.sim_s / max(result.wall_s, 1e-9):.0f}), direct")
+    if args.no_report:  # as the graph run: the bag is written, no report or figures
+        print(f"bag: {bag_dir}")
+        return result.exit_code
     try:
         rep, series = build_report(bag_dir)
         print(format_report(rep))
@@ -630,6 +672,17 @@ def _domain_id(text: str) -> int:
     return value
 
 
+def _port(text: str) -> int:
+    """``--live``: a TCP port 1-65535."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port must be an integer in 1..65535, got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ship-gnc``."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -646,7 +699,9 @@ def main(argv: list[str] | None = None) -> int:
                      help="after the run, skip the report and figures (exit as soon as the graph stopped)")
     run.add_argument("--domain-id", type=_domain_id, default=None, metavar="N",
                      help="run the graph on ROS domain N (e.g. to watch it with ros2 topic echo; "
-                          "default: a free domain leased among 100-199)")
+                          "default: a free domain leased among 1-101, not 42 or 77)")
+    run.add_argument("--live", nargs="?", const=8765, type=_port, default=None, metavar="PORT",
+                     help="serve the run live to Foxglove over a WebSocket on 127.0.0.1:PORT (default 8765)")
     run.add_argument("--low-latency", action="store_true",
                      help="the MPC's control thread alone on the last core, busy polling (README 'Low latency')")
     run.add_argument("--direct", action="store_true",
@@ -678,8 +733,8 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_BAD_INPUT
         print(f"ship-gnc run: recorder failed: {exc}", file=sys.stderr)
         return EXIT_RECORDER_FAILED
-    except KeyboardInterrupt:
-        return EXIT_NOT_DOCKED
+    except KeyboardInterrupt:  # before a command's own handling (a sweep's: 130 and the table kept)
+        return sweep_cli.EXIT_INTERRUPTED if args.command == "sweep" else EXIT_NOT_DOCKED
 
 
 if __name__ == "__main__":

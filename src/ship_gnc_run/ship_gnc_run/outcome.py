@@ -13,7 +13,7 @@ Exit codes of ``ship-gnc run`` (TEAM contract 8)::
     6 recorder failed   disk full, permission (bag finalised as far as possible)
     7 interference      a foreign publisher or a second clock on the graph's topics
 
-The judge checks the hull polygon (``hull.hull_outline``) on **every** plant step against the
+The judge checks the hull polygon (``ship_gnc_model.hull.hull_polygon``) on **every** plant step against the
 land and every quay of the map.  Once any contact happened, ``docked`` can never be the
 outcome: a ship that scraped a quay on its way in is not docked.
 """
@@ -27,7 +27,7 @@ import shapely
 from shapely.geometry import Point
 from shapely.prepared import prep
 
-from ship_guidance.safety import hull_polygon as hull_outline
+from ship_gnc_model.hull import hull_polygon
 
 DOCKED = "docked"
 TIME_LIMIT = "time limit"
@@ -135,7 +135,7 @@ class HullJudge:
             if math.hypot(x - ax, y - ay) + self.radius_m * turn < free:
                 return self.contact
         self.checks += 1
-        hull = hull_outline(x, y, yaw, self.length_m, self.beam_m)
+        hull = hull_polygon(x, y, yaw, self.length_m, self.beam_m)
         touched, since, clearance = self._touched(hull), None, None
         if touched is None and previous is not None:
             clearance = self._clearance(hull)
@@ -155,7 +155,7 @@ class HullJudge:
 
     def _swept(self, previous: tuple[float, float, float], yaw: float, hull: shapely.Geometry) -> shapely.Geometry:
         """The water the hull sweeps from the ``previous`` pose (x, y, yaw) to ``hull`` at ``yaw``."""
-        before = hull_outline(*previous, self.length_m, self.beam_m)
+        before = hull_polygon(*previous, self.length_m, self.beam_m)
         swept = shapely.convex_hull(shapely.union(before, hull))
         turn = abs(math.remainder(yaw - previous[2], math.tau))
         # a corner turning about the reference point leaves the chord by at most radius * turn^2 / 8,
@@ -213,3 +213,25 @@ def final_outcome(contact: Contact | None, docked: bool, *, aborted_reason: str 
 def point_clearance(harbour, x: float, y: float) -> float:
     """Distance (m) from a point to the nearest land or quay (a helper for tests and reports)."""
     return harbour.clearance(Point(x, y))
+
+
+@dataclass(frozen=True)
+class BerthCheck:
+    """The berth (ENU x, y, ROS yaw) and the docking tolerance, judged on ground truth."""
+
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    position_m: float
+    heading_rad: float
+
+    def within(self, x: float, y: float, yaw: float) -> bool:
+        """True when the pose lies within the tolerance of the berth."""
+        turn = math.remainder(yaw - self.yaw_rad, math.tau)
+        return math.hypot(x - self.x_m, y - self.y_m) < self.position_m and abs(turn) < self.heading_rad
+
+    @classmethod
+    def for_mission(cls, mission) -> BerthCheck:
+        """From a planned :class:`ship_guidance.mission.Mission`: its berth and docking criterion."""
+        berth, docking = mission.route.waypoints[-1], mission.settings.docking
+        return cls(berth.x_m, berth.y_m, berth.yaw_rad, docking.position_m, docking.heading_rad)

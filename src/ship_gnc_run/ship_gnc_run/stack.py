@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.param_specs import check_spec
 from ship_gnc_common.stack_config import (
     coerce,
     default_stack_file,
@@ -23,7 +24,7 @@ from ship_gnc_common.stack_config import (
     resolve_vessel_file,
 )
 from ship_gnc_common.stamps import seconds_to_ns
-from ship_gnc_common.vessel import load_vessel
+from ship_gnc_model.vessel import load_vessel
 from ship_gnc_run.input_check import ScenarioNamed, check_node_settings
 from ship_guidance.mission import Mission, build_mission, time_limit
 from ship_guidance.scenario import load_scenario
@@ -65,6 +66,7 @@ def _checked(overrides: Mapping, defaults: dict, source: str, section: str) -> d
         if name not in defaults:
             raise ConfigError(source, key, f"unknown {section} parameter (see config/ship_gnc.yaml)")
         out[name] = coerce(value, defaults[name], source, key)
+        check_spec(section, name, out[name], source, key)
     return out
 
 
@@ -103,7 +105,7 @@ def cached_mission(scenario_file: Path, guidance_params: dict) -> Mission:
     every time, so a case's disturbances, limits and navigation overrides are its own."""
     scenario = load_scenario(scenario_file)
     key = (_file_key(scenario.map_path), scenario.start, scenario.berth, scenario.land_property,
-           scenario.land_values, _file_key(resolve_vessel_file(scenario.vessel)),
+           scenario.land_values, scenario.map_ignore, _file_key(resolve_vessel_file(scenario.vessel)),
            scenario.berth_approach, scenario.approach_length_m,
            tuple(sorted((k, repr(v)) for k, v in scenario.guidance_overrides.items())),
            tuple(sorted((k, repr(v)) for k, v in guidance_params.items() if k != "scenario")))

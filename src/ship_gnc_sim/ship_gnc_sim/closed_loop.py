@@ -19,7 +19,8 @@ import numpy as np
 from ship_gnc_common import frames
 from ship_gnc_common.stack_config import node_defaults
 from ship_gnc_common.stamps import NS_PER_S, TIME_MAX_NS, all_finite
-from ship_gnc_common.vessel import Vessel
+from ship_gnc_model.dynamics import ModelOptions, ShipModel
+from ship_gnc_model.vessel import Vessel
 from ship_guidance.guidance_step import GuidanceBlock, MissionState, PoseInput, ReferenceOutput, TwistInput
 from ship_mpc.controller import MpcController, MpcSettings
 from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput, Stamped
@@ -27,7 +28,6 @@ from ship_navigation.estimator import EstimatorSettings, ShipEkf
 from ship_navigation.navigation_step import NavigationBlock, NavigationOutput, StampedInput, thrust_bound
 from ship_navigation.settings import navigation_settings
 from ship_plant.disturbances import DisturbanceSettings, NoiseSettings
-from ship_plant.model import ModelOptions, ShipModel
 from ship_plant.plant_step import CommandInput, PlantBlock, PlantOutput
 from ship_plant.settings import plant_settings
 
@@ -42,6 +42,14 @@ def wire_pose(eta: np.ndarray) -> np.ndarray:
     if not all(map(math.isfinite, (x, y, qx, qy, qz, qw))):  # as pose_from_msg refuses it
         return np.full(3, math.nan)
     return frames.pose_enu_to_ned(x, y, frames.quaternion_xyzw_to_yaw(qx, qy, qz, qw))
+
+
+def wire_path(etas: np.ndarray) -> np.ndarray:
+    """Finite poses ``[N, E, psi]`` (n, 3) after a nav_msgs/Path: :func:`wire_pose` per pose, in
+    its arithmetic (north and east only swap places, exact; the heading goes through a quaternion)."""
+    psi = [frames.enu_yaw_to_ned_heading(frames.quaternion_xyzw_to_yaw(
+        *frames.yaw_to_quaternion_xyzw(frames.ned_heading_to_enu_yaw(p)))) for p in etas[:, 2].tolist()]
+    return np.column_stack([etas[:, 0], etas[:, 1], psi])
 
 
 def wire_body(vec_frd: np.ndarray) -> np.ndarray:
@@ -75,6 +83,7 @@ class ControlLoop:
         self.berth_psi_ned = berth_psi_ned  # for the thrust need (the MPC node reads it from guidance/route)
         self.corridor: Stamped | None = None  # guidance/corridor as the MPC node last received it
         self._speed_limit: Stamped | None = None  # guidance/speed_limit likewise
+        self._reference_path: Stamped | None = None  # guidance/reference_path likewise
         self._corridor_sent: np.ndarray | None = None  # the last corridor array decoded, and its decoding
         self._corridor_wired = np.zeros((0, 2))
         self._need_sent_ns: int | None = None  # the stamp of the last mpc/thrust_need handed to guidance
@@ -109,7 +118,8 @@ class ControlLoop:
             if nav_out is None:
                 continue
             rec.navigation.append(nav_out)
-            answer = self.mpc.step(MpcInput(nav_out.nav, self.corridor, self._speed_limit, self.berth_psi_ned), t)
+            answer = self.mpc.step(MpcInput(nav_out.nav, self.corridor, self._speed_limit, self.berth_psi_ned,
+                                            self._reference_path), t)
             if answer is None:
                 continue
             rec.answers.append((answer, nav_out))
@@ -124,6 +134,9 @@ class ControlLoop:
         if safety is not None and safety.settings.corridor_enabled:  # Point32 on the wire: float32
             self.corridor = Stamped(t, self._wire_corridor(self.guidance.last_corridor))
         self._speed_limit = Stamped(t, np.array(ref.speed_limit_mps, dtype=float))
+        if ref.path_ned is not None:  # each pose through a PoseStamped, its time from its own stamp
+            times = [j * ref.path_step_ns / NS for j in range(len(ref.path_ned))]
+            self._reference_path = Stamped(t, np.column_stack([times, wire_path(ref.path_ned)]))
 
     def _wire_corridor(self, corridor: np.ndarray | None) -> np.ndarray:
         """The corridor's vertices as the MPC node decodes them (float32 points), read-only; a

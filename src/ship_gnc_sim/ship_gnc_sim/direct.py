@@ -37,6 +37,7 @@ import shapely
 import yaml
 from threadpoolctl import threadpool_limits
 
+from ship_gnc_bag.tf_frames import BagTransforms
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
@@ -44,19 +45,20 @@ from ship_gnc_common.stack_config import (
     resolve_scenario_file,
 )
 from ship_gnc_common.stamps import NS_PER_S, future_tolerance_ns, seconds_to_ns
-from ship_gnc_run.outcome import EXIT_NODE_FAILED, NODE_FAILED, HullJudge, final_outcome
+from ship_gnc_model.dynamics import ShipModel
+from ship_gnc_model.hull import hull_points
+from ship_gnc_run.outcome import EXIT_NODE_FAILED, NODE_FAILED, BerthCheck, HullJudge, final_outcome
 from ship_gnc_run.stack import StackParameters, cached_vessel, stack_parameters
 from ship_gnc_sim.closed_loop import ControlLoop, wire_pose
 from ship_guidance.guidance_step import DOCKED, GuidanceBlock, MissionState
 from ship_guidance.hull_sweep import ObstacleIndex
-from ship_guidance.safety import SafetyMonitor, hull_points, safety_settings
+from ship_guidance.safety import SafetyMonitor, safety_settings
 from ship_mpc.controller import MpcController
 from ship_mpc.mpc_step import MpcBlock, Stamped
 from ship_mpc.settings import mpc_settings, node_settings, thrust_authority, thrust_bounds
 from ship_navigation.estimator import ShipEkf
 from ship_navigation.navigation_step import NavigationBlock, thrust_bound
 from ship_navigation.settings import navigation_settings
-from ship_plant.model import ShipModel
 from ship_plant.plant_step import PlantBlock, PlantDiverged
 from ship_plant.settings import plant_settings
 
@@ -170,6 +172,8 @@ class DirectSimulator:
         self.loop = ControlLoop(self.plant, self.navigation, self.mpc, self.guidance, self.map_frame, self.base_frame,
                                 berth_psi_ned=self.berth_psi_ned)
         self.judge = HullJudge.for_map(self.scenario.harbour, self.vessel.length_m, self.vessel.beam_m)
+        self.berth = BerthCheck.for_mission(mission)  # docked is confirmed on the ground truth (run_end)
+        self.docked_confirmed = False
         self.time_limit_ns = seconds_to_ns(mission.time_limit_s)  # given, or what route and schedule need
         self.trace = DirectTrace()
         self.failure: str | None = None
@@ -234,7 +238,14 @@ class DirectSimulator:
                 bag.diagnostics(t)
             elif t % seconds_to_ns(DIAGNOSTICS_EVERY_S) == 0:
                 bag.diagnostics(t)
-        if self.guidance.mission_state.state == DOCKED or self.guidance.abort_held(t):
+        failed = self.mpc.failure()
+        if failed is not None:  # the fallback answered step after step: named, not a silent time limit
+            self.failure = f"mpc: {failed}"
+            return True
+        if self.guidance.mission_state.state == DOCKED and self.berth.within(x, y, yaw):
+            self.docked_confirmed = True  # docked by the run's own judgement of the ground truth
+            return True
+        if self.guidance.abort_held(t):
             return True
         self.loop.finish_step()
         return False
@@ -250,7 +261,7 @@ class DirectSimulator:
             return f"{NODE_FAILED}: {self.failure}", EXIT_NODE_FAILED
         state = self.guidance.mission_state
         aborted = state.reason if state.state == "aborted" else None
-        return final_outcome(self.judge.contact, state.state == DOCKED, aborted_reason=aborted)
+        return final_outcome(self.judge.contact, self.docked_confirmed, aborted_reason=aborted)
 
     def run_info(self, outcome: str) -> dict:
         """What ``ship-gnc run`` writes beside the bag (the report reads it)."""
@@ -267,14 +278,14 @@ class DirectSimulator:
         tr = self.trace
         berth = self.guidance.switcher.waypoints[-1]
         state = self.guidance.mission_state
-        rep.docked = state.state == DOCKED and not self.judge.touched
-        rep.time_to_dock_s = state.since_s if state.state == DOCKED else None
+        rep.docked = self.docked_confirmed and not self.judge.touched
+        rep.time_to_dock_s = state.since_s if self.docked_confirmed else None
         if tr.t_s:
             rep.duration_s = tr.t_s[-1] - tr.t_s[0]
             x, y, yaw = tr.truth[-1]
             rep.final_position_error_m = float(math.hypot(x - berth.x_m, y - berth.y_m))
             rep.final_heading_error_deg = float(abs(math.degrees(frames.wrap_angle(yaw - berth.yaw_rad))))
-            # one polygon per step from one array (the same vertices as hull_outline's), their
+            # one polygon per step from one array (the same vertices as hull_polygon's), their
             # distances in one vectorised query (the same as HarbourMap.clearance per hull, tested)
             hulls = shapely.polygons(np.array([hull_points(px, py, a, self.vessel.length_m, self.vessel.beam_m)
                                                for px, py, a in tr.truth]))
@@ -320,8 +331,8 @@ def _run_direct(scenario: str | Path, overrides: Mapping | None, *, bag_dir: Pat
             # name the user's file, not the merged copy
             raise ConfigError(f"{resolve_scenario_file(str(scenario))} (with overrides)", exc.key,
                               exc.problem) from None
-    params = replace(params, scenario_file=resolve_scenario_file(str(scenario)))
-    sim = DirectSimulator(params, bag_dir)
+        params = replace(params, scenario_file=resolve_scenario_file(str(scenario)))
+        sim = DirectSimulator(params, bag_dir)  # while the merged scenario exists: the bag takes its text
     sim.run()
     outcome, code = sim.outcome()
     wall = time.perf_counter() - started
@@ -342,8 +353,14 @@ class _DirectBag:
 
     def __init__(self, directory: Path, sim: DirectSimulator) -> None:
         from ship_gnc_bag.bag_format import BagWriter
+        from ship_gnc_common.run_files import read_run_files
+        from ship_gnc_common.stack_config import resolve_vessel_file
 
         self.sim = sim
+        self.transforms: BagTransforms | None = None
+        scenario = sim.params.mission.scenario
+        # the files as planned from (a merged scenario is a temporary file: read it now)
+        self.run_files = read_run_files(scenario.source, scenario.map_path, resolve_vessel_file(scenario.vessel))
         self.writer = BagWriter(directory)
         self._path_msg = None  # the predicted path's message, reused as the MPC node reuses its own
 
@@ -368,6 +385,7 @@ class _DirectBag:
             "/guidance/route": ("nav_msgs/msg/Path", latched),
             "/guidance/markers": ("visualization_msgs/msg/MarkerArray", latched),
             "/guidance/mission_state": ("diagnostic_msgs/msg/DiagnosticArray", latched),
+            "/guidance/run_files": ("std_msgs/msg/String", latched),
             "/navigation/state": ("std_msgs/msg/Float64MultiArray", state),
             "/navigation/odom": ("nav_msgs/msg/Odometry", state),
             "/mpc/predicted_path": ("nav_msgs/msg/Path", QosProfile(depth=1)),
@@ -376,6 +394,8 @@ class _DirectBag:
         }
         for name, (type_name, qos) in topics.items():
             self.writer.add_topic(name, type_name, [qos])
+        self.transforms = BagTransforms(self.writer)  # /tf from /navigation/odom, as the recorder derives it
+        self._run_files()
         self._route_and_markers()
         self.mission_state(self.sim.guidance.mission_state)
 
@@ -383,6 +403,16 @@ class _DirectBag:
         from rclpy.serialization import serialize_message
 
         self.writer.write(topic, serialize_message(msg), t_ns)
+
+    def _run_files(self) -> None:
+        """The scenario, map and vessel files, as guidance publishes them and the recorder attaches them."""
+        from std_msgs.msg import String
+
+        from ship_gnc_common.run_files import run_files_text
+
+        self._write("/guidance/run_files", String(data=run_files_text(self.run_files)), 0)
+        for f in self.run_files:
+            self.writer.attach(f"{f.role}/{f.name}", f.media_type, f.text.encode(), 0)
 
     def _route_and_markers(self) -> None:
         from ship_gnc_common import ros_conversions as conv
@@ -427,8 +457,9 @@ class _DirectBag:
 
         sim = self.sim
         self._write("/navigation/state", conv.nav_state_to_msg(out.nav), out.stamp_ns)
-        self._write("/navigation/odom", conv.odometry_to_msg(out.eta, out.nu, out.stamp_ns, sim.map_frame,
-                                                             sim.base_frame), out.stamp_ns)
+        odom = conv.odometry_to_msg(out.eta, out.nu, out.stamp_ns, sim.map_frame, sim.base_frame)
+        self._write("/navigation/odom", odom, out.stamp_ns)
+        self.transforms.odometry(odom, out.stamp_ns)
 
     def command(self, answer, origin_ned: np.ndarray) -> None:
         from nav_msgs.msg import Path as PathMsg
@@ -445,8 +476,10 @@ class _DirectBag:
                 if np.all(np.isfinite(poses)):
                     if self._path_msg is None:
                         self._path_msg = PathMsg()
-                    self._write("/mpc/predicted_path", conv.update_path_msg(self._path_msg, poses, answer.stamp_ns,
-                                                                            sim.map_frame), answer.stamp_ns)
+                    step_ns = round(sim.controller.settings.sample_time_s * 1e9)  # pose j at t_k + (j + 1) Ts
+                    self._write("/mpc/predicted_path", conv.timed_path_to_msg(self._path_msg, poses, answer.stamp_ns,
+                                                                              step_ns, sim.map_frame, 1),
+                                answer.stamp_ns)
 
     def corridor(self, corridor: Stamped) -> None:
         from ship_gnc_common import ros_conversions as conv

@@ -22,7 +22,7 @@ import numpy as np
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import node_defaults, resolve_vessel_file
-from ship_gnc_common.vessel import Vessel, load_vessel
+from ship_gnc_model.vessel import Vessel, load_vessel
 from ship_gnc_sim.closed_loop import ClosedLoopRun, converged, simulate, step_metrics
 from ship_mpc.controller import MpcSettings
 from ship_mpc.settings import mpc_settings
@@ -71,7 +71,9 @@ def step_tests(vessel: Vessel, duration_s: float) -> list[StepRow]:
     """Thesis 4.2 and 4.3 on ``vessel`` plus the default controller."""
     variants = {
         "plain (thesis 4.2)": controller_settings(vessel, formulation="plain"),
-        "integral action, thesis weights": controller_settings(vessel, weights_preset="thesis"),
+        # the thesis's controller: its weights, its set-point and its vessel-parallel prediction
+        "integral action, thesis weights": controller_settings(vessel, weights_preset="thesis", prediction="parallel",
+                                                               reference_mode="setpoint"),
         "integral action, scaled (default)": controller_settings(vessel),
     }
     return [step_row(name, simulate(vessel, s, STEP_REFERENCE, duration_s)) for name, s in variants.items()]

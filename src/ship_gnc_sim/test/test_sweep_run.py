@@ -247,10 +247,10 @@ def test_many_random_directions_are_binned_around_the_circle(tmp_path):
 def test_table_columns_put_the_axes_before_the_results(tmp_path):
     study = small_study(tmp_path)
     columns = table_columns(study)
-    assert columns[:5] == ["index", "case_id", "current_speed_mps", "current_toward_deg", "noise_seed"]
+    assert columns[:6] == ["index", "case_id", "study", "current_speed_mps", "current_toward_deg", "noise_seed"]
     assert columns.count("current_speed_mps") == 1 and columns[-1] == "error"
     named = load_study(study_file(tmp_path, {"grid": {"wind_speed_mps": [1.0]}}), PRESETS)
-    assert table_columns(named)[:5] == ["index", "case_id", "wind_speed_mps", "current_speed_mps",
+    assert table_columns(named)[:6] == ["index", "case_id", "study", "wind_speed_mps", "current_speed_mps",
                                         "current_toward_deg"]
 
 
@@ -376,10 +376,10 @@ def test_the_graph_runs_a_case_as_the_direct_simulator_does(tmp_path):
 
 
 def test_the_fork_servers_module_loads_the_compiled_kernels_for_the_workers():
+    from ship_gnc_model.dynamics import compiled_rk4
     from ship_gnc_sim import sweep_worker
     from ship_guidance.corridor_cuts import compiled_cut_kernel
-    from ship_plant.fused_rk4 import compiled_kernel
 
     assert sweep_worker.warm_compiled_plant() and sweep_worker.warm_compiled_corridor()
     # compiled (or loaded from numba's cache) before any case, for the types the blocks pass
-    assert compiled_kernel().signatures and compiled_cut_kernel().signatures
+    assert compiled_rk4().signatures and compiled_cut_kernel().signatures

@@ -15,7 +15,7 @@
 4. Start, entry points and approach point are linked to nearby kept vertices; Dijkstra with
    cost ``length * (1 + clearance_penalty * required / clearance)``; the path's points are
    the midpoints of consecutive Voronoi vertices (3.1).
-5. **Hull-aware thinning** (:mod:`ship_guidance.hull_sweep`): from each waypoint the next is
+5. **Hull-aware thinning** (:mod:`ship_gnc_model.hull`, :mod:`ship_guidance.hull_sweep`): from each waypoint the next is
    the farthest path point such that the leg's hull sweep and the turn about the waypoint
    (from the heading of the leg before to the leg after) keep the safety margin; the last
    turn onto the berth heading, at the approach or an entry point, keeps its margin too.
@@ -54,8 +54,9 @@ from scipy.spatial import Voronoi, cKDTree
 from shapely.geometry import LineString, Point
 
 from ship_gnc_common.frames import wrap_angle
+from ship_gnc_model.hull import HullShape, hull_at, leg_sweeps, turn_sweep_parts
 from ship_guidance.harbour_map import HarbourMap, as_polygons
-from ship_guidance.hull_sweep import HullShape, ObstacleIndex, describe, hull_at, leg_sweeps, turn_sweep_parts
+from ship_guidance.hull_sweep import ObstacleIndex, describe
 
 APPROACH_MODES = ("ahead", "astern")
 STRAIGHT_ON_RAD = math.radians(1.0)  # smaller heading changes are no turn: the legs' sweeps cover them
@@ -166,8 +167,26 @@ def sample_boundaries(harbour: HarbourMap, spacing_m: float) -> np.ndarray:
     for line in lines:
         n = max(int(math.ceil(line.length / spacing_m)), 1)
         distances = np.linspace(0.0, line.length, n, endpoint=False)
-        points.extend((p.x, p.y) for p in shapely.line_interpolate_point(line, distances))
+        if shapely.get_num_coordinates(line) > LONG_LINE_VERTICES:
+            points.extend(map(tuple, _along(shapely.get_coordinates(line), distances)))
+        else:
+            points.extend((p.x, p.y) for p in shapely.line_interpolate_point(line, distances))
     return np.array(points)
+
+
+# GEOS interpolates each point by walking the line from its start: n points on a line of m
+# vertices cost n * m (a 150,000-vertex island took minutes).  Longer lines than this use
+# one arc-length table instead (the maps in config/ are far shorter and keep GEOS's bits)
+LONG_LINE_VERTICES = 10_000
+
+
+def _along(coords: np.ndarray, distances: np.ndarray) -> np.ndarray:
+    """Points at ``distances`` (m, ascending) along the polyline ``coords`` (m x 2)."""
+    seg = np.hypot(*np.diff(coords, axis=0).T)
+    start = np.concatenate([[0.0], np.cumsum(seg)])
+    i = np.clip(np.searchsorted(start, distances, side="right") - 1, 0, len(seg) - 1)
+    frac = np.where(seg[i] > 0.0, (distances - start[i]) / np.where(seg[i] > 0.0, seg[i], 1.0), 0.0)
+    return coords[i] + frac[:, None] * (coords[i + 1] - coords[i])
 
 
 def _heading(a: np.ndarray, b: np.ndarray) -> np.ndarray:

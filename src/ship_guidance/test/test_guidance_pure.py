@@ -18,8 +18,9 @@ from shapely.ops import nearest_points
 from gnc_testkit import CONFIG
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import node_defaults
+from ship_gnc_model.hull import leg_sweeps, turn_sweep_parts
 from ship_guidance.harbour_map import Origin, load_map, map_from_geojson, project_wgs84
-from ship_guidance.hull_sweep import ObstacleIndex, leg_sweeps, turn_sweep_parts
+from ship_guidance.hull_sweep import ObstacleIndex
 from ship_guidance.scenario import load_scenario
 from ship_guidance.settings import planner_settings
 from ship_guidance.switcher import DockingCriterion, WaypointSwitcher, lookahead_reference, tolerance_schedule
@@ -332,7 +333,7 @@ def test_wgs84_map_projects_to_metres_and_osm_style_land_tags_load():
                     "geometry": {"type": "Polygon", "coordinates": [ring]}},
                    {"type": "Feature", "properties": {"highway": "road"},
                     "geometry": {"type": "LineString", "coordinates": [[25.0, 60.0], [25.1, 60.1]]}}], frame="wgs84")
-    harbour = map_from_geojson(doc, "osm", land_property="natural", land_values=("coastline",))
+    harbour = map_from_geojson(doc, "osm", land_property="natural", land_values=("coastline",), ignore=("highway",))
     x0, y0, x1, y1 = harbour.land.bounds
     assert abs(x0) < 1e-6 and abs(y0) < 1e-6
     assert x1 == pytest.approx(0.01 * math.pi / 180 * 6394209 * math.cos(math.radians(60.0)), rel=1e-3)

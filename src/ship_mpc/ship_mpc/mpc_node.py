@@ -31,9 +31,11 @@ from ship_gnc_common.ros_main import run_node
 from ship_gnc_common.ros_params import declare_live_parameters, wall_clock
 from ship_gnc_common.stack_config import resolve_vessel_file
 from ship_gnc_common.stamps import clock_reading, finite_diagnostics, future_tolerance_ns, seconds_to_ns
+from ship_gnc_common.status_gate import StatusGate, status_signature
 from ship_gnc_common.topics import (
     DIAGNOSTICS,
     GUIDANCE_CORRIDOR,
+    GUIDANCE_REFERENCE_PATH,
     GUIDANCE_ROUTE,
     GUIDANCE_SPEED_LIMIT,
     MPC_PREDICTED_PATH,
@@ -42,7 +44,7 @@ from ship_gnc_common.topics import (
     SHIP_THRUST_CMD,
     STATE_QOS_DEPTH,
 )
-from ship_gnc_common.vessel import load_vessel
+from ship_gnc_model.vessel import load_vessel
 from ship_mpc.controller import MpcController
 from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput, Stamped
 from ship_mpc.settings import mpc_settings, node_settings, thrust_authority
@@ -76,6 +78,8 @@ class MpcNode(Node):
                               authority=thrust_authority(params, vessel, settings))
         self._corridor: Stamped | None = None  # the latest guidance/corridor, map (ENU) vertices
         self._speed_limit: Stamped | None = None  # the latest guidance/speed_limit [surge, sway]
+        self._reference_path: Stamped | None = None  # the latest guidance/reference_path (reference_mode trajectory)
+        self._path_step_ns = seconds_to_ns(settings.sample_time_s)
         self._berth_psi_ned: float | None = None  # from the last pose of guidance/route
         self._need_stamp = -1
         self._match_exact = str(params["constraints.match"]) == "exact"
@@ -97,9 +101,12 @@ class MpcNode(Node):
         self._state_sub = self.create_subscription(Float64MultiArray, NAVIGATION_STATE, self._on_state, qos)
         self.create_subscription(PolygonStamped, GUIDANCE_CORRIDOR, self._on_corridor, qos)
         self.create_subscription(TwistStamped, GUIDANCE_SPEED_LIMIT, self._on_speed_limit, qos)
+        if settings.reference_mode == "trajectory":
+            self.create_subscription(Path, GUIDANCE_REFERENCE_PATH, self._on_reference_path, qos)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(Path, GUIDANCE_ROUTE, self._on_route, latched)
+        self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0)  # start-up: no flood at t = 0
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self.get_logger().info(
             f"{settings.formulation}, N = {settings.horizon_steps} at Ts = {settings.sample_time_s} s, "
@@ -117,10 +124,10 @@ class MpcNode(Node):
                 return (f"{name} has no effect in this run (weights_preset {candidate['weights_preset']}, "
                         f"formulation {candidate['formulation']}); both are read once at start-up")
         try:
-            MpcController(self.vessel, mpc_settings(candidate, self.vessel, source))
+            trial = MpcController(self.vessel, mpc_settings(candidate, self.vessel, source))
         except Exception as exc:  # noqa: BLE001 - any failure to build refuses the set, with its reason
             return f"the controller cannot be built with these weights: {exc}"
-        return None
+        return self.block.trial_problem(trial)  # tried: one solve on the current state
 
     def _apply_live_changes(self) -> None:
         """Weights set at run time (checked when set): a controller rebuilt with them takes
@@ -137,7 +144,8 @@ class MpcNode(Node):
         the state follows, yet across topics DDS does not order them, so the state waits."""
         if not self._match_exact:
             return False
-        return any(g is not None and g.stamp_ns < stamp_ns for g in (self._corridor, self._speed_limit))
+        return any(g is not None and g.stamp_ns < stamp_ns
+                   for g in (self._corridor, self._speed_limit, self._reference_path))
 
     def _on_state(self, msg: Float64MultiArray) -> None:
         start = time.perf_counter()
@@ -161,7 +169,8 @@ class MpcNode(Node):
             self._step(*pending)
 
     def _step(self, nav, start: float) -> None:
-        answer = self.block.step(MpcInput(nav, self._corridor, self._speed_limit, self._berth_psi_ned),
+        answer = self.block.step(MpcInput(nav, self._corridor, self._speed_limit, self._berth_psi_ned,
+                                          self._reference_path),
                                  clock_reading(self._clock.now().nanoseconds))
         if answer is None:
             return self._log_rejections()
@@ -180,7 +189,8 @@ class MpcNode(Node):
         if predicted.size:
             poses = predicted_poses_ned(nav.origin_ned, predicted)
             if np.all(np.isfinite(poses)):  # output guard
-                self.path_pub.publish(conv.update_path_msg(self._path_msg, poses, nav.stamp_ns, self.cfg.map_frame))
+                self.path_pub.publish(conv.timed_path_to_msg(self._path_msg, poses, nav.stamp_ns, self._path_step_ns,
+                                                             self.cfg.map_frame, 1))  # pose j at t_k + (j + 1) Ts
         if step.status != "optimal":
             self.get_logger().warning(f"QP not solved ({step.solver_status}): {step.status} command",
                                       throttle_duration_sec=self.cfg.log_throttle_s)
@@ -190,15 +200,29 @@ class MpcNode(Node):
         if msg.header.frame_id != self.cfg.map_frame:
             self.block.rejected["corridor_wrong_frame"] += 1
             return self._log_rejections()
-        self._corridor = Stamped(conv.stamp_to_ns(msg.header.stamp), conv.polygon_from_msg(msg))
+        got = Stamped(conv.stamp_to_ns(msg.header.stamp), conv.polygon_from_msg(msg))
+        if not self.block.admit("corridor", self._corridor, got):
+            return self._log_rejections()
+        self._corridor = got
+        self._release_pending()
+
+    def _on_reference_path(self, msg: Path) -> None:
+        """Keep the latest reference path; the block judges its age and shape at the next state."""
+        if msg.header.frame_id != self.cfg.map_frame:
+            self.block.rejected["reference_path_wrong_frame"] += 1
+            return self._log_rejections()
+        self._reference_path = Stamped(conv.stamp_to_ns(msg.header.stamp), conv.timed_path_from_msg(msg))
         self._release_pending()
 
     def _on_speed_limit(self, msg: TwistStamped) -> None:
         if msg.header.frame_id != self.cfg.base_frame:
             self.block.rejected["speed_limit_wrong_frame"] += 1
             return self._log_rejections()
-        self._speed_limit = Stamped(conv.stamp_to_ns(msg.header.stamp),
-                                    np.array([msg.twist.linear.x, msg.twist.linear.y], dtype=float))
+        got = Stamped(conv.stamp_to_ns(msg.header.stamp),
+                      np.array([msg.twist.linear.x, msg.twist.linear.y], dtype=float))
+        if not self.block.admit("speed_limit", self._speed_limit, got):
+            return self._log_rejections()
+        self._speed_limit = got
         self._release_pending()
 
     def _on_route(self, msg: Path) -> None:
@@ -257,6 +281,8 @@ class MpcNode(Node):
         values, _ = finite_diagnostics(values)
         bad = sum(self.block.rejected.values()) or values["fallbacks"] != "0"
         level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
+        if not self._status_gate.allow(status_signature(level, str(bad), values)):
+            return
         self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: controller", level, "degraded" if bad else "ok",
                                                    "ship_mpc", values, self.get_clock().now().to_msg()))
 

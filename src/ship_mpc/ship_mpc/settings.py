@@ -9,8 +9,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.param_specs import MAX_HORIZON_STEPS
 from ship_gnc_common.stack_config import ParamValue
-from ship_gnc_common.vessel import Vessel
+from ship_gnc_model.hull import HullShape
+from ship_gnc_model.vessel import Vessel
 from ship_mpc.controller import MpcSettings, validate
 from ship_mpc.thrust_authority import ThrustAuthority
 
@@ -96,8 +98,17 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
     # a slack counts as a violation above the solver's own accuracy (DAQP is exact; OSQP's
     # slacks come back at its tolerance, which must not trigger the exact-penalty re-solve)
     rows["slack_tolerance"] = 1e-9 if p["solver"] == "daqp" else 100.0 * float(p["osqp.eps_abs"])
+    # the turning prediction turns the velocity form's pose rows; like the rows above, integral action only
+    rows["prediction"] = str(p["prediction"]) if formulation == "integral_action" else "parallel"
+    rows["reference_mode"] = str(p["reference_mode"]) if formulation == "integral_action" else "setpoint"
     rows["increment_gains"] = tuple(float(p[f"increment_observer.{k}_gain"]) for k in ("pose", "velocity", "thrust"))
-    result = MpcSettings(formulation=formulation, sample_time_s=ts, horizon_steps=horizon_steps(p),
+    n_steps = horizon_steps(p)
+    if n_steps > MAX_HORIZON_STEPS:  # the QP grows as N^2: refused at the check, not a MemoryError at start-up
+        raise ConfigError(source, "min_horizon_s" if int(p["horizon_steps"]) <= MAX_HORIZON_STEPS else "horizon_steps",
+                          f"the horizon would be {n_steps} steps (horizon_steps {p['horizon_steps']}, raised to "
+                          f"cover min_horizon_s {p['min_horizon_s']} s at sample_time_s {ts:g} s); at most "
+                          f"{MAX_HORIZON_STEPS} (the condensed QP grows as N^2)")
+    result = MpcSettings(formulation=formulation, sample_time_s=ts, horizon_steps=n_steps,
                          terminal_cost=terminal, u_min=lo, u_max=hi, du_max=du_max,
                          solver=str(p["solver"]), solver_settings=solver_settings,
                          max_failures=int(p["max_consecutive_failures"]), **settings, **rows)
@@ -143,8 +154,6 @@ def thrust_authority(p: dict[str, ParamValue], vessel: Vessel, settings: MpcSett
 
 def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, object]:
     """The speed and obstacle rows' settings (``constraints.*``) as MpcSettings fields."""
-    from ship_mpc.obstacle_rows import hull_corners_frd
-
     rows = int(p["constraints.obstacle.rows_per_step"]) if bool(p["constraints.obstacle.enabled"]) else 0
     return dict(speed_rows=bool(p["constraints.speed.enabled"]),
                 speed_slack=(float(p["constraints.speed.slack_quadratic_per_mps2"]),
@@ -156,7 +165,7 @@ def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, o
                 obstacle_margin_per_mps=float(p["constraints.obstacle.margin_per_mps"]),
                 obstacle_margin_max_m=float(p["constraints.obstacle.margin_max_m"]),
                 obstacle_steps=int(p["constraints.obstacle.horizon_steps"]),
-                hull_points_body=hull_corners_frd(vessel.length_m, vessel.beam_m))
+                hull_points_body=HullShape(vessel.length_m, vessel.beam_m).outline_frd)
 
 
 def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:
