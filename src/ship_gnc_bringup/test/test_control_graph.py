@@ -162,9 +162,14 @@ def nav_msg(state: np.ndarray, stamp_ns: int, ref=(50.0, 0.0, 0.0)) -> Float64Mu
 
 
 def test_mpc_rejects_bad_states_holds_then_zeroes():
+    import time
+
+    # against the node's wall clock: steps stamped a few minutes back, well inside a physical
+    # state age limit (the parameter's ceiling is 1e6 s; "never stale" is not a value)
+    base = (time.time_ns() // NS - 300) * NS
     with Graph() as graph:
         graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS,
-                             overrides={"use_sim_time": False, "state_max_age_s": 1e12, "diagnostics_period_s": 0.2}))
+                             overrides={"use_sim_time": False, "state_max_age_s": 3600.0, "diagnostics_period_s": 0.2}))
         node = graph.probe.node
         pub = node.create_publisher(Float64MultiArray, "/navigation/state", 10)
         cmds = graph.probe.record("/ship/thrust_cmd", WrenchStamped)
@@ -180,21 +185,21 @@ def test_mpc_rejects_bad_states_holds_then_zeroes():
             def answer():
                 return next((m for m in cmds.messages[seen:] if conv.stamp_to_ns(m.header.stamp) == stamp_ns), None)
             graph.publish_until(lambda: pub.publish(msg), lambda: answer() is not None, 20.0,
-                                f"the command of step {stamp_ns / NS:g} s")
+                                f"the command of step {(stamp_ns - base) / NS:g} s")
             return conv.wrench_from_msg(answer())
 
-        good = send_and_wait(nav_msg(np.zeros(18), 10 * NS), 10 * NS)
+        good = send_and_wait(nav_msg(np.zeros(18), base + 10 * NS), base + 10 * NS)
         assert good[0] > 0.0
         bad = np.zeros(18)
         bad[4] = math.nan
-        held = send_and_wait(nav_msg(bad, 20 * NS), 20 * NS)
-        zero = send_and_wait(nav_msg(bad, 30 * NS), 30 * NS)
+        held = send_and_wait(nav_msg(bad, base + 20 * NS), base + 20 * NS)
+        zero = send_and_wait(nav_msg(bad, base + 30 * NS), base + 30 * NS)
         assert np.array_equal(held, good) and np.array_equal(zero, np.zeros(3))
-        pub.publish(nav_msg(np.zeros(18), 5 * NS))  # older than the last step: stale
-        repeat = send_and_wait(nav_msg(bad, 30 * NS), 30 * NS)  # a repeat of step 30: same answer
+        pub.publish(nav_msg(np.zeros(18), base + 5 * NS))  # older than the last step: stale
+        repeat = send_and_wait(nav_msg(bad, base + 30 * NS), base + 30 * NS)  # a repeat of step 30: same answer
         assert np.array_equal(repeat, zero)
         # every command answered a step that was sent (the stale one never was)
-        assert {conv.stamp_to_ns(m.header.stamp) for m in cmds.messages} == {10 * NS, 20 * NS, 30 * NS}
+        assert {conv.stamp_to_ns(m.header.stamp) for m in cmds.messages} == {base + k * NS for k in (10, 20, 30)}
 
         def rejected() -> dict:
             return conv.latest_status_values(diags.messages, "mpc")
