@@ -13,6 +13,7 @@
   <exec_depend>ship_mpc</exec_depend>
   <exec_depend>ship_guidance</exec_depend>
   <exec_depend>python3-shapely</exec_depend>
+  <exec_depend>ship_gnc_model</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

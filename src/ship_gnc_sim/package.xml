@@ -28,6 +28,8 @@
   <exec_depend>python3-psutil</exec_depend>
   <exec_depend>python3-pandas</exec_depend>
   <exec_depend>python3-threadpoolctl</exec_depend>
+  <exec_depend>ship_gnc_model</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

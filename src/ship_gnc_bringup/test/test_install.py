@@ -41,6 +41,8 @@ THIRD_PARTY = {
     "quadprog": ("quadprog", "python3-quadprog-pip"),
     "mcap": ("mcap", "python3-mcap-pip"),
     "mcap_ros2": ("mcap-ros2-support", "python3-mcap-ros2-support-pip"),
+    "foxglove": ("foxglove-sdk", "python3-foxglove-sdk-pip"),
+    "domain_coordinator": ("ros-domain-coordinator", "domain_coordinator"),
 }
 # the pinned requirements: to run (make demo), to test (make test), to benchmark (make bench)
 REQUIREMENTS = ("requirements.txt", "requirements-dev.txt", "requirements-bench.txt")
