@@ -248,8 +248,8 @@ def _scenario_cases() -> list[Case]:
     for value in (True, "north", math.nan, math.inf, 1e9, None):
         cases.append(set_("start.heading_nautical_deg", value))
     for dotted, value in (("start.x_east_m", 1e7), ("start.y_north_m", -1e7), ("start.x_east_m", math.inf),
-                          ("start.x_east_m", None), ("start.x_east_m", [1, 2]), ("berth.x_east_m", 9e4),
-                          ("berth.y_north_m", -4.0e4), ("start.x_east_m", "150"), ("start.x_east_m", True)):
+                          ("start.x_east_m", None), ("start.x_east_m", [1, 2]), ("berth.x_east_m", 9e5),
+                          ("berth.y_north_m", -4.0e5), ("start.x_east_m", "150"), ("start.x_east_m", True)):
         cases.append(set_(dotted, value))
     cases += [
         case("start with both local and geodetic", _set(base, "scenario.start.lat_deg", 60.0), "scenario.start"),
@@ -290,7 +290,7 @@ def _scenario_cases() -> list[Case]:
             cases.append(set_(f"disturbances.{dotted}", value))
     unknown = [("scenario.tide", 1.0), ("scenario.disturbances.waves", {"height_m": 2.0}),
                ("scenario.disturbances.current.speed_knots", 2.0), ("scenario.limits.fuel_t", 3.0),
-               ("scenario.berth.side", "port")]
+               ("scenario.berth.fender_m", 2.0)]  # (berth.side is a key now)
     for dotted, value in unknown:
         cases.append(case(f"unknown key {dotted}", _set(base, dotted, value), dotted))
     cases.append(case("a second top-level key", base | {"extra": 1}, "top-level"))
@@ -310,7 +310,7 @@ def _scenario_cases() -> list[Case]:
         ("guidance", {"sample_spacing_m": 1e-6}, "sample_spacing_m"),
         ("guidance", {"sample_spacing_m": 0.0}, "sample_spacing_m"),
         ("guidance", {"sample_spacing_m": True}, "sample_spacing_m"),
-        ("guidance", {"frame_padding_m": 1e9}, "sample_spacing_m"),
+        ("guidance", {"frame_padding_m": 1e9}, "frame_padding_m"),  # its own ceiling
         ("guidance", {"connect_neighbours": 2.5}, "connect_neighbours"),
         ("guidance", {"safety_margin_m": math.nan}, "safety_margin_m"),
         ("guidance", "thesis", "scenario.guidance"),
