@@ -69,7 +69,8 @@ def test_direct_and_lockstep_graph_give_the_same_run(tmp_path):
     log = (tmp_path / "graph" / "logs" / "guidance.log").read_text()
     graph_switches = [(float(t), int(i)) for t, i in re.findall(r"t = (\d+) s: waypoint (\d+)", log)]
     assert len(direct.trace.switches) >= 2
-    assert graph_switches == direct.trace.switches
+    # within the run: a lockstep graph may step on while it stops after the time limit
+    assert [s for s in graph_switches if s[0] <= direct.sim_s] == direct.trace.switches
     # the same report from the same kind of bag
     assert direct.report["waypoint_switches"] == len(direct.trace.switches)
 
