@@ -21,7 +21,7 @@ HARD = """  navigation: {estimator.enabled: true}
 """
 HARD_DISTURBANCES = ("disturbances: {}", "disturbances: {seed: 7, current: {speed_mps: 0.3, set_toward_deg: 60.0}, "
                      "noise: {enabled: true}}")
-LIMIT = ("limits: {time_s: 6000.0}", "limits: {time_s: 1800.0}")
+LIMIT = ("limits: {time_s: 6000.0}", "limits: {time_s: 2400.0}")  # two waypoint switches (1070 s, 1920 s)
 
 
 def stamped(bag, topic, fields):
@@ -57,7 +57,7 @@ def test_direct_and_lockstep_graph_give_the_same_run(tmp_path):
     graph = ship_gnc("run", str(scenario), "--out", str(tmp_path / "graph"), "--progress-period", "30")
     assert graph.returncode == 1 and "outcome: time limit" in graph.stdout, graph.stdout[-2000:] + graph.stderr
     direct = run_direct(scenario, bag_dir=tmp_path / "direct" / "bag")
-    assert direct.outcome == "time limit" and direct.exit_code == 1 and direct.sim_s == 1800.0
+    assert direct.outcome == "time limit" and direct.exit_code == 1 and direct.sim_s == 2400.0
     for topic, fields in (("/ship/ground_truth", truth), ("/ship/thrust_cmd", command),
                           ("/guidance/reference", reference)):
         a = stamped(tmp_path / "direct" / "bag", topic, fields)
