@@ -40,11 +40,18 @@ def readme_sample() -> list[str]:
 
 def shape(line: str) -> str:
     """The line with the run directory and every number replaced: its structure and words."""
-    return NUMBER.sub("#", RUN_DIR.sub("RUN", line))
+    return " ".join(NUMBER.sub("#", RUN_DIR.sub("RUN", line)).split())  # padding follows the numbers
 
 
 def normalised(line: str) -> str:
     return RUN_DIR.sub("RUN", line).rstrip()
+
+
+def same_shape(line: str, printed: str) -> bool:
+    """Whether ``printed`` is the sample ``line``'s line (a dict's keys come in arrival order)."""
+    if line.startswith("  rejected_messages"):
+        return printed.startswith("  rejected_messages")
+    return shape(printed) == shape(line)
 
 
 def check_sample(sample: list[str], output: list[str]) -> None:
@@ -53,8 +60,7 @@ def check_sample(sample: list[str], output: list[str]) -> None:
     for line in sample:
         if line.strip() == "...":
             continue
-        want = shape(line)
-        while position < len(output) and shape(output[position]) != want:
+        while position < len(output) and not same_shape(line, output[position]):
             position += 1
         assert position < len(output), f"README line not printed by make demo (in this order): {line!r}"
         if line.startswith(EXACT):
