@@ -8,68 +8,51 @@ the Makefile installs each only for the targets that need it.
 
 from __future__ import annotations
 
-import importlib.metadata as metadata
 import re
 
 import pytest
-from packaging.requirements import Requirement
+from requirements_levels import level_problems, pinned
 
 from gnc_testkit import REPO  # noqa: E402
 
 BENCH_ONLY = {"cvxpy", "do-mpc", "casadi"}
 NOT_AT_RUNTIME = BENCH_ONLY | {"dask", "distributed", "hypothesis", "ruff"}
-ALWAYS_THERE = {"pip", "setuptools"}  # the venv's own
-
-
-def _norm(name: str) -> str:
-    return re.sub(r"[-_.]+", "-", name).lower()
-
-
-def _pinned(name: str) -> dict[str, str]:
-    out = {}
-    for line in (REPO / name).read_text().splitlines():
-        line = line.split("#", 1)[0].strip()
-        if "==" in line:
-            dist, version = line.split("==")
-            out[_norm(dist)] = version.strip()
-    return out
-
-
-def _requires(dist: str) -> set[str]:
-    found = metadata.distribution(dist)
-    names = set()
-    for text in found.requires or []:
-        req = Requirement(text)
-        if req.marker is None or req.marker.evaluate({"extra": ""}):
-            names.add(_norm(req.name))
-    return names
 
 
 def test_the_runtime_requirements_hold_no_benchmark_or_test_extras():
-    runtime = _pinned("requirements.txt")
+    runtime = pinned("requirements.txt")
     assert not NOT_AT_RUNTIME & set(runtime), sorted(NOT_AT_RUNTIME & set(runtime))
-    assert set(_pinned("requirements-bench.txt")) >= BENCH_ONLY
-    assert {"dask", "distributed", "hypothesis", "ruff"} <= set(_pinned("requirements-dev.txt"))
+    assert set(pinned("requirements-bench.txt")) >= BENCH_ONLY
+    assert {"dask", "distributed", "hypothesis", "ruff"} <= set(pinned("requirements-dev.txt"))
     assert (REPO / "requirements-dev.txt").read_text().count("-r requirements.txt") == 1
     assert (REPO / "requirements-bench.txt").read_text().count("-r requirements-dev.txt") == 1
 
 
-@pytest.mark.parametrize("files", [("requirements.txt",), ("requirements.txt", "requirements-dev.txt"),
-                                   ("requirements.txt", "requirements-dev.txt", "requirements-bench.txt")])
-def test_each_level_is_closed_under_its_dependencies(files):
-    """What a level pins needs nothing outside it and the levels below (as installed here)."""
-    pinned: dict[str, str] = {}
-    for name in files:
-        overlap = set(pinned) & set(_pinned(name))
-        assert not overlap, f"{name} pins again {sorted(overlap)}"
-        pinned.update(_pinned(name))
-    missing = {}
-    for dist in pinned:
-        installed = metadata.version(dist)
-        assert installed == pinned[dist], f"{dist}: pinned {pinned[dist]}, installed {installed}"
-        for need in _requires(dist) - set(pinned) - ALWAYS_THERE:
-            missing.setdefault(need, dist)
-    assert not missing, f"{files[-1]}: needed but not pinned at this level or below: {missing}"
+@pytest.mark.parametrize("files", [("requirements.txt",), ("requirements.txt", "requirements-dev.txt")])
+def test_each_level_make_test_installs_is_closed_under_its_dependencies(files):
+    """What a level pins needs nothing outside it and the levels below (as installed here).
+
+    The bench level is installed by `make bench` only, which checks it with the same rule
+    before it runs a benchmark (bench/run_all.py).
+    """
+    assert level_problems(files) == []
+
+
+def test_a_level_that_needs_an_unpinned_distribution_is_reported(tmp_path, monkeypatch):
+    """The rule can fail: a level pinning rosbags without its dependencies is not closed."""
+    import requirements_levels
+
+    (tmp_path / "r.txt").write_text("rosbags==" + pinned("requirements.txt")["rosbags"] + "\n")
+    monkeypatch.setattr(requirements_levels, "REPO", tmp_path)
+    problems = level_problems(("r.txt",))
+    assert problems and "needed but not pinned" in problems[-1]
+    (tmp_path / "r.txt").write_text("no-such-distribution-here==1.0\n")
+    assert level_problems(("r.txt",)) == ["no-such-distribution-here: pinned 1.0, not installed"]
+
+
+def test_make_bench_checks_the_bench_level_before_it_runs():
+    text = (REPO / "bench" / "run_all.py").read_text()
+    assert "level_problems(LEVELS)" in text
 
 
 def test_the_makefile_installs_each_level_only_for_its_targets():
