@@ -1,6 +1,8 @@
 """A valid island of many vertices (issue 18: 150,000 inside the 200,000 limit did not plan in
 300 s): exact hull distances through ``ObstacleIndex`` (boundary chains in an STRtree) against
-the whole-polygon distance it replaced, and planning's CPU time or its refusal.
+the whole-polygon distance it replaced, and planning's CPU time or its refusal (a land over
+``planning_simplify_above_vertices`` is planned on its conservative outline: its vertex count
+is printed).
 
     .venv/bin/python bench/large_island.py [vertices ...]     (default 5000 20000 150000)
 
@@ -74,6 +76,11 @@ def main(counts: list[int]) -> None:
             whole = shapely.distance(harbour.land, hulls)
             whole_s = time.process_time() - t
             assert np.array_equal(chained, whole)
+            defaults = node_defaults("guidance")
+            outline = harbour.for_planning(float(defaults["planning_simplify_m"]),
+                                           int(defaults["planning_simplify_above_vertices"]))
+            planned_on = ("as loaded" if outline is harbour else
+                          f"on its outline of {shapely.get_num_coordinates(outline.land)} vertices")
             t = time.process_time()
             try:
                 mission = build_mission({**node_defaults("guidance"), "scenario": str(scenario)}, "bench")
@@ -83,7 +90,7 @@ def main(counts: list[int]) -> None:
             plan_s = time.process_time() - t
             print(f"{n:7d} vertices: 300 hull distances {chained_s * 1e3:7.1f} ms CPU (whole polygon "
                   f"{whole_s * 1e3:7.1f} ms, x{whole_s / max(chained_s, 1e-9):.1f}); load + plan "
-                  f"{plan_s:5.1f} s CPU: {verdict}", flush=True)
+                  f"{plan_s:5.1f} s CPU: {verdict}, {planned_on}", flush=True)
 
 
 if __name__ == "__main__":

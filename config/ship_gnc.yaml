@@ -154,6 +154,16 @@ mpc:
                                      # once they have come (lockstep) | latest: take what is there
       corridor_max_age_s: 30.0       # a corridor or speed limit older than the state by more (sim s)
                                      # is stale: counted, and the step falls back (see mpc_step)
+      # a corridor is the ship's (ship_mpc/corridor_check.py) while no hull corner stands further
+      # outside it than corridor_hull_tolerance_m + corridor_hull_tolerance_beams x beam (m); else
+      # it is refused (corridor_off_hull). Estimate (docs/safety.md): guidance builds the corridor
+      # around the hull of the same step, so a real one holds it; bench/corridor_tolerance.py
+      # measured the worst corner outside at <= 0 m in calm, noisy and rough runs. Headroom for
+      # a soft step: margin_max_m (8 m, the depth the rows hold corners in) + 2 m of measurement
+      # noise (4 sigma of 0.5 m) = 10 m, plus one beam for the corner swing of a 5 deg heading
+      # error over half a hull (0.087 x 90 m = 8 m on the ferry, < its 28 m beam)
+      corridor_hull_tolerance_m: 10.0
+      corridor_hull_tolerance_beams: 1.0
     increment_observer:              # the velocity form's increments dx, filtered with the model
       pose_gain: 0.1                 # (ship_mpc/increment_observer.py): 1 = measured increments (thesis);
       velocity_gain: 0.1             # lower rejects measurement noise (bench/safe_control.py: 0.1 docks
@@ -201,6 +211,8 @@ guidance:
   ros__parameters:
     use_sim_time: true
     scenario: south_harbour          # a name in config/scenarios or a path to a scenario YAML
+    map_sha256: ""                   # the map's digest (HarbourMap.digest) as the run checked it: guidance refuses
+                                     # to start on a map that differs (ship-gnc run and the launch set it; "": unchecked)
     map_frame: map
     diagnostics_period_s: 1.0
     log_throttle_s: 5.0
@@ -219,6 +231,10 @@ guidance:
                                      # (steps of half a ship length) for entry points needing no turn
     turning_candidates: 4            # open-water turning points tried when no direct route fits the hull
     planning_time_budget_s: 5.0      # route planning refuses (naming this) when it takes longer (CPU s of the planner)
+    planning_simplify_above_vertices: 20000  # land of more vertices is planned on a conservative outline:
+    planning_simplify_m: 1.0         # Douglas-Peucker at this tolerance, grown by it (contains the land, grows
+                                     # it by 2-3x this; at most a quarter of the smaller margin). The judge and
+                                     # guidance keep the land as loaded (docs/safety.md, a large valid island)
     thin_waypoints: true
     thin_keep_clearance_share: 0.75  # a thinned leg keeps this share of the skipped path's hull clearance
     thin_clearance_cap_m: 40.0       # ... up to safety margin + this (open water corners may be cut)

@@ -9,6 +9,7 @@ the trajectory, hull outlines and waypoints (Fig. 4.8), states and references ov
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from shapely.geometry import LineString
 from ship_gnc_bag.bag_read import BagScan, read_bag
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.run_files import ROLES
 from ship_gnc_common.safe_yaml import load_yaml_file
 from ship_gnc_model.hull import hull_polygon
 
@@ -136,7 +138,10 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
             if marker.ns in ("land", "quay") and len(marker.points) >= 2:
                 boundaries.append(LineString([(p.x, p.y) for p in marker.points]))
     series["boundaries"] = boundaries
-    harbour = _run_map(info)
+    harbour, refused = _run_map(info, bag_run_files(data[RUN_FILES_TOPIC], scan.attachments))
+    if refused is not None:  # the run's own map refused by the checked loader: no other land stands in for it
+        print(f"report: {refused}; no hull clearance", file=sys.stderr)
+        boundaries = []
     if (harbour is not None or boundaries) and truth and info.get("length_m") and info.get("beam_m"):
         hulls = np.array([hull_polygon(x, y, a, info["length_m"], info["beam_m"]) for (x, y), a in zip(xy, yaw)],
                          dtype=object)
@@ -144,7 +149,7 @@ def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report,
             from ship_guidance.hull_sweep import ObstacleIndex
 
             rep.min_hull_clearance_m = float(ObstacleIndex(harbour).distances(hulls).min())
-        else:  # a bag without its run's scenario: the land and quay markers guidance published
+        else:  # an old bag without its run's files or scenario: the land and quay markers guidance published
             rep.min_hull_clearance_m = float(min(shapely.distance(hulls, shapely.union_all(boundaries))))
         if rep.min_hull_clearance_m <= 0.0:
             rep.docked = False  # docked means docked with no contact on the way
@@ -273,19 +278,40 @@ def _run_info(bag: str | Path) -> dict:
     return {}
 
 
-def _run_map(info: dict):
-    """The run's map (``ship_guidance.scenario.load_scenario(info['scenario_file']).harbour``,
-    the one loader the planner, guidance and the judge use), or None when the run information
-    names no scenario file that still loads."""
-    path = info.get("scenario_file")
-    if not isinstance(path, str) or not Path(path).is_file():
-        return None
-    from ship_guidance.scenario import load_scenario
+def bag_run_files(messages: list, attachments: dict[str, bytes]) -> list:
+    """The run's files as the bag carries them: the last ``guidance/run_files`` message, else the
+    recorder's attachments; [] when there are none or the text is damaged."""
+    from ship_gnc_common.run_files import RunFile, parse_run_files
 
     try:
-        return load_scenario(path).harbour
+        if messages:
+            return parse_run_files(messages[-1][1].data, RUN_FILES_TOPIC)
+        return [RunFile(name.split("/", 1)[0], name.split("/", 1)[1], data.decode())
+                for name, data in attachments.items() if "/" in name and name.split("/", 1)[0] in ROLES]
+    except (ConfigError, UnicodeDecodeError, ValueError):
+        return []
+
+
+def _run_map(info: dict, files: list) -> tuple[object | None, str | None]:
+    """(the run's map, None) through the one checked loader the planner, guidance and the
+    judge use (``ship_guidance.scenario``): from the scenario and map the bag carries (the text
+    the run's guidance loaded), else from the run information's scenario file; (None, why)
+    when the bag's map is refused by that loader; (None, None) when there is neither."""
+    from ship_guidance.scenario import load_run_files_scenario, load_scenario
+
+    roles = {f.role for f in files}
+    if {"scenario", "map"} <= roles:
+        try:
+            return load_run_files_scenario(files).harbour, None
+        except ConfigError as exc:
+            return None, f"the run's map in the bag is refused: {exc}"
+    path = info.get("scenario_file")
+    if not isinstance(path, str) or not Path(path).is_file():
+        return None, None
+    try:
+        return load_scenario(path).harbour, None
     except (ConfigError, OSError):
-        return None
+        return None, None
 
 
 def _checked_info(info: dict) -> dict:

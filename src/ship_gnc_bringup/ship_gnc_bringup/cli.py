@@ -269,8 +269,11 @@ class _GraphRun:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         # latched: never misses the change
-        self.mission_states = graph.probe.record("/guidance/mission_state", DiagnosticArray, latched)
-        self.diags = diags = graph.probe.record("/diagnostics", DiagnosticArray)
+        # every publisher these subscriptions ever match is counted (a foreign one gone before a scan)
+        self.mission_states = graph.probe.record("/guidance/mission_state", DiagnosticArray, latched,
+                                                 on_matched=monitor.matched("/guidance/mission_state"))
+        self.diags = diags = graph.probe.record("/diagnostics", DiagnosticArray,
+                                                on_matched=monitor.matched("/diagnostics"))
         # No node before one discovery round on the domain has completed: a node makes its
         # endpoints as it starts, and a graph already on the domain that sees them stops
         # too (a foreign /clock).  Under load the nodes started at once were up (the plant
@@ -313,7 +316,8 @@ class _GraphRun:
         # has not matched guidance (Fast DDS may lose a discovery announcement and find
         # the peer seconds later), and a fast lockstep run would pass docked unseen.
         graph.wait_until(lambda: bool(self.mission_states.messages), 60.0, "guidance's first mission state")
-        self.truth = graph.probe.record("/ship/ground_truth", Odometry)
+        self.truth = graph.probe.record("/ship/ground_truth", Odometry,
+                                        on_matched=self.monitor.matched("/ship/ground_truth"))
         graph.wait_until(lambda: bool(self.truth.messages), 60.0, "the first step")
         self.connected = time.monotonic()
         monitor.arm()
@@ -330,6 +334,11 @@ class _GraphRun:
         state = {"last_print": 0.0, "judged": 0, "missions": 0}
 
         def progress() -> bool:
+            if len(mission_states.messages) > state["missions"]:
+                # a mission state is judged only after a scan of the publishers: a foreign one is
+                # interference before it can end anything (issue 18: a latched "docked")
+                self.monitor.scan_now()
+                self.monitor.check()
             # in sim-time order, not arrival order (run_end.py): every mission state and
             # EVERY ground truth received, not only the latest one, goes to the hull judge
             for array in mission_states.messages[state["missions"]:]:
@@ -367,9 +376,9 @@ class _GraphRun:
 
         graph.wait_until(progress, args.wall_timeout, "docking, a collision or the scenario's time limit")
         # a foreign publisher on the graph's topics ends the run as interference before any
-        # other outcome is taken: one more scan of the publishers, now
-        self.monitor.scan_now()
-        self.monitor.check()
+        # other outcome is taken: scans until none is pending confirmation (a likely suspect, or
+        # a publisher matched and gone that no scan listed)
+        self.monitor.settle(graph.probe.spin_once)
         self.outcome, self.code = run_end.outcome()
         self.run_wall = time.monotonic() - self.connected
 

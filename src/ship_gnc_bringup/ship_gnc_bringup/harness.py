@@ -475,7 +475,8 @@ class Probe:
         self.executor.add_node(self.node)
         self.received = 0  # messages taken by this probe's recordings
 
-    def record(self, topic: str, msg_type: type, qos: Any = None) -> Recorder:
+    def record(self, topic: str, msg_type: type, qos: Any = None,
+               on_matched: Callable[[int], None] | None = None) -> Recorder:
         """Subscribe to ``topic`` and keep every message (reliable, keep-all by default).
 
         Keep-all: the middleware's own threads take and acknowledge what arrives while this
@@ -491,7 +492,12 @@ class Probe:
         def take(msg: Any) -> None:
             recorder(msg)
             self.received += 1
-        self.node.create_subscription(msg_type, topic, take, qos)
+        events = None
+        if on_matched is not None:  # every publisher ever matched, even one gone before a scan saw it
+            from rclpy.event_handler import SubscriptionEventCallbacks
+
+            events = SubscriptionEventCallbacks(matched=lambda info: on_matched(int(info.total_count)))
+        self.node.create_subscription(msg_type, topic, take, qos, event_callbacks=events)
         return recorder
 
     def spin_once(self, timeout_s: float) -> None:

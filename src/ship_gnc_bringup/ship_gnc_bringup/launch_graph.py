@@ -247,7 +247,8 @@ def launch_plan(scenario: str, clock_mode: str = "lockstep", real_time_factor: f
     vessel = cached_vessel(mission.scenario.vessel)
     abort_hold_s = safety_settings(merged["guidance"], str(mission.scenario.source), mission.scenario).abort_hold_s
     step_s = float(merged["plant"]["step_period_s"])
-    supervisor = {"scenario": str(stack.scenario_file), "time_limit_s": float(mission.time_limit_s),
+    supervisor = {"scenario": str(stack.scenario_file), "map_sha256": mission.scenario.harbour.digest,
+                  "time_limit_s": float(mission.time_limit_s),
                   "abort_hold_s": float(abort_hold_s), "length_m": float(vessel.length_m),
                   "beam_m": float(vessel.beam_m), "nodes": ",".join(names),
                   "step_wall_s": step_s / float(real_time_factor) if realtime else 0.0,

@@ -62,14 +62,17 @@ class MissionSupervisor(Node):
         super().__init__("supervisor")
         p = {name: self.declare_parameter(name, default).value for name, default in (
             ("scenario", ""), ("time_limit_s", 0.0), ("abort_hold_s", 0.0), ("length_m", 0.0), ("beam_m", 0.0),
-            ("nodes", ""), ("step_wall_s", 0.0), ("run_info", ""), ("recorder", True))}
+            ("nodes", ""), ("step_wall_s", 0.0), ("run_info", ""), ("recorder", True), ("map_sha256", ""))}
         source = f"parameters of node '{self.get_fully_qualified_name()}'"
         for name in ("time_limit_s", "abort_hold_s", "length_m", "beam_m"):
             if not float(p[name]) > 0.0:
                 raise ConfigError(source, name, "must be > 0 (docking.launch.py sets it)")
+        from ship_guidance.mission import check_map_digest
         from ship_guidance.scenario import load_scenario
 
-        harbour = load_scenario(str(p["scenario"])).harbour
+        loaded = load_scenario(str(p["scenario"]))
+        check_map_digest(loaded, str(p["map_sha256"]))  # the judge's land is the one guidance plans on
+        harbour = loaded.harbour
         self.run_end = RunEnd(HullJudge.for_map(harbour, float(p["length_m"]), float(p["beam_m"])),
                               float(p["time_limit_s"]), float(p["abort_hold_s"]))
         self.labels = [n for n in str(p["nodes"]).split(",") if n]

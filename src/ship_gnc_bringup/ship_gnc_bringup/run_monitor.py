@@ -12,6 +12,11 @@ What ``ship-gnc run`` checks on every wait (``Graph.watch``):
 * **interference**: a publisher on one of the graph's topics that is not one of its own
   nodes, or one of its node names with two publishers on one topic (a second graph on the
   same ROS domain), including a second ``/clock``.
+  The topics the run judges from (``/guidance/mission_state``, ``/ship/ground_truth``,
+  ``/diagnostics``) also count every publisher their subscriptions ever matched (the
+  middleware's matched event): a publisher that came, delivered and left between two scans
+  (a foreign latched "docked", issue 18) is still one more than the scans ever saw, and is
+  named (:func:`unseen_publishers`).
 
 The first fault raises :class:`RunStopped` carrying the outcome (from ``outcome.py``'s table)
 and its exit code.  The decisions live in small functions of plain data (ages, states,
@@ -204,6 +209,19 @@ class InterferenceWatch:
         return suspects[min(confirmed)[1]].reason
 
 
+def unseen_publishers(matched_total: Mapping[str, int], seen: Mapping[str, set]) -> dict[str, int]:
+    """Per topic, how many publishers a subscription of the run matched (``matched_total``: the
+    middleware's cumulative count) beyond every publisher a scan ever listed on that topic
+    (``seen``: GIDs, the graph's own and suspects alike): publishers no scan saw, come and gone
+    in between.  Only topics with such publishers."""
+    out = {}
+    for topic, total in matched_total.items():
+        extra = int(total) - len(seen.get(topic, ()))
+        if extra > 0:
+            out[topic] = extra
+    return out
+
+
 def recorder_failure_reason(output: str, code: int) -> str:
     """Why a recorder that exited with its own code failed: its last ``recorder failed:`` line
     (it prints one before exiting), else the exit code."""
@@ -287,6 +305,9 @@ class RunMonitor:
         self.topics = known_topics()
         self.stale_since: dict[str, float] = {}
         self.received = 0
+        self.matched_total: dict[str, int] = {}  # topic -> publishers its subscription ever matched
+        self.seen_gids: dict[str, set] = {}  # topic -> every publisher GID a scan listed on it
+        self.unseen_since: dict[str, float] = {}
         self.heartbeat_probe = heartbeat_probe or Probe(graph.domain_id, name="run_monitor")
         self.heartbeat_probe.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diagnostics,
                                                       QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
@@ -377,11 +398,38 @@ class RunMonitor:
             reason = self.interference.update(self._suspicious(), now)
             if reason is not None:
                 return RunStopped(f"{INTERFERENCE}: {reason} (ROS_DOMAIN_ID {self.graph.domain_id})")
+            unseen = unseen_publishers(self.matched_total, self.seen_gids)
+            self.unseen_since = {topic: self.unseen_since.get(topic, now) for topic in unseen}
+            # confirmed like a likely suspect: the graph's own publisher may be matched a moment
+            # before discovery lists it; a foreign one that left is never listed
+            confirm_s = self.interference.confirm_s
+            for topic in sorted(t for t, since in self.unseen_since.items() if now - since >= confirm_s):
+                return RunStopped(f"{INTERFERENCE}: {topic} had {unseen[topic]} publisher(s) that no scan of this "
+                                  "graph's publishers listed (matched this run's subscription, then gone: not "
+                                  f"one of this graph's) (ROS_DOMAIN_ID {self.graph.domain_id})")
         return None
 
     def scan_now(self) -> None:
         """Make the next check scan the graph's publishers (not one scan period later)."""
         self._next_scan = -math.inf
+
+    def matched(self, topic: str) -> Callable[[int], None]:
+        """The matched-event hook for a subscription of the run on ``topic`` (``Probe.record``)."""
+        def note(total: int) -> None:
+            self.matched_total[topic] = max(self.matched_total.get(topic, 0), total)
+        return note
+
+    def settle(self, spin: Callable[[float], None], timeout_s: float = INTERFERENCE_CONFIRM_S + 0.5) -> None:
+        """Before the outcome is taken: scan until no publisher is pending confirmation (a
+        likely suspect, or a matched publisher no scan has listed yet), raising
+        :class:`RunStopped` for interference found meanwhile; ``spin`` handles what arrived."""
+        deadline = self.clock() + timeout_s
+        while True:
+            self.scan_now()
+            self.check()
+            if not (self.interference.first_seen_s or self.unseen_since) or self.clock() >= deadline:
+                return
+            spin(0.05)
 
     def _froze(self, label: str, now: float) -> RunStopped:
         age = now - self.last_beat[label] if label in self.last_beat else math.nan
@@ -418,6 +466,8 @@ class RunMonitor:
                                                     if _qualified(i) != f"/{node.get_name()}"):
                 continue  # not one of this graph's topics (the watcher's own subscriptions aside)
             publishers[topic] = [Endpoint(_qualified(i), tuple(i.endpoint_gid)) for i in pubs]
+        for topic, endpoints in publishers.items():
+            self.seen_gids.setdefault(topic, set()).update(e.gid for e in endpoints)
         return suspicious_publishers(publishers, own, pids)
 
 

@@ -17,10 +17,12 @@ pytestmark = pytest.mark.graph  # node processes on a leased domain (not in `mak
 PARAMS = [CONFIG / "ship_gnc.yaml"]
 
 
-@pytest.mark.parametrize("stamp", ["zero", "now"])
+@pytest.mark.parametrize("stamp", ["zero", "now", "zero_then_gone"])
 def test_a_foreign_docked_mission_state_ends_the_run_as_interference(tmp_path, stamp):
     """The attack: a second process publishes a latched "docked" (stamp 0 or the graph's sim
-    time) once the run steps; it ended the run docked, exit 0, 2.7 km from the berth."""
+    time) once the run steps; it ended the run docked, exit 0, 2.7 km from the berth.
+    ``zero_then_gone``: the publisher delivers once and is destroyed at once, so a periodic
+    scan of the publishers may never list it; the run's matched count still names it."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -40,13 +42,20 @@ def test_a_foreign_docked_mission_state_ends_the_run_as_interference(tmp_path, s
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
             publisher = probe.node.create_publisher(DiagnosticArray, "/guidance/mission_state", latched)
             appeared = time.monotonic()
-            while run.exited_at is None and time.monotonic() < appeared + 60.0:
-                msg = DiagnosticArray()
-                if stamp == "now" and clock.messages:
-                    msg.header.stamp = clock.messages[-1].clock
-                msg.status = [DiagnosticStatus(name="guidance: mission", message="docked",
-                                               values=[KeyValue(key="since_s", value="0.0")])]
+            msg = DiagnosticArray()
+            msg.status = [DiagnosticStatus(name="guidance: mission", message="docked",
+                                           values=[KeyValue(key="since_s", value="0.0")])]
+            if stamp == "zero_then_gone":  # one message, delivered to the run's two subscribers, then gone
                 publisher.publish(msg)
+                while publisher.get_subscription_count() < 2 and time.monotonic() < appeared + 30.0:
+                    probe.spin_once(0.01)
+                probe.spin_once(0.1)
+                probe.node.destroy_publisher(publisher)
+            while run.exited_at is None and time.monotonic() < appeared + 60.0:
+                if stamp != "zero_then_gone":
+                    if stamp == "now" and clock.messages:
+                        msg.header.stamp = clock.messages[-1].clock
+                    publisher.publish(msg)
                 probe.spin_once(0.05)
             code = run.wait(60.0)
         finally:
@@ -58,7 +67,8 @@ def test_a_foreign_docked_mission_state_ends_the_run_as_interference(tmp_path, s
     outcome = next((text for _, text in run.lines if text.startswith("outcome:")), "")
     print(f"\nforeign docked ({stamp}): {outcome}")
     assert code == 7, run.output[-3000:]
-    assert outcome.startswith("outcome: interference: /guidance/mission_state has a publisher"), outcome
+    assert outcome.startswith(("outcome: interference: /guidance/mission_state has a publisher",
+                               "outcome: interference: /guidance/mission_state had 1 publisher(s)")), outcome
     assert "Traceback" not in run.output
 
 
@@ -88,3 +98,21 @@ def test_use_sim_time_is_read_only_on_every_node():
             result = future.result().results[0]
             assert not result.successful and "read once at start-up" in result.reason, (name, result.reason)
             assert value() is before, name  # unchanged
+
+
+def test_an_mpc_answering_its_fallback_step_after_step_is_named_by_the_run(tmp_path):
+    """The attack that still gets past every refusal (issue 18, item 4): a scenario whose
+    ``mpc.daqp.iter_limit: 1`` is inside its range (1-10^6), so the check accepts it, yet no
+    QP solves within one iteration and every step answers the fallback (zero thrust).  The
+    run must name the MPC (``node failed``, exit 3) from its fallback streak, not end on its
+    time limit.  The direct run fails at 40 s of sim time: the graph run is short."""
+    from gnc_testkit import scenario_copy, ship_gnc
+
+    scenario = scenario_copy(tmp_path, "south_harbour", "  mpc: {daqp.iter_limit: 1}\n")
+    done = ship_gnc("run", str(scenario), "--out", str(tmp_path / "run"), "--no-report", timeout=300.0)
+    output = done.stdout + done.stderr
+    outcome = next((line for line in done.stdout.splitlines() if line.startswith("outcome:")), "")
+    print(f"\nfallback streak: {outcome}")
+    assert done.returncode == 3, output[-3000:]
+    assert outcome.startswith("outcome: node failed: mpc: answered its fallback"), outcome
+    assert "steps in a row" in outcome and "Traceback" not in output

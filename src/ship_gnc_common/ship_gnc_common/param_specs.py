@@ -313,6 +313,11 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "constraints.match": _s("exact: a state waits for its step's corridor and speed limit; latest: what is there",
                                 "exact", "latest"),
         "constraints.corridor_max_age_s": _pos("s", "a corridor or speed limit older than the state by more is stale"),
+        # bounded well below a corridor about another place: 100 m + 4 beams lets a ferry-sized
+        # hull stand ~210 m outside, still far from the 5 km attack (issue 18) and any real corridor
+        "constraints.corridor_hull_tolerance_m": _nonneg("m", "a hull corner may stand this far outside its "
+                                                         "corridor (+ the beams below) before it is refused", 100.0),
+        "constraints.corridor_hull_tolerance_beams": _nonneg("beams", "... plus this many beams", 4.0),
         "increment_observer.pose_gain": _f("-", "observer gain of the pose increments d_eta (1: measured, the thesis)",
                                            None, 1.0, above=0.0),
         "increment_observer.velocity_gain": _f("-", "observer gain of the velocity increments d_nu (1: measured)",
@@ -337,6 +342,7 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
     },
     "guidance": {
         "scenario": _s("a scenario name in config/scenarios/ or a path to a scenario YAML file"),
+        "map_sha256": _s("the map's digest as the run checked it (HarbourMap.digest); '': not checked"),
         "map_frame": _s("frame of the route, reference and markers (map, ENU)"),
         "diagnostics_period_s": _pos("s", _PERIOD),
         "log_throttle_s": _nonneg("s", _THROTTLE),
@@ -354,6 +360,10 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "entry_extension_ship_lengths": _nonneg("ship lengths", "the berth line is extended this far behind the "
                                                 "approach point for entry points needing no turn"),
         "turning_candidates": _i("open-water turning points tried when no direct route fits the hull", 0, 10_000),
+        "planning_simplify_above_vertices": _i("land of more vertices is planned on its conservative outline",
+                                               0, 10**7, "vertices"),
+        "planning_simplify_m": _nonneg("m", "Douglas-Peucker tolerance of that outline (grown by it: contains the "
+                                            "land); at most a quarter of the smaller margin", 100.0),
         "planning_time_budget_s": _pos("s", "route planning refuses, naming this, when it takes more CPU time "
                                        "of its thread (a loaded machine does not refuse more)"),
         "thin_waypoints": _b("drop waypoints the straight leg past them does not need"),

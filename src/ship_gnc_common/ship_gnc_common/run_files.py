@@ -34,11 +34,17 @@ class RunFile:
         return MEDIA_TYPES[self.role]
 
 
-def read_run_files(scenario_file: str | Path, map_file: str | Path, vessel_file: str | Path) -> list[RunFile]:
-    """The three files as they are on disk now (the ones the mission was just planned from)."""
+def read_run_files(scenario_file: str | Path, map_file: str | Path, vessel_file: str | Path,
+                   map_text: str | None = None) -> list[RunFile]:
+    """The three files (the ones the mission was just planned from): the map as the text the
+    checked loader read (``map_text``, ``HarbourMap.text``: never a second read of a file that
+    may have changed since), the others as they are on disk now."""
     out = []
     for role, path in zip(ROLES, (scenario_file, map_file, vessel_file)):
         path = Path(path)
+        if role == "map" and map_text:
+            out.append(RunFile(role, path.name, map_text))
+            continue
         if path.stat().st_size > MAX_FILE_BYTES:
             raise ConfigError(str(path), "", f"larger than {MAX_FILE_BYTES} bytes: not put into the bag")
         out.append(RunFile(role, path.name, path.read_text()))

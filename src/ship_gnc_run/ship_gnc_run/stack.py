@@ -146,7 +146,8 @@ def stack_parameters(scenario: str | Path, *, realtime: bool = False,
                 **_checked(sc.navigation_overrides, nav_defaults, sc.source, "navigation")}
     mpc_over = {"vessel": sc.vessel, **sc.mpc_overrides,  # the scenario's own mpc section (checked on load)
                 **_checked(extra.get("mpc", {}), mpc_defaults, sc.source, "mpc")}
-    guidance_over = {"scenario": str(scenario_file)}
+    # the map's digest as checked here: guidance refuses a map file changed since (one map)
+    guidance_over = {"scenario": str(scenario_file), "map_sha256": sc.harbour.digest}
     params = StackParameters(scenario_file, mission, {**plant_defaults, **plant_over}, {**nav_defaults, **nav_over},
                              {**mpc_defaults, **mpc_over}, {**guidance_defaults, **guidance_over},
                              plant_over, nav_over, mpc_over, guidance_over)

@@ -360,7 +360,8 @@ class _DirectBag:
         self.transforms: BagTransforms | None = None
         scenario = sim.params.mission.scenario
         # the files as planned from (a merged scenario is a temporary file: read it now)
-        self.run_files = read_run_files(scenario.source, scenario.map_path, resolve_vessel_file(scenario.vessel))
+        self.run_files = read_run_files(scenario.source, scenario.map_path, resolve_vessel_file(scenario.vessel),
+                                        scenario.harbour.text)
         self.writer = BagWriter(directory)
         self._path_msg = None  # the predicted path's message, reused as the MPC node reuses its own
 

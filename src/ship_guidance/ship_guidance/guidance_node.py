@@ -146,7 +146,8 @@ class GuidanceNode(Node):
         """The scenario, map and vessel files the route was planned with, latched: any
         recorder then puts the run's inputs into its bag (``ship-gnc report`` reads them)."""
         scenario = self.mission.scenario
-        files = read_run_files(scenario.source, scenario.map_path, resolve_vessel_file(scenario.vessel))
+        files = read_run_files(scenario.source, scenario.map_path, resolve_vessel_file(scenario.vessel),
+                               scenario.harbour.text)
         self.run_files_pub.publish(String(data=run_files_text(files)))
 
     def _warn_rejections(self) -> None:

@@ -26,9 +26,10 @@ Python's json would read) are refused.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import shapely
@@ -62,6 +63,7 @@ from ship_guidance.map_features import (
 
 SUPPORTED = {"Polygon", "MultiPolygon", "LineString", "MultiLineString", "Point", "MultiPoint"}
 MAP_GRID_M = 1e-3  # map coordinates are snapped to this grid (metres) when a map is loaded
+OUTLINE_QUAD_SEGS = 2  # segments per quarter circle of conservative_outline's buffer
 WGS84_A = 6378137.0  # semi-major axis (m)
 WGS84_E2 = 6.69437999014e-3  # first eccentricity squared
 
@@ -87,6 +89,11 @@ class HarbourMap:
     speed_zones: tuple[tuple[Polygon, float], ...] = ()
     counts: dict[str, int] = field(default_factory=dict)  # features per class (map_features)
     ignored: tuple[str, ...] = ()  # each ignored feature and the rule that ignored it
+    # the exact text the map was built from and the digest of text and classification rules:
+    # every consumer (planner, guidance, the run's judge, the report) builds its map from one
+    # text through this loader, and the digest says it is the same map (docs/safety.md)
+    text: str = ""
+    digest: str = ""
 
     def summary(self) -> str:
         """One line: how many features are land, quay, speed zone and ignored (and which)."""
@@ -109,6 +116,18 @@ class HarbourMap:
     def is_on_land(self, x: float, y: float) -> bool:
         """True when the point lies on land."""
         return bool(self.land.covers(shapely.Point(x, y)))
+
+    def for_planning(self, tolerance_m: float, above_vertices: int) -> HarbourMap:
+        """The map the route planner plans on: this one, or, when its land has more than
+        ``above_vertices`` vertices, the same map with the land replaced by
+        :func:`conservative_outline` (``tolerance_m``): a few hundred vertices instead of
+        150,000, and a superset of the land, so every clearance the planner measures is at most
+        the true one.  The run's judge, the report and guidance's per-step checks keep the map
+        as loaded (the one map object); only the planner's search runs on the outline."""
+        if tolerance_m <= 0.0 or int(shapely.get_num_coordinates(self.land)) <= above_vertices:
+            return self
+        outline = conservative_outline(self.land, tolerance_m)
+        return self if outline is None else replace(self, land=outline)
 
 
 def project_wgs84(lon_deg: float, lat_deg: float, origin: Origin) -> tuple[float, float]:
@@ -138,7 +157,32 @@ def load_map(path: str | Path, land_property: str = "kind",
         raise ConfigError(source, "", "not valid GeoJSON: nested too deeply") from None
     except ValueError as exc:  # NaN/Infinity (below), an integer of thousands of digits
         raise ConfigError(source, "", f"not valid GeoJSON: {exc}") from None
-    return _map_from_json(doc, source, Rules(land_property, tuple(land_values), tuple(ignore)))
+    return _map_from_json(doc, source, Rules(land_property, tuple(land_values), tuple(ignore)), text)
+
+
+def map_from_text(text: str, source: str, land_property: str = "kind",
+                  land_values: tuple[str, ...] = ("land", "obstacle"), ignore: tuple[str, ...] = ()) -> HarbourMap:
+    """A map from its GeoJSON text (e.g. the map a bag carries in ``guidance/run_files``),
+    checked exactly as :func:`load_map` checks a file."""
+    if len(text.encode("utf-8", errors="surrogatepass")) > MAX_MAP_BYTES:
+        raise ConfigError(source, "", f"map is more than the limit of {MAX_MAP_BYTES} bytes")
+    try:
+        doc = json.loads(text, parse_constant=_refuse_constant)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(source, "", f"not valid GeoJSON (JSON error: {exc})") from None
+    except RecursionError:
+        raise ConfigError(source, "", "not valid GeoJSON: nested too deeply") from None
+    except ValueError as exc:
+        raise ConfigError(source, "", f"not valid GeoJSON: {exc}") from None
+    return _map_from_json(doc, source, Rules(land_property, tuple(land_values), tuple(ignore)), text)
+
+
+def map_digest(text: str, rules: Rules) -> str:
+    """sha256 of a map's text and the rules that classified it (the same text under another
+    land rule is another map)."""
+    h = hashlib.sha256(text.encode("utf-8", errors="surrogatepass"))
+    h.update(json.dumps([rules.land_property, list(rules.land_values), list(rules.ignore)]).encode())
+    return h.hexdigest()
 
 
 def _refuse_constant(name: str) -> float:
@@ -164,12 +208,13 @@ def map_from_geojson(doc: object, source: str, land_property: str = "kind",
     ``mapping()``, whose coordinates are tuples): normalised to what JSON holds, then as
     :func:`load_map` (NaN and infinities refused the same way)."""
     try:
-        doc = json.loads(json.dumps(doc), parse_constant=_refuse_constant)
+        text = json.dumps(doc)
+        doc = json.loads(text, parse_constant=_refuse_constant)
     except (TypeError, ValueError) as exc:
         raise ConfigError(source, "", f"not a GeoJSON document: {exc}") from None
     except RecursionError:
         raise ConfigError(source, "", "not valid GeoJSON: nested too deeply") from None
-    return _map_from_json(doc, source, Rules(land_property, tuple(land_values), tuple(ignore)))
+    return _map_from_json(doc, source, Rules(land_property, tuple(land_values), tuple(ignore)), text)
 
 
 def _meta(doc: dict, source: str) -> tuple[str, Origin, tuple[str, ...]]:
@@ -211,8 +256,10 @@ def _derived_origin(doc: dict, source: str) -> Origin:
     return Origin(lat, lon)
 
 
-def _map_from_json(doc: object, source: str, rules: Rules) -> HarbourMap:
-    """Build a :class:`HarbourMap` from a document as ``json`` parses it (lists, not tuples)."""
+def _map_from_json(doc: object, source: str, rules: Rules, text: str) -> HarbourMap:
+    """Build a :class:`HarbourMap` from a document as ``json`` parses it (lists, not tuples)
+    out of ``text``."""
+    scenario_rules = rules
     if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
         raise ConfigError(source, "type", "a map must be a GeoJSON FeatureCollection")
     frame, origin, map_ignore = _meta(doc, source)
@@ -239,7 +286,7 @@ def _map_from_json(doc: object, source: str, rules: Rules) -> HarbourMap:
         validate(Feature, raw_feature, source, where)
         geometry = raw_feature["geometry"]
         gtype = geometry.get("type")
-        if gtype not in SUPPORTED:
+        if not isinstance(gtype, str) or gtype not in SUPPORTED:  # a list or mapping is no type name
             raise ConfigError(source, where,
                               f"unsupported geometry type {gtype!r:.40} (supported: {sorted(SUPPORTED)})")
         validate(GEOMETRIES[gtype], geometry, source, f"{where}.geometry")
@@ -297,7 +344,8 @@ def _map_from_json(doc: object, source: str, rules: Rules) -> HarbourMap:
     land = shapely.union_all(land_parts, grid_size=MAP_GRID_M) if land_parts else MultiPolygon()
     quays = [shapely.set_precision(q, MAP_GRID_M) for q in quays]
     return HarbourMap(land=land, quays=quays, origin=origin, source=source, names=names,
-                      speed_zones=tuple(zones), counts=counts, ignored=tuple(ignored))
+                      speed_zones=tuple(zones), counts=counts, ignored=tuple(ignored), text=text,
+                      digest=map_digest(text, scenario_rules))
 
 
 def _lines(geom: shapely.Geometry) -> list[LineString]:
@@ -361,6 +409,27 @@ def _projected(geometry: dict, origin: Origin, source: str, where: str) -> dict:
         return [walk(child) for child in node]
 
     return {"type": geometry["type"], "coordinates": walk(geometry["coordinates"])}
+
+
+def conservative_outline(land: shapely.Geometry, tolerance_m: float) -> shapely.Geometry | None:
+    """An outline of ``land`` with few vertices that contains it: shapely's ``simplify``
+    (Douglas-Peucker, topology preserved) at ``tolerance_m``, grown by a buffer of about that
+    radius so it covers every point of the original.  The cover is checked, not assumed (GEOS's
+    topology-preserving simplifier may stray a little beyond its tolerance): the radius grows
+    by half, at most twice, until it holds; None when it still does not (the caller keeps the
+    land as it is).  The outline only adds water to the land, so a route planned on it keeps
+    at least its measured clearance from the true land; what it costs is room (2-3 x
+    ``tolerance_m`` per shore, docs/safety.md), never safety."""
+    simplified = shapely.simplify(land, tolerance_m, preserve_topology=True)
+    # a buffer's round joins are chords of OUTLINE_QUAD_SEGS per quarter circle: they stay
+    # cos(pi / (4 segs)) of the radius out, so the radius is divided by that
+    radius = tolerance_m / math.cos(math.pi / (4 * OUTLINE_QUAD_SEGS)) + 2.0 * MAP_GRID_M
+    for _ in range(3):
+        grown = shapely.set_precision(simplified.buffer(radius, quad_segs=OUTLINE_QUAD_SEGS), MAP_GRID_M)
+        if grown.is_valid and grown.covers(land):
+            return grown
+        radius *= 1.5
+    return None
 
 
 def as_polygons(geom: shapely.Geometry) -> list[Polygon]:

@@ -112,6 +112,16 @@ def resolved_berth(scenario: Scenario, planner: PlannerSettings, b: BerthingSett
     return (x, y, yaw)
 
 
+def check_map_digest(scenario: Scenario, expected: str) -> None:
+    """Refuse a map that is not the one the run checked (``map_sha256``, "" = not checked):
+    the judge of ``ship-gnc run`` and the launch's supervisor built their map from the file
+    before this process read it, and a file changed in between would give guidance other land."""
+    if expected and expected != scenario.harbour.digest:
+        raise ConfigError(str(scenario.map_path), "", f"the map is not the one the run checked (sha256 "
+                                                      f"{scenario.harbour.digest[:12]}..., the run's "
+                                                      f"{expected[:12]}...): the file changed since; start again")
+
+
 def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     """Load the scenario named by ``params['scenario']``, apply its ``guidance`` section over
     the parameters (the scenario is the file a user edits for a harbour, so it wins), load
@@ -121,6 +131,7 @@ def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     (the message names the cause and place: start or berth on land, a turn without room, ...).
     """
     scenario = load_scenario(resolve_scenario_file(str(params["scenario"])))
+    check_map_digest(scenario, str(params.get("map_sha256", "") or ""))
     merged = dict(params)
     for name, value in scenario.guidance_overrides.items():
         if name not in params:
@@ -133,15 +144,18 @@ def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     berth = resolved_berth(scenario, planner, settings.berthing)
     if berth != scenario.berth:
         scenario = dataclasses.replace(scenario, berth=berth)
-    check_planner_work(scenario.harbour, scenario.start, scenario.berth, planner.sample_spacing_m,
+    # a land of very many vertices is planned on its conservative outline (a superset of it:
+    # clearances measured there are at most the true ones); the mission keeps the map as loaded
+    outline = scenario.harbour.for_planning(planner.simplify_tolerance_m, planner.simplify_above_vertices)
+    check_planner_work(outline, scenario.start, scenario.berth, planner.sample_spacing_m,
                        planner.frame_padding_m, scenario.source if overridden else source,
                        "scenario.guidance.sample_spacing_m" if overridden else "sample_spacing_m")
     try:
-        route = plan_berthing(scenario.harbour, scenario.start, scenario.berth, planner, settings.berthing,
+        route = plan_berthing(outline, scenario.start, scenario.berth, planner, settings.berthing,
                               scenario.berth_manoeuvre)
     except PlanningError as exc:
         raise ConfigError(scenario.source, "scenario", str(exc)) from None
-    index = ObstacleIndex(scenario.harbour)
+    index = ObstacleIndex(outline)
     reach = 2.0 * settings.speed.narrow_width_beams * vessel.beam_m
 
     def widths(xy, headings):

@@ -120,6 +120,41 @@ def load_scenario(path: str | Path) -> Scenario:
                     berth_side=body.berth.side)
 
 
+def load_run_files_scenario(files: list) -> Scenario:
+    """The scenario of a run's files (``ship_gnc_common.run_files.RunFile``: scenario, map and
+    vessel as a bag carries them) through :func:`load_scenario`, the one checked loader: the
+    files are written to a temporary folder, the scenario's ``map`` (and ``vessel``) pointed at
+    them.  Errors name ``bag: <role>/<file name>`` and the key."""
+    import tempfile
+
+    import yaml
+
+    from ship_gnc_common.safe_yaml import load_yaml_text
+
+    by_role = {f.role: f for f in files}
+    if "scenario" not in by_role or "map" not in by_role:
+        raise ConfigError("bag", "run_files", "no scenario and map among the run's files")
+    shown = {role: f"bag: {role}/{f.name}" for role, f in by_role.items()}
+    doc = load_yaml_text(by_role["scenario"].text, shown["scenario"])
+    if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), dict):
+        raise ConfigError(shown["scenario"], "", "expected one top-level mapping 'scenario'")
+    with tempfile.TemporaryDirectory(prefix="ship_gnc_run_files_") as tmp:
+        folder = Path(tmp)
+        names = {"scenario": folder / "scenario.yaml", "map": folder / "map.geojson", "vessel": folder / "vessel.yaml"}
+        doc["scenario"]["map"] = names["map"].name
+        names["map"].write_text(by_role["map"].text, encoding="utf-8", errors="surrogatepass")
+        if "vessel" in by_role:
+            doc["scenario"]["vessel"] = str(names["vessel"])
+            names["vessel"].write_text(by_role["vessel"].text, encoding="utf-8", errors="surrogatepass")
+        names["scenario"].write_text(yaml.safe_dump(doc, sort_keys=False, allow_unicode=True))
+        try:
+            return load_scenario(names["scenario"])
+        except ConfigError as exc:
+            source = next((shown[role] for role, path in names.items() if exc.source == str(path) and role in shown),
+                          exc.source)
+            raise ConfigError(source, exc.key, exc.problem) from None
+
+
 def _overrides(values: dict, section: str, source: str) -> dict[str, object]:
     """A section of parameter overrides, names flat and dotted (``estimator.enabled``; nested
     mappings are flattened), each a known parameter of ``section`` in config/ship_gnc.yaml

@@ -78,7 +78,22 @@ def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, lengt
         turning_candidates=int(p["turning_candidates"]), planning_time_budget_s=positive("planning_time_budget_s"),
         thin_keep_clearance_share=share("thin_keep_clearance_share"),
         thin_clearance_cap_m=non_negative("thin_clearance_cap_m"),
-        slow_zone_m=non_negative("speed.near_berth_ship_lengths") * length_m)
+        slow_zone_m=non_negative("speed.near_berth_ship_lengths") * length_m,
+        simplify_above_vertices=int(p["planning_simplify_above_vertices"]),
+        simplify_tolerance_m=_simplify_tolerance(checks, source))
+
+
+def _simplify_tolerance(checks: ParamChecks, source: str) -> float:
+    """``planning_simplify_m``: the outline adds 2-3 x this of water to the land (never
+    less clearance from the true land: room, not safety), so it is bounded by a quarter of the
+    smaller margin: a passage the margins fit loses at most that much room per shore."""
+    value = checks.non_negative("planning_simplify_m")
+    bound = 0.25 * min(checks.non_negative("safety_margin_m"), checks.non_negative("berth_margin_m"))
+    if value > bound:
+        raise ConfigError(source, "planning_simplify_m",
+                          f"{value:g} m is more than a quarter of the smaller of safety_margin_m and berth_margin_m "
+                          f"({bound:g} m): the simplified outline grows the land by 2-3 x this")
+    return value
 
 
 def speed_settings(checks: ParamChecks) -> SpeedScheduleSettings:

@@ -95,6 +95,9 @@ class PlannerSettings:
     thin_keep_clearance_share: float = 0.75
     thin_clearance_cap_m: float = 40.0
     slow_zone_m: float = 0.0  # within this of the berth (along the route) the ship is slow: berth margin
+    # land of more vertices than this is planned on its conservative outline (HarbourMap.for_planning)
+    simplify_above_vertices: int = 20_000
+    simplify_tolerance_m: float = 1.0
 
     @property
     def required_clearance_m(self) -> float:

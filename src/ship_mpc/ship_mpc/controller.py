@@ -74,6 +74,10 @@ class MpcSettings:
     obstacle_margin_max_m: float = 0.0  # up to this
     obstacle_steps: int = 0  # predicted steps with obstacle rows (0: the whole horizon)
     hull_points_body: np.ndarray | None = None  # (P, 2) FRD points whose predictions the rows keep inside
+    # a corridor is the ship's while no hull corner stands further outside it than this (m) plus
+    # this many beams (corridor_check.py; constraints.corridor_hull_tolerance_*)
+    corridor_hull_tolerance_m: float = 10.0
+    corridor_hull_tolerance_beams: float = 1.0
     slack_tolerance: float = 1e-9  # a slack above this is a violation to be checked
     increment_gains: tuple[float, float, float] = (1.0, 1.0, 1.0)  # observer of dx (pose, velocity,
     # thrust increments; 1: measured, the thesis): see increment_observer

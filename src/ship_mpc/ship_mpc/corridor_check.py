@@ -7,8 +7,14 @@ row violated, the slack taking them all, the ship steered by a shape that is not
 Such a corridor is refused (``corridor_off_hull``): counted, and the step falls back.
 
 The hull may lean out of its corridor a little while the rows are soft (a slack step, a
-gust): up to :data:`HULL_OUTSIDE_TOLERANCE_M` plus a share of the hull's beam.  Pure numpy-free
-arithmetic on a handful of floats; no rclpy.
+gust): up to ``constraints.corridor_hull_tolerance_m`` plus ``..._beams`` hull beams (ROS
+parameters of the MPC, defaults in config/ship_gnc.yaml: 10 m + 1 beam).  That tolerance is
+an **estimate**: guidance builds each corridor around the hull of the same step, so a real
+corridor holds the hull (bench/corridor_tolerance.py measures the worst corner at <= 0 m
+outside over calm, noisy and rough runs); the headroom is for a soft step: the obstacle rows'
+deepest margin (``margin_max_m``, 8 m) plus 4 sigma of the 0.5 m position noise (2 m) = 10 m,
+and one beam for the corner swing of a 5 degree heading error over half the hull (8 m on the
+180 m ferry, less than its 28 m beam).  Plain arithmetic on a handful of floats; no rclpy.
 """
 
 from __future__ import annotations
@@ -17,11 +23,9 @@ import math
 
 import numpy as np
 
-# metres a hull corner may stand outside its corridor before the corridor is not the ship's:
-# the obstacle rows keep corners 1-8 m inside (constraints.obstacle.margin_*), a soft step
-# may put one a few metres out; a corridor about another place misses the hull by far more
+# the defaults of constraints.corridor_hull_tolerance_m / _beams (config/ship_gnc.yaml), see above
 HULL_OUTSIDE_TOLERANCE_M = 10.0
-BEAM_SHARE = 1.0  # ... plus this many beams (a wide ship's corner swings further per degree)
+BEAM_SHARE = 1.0
 
 
 def hull_outside_m(normals: np.ndarray, offsets: np.ndarray, pose_b: np.ndarray, corners_frd: np.ndarray) -> float:
@@ -39,8 +43,10 @@ def hull_outside_m(normals: np.ndarray, offsets: np.ndarray, pose_b: np.ndarray,
 
 
 def off_hull(normals: np.ndarray, offsets: np.ndarray, pose_b: np.ndarray, corners_frd: np.ndarray,
-             beam_m: float) -> float | None:
-    """The distance outside (m) when the corridor does not hold the hull, else None."""
+             beam_m: float, tolerance_m: float = HULL_OUTSIDE_TOLERANCE_M,
+             tolerance_beams: float = BEAM_SHARE) -> float | None:
+    """The distance outside (m) when the hull stands more than ``tolerance_m`` plus
+    ``tolerance_beams`` beams outside the corridor (it is not the ship's), else None."""
     outside = hull_outside_m(normals, offsets, pose_b, corners_frd)
-    limit = HULL_OUTSIDE_TOLERANCE_M + BEAM_SHARE * beam_m
+    limit = tolerance_m + tolerance_beams * beam_m
     return outside if not outside <= limit else None  # NaN is refused too

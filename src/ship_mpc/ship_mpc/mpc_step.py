@@ -151,7 +151,9 @@ class MpcBlock:
                 return None, "corridor_malformed"
             hull = self.controller.settings.hull_points_body
             if hull is not None and len(hull):  # the corridor must hold this ship, here (corridor_check)
-                outside = off_hull(normals, offsets, inp.nav.state[9:12], hull, 2.0 * float(np.abs(hull[:, 1]).max()))
+                s = self.controller.settings
+                outside = off_hull(normals, offsets, inp.nav.state[9:12], hull, 2.0 * float(np.abs(hull[:, 1]).max()),
+                                   s.corridor_hull_tolerance_m, s.corridor_hull_tolerance_beams)
                 if outside is not None:
                     self.last_off_hull_m = outside
                     return None, "corridor_off_hull"

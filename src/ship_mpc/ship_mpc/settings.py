@@ -165,7 +165,9 @@ def constraint_settings(p: dict[str, ParamValue], vessel: Vessel) -> dict[str, o
                 obstacle_margin_per_mps=float(p["constraints.obstacle.margin_per_mps"]),
                 obstacle_margin_max_m=float(p["constraints.obstacle.margin_max_m"]),
                 obstacle_steps=int(p["constraints.obstacle.horizon_steps"]),
-                hull_points_body=HullShape(vessel.length_m, vessel.beam_m).outline_frd)
+                hull_points_body=HullShape(vessel.length_m, vessel.beam_m).outline_frd,
+                corridor_hull_tolerance_m=float(p["constraints.corridor_hull_tolerance_m"]),
+                corridor_hull_tolerance_beams=float(p["constraints.corridor_hull_tolerance_beams"]))
 
 
 def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:
