@@ -410,3 +410,46 @@ def test_nodes_start_only_once_the_runs_two_probes_have_discovered_each_other():
     assert not _probes_discovered(probe, heartbeat)  # the endpoint, not yet its node's name
     heartbeat.sees = ["harness_probe_1"]
     assert _probes_discovered(probe, heartbeat)
+
+
+def test_unseen_publishers_count_matches_beyond_every_publisher_a_scan_listed():
+    from ship_gnc_bringup.run_monitor import unseen_publishers
+
+    seen = {"/guidance/mission_state": {(1,), (2,)}, "/diagnostics": {(3,)}}
+    assert unseen_publishers({"/guidance/mission_state": 2, "/diagnostics": 1}, seen) == {}
+    assert unseen_publishers({"/guidance/mission_state": 3, "/ship/ground_truth": 1}, seen) == \
+        {"/guidance/mission_state": 1, "/ship/ground_truth": 1}
+
+
+def test_a_publisher_matched_and_gone_between_scans_is_interference_once_confirmed():
+    """The attack the periodic scan missed: a foreign latched "docked" delivered, its publisher
+    gone before any scan listed it.  The run's subscription matched it: one publisher more than
+    every scan saw is interference after the confirmation time, and settle() waits for it."""
+    me = os.getpid()
+    publishers = {"/guidance/mission_state": [info("guidance", me)]}
+    monitor, graph, _, clock = monitor_on([FakeProc("guidance", me)], publishers)
+    note = monitor.matched("/guidance/mission_state")
+    note(1)  # guidance's own publisher
+    monitor.check()  # listed by the scan: nothing unseen
+    note(2)  # the foreign one: matched, delivered, gone (never listed)
+    clock.t += 0.3
+    monitor.scan_now()
+    monitor.check()  # pending: the graph's own publisher may be listed a moment after its match
+
+    def spin(_timeout_s: float) -> None:
+        clock.t += 0.3
+
+    with pytest.raises(RunStopped) as stopped:
+        monitor.settle(spin)
+    assert stopped.value.outcome.startswith(f"{INTERFERENCE}: /guidance/mission_state had 1 publisher(s)")
+    assert stopped.value.exit_code == 7
+
+
+def test_settle_returns_at_once_when_nothing_is_pending():
+    me = os.getpid()
+    publishers = {"/guidance/mission_state": [info("guidance", me)]}
+    monitor, _, _, clock = monitor_on([FakeProc("guidance", me)], publishers)
+    monitor.matched("/guidance/mission_state")(1)
+    spins = []
+    monitor.settle(lambda t: spins.append(t))
+    assert spins == []
