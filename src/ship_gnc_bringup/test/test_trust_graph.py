@@ -48,9 +48,8 @@ def test_a_foreign_docked_mission_state_ends_the_run_as_interference(tmp_path, s
             if stamp == "zero_then_gone":  # one message, delivered to the run's two subscribers, then gone
                 publisher.publish(msg)
                 while publisher.get_subscription_count() < 2 and time.monotonic() < appeared + 30.0:
-                    probe.spin_once(0.01)
-                probe.spin_once(0.1)
-                probe.node.destroy_publisher(publisher)
+                    probe.spin_once(0.005)
+                probe.node.destroy_publisher(publisher)  # at once: a scan may never list it
             while run.exited_at is None and time.monotonic() < appeared + 60.0:
                 if stamp != "zero_then_gone":
                     if stamp == "now" and clock.messages:
