@@ -83,6 +83,41 @@ def test_generated_corridors_are_refused_exactly_when_they_miss_the_hull(ferry, 
         assert answer.rejected == "corridor_off_hull", (distance, half)
 
 
+def test_the_corridor_tolerance_is_the_mpc_parameter_with_its_config_default(ferry):
+    """constraints.corridor_hull_tolerance_m / _beams (config defaults 10 m + 1 beam) decide:
+    a corridor that cuts through the hull is refused at 0 m + 0 beams (how far the hull stands
+    out is kept), accepted with a tolerance just above that distance, refused just below it;
+    the parameter's range is refused beyond its ceiling."""
+    from dataclasses import replace
+
+    from ship_gnc_common.stack_config import node_defaults
+
+    defaults = node_defaults("mpc")
+    assert (defaults["constraints.corridor_hull_tolerance_m"], defaults["constraints.corridor_hull_tolerance_beams"]) \
+        == (HULL_OUTSIDE_TOLERANCE_M, 1.0)
+    settings = controller_settings(ferry)
+    assert (settings.corridor_hull_tolerance_m, settings.corridor_hull_tolerance_beams) == (10.0, 1.0)
+    corridor = Stamped(0, np.array([[-300.0, -300.0], [300.0, -300.0], [300.0, 30.0], [-300.0, 30.0]]))
+
+    def answer(tolerance_m: float, beams: float = 0.0):
+        mpc = MpcBlock(MpcController(ferry, replace(settings, corridor_hull_tolerance_m=tolerance_m,
+                                                    corridor_hull_tolerance_beams=beams)), 30 * S, 30 * S)
+        return mpc, mpc.step(MpcInput(nav(0), corridor=corridor), 0)
+
+    mpc, first = answer(0.0)
+    assert first.rejected == "corridor_off_hull"
+    outside = mpc.last_off_hull_m
+    assert 0.0 < outside < 200.0
+    assert answer(outside + 0.5)[1].rejected is None
+    assert answer(outside - 0.5)[1].rejected == "corridor_off_hull"
+    beam = 2.0 * float(np.abs(settings.hull_points_body[:, 1]).max())  # a beam as the block measures it
+    assert answer(0.0, (outside + 0.5) / beam)[1].rejected is None
+    assert answer(0.0, (outside - 0.5) / beam)[1].rejected == "corridor_off_hull"
+    for name, bad in (("constraints.corridor_hull_tolerance_m", 101.0),
+                      ("constraints.corridor_hull_tolerance_beams", -1.0)):
+        assert SPECS["mpc"][name].problem(bad), name
+
+
 def test_a_corridor_or_speed_limit_older_than_the_answered_step_is_refused_not_waited_on(block):
     block.step(MpcInput(nav(5 * TS)), 5 * TS)
     held = Stamped(5 * TS, square(0.0, 0.0, 400.0))
