@@ -21,11 +21,8 @@ setup(
     description="The ship-gnc command, the multi-process harness, the run monitor and the launch file.",
     license="Apache-2.0",
     entry_points={"console_scripts": [
-        "docking_study = ship_gnc_sim.study:main",
         "launch_parameters = ship_gnc_bringup.launch_graph:main",
         "live_view_node = ship_gnc_bringup.live_view:main",
-        "mpc_experiments = ship_gnc_sim.experiments:main",
-        "recorder_node = ship_gnc_bag.recorder_node:main",
         "mission_supervisor = ship_gnc_bringup.mission_supervisor:main",
         "ship-gnc = ship_gnc_bringup.cli:main",
     ]},

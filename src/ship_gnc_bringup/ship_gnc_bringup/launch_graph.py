@@ -34,7 +34,7 @@ CLOCK_MODES = ("realtime", "lockstep")
 SOURCE = "docking.launch.py"
 SUPERVISOR = "supervisor"
 # the graph's nodes: (package, executable, name)
-GRAPH_NODES = (("ship_gnc_bringup", "recorder_node", "recorder"), ("ship_plant", "plant_node", "plant"),
+GRAPH_NODES = (("ship_gnc_bag", "recorder_node", "recorder"), ("ship_plant", "plant_node", "plant"),
                ("ship_guidance", "guidance_node", "guidance"), ("ship_navigation", "navigation_node", "navigation"),
                ("ship_mpc", "mpc_node", "mpc"))
 # simulated-second limits on the age of an input against the node's clock: wall-time budgets in real time

@@ -26,9 +26,6 @@ LAYERS: list[set[str]] = [
     {"ship_gnc_sim"},                                                  # the loop without ROS processes, sweeps
     {"ship_gnc_bringup"},                                              # ship-gnc, harness, monitor, launch
 ]
-# imports inside one layer that are known and to go: the estimator still takes the plant's
-# ShipModel until the vessel model has its own package (issue 20 item 1)
-SAME_LAYER_EXCEPTIONS = {("ship_navigation", "ship_plant")}
 
 SRC = REPO / "src"
 
@@ -141,9 +138,7 @@ def test_every_package_has_a_layer():
 def test_a_package_imports_only_packages_below_it(package):
     wrong = {}
     for target, source in package_imports()[package].items():
-        below = layer_of(target) < layer_of(package)
-        known = layer_of(target) == layer_of(package) and (package, target) in SAME_LAYER_EXCEPTIONS
-        if not (below or known):
+        if not layer_of(target) < layer_of(package):
             wrong[target] = source
     assert not wrong, f"{package} imports packages not below it: {wrong} (docs/architecture.md: one way only)"
 

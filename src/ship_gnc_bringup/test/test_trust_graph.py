@@ -65,7 +65,7 @@ def test_a_foreign_docked_mission_state_ends_the_run_as_interference(tmp_path, s
 def test_use_sim_time_is_read_only_on_every_node():
     from rclpy.parameter_client import AsyncParameterClient
 
-    nodes = [("ship_navigation", "navigation_node", "navigation"), ("ship_gnc_bringup", "recorder_node", "recorder"),
+    nodes = [("ship_navigation", "navigation_node", "navigation"), ("ship_gnc_bag", "recorder_node", "recorder"),
              ("ship_mpc", "mpc_node", "mpc"), ("ship_plant", "plant_node", "plant")]
     with Graph() as graph:
         for package, executable, name in nodes:
