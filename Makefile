@@ -70,9 +70,12 @@ experiments: $(STAMP)
 study: $(STAMP)
 	$(VENV)/lib/ship_gnc_bringup/ship-gnc sweep south_harbour_envelope --out runs/study
 
-# every package's tests (src/<pkg>/test/) and the tools' (tools/test/): pyproject's testpaths
+# every package's tests (src/<pkg>/test/) and the tools' (tools/test/): pyproject's testpaths,
+# one worker per core (pytest-xdist), each test file whole on one worker (its module fixtures
+# run once); TEST_WORKERS=0 runs them in this process
+TEST_WORKERS ?= auto
 test: setup $(VENV)/.dev-installed
-	$(VENV)/bin/pytest -q
+	$(VENV)/bin/pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # the same without the tests marked `graph` (node processes, ship-gnc commands, DDS)
 test-pure: setup $(VENV)/.dev-installed
