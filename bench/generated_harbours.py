@@ -15,6 +15,15 @@ hull judge as the graph; TEAM contract 2), lockstep, calm.  Printed per scenario
 * **plan**: route planning wall time (``Route.planning_time_s``; for a refusal, the time to
   refuse), planned once more outside the run (target < 0.5 s per map).
 
+Then per berth type (the harbour generator's kinds and, with ``--alongside N``, N cases of
+:func:`ship_guidance.quay_generator.generate_alongside`: quay walls, gaps between moored ships,
+quay corners, rivers, with ``--alongside-current-mps`` of current along the channel): docked /
+correctly refused (the refusal has a **witness that no route exists**: the water at least half
+a beam + berth_margin_m from every obstacle, where the hull's centre must stay, does not
+connect start and berth) / wrongly refused (a refusal without such a witness) / contact /
+other (aborted, time limit), the least hull clearance over the whole run, the median time to
+dock and the planning CPU time (the planning thread's, p95 and max).
+
 Targets: 100 % docked safely or refused correctly, refused <= 10 %.  Then South Harbour from
 random starts and headings (issue 8: one start in eight hit land).  ``--false-refusals N``:
 planning only, N seeded scenes per family where a hull-fitting route is shown to exist
@@ -22,8 +31,9 @@ without the planner (src/ship_guidance/test/test_guidance_pure.py's witness: leg
 hull sweeps): one island with a corner beside the straight line from the start to the
 approach point, and a lagoon entered through a gap; each must plan (target 0 false refusals).
 Run: .venv/bin/python bench/generated_harbours.py [--seeds N] [--first K] [--south-harbour-starts M]
-[--false-refusals N] [--current-mps V] [--wind-mps W] [--noise [--no-estimator]]   (``--current-mps``:
-every scenario under a current of V m/s setting toward a direction drawn from its seed; ``--wind-mps``:
+[--alongside N] [--alongside-current-mps V] [--false-refusals N] [--current-mps V] [--wind-mps W]
+[--noise [--no-estimator]]   (``--current-mps``: every scenario under a current of V m/s setting
+toward a direction drawn from its seed; ``--wind-mps``:
 a wind of W m/s from another direction drawn from it; ``--noise``: measurement noise
 with the estimator, or without it with ``--no-estimator``)
 """
@@ -41,6 +51,7 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+import shapely
 import yaml
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
@@ -53,6 +64,7 @@ from ship_guidance.harbour_generator import HullSpec, generate  # noqa: E402
 from ship_guidance.harbour_map import map_from_geojson  # noqa: E402
 from ship_guidance.hull_sweep import ObstacleIndex  # noqa: E402
 from ship_guidance.mission import build_mission  # noqa: E402
+from ship_guidance.quay_generator import generate_alongside  # noqa: E402
 
 HULL = HullSpec()  # the ferry (config/vessels/ropax_ferry.yaml) and the default margins
 
@@ -61,19 +73,42 @@ FINAL_M = 50.0
 GUIDANCE = node_defaults("guidance", Path(__file__).resolve().parent.parent / "config" / "ship_gnc.yaml")
 
 
-def planning_time(scenario_file: Path) -> float:
-    """Wall time (s) the guidance's own planning takes for the scenario (or to refuse it)."""
-    started = time.perf_counter()
+def planning_time(scenario_file: Path) -> tuple[float, float]:
+    """(wall, CPU) time (s) the guidance's own planning takes for the scenario (or to refuse it):
+    the route's own wall time, and the planning thread's CPU time of the whole mission build."""
+    started, cpu = time.perf_counter(), time.thread_time()
     try:
-        return build_mission({**GUIDANCE, "scenario": str(scenario_file)}, "bench").route.planning_time_s
+        wall = build_mission({**GUIDANCE, "scenario": str(scenario_file)}, "bench").route.planning_time_s
     except ConfigError:
-        return time.perf_counter() - started
+        wall = time.perf_counter() - started
+    return wall, time.thread_time() - cpu
+
+
+def no_route_witness(harbour, start: tuple[float, float, float], berth: tuple[float, float, float]) -> str:
+    """Why no route can exist, found without the planner ('' when none is found): the hull's
+    centre stays at least half a beam + berth_margin_m from land and quays on every route (every
+    rule the planner has keeps at least the berth margin), so a route needs start and berth in
+    one connected piece of the water that far from every obstacle."""
+    need = 0.5 * HULL.beam_m + HULL.berth_margin_m
+    parts = [harbour.land, *harbour.quays]
+    blocked = shapely.union_all([g.buffer(need) for g in parts if not g.is_empty])
+    for name, pose in (("start", start), ("berth", berth)):
+        if blocked.contains(shapely.Point(pose[:2])):
+            return f"the {name} lies within {need:.0f} m (half beam + berth margin) of land or a quay"
+    x0, y0, x1, y1 = shapely.MultiPoint([start[:2], berth[:2]]).union(blocked).bounds
+    water = shapely.box(x0 - 1000.0, y0 - 1000.0, x1 + 1000.0, y1 + 1000.0).difference(blocked)
+    for piece in shapely.get_parts(water):
+        if piece.contains(shapely.Point(start[:2])):
+            if piece.contains(shapely.Point(berth[:2])):
+                return ""
+            return f"the water {need:.0f} m clear of every obstacle does not connect start and berth"
+    return ""
 
 
 def metrics(result, berth: tuple[float, float, float], index: ObstacleIndex,
-            hull: HullShape) -> tuple[float, float]:
-    """(least hull clearance while faster than 1 m/s, highest speed within 50 m of the berth),
-    from the ground truth of every step."""
+            hull: HullShape) -> tuple[float, float, float]:
+    """(least hull clearance while faster than 1 m/s, highest speed within 50 m of the berth,
+    least hull clearance over the whole run), from the ground truth of every step."""
     tr = result.trace
     n = min(len(tr.speed_mps), len(tr.truth))
     speed = np.array([math.hypot(u, v) for u, v, _ in tr.speed_mps[:n]])
@@ -85,7 +120,8 @@ def metrics(result, berth: tuple[float, float, float], index: ObstacleIndex,
         underway = float(index.distances(hulls).min())
     near = np.hypot(truth[:, 0] - berth[0], truth[:, 1] - berth[1]) <= FINAL_M
     final = float(speed[near].max()) if near.any() else math.nan
-    return underway, final
+    least = float(index.distances(np.array([hull_at(hull, *p) for p in truth], dtype=object)).min()) if n else math.nan
+    return underway, final, least
 
 
 def disturbances(seed: int, current_mps: float, noise: bool, estimator: bool = True, wind_mps: float = 0.0) -> dict:
@@ -138,30 +174,33 @@ def true_need_share(scenario_file: Path, overrides: dict) -> tuple[float, str]:
     return float(share[worst]), ("surge", "sway", "yaw")[worst]
 
 
-def run_seed(seed: int, tmp: Path, overrides: dict | None = None) -> dict:
-    g = generate(seed)
-    map_file = tmp / f"harbour_{seed}.geojson"
+def run_seed(seed: int, tmp: Path, overrides: dict | None = None, g=None) -> dict:
+    """One case (``g``: a generated harbour, by default ``generate(seed)``), run to its end."""
+    g = g if g is not None else generate(seed)
+    map_file = tmp / f"harbour_{g.kind}_{seed}.geojson"
     map_file.write_text(json.dumps(g.geojson))
-    scenario_file = tmp / f"scenario_{seed}.yaml"
+    scenario_file = tmp / f"scenario_{g.kind}_{seed}.yaml"
     scenario_file.write_text(yaml.safe_dump(g.scenario(map_file.name), sort_keys=False))
-    row = {"seed": seed, "kind": g.kind, "feasible": g.feasible, "plan_s": planning_time(scenario_file)}
+    plan_s, plan_cpu_s = planning_time(scenario_file)
+    row = {"seed": seed, "kind": g.kind, "feasible": g.feasible, "plan_s": plan_s, "plan_cpu_s": plan_cpu_s}
     started = time.perf_counter()
+    harbour = map_from_geojson(g.geojson, str(map_file))
     try:
         result = run_direct(scenario_file, overrides or None)
     except ConfigError as exc:
         text = str(exc)
         row.update(outcome="refused", ok=(not g.feasible) and g.expected_refusal in text, wall_s=0.0,
-                   underway_m=math.nan, final_mps=math.nan, note=text.split(": ", 1)[-1][:110])
+                   underway_m=math.nan, final_mps=math.nan, least_m=math.nan, note=text.split(": ", 1)[-1][:110],
+                   witness=no_route_witness(harbour, g.start, g.berth))
         return row
-    harbour = map_from_geojson(g.geojson, str(map_file))
-    underway, final = metrics(result, g.berth, ObstacleIndex(harbour), HullShape(HULL.length_m, HULL.beam_m))
+    underway, final, least = metrics(result, g.berth, ObstacleIndex(harbour), HullShape(HULL.length_m, HULL.beam_m))
     docked = result.outcome == "docked"
     ok, note = docked and g.feasible, ""
     if result.outcome.startswith("aborted"):  # right when the sea really asks that much at the berth
         share, dof = true_need_share(scenario_file, overrides or {})
         ok = g.feasible and share >= ABORT_JUDGED_SHARE
         note = f"the berth needs {100.0 * share:.0f} % of {dof} (plant model)"
-    row.update(outcome=result.outcome, ok=ok, underway_m=underway, final_mps=final,
+    row.update(outcome=result.outcome, ok=ok, underway_m=underway, final_mps=final, least_m=least,
                sim_s=result.sim_s, wall_s=time.perf_counter() - started,
                dock_s=result.report.get("time_to_dock_s"), note=note)
     return row
@@ -287,6 +326,10 @@ def main() -> None:
     parser.add_argument("--first", type=int, default=0)
     parser.add_argument("--south-harbour-starts", type=int, default=8)
     parser.add_argument("--false-refusals", type=int, default=0, help="scenes per family (planning only)")
+    parser.add_argument("--alongside", type=int, default=0,
+                        help="also this many alongside cases (quay_generator: walls, gaps, corners, rivers)")
+    parser.add_argument("--alongside-current-mps", type=float, default=0.0,
+                        help="alongside cases: the largest current along the quay or channel")
     parser.add_argument("--current-mps", type=float, default=0.0,
                         help="a current of this speed toward a direction drawn per seed (default calm)")
     parser.add_argument("--wind-mps", type=float, default=0.0,
@@ -305,16 +348,54 @@ def main() -> None:
             row = run_seed(seed, Path(tmp), disturbances(seed, args.current_mps, args.noise, not args.no_estimator,
                                                           args.wind_mps))
             rows.append(row)
-            dock = f"{row['dock_s']:.0f} s" if row.get("dock_s") is not None else "-"
-            print(f"{seed:4d} {row['kind']:17} {row['outcome']:10} {'yes' if row['ok'] else 'NO':5} "
-                  f"{row['underway_m']:14.1f} m {row['final_mps']:8.2f} m/s {dock:>9} {row['plan_s'] * 1e3:4.0f} ms "
-                  f"{row['wall_s']:5.1f}s  "
-                  f"{row['note']}", flush=True)
+            print_row(row)
+        for seed in range(args.first, args.first + args.alongside):
+            g, dist = generate_alongside(seed, HULL, None, args.alongside_current_mps)
+            over = disturbances(seed, 0.0, args.noise, not args.no_estimator, args.wind_mps)
+            if dist:
+                over.setdefault("disturbances", {"seed": seed}).update(dist)
+            row = run_seed(seed, Path(tmp), over, g)
+            rows.append(row)
+            print_row(row)
     n = len(rows)
     if n:
         summary(rows)
+        by_type(rows)
     if args.south_harbour_starts:
         south_harbour_starts(args.south_harbour_starts)
+
+
+def print_row(row: dict) -> None:
+    """One case, as it completes."""
+    dock = f"{row['dock_s']:.0f} s" if row.get("dock_s") is not None else "-"
+    note = row["note"] + (f" [witness: {row['witness']}]" if row.get("witness") else "")
+    print(f"{row['seed']:4d} {row['kind']:17} {row['outcome']:10} {'yes' if row['ok'] else 'NO':5} "
+          f"{row['underway_m']:14.1f} m {row['final_mps']:8.2f} m/s {dock:>9} {row['plan_s'] * 1e3:4.0f} ms "
+          f"{row['wall_s']:5.1f}s  {note}", flush=True)
+
+
+def by_type(rows: list[dict]) -> None:
+    """Per berth type: docked / correctly refused (with a witness that no route exists) / wrongly
+    refused (no witness) / contact / other, least hull clearance, time to dock, planning CPU."""
+    kinds: dict[str, list[dict]] = {}
+    for r in rows:
+        kinds.setdefault(r["kind"], []).append(r)
+    kinds["all"] = rows
+    print(f"\n{'berth type':17} {'cases':>5} {'docked':>6} {'refused ok':>10} {'wrongly':>7} {'contact':>7} "
+          f"{'other':>5} {'least m':>7} {'dock med s':>10} {'plan CPU p95':>12} {'max':>6}")
+    for kind, rs in kinds.items():
+        docked = [r for r in rs if r["outcome"] == "docked"]
+        refused = [r for r in rs if r["outcome"] == "refused"]
+        right = sum(bool(r.get("witness")) for r in refused)
+        contact = sum(r["outcome"].startswith("collision") for r in rs)
+        other = len(rs) - len(docked) - len(refused) - contact
+        least = min((r["least_m"] for r in rs if math.isfinite(r.get("least_m", math.nan))), default=math.nan)
+        dock = np.median([r["dock_s"] for r in docked if r.get("dock_s") is not None]) if docked else math.nan
+        cpu = [r["plan_cpu_s"] for r in rs]
+        print(f"{kind:17} {len(rs):5d} {len(docked):6d} {right:10d} {len(refused) - right:7d} {contact:7d} "
+              f"{other:5d} {least:7.1f} {dock:10.0f} {np.percentile(cpu, 95):11.2f}s {max(cpu):5.2f}s")
+    print("refused ok: refused with a witness that no route exists (the water half a beam + berth_margin_m clear of "
+          "every obstacle does not connect start and berth); wrongly: refused without one")
 
 
 def summary(rows: list[dict]) -> None:

@@ -9,6 +9,9 @@ maps (issue 21): generated fjords 20-50 km long with narrows and long banks
 (ship_guidance.quay_generator.generate_fjord), each planned with its alongside berth at the
 head; the planning thread's CPU time p50 / p95 (target p95 <= 2 s) and whether any refused
 (every one is feasible by construction; the budget is raised so that it cannot be the reason).
+Each is planned twice in the same run: as configured (band planning: a coarse route, the fine
+graph in a band around it) and, as the baseline, with the whole map's fine graph
+(band_above_samples 0); the ratio of their CPU times is the speed-up.
 Run: make bench  (or .venv/bin/python bench/route_planning.py [--large N])
 """
 
@@ -57,26 +60,39 @@ def large_maps(count: int) -> None:
     settings = dataclasses.replace(planner_settings(defaults, vessel.beam_m, "bench", vessel.length_m),
                                    planning_time_budget_s=600.0)  # a guard only: never the reason here
     berthing = guidance_settings(defaults, "bench").berthing
+    whole = dataclasses.replace(settings, band_above_samples=0)
     print(f"\nlarge maps: {count} generated fjords each of 20, 35 and 50 km (narrows 2.2-3 turn diameters wide)")
-    print(f"{'length':>7} {'maps':>5} {'refused':>8} {'CPU p50':>8} {'CPU p95':>8} {'CPU max':>8} {'route km':>9}")
+    print(f"{'length':>7} {'maps':>5} {'refused':>8} {'in band':>8} {'CPU p50':>8} {'CPU p95':>8} {'CPU max':>8} "
+          f"{'route km':>9} {'whole p50':>10} {'whole p95':>10} {'ratio p50':>10} {'longer':>7}")
     every = []
     for length in (20_000.0, 35_000.0, 50_000.0):
-        cpu, refused, routes = [], 0, []
+        cpu, base, refused, routes, banded, longer = [], [], 0, [], 0, []
         for seed in range(count):
             g = generate_fjord(seed, length)
             harbour = map_from_geojson(g.geojson, f"fjord {seed}")
-            started = time.thread_time()
-            try:
-                routes.append(plan_berthing(harbour, g.start, g.berth, settings, berthing).length_m / 1e3)
-            except PlanningError as exc:
-                refused += 1
-                print(f"  REFUSED fjord {seed} ({length / 1e3:.0f} km): {exc}")
-            cpu.append(time.thread_time() - started)
+            lengths = []
+            for run, times in ((settings, cpu), (whole, base)):
+                started = time.thread_time()
+                try:
+                    route = plan_berthing(harbour, g.start, g.berth, run, berthing)
+                    lengths.append(route.length_m)
+                    banded += run is settings and route.planned_in == "band"
+                except PlanningError as exc:
+                    refused += run is settings
+                    print(f"  REFUSED fjord {seed} ({length / 1e3:.0f} km, {'band' if run is settings else 'whole'}): "
+                          f"{exc}")
+                times.append(time.thread_time() - started)
+            if len(lengths) == 2:
+                routes.append(lengths[0] / 1e3)
+                longer.append(lengths[0] / lengths[1] - 1.0)
         every += cpu
-        print(f"{length / 1e3:5.0f} km {count:5d} {refused:8d} {np.percentile(cpu, 50):7.2f}s "
-              f"{np.percentile(cpu, 95):7.2f}s {max(cpu):7.2f}s {np.median(routes) if routes else math.nan:9.1f}")
+        print(f"{length / 1e3:5.0f} km {count:5d} {refused:8d} {banded:8d} {np.percentile(cpu, 50):7.2f}s "
+              f"{np.percentile(cpu, 95):7.2f}s {max(cpu):7.2f}s {np.median(routes) if routes else math.nan:9.1f} "
+              f"{np.percentile(base, 50):9.2f}s {np.percentile(base, 95):9.2f}s "
+              f"{np.median(np.array(base) / np.array(cpu)):9.1f}x {100 * max(longer, default=math.nan):6.1f}%")
     print(f"all large maps: CPU p95 {np.percentile(every, 95):.2f} s (target <= 2 s), load average "
-          f"{os.getloadavg()[0]:.1f}")
+          f"{os.getloadavg()[0]:.1f}; whole: the whole map's fine graph (band_above_samples 0) in the same run; "
+          "ratio: whole / band CPU per map; longer: the band route's length over the whole map's, largest")
 
 
 def main() -> None:

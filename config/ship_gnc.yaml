@@ -219,6 +219,12 @@ guidance:
                                      # (steps of half a ship length) for entry points needing no turn
     turning_candidates: 4            # open-water turning points tried when no direct route fits the hull
     planning_time_budget_s: 5.0      # route planning refuses (naming this) when it takes longer (CPU s of the planner)
+    band_above_samples: 8000         # large maps (more boundary samples than this; config/ maps have 2500-7200, a
+                                     # 20 km fjord ~10600): a coarse route first, the fine graph only in a band
+                                     # around it, the whole map when the band holds no route (0: never)
+    band_half_width_m: 1000.0        # the band: the coarse route grown by this on each side (room for the
+                                     # alternatives the search tries: turning points, wide water)
+    band_coarse_spacing_m: 50.0      # boundary sampling of the coarse route (5 x sample_spacing_m)
     thin_waypoints: true
     thin_keep_clearance_share: 0.75  # a thinned leg keeps this share of the skipped path's hull clearance
     thin_clearance_cap_m: 40.0       # ... up to safety margin + this (open water corners may be cut)
@@ -260,6 +266,15 @@ guidance:
       narrow_width_beams: 3.0        # a passage (free width across the route) under this many beams ...
       narrow_mps: 1.0                # ... is sailed at no more than this (PIANC 121 one-way channel: ~2.5-3 beams
                                      # for a slow ship; ship_guidance/passages.py); 0 beams: off
+    passage:                         # passages sized to the ship (ship_guidance/passages.py, docs/berthing.md)
+      min_width_beams: 2.0           # a route through a passage narrower than this (free width across the route,
+                                     # outside the berthing stretch) is re-planned round it, else refused naming
+                                     # it. Estimate: PIANC 121's basic manoeuvring lane for a ship of poor
+                                     # manoeuvrability, 1.8 beams, plus 0.1 beam each side (0: off)
+      clearance_beams_per_mps: 0.12  # at speed v the hull keeps this * beam * v from the nearer side.
+                                     # Estimate: PIANC 121's bank clearance at slow speed (0.5 beam off hard
+                                     # banks, as we read its table) reached at 8 kn (4.1 m/s), the top of its
+                                     # slow class, and zero at rest (0: off)
     berthing:                        # how the route ends (ship_guidance/berthing.py, docs/guidance.md)
       manoeuvre: auto                # auto: alongside where a quay lies abeam, else along the berth line |
                                      # line | alongside; a berth's own manoeuvre overrides it

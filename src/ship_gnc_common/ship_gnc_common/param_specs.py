@@ -356,6 +356,11 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "turning_candidates": _i("open-water turning points tried when no direct route fits the hull", 0, 10_000),
         "planning_time_budget_s": _pos("s", "route planning refuses, naming this, when it takes more CPU time "
                                        "of its thread (a loaded machine does not refuse more)"),
+        "band_above_samples": _i("maps sampled into more boundary points than this plan the fine graph only in a "
+                                 "band around a coarse route, the whole map when the band has none (0: never)",
+                                 0, 1_000_000_000),
+        "band_half_width_m": _pos("m", "the band: the coarse route grown by this on each side"),
+        "band_coarse_spacing_m": _pos("m", "boundary sampling of the coarse route (band planning)"),
         "thin_waypoints": _b("drop waypoints the straight leg past them does not need"),
         "thin_keep_clearance_share": _f("-", "a thinned leg keeps this share of the skipped path's hull clearance",
                                         0.0, 1.0),
@@ -398,6 +403,12 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "speed.narrow_width_beams": _f("beams", "a passage narrower than this (free width across the route) is "
                                        "sailed at speed.narrow_mps (0: off)", 0.0, 20.0),
         "speed.narrow_mps": _pos("m/s", "speed limit in a passage narrower than speed.narrow_width_beams"),
+        "passage.min_width_beams": _f("beams", "a route through a passage narrower than this (free width across "
+                                      "the route, outside the berthing stretch) is re-planned round it, else "
+                                      "refused naming it (0: off)", 0.0, 20.0),
+        "passage.clearance_beams_per_mps": _f("beams per m/s", "at speed v the hull keeps this * beam * v to the "
+                                              "nearer side: the speed limit where a passage is close (0: off)",
+                                              0.0, 10.0),
         "line_up_position_tolerance_m": _pos("m", "entry and approach points are reached only this close"),
         "line_up_yaw_tolerance_deg": _pos("deg", "entry and approach points are reached only this aligned"),
         "tolerance_preset": ParamSpec("str", "", "waypoint switching tolerances: cv1, cv2, cv3 (thesis appendix A) "

@@ -67,11 +67,15 @@ class ObstacleIndex:
         areas = np.atleast_1d(np.asarray(areas, dtype=object))
         if self.tree is None or not len(areas):
             return np.full(len(areas), math.inf)
-        idx, dist = self.tree.query_nearest(areas, return_distance=True, all_matches=False)
         out = np.full(len(areas), math.inf)
-        np.minimum.at(out, idx[0], dist)
-        if self.land is not None:
-            out[shapely.intersects(self.land, areas)] = 0.0  # on (or inside) the land
+        # on (or inside) the land: 0, without the nearest search (a long leg across a bend touches
+        # hundreds of chains, and the search would measure each of them to find the same 0)
+        off = ~shapely.intersects(self.land, areas) if self.land is not None else np.ones(len(areas), dtype=bool)
+        out[~off] = 0.0
+        if off.any():
+            rest = np.nonzero(off)[0]
+            idx, dist = self.tree.query_nearest(areas[rest], return_distance=True, all_matches=False)
+            np.minimum.at(out, rest[idx[0]], dist)
         return out
 
     def nearest(self, area: shapely.Geometry) -> Clearance:

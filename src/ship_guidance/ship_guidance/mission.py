@@ -7,13 +7,15 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.stack_config import ParamValue, coerce, resolve_scenario_file, resolve_vessel_file
 from ship_gnc_model.vessel import Vessel, load_vessel
 from ship_guidance.berthing import BerthingSettings, heading_for_side, heading_into_current, plan_berthing
-from ship_guidance.hull_sweep import ObstacleIndex
-from ship_guidance.passages import free_widths
+from ship_guidance.hull_sweep import ObstacleIndex, describe
+from ship_guidance.passages import Passage, narrowest_passage, side_distances
 from ship_guidance.planner_limits import check_planner_work
 from ship_guidance.scenario import Scenario, load_scenario
 from ship_guidance.settings import GuidanceSettings, guidance_settings, planner_settings
@@ -21,6 +23,7 @@ from ship_guidance.speed_schedule import SpeedSchedule, SpeedZone
 from ship_guidance.switcher import WaypointSwitcher, tolerance_schedule
 from ship_guidance.voronoi_planner import PlannerSettings, PlanningError, Route
 
+PASSAGE_REPLANS = 3  # narrow passages closed, one after another, before the route is refused
 LINE_UP_KINDS = ("entry", "approach", "pre_berth")  # where the ship lines up on the berth line (or abeam of it)
 
 
@@ -112,6 +115,74 @@ def resolved_berth(scenario: Scenario, planner: PlannerSettings, b: BerthingSett
     return (x, y, yaw)
 
 
+def too_narrow(index: ObstacleIndex, route: Route, planner: PlannerSettings, min_width_beams: float) -> Passage | None:
+    """The route's narrowest passage when it is narrower than ``min_width_beams`` beams (outside
+    the berthing stretch: ``slow_zone_m`` from the start and from the berth, and the sideways
+    leg), else None."""
+    if min_width_beams <= 0.0:
+        return None
+    pts = route.points
+    sideways = float(np.sum(np.hypot(*np.diff(pts[:-1], axis=0).T))) if route.lateral else math.inf
+    need = min_width_beams * planner.beam_m
+    narrow = narrowest_passage(index, pts, need, planner.slow_zone_m, sideways_from_m=sideways)
+    return narrow if narrow is not None and narrow.width_m < need - 1e-9 else None
+
+
+def plan_sized_route(scenario: Scenario, planner: PlannerSettings, settings: GuidanceSettings,
+                     index: ObstacleIndex) -> Route:
+    """The route and its berthing manoeuvre, through no passage narrower than
+    ``passage.min_width_beams`` beams: a route through one is re-planned on the map with that
+    passage closed by a line across it (the same planner and checks; the closures only add
+    obstacles), up to ``PASSAGE_REPLANS`` passages; where no route avoids them the first is named
+    in the refusal."""
+    k = settings.passage_min_width_beams
+    try:
+        route = plan_berthing(scenario.harbour, scenario.start, scenario.berth, planner, settings.berthing,
+                              scenario.berth_manoeuvre)
+    except PlanningError as exc:
+        raise PlanningError(f"{exc}{_blocking_passage(scenario, planner, settings, index)}") from None
+    narrow = first = too_narrow(index, route, planner, k)
+    barriers = []
+    while narrow is not None and len(barriers) < PASSAGE_REPLANS:
+        barriers.append(narrow.barrier())
+        closed = dataclasses.replace(scenario.harbour, quays=[*scenario.harbour.quays, *barriers])
+        try:
+            route = plan_berthing(closed, scenario.start, scenario.berth, planner, settings.berthing,
+                                  scenario.berth_manoeuvre)
+        except PlanningError:
+            break  # no route avoids the passages closed so far
+        narrow = too_narrow(index, route, planner, k)  # measured on the map itself
+    if narrow is None:
+        return route
+    narrow = first
+    raise PlanningError(
+        f"the passage at {describe(narrow.xy)} ({narrow.along_m:.0f} m along the route) is {narrow.width_m:.0f} m "
+        f"wide across the route ({narrow.width_m / planner.beam_m:.2f} beams), narrower than guidance "
+        f"passage.min_width_beams {k:g} x beam {planner.beam_m:g} m = {k * planner.beam_m:.0f} m, and no route "
+        "avoids it: widen the passage on the map or lower passage.min_width_beams")
+
+
+def _blocking_passage(scenario: Scenario, planner: PlannerSettings, settings: GuidanceSettings,
+                      index: ObstacleIndex) -> str:
+    """For a refusal: the narrowest passage of the route that plans with the safety margin
+    lowered to the berth margin (a diagnostic only, never sailed), when it is narrower than the
+    route needs (twice the planner's edge clearance, or ``passage.min_width_beams`` beams); else ''."""
+    low = dataclasses.replace(planner, safety_margin_m=min(planner.safety_margin_m, planner.berth_margin_m))
+    try:
+        route = plan_berthing(scenario.harbour, scenario.start, scenario.berth, low, settings.berthing,
+                              scenario.berth_manoeuvre)
+    except PlanningError:
+        return ""
+    need = max(2.0 * planner.required_clearance_m, settings.passage_min_width_beams * planner.beam_m)
+    narrow = too_narrow(index, route, planner, need / planner.beam_m)
+    if narrow is None:
+        return ""
+    return (f"; the passage at {describe(narrow.xy)} ({narrow.along_m:.0f} m along the route found with "
+            f"safety_margin_m lowered to berth_margin_m) is {narrow.width_m:.0f} m wide across the route "
+            f"({narrow.width_m / planner.beam_m:.2f} beams), narrower than the {need:.0f} m a route needs there "
+            "(2 x (half beam + safety_margin_m), and guidance passage.min_width_beams x beam)")
+
+
 def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     """Load the scenario named by ``params['scenario']``, apply its ``guidance`` section over
     the parameters (the scenario is the file a user edits for a harbour, so it wins), load
@@ -136,18 +207,17 @@ def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     check_planner_work(scenario.harbour, scenario.start, scenario.berth, planner.sample_spacing_m,
                        planner.frame_padding_m, scenario.source if overridden else source,
                        "scenario.guidance.sample_spacing_m" if overridden else "sample_spacing_m")
+    index = ObstacleIndex(scenario.harbour)
     try:
-        route = plan_berthing(scenario.harbour, scenario.start, scenario.berth, planner, settings.berthing,
-                              scenario.berth_manoeuvre)
+        route = plan_sized_route(scenario, planner, settings, index)
     except PlanningError as exc:
         raise ConfigError(scenario.source, "scenario", str(exc)) from None
-    index = ObstacleIndex(scenario.harbour)
-    reach = 2.0 * settings.speed.narrow_width_beams * vessel.beam_m
+    reach = 2.0 * max(settings.speed.narrow_width_beams, settings.passage_min_width_beams) * vessel.beam_m
 
-    def widths(xy, headings):
-        return free_widths(index, xy, headings, reach)
+    def sides(xy, headings):
+        return side_distances(index, xy, headings, reach)
 
     schedule = SpeedSchedule(route.points, settings.speed, vessel.length_m, speed_zones(scenario),
-                             settings.lateral_leg if route.lateral else None, widths, vessel.beam_m)
+                             settings.lateral_leg if route.lateral else None, sides, vessel.beam_m)
     limit, warnings = time_limit(scenario, schedule, settings)
     return Mission(scenario, vessel, route, settings, schedule, limit, warnings)

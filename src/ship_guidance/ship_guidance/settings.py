@@ -39,6 +39,7 @@ class GuidanceSettings:
     line_up_yaw_tolerance_rad: float = math.radians(3.0)
     trajectory: TrajectorySettings = TrajectorySettings()  # guidance/reference_path
     berthing: BerthingSettings = BerthingSettings()
+    passage_min_width_beams: float = 2.0  # a route through a narrower passage is re-planned round it or refused
 
     @property
     def lateral_leg(self) -> LateralLeg:
@@ -58,6 +59,8 @@ def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, lengt
         raise ConfigError(source, "connect_neighbours", "must be >= 1")
     if int(p["turning_candidates"]) < 0:
         raise ConfigError(source, "turning_candidates", "must be >= 0")
+    if int(p["band_above_samples"]) < 0:
+        raise ConfigError(source, "band_above_samples", "must be >= 0 (0: never plan in a band)")
     def share(name: str) -> float:
         value = non_negative(name)
         if value > 1.0:
@@ -78,7 +81,9 @@ def planner_settings(p: dict[str, ParamValue], beam_m: float, source: str, lengt
         turning_candidates=int(p["turning_candidates"]), planning_time_budget_s=positive("planning_time_budget_s"),
         thin_keep_clearance_share=share("thin_keep_clearance_share"),
         thin_clearance_cap_m=non_negative("thin_clearance_cap_m"),
-        slow_zone_m=non_negative("speed.near_berth_ship_lengths") * length_m)
+        slow_zone_m=non_negative("speed.near_berth_ship_lengths") * length_m,
+        band_above_samples=int(p["band_above_samples"]), band_half_width_m=positive("band_half_width_m"),
+        band_coarse_spacing_m=positive("band_coarse_spacing_m"))
 
 
 def speed_settings(checks: ParamChecks) -> SpeedScheduleSettings:
@@ -91,7 +96,8 @@ def speed_settings(checks: ParamChecks) -> SpeedScheduleSettings:
         arrival_distance_m=non_negative("speed.arrival_distance_m"),
         deceleration_mps2=positive("speed.deceleration_mps2"), sway_max_mps=positive("speed.sway_max_mps"),
         preview_s=non_negative("speed.preview_s"), grid_m=positive("speed.grid_m"),
-        narrow_width_beams=non_negative("speed.narrow_width_beams"), narrow_mps=positive("speed.narrow_mps"))
+        narrow_width_beams=non_negative("speed.narrow_width_beams"), narrow_mps=positive("speed.narrow_mps"),
+        clearance_beams_per_mps=non_negative("passage.clearance_beams_per_mps"))
     if not out.arrival_mps <= out.final_mps <= out.near_berth_mps:
         raise ConfigError(checks.source, "speed.arrival_mps",
                           "needs arrival_mps <= final_mps <= near_berth_mps (the approach slows down)")
@@ -156,6 +162,7 @@ def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings
                                 line_up_position_tolerance_m=checks.positive("line_up_position_tolerance_m"),
                                 line_up_yaw_tolerance_rad=math.radians(checks.positive("line_up_yaw_tolerance_deg")),
                                 berthing=berthing_settings(checks),
+                                passage_min_width_beams=checks.non_negative("passage.min_width_beams"),
                                 reference_mode=str(p["reference_mode"]), lookahead_m=float(p["lookahead_m"]),
                                 diagnostics_period_s=float(p["diagnostics_period_s"]),
                                 log_throttle_s=float(p["log_throttle_s"]), position_tolerances_m=position,

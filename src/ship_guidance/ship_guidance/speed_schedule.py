@@ -31,6 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from ship_guidance.passages import clearance_speed_limits
+
 SpeedZone = tuple[shapely.Geometry, float]  # (polygon, max_speed_mps), contract 4
 
 
@@ -51,6 +53,7 @@ class SpeedScheduleSettings:
     grid_m: float = 5.0
     narrow_width_beams: float = 3.0  # a passage narrower than this many beams (free width across the route) ...
     narrow_mps: float = 1.0  # ... is sailed at no more than this (ship_guidance.passages)
+    clearance_beams_per_mps: float = 0.12  # at speed v the hull keeps this * beam * v to the nearer side
 
 
 @dataclass(frozen=True)
@@ -68,9 +71,12 @@ class SpeedSchedule:
 
     def __init__(self, points: np.ndarray, settings: SpeedScheduleSettings, length_m: float,
                  zones: Sequence[SpeedZone] = (), lateral: LateralLeg | None = None,
-                 widths: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None, beam_m: float = 0.0) -> None:
-        """``widths(xy, headings)``: the free width across the route at points (ship_guidance.passages);
-        where it is under ``narrow_width_beams * beam_m`` the limit is ``narrow_mps``."""
+                 sides: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None, beam_m: float = 0.0) -> None:
+        """``sides(xy, headings)``: the distances (k x 2) to port and starboard from route points
+        to the first obstacle across the route (:func:`ship_guidance.passages.side_distances`);
+        where their sum, the free width, is under ``narrow_width_beams * beam_m`` the limit is
+        ``narrow_mps``, and everywhere the speed keeps ``clearance_beams_per_mps * beam * v``
+        between the hull and the nearer side."""
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or len(pts) < 2:
             raise ValueError("a route needs at least a start and a berth")
@@ -107,15 +113,22 @@ class SpeedSchedule:
                                                                                             xy[:, 1])
             limit = np.where(inside, np.minimum(limit, float(max_speed)), limit)
         self.narrow_m = 0.0  # length of the route in narrows
-        if widths is not None and beam_m > 0.0:
+        self.clearance_limited_m = 0.0  # length of the route where the speed-dependent clearance sets the limit
+        if sides is not None and beam_m > 0.0:
             leg = np.clip(np.searchsorted(self.cumulative_m, self.s_grid, side="right") - 1, 0, len(pts) - 2)
             d = pts[leg + 1] - pts[leg]
-            width = widths(xy, np.arctan2(d[:, 1], d[:, 0]))
+            across = sides(xy, np.arctan2(d[:, 1], d[:, 0]))
+            width = across.sum(axis=1)
             narrow = width < settings.narrow_width_beams * beam_m
+            clearance_limit = clearance_speed_limits(across, beam_m, settings.clearance_beams_per_mps)
             if lateral is not None:  # the lateral leg lies beside the quay by design: its own limits
-                narrow &= self.s_grid < self.lateral_from_m
+                beside = self.s_grid >= self.lateral_from_m
+                narrow &= ~beside
+                clearance_limit[beside] = math.inf
             limit = np.where(narrow, np.minimum(limit, settings.narrow_mps), limit)
+            limit = np.minimum(limit, clearance_limit)
             self.narrow_m = float(narrow.sum() * settings.grid_m)
+            self.clearance_limited_m = float((clearance_limit < limit + 1e-12).sum() * settings.grid_m)
         self.hard_limit = limit
         v = limit.copy()
         ds = np.diff(self.s_grid)

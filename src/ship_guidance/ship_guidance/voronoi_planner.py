@@ -42,6 +42,7 @@ All in the ENU ``map`` frame; yaw is ROS yaw (counter-clockwise from east), radi
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import math
 import time
@@ -95,6 +96,9 @@ class PlannerSettings:
     thin_keep_clearance_share: float = 0.75
     thin_clearance_cap_m: float = 40.0
     slow_zone_m: float = 0.0  # within this of the berth (along the route) the ship is slow: berth margin
+    band_above_samples: int = 8000  # maps sampled into more boundary points than this plan in a band (0: never)
+    band_half_width_m: float = 1000.0  # the band: the coarse route grown by this on each side
+    band_coarse_spacing_m: float = 50.0  # boundary sampling of the coarse route
 
     @property
     def required_clearance_m(self) -> float:
@@ -143,6 +147,7 @@ class Route:
     manoeuvre: str = "line"  # line | alongside (ship_guidance.berthing)
     berth_side: str | None = None  # alongside: port | starboard side to
     lateral_clearance_m: float = math.nan  # alongside: hull sweep of the lateral leg
+    planned_in: str = "full map"  # full map | band (the fine graph only around a coarse route)
 
     @property
     def lateral(self) -> bool:
@@ -189,18 +194,31 @@ def sea_join(harbour: HarbourMap, start_xy: np.ndarray, berth_xy: np.ndarray,
                      min(max(y, min_y - padding_m), max_y + padding_m)])
 
 
-def sample_boundaries(harbour: HarbourMap, spacing_m: float) -> np.ndarray:
-    """Points every ``spacing_m`` along every land ring and quay."""
+def boundary_lines(harbour: HarbourMap) -> list:
+    """Every land ring and quay of the map (the lines the planner samples)."""
     lines = []
     for poly in as_polygons(harbour.land):
         lines.append(poly.exterior)
         lines.extend(poly.interiors)
-    lines.extend(harbour.quays)
+    lines.extend(q for q in harbour.quays if not q.is_empty)
+    return lines
+
+
+def sample_boundaries(harbour: HarbourMap, spacing_m: float, within: shapely.Geometry | None = None,
+                      arc_table: bool = False) -> np.ndarray:
+    """Points every ``spacing_m`` along every land ring and quay (only their pieces ``within`` an
+    area when one is given: every boundary point in it then lies within a spacing of a sample).
+    ``arc_table``: every line through one arc-length table (see ``LONG_LINE_VERTICES``)."""
+    lines = boundary_lines(harbour)
+    if within is not None:
+        clipped = shapely.intersection(np.array(lines, dtype=object), within)
+        lines = [g for g in shapely.get_parts(shapely.get_parts(clipped))
+                 if g.geom_type in ("LineString", "LinearRing") and g.length > 0.0]
     points = []
     for line in lines:
         n = max(int(math.ceil(line.length / spacing_m)), 1)
         distances = np.linspace(0.0, line.length, n, endpoint=False)
-        if shapely.get_num_coordinates(line) > LONG_LINE_VERTICES:
+        if arc_table or within is not None or shapely.get_num_coordinates(line) > LONG_LINE_VERTICES:
             points.append(_along(shapely.get_coordinates(line), distances))
         else:
             points.append(shapely.get_coordinates(shapely.line_interpolate_point(line, distances)))
@@ -220,6 +238,14 @@ def _along(coords: np.ndarray, distances: np.ndarray) -> np.ndarray:
     i = np.clip(np.searchsorted(start, distances, side="right") - 1, 0, len(seg) - 1)
     frac = np.where(seg[i] > 0.0, (distances - start[i]) / np.where(seg[i] > 0.0, seg[i], 1.0), 0.0)
     return coords[i] + frac[:, None] * (coords[i + 1] - coords[i])
+
+
+def _frame_points(ring, spacing_m: float, arc_table: bool) -> np.ndarray:
+    """Points every ``spacing_m`` (at least 8) around a frame ring."""
+    distances = np.linspace(0, ring.length, max(int(ring.length / spacing_m), 8), endpoint=False)
+    if arc_table:
+        return _along(shapely.get_coordinates(ring), distances)
+    return shapely.get_coordinates(shapely.line_interpolate_point(ring, distances))
 
 
 def _heading(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -362,16 +388,24 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
         terminals.append(_Terminal(berth_xy, berth[2], s.safety_margin_m, "safety_margin_m", "berth", 0.0))
         approach_clearance = approach_hull = math.nan  # no approach leg
 
-    graph = _VoronoiGraph(ctx, (*origin_xy, origin_yaw), berth)
-    ctx.check_time("Voronoi diagram")
+    origin = (*origin_xy, origin_yaw)
     points = kinds = None
-    for modes in (PATH_MODES[:1], PATH_MODES[1:]):  # the shortest path first, directly or via a turning point
-        ctx.expansions_left = MAX_EXPANSIONS_TOTAL  # each pass has its own search budget
-        points, kinds = _plan_segment(ctx, graph, origin_xy, origin_yaw, origin_margin, terminals, modes)
-        if points is None:
-            points, kinds = _via_turning_point(ctx, graph, origin_xy, origin_yaw, terminals, modes, origin_margin)
-        if points is not None:
-            break
+    planned_in = "full map"
+    band = _route_band(ctx, origin, berth, origin_xy, terminals)
+    if band is not None:  # the fine graph only around a coarse route; the full map when it has none
+        try:
+            graph = _VoronoiGraph(ctx, origin, berth, band)
+            ctx.check_time("Voronoi diagram in the band")
+            points, kinds = _search(ctx, graph, origin_xy, origin_yaw, origin_margin, terminals)
+            planned_in = "band"
+        except _EmptyBand:
+            pass
+    if points is None:
+        ctx.miss = _Miss()  # a refusal names the whole map's closest miss, never the band's
+        graph = _VoronoiGraph(ctx, origin, berth)
+        ctx.check_time("Voronoi diagram")
+        points, kinds = _search(ctx, graph, origin_xy, origin_yaw, origin_margin, terminals)
+        planned_in = "full map"
     if points is None:
         raise PlanningError(_refusal(ctx, graph))
 
@@ -392,7 +426,48 @@ def plan_route(harbour: HarbourMap, start: tuple[float, float, float], berth: tu
                  voronoi_vertices=graph.n_vertices, kept_edges=graph.kept_edges,
                  start_xy=(float(start[0]), float(start[1])), start_yaw_rad=float(start[2]),
                  hull_clearance_m=hull_clear, approach_hull_clearance_m=float(approach_hull),
-                 planning_time_s=time.perf_counter() - started, approach=s.approach)
+                 planning_time_s=time.perf_counter() - started, approach=s.approach, planned_in=planned_in)
+
+
+def _search(ctx: _Context, graph: _VoronoiGraph, origin_xy: np.ndarray, origin_yaw: float, origin_margin: float,
+            terminals: list[_Terminal]) -> tuple[list, list] | tuple[None, None]:
+    """The route on one graph: the shortest path first, directly or via a turning point, then the other modes."""
+    for modes in (PATH_MODES[:1], PATH_MODES[1:]):
+        ctx.expansions_left = MAX_EXPANSIONS_TOTAL  # each pass has its own search budget
+        points, kinds = _plan_segment(ctx, graph, origin_xy, origin_yaw, origin_margin, terminals, modes)
+        if points is None:
+            points, kinds = _via_turning_point(ctx, graph, origin_xy, origin_yaw, terminals, modes, origin_margin)
+        if points is not None:
+            return points, kinds
+    return None, None
+
+
+def boundary_samples_estimate(harbour: HarbourMap, spacing_m: float) -> int:
+    """How many boundary samples the whole map takes at ``spacing_m`` (its boundary length / spacing)."""
+    return int(sum(line.length for line in boundary_lines(harbour)) / spacing_m)
+
+
+def _route_band(ctx: _Context, origin, berth, origin_xy: np.ndarray,
+                terminals: list[_Terminal]) -> shapely.Geometry | None:
+    """The band to plan in on a large map: the centreline path of a coarse diagram (boundary
+    sampled every ``band_coarse_spacing_m``) grown by ``band_half_width_m``; None on a map of
+    at most ``band_above_samples`` samples, or when the coarse diagram has no path (the whole
+    map is planned then).  The band only narrows where the fine graph is built: every check of
+    the route is the same, and a band without a route falls back to the whole map."""
+    s = ctx.s
+    if s.band_above_samples <= 0 or s.band_coarse_spacing_m <= s.sample_spacing_m \
+            or boundary_samples_estimate(ctx.harbour, s.sample_spacing_m) <= s.band_above_samples:
+        return None
+    coarse = dataclasses.replace(ctx, s=dataclasses.replace(s, sample_spacing_m=s.band_coarse_spacing_m))
+    try:
+        path = _VoronoiGraph(coarse, origin, berth, arc_table=True).path(origin_xy, terminals)
+    except PlanningError:
+        return None
+    ctx.check_time("coarse route")
+    if path is None:
+        return None
+    band = LineString(np.array(path)).buffer(s.band_half_width_m)
+    return shapely.union_all([band, *(shapely.Point(t.xy).buffer(s.band_half_width_m) for t in terminals)])
 
 
 def _check_poses(ctx: _Context, start, berth, approach_xy: np.ndarray | None) -> None:
@@ -488,27 +563,54 @@ def _ridge_clearance(ctx: _Context, vertices: np.ndarray, ridges: np.ndarray, ge
     return clearance
 
 
-class _VoronoiGraph:
-    """Kept Voronoi edges as a graph; points are linked to it on demand."""
+class _EmptyBand(Exception):
+    """The band around the coarse route holds no usable Voronoi edge (the full map is planned instead)."""
 
-    def __init__(self, ctx: _Context, start, berth) -> None:
+
+def band_reach_m(s: PlannerSettings) -> float:
+    """How far outside the band the boundary is sampled: every threshold the graph decides
+    (half beam + safety margin, the room any turn needs) plus three spacings, so that inside the
+    band each of those decisions is the one the whole map's samples would give (see
+    :func:`_ridge_clearance`: a ridge's clearance is at least min(d - spacing, this reach))."""
+    turn_room = s.hull.turn_radius_m / math.cos(0.5 * TURN_STEP_RAD)
+    return max(s.required_clearance_m, turn_room + s.safety_margin_m) + 3.0 * s.sample_spacing_m
+
+
+class _VoronoiGraph:
+    """Kept Voronoi edges as a graph; points are linked to it on demand.
+
+    ``band`` (an area, or None for the whole map): only the boundary within
+    :func:`band_reach_m` of it is sampled, the diagram is bounded by points around that, and
+    only edges inside the band are kept (:func:`plan_route`'s band planning)."""
+
+    def __init__(self, ctx: _Context, start, berth, band: shapely.Geometry | None = None,
+                 arc_table: bool = False) -> None:
         s, harbour = ctx.s, ctx.harbour
         self.ctx = ctx
         required = s.required_clearance_m
-        samples = sample_boundaries(harbour, s.sample_spacing_m)
-        min_x, min_y, max_x, max_y = harbour.bounds
-        pad = s.frame_padding_m
-        min_x, max_x = min(min_x, start[0], berth[0]) - pad, max(max_x, start[0], berth[0]) + pad
-        min_y, max_y = min(min_y, start[1], berth[1]) - pad, max(max_y, start[1], berth[1]) + pad
-        frame = LineString([(min_x, min_y), (max_x, min_y), (max_x, max_y), (min_x, max_y), (min_x, min_y)])
-        n_frame = max(int(frame.length / (4.0 * s.sample_spacing_m)), 8)
-        frame_pts = shapely.get_coordinates(shapely.line_interpolate_point(
-            frame, np.linspace(0, frame.length, n_frame, endpoint=False)))
+        if band is None:
+            samples = sample_boundaries(harbour, s.sample_spacing_m, arc_table=arc_table)
+            min_x, min_y, max_x, max_y = harbour.bounds
+            pad = s.frame_padding_m
+            min_x, max_x = min(min_x, start[0], berth[0]) - pad, max(max_x, start[0], berth[0]) + pad
+            min_y, max_y = min(min_y, start[1], berth[1]) - pad, max(max_y, start[1], berth[1]) + pad
+            frame = LineString([(min_x, min_y), (max_x, min_y), (max_x, max_y), (min_x, max_y), (min_x, min_y)])
+            rings = [frame]
+        else:
+            reach = band_reach_m(s)
+            samples = sample_boundaries(harbour, s.sample_spacing_m, band.buffer(reach))
+            outer = band.buffer(reach + 4.0 * s.sample_spacing_m)
+            rings = [ring for poly in as_polygons(outer) for ring in (poly.exterior, *poly.interiors)]
+        frame_pts = np.vstack([_frame_points(ring, 4.0 * s.sample_spacing_m, band is not None) for ring in rings])
         points = np.vstack([samples, frame_pts]) if len(samples) else frame_pts
         vor = Voronoi(points)
         vertices = vor.vertices
-        inside = ((vertices[:, 0] > min_x) & (vertices[:, 0] < max_x) & (vertices[:, 1] > min_y)
-                  & (vertices[:, 1] < max_y))
+        if band is None:
+            inside = ((vertices[:, 0] > min_x) & (vertices[:, 0] < max_x) & (vertices[:, 1] > min_y)
+                      & (vertices[:, 1] < max_y))
+        else:
+            shapely.prepare(band)
+            inside = shapely.contains_xy(band, vertices[:, 0], vertices[:, 1])
         ridges = np.asarray(vor.ridge_vertices, dtype=int).reshape(-1, 2)  # 2-D: two vertices each (-1: at infinity)
         generators = np.asarray(vor.ridge_points, dtype=int).reshape(-1, 2)
         usable = (ridges >= 0).all(axis=1)
@@ -517,6 +619,8 @@ class _VoronoiGraph:
                   & np.any(vertices[ridges[:, 0]] != vertices[ridges[:, 1]], axis=1))  # no zero-length edges
         ridges, generators = ridges[usable], generators[usable]
         if not len(ridges):
+            if band is not None:
+                raise _EmptyBand()
             raise PlanningError("the Voronoi diagram has no usable edges")
         clearance = _ridge_clearance(ctx, vertices, ridges, generators, points, len(samples))
         keep = clearance >= required
@@ -532,15 +636,26 @@ class _VoronoiGraph:
         self._wide: dict[float, tuple] = {}
         self.nodes = np.array(sorted(self.edges), dtype=int)
         self.tree = cKDTree(vertices[self.nodes]) if len(self.nodes) else None
-        self.node_clearance = np.zeros(0)
-        if len(self.nodes):  # exact only where it can reach the room any turn needs (the turning points)
-            node_xy = vertices[self.nodes]
-            upper = cKDTree(samples).query(node_xy)[0] if len(samples) else np.full(len(node_xy), math.inf)
-            self.node_clearance = upper.copy()
-            room = ctx.hull.turn_radius_m + s.safety_margin_m
-            near_enough = upper >= room
-            if near_enough.any():
-                self.node_clearance[near_enough] = ctx.index.distances(shapely.points(node_xy[near_enough]))
+        self._samples = samples
+        self._node_clearance: np.ndarray | None = None
+
+    @property
+    def node_clearance(self) -> np.ndarray:
+        """Centreline clearance of each kept vertex (``nodes``): exact only where it can reach the
+        room any turn needs (the turning points), else the upper bound of the nearest sample;
+        computed when a turning point is first searched for."""
+        if self._node_clearance is None:
+            self._node_clearance = np.zeros(0)
+            if len(self.nodes):
+                ctx, samples = self.ctx, self._samples
+                node_xy = self.vertices[self.nodes]
+                upper = cKDTree(samples).query(node_xy)[0] if len(samples) else np.full(len(node_xy), math.inf)
+                self._node_clearance = upper.copy()
+                room = ctx.hull.turn_radius_m + ctx.s.safety_margin_m
+                near_enough = upper >= room
+                if near_enough.any():
+                    self._node_clearance[near_enough] = ctx.index.distances(shapely.points(node_xy[near_enough]))
+        return self._node_clearance
 
     def adjacency(self, min_clearance_m: float) -> tuple[dict[int, list[tuple[int, float]]], np.ndarray, cKDTree]:
         """(edges, their vertices, a KD-tree of those) of the kept edges with at least
