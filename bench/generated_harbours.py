@@ -51,7 +51,6 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
-import shapely
 import yaml
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
@@ -60,6 +59,7 @@ from ship_gnc_common.errors import ConfigError  # noqa: E402
 from ship_gnc_common.stack_config import node_defaults  # noqa: E402
 from ship_gnc_model.hull import HullShape, hull_at, leg_sweeps  # noqa: E402
 from ship_gnc_sim.direct import run_direct  # noqa: E402
+from ship_guidance import route_witness  # noqa: E402
 from ship_guidance.harbour_generator import HullSpec, generate  # noqa: E402
 from ship_guidance.harbour_map import map_from_geojson  # noqa: E402
 from ship_guidance.hull_sweep import ObstacleIndex  # noqa: E402
@@ -85,24 +85,8 @@ def planning_time(scenario_file: Path) -> tuple[float, float]:
 
 
 def no_route_witness(harbour, start: tuple[float, float, float], berth: tuple[float, float, float]) -> str:
-    """Why no route can exist, found without the planner ('' when none is found): the hull's
-    centre stays at least half a beam + berth_margin_m from land and quays on every route (every
-    rule the planner has keeps at least the berth margin), so a route needs start and berth in
-    one connected piece of the water that far from every obstacle."""
-    need = 0.5 * HULL.beam_m + HULL.berth_margin_m
-    parts = [harbour.land, *harbour.quays]
-    blocked = shapely.union_all([g.buffer(need) for g in parts if not g.is_empty])
-    for name, pose in (("start", start), ("berth", berth)):
-        if blocked.contains(shapely.Point(pose[:2])):
-            return f"the {name} lies within {need:.0f} m (half beam + berth margin) of land or a quay"
-    x0, y0, x1, y1 = shapely.MultiPoint([start[:2], berth[:2]]).union(blocked).bounds
-    water = shapely.box(x0 - 1000.0, y0 - 1000.0, x1 + 1000.0, y1 + 1000.0).difference(blocked)
-    for piece in shapely.get_parts(water):
-        if piece.contains(shapely.Point(start[:2])):
-            if piece.contains(shapely.Point(berth[:2])):
-                return ""
-            return f"the water {need:.0f} m clear of every obstacle does not connect start and berth"
-    return ""
+    """Why no route can exist for the ferry (ship_guidance.route_witness), '' when none is found."""
+    return route_witness.no_route_witness(harbour, start, berth, HULL.beam_m, HULL.berth_margin_m)
 
 
 def metrics(result, berth: tuple[float, float, float], index: ObstacleIndex,
