@@ -49,6 +49,7 @@ def slotted_wall() -> HarbourMap:
 START, BERTH = (0.0, -1500.0, math.pi / 2), (400.0, 1500.0, math.pi / 2)
 
 
+@pytest.mark.slow
 def test_a_band_without_a_route_falls_back_to_the_whole_map(monkeypatch):
     harbour = slotted_wall()
     bands = []
@@ -72,16 +73,17 @@ def test_a_band_without_a_route_falls_back_to_the_whole_map(monkeypatch):
     assert [(w.x_m, w.y_m, w.kind) for w in banded.waypoints] == [(w.x_m, w.y_m, w.kind) for w in full.waypoints]
 
 
+@pytest.mark.slow
 def test_a_refusal_in_a_band_is_the_whole_maps_refusal():
     wall = box(-3000.0, -300.0, 3000.0, 300.0).difference(
         LineString([(0.0, -500.0), (0.0, 0.0), (400.0, 0.0), (400.0, 500.0)]).buffer(40.0, join_style="mitre"))
     closed = HarbourMap(land=shapely.union_all([wall, box(-3000, -300, -2000, 5000), box(2000, -300, 3000, 5000),
                                                 box(-3000, 4000, 3000, 5000)]),
                         quays=[], origin=Origin(60.0, 25.0), source="closed")  # the berth's side is an enclosure
-    with pytest.raises(PlanningError) as banded:
-        plan_route(closed, START, BERTH, ferry(band_above_samples=1, band_half_width_m=400.0))
+    with pytest.raises(PlanningError) as banded:  # no turning points: the same refusal, sooner
+        plan_route(closed, START, BERTH, ferry(band_above_samples=1, band_half_width_m=400.0, turning_candidates=0))
     with pytest.raises(PlanningError) as full:
-        plan_route(closed, START, BERTH, ferry(band_above_samples=0))
+        plan_route(closed, START, BERTH, ferry(band_above_samples=0, turning_candidates=0))
     assert str(banded.value) == str(full.value)
 
 

@@ -118,6 +118,7 @@ def basin_mission(tmp_path, canal_m: float, bypass_m: float | None, **guidance):
     return build_mission({**params, "scenario": str(tmp_path / "basin.yaml")}, "test")
 
 
+@pytest.mark.slow
 def test_a_canal_under_the_least_width_is_avoided_by_the_bypass(tmp_path):
     mission = basin_mission(tmp_path, 1.9 * B, 150.0)
     route = mission.route
@@ -128,6 +129,7 @@ def test_a_canal_under_the_least_width_is_avoided_by_the_bypass(tmp_path):
     assert narrow is None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("width_beams", [1.9, 1.6])
 def test_a_canal_under_the_least_width_with_no_way_round_is_refused_naming_it(tmp_path, width_beams):
     from ship_gnc_common.errors import ConfigError
