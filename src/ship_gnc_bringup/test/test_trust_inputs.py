@@ -115,8 +115,12 @@ def guidance():
 
 
 def test_a_thrust_need_stamped_0_or_beyond_physics_never_aborts(guidance):
-    guidance.last_stamp_ns = 1000 * S
+    from ship_gnc_common.frames import pose_enu_to_ned
+    from ship_guidance.guidance_step import PoseInput
+
     guidance.switcher.active = len(guidance.switcher.waypoints) - 1  # on the berth leg: needs are checked
+    start = guidance.mission.scenario.start  # the step of 1000 s answered there: its needs are judged by it
+    assert guidance.step_pose(PoseInput(1000 * S, "map", pose_enu_to_ned(*start)), 1000 * S) is not None
     huge = np.array(guidance.safety.u_max) * 0.99 * 2.0
     assert guidance.step_thrust_need(huge, 0) is None  # stamped 0: 1000 s before the step
     assert guidance.rejected["thrust_need_stale"] == 1

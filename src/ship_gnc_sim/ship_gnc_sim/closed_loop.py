@@ -23,7 +23,7 @@ from ship_gnc_model.dynamics import ModelOptions, ShipModel
 from ship_gnc_model.vessel import Vessel
 from ship_guidance.guidance_step import GuidanceBlock, MissionState, PoseInput, ReferenceOutput, TwistInput
 from ship_mpc.controller import MpcController, MpcSettings
-from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput, Stamped
+from ship_mpc.mpc_step import MpcAnswer, MpcBlock, Stamped
 from ship_navigation.estimator import EstimatorSettings, ShipEkf
 from ship_navigation.navigation_step import NavigationBlock, NavigationOutput, StampedInput, thrust_bound
 from ship_navigation.settings import navigation_settings
@@ -82,7 +82,7 @@ class ControlLoop:
         self.map_frame, self.base_frame = map_frame, base_frame
         self.berth_psi_ned = berth_psi_ned  # for the thrust need (the MPC node reads it from guidance/route)
         self.corridor: Stamped | None = None  # guidance/corridor as the MPC node last received it
-        self._speed_limit: Stamped | None = None  # guidance/speed_limit likewise
+        self._speed_limit: Stamped | None = None  # guidance/speed_limit likewise (each offered to the MPC)
         self._reference_path: Stamped | None = None  # guidance/reference_path likewise
         self._corridor_sent: np.ndarray | None = None  # the last corridor array decoded, and its decoding
         self._corridor_wired = np.zeros((0, 2))
@@ -118,8 +118,7 @@ class ControlLoop:
             if nav_out is None:
                 continue
             rec.navigation.append(nav_out)
-            answer = self.mpc.step(MpcInput(nav_out.nav, self.corridor, self._speed_limit, self.berth_psi_ned,
-                                            self._reference_path), t)
+            answer = self.mpc.step(self.mpc.inputs(nav_out.nav, self.berth_psi_ned), t)
             if answer is None:
                 continue
             rec.answers.append((answer, nav_out))
@@ -133,10 +132,15 @@ class ControlLoop:
         safety = self.guidance.safety
         if safety is not None and safety.settings.corridor_enabled:  # Point32 on the wire: float32
             self.corridor = Stamped(t, self._wire_corridor(self.guidance.last_corridor))
+            self.mpc.offer("corridor", self.corridor, t)
         self._speed_limit = Stamped(t, np.array(ref.speed_limit_mps, dtype=float))
-        if ref.path_ned is not None:  # each pose through a PoseStamped, its time from its own stamp
+        self.mpc.offer("speed_limit", self._speed_limit, t)
+        # guidance/reference_path reaches the MPC node only when it follows a trajectory (it
+        # subscribes then): each pose through a PoseStamped, its time from its own stamp
+        if ref.path_ned is not None and self.mpc.controller.settings.reference_mode == "trajectory":
             times = [j * ref.path_step_ns / NS for j in range(len(ref.path_ned))]
             self._reference_path = Stamped(t, np.column_stack([times, wire_path(ref.path_ned)]))
+            self.mpc.offer("reference_path", self._reference_path, t)
 
     def _wire_corridor(self, corridor: np.ndarray | None) -> np.ndarray:
         """The corridor's vertices as the MPC node decodes them (float32 points), read-only; a

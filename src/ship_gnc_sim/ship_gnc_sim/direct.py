@@ -157,7 +157,8 @@ class DirectSimulator:
         self.mpc = MpcBlock(self.controller, seconds_to_ns(mpc_node.state_max_age_s),
                             future_tolerance_ns(params.mpc, "mpc"),
                             corridor_max_age_ns=seconds_to_ns(float(params.mpc["constraints.corridor_max_age_s"])),
-                            authority=thrust_authority(params.mpc, mpc_vessel, s))
+                            authority=thrust_authority(params.mpc, mpc_vessel, s),
+                            match_exact=str(params.mpc["constraints.match"]) == "exact")
         self.mpc_cfg = mpc_node
         safety = SafetyMonitor(safety_settings(params.guidance, "guidance parameters", mission.scenario),
                                self.scenario.harbour, mission.route.waypoints, mission.vessel.length_m,

@@ -187,6 +187,7 @@ class GuidanceNode(Node):
             self.reference_path_pub.publish(conv.timed_path_to_msg(self._reference_path_msg, out.path_ned,
                                                                    out.stamp_ns, out.path_step_ns, self.cfg.map_frame))
         self.reference_pub.publish(conv.pose_to_msg(out.eta_ref, out.stamp_ns, self.cfg.map_frame))
+        self._mission_changed(self.block.step_held_twist())  # a twist of this step that came first
         if out.switched:
             wp = self.block.switcher.active_waypoint
             self.get_logger().info(f"t = {out.stamp_ns / 1e9:.0f} s: waypoint {self.block.switcher.active} "
@@ -195,7 +196,9 @@ class GuidanceNode(Node):
 
     def _on_twist(self, msg: TwistStamped) -> None:
         twist = TwistInput(conv.stamp_to_ns(msg.header.stamp), msg.header.frame_id, conv.twist_from_msg(msg))
-        changed = self.block.step_twist(twist)
+        self._mission_changed(self.block.step_twist(twist))
+
+    def _mission_changed(self, changed: MissionState | None) -> None:
         if changed is not None:
             self.mission_pub.publish(mission_state_msg(changed))
             self._publish_diagnostics()

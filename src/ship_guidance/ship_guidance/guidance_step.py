@@ -11,7 +11,12 @@ Per-step rules owned here (the node only converts messages):
   waypoint or a lookahead point on its leg;
 * the twist of the same step decides docked (thesis 1.3 criterion held ``hold_s``); the
   mission state (``underway`` -> ``docked``) is stamped with the sim time at which the
-  criterion was met;
+  criterion was met; a twist that comes before its step's pose is held and judged right
+  after that pose (:meth:`GuidanceBlock.step_held_twist`), never against another step;
+* the MPC's thrust need of step t_k is judged against guidance's own state *of step t_k*
+  (pose and active waypoint as that step's pose left them, kept for :data:`STEPS_KEPT`
+  steps), whichever step guidance is at when it arrives; a need stamped with a step guidance
+  did not answer is refused and counted (``thrust_need_no_step``);
 * output guard: a reference that is not finite (a finite but huge pose overflows the
   lookahead arithmetic) is replaced by the active waypoint itself and counted; diagnostics
   carry only finite numbers;
@@ -87,6 +92,7 @@ class ReferenceOutput:
 
 NEED_MAX_AGE_NS = 30 * NS_PER_S  # a thrust need older than guidance's step by more is stale (sim s)
 NEED_MAX_SHARE = 100.0  # a need beyond this many thrust limits is malformed, not a need
+STEPS_KEPT = 64  # steps whose pose and active waypoint are kept to judge their thrust needs by
 
 
 @dataclass
@@ -114,6 +120,8 @@ class GuidanceBlock:
                                               self.cfg.trajectory)
         self._path_step_ns = round(self.cfg.trajectory.step_s * NS_PER_S)
         self._speed_mps = 0.0  # the ship's speed over ground at the last twist (the trajectory starts from it)
+        self._steps: dict[int, tuple[float, float, int]] = {}  # stamp -> (x, y, active) after that step's pose
+        self._held_twist: TwistInput | None = None  # a twist that came before its step's pose
 
     # --- inputs -------------------------------------------------------------------------
     def step_pose(self, pose: PoseInput, now_ns: int | None) -> ReferenceOutput | None:
@@ -165,13 +173,19 @@ class GuidanceBlock:
         out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched, speed_limit_mps=speed_limit,
                               path_ned=path, path_step_ns=self._path_step_ns)
         self.last_stamp_ns, self.last_reference, self.last_pose = pose.stamp_ns, out, (x, y, yaw)
+        self._steps[pose.stamp_ns] = (x, y, self.switcher.active)
+        while len(self._steps) > STEPS_KEPT:
+            del self._steps[min(self._steps)]
         return out
 
     def step_twist(self, twist: TwistInput) -> MissionState | None:
         """Judge docked on the twist of the step just answered; the new mission state when it
         changed, else None.  A twist of any other step is ignored (not an error: the pose of
-        that step was rejected or has not come yet); a non-finite one is counted."""
+        that step was rejected or has not come yet: one stamped after the last step answered
+        is held for :meth:`step_held_twist`); a non-finite one is counted."""
         if twist.stamp_ns != self.last_stamp_ns or self.last_reference is None:
+            if self.last_stamp_ns is None or twist.stamp_ns > self.last_stamp_ns:
+                self._held_twist = twist  # its pose has not come yet (DDS orders no two topics)
             return None
         if not all_finite(twist.nu):
             self.rejected["twist_non_finite"] += 1
@@ -192,16 +206,28 @@ class GuidanceBlock:
             return self.mission_state
         return None
 
+    def step_held_twist(self) -> MissionState | None:
+        """Judge a held twist (one that came before its pose) once that pose is answered: as
+        :meth:`step_twist`; None when none is held for the step answered."""
+        twist = self._held_twist
+        if twist is None or twist.stamp_ns != self.last_stamp_ns:
+            return None
+        self._held_twist = None
+        return self.step_twist(twist)
+
     def step_thrust_need(self, need_frd: np.ndarray, stamp_ns: int) -> MissionState | None:
-        """Compare the MPC's thrust need with the limits; the new mission state on an abort."""
+        """Compare the MPC's thrust need of step ``stamp_ns`` with the limits, at guidance's
+        pose and active waypoint of that step; the new mission state on an abort."""
         if self.safety is None or self.mission_state.state in (DOCKED, ABORTED):
             return None
         problem = self._need_problem(need_frd, stamp_ns)
+        if problem is None and stamp_ns not in self._steps:
+            problem = "no_step"  # not a step guidance answered: nothing to judge it by
         if problem is not None:  # a need that is not this ship's, now: counted, never an abort
             self.rejected[f"thrust_need_{problem}"] += 1
             return None
-        x, y, _ = self.last_pose
-        abort = self.safety.check_need(need_frd, self.switcher.active, x, y)
+        x, y, active = self._steps[stamp_ns]
+        abort = self.safety.check_need(need_frd, active, x, y)
         if abort is None:
             return None
         self.mission_state = MissionState(ABORTED, stamp_ns, abort.reason)

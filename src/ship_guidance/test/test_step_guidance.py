@@ -113,3 +113,54 @@ def test_twist_rules(mission):
     assert block.step_twist(TwistInput(0, "base_link", np.array([math.nan, 0, 0]))) is None
     assert block.step_twist(TwistInput(0, "map", np.zeros(3))) is None
     assert dict(block.rejected) == {"twist_non_finite": 1, "twist_wrong_frame": 1}
+
+
+def test_a_thrust_need_is_judged_by_guidance_at_the_needs_own_step(mission):
+    """The need of step k arriving after guidance answered step k + 1 (as it may under load)
+    is judged against step k's pose and active waypoint, as in the direct run; a need of a
+    step guidance never answered is refused and counted."""
+    from ship_guidance.safety import SafetyMonitor, safety_settings
+
+    def block():
+        settings = safety_settings(node_defaults("guidance", CONFIG / "ship_gnc.yaml"), "test", mission.scenario)
+        v = mission.vessel
+        safety = SafetyMonitor(settings, mission.scenario.harbour, mission.route.waypoints, v.length_m, v.beam_m,
+                               np.array(v.thrusters.min_force), np.array(v.thrusters.max_force), v.damping_matrix)
+        return GuidanceBlock(mission, TOL, safety=safety)
+
+    wps = mission.route.waypoints
+    need = np.array(mission.vessel.thrusters.max_force, dtype=float) * np.array([0.0, 0.99, 0.0])
+    early, late = block(), block()
+    for b in (early, late):
+        b.switcher.active = len(wps) - 1  # on the berth leg: the need is checked
+        b.step_pose(pose_at(10 * S, wps[-2].x_m, wps[-2].y_m, wps[-2].yaw_rad), 10 * S)
+    on_time = early.step_thrust_need(need, 10 * S)  # before step 20: as the direct run orders it
+    late.step_pose(pose_at(20 * S, wps[-1].x_m, wps[-1].y_m, wps[-1].yaw_rad), 20 * S)
+    after = late.step_thrust_need(need, 10 * S)  # after guidance moved on to step 20
+    assert on_time is not None and after is not None and on_time.stamp_ns == after.stamp_ns == 10 * S
+    assert early.safety.aborted.stand_off == late.safety.aborted.stand_off  # from step 10's pose
+    other = block()
+    other.step_pose(start_pose(mission, 10 * S), 10 * S)
+    assert other.step_thrust_need(need, 5 * S) is None and other.rejected["thrust_need_no_step"] == 1
+
+
+def test_a_twist_before_its_pose_is_judged_for_its_own_step(mission):
+    block = GuidanceBlock(mission, TOL)
+    block.switcher.active = len(block.switcher.waypoints) - 1
+    berth = block.switcher.waypoints[-1]
+    changes = []
+    for k in range(10):
+        stamp = (100 + 10 * k) * S
+        assert block.step_twist(TwistInput(stamp, "base_link", np.array([0.05, 0.0, 0.0]))) is None  # pose not yet
+        block.step_pose(pose_at(stamp, berth.x_m + 1.0, berth.y_m, berth.yaw_rad), stamp)
+        changed = block.step_held_twist()
+        if changed is not None:
+            changes.append(changed)
+    in_order = GuidanceBlock(mission, TOL)  # the same steps, twist after pose
+    in_order.switcher.active = len(in_order.switcher.waypoints) - 1
+    for k in range(10):
+        stamp = (100 + 10 * k) * S
+        in_order.step_pose(pose_at(stamp, berth.x_m + 1.0, berth.y_m, berth.yaw_rad), stamp)
+        in_order.step_twist(TwistInput(stamp, "base_link", np.array([0.05, 0.0, 0.0])))
+    assert len(changes) == 1 and changes[0] == in_order.mission_state
+    assert block.step_held_twist() is None  # judged once

@@ -46,7 +46,7 @@ from ship_gnc_common.topics import (
 )
 from ship_gnc_model.vessel import load_vessel
 from ship_mpc.controller import MpcController
-from ship_mpc.mpc_step import MpcAnswer, MpcBlock, MpcInput, Stamped
+from ship_mpc.mpc_step import MpcAnswer, MpcBlock, Stamped
 from ship_mpc.settings import mpc_settings, node_settings, thrust_authority
 
 TIMING_WINDOW = 1000  # steps kept for the median / p99 in diagnostics
@@ -75,14 +75,11 @@ class MpcNode(Node):
         self.block = MpcBlock(self.controller, seconds_to_ns(self.cfg.state_max_age_s),
                               future_tolerance_ns(params, source),
                               corridor_max_age_ns=seconds_to_ns(float(params["constraints.corridor_max_age_s"])),
-                              authority=thrust_authority(params, vessel, settings))
-        self._corridor: Stamped | None = None  # the latest guidance/corridor, map (ENU) vertices
-        self._speed_limit: Stamped | None = None  # the latest guidance/speed_limit [surge, sway]
-        self._reference_path: Stamped | None = None  # the latest guidance/reference_path (reference_mode trajectory)
+                              authority=thrust_authority(params, vessel, settings),
+                              match_exact=str(params["constraints.match"]) == "exact")
         self._path_step_ns = seconds_to_ns(settings.sample_time_s)
         self._berth_psi_ned: float | None = None  # from the last pose of guidance/route
         self._need_stamp = -1
-        self._match_exact = str(params["constraints.match"]) == "exact"
         self._pending: tuple | None = None  # a state waiting for guidance's inputs of its step
         self.step_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
         self.solve_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
@@ -138,15 +135,6 @@ class MpcNode(Node):
         controller.reset(self.controller.u_prev)
         self.controller = self.block.controller = controller
 
-    def _guidance_behind(self, stamp_ns: int) -> bool:
-        """Lockstep (``constraints.match: exact``): a corridor or speed limit has come before,
-        but not yet the one of this step; guidance publishes both before the reference that
-        the state follows, yet across topics DDS does not order them, so the state waits."""
-        if not self._match_exact:
-            return False
-        return any(g is not None and g.stamp_ns < stamp_ns
-                   for g in (self._corridor, self._speed_limit, self._reference_path))
-
     def _on_state(self, msg: Float64MultiArray) -> None:
         start = time.perf_counter()
         self._apply_live_changes()
@@ -158,19 +146,18 @@ class MpcNode(Node):
         pending, self._pending = self._pending, None
         if pending is not None and pending[0].stamp_ns < nav.stamp_ns:
             self._step(*pending)  # a newer step came: answer the waiting one with what there is
-        if nav.stamp_ns != self.block.last_stamp_ns and self._guidance_behind(nav.stamp_ns):
+        if self.block.waiting(nav.stamp_ns):  # lockstep: guidance's inputs of this step first
             self._pending = (nav, start)
             return
         self._step(nav, start)
 
     def _release_pending(self) -> None:
-        if self._pending is not None and not self._guidance_behind(self._pending[0].stamp_ns):
+        if self._pending is not None and not self.block.waiting(self._pending[0].stamp_ns):
             pending, self._pending = self._pending, None
             self._step(*pending)
 
     def _step(self, nav, start: float) -> None:
-        answer = self.block.step(MpcInput(nav, self._corridor, self._speed_limit, self._berth_psi_ned,
-                                          self._reference_path),
+        answer = self.block.step(self.block.inputs(nav, self._berth_psi_ned),
                                  clock_reading(self._clock.now().nanoseconds))
         if answer is None:
             return self._log_rejections()
@@ -200,10 +187,13 @@ class MpcNode(Node):
         if msg.header.frame_id != self.cfg.map_frame:
             self.block.rejected["corridor_wrong_frame"] += 1
             return self._log_rejections()
-        got = Stamped(conv.stamp_to_ns(msg.header.stamp), conv.polygon_from_msg(msg))
-        if not self.block.admit("corridor", self._corridor, got):
+        self._offer("corridor", Stamped(conv.stamp_to_ns(msg.header.stamp), conv.polygon_from_msg(msg)))
+
+    def _offer(self, name: str, got: Stamped) -> None:
+        """Hand guidance's input to the block (which keeps it for its step or refuses it), then
+        answer a state that waited for it."""
+        if not self.block.offer(name, got, clock_reading(self._clock.now().nanoseconds)):
             return self._log_rejections()
-        self._corridor = got
         self._release_pending()
 
     def _on_reference_path(self, msg: Path) -> None:
@@ -211,19 +201,14 @@ class MpcNode(Node):
         if msg.header.frame_id != self.cfg.map_frame:
             self.block.rejected["reference_path_wrong_frame"] += 1
             return self._log_rejections()
-        self._reference_path = Stamped(conv.stamp_to_ns(msg.header.stamp), conv.timed_path_from_msg(msg))
-        self._release_pending()
+        self._offer("reference_path", Stamped(conv.stamp_to_ns(msg.header.stamp), conv.timed_path_from_msg(msg)))
 
     def _on_speed_limit(self, msg: TwistStamped) -> None:
         if msg.header.frame_id != self.cfg.base_frame:
             self.block.rejected["speed_limit_wrong_frame"] += 1
             return self._log_rejections()
-        got = Stamped(conv.stamp_to_ns(msg.header.stamp),
-                      np.array([msg.twist.linear.x, msg.twist.linear.y], dtype=float))
-        if not self.block.admit("speed_limit", self._speed_limit, got):
-            return self._log_rejections()
-        self._speed_limit = got
-        self._release_pending()
+        self._offer("speed_limit", Stamped(conv.stamp_to_ns(msg.header.stamp),
+                                           np.array([msg.twist.linear.x, msg.twist.linear.y], dtype=float)))
 
     def _on_route(self, msg: Path) -> None:
         """The berth heading (the route's last pose) for the thrust need; a route in another

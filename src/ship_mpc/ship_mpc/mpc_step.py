@@ -16,6 +16,14 @@ Per-step rules owned here (the node only decodes the message and publishes the a
   one is handled like a stale state: counted, and the fallback answers;
 * a corridor that does not hold the ship's own hull at the state (``corridor_check``) is
   refused the same way (``corridor_off_hull``);
+* lockstep (``constraints.match: exact``, :attr:`MpcBlock.match_exact`): guidance's inputs
+  are kept per step (:meth:`MpcBlock.offer`) and a state is answered with the corridor, speed
+  limit and reference path stamped with *its* step, never another step's (one that is
+  missing is ``<name>_lost``); :meth:`MpcBlock.waiting` says when a state must wait for its
+  step's inputs (one of that kind has come before, this step's has not); an input stamped
+  before the step answered (``<name>_out_of_order``), off the ``Ts`` grid of the steps or
+  beyond the clock's tolerance (``<name>_no_step``) is refused and counted, never kept and
+  never waited on.  Otherwise (``latest``) the newest input answers, judged by its age;
 * the thrust need (``mpc/thrust_need``) is estimated from every solved state;
 * output guard: a command is finite or it is zero (counted).
 """
@@ -42,6 +50,8 @@ from ship_mpc.thrust_authority import ThrustAuthority, ThrustNeed
 # the default Ts; the scenarios' runs have at most one in a row (docs/safety.md)
 FALLBACK_STREAK_LIMIT = 5
 NO_SPEED_LIMIT_MPS = 1e3  # an infinite limit (none in force) becomes this
+GUIDANCE_INPUTS = ("corridor", "speed_limit", "reference_path")
+STEPS_KEPT = 8  # lockstep: guidance's inputs kept for this many steps ahead (memory bound)
 # a speed limit below this (m/s) is malformed, not a limit: 1 cm/s is below any speed a
 # ship's log or GNSS resolves, and a 1e-300 m/s row would make the QP's speed rows degenerate
 SPEED_LIMIT_FLOOR_MPS = 0.01
@@ -105,6 +115,7 @@ class MpcBlock:
     slack_counts: Counter = field(default_factory=Counter)  # steps with a slack, per group
     hard_infeasible: int = 0  # steps whose hard problem was infeasible (the soft one answered)
     hard_iteration_limit: int = 0  # steps whose hard solve stopped at the iteration limit (the soft one answered)
+    match_exact: bool = False  # lockstep: guidance's inputs are used only for the step they name
 
     def __post_init__(self) -> None:
         self.ts_ns = seconds_to_ns(self.controller.settings.sample_time_s)
@@ -122,6 +133,9 @@ class MpcBlock:
         self._last_solved: tuple | None = None  # (nav, limits, reference) of the last step solved
         self.last_off_hull_m = 0.0  # how far outside its corridor the hull stood, at the last refusal
         self._u_limits: tuple | None = None  # _guard's: (the settings, u_min, u_max as Python floats)
+        # guidance's inputs as offered: the latest of each kind, and (lockstep) each kind by step
+        self._latest: dict[str, Stamped | None] = dict.fromkeys(GUIDANCE_INPUTS)
+        self._by_step: dict[str, dict[int, Stamped]] = {name: {} for name in GUIDANCE_INPUTS}
 
     def _arrival(self, name: str, got: Stamped | None, stamp_ns: int) -> str | None:
         """``<name>_lost`` when one came before and none is there now, ``<name>_stale`` when it is
@@ -270,6 +284,59 @@ class MpcBlock:
                     f"({step.solver_status}), not an optimal finite command")
         return None
 
+    def offer(self, name: str, got: Stamped, now_ns: int | None = None) -> bool:
+        """Keep guidance's ``got`` (``name`` one of :data:`GUIDANCE_INPUTS`) for the state it
+        belongs to; False (counted) when it is refused: stamped before the step already
+        answered or before the newest one held (``<name>_out_of_order``), or, in lockstep, for
+        no step this MPC can answer (``<name>_no_step``: off the ``Ts`` grid of the answered
+        steps, or later than the clock by more than the tolerance).  A refused input is never
+        kept, so no state waits for it."""
+        if not self.admit(name, self._latest[name], got):
+            return False
+        stamp = got.stamp_ns
+        if self.match_exact:
+            last = self.last_stamp_ns
+            if (last is not None and (stamp - last) % self.ts_ns) or \
+                    (now_ns is not None and stamp > now_ns + self.future_tolerance_ns):
+                self.rejected[f"{name}_no_step"] += 1
+                self.last_problem = (f"rejected {name} stamped {stamp / NS_PER_S:.3f} s "
+                                     "(no step this MPC can answer)")
+                return False
+            kept = self._by_step[name]
+            kept[stamp] = got
+            while len(kept) > STEPS_KEPT:
+                del kept[min(kept)]
+        self._latest[name] = got
+        return True
+
+    def waiting(self, stamp_ns: int) -> bool:
+        """Lockstep: the state stamped ``stamp_ns`` must wait for guidance, because an input
+        of some kind has come before but this step's has not yet (across topics DDS does not
+        order guidance's messages and the state).  Never for a step already answered (its
+        repeat gets the same answer) nor outside lockstep."""
+        if not self.match_exact or stamp_ns == self.last_stamp_ns:
+            return False
+        return any(self._latest[name] is not None and stamp_ns not in self._by_step[name]
+                   for name in GUIDANCE_INPUTS)
+
+    def inputs(self, nav: NavState, berth_psi_ned: float | None) -> MpcInput:
+        """The step's input for ``nav`` from what guidance offered: in lockstep the inputs
+        stamped with the state's own step (None when that step's did not come), else the
+        latest of each (their age is judged at the step)."""
+        if self.match_exact:
+            stamp = nav.stamp_ns
+            corridor, speed, path = (self._by_step[name].get(stamp) for name in GUIDANCE_INPUTS)
+        else:
+            corridor, speed, path = (self._latest[name] for name in GUIDANCE_INPUTS)
+        return MpcInput(nav, corridor, speed, berth_psi_ned, path)
+
+    def _forget_answered(self) -> None:
+        """Lockstep: drop the inputs of steps before the one just answered."""
+        last = self.last_stamp_ns
+        for kept in self._by_step.values():
+            for stamp in [s for s in kept if s < last]:
+                del kept[stamp]
+
     def admit(self, name: str, held: Stamped | None, got: Stamped) -> bool:
         """Whether guidance's ``got`` (``corridor`` or ``speed_limit``) may replace ``held``: not
         when it is stamped before the one held or before the step already answered (counted as
@@ -319,6 +386,8 @@ class MpcBlock:
 
     def _answer(self, answer: MpcAnswer) -> MpcAnswer:
         self.last_stamp_ns, self.last_answer = answer.stamp_ns, answer
+        if self.match_exact:
+            self._forget_answered()
         return answer
 
     def diagnostics(self) -> dict[str, str]:

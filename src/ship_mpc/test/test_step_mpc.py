@@ -105,3 +105,62 @@ def test_the_output_guard_keeps_every_command_inside_the_thruster_limits(block, 
         answer = block.step(nav(k * TS), k * TS)
         assert np.array_equal(answer.u, [s.u_max[0], s.u_min[1], s.u_max[2]])
     assert block.clipped_outputs == 3 and block.diagnostics()["clipped_outputs"] == "3"
+
+
+# --- lockstep: guidance's inputs only for the step they name ------------------------------------
+def box(half_m=400.0):
+    """A corridor (map ENU) around the origin, where nav() puts the ship."""
+    return np.array([[-half_m, -half_m], [half_m, -half_m], [half_m, half_m], [-half_m, half_m]])
+
+
+@pytest.fixture
+def exact(ferry):
+    return MpcBlock(MpcController(ferry, controller_settings(ferry)), 30 * S, 30 * S, match_exact=True)
+
+
+def test_lockstep_answers_a_state_with_its_own_steps_corridor_and_speed_limit_only(exact):
+    from ship_mpc.mpc_step import Stamped
+
+    for stamp, half in ((0, 300.0), (TS, 350.0)):  # step 0's and (early, as under load) step 1's
+        assert exact.offer("corridor", Stamped(stamp, box(half)), 0)
+        assert exact.offer("speed_limit", Stamped(stamp, np.array([1.0 + stamp / TS, 0.5])), 0)
+    first = exact.inputs(nav(0).nav, None)
+    assert first.corridor.stamp_ns == 0 and first.speed_limit.stamp_ns == 0  # not the newest: its own step's
+    assert exact.step(first, 0).rejected is None
+    second = exact.inputs(nav(TS).nav, None)
+    assert second.corridor.stamp_ns == TS and second.speed_limit.value[0] == 2.0
+    # outside lockstep the newest answers (its age judged at the step)
+    latest = MpcBlock(exact.controller, 30 * S, 30 * S)
+    for stamp in (0, TS):
+        latest.offer("corridor", Stamped(stamp, box()), 0)
+    assert latest.inputs(nav(0).nav, None).corridor.stamp_ns == TS
+
+
+def test_lockstep_a_state_waits_for_its_steps_input_and_a_missing_one_is_lost_not_taken_from_another_step(exact):
+    from ship_mpc.mpc_step import Stamped
+
+    assert not exact.waiting(0)  # nothing from guidance yet: no guidance to wait for
+    exact.offer("corridor", Stamped(0, box()), 0)
+    assert exact.step(exact.inputs(nav(0).nav, None), 0).rejected is None
+    assert exact.waiting(TS) and not exact.waiting(0)  # a corridor came before, step 1's not yet; 0 is a repeat
+    exact.offer("corridor", Stamped(TS, box()), TS)
+    assert not exact.waiting(TS)
+    assert exact.step(exact.inputs(nav(TS).nav, None), TS).rejected is None
+    # step 2's never came (the state was answered when a newer one arrived): lost, not step 1's
+    answer = exact.step(exact.inputs(nav(2 * TS).nav, None), 2 * TS)
+    assert answer.rejected == "corridor_lost"
+
+
+def test_lockstep_a_corridor_for_no_step_it_can_answer_is_refused_counted_and_never_waited_on(exact):
+    from ship_mpc.mpc_step import Stamped
+
+    exact.offer("corridor", Stamped(0, box()), 0)
+    exact.step(exact.inputs(nav(0).nav, None), 0)
+    assert not exact.offer("corridor", Stamped(TS // 2, box()), TS)  # between two steps
+    assert not exact.offer("corridor", Stamped(1000 * TS, box()), TS)  # far beyond the clock
+    assert exact.rejected["corridor_no_step"] == 2
+    assert not exact.offer("corridor", Stamped(-TS, box()), TS)  # before the step answered
+    assert exact.rejected["corridor_out_of_order"] == 1
+    assert exact.waiting(TS)  # step 1 still waits for step 1's corridor, for nothing refused
+    exact.offer("corridor", Stamped(TS, box()), TS)
+    assert not exact.waiting(TS) and exact.inputs(nav(TS).nav, None).corridor.stamp_ns == TS
