@@ -137,9 +137,10 @@ class ControlLoop:
         self.mpc.offer("speed_limit", self._speed_limit, t)
         # guidance/reference_path reaches the MPC node only when it follows a trajectory (it
         # subscribes then): each pose through a PoseStamped, its time from its own stamp
-        if ref.path_ned is not None and self.mpc.controller.settings.reference_mode == "trajectory":
-            times = [j * ref.path_step_ns / NS for j in range(len(ref.path_ned))]
-            self._reference_path = Stamped(t, np.column_stack([times, wire_path(ref.path_ned)]))
+        path = self.guidance.reference_path() if self.mpc.controller.settings.reference_mode == "trajectory" else None
+        if path is not None:
+            times = [j * ref.path_step_ns / NS for j in range(len(path))]
+            self._reference_path = Stamped(t, np.column_stack([times, wire_path(path)]))
             self.mpc.offer("reference_path", self._reference_path, t)
 
     def _wire_corridor(self, corridor: np.ndarray | None) -> np.ndarray:

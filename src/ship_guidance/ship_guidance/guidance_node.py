@@ -176,17 +176,22 @@ class GuidanceNode(Node):
         if out is None:
             return self._warn_rejections()
         # corridor and speed limit before the reference: navigation answers the reference with
-        # the state the MPC steps on, so these are in the MPC's queues first
+        # the state the MPC steps on, so these are in the MPC's queues first (and the MPC waits
+        # for its step's, MpcBlock.waiting, should DDS deliver them later all the same)
         if not out.repeat and self.block.safety is not None and self.block.safety.settings.corridor_enabled:
             # no region this step (the ship inside an obstacle): an empty polygon, which the MPC
             # refuses like a lost corridor, instead of silence it would wait for
             vertices = self.block.last_corridor if self.block.last_corridor is not None else np.zeros((0, 2))
             self.corridor_pub.publish(conv.polygon_to_msg(vertices, out.stamp_ns, self.cfg.map_frame))
         self.speed_limit_pub.publish(speed_limit_msg(out.speed_limit_mps, out.stamp_ns, self.block.base_frame))
-        if out.path_ned is not None:  # before the reference too: the MPC's step takes it with the corridor
-            self.reference_path_pub.publish(conv.timed_path_to_msg(self._reference_path_msg, out.path_ned,
-                                                                   out.stamp_ns, out.path_step_ns, self.cfg.map_frame))
         self.reference_pub.publish(conv.pose_to_msg(out.eta_ref, out.stamp_ns, self.cfg.map_frame))
+        # the reference path after the reference: its poses, message and serialisation (~1 ms of
+        # CPU) are then off the lockstep loop's critical path; an MPC that follows it waits for
+        # its step's (MpcBlock.waiting), the default one does not subscribe
+        path = self.block.reference_path()
+        if path is not None:
+            self.reference_path_pub.publish(conv.timed_path_to_msg(self._reference_path_msg, path, out.stamp_ns,
+                                                                   out.path_step_ns, self.cfg.map_frame))
         self._mission_changed(self.block.step_held_twist())  # a twist of this step that came first
         if out.switched:
             wp = self.block.switcher.active_waypoint

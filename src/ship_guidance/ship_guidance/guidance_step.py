@@ -86,8 +86,7 @@ class ReferenceOutput:
     repeat: bool = False  # the answer to a repeated stamp (nothing advanced)
     switched: bool = False  # the active waypoint changed on this step
     speed_limit_mps: tuple[float, float] = (math.inf, math.inf)  # |surge|, |sway| (contract 4)
-    path_ned: np.ndarray | None = None  # guidance/reference_path: (steps + 1, 3) poses NED at t_k + j step_s
-    path_step_ns: int = 0  # their spacing in time
+    path_step_ns: int = 0  # guidance/reference_path's spacing in time (its poses: GuidanceBlock.reference_path)
 
 
 NEED_MAX_AGE_NS = 30 * NS_PER_S  # a thrust need older than guidance's step by more is stale (sim s)
@@ -122,6 +121,8 @@ class GuidanceBlock:
         self._speed_mps = 0.0  # the ship's speed over ground at the last twist (the trajectory starts from it)
         self._steps: dict[int, tuple[float, float, int]] = {}  # stamp -> (x, y, active) after that step's pose
         self._held_twist: TwistInput | None = None  # a twist that came before its step's pose
+        self._path_of_step: tuple | None = None  # what the last step's reference path is computed from
+        self._path: np.ndarray | None = None  # that path, once computed
 
     # --- inputs -------------------------------------------------------------------------
     def step_pose(self, pose: PoseInput, now_ns: int | None) -> ReferenceOutput | None:
@@ -129,7 +130,7 @@ class GuidanceBlock:
         if pose.stamp_ns == self.last_stamp_ns and self.last_reference is not None:
             last = self.last_reference
             return ReferenceOutput(last.stamp_ns, last.eta_ref, repeat=True, speed_limit_mps=last.speed_limit_mps,
-                                   path_ned=last.path_ned, path_step_ns=last.path_step_ns)
+                                   path_step_ns=last.path_step_ns)
         reason = self._stamps.check(pose.stamp_ns, self.last_stamp_ns, now_ns)
         if reason is None and not all_finite(pose.eta):
             reason = "non_finite"
@@ -162,21 +163,33 @@ class GuidanceBlock:
         if not all_finite(speed_limit):  # output guard: the schedule is finite by construction
             self.non_finite_outputs += 1
             speed_limit = (self.cfg.speed.arrival_mps, self.cfg.speed.arrival_mps)
-        if aborted is not None:
-            path = np.tile(frames.pose_enu_to_ned(*aborted.stand_off), (self.trajectory.steps + 1, 1))
-        else:
-            enu = self.trajectory.poses(along, self.switcher.active, self._speed_mps)
-            path = frames.poses_enu_to_ned(enu)
-        if not all_finite(path):  # output guard: the set-point held instead
-            self.non_finite_outputs += 1
-            path = np.tile(eta_ref, (self.trajectory.steps + 1, 1))
+        # the step's reference path, computed when asked for (reference_path): after the reference
+        # has gone out, off the lockstep loop's critical path, and not at all where nobody follows it
+        self._path_of_step = (aborted, along, self.switcher.active, self._speed_mps, eta_ref)
+        self._path: np.ndarray | None = None
         out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched, speed_limit_mps=speed_limit,
-                              path_ned=path, path_step_ns=self._path_step_ns)
+                              path_step_ns=self._path_step_ns)
         self.last_stamp_ns, self.last_reference, self.last_pose = pose.stamp_ns, out, (x, y, yaw)
         self._steps[pose.stamp_ns] = (x, y, self.switcher.active)
         while len(self._steps) > STEPS_KEPT:
             del self._steps[min(self._steps)]
         return out
+
+    def reference_path(self) -> np.ndarray | None:
+        """``guidance/reference_path`` of the step last answered: (steps + 1, 3) poses NED at
+        ``t_k + j step_s`` (the stand-off point held after an abort); None before any step.
+        Output guard: a path that is not finite becomes the step's set-point held (counted)."""
+        if self._path is None and self._path_of_step is not None:
+            aborted, along, active, speed_mps, eta_ref = self._path_of_step
+            if aborted is not None:
+                path = np.tile(frames.pose_enu_to_ned(*aborted.stand_off), (self.trajectory.steps + 1, 1))
+            else:
+                path = frames.poses_enu_to_ned(self.trajectory.poses(along, active, speed_mps))
+            if not all_finite(path):  # output guard: the set-point held instead
+                self.non_finite_outputs += 1
+                path = np.tile(eta_ref, (self.trajectory.steps + 1, 1))
+            self._path = path
+        return self._path
 
     def step_twist(self, twist: TwistInput) -> MissionState | None:
         """Judge docked on the twist of the step just answered; the new mission state when it

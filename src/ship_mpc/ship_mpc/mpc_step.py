@@ -312,12 +312,15 @@ class MpcBlock:
     def waiting(self, stamp_ns: int) -> bool:
         """Lockstep: the state stamped ``stamp_ns`` must wait for guidance, because an input
         of some kind has come before but this step's has not yet (across topics DDS does not
-        order guidance's messages and the state).  Never for a step already answered (its
-        repeat gets the same answer) nor outside lockstep."""
+        order guidance's messages and the state); following a trajectory, once anything came
+        from guidance, for the step's reference path too (guidance sends it after the reference).
+        Never for a step already answered (its repeat gets the same answer) nor outside lockstep."""
         if not self.match_exact or stamp_ns == self.last_stamp_ns:
             return False
-        return any(self._latest[name] is not None and stamp_ns not in self._by_step[name]
-                   for name in GUIDANCE_INPUTS)
+        expected = [name for name in GUIDANCE_INPUTS if self._latest[name] is not None]
+        if expected and self.controller.settings.reference_mode == "trajectory" and "reference_path" not in expected:
+            expected.append("reference_path")  # guidance is there and sends one per step, after the reference
+        return any(stamp_ns not in self._by_step[name] for name in expected)
 
     def inputs(self, nav: NavState, berth_psi_ned: float | None) -> MpcInput:
         """The step's input for ``nav`` from what guidance offered: in lockstep the inputs

@@ -164,3 +164,19 @@ def test_lockstep_a_corridor_for_no_step_it_can_answer_is_refused_counted_and_ne
     assert exact.waiting(TS)  # step 1 still waits for step 1's corridor, for nothing refused
     exact.offer("corridor", Stamped(TS, box()), TS)
     assert not exact.waiting(TS) and exact.inputs(nav(TS).nav, None).corridor.stamp_ns == TS
+
+
+def test_lockstep_following_a_trajectory_a_state_waits_for_its_steps_reference_path(ferry):
+    """guidance sends the reference path after the reference (off the loop's critical path):
+    once anything came from guidance, a state waits for its own step's path too."""
+    from ship_mpc.mpc_step import Stamped
+
+    block = MpcBlock(MpcController(ferry, controller_settings(ferry, reference_mode="trajectory")), 30 * S, 30 * S,
+                     match_exact=True)
+    assert not block.waiting(0)  # no guidance: nothing to wait for (a fixed-reference experiment)
+    block.offer("speed_limit", Stamped(0, np.array([2.0, 0.5])), 0)
+    assert block.waiting(0)  # guidance is there: its step-0 path has not come yet
+    path = np.column_stack([np.arange(21) * 10.0, np.linspace(0.0, 100.0, 21), np.zeros(21), np.zeros(21)])
+    block.offer("reference_path", Stamped(0, path), 0)
+    assert not block.waiting(0)
+    assert block.inputs(nav(0).nav, None).reference_path.stamp_ns == 0

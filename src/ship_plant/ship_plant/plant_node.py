@@ -49,7 +49,7 @@ from ship_gnc_common.topics import (
     SHIP_TWIST,
     STATE_QOS_DEPTH,
 )
-from ship_gnc_model.dynamics import ShipModel
+from ship_gnc_model.dynamics import ShipModel, warm_compiled_rk4
 from ship_gnc_model.vessel import load_vessel
 from ship_plant.lockstep_wait import wait_for_command
 from ship_plant.plant_step import CommandInput, PlantBlock, PlantDiverged
@@ -74,7 +74,11 @@ class PlantNode(Node):
         params, self.live = declare_live_parameters(self, "plant", _live_check)
         self.cfg: PlantSettings = plant_settings(params, f"parameters of node '{self.get_name()}'")
         vessel = load_vessel(resolve_vessel_file(self.cfg.vessel))
-        self.block = PlantBlock(self.cfg, ShipModel(vessel, self.cfg.model))
+        # numba's RK4 (the same bits as the Python one, tested; the direct simulator's too): the
+        # Python sub-steps cost ~2.5 ms of CPU per 10 s step on the lockstep loop's critical path,
+        # the compiled ones ~0.06 ms.  Loaded (from its disk cache) here, before the first step.
+        self.block = PlantBlock(self.cfg, ShipModel(vessel, self.cfg.model), compiled=True)
+        warm_compiled_rk4()
 
         qos = QoSProfile(depth=STATE_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.pose_pub = self.create_publisher(PoseStamped, SHIP_POSE, qos)
