@@ -42,9 +42,10 @@ from ship_gnc_run.outcome import (
 from ship_gnc_sim import sweep_cli
 
 EXIT_NOT_DOCKED = EXIT_TIME_LIMIT  # an interrupted run ends like one that ran out of time
-# --low-latency: the MPC's busy-poll window, above what a lockstep step takes in wall time (was
-# ~2 ms; after this round's merges over 20 ms even at load 3: with 0.02 s no state was polled), so
-# the MPC never sleeps between steps while the run goes on
+# --low-latency: the MPC's busy-poll window, above what a lockstep step takes in wall time from
+# its command to the next state (with 0.02 s no state was polled even at load 3; measured 44 ms
+# median at load 12 with the plant's compiled RK4, 60 ms before it: docs/lockstep.md), so the
+# MPC never sleeps between steps while the run goes on
 LOW_LATENCY_POLL_S = 0.1
 # lockstep: recorder and MPC report at this wall period instead of their configured one, so
 # the end of a run (a few wall seconds long) waits only this long for their last counts
