@@ -104,6 +104,12 @@ mpc:
                                      # opt-in until its p95 error in turns and its cost meet issue 17's targets)
     reference_mode: setpoint         # setpoint: the one reference pose of navigation/state (thesis, validated) |
                                      # trajectory: track guidance/reference_path (poses at t_k + j Ts; opt-in)
+    rti:                             # turning: real-time iterations (ship_mpc/rti_model.py, docs/mpc.md)
+      max_iterations: 3              # QPs per step at most: after a solve whose plan leaves the guide it was
+      heading_tolerance_deg: 1.0     # linearised about by more than this in heading or this in surge or sway,
+      speed_tolerance_mps: 0.05      # the model is re-linearised about that plan and the QP solved again
+    model_damping_scale: 1.0         # model mismatch: the MPC model's damping D, d = this x the vessel file's [0.25, 4]
+    model_added_mass_scale: 1.0      # model mismatch: the MPC model's added mass M_A = this x the vessel file's [0.25, 4]
     horizon_steps: 20                # N
     min_horizon_s: 40.0              # N is raised to cover at least this (braking under rate bounds)
     terminal_cost: riccati           # riccati (DARE) | weight; the thesis and plain presets use their own

@@ -50,6 +50,11 @@ class Report:
     mpc_step_time_median_ms: float | None = None
     mpc_step_time_p99_ms: float | None = None
     rejected_messages: dict[str, int] | None = None
+    # the MPC's exact-penalty record (ship_mpc.controller: hard problem first, soft only without a solution)
+    mpc_soft_resolves: int | None = None  # steps answered by the soft problem
+    mpc_hard_infeasible_steps: int | None = None  # ... because the hard one was proved infeasible
+    mpc_hard_iteration_limit_steps: int | None = None  # ... because its solve hit the iteration limit
+    mpc_slack_steps: dict[str, int] | None = None  # steps with a slack above tolerance, per soft group
 
 
 def _yaw(q) -> float:
@@ -213,6 +218,13 @@ def _diagnostics(rep: Report, arrays: list) -> None:
     slack_max = _number(mpc.get("slack_max"))
     if slack_max is not None:
         rep.max_slack = max(rep.max_slack or 0.0, slack_max)
+    for name in ("soft_resolves", "hard_infeasible_steps", "hard_iteration_limit_steps"):
+        count = _number(mpc.get(name))
+        if count is not None:
+            setattr(rep, f"mpc_{name}", int(count))
+    if rep.mpc_soft_resolves is not None:  # a bag of this version: every group's count, zero too
+        rep.mpc_slack_steps = {k[len("slack_steps_"):]: int(_number(v) or 0) for k, v in sorted(mpc.items())
+                               if k.startswith("slack_steps_")}
     median, p99 = _number(mpc.get("step_time_median_ms")), _number(mpc.get("step_time_p99_ms"))
     if median is not None and p99 is not None:
         rep.mpc_step_time_median_ms, rep.mpc_step_time_p99_ms = median, p99

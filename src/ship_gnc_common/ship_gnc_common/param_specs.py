@@ -257,6 +257,14 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "prediction": _s("turning: positions rotated with the planned headings, linearised about the last plan "
                          "(ship_mpc/rti_model.py); parallel: the thesis's vessel-parallel model (integral action only)",
                          "turning", "parallel"),
+        "rti.max_iterations": _i("turning: QPs per step at most, each re-linearised about the plan before", 1, 10),
+        "rti.heading_tolerance_deg": _pos("deg", "turning: re-linearise while the plan's headings leave its guide's "
+                                                 "by more than this"),
+        "rti.speed_tolerance_mps": _pos("m/s", "turning: ... or its surge or sway by more than this"),
+        "model_damping_scale": _f("", "model mismatch: the MPC model's damping (D and d) over the vessel's",
+                                  0.25, 4.0),
+        "model_added_mass_scale": _f("", "model mismatch: the MPC model's added mass M_A over the vessel's",
+                                     0.25, 4.0),
         "reference_mode": _s("trajectory: track guidance/reference_path over the horizon; setpoint: hold the "
                              "navigation state's one reference pose (the thesis)", "trajectory", "setpoint"),
         "horizon_steps": _i("prediction horizon N (raised to cover min_horizon_s, at most MAX_HORIZON_STEPS)", 1,

@@ -292,6 +292,18 @@ def damping_force(vessel: Vessel, nu_r: np.ndarray) -> np.ndarray:
     return np.array([l_x + q_x, l_y + q_y, l_n + q_n])
 
 
+def holding_thrust(model: ShipModel, psi: float, env: Environment) -> np.ndarray:
+    """The thrust (FRD, N and N*m) that holds the ship still (``nu = 0``) at heading ``psi``
+    (rad, NED) in ``env``: the balance of (2.28) at rest, every force there cancelled - the
+    current's damping and its Munk moment (``C_A(nu_r) nu_r`` with ``nu_r = -nu_c``), the wind
+    at that heading and the bias.  :func:`state_rates` with zero thrust gives ``M nu_dot``
+    of those forces; the thrust is its negative (the same equations, not re-derived)."""
+    o = model.options
+    rates = state_rates(float(psi), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *env.floats(), model.constants,
+                        o.coriolis, False)
+    return -model.vessel.mass_matrix @ np.array(rates[3:6], dtype=float)
+
+
 def damping_jacobian(vessel: Vessel, nu_r: np.ndarray) -> np.ndarray:
     """d(D nu_r + d(nu_r)) / d nu_r = ``D + diag(2 d |nu_r|)`` (3x3)."""
     return vessel.damping_matrix + np.diag(2.0 * vessel.quadratic_damping * np.abs(np.asarray(nu_r, dtype=float)))

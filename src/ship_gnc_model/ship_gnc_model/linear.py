@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ship_gnc_model.dynamics import STATE_SIZE, Environment, ShipModel
+from ship_gnc_model.dynamics import STATE_SIZE, Environment, ShipModel, state_rates
 from ship_gnc_model.vessel import Vessel
 
 
@@ -74,3 +74,32 @@ def jacobian(model: ShipModel, x: np.ndarray, tau_cmd_sat: np.ndarray, env: Envi
     a = np.column_stack([column(x, i, True) for i in range(STATE_SIZE)])
     b = np.column_stack([column(tau, i, False) for i in range(3)])
     return a, b
+
+
+def velocity_jacobians(model: ShipModel, nu: np.ndarray, env: Environment | None = None,
+                       relative_step: float = 1e-6) -> np.ndarray:
+    """``d nu_dot / d nu`` (K, 3, 3) of the full model at K body velocities ``nu`` (K, 3),
+    heading 0 and zero thrust, by central differences of :func:`state_rates` evaluated on
+    arrays (one call for every point and column: the same equations as :func:`jacobian`,
+    whose velocity block it equals, tested).  Coriolis and quadratic damping enter here;
+    the thrust's derivative is ``M^-1`` and the heading's is zero in calm water, so the MPC's
+    prediction along a plan needs only this block (ship_mpc.rti_model)."""
+    env = env or Environment()
+    if env.wind_ned_mps != (0.0, 0.0):
+        raise ValueError("velocity_jacobians evaluates the wind-free equations on arrays; use jacobian()")
+    nu = np.atleast_2d(np.asarray(nu, dtype=float))
+    k = nu.shape[0]
+    steps = relative_step * np.maximum(1.0, np.abs(nu))  # (K, 3)
+    points = np.repeat(nu[:, None, :], 6, axis=1)  # (K, 6, 3): +e_0, -e_0, +e_1, ...
+    for j in range(3):
+        points[:, 2 * j, j] += steps[:, j]
+        points[:, 2 * j + 1, j] -= steps[:, j]
+    u, v, r = (points[..., i].ravel() for i in range(3))
+    zero = np.zeros_like(u)
+    o = model.options
+    rates = state_rates(0.0, u, v, r, zero, zero, zero, 0.0, 0.0, 0.0, *env.floats(), model.constants,
+                        o.coriolis, False)
+    nu_dot = np.stack([np.asarray(rates[i], dtype=float) * np.ones_like(u) for i in (3, 4, 5)], axis=-1)
+    nu_dot = nu_dot.reshape(k, 6, 3)
+    diff = (nu_dot[:, 0::2, :] - nu_dot[:, 1::2, :]) / (2.0 * steps[:, :, None])  # (K, column, row)
+    return np.transpose(diff, (0, 2, 1))

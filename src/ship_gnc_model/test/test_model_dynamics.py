@@ -21,7 +21,7 @@ from ship_gnc_model.dynamics import (
     damping_force,
     relative_velocity,
 )
-from ship_gnc_model.linear import jacobian, plain_matrices, thruster_matrices, velocity_matrices
+from ship_gnc_model.linear import jacobian, plain_matrices, thruster_matrices, velocity_jacobians, velocity_matrices
 from ship_gnc_model.vessel import load_vessel, scaled_vessel
 
 VESSELS = Path(__file__).resolve().parents[3] / "config" / "vessels"
@@ -84,6 +84,21 @@ def test_the_equations_of_motion_are_fossens_matrices(vessel, state, env, opts, 
     want = fossen_rates(vessel, x, cmd, env, opts)
     scale = np.abs(want) + np.array([1e-9] * 3 + [1e-12] * 3 + [1e-3] * 3)
     assert np.all(np.abs(got - want) <= 1e-8 * scale + 1e-9 * np.max(np.abs(want))), (got, want)
+
+
+@pytest.mark.parametrize("vessel", [FERRY, SUPPLY], ids=["ferry", "supply"])
+def test_the_batched_velocity_jacobians_are_the_jacobians_velocity_block(vessel):
+    """velocity_jacobians (state_rates on arrays, what the MPC's along-plan model uses) equals
+    jacobian()'s d nu_dot / d nu point by point, under way and turning (Coriolis, |nu| nu)."""
+    rng = np.random.default_rng(11)
+    nu = rng.normal(size=(6, 3)) * [2.0, 0.5, 0.01]
+    nu[0] = 0.0
+    model = ShipModel(vessel)
+    batch = velocity_jacobians(model, nu)
+    for point, got in zip(nu, batch):
+        a, _ = jacobian(model, np.concatenate([np.zeros(3), point, np.zeros(3)]), np.zeros(3))
+        assert np.allclose(got, a[3:6, 3:6], rtol=1e-9, atol=1e-12 * np.max(np.abs(a[3:6, 3:6])))
+    assert np.abs(batch[1] - batch[0]).max() > 0.0  # the velocity matters: not the LTI block everywhere
 
 
 @pytest.mark.parametrize("vessel", [FERRY, SUPPLY], ids=["ferry", "supply"])

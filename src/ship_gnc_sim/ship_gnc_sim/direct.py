@@ -296,6 +296,10 @@ class DirectSimulator:
             bounds = np.array([float(v) for v in self.vessel.thrusters.max_force])
             rep.saturated_share = [float(v) for v in np.mean(np.abs(cmd) >= 0.999 * bounds, axis=0)]
         rep.max_slack = self.mpc.max_slack
+        rep.mpc_hard_infeasible_steps = self.mpc.hard_infeasible
+        rep.mpc_hard_iteration_limit_steps = self.mpc.hard_iteration_limit
+        rep.mpc_soft_resolves = self.mpc.hard_infeasible + self.mpc.hard_iteration_limit
+        rep.mpc_slack_steps = {g: int(self.mpc.slack_counts[g]) for g in self.controller.slack_groups}
         rep.waypoint_switches = self.guidance.switcher.switches
         rejected = {f"guidance {k}": v for k, v in self.guidance.rejected.items()}
         rejected.update({f"navigation {k}": v for k, v in self.navigation.rejected.items()})

@@ -106,6 +106,15 @@ AXES: dict[str, Axis] = {
     "start": Axis("pose", "a pose mapping {x_east_m, y_north_m, heading_nautical_deg}",
                   lambda v: {"start": dict(v)}),
     "time_limit_s": _float_axis("limits.time_s", 1.0, 1e6, "s"),
+    # model mismatch (issue 17): the controllers' models (the estimator's and the MPC's) off the plant's
+    "model_damping_scale": Axis("float", "a factor in [0.25, 4] on the vessel's damping D and d, for the "
+                                "estimator's and the MPC's models (the plant keeps the vessel's)",
+                                lambda v: {"navigation": {"estimator.model_damping_scale": float(v)},
+                                           "mpc": {"model_damping_scale": float(v)}}, 0.25, 4.0),
+    "model_added_mass_scale": Axis("float", "a factor in [0.25, 4] on the vessel's added mass M_A, for the "
+                                   "estimator's and the MPC's models (the plant keeps the vessel's)",
+                                   lambda v: {"navigation": {"estimator.model_added_mass_scale": float(v)},
+                                              "mpc": {"model_added_mass_scale": float(v)}}, 0.25, 4.0),
 }
 for _group in PRESET_GROUPS:
     AXES[_group] = Axis("name", f"a preset name of group '{_group}' (config/studies/presets.yaml or the "

@@ -28,12 +28,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from ship_gnc_model.vessel import Vessel
+from ship_gnc_model.vessel import MISMATCH_SCALE_RANGE, Vessel, scaled_vessel
 from ship_mpc.condensed_qp import INACTIVE_ROW, QpData, build_qp
 from ship_mpc.increment_observer import IncrementObserver
 from ship_mpc.linear_model import DiscreteModel, integral_action, plain_model, thruster_model
 from ship_mpc.qp_backends import QpBackend, QpSolution, make_backend
-from ship_mpc.rti_model import TurnedPrediction, TurningPrediction
+from ship_mpc.rti_model import AlongPlanModel, TurnedPrediction, TurningPrediction
 
 FORMULATIONS = ("integral_action", "plain")
 OBSTACLE_ROW_TOLERANCE_M = 1e-7  # a relaxed solution this close to every obstacle row satisfies them
@@ -79,6 +79,11 @@ class MpcSettings:
     # thrust increments; 1: measured, the thesis): see increment_observer
     prediction: str = "parallel"  # turning (rti_model, integral action only) | parallel (thesis 2.37)
     reference_mode: str = "setpoint"  # trajectory (guidance/reference_path) | setpoint (one pose, thesis)
+    rti_max_iterations: int = 3  # turning: QPs per step at most, re-linearised about the last plan while
+    rti_heading_tolerance_rad: float = math.radians(1.0)  # ... its headings leave the guide's by more, or
+    rti_speed_tolerance_mps: float = 0.05  # ... its surge or sway leave the guide's by more
+    model_damping_scale: float = 1.0  # the MPC model's D and d = this x the vessel's (model mismatch)
+    model_added_mass_scale: float = 1.0  # the MPC model's M_A = this x the vessel's
 
 
 @dataclass(frozen=True)
@@ -155,6 +160,16 @@ def validate(settings: MpcSettings) -> list[tuple[str, str]]:
         problems.append(("reference_mode", f"must be one of {REFERENCE_MODES}"))
     elif s.reference_mode == "trajectory" and s.formulation != "integral_action":
         problems.append(("reference_mode", "trajectory needs formulation integral_action; use setpoint"))
+    if not 1 <= s.rti_max_iterations <= 10:
+        problems.append(("rti_max_iterations", "must be 1..10 (1: one linearisation per step)"))
+    for name in ("rti_heading_tolerance_rad", "rti_speed_tolerance_mps"):
+        if not (math.isfinite(getattr(s, name)) and getattr(s, name) > 0.0):
+            problems.append((name, "must be finite and > 0"))
+    lo, hi = MISMATCH_SCALE_RANGE
+    for name in ("model_damping_scale", "model_added_mass_scale"):
+        value = getattr(s, name)
+        if not (math.isfinite(value) and lo <= value <= hi):
+            problems.append((name, f"must lie in [{lo:g}, {hi:g}] (a factor on the vessel's), got {value!r}"))
     if s.max_failures < 1:
         problems.append(("max_failures", "must be >= 1"))
     for name in ("speed_slack", "obstacle_slack"):
@@ -180,6 +195,9 @@ class MpcController:
         if problems:
             raise ValueError("; ".join(f"{k}: {m}" for k, m in problems))
         self.settings = s = settings
+        # the controller's model of the ship; the vessel itself unless a mismatch is asked for
+        vessel = scaled_vessel(vessel, s.model_damping_scale, s.model_added_mass_scale)
+        self.vessel = vessel
         self.rate_form = s.formulation == "integral_action"
         if self.rate_form:
             self.model: DiscreteModel = integral_action(
@@ -214,11 +232,16 @@ class MpcController:
                                    nu_index=3)
         self.p_terminal = p_terminal
         self.turning: TurningPrediction | None = None
-        self._guide: tuple[np.ndarray, np.ndarray] | None = None  # last plan's headings and displacements
+        # last plan's headings, body displacements and body velocities (absolute), N + 1 each
+        self._guide: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._turns = s.prediction == "turning"
+        self._rti_max = max(1, int(s.rti_max_iterations))
+        self.last_rti_iterations = 0  # QPs (real-time iterations) of the last step
         if self.rate_form and (self._turns or s.reference_mode == "trajectory"):
-            # a trajectory on the parallel model: the same maps with a zero guide (the LTI prediction)
-            self.turning = TurningPrediction(self.qp, q_stage, p_terminal, r_in, self.model.nx - ny)
+            # a trajectory on the parallel model: the same maps with a zero guide (the LTI prediction);
+            # turning: velocities linearised along the plan as well (rti_model.AlongPlanModel)
+            along = AlongPlanModel(vessel, s.sample_time_s, OUTPUT_MATRICES[s.output_set]) if self._turns else None
+            self.turning = TurningPrediction(self.qp, q_stage, p_terminal, r_in, self.model.nx - ny, along)
             self._x_ref_map = x_ref_map
             self._pose_w_nz = np.zeros((self.qp.horizon, 3, self.qp.nz))
         self.backend: QpBackend = make_backend(s.solver, self.qp, s.solver_settings)
@@ -244,6 +267,12 @@ class MpcController:
         self.increments = IncrementObserver(self.model.a[:9, :9], self.model.b[:9], *s.increment_gains) \
             if self.rate_form else None
         self._du_applied = np.zeros(3)  # u(k-1) - u(k-2): the command change the ship was given
+        self._observer_model: tuple[np.ndarray, np.ndarray] | None = None  # (A, B) of the last step
+
+    @property
+    def slack_groups(self) -> tuple[str, ...]:
+        """The soft groups laid out in the QP (thrust, speed, obstacle), in order."""
+        return tuple(self._slack_names)
 
     def reset(self, u_prev: np.ndarray) -> None:
         """Start from the command ``u_prev`` (e.g. the measured thrust) with no plan."""
@@ -254,6 +283,7 @@ class MpcController:
         self._plan = None
         self._plan_eta = None
         self._guide = None
+        self._observer_model = None
         self.failures = 0
 
     def reference_vector(self, state: np.ndarray, eta_ref_b: np.ndarray) -> np.ndarray:
@@ -294,7 +324,8 @@ class MpcController:
         measured = state
         if self.increments is not None and not self.increments.passthrough:
             state = state.copy()
-            state[:9] = self.increments.update(measured[:9], self._du_applied)
+            # the last step's model: the turning prediction's first step, linearised at its velocity
+            state[:9] = self.increments.update(measured[:9], self._du_applied, self._observer_model)
         x0 = self._x0_of_state @ state
         if self._turns:
             # the turned model's displacements are the body's over a step; the state's is the
@@ -302,32 +333,45 @@ class MpcController:
             half = 0.5 * float(x0[2])
             c, s_ = math.cos(half), math.sin(half)
             x0[0], x0[1] = c * x0[0] - s_ * x0[1], s_ * x0[0] + c * x0[1]
-        pred = None
-        if self.turning is not None:
-            if reference is not None and (reference.shape != (self.qp.horizon + 1, 3)
-                                          or not math.isfinite(float(reference.sum()))):
-                return self._fallback(x0, "reference trajectory not (N + 1) x 3 finite poses", 0, 0.0)
-            pred = self._turned(state, x0, eta_ref_b, reference)
-            f = self.f_const.copy()
-            f[:self.turning.nv] += pred.linear
-            if self._turns:  # on the parallel model the Hessian is the QP's own (a zero guide)
-                self.backend.set_inputs_hessian(pred.hessian)
-            if self.obstacle_rows is not None:
-                self._pose_w_nz[:, :, :self.turning.nv] = pred.w
-                self.obstacle_rows.use_prediction(pred.free, self._pose_w_nz)
-        else:
-            # f = F x0 + G r + f_c with x0 and r linear in (state, reference): F and G folded into
-            # two constant maps in __init__, so a step costs two products (see _fold_linear_term)
-            f = self._f_of_state @ state + self._f_of_ref @ eta_ref_b + self.f_const
-        upper, obstacles = self._bounds(measured, x0, limits)
+        if self.turning is not None and reference is not None and (
+                reference.shape != (self.qp.horizon + 1, 3) or not math.isfinite(float(reference.sum()))):
+            return self._fallback(x0, "reference trajectory not (N + 1) x 3 finite poses", 0, 0.0)
         soft_groups = bool(self.qp.groups)
-        sol = self._solve(f, upper, x0, obstacles, pred, hard=soft_groups)
-        infeasible = limit = False
-        if soft_groups and not sol.ok and (sol.infeasible or sol.iteration_limit):
-            infeasible, limit = sol.infeasible, sol.iteration_limit
-            soft = self._solve(f, upper, x0, obstacles, pred, hard=False)
-            sol = dataclasses.replace(soft, iterations=soft.iterations + sol.iterations,
-                                      solve_time_s=soft.solve_time_s + sol.solve_time_s)
+        guide = None
+        iterations, solve_time = 0, 0.0
+        # real-time iteration, repeated while the plan leaves its guide (turning prediction only):
+        # the model is re-linearised about the plan just solved and the QP solved again
+        for rti in range(self._rti_max if self._turns else 1):
+            pred, used = None, None
+            if self.turning is not None:
+                pred, used = self._turned(state, x0, eta_ref_b, reference, guide)
+                f = self.f_const.copy()
+                f[:self.turning.nv] += pred.linear
+                if self._turns:  # on the parallel model the Hessian is the QP's own (a zero guide)
+                    self.backend.set_inputs_hessian(pred.hessian)
+                if self.obstacle_rows is not None:
+                    self._pose_w_nz[:, :, :self.turning.nv] = pred.w
+                    self.obstacle_rows.use_prediction(pred.free, self._pose_w_nz)
+            else:
+                # f = F x0 + G r + f_c with x0 and r linear in (state, reference): F and G folded into
+                # two constant maps in __init__, so a step costs two products (see _fold_linear_term)
+                f = self._f_of_state @ state + self._f_of_ref @ eta_ref_b + self.f_const
+            upper, obstacles = self._bounds(measured, x0, limits)
+            sol = self._solve(f, upper, x0, obstacles, pred, hard=soft_groups)
+            infeasible = limit = False
+            if soft_groups and not sol.ok and (sol.infeasible or sol.iteration_limit):
+                infeasible, limit = sol.infeasible, sol.iteration_limit
+                soft = self._solve(f, upper, x0, obstacles, pred, hard=False)
+                sol = dataclasses.replace(soft, iterations=soft.iterations + sol.iterations,
+                                          solve_time_s=soft.solve_time_s + sol.solve_time_s)
+            iterations, solve_time = iterations + sol.iterations, solve_time + sol.solve_time_s
+            if not sol.ok or not self._turns or rti + 1 == self._rti_max:
+                break
+            guide = self._plan_guide(state, x0, sol.z, pred)
+            if self._guide_holds(used, guide):
+                break
+        sol = dataclasses.replace(sol, iterations=iterations, solve_time_s=solve_time)
+        self.last_rti_iterations = rti + 1
         if not sol.ok:
             return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s)
         if soft_groups and not (infeasible or limit):  # the hard problem's: its slacks are fixed at zero
@@ -344,13 +388,31 @@ class MpcController:
         step = MpcStep(u.copy(), "optimal", sol.status, sol.iterations, sol.solve_time_s,
                        slacks.get("thrust", 0.0), x0, sol.z, slacks, infeasible, limit, pred)
         if self.turning is not None:
-            self._guide = self.turning.guide_from_plan(x0, sol.z[:self.turning.nv])
+            psi, disp, d_nu = self.turning.guide_from_plan(x0, sol.z[:self.turning.nv], pred.maps)
+            self._observer_model = pred.maps.first if pred.maps is not None else None
+            self._guide = psi, disp, np.vstack([state[12:15], state[12:15] + d_nu])
         if self.obstacle_rows is not None:
             self._plan_eta = self.predicted_eta(step)
         return step
 
-    def _turned(self, state: np.ndarray, x0: np.ndarray, eta_ref_b: np.ndarray,
-                reference: np.ndarray | None) -> TurnedPrediction:
+    def _plan_guide(self, state: np.ndarray, x0: np.ndarray, z: np.ndarray,
+                    pred: TurnedPrediction) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(psi_mid (N,), body displacements (N, 2), velocities nu_k (N, 3)) of a plan of this
+        step: the guide it would give a re-linearisation now."""
+        psi, disp, d_nu = self.turning.guide_from_plan(x0, z[:self.turning.nv], pred.maps)
+        nu0 = state[12:15]
+        return 0.5 * (psi[:-1] + psi[1:]), disp, np.vstack([nu0, nu0 + d_nu[:-1]])
+
+    def _guide_holds(self, used: tuple[np.ndarray, np.ndarray, np.ndarray],
+                     plan: tuple[np.ndarray, np.ndarray, np.ndarray]) -> bool:
+        """Whether the plan stays within the RTI tolerances of the guide it was linearised about."""
+        heading = float(np.max(np.abs(plan[0] - used[0])))
+        speed = float(np.max(np.abs(plan[2][:, :2] - used[2][:, :2])))
+        return heading <= self.settings.rti_heading_tolerance_rad and speed <= self.settings.rti_speed_tolerance_mps
+
+    def _turned(self, state: np.ndarray, x0: np.ndarray, eta_ref_b: np.ndarray, reference: np.ndarray | None,
+                guide: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                ) -> tuple[TurnedPrediction, tuple[np.ndarray, np.ndarray, np.ndarray] | None]:
         """This step's turned prediction: the state reference from the poses (their steps as
         the reference increments, so the trajectory's speed is tracked too), linearised about
         the last plan shifted by one step, else the reference, else the free response."""
@@ -365,17 +427,23 @@ class MpcController:
             x_ref[:, 0:2] = disp_r
             x_ref[:, 2] = np.diff(ref[:, 2])
         if not self._turns:
-            mid, disp = np.zeros(n), np.zeros((n, 2))
+            return turning.predict(x0, x_ref, np.zeros(n), np.zeros((n, 2))), None
+        nu = np.repeat(state[None, 12:15], n, axis=0)  # step k's velocity map about nu_k; nu_0 measured
+        if guide is not None:  # a plan of this step (a repeated real-time iteration)
+            mid, disp, nu = guide
         elif self._guide is not None:
-            psi_old, disp_old = self._guide
+            psi_old, disp_old, nu_old = self._guide
             psi = np.concatenate([psi_old[1:], psi_old[-1:]]) - float(state[2])
             mid, disp = 0.5 * (psi[:-1] + psi[1:]), np.vstack([disp_old[1:], disp_old[-1:]])
+            nu[1:] = nu_old[2:]
         elif reference is not None:
             mid, disp = mid_r, disp_r
+            nu[1:, 0:2] = disp_r[1:] / self.settings.sample_time_s
+            nu[1:, 2] = np.diff(ref[1:, 2]) / self.settings.sample_time_s
         else:
-            psi, disp = turning.guide_from_plan(x0, np.zeros(turning.nv))
+            psi, disp, _ = turning.guide_from_plan(x0, np.zeros(turning.nv))
             mid = 0.5 * (psi[:-1] + psi[1:])
-        return turning.predict(x0, x_ref, mid, disp)
+        return turning.predict(x0, x_ref, mid, disp, nu), (mid, disp, nu)
 
     def _solve(self, f: np.ndarray, upper: np.ndarray, x0: np.ndarray, obstacles: bool,
                pred: TurnedPrediction | None = None, hard: bool = False) -> QpSolution:
@@ -475,6 +543,7 @@ class MpcController:
         self.failures += 1
         self._plan_eta = None
         self._guide = None
+        self._observer_model = None
         if self._plan is not None and self.failures < self.settings.max_failures:
             self._plan = np.vstack([self._plan[1:], np.zeros((1, 3)) if self.rate_form else self._plan[-1:]])
             u = self.u_prev + self._plan[0] if self.rate_form else self._plan[0]

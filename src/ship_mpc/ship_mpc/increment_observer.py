@@ -51,9 +51,12 @@ class IncrementObserver:
         self._estimate = np.zeros(INCREMENT_SIZE)
         self._taken_as_measured = 0
 
-    def update(self, dx_meas: np.ndarray, du_applied: np.ndarray) -> np.ndarray:
+    def update(self, dx_meas: np.ndarray, du_applied: np.ndarray,
+               model: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """The increment estimate of this step from the measured one and the command change
-        ``u(k-1) - u(k-2)`` applied over the last step."""
+        ``u(k-1) - u(k-2)`` applied over the last step; ``model``: that step's ``(A, B)`` when
+        it differs from the constant pair (the turning MPC's linearisation at the last step's
+        velocity, ship_mpc.rti_model), None: the constant pair."""
         if self.passthrough:
             return dx_meas
         if self._taken_as_measured < WARM_START_STEPS:
@@ -65,6 +68,7 @@ class IncrementObserver:
         # no turn of d_eta between the two steps' axes: d_eta is the step's displacement in the
         # axes of its end, which a steady turn leaves unchanged (turning the prediction by the
         # heading change doubled the error in a turn: src/ship_mpc/test/test_increment_observer.py)
-        pred = self.a @ self._estimate + self.b @ du_applied
+        a, b = (self.a, self.b) if model is None else model
+        pred = a @ self._estimate + b @ du_applied
         self._estimate = pred + self.gains * (dx_meas - pred)
         return self._estimate.copy()

@@ -15,6 +15,7 @@ The continuous matrices (M, D and the thruster lag of the one vessel model) come
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,3 +83,29 @@ def integral_action(model: DiscreteModel) -> DiscreteModel:
     b_aug = np.vstack([b, c @ b])
     c_aug = np.hstack([np.zeros((ny, model.nx)), np.eye(ny)])
     return DiscreteModel(a_aug, b_aug, c_aug, model.ts_s)
+
+
+def expm_batch(m: np.ndarray) -> np.ndarray:
+    """``exp(M_k)`` of a stack (K, n, n) by scaling and squaring a degree-12 Taylor series
+    (relative error below 1e-15 once scaled to norm 1/2): one batched product per term,
+    where scipy's expm of a stack costs a Pade solve per matrix (~100x slower here)."""
+    m = np.asarray(m, dtype=float)
+    norm = float(np.max(np.sum(np.abs(m), axis=-1))) if m.size else 0.0
+    squarings = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    a = m / 2.0 ** squarings
+    eye = np.broadcast_to(np.eye(m.shape[-1]), m.shape)
+    out = eye + a / 12.0
+    for k in range(11, 0, -1):  # Horner: I + A/1 (I + A/2 (... (I + A/12)))
+        out = eye + (a @ out) / k
+    for _ in range(squarings):
+        out = out @ out
+    return out
+
+
+def zero_order_hold_batch(a: np.ndarray, b: np.ndarray, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`zero_order_hold` of a stack of pairs (K, nx, nx), (K, nx, nu)."""
+    k, nx, nu = b.shape
+    block = np.zeros((k, nx + nu, nx + nu))
+    block[:, :nx, :nx], block[:, :nx, nx:] = a, b
+    phi = expm_batch(block * ts_s)
+    return phi[:, :nx, :nx], phi[:, :nx, nx:]

@@ -230,7 +230,7 @@ class MpcBlock:
         self.hard_infeasible += int(step.hard_infeasible)
         self.hard_iteration_limit += int(step.hard_iteration_limit)
         if self.authority is not None and inp.berth_psi_ned is not None:
-            need = self.authority.update(nav.state, float(nav.origin_ned[2]), inp.berth_psi_ned)
+            need = self.authority.update(nav.state, float(nav.origin_ned[2]), inp.berth_psi_ned, nav.estimates)
             if need is not None and all_finite(need.need):
                 self.last_need, self.last_need_stamp_ns = need, stamp
         self.status_counts[step.status] += 1
@@ -334,7 +334,8 @@ class MpcBlock:
         values["fallback_streak_max"] = str(self.fallback_streak_max)
         if self.fallback_streak_max:
             values["fallback_streak_why"] = self.fallback_why[:200]
-        values.update({f"slack_steps_{k}": str(v) for k, v in sorted(self.slack_counts.items())})
+        # every soft group's count, zero too (the report reads them)
+        values.update({f"slack_steps_{k}": str(self.slack_counts[k]) for k in self.controller.slack_groups})
         values["hard_infeasible_steps"] = str(self.hard_infeasible)  # each re-solved soft
         values["hard_iteration_limit_steps"] = str(self.hard_iteration_limit)  # likewise
         values["soft_resolves"] = str(self.hard_infeasible + self.hard_iteration_limit)

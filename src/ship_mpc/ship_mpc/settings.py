@@ -101,6 +101,11 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
     # the turning prediction turns the velocity form's pose rows; like the rows above, integral action only
     rows["prediction"] = str(p["prediction"]) if formulation == "integral_action" else "parallel"
     rows["reference_mode"] = str(p["reference_mode"]) if formulation == "integral_action" else "setpoint"
+    rows["rti_max_iterations"] = int(p["rti.max_iterations"])
+    rows["rti_heading_tolerance_rad"] = math.radians(float(p["rti.heading_tolerance_deg"]))
+    rows["rti_speed_tolerance_mps"] = float(p["rti.speed_tolerance_mps"])
+    rows["model_damping_scale"] = float(p["model_damping_scale"])
+    rows["model_added_mass_scale"] = float(p["model_added_mass_scale"])
     rows["increment_gains"] = tuple(float(p[f"increment_observer.{k}_gain"]) for k in ("pose", "velocity", "thrust"))
     n_steps = horizon_steps(p)
     if n_steps > MAX_HORIZON_STEPS:  # the QP grows as N^2: refused at the check, not a MemoryError at start-up
@@ -118,7 +123,9 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
               "q_output": "scaled/thesis/plain weights", "q_terminal": "thesis.q_terminal",
               "q_input": "scaled.input_rate_per_bound / thesis.q_input_rate / plain.q_input",
               "q_delta": "scaled weights", "du_max": "input_rate_max_per_s", "u_min": "vessel thrusters",
-              "max_failures": "max_consecutive_failures", "horizon_steps": "horizon_steps",
+              "max_failures": "max_consecutive_failures", "rti_max_iterations": "rti.max_iterations",
+              "rti_heading_tolerance_rad": "rti.heading_tolerance_deg",
+              "rti_speed_tolerance_mps": "rti.speed_tolerance_mps", "horizon_steps": "horizon_steps",
               "increment_gains": "increment_observer.pose_gain/velocity_gain/thrust_gain"}
     for name, message in validate(result):
         raise ConfigError(source, key_of.get(name, name), message)

@@ -1,5 +1,13 @@
 """Thrust authority: the thrust needed to hold the berth pose under the present disturbance.
 
+**From the estimates** (the estimator on, the default; issue 17): the navigation state carries
+the estimator's current and earth-fixed bias, and the need is the model's own balance at the
+berth pose - berth heading, ``nu = 0`` - under them,
+:func:`ship_gnc_model.dynamics.holding_thrust` (the current's damping and Munk moment at that
+heading, the bias turned into the berth's axes; the wind is in the bias, as in the thesis's
+model).  Nothing is filtered or gated here: the estimator is the filter.
+
+**Without an estimator** (the thesis's raw mode) what follows is used, heuristics and all.
 From the navigation state (the thrust the ship has, its velocity and acceleration) the
 steady balance of the plant's model, ``M nu_dot + D nu_r + d(nu_r) = tau`` with
 ``nu_r = nu - nu_c`` (``d`` the quadratic damping), gives the relative water velocity
@@ -30,7 +38,7 @@ import numpy as np
 
 from ship_gnc_common.frames import rotation_3dof
 from ship_gnc_common.stamps import all_finite
-from ship_gnc_model.dynamics import damping_force, relative_velocity
+from ship_gnc_model.dynamics import Environment, ShipModel, damping_force, holding_thrust, relative_velocity
 from ship_gnc_model.vessel import Vessel
 
 MODELS = ("current", "force")
@@ -94,6 +102,7 @@ class ThrustAuthority:
         self._saturated_at = ((SATURATED_SHARE * self.u_max).tolist(), (SATURATED_SHARE * self.u_min).tolist())
         self._limits = (self.u_max.tolist(), (-self.u_min).tolist())  # _limit's two sides
         self._berth_turn: tuple[float, np.ndarray] | None = None  # (berth heading, R(psi)[:2, :2]^T)
+        self._model = ShipModel(vessel)
 
     def reset(self) -> None:
         """Forget the filter state."""
@@ -103,9 +112,24 @@ class ThrustAuthority:
         self._held_sign = [1.0, 1.0, 1.0]
         self._tau = None
 
-    def update(self, state: np.ndarray, psi_ned: float, berth_psi_ned: float) -> ThrustNeed | None:
+    def from_estimates(self, estimates: np.ndarray, berth_psi_ned: float) -> ThrustNeed | None:
+        """The need at the berth pose under the estimator's current (N, E m/s) and bias (N, N,
+        N*m): ``estimates`` (5,) as ``navigation/state`` carries them; None if not finite."""
+        est = np.asarray(estimates, dtype=float)
+        if est.shape != (5,) or not all_finite(est) or not math.isfinite(berth_psi_ned):
+            return None
+        env = Environment(current_ned_mps=(float(est[0]), float(est[1])),
+                          bias_ned=(float(est[2]), float(est[3]), float(est[4])))
+        need = holding_thrust(self._model, berth_psi_ned, env)
+        return ThrustNeed(need, np.array(self._shares(need.tolist())), est.copy(), True)
+
+    def update(self, state: np.ndarray, psi_ned: float, berth_psi_ned: float,
+               estimates: np.ndarray | None = None) -> ThrustNeed | None:
         """Take this step's 18-element navigation state (vessel-parallel: ``nu`` at 12:15,
-        ``tau`` at 15:18, ``d_nu`` at 3:6) and the ship's and the berth's headings (NED)."""
+        ``tau`` at 15:18, ``d_nu`` at 3:6) and the ship's and the berth's headings (NED);
+        with the estimator's ``estimates`` the need is :meth:`from_estimates` alone."""
+        if estimates is not None:
+            return self.from_estimates(estimates, berth_psi_ned)
         state = np.asarray(state, dtype=float)
         if state.shape != (18,) or not all_finite(state) or not math.isfinite(psi_ned + berth_psi_ned):
             return None

@@ -235,3 +235,20 @@ def test_folded_linear_term_equals_the_methods_it_replaces(ferry, overrides):
         folded = mpc._f_of_state @ state + mpc._f_of_ref @ ref + mpc.qp.f_const
         assert np.allclose(folded, expected, rtol=1e-12, atol=1e-9 * np.max(np.abs(expected)))
         assert np.array_equal(mpc._x0_of_state @ state, mpc.initial_state(state))
+
+
+def test_batched_zero_order_hold_matches_scipy(ferry):
+    """linear_model.zero_order_hold_batch (batched Taylor expm) against scipy's expm per pair."""
+    from ship_gnc_model.linear import thruster_matrices
+    from ship_mpc.linear_model import zero_order_hold, zero_order_hold_batch
+
+    a, b = thruster_matrices(ferry)
+    rng = np.random.default_rng(2)
+    stack_a = np.stack([a + np.pad(rng.normal(size=(3, 3)) * 0.05, ((3, 3), (3, 3))) for _ in range(4)])
+    stack_b = np.repeat(b[None], 4, axis=0)
+    for ts in (0.5, 10.0, 40.0):
+        ad, bd = zero_order_hold_batch(stack_a, stack_b, ts)
+        for k in range(4):
+            want_a, want_b = zero_order_hold(stack_a[k], stack_b[k], ts)
+            assert np.allclose(ad[k], want_a, rtol=1e-10, atol=1e-12 * np.abs(want_a).max())
+            assert np.allclose(bd[k], want_b, rtol=1e-10, atol=1e-12 * np.abs(want_b).max())

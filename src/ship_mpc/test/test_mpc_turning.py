@@ -63,7 +63,6 @@ def arc_path(speed_mps: float, turn_rad: float, turn_s: float, start_s: float):
 
 TURNING = {"prediction": "turning", "reference_mode": "trajectory"}  # opt-in (config keeps the thesis's model)
 MEASURED = {**TURNING, "increment_observer.pose_gain": 1.0, "increment_observer.velocity_gain": 1.0}  # noise-free
-LINEAR_PLANT = ModelOptions(coriolis=False, quadratic_damping=False)  # the plant's linear part: the MPC's model
 
 
 def fly(ferry, settings, x0: np.ndarray, path, steps: int, corridor: np.ndarray | None = None,
@@ -147,7 +146,7 @@ def test_the_linearisation_is_exact_on_its_guide(ferry):
     x0 = np.zeros(mpc.model.nx)
     x0[0] = 25.0
     w = rng.normal(size=turning.nv) * 0.3
-    psi, disp = turning.guide_from_plan(x0, w)
+    psi, disp, _ = turning.guide_from_plan(x0, w)
     mid = 0.5 * (psi[:-1] + psi[1:])
     pred = turning.predict(x0, np.zeros((turning.n, turning.nx)), mid, disp)
     z = np.concatenate([w, np.zeros(mpc.qp.nz - turning.nv)])
@@ -186,23 +185,37 @@ def worst_plan_errors(ferry, settings, case: str, options: ModelOptions | None) 
 
 @pytest.mark.parametrize("case", ["turn_90_at_cruise", "lateral_berthing"])
 def test_predicted_hull_corners_follow_the_plant(ferry, case):
-    """The plan's hull corners against the plant flying the plan's inputs from the true state,
-    mid-turn at cruise speed and in a sideways move at the berth: within 0.5 m at 50 s on the
-    plant's linear part (the MPC's model: what is left is the turning kinematics, which the
-    parallel model gets wrong by metres)."""
-    worst_30, worst_50, turned = worst_plan_errors(ferry, controller_settings(ferry, **MEASURED), case, LINEAR_PLANT)
+    """The plan's hull corners against the full plant (Coriolis, quadratic damping) flying the
+    plan's inputs from the true state, mid-turn at cruise speed and in a sideways move at the
+    berth: within 0.5 m at 50 s (the velocities linearised along the plan, rti_model)."""
+    worst_30, worst_50, turned = worst_plan_errors(ferry, controller_settings(ferry, **MEASURED), case, None)
     if case == "turn_90_at_cruise":
         assert turned > 45.0, f"the ship turned only {turned:.1f} deg"
     assert worst_50 <= 0.5, f"plan vs plant at 50 s: {worst_50:.2f} m (30 s: {worst_30:.2f} m)"
 
 
 def test_the_turned_prediction_beats_the_parallel_one_on_the_full_plant(ferry):
-    """On the full plant (Coriolis, quadratic damping: not in the MPC's linear model) the turned
-    prediction is still the nearer in a turn at cruise; the full plant's numbers are in docs/mpc.md."""
+    """The thesis's parallel LTI prediction is metres off in the same turn (docs/mpc.md)."""
     turning = worst_plan_errors(ferry, controller_settings(ferry, **MEASURED), "turn_90_at_cruise", None)
     parallel = worst_plan_errors(ferry, controller_settings(ferry, **{**MEASURED, "prediction": "parallel"}),
                                  "turn_90_at_cruise", None)
-    assert turning[1] < 0.5 * parallel[1], f"turning {turning[1]:.2f} m vs parallel {parallel[1]:.2f} m at 50 s"
+    assert turning[1] < 0.1 * parallel[1], f"turning {turning[1]:.2f} m vs parallel {parallel[1]:.2f} m at 50 s"
+
+
+def test_the_along_plan_model_is_the_lti_model_at_rest(ferry):
+    """At nu = 0 the per-step matrices are thesis 2.37's (one model: the Jacobian of the full
+    equations, whose Coriolis and quadratic-damping terms vanish at rest); under way they are not."""
+    mpc = MpcController(ferry, controller_settings(ferry, **TURNING))
+    along = mpc.turning.along
+    a, b = along.discrete(np.zeros((2, 3)))
+    # central differences of |r| r at 0 are off by O(step): 5e-5 relative on the sway-yaw entry
+    assert np.allclose(a[0], mpc.model.a, rtol=1e-4, atol=1e-15)
+    assert np.allclose(b[1], mpc.model.b, rtol=1e-4, atol=1e-18)
+    lti = mpc.turning.lti
+    maps = mpc.turning.maps_along(np.zeros((mpc.qp.horizon, 3)))
+    assert np.allclose(maps.g, lti.g, rtol=1e-4, atol=1e-9 * np.abs(lti.g).max())
+    a_cruise, _ = along.discrete(np.array([[2.5, 0.0, 0.01]]))
+    assert np.abs(a_cruise[0, 3:6, 3:6] - mpc.model.a[3:6, 3:6]).max() > 0.1 * np.abs(mpc.model.a[3:6, 3:6]).max()
 
 
 def test_the_rows_keep_the_plants_hull_out_of_a_half_plane(ferry):

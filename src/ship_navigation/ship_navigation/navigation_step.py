@@ -171,7 +171,12 @@ class NavigationBlock:
             self.non_finite_outputs += 1
             self.last_output = None
             return None
-        out = NavigationOutput(NavState(state, ref_b, np.asarray(eta, dtype=float), stamp), eta, nu)
+        estimates = None if self.ekf is None else np.concatenate([self.ekf.current, self.ekf.bias])
+        if estimates is not None and not all_finite(estimates):
+            self.non_finite_outputs += 1
+            self.last_output = None
+            return None
+        out = NavigationOutput(NavState(state, ref_b, np.asarray(eta, dtype=float), stamp, estimates), eta, nu)
         self.last_output = out
         self.steps += 1
         return out

@@ -95,6 +95,28 @@ def test_nav_state_pack_unpack_round_trip():
     nav = NavState(np.arange(18.0), np.array([1.0, 2.0, 0.5]), np.array([10.0, 20.0, 1.0]), 12_345_678_901_234)
     back = unpack(pack(nav), list(LABELS))
     assert back.stamp_ns == nav.stamp_ns and np.array_equal(back.state, nav.state)
+    assert back.estimates is None  # no estimator: flag 0
+
+
+def test_nav_state_carries_the_estimates_and_decodes_the_layout_before_them():
+    """The estimator's current and bias ride along (flag 1); a 26-element message of the layout
+    before them (an older bag) decodes with none; a bad flag or a NaN estimate is refused."""
+    from ship_gnc_common.nav_state import LEGACY_LABELS
+
+    est = np.array([0.3, -0.2, 1e5, -2e4, 3e6])
+    nav = NavState(np.arange(18.0), np.array([1.0, 2.0, 0.5]), np.array([10.0, 20.0, 1.0]), 5_000_000_000, est)
+    data = pack(nav)
+    assert np.array_equal(unpack(data, list(LABELS)).estimates, est)
+    legacy = data[:24] + data[-2:]
+    back = unpack(legacy, list(LEGACY_LABELS))
+    assert back.estimates is None and back.stamp_ns == nav.stamp_ns
+    with pytest.raises(ValueError):
+        unpack(legacy, list(LABELS))  # labels of the other layout
+    for i, bad in ((24, 0.5), (26, math.nan)):
+        broken = list(data)
+        broken[i] = bad
+        with pytest.raises(ValueError):
+            unpack(broken, list(LABELS))
 
 
 @pytest.mark.slow
