@@ -68,7 +68,9 @@ navigation:
       y_north_m: 0.0
       yaw_enu_deg: 90.0
     estimator:
-      enabled: false                 # off: measurements pass straight through (thesis 3.1)
+      enabled: true                  # on: the EKF's pose and velocity, and its current and bias for the MPC's
+                                     # thrust need at the berth (issue 17); off: measurements pass straight
+                                     # through (the thesis's raw mode, 3.1: a scenario's navigation override)
       integration_dt_s: 1.0          # prediction sub-step
       position_sigma_m: 0.5          # measurement noise assumed by the filter
       heading_sigma_deg: 0.5
@@ -98,12 +100,12 @@ mpc:
     vessel: ropax_ferry
     formulation: integral_action     # integral_action (thesis 4.3, model 2.37) | plain (thesis 4.2, 2.36)
     sample_time_s: 10.0              # Ts; must equal the plant's step_period_s
-    prediction: parallel             # parallel: the thesis's vessel-parallel model (the validated default) |
-                                     # turning: predicted positions rotated with the planned headings,
-                                     # linearised about the last plan (ship_mpc/rti_model.py, docs/mpc.md;
-                                     # opt-in until its p95 error in turns and its cost meet issue 17's targets)
-    reference_mode: setpoint         # setpoint: the one reference pose of navigation/state (thesis, validated) |
-                                     # trajectory: track guidance/reference_path (poses at t_k + j Ts; opt-in)
+    prediction: turning              # turning: predicted positions rotated with the planned headings and the
+                                     # velocities (Coriolis, quadratic damping) linearised along the last plan
+                                     # (ship_mpc/rti_model.py, docs/mpc.md; issue 17's plan-vs-flown targets met) |
+                                     # parallel: the thesis's vessel-parallel LTI model (a preset: make experiments)
+    reference_mode: trajectory       # trajectory: track guidance/reference_path (poses at t_k + j Ts) |
+                                     # setpoint: the one reference pose of navigation/state (the thesis's preset)
     rti:                             # turning: real-time iterations (ship_mpc/rti_model.py, docs/mpc.md)
       max_iterations: 3              # QPs per step at most: after a solve whose plan leaves the guide it was
       heading_tolerance_deg: 1.0     # linearised about by more than this in heading or this in surge or sway,
@@ -240,6 +242,10 @@ guidance:
       acceleration_mps2: 0.01        # largest gain of speed along the route (m/s^2), from the ship's speed.
                                      # Estimate: 7 % of the ferry's full-ahead 4 MN over its mass with surge
                                      # added mass (2.8e7 kg: 0.14 m/s^2), so the plan never outruns the ship
+      turn_in_place_deg: 45.0        # a waypoint turning the heading more than this (the approach point) is
+                                     # reached at rest (braked at acceleration_mps2) and turned in place
+      turn_rate_degps: 0.75          # ... at this yaw rate. Estimate: the ferry turned 90 deg on the spot at the
+                                     # South Harbour approach point in ~120 s under the set-point MPC (0.75 deg/s)
     time_limit_factor: 2.0           # no limits.time_s in the scenario: limit = factor * (schedule time + hold).
                                      # Estimate: the schedule leaves out turns and speeding up; 229 docked
                                      # generated-harbour runs (calm, current, noise, wind) took 1.32x it

@@ -375,6 +375,9 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "lookahead_m": _nonneg("m", "lookahead mode: distance of the reference point ahead on the leg", live=True),
         "trajectory.step_s": _pos("s", "guidance/reference_path: spacing of its poses in time (the MPC's Ts)"),
         "trajectory.horizon_s": _pos("s", "guidance/reference_path: time covered after t_k (>= the MPC's N Ts)"),
+        "trajectory.turn_in_place_deg": _f("deg", "guidance/reference_path: a waypoint turning the heading more "
+                                            "than this is reached at rest and turned in place", 0.0, 180.0),
+        "trajectory.turn_rate_degps": _pos("deg/s", "guidance/reference_path: the yaw rate of a turn in place"),
         "trajectory.acceleration_mps2": _pos("m/s^2", "guidance/reference_path: largest gain of speed along "
                                                    "the route, from the ship's present speed"),
         "reference_lead_s": _nonneg("s", "lookahead: the reference is min(lookahead_m, speed limit * this) ahead"),

@@ -199,7 +199,8 @@ def test_noise_with_the_estimator_and_the_increment_observer_off_is_warned_about
             path, extra = merged_scenario_file("south_harbour", overrides, Path(tmp))
             return stack_warnings(stack_parameters(path, extra=extra))
 
-    noisy = {"disturbances": {"noise": {"enabled": True}}}
+    # the estimator is on by default (issue 17): the thesis's raw mode switches it off
+    noisy = {"disturbances": {"noise": {"enabled": True}}, "navigation": {"estimator.enabled": False}}
     raw = {**noisy, "mpc": {"increment_observer.pose_gain": 1.0, "increment_observer.velocity_gain": 1.0}}
     assert any("estimator.enabled: true" in w for w in warnings(raw))
     assert not any("estimator" in w for w in warnings(noisy))  # the default observer filters the increments

@@ -157,7 +157,7 @@ class GuidanceBlock:
         if aborted is not None:
             path = np.tile(frames.pose_enu_to_ned(*aborted.stand_off), (self.trajectory.steps + 1, 1))
         else:
-            enu = self.trajectory.poses(along, self.switcher.active, self._speed_mps)
+            enu = self.trajectory.poses(along, self.switcher.active, self._speed_mps, yaw)
             path = frames.poses_enu_to_ned(enu)
         if not all_finite(path):  # output guard: the set-point held instead
             self.non_finite_outputs += 1

@@ -145,7 +145,9 @@ def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings
         checks = ParamChecks(p, source)
         speed = speed_settings(checks)
         trajectory = TrajectorySettings(checks.positive("trajectory.step_s"), checks.positive("trajectory.horizon_s"),
-                                        checks.positive("trajectory.acceleration_mps2"))
+                                        checks.positive("trajectory.acceleration_mps2"),
+                                        checks.non_negative("trajectory.turn_in_place_deg"),
+                                        checks.positive("trajectory.turn_rate_degps"))
         if trajectory.horizon_s < trajectory.step_s:
             raise ConfigError(source, "trajectory.horizon_s", "must be >= trajectory.step_s")
         if not checks.positive("time_limit_factor") >= 1.0:

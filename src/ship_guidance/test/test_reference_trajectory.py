@@ -46,3 +46,29 @@ def test_headings_follow_the_legs_and_the_berth_is_held():
     assert np.all(np.abs(np.diff(poses[:, 2])) <= math.pi)  # continuous: no wrap jumps
     # from the ship's speed: it starts at 2 m/s, not from rest
     assert abs((poses[1, 0] - poses[0, 0]) / 10.0 - 2.0) < 0.2
+
+
+def test_a_sharp_waypoint_is_reached_at_rest_and_turned_in_place():
+    """The 90-degree waypoint (east leg, then the stern-first approach north) is more than
+    turn_in_place_deg: the path brakes to rest there within the acceleration limit, holds the
+    waypoint while the heading turns at turn_rate_degps, then starts the next leg from rest.
+    A ship already at the waypoint turns on from its own heading (part of the turn done)."""
+    traj = trajectory(step_s=10.0, horizon_s=600.0, acceleration_mps2=0.01, turn_rate_degps=0.75)
+    poses = traj.poses(900.0, 0, 1.0, 0.0)
+    at_corner = np.hypot(poses[:, 0] - 1000.0, poses[:, 1]) < 1e-6
+    held = np.flatnonzero(at_corner)
+    assert len(held) >= 11  # 90 deg at 0.75 deg/s: 120 s at the waypoint
+    turn = np.diff(poses[held[0]:held[-1] + 1, 2]) / 10.0
+    assert np.all(np.abs(turn) <= math.radians(0.75) + 1e-9)  # never faster than the turn rate
+    assert abs(poses[held[0], 2]) <= math.radians(7.5) + 1e-9  # arrives on the first leg's heading
+    assert np.allclose(poses[held[-1] + 1:, 2], -0.5 * math.pi)  # leaves on the approach's
+    speed = np.hypot(*np.diff(poses[:, :2], axis=0).T) / 10.0
+    assert np.all(np.abs(np.diff(speed)) <= 0.01 * 10.0 * 1.05)  # braking and starting within the limit
+    # already at the waypoint, turned a third of the way: the rest of the turn, then the leg
+    part = traj.poses(1000.0, 0, 0.0, -math.pi / 6)
+    assert abs(part[0, 2] + math.pi / 6) < 1e-9
+    still = np.flatnonzero(np.hypot(part[:, 0] - 1000.0, part[:, 1]) < 1e-6)
+    assert 7 <= len(still) <= 10  # 60 deg left: 80 s
+    # a waypoint turning less than turn_in_place_deg is sailed through at speed (as before)
+    gentle = trajectory(step_s=10.0, horizon_s=600.0, turn_in_place_deg=100.0).poses(900.0, 0, 1.0, 0.0)
+    assert np.sum(np.hypot(gentle[:, 0] - 1000.0, gentle[:, 1]) < 1e-6) <= 1

@@ -18,6 +18,7 @@ from ship_mpc.obstacle_rows import corridor_in_vessel_frame
 from ship_mpc.reference_path import sample_path
 from ship_mpc.rti_model import TurningPrediction
 from ship_navigation.state_generator import StateGenerator
+from ship_plant.disturbances import NoiseSettings
 from ship_plant.simulator import PlantSimulator
 
 DEG = math.pi / 180.0
@@ -66,11 +67,16 @@ MEASURED = {**TURNING, "increment_observer.pose_gain": 1.0, "increment_observer.
 
 
 def fly(ferry, settings, x0: np.ndarray, path, steps: int, corridor: np.ndarray | None = None,
-        check_every_s: float = 1.0, options: ModelOptions | None = None):
+        check_every_s: float = 1.0, options: ModelOptions | None = None, noise_seed: int | None = None):
     """Closed loop of the plant and the MPC tracking ``path`` (pose at time t); returns the
-    steps' (plant state, measured pose, MPC step) and the plant's poses every ``check_every_s``."""
+    steps' (plant state, measured pose, MPC step) and the plant's poses every ``check_every_s``;
+    ``noise_seed``: plant.noise's measurement noise (config's sigmas) with that seed."""
     mpc = MpcController(ferry, settings)
-    sim = PlantSimulator(ShipModel(ferry, options), 0.1, x0)
+    noise = None
+    if noise_seed is not None:
+        noise = NoiseSettings(enabled=True, position_sigma_m=0.5, heading_sigma_rad=0.5 * DEG,
+                              velocity_sigma_mps=0.05, yaw_rate_sigma_radps=0.05 * DEG)
+    sim = PlantSimulator(ShipModel(ferry, options), 0.1, x0, noise=noise, seed=noise_seed or 0)
     gen = StateGenerator()
     mpc.reset(x0[6:9])
     out, dense = [], []
@@ -234,6 +240,21 @@ def test_the_rows_keep_the_plants_hull_out_of_a_half_plane(ferry):
     assert north > wall_n - 25.0, f"the test needs the ship pressed towards the wall (N = {north:.1f} m)"
     # a slack only where the hard problem had no solution (exact by construction)
     assert all(step.hard_infeasible for _, _, step, _ in out if max(step.slacks.values()) > 1e-9)
+
+
+def test_no_slack_where_the_hard_problem_is_feasible_with_measurement_noise(ferry):
+    """Noisy measurements (plant.noise's sigmas) pressing the ship towards the wall: every step
+    whose hard problem had a solution answers with every slack exactly zero; a slack appears
+    only on a step the solver proved infeasible or stopped at its iteration limit."""
+    settings = controller_settings(ferry, prediction="turning", reference_mode="trajectory")  # observer gains 0.1
+    corridor = np.array([[-3000.0, -3000.0], [3000.0, -3000.0], [3000.0, 400.0], [-3000.0, 400.0]])  # ENU
+    nu0 = np.array([2.5, 0.0, 0.0])
+    x0 = np.concatenate([np.zeros(3), nu0, balance_thrust(ferry, nu0)])
+    out, _ = fly(ferry, settings, x0, arc_path(2.5, 90.0 * DEG, 300.0, 20.0), 40, corridor=corridor,
+                 check_every_s=10.0, noise_seed=4)
+    for _, _, step, _ in out:
+        if not (step.hard_infeasible or step.hard_iteration_limit):
+            assert all(v == 0.0 for v in step.slacks.values()), step.slacks
 
 
 def test_the_reference_is_sampled_at_the_prediction_times():
