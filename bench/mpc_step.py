@@ -85,7 +85,7 @@ def time_controller(vessel, solver, samples):
     for state, ref_b, u_prev, seen in samples:
         mpc.u_prev = u_prev.copy()
         if mpc.increments is not None:  # replay the run's observer estimate, so the QP is the run's
-            mpc.increments.update = lambda measured, du, est=seen: est.copy()
+            mpc.increments.update = lambda measured, du, model=None, est=seen: est.copy()
             mpc.increments.passthrough = False
         start = time.perf_counter()
         step = mpc.step(state, ref_b)
@@ -320,7 +320,7 @@ def time_constrained(vessel, solver, samples, with_limits=True):
     for state, ref, u_prev, limits, plan_eta, increments in samples:
         mpc.u_prev, mpc._plan_eta = u_prev.copy(), plan_eta
         if mpc.increments is not None:  # replay the run's observer estimate, so the QP is the run's
-            mpc.increments.update = lambda measured, du, est=increments: est.copy()
+            mpc.increments.update = lambda measured, du, model=None, est=increments: est.copy()
             mpc.increments.passthrough = False
         lim = limits if with_limits else None
         seen = state.copy()
