@@ -301,3 +301,29 @@ def test_paths_carry_each_pose_at_its_own_time():
     assert np.allclose(decoded[:, 0], [0.0, 10.0, 20.0])
     assert np.allclose(decoded[:, 1:3], etas[:, :2])
     assert np.allclose(np.angle(np.exp(1j * (decoded[:, 3] - etas[:, 2]))), 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("damping,added_mass", [(0.8, 1.2), (1.2, 0.8)])
+def test_a_controller_model_off_by_twenty_percent_still_berths_without_offset(ferry, damping, added_mass):
+    """Model mismatch (issue 17 item 5): the MPC's damping and added mass +-20 % off the plant's
+    (mpc.model_damping_scale / model_added_mass_scale); the 30 m sideways berthing move still
+    ends on the berth pose (integral action: no steady offset) without a slack, and the
+    controller really used the scaled model."""
+    settings = controller_settings(ferry, **MEASURED, model_damping_scale=damping, model_added_mass_scale=added_mass)
+    x0, path, _ = manoeuvre(ferry, "lateral_berthing")
+    out, dense = fly(ferry, settings, x0, path, 45, check_every_s=10.0)
+    mpc = out[-1][3]
+    assert np.allclose(mpc.vessel.damping_matrix, damping * ferry.damping_matrix)
+    assert np.allclose(mpc.vessel.added_mass_matrix, added_mass * ferry.added_mass_matrix)
+    final = dense[-1]
+    assert math.hypot(final[0], final[1] - 30.0) < 0.5 and abs(final[2]) < 0.5 * DEG, final
+    assert all(max(step.slacks.values()) == 0.0 for _, _, step, _ in out)
+
+
+def test_mismatch_scales_and_rti_settings_outside_their_range_are_refused_naming_the_key(ferry):
+    from ship_gnc_common.errors import ConfigError
+
+    for key, value in (("model_damping_scale", 5.0), ("model_added_mass_scale", 0.1),
+                       ("model_damping_scale", math.nan), ("rti.max_iterations", 0)):
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+            controller_settings(ferry, **{key: value})
