@@ -52,7 +52,9 @@ def run_graph(duration_s: float, plant: dict | None = None, navigation: dict | N
         graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=PARAMS,
                              overrides={**gate, **(plant or {})}))
         graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=PARAMS,
-                             overrides={**REFERENCE, **(navigation or {})}))
+                             # the single-process twin (closed_loop.simulate) runs without the estimator unless
+                             # given one: so does the graph (the stack's default is on since issue 17)
+                             overrides={**REFERENCE, "estimator.enabled": False, **(navigation or {})}))
         graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS, overrides=mpc or {}))
         commands = graph.probe.record("/ship/thrust_cmd", WrenchStamped)
         graph.wait_for_publishers("/ship/thrust_cmd", 1, 30.0)
