@@ -250,11 +250,14 @@ def callback_after_idle(pauses_s=(0.0, 0.0005)) -> dict[str, float]:
     lease = DomainLease()
     rclpy.init(domain_id=lease.domain_id, args=[
         "--ros-args", "--params-file", str(REPO / "config" / "ship_gnc.yaml"),
-        "-p", "use_sim_time:=false", "-p", "state_max_age_s:=1e12"])
+        "-p", "use_sim_time:=false", "-p", "state_max_age_s:=3600.0"])
+    # stamped in the hour before the node's wall clock, Ts apart (a physical state_max_age_s: issue 18's
+    # ceiling refused the old 1e12 s 'never stale' with stamps from 1970)
+    base_ns = (time.time_ns() // 10**10 - 310) * 10**10
     try:
         node = MpcNode()
         msgs = [conv.nav_state_to_msg(NavState(np.r_[np.zeros(9), -50.0 + 0.1 * k, -50.0, np.zeros(7)],
-                                               np.array([50.0, 50.0, 0.7]), np.zeros(3), (k + 1) * 10**10))
+                                               np.array([50.0, 50.0, 0.7]), np.zeros(3), base_ns + (k + 1) * 10**10))
                 for k in range(300)]
         out = {}
         for pause in pauses_s:

@@ -370,7 +370,8 @@ class MpcController:
             guide = self._plan_guide(state, x0, sol.z, pred)
             if self._guide_holds(used, guide):
                 break
-        sol = dataclasses.replace(sol, iterations=iterations, solve_time_s=solve_time)
+        if rti:  # more than one QP: the step's iterations and time are the sums
+            sol = dataclasses.replace(sol, iterations=iterations, solve_time_s=solve_time)
         self.last_rti_iterations = rti + 1
         if not sol.ok:
             return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s)
