@@ -12,7 +12,7 @@ from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.param_specs import MAX_HORIZON_STEPS
 from ship_gnc_common.stack_config import ParamValue
 from ship_gnc_model.hull import HullShape
-from ship_gnc_model.vessel import Vessel
+from ship_gnc_model.vessel import Vessel, scaled_vessel
 from ship_mpc.controller import MpcSettings, validate
 from ship_mpc.thrust_authority import ThrustAuthority
 
@@ -148,6 +148,8 @@ def thrust_authority(p: dict[str, ParamValue], vessel: Vessel, settings: MpcSett
     tc = float(p["thrust_need.filter_time_constant_s"])
     if not (math.isfinite(tc) and tc >= 0.0):
         raise ConfigError("mpc parameters", "thrust_need.filter_time_constant_s", f"must be >= 0, got {tc}")
+    # the MPC's model of the ship (model_*_scale): the need at the berth is its balance, like its prediction
+    vessel = scaled_vessel(vessel, settings.model_damping_scale, settings.model_added_mass_scale)
     return ThrustAuthority(vessel, settings.u_min, settings.u_max, settings.sample_time_s, tc,
                            math.radians(float(p["thrust_need.steady_yaw_rate_degps"])),
                            float(p["thrust_need.steady_accel_mps2"]), int(p["thrust_need.min_samples"]),

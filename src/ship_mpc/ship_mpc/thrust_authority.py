@@ -5,7 +5,9 @@ the estimator's current and earth-fixed bias, and the need is the model's own ba
 berth pose - berth heading, ``nu = 0`` - under them,
 :func:`ship_gnc_model.dynamics.holding_thrust` (the current's damping and Munk moment at that
 heading, the bias turned into the berth's axes; the wind is in the bias, as in the thesis's
-model).  Nothing is filtered or gated here: the estimator is the filter.
+model).  Nothing is filtered here (the estimator is the filter); one gate stays: the need is
+updated only while the ship is slower over ground than ``saturated_max_speed_mps``, since
+under way the model's own damping error reads as a disturbance.
 
 **Without an estimator** (the thesis's raw mode) what follows is used, heuristics and all.
 From the navigation state (the thrust the ship has, its velocity and acceleration) the
@@ -103,6 +105,7 @@ class ThrustAuthority:
         self._limits = (self.u_max.tolist(), (-self.u_min).tolist())  # _limit's two sides
         self._berth_turn: tuple[float, np.ndarray] | None = None  # (berth heading, R(psi)[:2, :2]^T)
         self._model = ShipModel(vessel)
+        self._estimated_need: ThrustNeed | None = None  # from the estimates, the last slow step's
 
     def reset(self) -> None:
         """Forget the filter state."""
@@ -111,6 +114,7 @@ class ThrustAuthority:
         self._saturated = [0, 0, 0]
         self._held_sign = [1.0, 1.0, 1.0]
         self._tau = None
+        self._estimated_need = None
 
     def from_estimates(self, estimates: np.ndarray, berth_psi_ned: float) -> ThrustNeed | None:
         """The need at the berth pose under the estimator's current (N, E m/s) and bias (N, N,
@@ -129,7 +133,15 @@ class ThrustAuthority:
         ``tau`` at 15:18, ``d_nu`` at 3:6) and the ship's and the berth's headings (NED);
         with the estimator's ``estimates`` the need is :meth:`from_estimates` alone."""
         if estimates is not None:
-            return self.from_estimates(estimates, berth_psi_ned)
+            # trusted only while slow over ground: under way a model error in the damping (a model
+            # off the plant by 20 %: 0.2 D(nu) at cruise) reads as a current or bias, which turned
+            # into the berth's axes asked 86-92 % of sway at berths needing 80 % (South Harbour,
+            # 0.75 m/s abeam): the need of the last slow step stands meanwhile
+            nu = np.asarray(state, dtype=float)[12:14]
+            if not math.hypot(float(nu[0]), float(nu[1])) <= self.saturated_max_speed:
+                return self._estimated_need
+            self._estimated_need = self.from_estimates(estimates, berth_psi_ned)
+            return self._estimated_need
         state = np.asarray(state, dtype=float)
         if state.shape != (18,) or not all_finite(state) or not math.isfinite(psi_ned + berth_psi_ned):
             return None
