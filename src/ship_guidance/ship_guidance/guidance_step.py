@@ -165,7 +165,7 @@ class GuidanceBlock:
             speed_limit = (self.cfg.speed.arrival_mps, self.cfg.speed.arrival_mps)
         # the step's reference path, computed when asked for (reference_path): after the reference
         # has gone out, off the lockstep loop's critical path, and not at all where nobody follows it
-        self._path_of_step = (aborted, along, self.switcher.active, self._speed_mps, eta_ref)
+        self._path_of_step = (aborted, along, self.switcher.active, self._speed_mps, yaw, eta_ref)
         self._path: np.ndarray | None = None
         out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched, speed_limit_mps=speed_limit,
                               path_step_ns=self._path_step_ns)
@@ -180,11 +180,11 @@ class GuidanceBlock:
         ``t_k + j step_s`` (the stand-off point held after an abort); None before any step.
         Output guard: a path that is not finite becomes the step's set-point held (counted)."""
         if self._path is None and self._path_of_step is not None:
-            aborted, along, active, speed_mps, eta_ref = self._path_of_step
+            aborted, along, active, speed_mps, yaw, eta_ref = self._path_of_step
             if aborted is not None:
                 path = np.tile(frames.pose_enu_to_ned(*aborted.stand_off), (self.trajectory.steps + 1, 1))
             else:
-                path = frames.poses_enu_to_ned(self.trajectory.poses(along, active, speed_mps))
+                path = frames.poses_enu_to_ned(self.trajectory.poses(along, active, speed_mps, yaw))
             if not all_finite(path):  # output guard: the set-point held instead
                 self.non_finite_outputs += 1
                 path = np.tile(eta_ref, (self.trajectory.steps + 1, 1))

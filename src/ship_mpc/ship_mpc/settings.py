@@ -12,7 +12,7 @@ from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.param_specs import MAX_HORIZON_STEPS
 from ship_gnc_common.stack_config import ParamValue
 from ship_gnc_model.hull import HullShape
-from ship_gnc_model.vessel import Vessel
+from ship_gnc_model.vessel import Vessel, scaled_vessel
 from ship_mpc.controller import MpcSettings, validate
 from ship_mpc.thrust_authority import ThrustAuthority
 
@@ -101,6 +101,11 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
     # the turning prediction turns the velocity form's pose rows; like the rows above, integral action only
     rows["prediction"] = str(p["prediction"]) if formulation == "integral_action" else "parallel"
     rows["reference_mode"] = str(p["reference_mode"]) if formulation == "integral_action" else "setpoint"
+    rows["rti_max_iterations"] = int(p["rti.max_iterations"])
+    rows["rti_heading_tolerance_rad"] = math.radians(float(p["rti.heading_tolerance_deg"]))
+    rows["rti_speed_tolerance_mps"] = float(p["rti.speed_tolerance_mps"])
+    rows["model_damping_scale"] = float(p["model_damping_scale"])
+    rows["model_added_mass_scale"] = float(p["model_added_mass_scale"])
     rows["increment_gains"] = tuple(float(p[f"increment_observer.{k}_gain"]) for k in ("pose", "velocity", "thrust"))
     n_steps = horizon_steps(p)
     if n_steps > MAX_HORIZON_STEPS:  # the QP grows as N^2: refused at the check, not a MemoryError at start-up
@@ -118,7 +123,9 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
               "q_output": "scaled/thesis/plain weights", "q_terminal": "thesis.q_terminal",
               "q_input": "scaled.input_rate_per_bound / thesis.q_input_rate / plain.q_input",
               "q_delta": "scaled weights", "du_max": "input_rate_max_per_s", "u_min": "vessel thrusters",
-              "max_failures": "max_consecutive_failures", "horizon_steps": "horizon_steps",
+              "max_failures": "max_consecutive_failures", "rti_max_iterations": "rti.max_iterations",
+              "rti_heading_tolerance_rad": "rti.heading_tolerance_deg",
+              "rti_speed_tolerance_mps": "rti.speed_tolerance_mps", "horizon_steps": "horizon_steps",
               "increment_gains": "increment_observer.pose_gain/velocity_gain/thrust_gain"}
     for name, message in validate(result):
         raise ConfigError(source, key_of.get(name, name), message)
@@ -141,6 +148,8 @@ def thrust_authority(p: dict[str, ParamValue], vessel: Vessel, settings: MpcSett
     tc = float(p["thrust_need.filter_time_constant_s"])
     if not (math.isfinite(tc) and tc >= 0.0):
         raise ConfigError("mpc parameters", "thrust_need.filter_time_constant_s", f"must be >= 0, got {tc}")
+    # the MPC's model of the ship (model_*_scale): the need at the berth is its balance, like its prediction
+    vessel = scaled_vessel(vessel, settings.model_damping_scale, settings.model_added_mass_scale)
     return ThrustAuthority(vessel, settings.u_min, settings.u_max, settings.sample_time_s, tc,
                            math.radians(float(p["thrust_need.steady_yaw_rate_degps"])),
                            float(p["thrust_need.steady_accel_mps2"]), int(p["thrust_need.min_samples"]),

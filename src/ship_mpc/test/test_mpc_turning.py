@@ -18,6 +18,7 @@ from ship_mpc.obstacle_rows import corridor_in_vessel_frame
 from ship_mpc.reference_path import sample_path
 from ship_mpc.rti_model import TurningPrediction
 from ship_navigation.state_generator import StateGenerator
+from ship_plant.disturbances import NoiseSettings
 from ship_plant.simulator import PlantSimulator
 
 DEG = math.pi / 180.0
@@ -63,15 +64,19 @@ def arc_path(speed_mps: float, turn_rad: float, turn_s: float, start_s: float):
 
 TURNING = {"prediction": "turning", "reference_mode": "trajectory"}  # opt-in (config keeps the thesis's model)
 MEASURED = {**TURNING, "increment_observer.pose_gain": 1.0, "increment_observer.velocity_gain": 1.0}  # noise-free
-LINEAR_PLANT = ModelOptions(coriolis=False, quadratic_damping=False)  # the plant's linear part: the MPC's model
 
 
 def fly(ferry, settings, x0: np.ndarray, path, steps: int, corridor: np.ndarray | None = None,
-        check_every_s: float = 1.0, options: ModelOptions | None = None):
+        check_every_s: float = 1.0, options: ModelOptions | None = None, noise_seed: int | None = None):
     """Closed loop of the plant and the MPC tracking ``path`` (pose at time t); returns the
-    steps' (plant state, measured pose, MPC step) and the plant's poses every ``check_every_s``."""
+    steps' (plant state, measured pose, MPC step) and the plant's poses every ``check_every_s``;
+    ``noise_seed``: plant.noise's measurement noise (config's sigmas) with that seed."""
     mpc = MpcController(ferry, settings)
-    sim = PlantSimulator(ShipModel(ferry, options), 0.1, x0)
+    noise = None
+    if noise_seed is not None:
+        noise = NoiseSettings(enabled=True, position_sigma_m=0.5, heading_sigma_rad=0.5 * DEG,
+                              velocity_sigma_mps=0.05, yaw_rate_sigma_radps=0.05 * DEG)
+    sim = PlantSimulator(ShipModel(ferry, options), 0.1, x0, noise=noise, seed=noise_seed or 0)
     gen = StateGenerator()
     mpc.reset(x0[6:9])
     out, dense = [], []
@@ -147,7 +152,7 @@ def test_the_linearisation_is_exact_on_its_guide(ferry):
     x0 = np.zeros(mpc.model.nx)
     x0[0] = 25.0
     w = rng.normal(size=turning.nv) * 0.3
-    psi, disp = turning.guide_from_plan(x0, w)
+    psi, disp, _ = turning.guide_from_plan(x0, w)
     mid = 0.5 * (psi[:-1] + psi[1:])
     pred = turning.predict(x0, np.zeros((turning.n, turning.nx)), mid, disp)
     z = np.concatenate([w, np.zeros(mpc.qp.nz - turning.nv)])
@@ -186,23 +191,37 @@ def worst_plan_errors(ferry, settings, case: str, options: ModelOptions | None) 
 
 @pytest.mark.parametrize("case", ["turn_90_at_cruise", "lateral_berthing"])
 def test_predicted_hull_corners_follow_the_plant(ferry, case):
-    """The plan's hull corners against the plant flying the plan's inputs from the true state,
-    mid-turn at cruise speed and in a sideways move at the berth: within 0.5 m at 50 s on the
-    plant's linear part (the MPC's model: what is left is the turning kinematics, which the
-    parallel model gets wrong by metres)."""
-    worst_30, worst_50, turned = worst_plan_errors(ferry, controller_settings(ferry, **MEASURED), case, LINEAR_PLANT)
+    """The plan's hull corners against the full plant (Coriolis, quadratic damping) flying the
+    plan's inputs from the true state, mid-turn at cruise speed and in a sideways move at the
+    berth: within 0.5 m at 50 s (the velocities linearised along the plan, rti_model)."""
+    worst_30, worst_50, turned = worst_plan_errors(ferry, controller_settings(ferry, **MEASURED), case, None)
     if case == "turn_90_at_cruise":
         assert turned > 45.0, f"the ship turned only {turned:.1f} deg"
     assert worst_50 <= 0.5, f"plan vs plant at 50 s: {worst_50:.2f} m (30 s: {worst_30:.2f} m)"
 
 
 def test_the_turned_prediction_beats_the_parallel_one_on_the_full_plant(ferry):
-    """On the full plant (Coriolis, quadratic damping: not in the MPC's linear model) the turned
-    prediction is still the nearer in a turn at cruise; the full plant's numbers are in docs/mpc.md."""
+    """The thesis's parallel LTI prediction is metres off in the same turn (docs/mpc.md)."""
     turning = worst_plan_errors(ferry, controller_settings(ferry, **MEASURED), "turn_90_at_cruise", None)
     parallel = worst_plan_errors(ferry, controller_settings(ferry, **{**MEASURED, "prediction": "parallel"}),
                                  "turn_90_at_cruise", None)
-    assert turning[1] < 0.5 * parallel[1], f"turning {turning[1]:.2f} m vs parallel {parallel[1]:.2f} m at 50 s"
+    assert turning[1] < 0.1 * parallel[1], f"turning {turning[1]:.2f} m vs parallel {parallel[1]:.2f} m at 50 s"
+
+
+def test_the_along_plan_model_is_the_lti_model_at_rest(ferry):
+    """At nu = 0 the per-step matrices are thesis 2.37's (one model: the Jacobian of the full
+    equations, whose Coriolis and quadratic-damping terms vanish at rest); under way they are not."""
+    mpc = MpcController(ferry, controller_settings(ferry, **TURNING))
+    along = mpc.turning.along
+    a, b = along.discrete(np.zeros((2, 3)))
+    # central differences of |r| r at 0 are off by O(step): 5e-5 relative on the sway-yaw entry
+    assert np.allclose(a[0], mpc.model.a, rtol=1e-4, atol=1e-15)
+    assert np.allclose(b[1], mpc.model.b, rtol=1e-4, atol=1e-18)
+    lti = mpc.turning.lti
+    maps = mpc.turning.maps_along(np.zeros((mpc.qp.horizon, 3)))
+    assert np.allclose(maps.g, lti.g, rtol=1e-4, atol=1e-9 * np.abs(lti.g).max())
+    a_cruise, _ = along.discrete(np.array([[2.5, 0.0, 0.01]]))
+    assert np.abs(a_cruise[0, 3:6, 3:6] - mpc.model.a[3:6, 3:6]).max() > 0.1 * np.abs(mpc.model.a[3:6, 3:6]).max()
 
 
 def test_the_rows_keep_the_plants_hull_out_of_a_half_plane(ferry):
@@ -221,6 +240,21 @@ def test_the_rows_keep_the_plants_hull_out_of_a_half_plane(ferry):
     assert north > wall_n - 25.0, f"the test needs the ship pressed towards the wall (N = {north:.1f} m)"
     # a slack only where the hard problem had no solution (exact by construction)
     assert all(step.hard_infeasible for _, _, step, _ in out if max(step.slacks.values()) > 1e-9)
+
+
+def test_no_slack_where_the_hard_problem_is_feasible_with_measurement_noise(ferry):
+    """Noisy measurements (plant.noise's sigmas) pressing the ship towards the wall: every step
+    whose hard problem had a solution answers with every slack exactly zero; a slack appears
+    only on a step the solver proved infeasible or stopped at its iteration limit."""
+    settings = controller_settings(ferry, prediction="turning", reference_mode="trajectory")  # observer gains 0.1
+    corridor = np.array([[-3000.0, -3000.0], [3000.0, -3000.0], [3000.0, 400.0], [-3000.0, 400.0]])  # ENU
+    nu0 = np.array([2.5, 0.0, 0.0])
+    x0 = np.concatenate([np.zeros(3), nu0, balance_thrust(ferry, nu0)])
+    out, _ = fly(ferry, settings, x0, arc_path(2.5, 90.0 * DEG, 300.0, 20.0), 40, corridor=corridor,
+                 check_every_s=10.0, noise_seed=4)
+    for _, _, step, _ in out:
+        if not (step.hard_infeasible or step.hard_iteration_limit):
+            assert all(v == 0.0 for v in step.slacks.values()), step.slacks
 
 
 def test_the_reference_is_sampled_at_the_prediction_times():
@@ -267,3 +301,29 @@ def test_paths_carry_each_pose_at_its_own_time():
     assert np.allclose(decoded[:, 0], [0.0, 10.0, 20.0])
     assert np.allclose(decoded[:, 1:3], etas[:, :2])
     assert np.allclose(np.angle(np.exp(1j * (decoded[:, 3] - etas[:, 2]))), 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("damping,added_mass", [(0.8, 1.2), (1.2, 0.8)])
+def test_a_controller_model_off_by_twenty_percent_still_berths_without_offset(ferry, damping, added_mass):
+    """Model mismatch (issue 17 item 5): the MPC's damping and added mass +-20 % off the plant's
+    (mpc.model_damping_scale / model_added_mass_scale); the 30 m sideways berthing move still
+    ends on the berth pose (integral action: no steady offset) without a slack, and the
+    controller really used the scaled model."""
+    settings = controller_settings(ferry, **MEASURED, model_damping_scale=damping, model_added_mass_scale=added_mass)
+    x0, path, _ = manoeuvre(ferry, "lateral_berthing")
+    out, dense = fly(ferry, settings, x0, path, 45, check_every_s=10.0)
+    mpc = out[-1][3]
+    assert np.allclose(mpc.vessel.damping_matrix, damping * ferry.damping_matrix)
+    assert np.allclose(mpc.vessel.added_mass_matrix, added_mass * ferry.added_mass_matrix)
+    final = dense[-1]
+    assert math.hypot(final[0], final[1] - 30.0) < 0.5 and abs(final[2]) < 0.5 * DEG, final
+    assert all(max(step.slacks.values()) == 0.0 for _, _, step, _ in out)
+
+
+def test_mismatch_scales_and_rti_settings_outside_their_range_are_refused_naming_the_key(ferry):
+    from ship_gnc_common.errors import ConfigError
+
+    for key, value in (("model_damping_scale", 5.0), ("model_added_mass_scale", 0.1),
+                       ("model_damping_scale", math.nan), ("rti.max_iterations", 0)):
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+            controller_settings(ferry, **{key: value})
