@@ -1,18 +1,15 @@
-"""The interop suite runs the real ROS 2 tools (whatever ``ros2`` is on PATH) against this
-project's install in ``.venv``.  It fails, loudly, when there is no ``ros2``."""
+"""The interop suite's fixtures: it runs the real ROS 2 tools (whatever ``ros2`` is on PATH)
+against this project's install in ``.venv``, and fails, loudly, when there is no ``ros2``.
+What tests import by name is in ``interop_kit.py``."""
 
 from __future__ import annotations
 
 import os
 import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
-VENV = Path(sys.prefix)
+from interop_kit import VENV
 
 
 @pytest.fixture(scope="session")
@@ -44,8 +41,3 @@ def ros_env(ros2, domain) -> dict[str, str]:
     env.pop("ROS_LOCALHOST_ONLY", None)
     return env
 
-
-def run_tool(env: dict[str, str], *argv: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
-    """One ``ros2 ...`` command, output captured (stderr folded into stdout)."""
-    return subprocess.run(list(argv), env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                          timeout=timeout, check=False)

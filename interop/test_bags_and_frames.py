@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import VENV, run_tool
+from interop_kit import VENV, run_tool
 
 TOPICS = ["/clock", "/diagnostics", "/ship/pose", "/ship/twist", "/ship/thrust", "/ship/ground_truth",
           "/ship/thrust_cmd", "/guidance/reference", "/guidance/speed_limit", "/guidance/route", "/guidance/markers",

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import yaml
 
-from conftest import run_tool
+from interop_kit import run_tool
 
 PROCESSES = ("recorder_node", "plant_node", "guidance_node", "navigation_node", "mpc_node", "mission_supervisor")
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import REPO, VENV, run_tool
+from interop_kit import REPO, VENV, run_tool
 
 CONFIG = VENV / "share" / "ship_gnc_common" / "config" / "ship_gnc.yaml"
 NODES = {"ship_plant": "plant_node", "ship_navigation": "navigation_node", "ship_mpc": "mpc_node",
