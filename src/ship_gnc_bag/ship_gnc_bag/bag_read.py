@@ -20,7 +20,7 @@ cut, a bit-flipped bag every intact chunk, and garbage, an empty or a non-MCAP f
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -139,9 +139,11 @@ def _chunk_records(chunk: Chunk, scan: BagScan) -> list:
 
 
 def read_bag(path: str | Path, scan: BagScan | None = None,
-             topics: set[str] | None = None) -> Iterator[tuple[str, int, object]]:
-    """Decoded messages in file order; fills ``scan`` as it goes."""
+             topics: set[str] | Callable[[str], bool] | None = None) -> Iterator[tuple[str, int, object]]:
+    """Decoded messages in file order (of the ``topics`` named, or those it accepts, else all);
+    fills ``scan`` as it goes (``scan.topics``: every topic of the bag, wanted or not)."""
     scan = scan if scan is not None else BagScan(Path(path))
+    wanted = topics if topics is None or callable(topics) else topics.__contains__
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     decoders: dict[int, object] = {}
@@ -155,7 +157,7 @@ def read_bag(path: str | Path, scan: BagScan | None = None,
             scan.topics[record.topic] = schema.name if schema else "?"
         elif isinstance(record, Message):
             channel = channels.get(record.channel_id)
-            if channel is None or (topics is not None and channel.topic not in topics):
+            if channel is None or (wanted is not None and not wanted(channel.topic)):
                 continue
             decoder = decoders.get(channel.id)
             if decoder is None:

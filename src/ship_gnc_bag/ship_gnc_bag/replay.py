@@ -14,23 +14,28 @@ import time
 from pathlib import Path
 
 from ship_gnc_bag.bag_read import BagError, ReplayBag, load_for_replay
+from ship_gnc_bag.namespaces import choose_namespace
 from ship_gnc_common.errors import ConfigError
 
-WAITED_TOPICS = ("/ship/ground_truth", "/ship/pose")  # a consumer of the run listens to these
+WAITED_TOPICS = ("ship/ground_truth", "ship/pose")  # a consumer of the run listens to these (in its namespace)
 ACK_TIMEOUT_S = 10.0  # after the last message: how long subscribers may take to acknowledge all
 
 
-def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0.0) -> int:
+def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0.0,
+           namespace: str | None = None) -> int:
     """Publish every message (serialized, as recorded) on its topic; returns the count.
 
     With ``wait_for_subscribers_s`` > 0 it first waits (at most that long) until the ship's
-    pose and ground truth have a subscriber, so a consumer started first misses nothing.
+    pose and ground truth have a subscriber, so a consumer started first misses nothing:
+    those of the run's namespace (``/ship1/ship/pose`` in a bag of a launch in ``ship1``;
+    ``namespace`` chooses one where the bag holds several, ``namespaces.py``).
     """
     if not (rate > 0.0 and rate < float("inf")):
         raise ConfigError("--rate", "rate", f"the replay rate must be a finite number > 0, got {rate}")
     if not (wait_for_subscribers_s >= 0.0 and wait_for_subscribers_s < float("inf")):
         raise ConfigError("--wait-for-subscribers", "seconds", f"must be finite and >= 0, got {wait_for_subscribers_s}")
     content, classes = prepare_replay(bag)  # everything checked before rclpy starts
+    waited = waited_topics(content, namespace)
     left_out = sorted({(ch.topic, content.schemas[ch.schema_id].name) for cid, ch in content.channels.items()
                        if cid not in classes})
     for topic, type_name in left_out:
@@ -58,7 +63,7 @@ def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0
                                f"{' '.join(str(exc).split())[:200]}") from None
         deadline = time.monotonic() + wait_for_subscribers_s
         while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in publishers.values()
-                                                   if p.topic_name in WAITED_TOPICS):
+                                                   if p.topic_name in waited):
             rclpy.spin_once(node, timeout_sec=0.05)
         start = time.monotonic()
         first_log = min(t for _, t, _ in content.messages)
@@ -80,6 +85,13 @@ def replay(bag: str | Path, rate: float = 1.0, wait_for_subscribers_s: float = 0
         node.destroy_node()
         rclpy.try_shutdown()
     return sent
+
+
+def waited_topics(content: ReplayBag, namespace: str | None = None) -> set[str]:
+    """The topics ``--wait-for-subscribers`` waits on: :data:`WAITED_TOPICS` in the namespace
+    of the bag's run (or ``namespace``; a BagError names the choices where it is ambiguous)."""
+    ns = choose_namespace([ch.topic for ch in content.channels.values()], namespace, content.path)
+    return {f"{ns}/{name}" for name in WAITED_TOPICS}
 
 
 def prepare_replay(bag: str | Path) -> tuple[ReplayBag, dict[int, type]]:

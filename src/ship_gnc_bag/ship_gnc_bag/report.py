@@ -1,7 +1,8 @@
 """``ship-gnc report BAG``: what happened in a run, from the MCAP alone (no in-memory state).
 
 Reads any bag with the ship-gnc topics (ours or a foreign one: missing topics make their
-figures ``null``), computes the figures below, and draws thesis-style PNGs: the map with
+figures ``null``; a run recorded in a namespace, ``/ship1/ship/...``, is found there:
+``namespaces.py``), computes the figures below, and draws thesis-style PNGs: the map with
 the trajectory, hull outlines and waypoints (Fig. 4.8), states and references over time
 (Fig. 4.10) and the thruster forces (Fig. 4.9).
 """
@@ -17,6 +18,7 @@ import shapely
 from shapely.geometry import LineString
 
 from ship_gnc_bag.bag_read import BagScan, read_bag
+from ship_gnc_bag.namespaces import choose_namespace, split_topic
 from ship_gnc_common import frames
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.safe_yaml import load_yaml_file
@@ -34,6 +36,7 @@ class Report:
     messages_read: int
     truncated: bool
     problem: str
+    namespace: str = ""  # the run's topics' namespace ("" the root; "/ship1" from a launch's namespace:=ship1)
     docked: bool | None = None
     time_to_dock_s: float | None = None
     duration_s: float | None = None
@@ -76,21 +79,37 @@ def _docked_in_truth(info: dict, berth, t: np.ndarray, xy: np.ndarray, yaw: np.n
     return any(check.within(float(x), float(y), float(a)) for tt, (x, y), a in zip(t, xy, yaw) if tt >= since_s - 1e-9)
 
 
-def collect(bag: str | Path) -> tuple[BagScan, dict[str, list]]:
-    """All messages of the topics the report uses, by topic, in order."""
+# the graph's relative topics the report reads (under the run's namespace) and its global ones
+RELATIVE_TOPICS = ("ship/ground_truth", "ship/thrust", "ship/thrust_cmd", "guidance/route", "guidance/markers",
+                   "guidance/mission_state", "guidance/docked", "guidance/reference", RUN_FILES_TOPIC.lstrip("/"))
+GLOBAL_TOPICS = ("/diagnostics",)
+
+
+def collect(bag: str | Path, namespace: str | None = None) -> tuple[BagScan, dict[str, list], str]:
+    """All messages of the topics the report uses, by topic as the root namespace names them
+    (``/ship/ground_truth``, ...), in order, from the run's namespace (``namespaces``: the
+    one the bag holds, or ``namespace``); and that namespace (``""``: the root)."""
     scan = BagScan(Path(bag))
-    wanted = {"/ship/ground_truth", "/ship/thrust", "/ship/thrust_cmd", "/guidance/route", "/guidance/markers",
-              "/guidance/mission_state", "/guidance/docked", "/guidance/reference", "/diagnostics", RUN_FILES_TOPIC}
-    out: dict[str, list] = {t: [] for t in wanted}
+    found: dict[str, list] = {}
+    def wanted(topic: str) -> bool:
+        return topic in GLOBAL_TOPICS or split_topic(topic, RELATIVE_TOPICS) is not None
+
+    # one pass: every namespace's candidates are kept until the bag's topics are all known
     for topic, log_time, msg in read_bag(bag, scan, wanted):
-        out[topic].append((log_time, msg))
-    return scan, out
+        found.setdefault(topic, []).append((log_time, msg))
+    ns = choose_namespace(scan.topics, namespace, scan.path)
+    out = {f"/{name}": found.get(f"{ns}/{name}", []) for name in RELATIVE_TOPICS}
+    out.update({name: found.get(name, []) for name in GLOBAL_TOPICS})
+    return scan, out, ns
 
 
-def build_report(bag: str | Path, run_info: dict | None = None) -> tuple[Report, dict]:
-    """The report and the series the figures need."""
-    scan, data = collect(bag)
-    rep = Report(bag=str(bag), messages_read=scan.messages, truncated=scan.truncated, problem=scan.problem)
+def build_report(bag: str | Path, run_info: dict | None = None,
+                 namespace: str | None = None) -> tuple[Report, dict]:
+    """The report and the series the figures need (of the run in ``namespace``, by default
+    the one namespace the bag holds a run in: :func:`collect`)."""
+    scan, data, ns = collect(bag, namespace)
+    rep = Report(bag=str(bag), messages_read=scan.messages, truncated=scan.truncated, problem=scan.problem,
+                 namespace=ns)
     # what the bag itself holds about its run (any recorder's bag), completed by the file beside
     # it (ship-gnc run's: the outcome), which wins where both name a value
     in_bag = bag_run_info(data[RUN_FILES_TOPIC], scan.attachments)
@@ -304,11 +323,14 @@ def _checked_info(info: dict) -> dict:
 
 def format_report(rep: Report) -> str:
     """Human-readable lines."""
-    lines = [f"bag {rep.bag}: {rep.messages_read} messages read" + (" (TRUNCATED or DAMAGED: only what was "
-                                                                   "readable is reported: " + rep.problem + ")"
-                                                                   if rep.truncated else "")]
+    head = f"bag {rep.bag}: {rep.messages_read} messages read"
+    if rep.namespace:
+        head += f", the run in namespace {rep.namespace}"
+    if rep.truncated:
+        head += f" (TRUNCATED or DAMAGED: only what was readable is reported: {rep.problem})"
+    lines = [head]
     for name, value in asdict(rep).items():
-        if name in ("bag", "messages_read", "truncated", "problem"):
+        if name in ("bag", "messages_read", "truncated", "problem", "namespace"):
             continue
         text = "not in this bag" if value is None else (f"{value:.3f}" if isinstance(value, float) else str(value))
         lines.append(f"  {name:26}: {text}")

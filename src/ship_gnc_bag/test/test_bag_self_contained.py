@@ -19,6 +19,7 @@ from ship_gnc_sim.direct import run_direct
 
 REPO = Path(__file__).resolve().parents[3]
 FIGURES = ("min_hull_clearance_m", "saturated_share", "final_position_error_m", "energy_j", "waypoint_switches")
+GLOBAL_TOPICS = ("/clock", "/diagnostics", "/tf", "/tf_static")  # not under a launch's namespace
 
 
 @pytest.fixture(scope="module")
@@ -29,19 +30,24 @@ def direct_bag(tmp_path_factory) -> Path:
     return bag
 
 
-def copy_bag(source: Path, target: Path, keep_topic=lambda topic: True, attachments: bool = False) -> Path:
+def copy_bag(source: Path, target: Path, keep_topic=lambda topic: True, attachments: bool = False,
+             namespaces: tuple[str, ...] = ("",)) -> Path:
     """The bag's channels and messages re-written as rosbag2's recorder writes them: the same
-    schemas, QoS and hashes, no attachments (unless asked), no file beside it."""
+    schemas, QoS and hashes, no attachments (unless asked), no file beside it; once per
+    namespace, the graph's relative topics under it as a launch with ``namespace:=`` names
+    them (``/clock``, ``/diagnostics``, ``/tf`` stay global, written once)."""
     writer = BagWriter(target)
     with open(next(source.glob("*.mcap")), "rb") as stream:
         reader = make_reader(stream)
         for schema, channel, message in reader.iter_messages():
             if not keep_topic(channel.topic):
                 continue
-            writer.add_topic_as(channel.topic, schema.name, schema.data.decode(),
-                                parse_qos_yaml(channel.metadata["offered_qos_profiles"]),
-                                channel.metadata["topic_type_hash"])
-            writer.write(channel.topic, message.data, message.log_time, message.publish_time)
+            spaces = ("",) if channel.topic in GLOBAL_TOPICS else namespaces
+            for topic in (f"{ns}{channel.topic}" for ns in spaces):
+                writer.add_topic_as(topic, schema.name, schema.data.decode(),
+                                    parse_qos_yaml(channel.metadata["offered_qos_profiles"]),
+                                    channel.metadata["topic_type_hash"])
+                writer.write(topic, message.data, message.log_time, message.publish_time)
         if attachments:
             stream.seek(0)
             for attachment in make_reader(stream).iter_attachments():
@@ -128,3 +134,44 @@ def test_a_killed_recorders_bag_recovered_keeps_the_run_files(direct_bag, tmp_pa
     with open(tmp_path / "recovered" / "recovered_0.mcap", "rb") as stream:
         assert {a.name.split("/")[0] for a in make_reader(stream).iter_attachments()} == {"scenario", "map", "vessel"}
     assert build_report(tmp_path / "recovered")[0].min_hull_clearance_m is not None
+
+
+def test_report_and_replay_find_a_run_recorded_in_a_namespace(direct_bag, tmp_path):
+    """A launch with ``namespace:=ship1`` records ``/ship1/ship/ground_truth`` and so on: the
+    report finds the run there by itself (or told), with every figure of the same run at the
+    root; replay waits on that namespace's pose and ground truth."""
+    from ship_gnc_bag.bag_read import BagError, load_for_replay
+    from ship_gnc_bag.replay import waited_topics
+
+    reference, _ = build_report(copy_bag(direct_bag, tmp_path / "root"))
+    bag = copy_bag(direct_bag, tmp_path / "ship1", namespaces=("/ship1",))
+    with open(next(bag.glob("*.mcap")), "rb") as stream:
+        topics = {c.topic for c in make_reader(stream).get_summary().channels.values()}
+    assert "/ship1/ship/ground_truth" in topics and "/ship/ground_truth" not in topics and "/diagnostics" in topics
+    found, _ = build_report(bag)
+    told, _ = build_report(bag, namespace="ship1")
+    assert found.namespace == told.namespace == "/ship1" and reference.namespace == ""
+    for name in (*FIGURES, "docked", "duration_s", "max_thrust", "final_heading_error_deg", "rejected_messages"):
+        assert getattr(found, name) is not None, name
+        assert getattr(found, name) == getattr(reference, name) == getattr(told, name), name
+    with pytest.raises(BagError, match=r"no run in namespace '/ship2' \(the bag's run namespaces: '/ship1'\)"):
+        build_report(bag, namespace="/ship2/")
+    assert waited_topics(load_for_replay(bag)) == {"/ship1/ship/ground_truth", "/ship1/ship/pose"}
+    assert waited_topics(load_for_replay(tmp_path / "root")) == {"/ship/ground_truth", "/ship/pose"}
+
+
+def test_a_bag_with_runs_in_two_namespaces_asks_which_one(direct_bag, tmp_path):
+    from ship_gnc_bag.bag_read import BagError, load_for_replay
+    from ship_gnc_bag.replay import waited_topics
+
+    reference, _ = build_report(direct_bag)
+    bag = copy_bag(direct_bag, tmp_path / "two", keep_topic=lambda t: t != "/diagnostics",
+                   namespaces=("/ship1", "/ship2"))
+    with pytest.raises(BagError, match=r"runs in several namespaces \('/ship1', '/ship2'\); choose one with"):
+        build_report(bag)
+    with pytest.raises(BagError, match="several namespaces"):
+        waited_topics(load_for_replay(bag))
+    second, _ = build_report(bag, namespace="ship2")
+    assert second.namespace == "/ship2" and second.min_hull_clearance_m == reference.min_hull_clearance_m
+    assert second.final_position_error_m == reference.final_position_error_m
+    assert waited_topics(load_for_replay(bag), "ship2") == {"/ship2/ship/ground_truth", "/ship2/ship/pose"}
