@@ -3,9 +3,9 @@
     ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]] [--low-latency] [--direct] [--domain-id N]
                           [--live [PORT]]
                                                                exit 0 only when docked
-    ship-gnc report BAG [--json FILE] [--figures DIR]
+    ship-gnc report BAG [--json FILE] [--figures DIR] [--namespace NS]
     ship-gnc recover BAG_OR_MCAP --out DIR                     rebuild a killed recorder's bag
-    ship-gnc replay BAG [--rate FACTOR]                        republish with original timing
+    ship-gnc replay BAG [--rate FACTOR] [--namespace NS]       republish with original timing
 
 Everything that can be checked is checked before any node starts: the scenario and map
 (every key and feature), the vessel, the route (start and berth in free water, berth
@@ -15,11 +15,14 @@ reachable).  Errors are one line naming the cause; no traceback reaches the user
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -38,6 +41,7 @@ from ship_gnc_run.outcome import (
     EXIT_TIME_LIMIT,
     NODE_FAILED,
     RECORDER_FAILED,
+    TIME_LIMIT,
 )
 from ship_gnc_sim import sweep_cli
 
@@ -63,6 +67,21 @@ FAILURE_STOP_SIGTERM_S = 5.5
 SHARED_DOMAIN_LISTEN_S = 3.0
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM to ``ship-gnc run``: raised in the main thread as Ctrl-C's KeyboardInterrupt is,
+    so a supervisor's stop (``kill``, systemd, a CI timeout) takes the same path as Ctrl-C:
+    every node stopped cleanly, the bag finalised, exit 1 (an interrupted run)."""
+
+
+def _raise_terminated(signum: int, _frame: object) -> None:
+    raise Terminated(signal.Signals(signum).name)
+
+
+def interrupted_by(exc: KeyboardInterrupt) -> str:
+    """``SIGTERM`` or ``SIGINT``: which stop signal ``exc`` stands for."""
+    return "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+
+
 def _config_file() -> Path:
     from ship_gnc_common.stack_config import default_stack_file
 
@@ -71,6 +90,10 @@ def _config_file() -> Path:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Plan, start the graph, run to docked / collision / time limit, stop, report."""
+    # SIGTERM's default action would end this process at once and leave the nodes (each in a
+    # session of its own, so a terminal's Ctrl-C reaches only this process) running
+    if threading.current_thread() is threading.main_thread():  # (signal handlers live in the main thread)
+        signal.signal(signal.SIGTERM, _raise_terminated)
     if args.direct:
         if getattr(args, "live", None) is not None:
             raise ConfigError("ship-gnc run", "--live", "serves a graph's topics; --direct runs without a graph")
@@ -175,6 +198,7 @@ class _GraphRun:
     outcome: str = "time limit"
     code: int = EXIT_NOT_DOCKED
     failure: Exception | None = None  # the RunStopped that ended the run early, if one did
+    interrupted: str | None = None  # SIGINT or SIGTERM, when a stop signal ended the run
     monitor: Any = None  # ship_gnc_bringup.run_monitor.RunMonitor, made as the graph starts
     report_codes: dict = field(default_factory=dict)
 
@@ -249,8 +273,16 @@ class _GraphRun:
         except HarnessError as exc:
             self.outcome, self.code = _died_outcome(graph, f"{NODE_FAILED}: harness: {exc}")
             self.run_wall = time.monotonic() - self.started
+        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (Terminated): an interrupted run
+            self.interrupted = interrupted_by(exc)
+            self.outcome, self.code = TIME_LIMIT, EXIT_NOT_DOCKED  # named "(interrupted by ...)"
+            self.run_wall = time.monotonic() - self.connected
+            print(f"interrupted by {self.interrupted}: stopping every node", flush=True)
         finally:
-            self._stop(graph)
+            with _stop_signals_deferred() as noted:  # the stop is bounded (SIGKILL last): a signal waits
+                self._stop(graph)
+            if noted and self.interrupted is None:  # a stop signal after the run's own end: no report
+                raise Terminated("SIGTERM") if noted[0] == signal.SIGTERM else KeyboardInterrupt()
 
     def _start(self, graph) -> None:
         """This run's probes first, then the five nodes; returns once the recorder takes every
@@ -420,11 +452,14 @@ class _GraphRun:
             print("warning: guidance's mission state said docked where the ground truth was not within the berth's "
                   "docking tolerance: not taken as docked", file=sys.stderr)
         if failure is None:  # a failure's outcome line came as soon as it was found
-            print(f"outcome: {self.outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
+            how = f" (interrupted by {self.interrupted})" if self.interrupted else ""
+            print(f"outcome: {self.outcome}{how}; {sim_end} s simulated in {run_wall:.1f} s wall "
                   f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {self.connected - self.started:.1f} s")
         print("node exit codes: " + ", ".join(f"{k} {v[0]}" for k, v in self.report_codes.items()))
         info, run_dir, bag_dir = self.info, self.run_dir, self.bag_dir
         info["outcome"] = self.outcome
+        if self.interrupted:
+            info["interrupted_by"] = self.interrupted
         safe_write_text(run_dir / RUN_INFO, yaml.safe_dump(info, sort_keys=False), "the run information")
         if self.args.no_report:
             return self.code
@@ -438,6 +473,25 @@ class _GraphRun:
             print(f"report: {exc}" + (f"; try ship-gnc recover {bag_dir}" if failure is not None else ""),
                   file=sys.stderr)
         return self.code
+
+
+@contextlib.contextmanager
+def _stop_signals_deferred():
+    """While the graph stops: SIGINT and SIGTERM are noted (the yielded list), not raised: a
+    second Ctrl-C or a supervisor's repeated SIGTERM would cut the orderly stop short and
+    leave the recorder's bag unfinished.  The stop itself is bounded (SIGKILL last)."""
+    noted: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield noted
+        return
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in previous:
+        signal.signal(sig, lambda signum, _frame: noted.append(signum))
+    try:
+        yield noted
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _check_mpc_fallbacks(arrays: list) -> None:
@@ -628,7 +682,7 @@ def _drain_recorder(graph, diags, expected: dict[str, int], timeout_s: float = 3
 def cmd_report(args: argparse.Namespace) -> int:
     from ship_gnc_bag.report import build_report, format_report, write_figures
 
-    rep, series = build_report(args.bag)
+    rep, series = build_report(args.bag, namespace=args.namespace)
     print(format_report(rep))
     if args.json:
         Path(args.json).write_text(json.dumps(asdict(rep), indent=1))
@@ -657,7 +711,7 @@ def cmd_recover(args: argparse.Namespace) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     from ship_gnc_bag.replay import replay
 
-    sent = replay(args.bag, args.rate, args.wait_for_subscribers)
+    sent = replay(args.bag, args.rate, args.wait_for_subscribers, args.namespace)
     print(f"replayed {sent} messages")
     return 0
 
@@ -711,6 +765,9 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("bag")
     rep.add_argument("--json", default=None)
     rep.add_argument("--figures", default=None, help="directory for the PNG figures")
+    rep.add_argument("--namespace", default=None, metavar="NS",
+                     help="the run recorded in namespace NS (e.g. ship1, from a launch's namespace:=ship1); "
+                          "default: the one namespace the bag holds a run in")
     rec = sub.add_parser("recover", help="rebuild a bag from a recorder killed mid-run")
     rec.add_argument("bag")
     rec.add_argument("--out", required=True)
@@ -719,6 +776,9 @@ def main(argv: list[str] | None = None) -> int:
     rpl.add_argument("--rate", type=float, default=1.0, help="speed factor")
     rpl.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="SECONDS",
                      help="first wait up to this long for a subscriber of the ship's pose and ground truth")
+    rpl.add_argument("--namespace", default=None, metavar="NS",
+                     help="whose pose and ground truth --wait-for-subscribers waits on, where the bag holds runs "
+                          "in several namespaces (default: the one namespace the bag holds a run in)")
     sweep_cli.add_arguments(sub.add_parser("sweep", help="run a sweep study of many cases, resumable (README Sweeps)"))
     args = parser.parse_args(argv)
     handlers = {"run": cmd_run, "report": cmd_report, "recover": cmd_recover, "replay": cmd_replay}

@@ -1,5 +1,5 @@
 """Runtime faults in a running `ship-gnc run`: a frozen node (SIGSTOP), a killed node
-(SIGKILL, --no-report), a full disk, an unwritable bag, two graphs on one ROS domain and a
+(SIGKILL, --no-report), SIGTERM to the command, a full disk, an unwritable bag, two graphs on one ROS domain and a
 foreign /clock.  Each ends the run with its own outcome line and exit code (outcome.py).
 
 Latencies are printed (the targets: frozen node named within 3 s, outcome line within 1 s
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import resource
 import signal
 import subprocess
@@ -18,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from fault_run import SHIP_GNC, FaultRun
 
 from ship_gnc_bringup.harness import FORCE_DOMAIN_ENV, DomainLease, poll_until
@@ -69,6 +71,51 @@ def test_a_killed_node_ends_the_run_at_once_with_no_report(tmp_path):
     assert code == 3 and "node failed: 'mpc' exited early with code -9 (SIGKILL)" in run.output
     assert outcome_s < 10.0 and exit_s < 15.0
     assert not (tmp_path / "run" / "report.json").exists()  # --no-report
+
+
+def running(pid: int) -> bool:
+    """Whether process ``pid`` still runs (a zombie, exited but not yet reaped, does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
+def test_sigterm_stops_every_node_cleanly_and_keeps_the_bag(tmp_path):
+    """SIGTERM to ``ship-gnc run`` (a supervisor's stop) takes Ctrl-C's path: every node stopped
+    by its SIGINT and exiting 0, the bag finalised, the run named interrupted, exit 1.  Before,
+    the default action ended the command at once and left its five nodes running."""
+    from ship_gnc_bag.bag_read import BagScan, read_bag
+
+    out = tmp_path / "run"
+    run = FaultRun(["open_water_step", "--out", str(out), "--real-time", "20", "--no-report",
+                    "--progress-period", "0.5"])
+    pids: dict[str, int] = {}
+    try:
+        started(run)
+        pids = {label: run.node_pid(label) for label in ("plant", "guidance", "navigation", "mpc", "recorder")}
+        sent_at = time.monotonic()
+        run.proc.send_signal(signal.SIGTERM)
+        code = run.wait(60.0)
+    finally:
+        left = {label: pid for label, pid in pids.items() if running(pid)}
+        run.kill()
+        for pid in left.values():  # (only when the test failed: the command could not stop them)
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+    print(f"\nSIGTERM: exit {code} after {run.exited_at - sent_at:.1f} s; {run.output.splitlines()[-2:]}")
+    assert not left, f"still running after ship-gnc run exited: {left}\n{run.output[-2000:]}"
+    assert code == 1, run.output[-3000:]
+    assert "interrupted by SIGTERM: stopping every node" in run.output
+    assert re.search(r"^outcome: time limit \(interrupted by SIGTERM\); \d+ s simulated", run.output, re.M), run.output
+    assert "node exit codes: plant 0, guidance 0, navigation 0, mpc 0, recorder 0" in run.output, run.output
+    assert "Traceback" not in run.output
+    scan = BagScan(out / "bag")
+    truths = sum(1 for _ in read_bag(out / "bag", scan, topics={"/ship/ground_truth"}))
+    assert truths >= 2 and not scan.truncated, scan  # finalised: summary and footer read
+    assert (out / "bag" / "metadata.yaml").is_file()
+    info = yaml.safe_load((out / "ship_gnc_run.yaml").read_text())
+    assert info["outcome"] == "time limit" and info["interrupted_by"] == "SIGTERM"
 
 
 @contextlib.contextmanager
