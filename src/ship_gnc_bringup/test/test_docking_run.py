@@ -74,6 +74,30 @@ def test_the_bags_mpc_statistics_cover_every_step_of_the_run(south_harbour_run):
     assert report["mpc_solve_time_median_ms"] == float(mpc["solve_time_median_ms"])
 
 
+def test_every_status_in_the_bag_is_stamped_with_a_sim_time_of_the_run(south_harbour_run):
+    """No node but the recorder sends a status before its clock runs (status_gate.py): none
+    is stamped 0 (an MPC that had not heard /clock yet stamped 0 a status recorded at 15 s)
+    nor with the wall clock (the plant, the clock's source, stamped its own with it), every
+    stamp within the run's simulated time.  The recorder's start-up statuses are the
+    handshake ``ship-gnc run`` waits on (sent on a change of its matches, or once a second)."""
+    from ship_gnc_bag.bag_read import read_bag
+
+    at_zero: dict[str, int] = {}
+    stamps: dict[str, float] = {}
+    for _, _, array in read_bag(south_harbour_run / "bag", topics={"/diagnostics"}):
+        stamp = array.header.stamp.sec + 1e-9 * array.header.stamp.nanosec
+        for status in array.status:
+            node = status.name.split(":")[0]
+            if stamp == 0.0:
+                at_zero[node] = at_zero.get(node, 0) + 1
+            stamps[node] = max(stamps.get(node, 0.0), stamp)
+    end_s = truth_series(south_harbour_run / "bag")[-1, 0]
+    print(f"\nstatuses stamped 0: {at_zero}; latest stamp per node {stamps}, last ground truth {end_s:.0f} s")
+    assert set(at_zero) <= {"recorder"}, at_zero
+    assert set(stamps) == {"plant", "guidance", "navigation", "mpc", "recorder"}
+    assert all(0.0 < s <= end_s + 60.0 for s in stamps.values()), stamps  # a minute past the end at most
+
+
 def test_low_latency_run_docks_with_the_mpc_polling_on_its_own_core(tmp_path):
     from ship_gnc_bag.bag_read import read_bag
     from ship_gnc_common.ros_conversions import latest_status_values

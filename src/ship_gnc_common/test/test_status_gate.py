@@ -27,3 +27,21 @@ def test_signatures_compare_what_a_status_says():
     assert status_signature(1, "x", {"a": "1"}) != status_signature(2, "x", {"a": "1"})
     assert status_signature(b"\x01", "x", {}) == status_signature(1, "x", {})  # DiagnosticStatus.WARN
     assert status_signature(1, "x", {"a": "1"}) != status_signature(1, "x", {"a": "2"})
+
+
+def test_a_node_that_holds_until_started_sends_only_news_that_is_not_ok_before_its_clock_runs():
+    """The plant, guidance, navigation and the MPC have no sim time to stamp a status with
+    before their clock runs: nothing then, unless it is a new problem (never held back)."""
+    now = [0.0]
+    started = [False]
+    gate = StatusGate(lambda: started[0], keep_alive_s=1.0, monotonic=lambda: now[0], hold_until_started=True)
+    ok = status_signature(0, "ok", {"steps": "0"})
+    warn = status_signature(b"\x01", "inputs rejected", {"rejected": "1"})
+    sent = []
+    for tick in range(40):  # 4 s of start-up at a 0.1 s heartbeat: OK, then a rejection from tick 20 on
+        now[0] = 0.1 * tick
+        sent.append(gate.allow(warn if tick >= 20 else ok))
+    assert [tick for tick, ok_ in enumerate(sent) if ok_] == [20] and gate.held == 39  # no keep-alive either
+    assert not gate.allow(ok)  # back to OK: nothing new to warn about
+    started[0] = True
+    assert all(gate.allow(ok) for _ in range(5))

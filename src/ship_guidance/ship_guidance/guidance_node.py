@@ -123,7 +123,8 @@ class GuidanceNode(Node):
         self.create_subscription(PoseStamped, SHIP_POSE, self._on_pose, qos)
         self.create_subscription(TwistStamped, SHIP_TWIST, self._on_twist, qos)
         self.create_subscription(WrenchStamped, MPC_THRUST_NEED, self._on_thrust_need, qos)
-        self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0)  # start-up: no flood at t = 0
+        # no status before the clock runs (status_gate.py): none stamped 0 or before sim time
+        self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0, hold_until_started=True)
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self._publish_route()
         self._publish_run_files()

@@ -106,7 +106,8 @@ class MpcNode(Node):
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(Path, GUIDANCE_ROUTE, self._on_route, latched)
-        self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0)  # start-up: no flood at t = 0
+        # no status before the clock runs (status_gate.py): none stamped 0 or before sim time
+        self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0, hold_until_started=True)
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self.get_logger().info(
             f"{settings.formulation}, N = {settings.horizon_steps} at Ts = {settings.sample_time_s} s, "

@@ -64,7 +64,8 @@ class NavigationNode(Node):
         self.create_subscription(WrenchStamped, SHIP_THRUST, self._on_thrust, qos)
         if self.cfg.reference_mode == "topic":
             self.create_subscription(PoseStamped, GUIDANCE_REFERENCE, self._on_reference, qos)
-        self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0)  # start-up: no flood at t = 0
+        # no status before the clock runs (status_gate.py): none stamped 0 or before sim time
+        self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0, hold_until_started=True)
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())
         self.get_logger().info(f"reference {self.cfg.reference_mode}/{self.cfg.reference_match}, "
                                f"estimator {'on' if ekf else 'off'}")

@@ -84,7 +84,8 @@ class PlantNode(Node):
         self.clock_pub = self.create_publisher(Clock, CLOCK, QoSProfile(depth=1))
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
         self.cmd_sub = self.create_subscription(WrenchStamped, SHIP_THRUST_CMD, self._on_command, qos)
-        self._status_gate = StatusGate(lambda: self.block.sim_ns > 0)  # start-up: no flood at t = 0
+        # no status before the clock runs (status_gate.py): none stamped 0 or before sim time
+        self._status_gate = StatusGate(lambda: self.block.sim_ns > 0, hold_until_started=True)
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())  # heartbeat
         if self.cfg.clock_mode == "realtime":
             self._tick_timer = self.create_timer(self.cfg.integration_dt_s / self.cfg.real_time_factor,
@@ -179,7 +180,7 @@ class PlantNode(Node):
         if not self._status_gate.allow(status_signature(level, message, values)):
             return
         self.diag_pub.publish(conv.diagnostics_msg(f"{self.get_name()}: thrust commands", level, message,
-                                                   "ship_plant", values, self.get_clock().now().to_msg()))
+                                                   "ship_plant", values, conv.ns_to_stamp(self.block.sim_ns)))
 
 
 def main(args: list[str] | None = None) -> int:
