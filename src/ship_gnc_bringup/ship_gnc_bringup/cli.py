@@ -1,7 +1,7 @@
 """``ship-gnc``: run a docking scenario as a graph of processes, report, recover, replay.
 
     ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]] [--low-latency] [--direct] [--domain-id N]
-                          [--live [PORT]]
+                          [--live [PORT]] [--wait-for-recorder NODE]
                                                                exit 0 only when docked
     ship-gnc report BAG [--json FILE] [--figures DIR] [--namespace NS]
     ship-gnc recover BAG_OR_MCAP --out DIR                     rebuild a killed recorder's bag
@@ -94,6 +94,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     # session of its own, so a terminal's Ctrl-C reaches only this process) running
     if threading.current_thread() is threading.main_thread():  # (signal handlers live in the main thread)
         signal.signal(signal.SIGTERM, _raise_terminated)
+    if getattr(args, "wait_for_recorder", None) and (args.real_time is not None or args.direct):
+        raise ConfigError("ship-gnc run", "--wait-for-recorder", "lockstep graph runs only: in real time the plant "
+                          "paces the wall clock from its start; --direct has no graph")
     if args.direct:
         if getattr(args, "live", None) is not None:
             raise ConfigError("ship-gnc run", "--live", "serves a graph's topics; --direct runs without a graph")
@@ -147,7 +150,8 @@ def _node_overrides(args: argparse.Namespace, stack, bag_dir: Path, own_core: in
 
     realtime = args.real_time is not None
     # the recorder and this command's own probe: the run starts once both listen
-    plant = {**stack.plant_overrides, "lockstep_wait_for_subscribers": "ship/ground_truth:2"}
+    listeners = 2 + len(getattr(args, "wait_for_recorder", None) or ())  # and each --wait-for-recorder
+    plant = {**stack.plant_overrides, "lockstep_wait_for_subscribers": f"ship/ground_truth:{listeners}"}
     if realtime:
         plant.update({"clock_mode": "realtime", "real_time_factor": float(args.real_time)})
     overrides = {"plant": plant, "guidance": dict(stack.guidance_overrides),
@@ -341,6 +345,10 @@ class _GraphRun:
             raise  # named as the death it is, not as a recorder that never subscribed
         except HarnessError as exc:
             raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node, diags)}") from None
+        # another recorder (e.g. rosbag2_recorder) too: its bag complete from step 0
+        for name in getattr(self.args, "wait_for_recorder", None) or ():
+            graph.wait_until(lambda name=name: not _not_subscribed(graph.probe.node, name), 60.0,
+                             f"node '{name}' subscribing to every per-step topic (--wait-for-recorder)")
         # Guidance latches its mission state from the start: until it arrives this probe
         # has not matched guidance (Fast DDS may lose a discovery announcement and find
         # the peer seconds later), and a fast lockstep run would pass docked unseen.
@@ -636,6 +644,13 @@ def _recorder_missing(node, diags) -> list[str]:
     return missing
 
 
+def _not_subscribed(node, name: str) -> list[str]:
+    """The per-step topics node ``name`` (another recorder, e.g. ``ros2 bag record``'s
+    ``rosbag2_recorder``) has no subscription on yet, as this probe sees the graph."""
+    return [topic for topic in RECORDED_BEFORE_START
+            if not any(i.node_name == name for i in node.get_subscriptions_info_by_topic(topic))]
+
+
 def _wait_while_alive(graph, label: str, done: Callable[[], bool], timeout_s: float) -> None:
     """Spin the probe until ``done()``, at most ``timeout_s``, while the node ``label`` lives
     (the end-of-run waits: one that died has nothing more to send)."""
@@ -757,6 +772,10 @@ def main(argv: list[str] | None = None) -> int:
                           "default: a free domain leased among 1-101, not 42 or 77)")
     run.add_argument("--live", nargs="?", const=8765, type=_port, default=None, metavar="PORT",
                      help="serve the run live to Foxglove over a WebSocket on 127.0.0.1:PORT (default 8765)")
+    run.add_argument("--wait-for-recorder", action="append", default=None, metavar="NODE",
+                     help="before the first step also wait for node NODE to subscribe to every per-step topic, so "
+                          "another recorder's bag is complete from t = 0 (`ros2 bag record`: rosbag2_recorder); "
+                          "repeatable, lockstep only")
     run.add_argument("--low-latency", action="store_true",
                      help="the MPC's control thread alone on the last core, busy polling (README 'Low latency')")
     run.add_argument("--direct", action="store_true",
