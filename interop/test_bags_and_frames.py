@@ -5,13 +5,12 @@ One South Harbour run recorded twice at once, by the ship-gnc recorder and by ro
 ``/tf_static``, ``/guidance/run_files`` and the MCAP attachments; ``ros2 topic echo /tf`` on the
 played bag once a tf2_msgs with upstream's definition is built (colcon, in a temporary
 workspace: the wheels have none); ``ship-gnc report`` of rosbag2's bag gives every figure,
-hull clearance included, equal to the ship-gnc bag's; the start-up statuses are not a burst at
-t = 0 in either bag; ``ros2 run`` of the live view node and Ctrl-C.
+hull clearance included, equal to the ship-gnc bag's (``--wait-for-recorder``); the start-up
+statuses are only the recorder's handshake in either bag; ``ros2 run`` of the live view node and Ctrl-C.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import shutil
@@ -23,7 +22,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from interop_kit import VENV, run_tool
+from interop_kit import TF_NOT_INSTALLED, VENV, run_tool, ship_gnc_report
 
 TOPICS = ["/clock", "/diagnostics", "/ship/pose", "/ship/twist", "/ship/thrust", "/ship/ground_truth",
           "/ship/thrust_cmd", "/guidance/reference", "/guidance/speed_limit", "/guidance/route", "/guidance/markers",
@@ -76,9 +75,13 @@ def two_bags(tmp_path_factory, ros_env, domain) -> tuple[Path, Path]:
             assert record.poll() is None, (root / "record.log").read_text()
             time.sleep(0.1)
         env = {**ros_env, "SHIP_GNC_FORCE_DOMAIN_ID": str(domain)}  # join the domain rosbag2 records
-        done = subprocess.run([str(VENV / "bin" / "ship-gnc"), "run", "south_harbour", "--out", str(root / "run")],
+        # the lockstep plant steps once rosbag2's recorder takes every per-step topic too (without
+        # it, on a loaded machine rosbag2 subscribed late: its bag began at t = 50-110 s, energy -6 %)
+        done = subprocess.run([str(VENV / "bin" / "ship-gnc"), "run", "south_harbour", "--out", str(root / "run"),
+                               "--wait-for-recorder", "rosbag2_recorder"],
                               env=env, capture_output=True, text=True, timeout=900)
         assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+        (root / "run.log").write_text(done.stdout)
     finally:
         os.killpg(record.pid, signal.SIGINT)
         record.wait(timeout=60)
@@ -135,8 +138,10 @@ def test_ros2_bag_play_plays_every_topic_and_tf_where_the_type_exists(ros2, ros_
     play = run_tool(ros_env, "ros2", "bag", "play", str(ours), "--rate", "500", timeout=300)
     warnings = [line for line in play.stdout.splitlines() if re.search(r"\[WARN\]|\[ERROR\]|Failed", line)]
     assert play.returncode == 0 and "Failed to play" not in play.stdout, play.stdout[-3000:]
-    assert all(re.search(r"Ignoring a topic '/tf(_static)?'", w) for w in warnings), warnings
-    print(f"\nros2 bag play without tf2_msgs: {len(warnings)} warnings, all 'Ignoring a topic' for /tf, /tf_static")
+    assert all(TF_NOT_INSTALLED.search(w) for w in warnings), warnings
+    assert {t for w in warnings for t in re.findall(r"Ignoring a topic '(/tf\w*)'", w)} == {"/tf", "/tf_static"}
+    print(f"\nros2 bag play without tf2_msgs: exit 0, {len(warnings)} warnings, all on /tf and /tf_static: "
+          + "; ".join(w.split("]: ", 1)[-1][:60] for w in warnings))
     tf_prefix = _tf2_msgs_prefix(tmp_path, ros_env)
     assert tf_prefix is not None, "could not build tf2_msgs to check /tf with the real tools"
     site = next((tf_prefix / "lib").glob("python3*/site-packages"))
@@ -165,11 +170,7 @@ def test_ros2_bag_play_plays_every_topic_and_tf_where_the_type_exists(ros2, ros_
 
 
 def _report(bag: Path, env: dict[str, str], tmp: Path) -> dict:
-    out = tmp / f"{bag.name}.json"
-    done = subprocess.run([str(VENV / "bin" / "ship-gnc"), "report", str(bag), "--json", str(out)], env=env,
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr
-    return json.loads(out.read_text())
+    return ship_gnc_report(bag, env, tmp / f"{bag.name}.json")
 
 
 def test_report_of_rosbag2s_own_bag_gives_every_figure_of_ours(ros2, ros_env, two_bags, tmp_path):
@@ -186,14 +187,29 @@ def test_report_of_rosbag2s_own_bag_gives_every_figure_of_ours(ros2, ros_env, tw
           f"hull clearance {rosbag2s['min_hull_clearance_m']:.3f} m, every figure equal to the ship-gnc bag's")
 
 
-def test_start_up_statuses_are_not_a_burst_at_t0(ros2, ros_env, two_bags):
+def test_start_up_statuses_are_only_the_recorders_handshake(ros2, ros_env, two_bags):
+    """Before the first step only the ship-gnc recorder speaks on /diagnostics (its matches are
+    the handshake ``ship-gnc run`` waits on: a change, or one a wall second), in our bag and in
+    rosbag2's: no other status is stamped 0 or beyond the run's sim time, and the statuses
+    logged at t = 0 (what ``ros2 bag play`` sends in one burst) are about one a second of start-up."""
     from ship_gnc_bag.bag_read import read_bag
 
+    ours, _ = two_bags
+    start_up_s = float(re.search(r"graph connected in ([\d.]+) s", (ours.parent.parent / "run.log").read_text())[1])
     for bag in two_bags:
-        times = [t for _, t, _ in read_bag(bag, topics={"/diagnostics"})]
-        at_zero = sum(1 for t in times if t == 0)
-        assert times and at_zero <= 40, (bag, at_zero, len(times))
-        print(f"\n{bag.name}: {at_zero} of {len(times)} /diagnostics at t = 0")
+        at_zero: dict[str, int] = {}
+        stamps = []
+        for _, log_time, array in read_bag(bag, topics={"/diagnostics"}):
+            stamp = array.header.stamp.sec + 1e-9 * array.header.stamp.nanosec
+            for status in array.status:
+                stamps.append((status.name.split(":")[0], stamp))
+                if log_time == 0:
+                    at_zero[status.name] = at_zero.get(status.name, 0) + 1
+        assert sum(at_zero.values()) <= start_up_s + 20, (bag, at_zero, start_up_s)  # one a second, and changes
+        assert {node for node, s in stamps if s == 0} <= {"recorder"}, (bag, stamps[:20])
+        assert max(s for _, s in stamps) < 10_000.0, bag  # sim time (South Harbour docks at ~4900 s), not wall
+        print(f"\n{bag.name}: {sum(at_zero.values())} of {len(stamps)} statuses logged at t = 0 {at_zero}, "
+              f"stamped 0 only the recorder's (start-up {start_up_s:.1f} s)")
 
 
 def test_ros2_run_of_the_live_view_serves_and_ctrl_c_stops_it(ros2, ros_env, tmp_path):

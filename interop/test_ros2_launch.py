@@ -13,7 +13,7 @@ from pathlib import Path
 
 import yaml
 
-from interop_kit import run_tool
+from interop_kit import run_tool, ship_gnc_report
 
 PROCESSES = ("recorder_node", "plant_node", "guidance_node", "navigation_node", "mpc_node", "mission_supervisor")
 
@@ -82,8 +82,18 @@ def test_a_namespaced_launch_applies_the_users_parameters_and_a_killed_node_exit
         assert re.search(rf"\[{name}-\d+\]: process has finished cleanly", text), f"{name}\n{text[-3000:]}"
     # stopped before it judged an end, the supervisor exits 1 (an interrupted run), never 0
     assert re.search(r"\[mission_supervisor-\d+\]: process has died \[pid \d+, exit code 1,", text), text[-3000:]
+    # its bag holds /ship1/ship/...: ship-gnc report finds the run there (by itself and told)
+    bag = tmp_path / "run" / "bag"
+    info = run_tool(ros_env, "ros2", "bag", "info", str(bag))
+    assert info.returncode == 0 and "Topic: /ship1/ship/ground_truth |" in info.stdout, info.stdout
+    found = ship_gnc_report(bag, ros_env, tmp_path / "found.json")
+    told = ship_gnc_report(bag, ros_env, tmp_path / "told.json", "--namespace", "ship1")
+    assert found["namespace"] == told["namespace"] == "/ship1", found
+    assert found["duration_s"] > 0 and found["min_hull_clearance_m"] > 0 and found["max_thrust"], found
+    assert {k: v for k, v in found.items() if k != "bag"} == {k: v for k, v in told.items() if k != "bag"}
     print("\nros2 launch in /ship1: the file's values on /ship1/guidance and /ship1/mpc, the age scaled x10; "
-          "SIGKILL of the MPC: exit 3, every other process finished cleanly")
+          "SIGKILL of the MPC: exit 3, every other process finished cleanly; ship-gnc report of its bag: the run "
+          f"in /ship1, {found['duration_s']:.0f} s, hull clearance {found['min_hull_clearance_m']:.1f} m")
 
 
 def test_a_key_that_matches_no_node_stops_the_launch_before_any_node_starts(ros2, ros_env, tmp_path):

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from interop_kit import REPO, VENV, run_tool
+from interop_kit import REPO, TF_NOT_INSTALLED, VENV, run_tool
 
 CONFIG = VENV / "share" / "ship_gnc_common" / "config" / "ship_gnc.yaml"
 NODES = {"ship_plant": "plant_node", "ship_navigation": "navigation_node", "ship_mpc": "mpc_node",
@@ -23,7 +23,6 @@ NODES = {"ship_plant": "plant_node", "ship_navigation": "navigation_node", "ship
 TOOLS = {"ship_plant": ["step_experiment"], "ship_gnc_sim": ["docking_study", "mpc_experiments"],
          "ship_gnc_bringup": ["ship-gnc", "launch_parameters"]}
 ERRORS = re.compile(r"\[ERROR\]|\[WARN\]|Failed|Traceback|Exception")
-TF_IGNORED = re.compile(r"\[WARN\].*Ignoring a topic '/tf(_static)?', reason: .*tf2_msgs")
 
 
 def _counts(info_text: str) -> dict[str, int]:
@@ -93,7 +92,7 @@ def test_ros2_bag_play_publishes_every_message_without_an_error(ros2, ros_env, d
         context.try_shutdown()
     # play exits 0 even when it logs "Failed to play": its output is the verdict; /tf and
     # /tf_static are ignored with a warning where tf2_msgs is not installed (test_bags_and_frames.py)
-    output = "\n".join(line for line in output.splitlines() if not TF_IGNORED.search(line))
+    output = "\n".join(line for line in output.splitlines() if not TF_NOT_INSTALLED.search(line))
     assert play.returncode == 0 and not ERRORS.search(output), output
     assert len(received) == expected, (len(received), expected)
     stamps = [m.header.stamp.sec for m in received]
@@ -107,9 +106,14 @@ def _ros2_param(env, *args: str) -> str:
 
 
 def _mission_state(env) -> str:
-    done = run_tool(env, "ros2", "topic", "echo", "--once", "--no-daemon", "--qos-durability", "transient_local",
-                    "--qos-reliability", "reliable", "/guidance/mission_state", "diagnostic_msgs/msg/DiagnosticArray",
-                    timeout=30)
+    """Guidance's latched mission state, or "" when none came within 30 s (guidance plans its
+    route for seconds first, longer on a loaded machine: the caller asks again)."""
+    try:
+        done = run_tool(env, "ros2", "topic", "echo", "--once", "--no-daemon", "--qos-durability", "transient_local",
+                        "--qos-reliability", "reliable", "/guidance/mission_state",
+                        "diagnostic_msgs/msg/DiagnosticArray", timeout=30)
+    except subprocess.TimeoutExpired:
+        return ""
     found = re.search(r"message: (\w+)", done.stdout)
     return found.group(1) if found else ""
 
