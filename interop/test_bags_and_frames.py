@@ -1,12 +1,13 @@
 """Bags, frames and the live view against the real ROS 2 tools (``make interop``).
 
 One South Harbour run recorded twice at once, by the ship-gnc recorder and by rosbag2's own
-``ros2 bag record``: ``ros2 bag info/play`` accept the ship-gnc bag with ``/tf``,
-``/tf_static``, ``/guidance/run_files`` and the MCAP attachments; ``ros2 topic echo /tf`` on the
-played bag once a tf2_msgs with upstream's definition is built (colcon, in a temporary
-workspace: the wheels have none); ``ship-gnc report`` of rosbag2's bag gives every figure,
-hull clearance included, equal to the ship-gnc bag's (``--wait-for-recorder``); the start-up
-statuses are only the recorder's handshake in either bag; ``ros2 run`` of the live view node and Ctrl-C.
+``ros2 bag record`` (``ship-gnc run --wait-for-recorder rosbag2_recorder``): ``ros2 bag
+info/play`` accept the ship-gnc bag with ``/tf``, ``/tf_static``, ``/guidance/run_files`` and
+the MCAP attachments; ``ros2 topic echo /tf`` on the played bag once a tf2_msgs with upstream's
+definition is built (colcon, in a temporary workspace: the wheels have none); ``ship-gnc
+report`` of rosbag2's bag gives every figure, hull clearance included, equal to the ship-gnc
+bag's; the start-up statuses are only the recorder's handshake in either bag; ``ros2 run`` of
+the live view node and Ctrl-C.
 """
 
 from __future__ import annotations
@@ -67,7 +68,11 @@ def two_bags(tmp_path_factory, ros_env, domain) -> tuple[Path, Path]:
     root = tmp_path_factory.mktemp("recorded")
     rosbag2_dir = root / "rosbag2"
     log = open(root / "record.log", "w")  # noqa: SIM115 - closed below
-    record = subprocess.Popen(["ros2", "bag", "record", "-s", "mcap", "--use-sim-time", "-o", str(rosbag2_dir),
+    # without --use-sim-time: with it rosbag2 subscribes only once /clock has passed 0 (rclcpp's
+    # wait_until_started), after the lockstep plant's first step, so --wait-for-recorder below
+    # would wait for it in vain, and without that wait its bag began 50-110 s into the run on a
+    # loaded machine.  Its log times are then wall times; the report reads the stamps (sim time)
+    record = subprocess.Popen(["ros2", "bag", "record", "-s", "mcap", "-o", str(rosbag2_dir),
                                *TOPICS], env=ros_env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline = time.monotonic() + 60.0

@@ -348,7 +348,9 @@ class _GraphRun:
         # another recorder (e.g. rosbag2_recorder) too: its bag complete from step 0
         for name in getattr(self.args, "wait_for_recorder", None) or ():
             graph.wait_until(lambda name=name: not _not_subscribed(graph.probe.node, name), 60.0,
-                             f"node '{name}' subscribing to every per-step topic (--wait-for-recorder)")
+                             f"node '{name}' subscribing to every per-step topic (--wait-for-recorder; `ros2 bag "
+                             "record --use-sim-time` subscribes only once /clock has passed 0, after the first step: "
+                             "record without --use-sim-time)")
         # Guidance latches its mission state from the start: until it arrives this probe
         # has not matched guidance (Fast DDS may lose a discovery announcement and find
         # the peer seconds later), and a fast lockstep run would pass docked unseen.
