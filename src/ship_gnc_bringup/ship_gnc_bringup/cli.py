@@ -1,11 +1,11 @@
 """``ship-gnc``: run a docking scenario as a graph of processes, report, recover, replay.
 
     ship-gnc run SCENARIO [--out DIR] [--real-time [FACTOR]] [--low-latency] [--direct] [--domain-id N]
-                          [--live [PORT]]
+                          [--live [PORT]] [--wait-for-recorder NODE]
                                                                exit 0 only when docked
-    ship-gnc report BAG [--json FILE] [--figures DIR]
+    ship-gnc report BAG [--json FILE] [--figures DIR] [--namespace NS]
     ship-gnc recover BAG_OR_MCAP --out DIR                     rebuild a killed recorder's bag
-    ship-gnc replay BAG [--rate FACTOR]                        republish with original timing
+    ship-gnc replay BAG [--rate FACTOR] [--namespace NS]       republish with original timing
 
 Everything that can be checked is checked before any node starts: the scenario and map
 (every key and feature), the vessel, the route (start and berth in free water, berth
@@ -15,11 +15,14 @@ reachable).  Errors are one line naming the cause; no traceback reaches the user
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -38,6 +41,7 @@ from ship_gnc_run.outcome import (
     EXIT_TIME_LIMIT,
     NODE_FAILED,
     RECORDER_FAILED,
+    TIME_LIMIT,
 )
 from ship_gnc_sim import sweep_cli
 
@@ -64,6 +68,21 @@ FAILURE_STOP_SIGTERM_S = 5.5
 SHARED_DOMAIN_LISTEN_S = 3.0
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM to ``ship-gnc run``: raised in the main thread as Ctrl-C's KeyboardInterrupt is,
+    so a supervisor's stop (``kill``, systemd, a CI timeout) takes the same path as Ctrl-C:
+    every node stopped cleanly, the bag finalised, exit 1 (an interrupted run)."""
+
+
+def _raise_terminated(signum: int, _frame: object) -> None:
+    raise Terminated(signal.Signals(signum).name)
+
+
+def interrupted_by(exc: KeyboardInterrupt) -> str:
+    """``SIGTERM`` or ``SIGINT``: which stop signal ``exc`` stands for."""
+    return "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+
+
 def _config_file() -> Path:
     from ship_gnc_common.stack_config import default_stack_file
 
@@ -72,6 +91,13 @@ def _config_file() -> Path:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Plan, start the graph, run to docked / collision / time limit, stop, report."""
+    # SIGTERM's default action would end this process at once and leave the nodes (each in a
+    # session of its own, so a terminal's Ctrl-C reaches only this process) running
+    if threading.current_thread() is threading.main_thread():  # (signal handlers live in the main thread)
+        signal.signal(signal.SIGTERM, _raise_terminated)
+    if getattr(args, "wait_for_recorder", None) and (args.real_time is not None or args.direct):
+        raise ConfigError("ship-gnc run", "--wait-for-recorder", "lockstep graph runs only: in real time the plant "
+                          "paces the wall clock from its start; --direct has no graph")
     if args.direct:
         if getattr(args, "live", None) is not None:
             raise ConfigError("ship-gnc run", "--live", "serves a graph's topics; --direct runs without a graph")
@@ -125,7 +151,8 @@ def _node_overrides(args: argparse.Namespace, stack, bag_dir: Path, own_core: in
 
     realtime = args.real_time is not None
     # the recorder and this command's own probe: the run starts once both listen
-    plant = {**stack.plant_overrides, "lockstep_wait_for_subscribers": "ship/ground_truth:2"}
+    listeners = 2 + len(getattr(args, "wait_for_recorder", None) or ())  # and each --wait-for-recorder
+    plant = {**stack.plant_overrides, "lockstep_wait_for_subscribers": f"ship/ground_truth:{listeners}"}
     if realtime:
         plant.update({"clock_mode": "realtime", "real_time_factor": float(args.real_time)})
     overrides = {"plant": plant, "guidance": dict(stack.guidance_overrides),
@@ -176,6 +203,7 @@ class _GraphRun:
     outcome: str = "time limit"
     code: int = EXIT_NOT_DOCKED
     failure: Exception | None = None  # the RunStopped that ended the run early, if one did
+    interrupted: str | None = None  # SIGINT or SIGTERM, when a stop signal ended the run
     monitor: Any = None  # ship_gnc_bringup.run_monitor.RunMonitor, made as the graph starts
     report_codes: dict = field(default_factory=dict)
 
@@ -250,8 +278,16 @@ class _GraphRun:
         except HarnessError as exc:
             self.outcome, self.code = _died_outcome(graph, f"{NODE_FAILED}: harness: {exc}")
             self.run_wall = time.monotonic() - self.started
+        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (Terminated): an interrupted run
+            self.interrupted = interrupted_by(exc)
+            self.outcome, self.code = TIME_LIMIT, EXIT_NOT_DOCKED  # named "(interrupted by ...)"
+            self.run_wall = time.monotonic() - self.connected
+            print(f"interrupted by {self.interrupted}: stopping every node", flush=True)
         finally:
-            self._stop(graph)
+            with _stop_signals_deferred() as noted:  # the stop is bounded (SIGKILL last): a signal waits
+                self._stop(graph)
+            if noted and self.interrupted is None:  # a stop signal after the run's own end: no report
+                raise Terminated("SIGTERM") if noted[0] == signal.SIGTERM else KeyboardInterrupt()
 
     def _start(self, graph) -> None:
         """This run's probes first, then the five nodes; returns once the recorder takes every
@@ -313,6 +349,12 @@ class _GraphRun:
             raise  # named as the death it is, not as a recorder that never subscribed
         except HarnessError as exc:
             raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node, diags)}") from None
+        # another recorder (e.g. rosbag2_recorder) too: its bag complete from step 0
+        for name in getattr(self.args, "wait_for_recorder", None) or ():
+            graph.wait_until(lambda name=name: not _not_subscribed(graph.probe.node, name), 60.0,
+                             f"node '{name}' subscribing to every per-step topic (--wait-for-recorder; `ros2 bag "
+                             "record --use-sim-time` subscribes only once /clock has passed 0, after the first step: "
+                             "record without --use-sim-time)")
         # Guidance latches its mission state from the start: until it arrives this probe
         # has not matched guidance (Fast DDS may lose a discovery announcement and find
         # the peer seconds later), and a fast lockstep run would pass docked unseen.
@@ -430,11 +472,14 @@ class _GraphRun:
             print("warning: guidance's mission state said docked where the ground truth was not within the berth's "
                   "docking tolerance: not taken as docked", file=sys.stderr)
         if failure is None:  # a failure's outcome line came as soon as it was found
-            print(f"outcome: {self.outcome}; {sim_end} s simulated in {run_wall:.1f} s wall "
+            how = f" (interrupted by {self.interrupted})" if self.interrupted else ""
+            print(f"outcome: {self.outcome}{how}; {sim_end} s simulated in {run_wall:.1f} s wall "
                   f"(x{sim_end / max(run_wall, 1e-9):.0f}), start-up {self.connected - self.started:.1f} s")
         print("node exit codes: " + ", ".join(f"{k} {v[0]}" for k, v in self.report_codes.items()))
         info, run_dir, bag_dir = self.info, self.run_dir, self.bag_dir
         info["outcome"] = self.outcome
+        if self.interrupted:
+            info["interrupted_by"] = self.interrupted
         safe_write_text(run_dir / RUN_INFO, yaml.safe_dump(info, sort_keys=False), "the run information")
         if self.args.no_report:
             return self.code
@@ -448,6 +493,25 @@ class _GraphRun:
             print(f"report: {exc}" + (f"; try ship-gnc recover {bag_dir}" if failure is not None else ""),
                   file=sys.stderr)
         return self.code
+
+
+@contextlib.contextmanager
+def _stop_signals_deferred():
+    """While the graph stops: SIGINT and SIGTERM are noted (the yielded list), not raised: a
+    second Ctrl-C or a supervisor's repeated SIGTERM would cut the orderly stop short and
+    leave the recorder's bag unfinished.  The stop itself is bounded (SIGKILL last)."""
+    noted: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield noted
+        return
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in previous:
+        signal.signal(sig, lambda signum, _frame: noted.append(signum))
+    try:
+        yield noted
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _check_mpc_fallbacks(arrays: list) -> None:
@@ -592,6 +656,13 @@ def _recorder_missing(node, diags) -> list[str]:
     return missing
 
 
+def _not_subscribed(node, name: str) -> list[str]:
+    """The per-step topics node ``name`` (another recorder, e.g. ``ros2 bag record``'s
+    ``rosbag2_recorder``) has no subscription on yet, as this probe sees the graph."""
+    return [topic for topic in RECORDED_BEFORE_START
+            if not any(i.node_name == name for i in node.get_subscriptions_info_by_topic(topic))]
+
+
 def _wait_while_alive(graph, label: str, done: Callable[[], bool], timeout_s: float) -> None:
     """Spin the probe until ``done()``, at most ``timeout_s``, while the node ``label`` lives
     (the end-of-run waits: one that died has nothing more to send)."""
@@ -638,7 +709,7 @@ def _drain_recorder(graph, diags, expected: dict[str, int], timeout_s: float = 3
 def cmd_report(args: argparse.Namespace) -> int:
     from ship_gnc_bag.report import build_report, format_report, write_figures
 
-    rep, series = build_report(args.bag)
+    rep, series = build_report(args.bag, namespace=args.namespace)
     print(format_report(rep))
     if args.json:
         Path(args.json).write_text(json.dumps(asdict(rep), indent=1))
@@ -667,7 +738,7 @@ def cmd_recover(args: argparse.Namespace) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     from ship_gnc_bag.replay import replay
 
-    sent = replay(args.bag, args.rate, args.wait_for_subscribers)
+    sent = replay(args.bag, args.rate, args.wait_for_subscribers, args.namespace)
     print(f"replayed {sent} messages")
     return 0
 
@@ -713,6 +784,10 @@ def main(argv: list[str] | None = None) -> int:
                           "default: a free domain leased among 1-101, not 42 or 77)")
     run.add_argument("--live", nargs="?", const=8765, type=_port, default=None, metavar="PORT",
                      help="serve the run live to Foxglove over a WebSocket on 127.0.0.1:PORT (default 8765)")
+    run.add_argument("--wait-for-recorder", action="append", default=None, metavar="NODE",
+                     help="before the first step also wait for node NODE to subscribe to every per-step topic, so "
+                          "another recorder's bag is complete from t = 0 (`ros2 bag record`: rosbag2_recorder); "
+                          "repeatable, lockstep only")
     run.add_argument("--low-latency", action="store_true",
                      help="the MPC's control thread alone on the last core, busy polling (README 'Low latency')")
     run.add_argument("--direct", action="store_true",
@@ -721,6 +796,9 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("bag")
     rep.add_argument("--json", default=None)
     rep.add_argument("--figures", default=None, help="directory for the PNG figures")
+    rep.add_argument("--namespace", default=None, metavar="NS",
+                     help="the run recorded in namespace NS (e.g. ship1, from a launch's namespace:=ship1); "
+                          "default: the one namespace the bag holds a run in")
     rec = sub.add_parser("recover", help="rebuild a bag from a recorder killed mid-run")
     rec.add_argument("bag")
     rec.add_argument("--out", required=True)
@@ -729,6 +807,9 @@ def main(argv: list[str] | None = None) -> int:
     rpl.add_argument("--rate", type=float, default=1.0, help="speed factor")
     rpl.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="SECONDS",
                      help="first wait up to this long for a subscriber of the ship's pose and ground truth")
+    rpl.add_argument("--namespace", default=None, metavar="NS",
+                     help="whose pose and ground truth --wait-for-subscribers waits on, where the bag holds runs "
+                          "in several namespaces (default: the one namespace the bag holds a run in)")
     sweep_cli.add_arguments(sub.add_parser("sweep", help="run a sweep study of many cases, resumable (README Sweeps)"))
     args = parser.parse_args(argv)
     handlers = {"run": cmd_run, "report": cmd_report, "recover": cmd_recover, "replay": cmd_replay}
