@@ -367,11 +367,12 @@ def format_report(rep: Report) -> str:
     if rep.truncated:
         head += f" (TRUNCATED or DAMAGED: only what was readable is reported: {rep.problem})"
     lines = [head]
-    for name, value in asdict(rep).items():
-        if name in ("bag", "messages_read", "truncated", "problem", "namespace"):
-            continue
+    fields = {name: value for name, value in asdict(rep).items()
+              if name not in ("bag", "messages_read", "truncated", "problem", "namespace")}
+    width = max(map(len, fields))
+    for name, value in fields.items():
         text = "not in this bag" if value is None else (f"{value:.3f}" if isinstance(value, float) else str(value))
-        lines.append(f"  {name:26}: {text}")
+        lines.append(f"  {name:{width}}: {text}")
     return "\n".join(lines)
 
 
