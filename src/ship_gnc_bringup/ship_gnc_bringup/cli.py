@@ -461,7 +461,10 @@ class _GraphRun:
             sim_end = round(run_end.ended_at_s)  # the step the run ended on (the graph stepped on while it stopped)
         plant_values = latest_status_values(self.diags.messages, "plant")
         first_missed = _float_or_none(plant_values.get("first_missed_step_s"))
-        if failure is None and not self.realtime and first_missed is not None and first_missed <= sim_end:
+        # a node that died or froze makes the plant miss steps (noise then); an MPC whose fallback
+        # answered step after step may have been left stale by those missed steps: said with it
+        starved = failure is not None and "answered its fallback" in str(failure.outcome)
+        if (failure is None or starved) and not self.realtime and first_missed is not None and first_missed <= sim_end:
             # said, not hidden: the deterministic lockstep run (the direct one's twin) needs every answer
             missed = _float_or_none(plant_values.get("missed_steps")) or 0.0
             print(f"warning: the plant missed the step at t = {first_missed:.0f} s ({missed:.0f} missed by "

@@ -159,7 +159,12 @@ def test_a_lockstep_run_whose_plant_missed_steps_says_so(tmp_path):
     the plant's diagnostics period: the warning must not depend on a status that happened to come."""
     scenario = scenario_copy(tmp_path, "open_water_step", extra="  plant: {lockstep_wait_timeout_s: 0.0001}\n")
     result = ship_gnc("run", str(scenario), "--out", str(tmp_path / "run"), "--no-report")
-    assert result.returncode in (0, 1), result.stdout[-2000:] + result.stderr[-2000:]
+    # the plant running on without commands leaves the MPC's states stale: where its fallback
+    # then answers FALLBACK_STREAK_LIMIT steps in a row the run ends `node failed` naming it
+    # (issue 18: never a silent time limit); either way the missed steps are named
+    assert result.returncode in (0, 1) or (
+        result.returncode == 3 and "outcome: node failed: mpc: answered its fallback" in result.stdout), \
+        result.stdout[-2000:] + result.stderr[-2000:]
     assert "warning: the plant missed the step at t = " in result.stderr, result.stdout[-2000:] + result.stderr
     assert "not the deterministic one" in result.stderr
 

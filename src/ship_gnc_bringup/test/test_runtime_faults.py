@@ -196,7 +196,10 @@ def test_two_graphs_on_one_domain_the_second_stops_with_interference(tmp_path):
             first.wait_for_line("to berth", 60.0)
             poll_until(lambda: any(t > stopped_at + 1.0 and "to berth" in text for t, text in first.lines)
                        or first.exited_at is not None, 60.0, "a progress line of the first graph")
-            first.wait(300.0)
+            # seen going on: stopped the way a user stops it (Ctrl-C), not sailed to the berth
+            if first.exited_at is None:
+                first.proc.send_signal(signal.SIGINT)
+            first_code = first.wait(120.0)
         finally:
             first.kill()
             if second is not None:
@@ -210,6 +213,7 @@ def test_two_graphs_on_one_domain_the_second_stops_with_interference(tmp_path):
     # the second stopped before its nodes published: the first never saw a foreign publisher
     # (its own outcome, docked or not, depends on how loaded the machine is at 100x real time)
     assert "interference" not in first.output and "node failed" not in first.output, both
+    assert first_code in (0, 1), both  # docked, or interrupted by the Ctrl-C above (every node stopped)
     assert any(t > stopped_at and "to berth" in text for t, text in first.lines), both
 
 

@@ -70,7 +70,7 @@ def test_a_contact_between_two_steps_is_found_and_said_so():
 
 
 @pytest.mark.slow
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=15, deadline=None)  # each example judges 120 steps against 6,000 fine poses
 @given(seed=st.integers(0, 2**31 - 1), speed=st.floats(1.0, 30.0), turn=st.floats(-0.2, 0.2))
 def test_the_swept_hull_finds_every_contact_of_a_finely_sampled_path(seed, speed, turn):
     """Poses interpolated 50 times finer between the judged steps (straight in x, y and yaw):

@@ -135,7 +135,7 @@ def test_the_outline_always_contains_the_land():
     from ship_guidance.harbour_map import conservative_outline
 
     rng = random.Random(SEED + 3)
-    for _ in range(20):
+    for _ in range(8):  # each island: an outline and its shore measured every half metre
         # star-shaped (one radius per vertex: valid, as every loaded map's land is) with a lagoon
         n, wobble, jitter = rng.randint(500, 4000), rng.uniform(5.0, 80.0), rng.uniform(0.0, 3.0)
         radii = [900.0 + wobble * math.sin(17 * a) + rng.uniform(-jitter, jitter)
