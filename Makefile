@@ -79,11 +79,11 @@ test: setup $(VENV)/.dev-installed
 
 # the same without the tests marked `graph` (node processes, ship-gnc commands, DDS)
 test-pure: setup $(VENV)/.dev-installed
-	$(VENV)/bin/pytest -q -m "not graph"
+	$(VENV)/bin/pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not graph"
 
-# and without those marked `slow` (whole dockings, corpora, dask clusters): under a minute
+# and without those marked `slow` (whole dockings, corpora, dask clusters): about a minute on 2 cores
 test-quick: setup $(VENV)/.dev-installed
-	$(VENV)/bin/pytest -q -m "not graph and not slow"
+	$(VENV)/bin/pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not graph and not slow"
 
 # one package's tests as a ROS user runs them: colcon test on the workspace installed in .venv
 PKG ?= ship_mpc
