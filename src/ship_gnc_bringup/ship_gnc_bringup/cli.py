@@ -66,6 +66,8 @@ FAILURE_STOP_SIGTERM_S = 5.5
 # DDS's default participant announcement period (leaseDuration_announcementperiod, 3 s), so
 # a graph already there has announced itself at least once even if it answered us late
 SHARED_DOMAIN_LISTEN_S = 3.0
+# the outcome's words when the MPC's fallback answered step after step (_check_mpc_fallbacks)
+FALLBACK_STREAK_WORDS = "answered its fallback"
 
 
 class Terminated(KeyboardInterrupt):
@@ -463,7 +465,7 @@ class _GraphRun:
         first_missed = _float_or_none(plant_values.get("first_missed_step_s"))
         # a node that died or froze makes the plant miss steps (noise then); an MPC whose fallback
         # answered step after step may have been left stale by those missed steps: said with it
-        starved = failure is not None and "answered its fallback" in str(failure.outcome)
+        starved = failure is not None and FALLBACK_STREAK_WORDS in str(failure.outcome)
         if (failure is None or starved) and not self.realtime and first_missed is not None and first_missed <= sim_end:
             # said, not hidden: the deterministic lockstep run (the direct one's twin) needs every answer
             missed = _float_or_none(plant_values.get("missed_steps")) or 0.0
@@ -531,7 +533,7 @@ def _check_mpc_fallbacks(arrays: list) -> None:
             values = {kv.key: kv.value for kv in status.values}
             streak = _float_or_none(values.get("fallback_streak_max")) or 0.0
             if streak >= FALLBACK_STREAK_LIMIT:
-                raise RunStopped(f"{NODE_FAILED}: mpc: answered its fallback {streak:.0f} steps in a row "
+                raise RunStopped(f"{NODE_FAILED}: mpc: {FALLBACK_STREAK_WORDS} {streak:.0f} steps in a row "
                                  f"(last: {values.get('fallback_streak_why', '?')})", "mpc")
 
 

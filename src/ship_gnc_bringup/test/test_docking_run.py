@@ -165,8 +165,13 @@ def test_a_lockstep_run_whose_plant_missed_steps_says_so(tmp_path):
     assert result.returncode in (0, 1) or (
         result.returncode == 3 and "outcome: node failed: mpc: answered its fallback" in result.stdout), \
         result.stdout[-2000:] + result.stderr[-2000:]
-    assert "warning: the plant missed the step at t = " in result.stderr, result.stdout[-2000:] + result.stderr
-    assert "not the deterministic one" in result.stderr
+    if result.returncode == 3:
+        # ended by the streak within seconds, maybe before any plant status came: the outcome
+        # names why the MPC fell back (its states went stale while the plant went on)
+        assert "(last: stale: " in result.stdout, result.stdout[-2000:]
+    else:
+        assert "warning: the plant missed the step at t = " in result.stderr, result.stdout[-2000:] + result.stderr
+        assert "not the deterministic one" in result.stderr
 
 
 def test_bag_reads_back_with_rosbags_mcap_ros2_and_rclpy(south_harbour_run):
