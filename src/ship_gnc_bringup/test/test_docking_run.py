@@ -6,15 +6,15 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fault_run import children
+from fault_run import FaultRun, children
 
 from gnc_testkit import SHIP_GNC, scenario_copy, ship_gnc
 from ship_gnc_bringup.harness import poll_until
@@ -216,38 +216,39 @@ def test_bag_reads_back_with_rosbags_mcap_ros2_and_rclpy(south_harbour_run):
 
 
 def test_sigkill_of_the_recorder_then_recover_keeps_all_but_the_last_second(tmp_path):
+    """SIGKILL the recorder once the run is 150 simulated seconds in (judged from the run's own
+    progress lines, not from the bag's size: under load the first 200 kB may hold only start-up
+    messages); `ship-gnc recover` keeps every ground truth up to the last flush."""
     from ship_gnc_bag.bag_read import mcap_file
 
     out = tmp_path / "run"
-    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    proc = subprocess.Popen([str(SHIP_GNC), "run", "south_harbour", "--out", str(out), "--real-time", "100"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    poll_until(lambda: "recorder_node" in children(proc.pid), 60.0, "the recorder process")
-    recorder = children(proc.pid)["recorder_node"]
-    bag_file = out / "bag" / "bag_0.mcap"
-    poll_until(lambda: bag_file.exists() and bag_file.stat().st_size >= 200_000, 60.0, "200 kB of bag")
-    os.kill(recorder, signal.SIGKILL)
-    killed_at = time.monotonic()
-    stdout, _ = proc.communicate(timeout=120)
-    assert proc.returncode != 0 and "recorder" in stdout  # the run names the dead node
+    run = FaultRun(["south_harbour", "--out", str(out), "--real-time", "100", "--progress-period", "0.5"])
+    try:
+        run.wait_for_line("graph connected", 120.0)
+        poll_until(lambda: _last_progress_s(run) >= 150.0 or run.exited_at is not None, 120.0,
+                   "a progress line past t = 150 s")
+        sim_s_before_kill = _last_progress_s(run)
+        killed_at = run.signal_node("recorder", signal.SIGKILL)
+        code = run.wait(120.0)
+    finally:
+        run.kill()
+    assert code != 0 and "recorder" in run.output  # the run names the dead node
     recovered = tmp_path / "recovered"
     result = ship_gnc("recover", str(mcap_file(out / "bag")), "--out", str(recovered))
     assert result.returncode == 0, result.stdout + result.stderr
     series = truth_series(recovered)
-    sim_seconds = series[-1, 0] - series[0, 0]
-    # paced at 100x: one wall second is 100 s of sim time, the flush period 0.5 s
-    assert len(series) > 10 and np.all(np.diff(series[:, 0]) > 0)
-    print(f"\nrecovered {len(series)} ground-truth messages ({sim_seconds:.0f} s of sim time) after SIGKILL; "
-          f"the recorder was killed {time.monotonic() - killed_at:.1f} s before the end of the run")
-    missing_sim_s = _sim_time_at_kill(stdout) - series[-1, 0]
-    assert missing_sim_s <= 100.0 + 10.0  # at most one wall second (100 sim s) plus a step lost
+    assert np.all(np.diff(series[:, 0]) > 0)
+    print(f"\nrecovered {len(series)} ground-truth messages (to t = {series[-1, 0]:.0f} s) after SIGKILL at "
+          f"t >= {sim_s_before_kill:.0f} s; the run ended {run.exited_at - killed_at:.1f} s after the kill")
+    # paced at 100x: one wall second is at most 100 s of sim time, the flush period 0.5 s
+    assert series[-1, 0] >= sim_s_before_kill - (100.0 + 10.0)  # at most one wall second plus a step lost
+    assert re.search(r"\d+ s simulated in", run.output)
 
 
-def _sim_time_at_kill(stdout: str) -> float:
-    import re
-
-    found = re.search(r"(\d+) s simulated in", stdout)
-    return float(found.group(1)) if found else math.inf
+def _last_progress_s(run) -> float:
+    """The simulated time of the run's latest progress line (``t = ... s``), or -inf."""
+    times = [float(m.group(1)) for _, text in list(run.lines) if (m := re.match(r"t = +(\d+) s", text))]
+    return times[-1] if times else -math.inf
 
 
 @pytest.mark.parametrize(("edit", "needle"), [
