@@ -1,5 +1,9 @@
 """The graph started node by node as a user would with `ros2 run`, in real time, in an
-unusual order with gaps between the starts (each waits for the previous one to be up)."""
+unusual order with gaps between the starts (each waits for the previous one to be up).
+
+The parameter files are the ones the README gives for South Harbour (config/south_harbour_by_hand.yaml);
+the test points guidance and the plant at the open-water step scenario instead (410 s of sim time
+against South Harbour's ~4200 s), so the same by-hand start-up docks in seconds, not minutes."""
 
 from __future__ import annotations
 
@@ -13,6 +17,8 @@ from ship_gnc_bringup.harness import Graph, NodeSpec
 pytestmark = pytest.mark.graph  # node processes on a leased domain (not in `make test-pure`)
 
 PARAMS = [CONFIG / "ship_gnc.yaml", CONFIG / "south_harbour_by_hand.yaml"]
+# config/scenarios/open_water_step.yaml's start, in ROS yaw (nautical 0 deg = ENU 90 deg)
+OPEN_WATER_START = {"start_pose.x_east_m": 0.0, "start_pose.y_north_m": 0.0, "start_pose.yaw_enu_deg": 90.0}
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -20,14 +26,15 @@ def test_nodes_started_by_hand_in_real_time_dock():
     with Graph() as graph:
         graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS))
         graph.wait_for_publishers("/ship/thrust_cmd", 1, 30.0)
-        graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=PARAMS))
+        graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=PARAMS,
+                             overrides={"scenario": "open_water_step"}))
         graph.wait_for_publishers("/guidance/route", 1, 30.0)
         graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=PARAMS,
-                             overrides={"real_time_factor": 100.0}))
+                             overrides={"real_time_factor": 100.0, **OPEN_WATER_START}))
         graph.wait_for_publishers("/ship/pose", 1, 30.0)  # the ship already drifts in real time
         graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=PARAMS))
         mission = graph.probe.record("/guidance/mission_state", DiagnosticArray, LATCHED)
         graph.wait_until(lambda: bool(mission.messages) and mission.messages[-1].status[0].message == "docked",
-                         240.0, "docked in real time")  # ~4200 s sim at 100x, with the speed schedule
+                         120.0, "docked in real time")  # ~410 s sim at 100x
         report = graph.stop()
     assert all(code == 0 for code, _ in report.values()), report

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fault_run import FaultRun, children
+from readme_sample import check_sample, readme_sample
 
 from gnc_testkit import SHIP_GNC, scenario_copy, ship_gnc
 from ship_gnc_bringup.harness import poll_until
@@ -34,11 +35,21 @@ def truth_series(bag: Path) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def south_harbour_run(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("south_harbour") / "run"
-    result = ship_gnc("run", "south_harbour", "--out", str(out), "--progress-period", "5")
+    """The demo's own command (``make demo``: ``ship-gnc run south_harbour --out DIR``) once for
+    this file; its printed output kept beside the run as ``stdout.txt``."""
+    out = tmp_path_factory.mktemp("south_harbour") / "demo_south_harbour_20000101_000000"
+    result = ship_gnc("run", "south_harbour", "--out", str(out), timeout=1800.0)
     print(result.stdout[-3000:])
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    (out.parent / "stdout.txt").write_text(result.stdout)
     return out
+
+
+def test_the_readme_sample_is_what_make_demo_prints(south_harbour_run):
+    """README.md's sample block is what the demo's command printed (tools/readme_sample.py)."""
+    printed = (south_harbour_run.parent / "stdout.txt").read_text()
+    print(printed)  # the sample, as this run printed it
+    check_sample(readme_sample(), printed.splitlines())
 
 
 def check_docked(run: Path) -> dict:
@@ -102,7 +113,8 @@ def test_low_latency_run_docks_with_the_mpc_polling_on_its_own_core(tmp_path):
     from ship_gnc_bag.bag_read import read_bag
     from ship_gnc_common.ros_conversions import latest_status_values
 
-    result = ship_gnc("run", "dogleg_channel", "--low-latency", "--out", str(tmp_path / "run"))
+    # the open-water step (410 s of sim time): the polling path, not the route, is under test
+    result = ship_gnc("run", "open_water_step", "--low-latency", "--out", str(tmp_path / "run"))
     assert result.returncode == 0, result.stdout[-3000:]
     check_docked(tmp_path / "run")
     statuses = [m for _, _, m in read_bag(tmp_path / "run" / "bag", topics={"/diagnostics"})]
@@ -113,9 +125,12 @@ def test_low_latency_run_docks_with_the_mpc_polling_on_its_own_core(tmp_path):
 
 
 def test_south_harbour_docks_under_the_thesis_upper_bias(tmp_path):
+    """The thesis's upper bias (1e6 N north, 1e5 N east, 1e5 N m) on the whole approach.  In the
+    direct simulator (the same blocks in one process, test_direct.py shows it the graph's twin):
+    the graph docks South Harbour once, for the other tests of this file."""
     scenario = scenario_copy(tmp_path, "south_harbour", replace=(
         "disturbances: {}", "disturbances: {bias: {force_north_n: 1.0e6, force_east_n: 1.0e5, moment_down_nm: 1.0e5}}"))
-    result = ship_gnc("run", str(scenario), "--out", str(tmp_path / "run"))
+    result = ship_gnc("run", str(scenario), "--direct", "--out", str(tmp_path / "run"))
     assert result.returncode == 0, result.stdout[-3000:]
     check_docked(tmp_path / "run")
 
@@ -407,7 +422,7 @@ DOCKING_STUDY = Path(sys.prefix) / "lib" / "ship_gnc_sim" / "docking_study"
 
 def test_docking_study_runs_every_case_and_tabulates_it(tmp_path):
     study = tmp_path / "small.yaml"
-    study.write_text("study:\n  name: small\n  scenario: dogleg_channel\n  cases:\n"
+    study.write_text("study:\n  name: small\n  scenario: open_water_step\n  cases:\n"
                      "    - {name: calm, disturbances: {}}\n"
                      "    - name: noise with the estimator\n"
                      "      disturbances: {noise: {enabled: true}}\n"

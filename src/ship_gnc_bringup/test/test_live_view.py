@@ -157,8 +157,9 @@ def test_ship_gnc_run_live_serves_the_run_and_the_run_still_docks(tmp_path):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     ship_gnc = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
-    run = subprocess.Popen([str(ship_gnc), "run", "dogleg_channel", "--live", str(port), "--out", str(tmp_path / "run"),
-                            "--no-report"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    run = subprocess.Popen([str(ship_gnc), "run", "open_water_step", "--live", str(port),
+                            "--out", str(tmp_path / "run"), "--no-report"],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     route = []
     deadline = time.monotonic() + 120.0
     while not route and run.poll() is None and time.monotonic() < deadline:
@@ -178,7 +179,9 @@ def test_ship_gnc_run_live_serves_the_run_and_the_run_still_docks(tmp_path):
     assert f"live view: ws://127.0.0.1:{port}" in out
     from nav_msgs.msg import Path as PathMsg
 
-    assert route and len(deserialize_message(route[0][1], PathMsg).poses) >= 2
+    assert route
+    berth = deserialize_message(route[0][1], PathMsg).poses[-1].pose.position  # the route ends at the berth
+    assert (berth.x, berth.y) == (50.0, 50.0)  # config/scenarios/open_water_step.yaml (east, north)
     assert f"live view on ws://127.0.0.1:{port}" in (tmp_path / "run" / "logs" / "live_view.log").read_text()
 
 

@@ -71,7 +71,9 @@ def plant(overrides: dict | None = None) -> NodeSpec:
                     params_files=[CONFIG / "ship_gnc.yaml"], overrides={**FAST, **(overrides or {})})
 
 
-def latest_diagnostics(graph: Graph, recorder, key: str, predicate, timeout_s: float = 10.0) -> dict:
+def latest_diagnostics(graph: Graph, recorder, key: str, predicate, timeout_s: float = 60.0) -> dict:
+    """The plant's latest status values once ``predicate`` holds for ``key`` (the timeout only bounds a
+    run that never gets there: under load a status period can take several wall seconds)."""
     def values():
         return conv.latest_status_values(recorder.messages, "plant")
     graph.wait_until(lambda: key in values() and predicate(values()[key]), timeout_s, f"diagnostics {key}")
