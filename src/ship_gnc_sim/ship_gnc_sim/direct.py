@@ -147,7 +147,8 @@ class DirectSimulator:
         self.plant = PlantBlock(plant_cfg, ShipModel(cached_vessel(plant_cfg.vessel), plant_cfg.model), compiled=True)
         nav_cfg = navigation_settings(params.navigation, "navigation parameters")
         nav_vessel = cached_vessel(nav_cfg.vessel)
-        ekf = ShipEkf(nav_vessel, nav_cfg.estimator) if nav_cfg.estimator_enabled else None
+        # the process model compiled by numba, as the plant: the same bits as the node's (tested)
+        ekf = ShipEkf(nav_vessel, nav_cfg.estimator, compiled=True) if nav_cfg.estimator_enabled else None
         self.navigation = NavigationBlock(nav_cfg, ekf, future_tolerance_ns(params.navigation, "navigation"),
                                           thrust_bound(nav_vessel.thrusters.min_force, nav_vessel.thrusters.max_force))
         mpc_node = node_settings(params.mpc, "mpc parameters")

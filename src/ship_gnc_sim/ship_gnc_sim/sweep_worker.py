@@ -2,8 +2,8 @@
 and the lifeline that ends every worker with the sweep.
 
 The fork server imports it once and every worker forks from it with the direct simulator
-imported (numpy, scipy, shapely, the blocks) and numba's compiled plant RK4 and corridor cut
-loop loaded from its on-disk cache, instead of each worker paying for them on its first case
+imported (numpy, scipy, shapely, the blocks) and numba's compiled plant RK4, estimator process
+model and corridor cut loop loaded from its on-disk cache, instead of each worker paying for them on its first case
 (~0.6 s for the imports, ~0.3 s a kernel).
 
 Lifeline: a sweep killed with SIGKILL runs no cleanup, and a pool worker blocked on its task
@@ -36,6 +36,7 @@ import ship_gnc_sim.direct  # noqa: F401 - imported for the workers that fork fr
 from ship_gnc_model.dynamics import warm_compiled_rk4
 from ship_guidance.corridor import INSIDE_TOLERANCE_M
 from ship_guidance.corridor_cuts import compiled_cut_kernel
+from ship_navigation.process_model import warm_compiled_process_model
 
 
 def warm_compiled_plant() -> bool:
@@ -43,7 +44,7 @@ def warm_compiled_plant() -> bool:
     False without numba or when it fails here (the fork server must not die of it: the
     workers then compile on first use, as without this module)."""
     try:
-        return warm_compiled_rk4()
+        return warm_compiled_rk4() and warm_compiled_process_model()  # the plant's and the estimator's
     except Exception:  # noqa: BLE001 - a warm-up only
         return False
 

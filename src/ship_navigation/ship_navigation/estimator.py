@@ -19,7 +19,8 @@ their covariances say; a turn tells them apart.
 The measured thrust ``tau`` is the input, taken linear between the two samples.  Pose and
 velocity are measured (``H = [I_6, 0]``).  Prediction integrates the mean with RK4 over
 ``integration_dt_s`` sub-steps and the covariance over the same sub-steps with one Jacobian,
-taken at the start of the interval.
+taken at the start of the interval (:mod:`ship_navigation.process_model`: both on the vessel
+model's one right-hand side, compiled by numba for the direct simulator).
 """
 
 from __future__ import annotations
@@ -30,11 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ship_gnc_common.frames import wrap_angle
-from ship_gnc_common.integrators import rk4_step
 from ship_gnc_model.dynamics import Environment, ShipModel
 from ship_gnc_model.vessel import Vessel, scaled_vessel
-
-STATES = 11  # pose 3, velocity 3, bias 3, current 2
+from ship_navigation.process_model import STATES, compiled_process_model, jacobian, predict_mean
 
 
 @dataclass(frozen=True)
@@ -61,10 +60,14 @@ class EstimatorSettings:
 class ShipEkf:
     """The filter; :meth:`update` once per measurement, returning the estimate."""
 
-    def __init__(self, vessel: Vessel, settings: EstimatorSettings) -> None:
+    def __init__(self, vessel: Vessel, settings: EstimatorSettings, compiled: bool = False) -> None:
         self.settings = s = settings
         self.model_vessel = scaled_vessel(vessel, s.model_damping_scale, s.model_added_mass_scale)
         self._model = ShipModel(self.model_vessel)
+        self._rho = Environment().air_density_kg_m3  # no wind in the filter's model: unused by the rates
+        # the process model compiled by numba when asked and installed (the same bits, tested)
+        kernels = compiled_process_model() if compiled else None
+        self._mean, self._jac = kernels if kernels is not None else (predict_mean, jacobian)
         self._r = np.diag(np.array([s.position_sigma_m, s.position_sigma_m, s.heading_sigma_rad,
                                     s.velocity_sigma_mps, s.velocity_sigma_mps, s.yaw_rate_sigma_radps]) ** 2)
         # continuous white-noise intensities: accelerations on nu, random walk on b
@@ -78,21 +81,11 @@ class ShipEkf:
         self._tau_prev: np.ndarray | None = None
         self._time_ns: int | None = None
 
-    def _f(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        env = Environment(current_ned_mps=(float(x[9]), float(x[10])), bias_ned=(float(x[6]), float(x[7]), float(x[8])))
-        plant_x = [*map(float, x[:6]), *map(float, tau)]
-        rates = self._model.derivative_fast(plant_x, [float(t) for t in tau], env)
-        return np.array([*rates[:6], 0.0, 0.0, 0.0, 0.0, 0.0])
-
     def _jacobian(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        base = self._f(x, tau)
-        jac = np.zeros((STATES, STATES))
-        for i in range(STATES):
-            step = 1e-6 * max(1.0, abs(x[i]))
-            xp = x.copy()
-            xp[i] += step
-            jac[:, i] = (self._f(xp, tau) - base) / step
-        return jac
+        """``d s_dot / d s`` at ``x`` under the thrust ``tau`` (:func:`process_model.jacobian`)."""
+        o = self._model.options
+        return self._jac(tuple(x.tolist()), tuple(tau.tolist()), self._rho, self._model.constants, o.coriolis,
+                         o.thruster_rate_limit)
 
     def update(self, stamp_ns: int, eta: np.ndarray, nu: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Fuse one measurement; returns the estimated ``(eta, nu)``."""
@@ -132,11 +125,13 @@ class ShipEkf:
         # 12 model evaluations a step instead of 12 per sub-step
         f_jac = self._jacobian(x, 0.5 * (tau0 + tau1))
         phi = np.eye(STATES) + f_jac * h + 0.5 * (f_jac @ f_jac) * h * h
+        phi_t = phi.T
         q_h = self._q * h
-        for k in range(steps):
-            tau = tau0 + (tau1 - tau0) * ((k + 0.5) / steps)
-            x = rk4_step(lambda y, tau=tau: self._f(y, tau), x, h)
-            p = phi @ p @ phi.T + q_h
+        for _ in range(steps):
+            p = phi @ p @ phi_t + q_h
+        o = self._model.options
+        x = np.array(self._mean(tuple(x.tolist()), tuple(tau0.tolist()), tuple(tau1.tolist()), h, steps, self._rho,
+                                self._model.constants, o.coriolis, o.thruster_rate_limit))
         x[2] = wrap_angle(float(x[2]))
         self.x, self.p = x, 0.5 * (p + p.T)
 
