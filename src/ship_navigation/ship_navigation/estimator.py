@@ -65,6 +65,8 @@ class ShipEkf:
         self.model_vessel = scaled_vessel(vessel, s.model_damping_scale, s.model_added_mass_scale)
         self._model = ShipModel(self.model_vessel)
         self._rho = Environment().air_density_kg_m3  # no wind in the filter's model: unused by the rates
+        self._eye = np.eye(STATES)
+        self._eye.flags.writeable = False
         # the process model compiled by numba when asked and installed (the same bits, tested)
         kernels = compiled_process_model() if compiled else None
         self._mean, self._jac = kernels if kernels is not None else (predict_mean, jacobian)
@@ -124,7 +126,7 @@ class ShipEkf:
         # needs the linearisation, not its every sub-step (the mean still takes RK4 sub-steps);
         # 12 model evaluations a step instead of 12 per sub-step
         f_jac = self._jacobian(x, 0.5 * (tau0 + tau1))
-        phi = np.eye(STATES) + f_jac * h + 0.5 * (f_jac @ f_jac) * h * h
+        phi = self._eye + f_jac * h + 0.5 * (f_jac @ f_jac) * h * h
         phi_t = phi.T
         q_h = self._q * h
         for _ in range(steps):
@@ -143,7 +145,7 @@ class ShipEkf:
         gain = np.linalg.solve(s_mat, self.p[:6, :]).T  # P H^T S^-1
         self.x = self.x + gain @ innovation
         self.x[2] = wrap_angle(float(self.x[2]))
-        i_kh = np.eye(STATES)
+        i_kh = self._eye.copy()
         i_kh[:, :6] -= gain
         # Joseph form keeps P symmetric positive definite
         self.p = i_kh @ self.p @ i_kh.T + gain @ self._r @ gain.T
