@@ -13,12 +13,16 @@ then the ratio of the two trees.  Target: >= 20,000x on an idle core.
 
 Run:  .venv/bin/python bench/direct_loop.py [--runs N] [--baseline SRC_TREE] [--scenario NAME]
       [--profile]   (cProfile of the installed tree's loop: the functions that take the time)
+      [--blocks]    (CPU time inside each block's step methods, timed around each call)
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import cProfile
+import functools
+import importlib
 import json
 import os
 import pstats
@@ -29,18 +33,61 @@ import time
 from pathlib import Path
 
 TARGET = 20_000.0
+# (module, class, method) timed by --blocks; nested ones are inside the ones above them
+BLOCK_METHODS = [
+    ("ship_gnc_sim.closed_loop", "ControlLoop", "respond"),
+    ("ship_mpc.mpc_step", "MpcBlock", "step"), ("ship_mpc.mpc_step", "MpcBlock", "_limits"),
+    ("ship_mpc.controller", "MpcController", "step"), ("ship_mpc.controller", "MpcController", "_bounds"),
+    ("ship_mpc.controller", "MpcController", "_solve"), ("ship_mpc.qp_backends", "DaqpBackend", "solve"),
+    ("ship_mpc.obstacle_rows", "ObstacleRows", "clears"), ("ship_mpc.obstacle_rows", "ObstacleRows", "violation"),
+    ("ship_mpc.controller", "MpcController", "predicted_eta"),
+    ("ship_mpc.thrust_authority", "ThrustAuthority", "update"),
+    ("ship_navigation.navigation_step", "NavigationBlock", "_process"),
+    ("ship_navigation.estimator", "ShipEkf", "update"), ("ship_navigation.estimator", "ShipEkf", "_predict"),
+    ("ship_navigation.estimator", "ShipEkf", "_correct"),
+    ("ship_guidance.guidance_step", "GuidanceBlock", "step_pose"),
+    ("ship_guidance.safety", "SafetyMonitor", "corridor"),
+    ("ship_guidance.guidance_step", "GuidanceBlock", "step_thrust_need"),
+    ("ship_guidance.guidance_step", "GuidanceBlock", "step_twist"),
+    ("ship_plant.plant_step", "PlantBlock", "measure"), ("ship_plant.plant_step", "PlantBlock", "finish_step"),
+    ("ship_gnc_run.outcome", "HullJudge", "step"),
+]
 
 
-def child(scenario: str, profile: bool) -> None:
+def time_blocks() -> tuple[collections.Counter, collections.Counter]:
+    """Wrap :data:`BLOCK_METHODS` with CPU-time accumulators (this thread's clock)."""
+    spent, calls = collections.Counter(), collections.Counter()
+    for module, cls_name, name in BLOCK_METHODS:
+        cls = getattr(importlib.import_module(module), cls_name)
+        inner, label = getattr(cls, name), f"{cls_name}.{name}"
+
+        @functools.wraps(inner)
+        def timed(*args, inner=inner, label=label, **kwargs):
+            start = time.thread_time()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                spent[label] += time.thread_time() - start
+                calls[label] += 1
+
+        setattr(cls, name, timed)
+    return spent, calls
+
+
+def child(scenario: str, profile: bool, blocks: bool = False) -> None:
     """One measurement: the loop twice, the second timed; prints one JSON line."""
     from threadpoolctl import threadpool_limits
 
     from ship_gnc_run.stack import stack_parameters
     from ship_gnc_sim.direct import DirectSimulator
 
+    spent, calls = time_blocks() if blocks else (None, None)
     params = stack_parameters(scenario)
     with threadpool_limits(limits=1, user_api="blas"):
         DirectSimulator(params).run()  # warm: numba kernels loaded, caches filled
+        if spent is not None:
+            spent.clear()
+            calls.clear()
         sim = DirectSimulator(params)
         prof = cProfile.Profile() if profile else None
         wall0, cpu0 = time.perf_counter(), time.process_time()
@@ -58,22 +105,30 @@ def child(scenario: str, profile: bool) -> None:
                 stats.stats.items(), key=lambda kv: kv[1][2], reverse=True)[:25]:
             print(f"  {100 * tottime / total:5.1f} % own {100 * cumtime / total:5.1f} % with callees {calls:7d} calls "
                   f" {Path(file).parent.name}/{Path(file).name}:{line} {name}", file=sys.stderr)
+    if spent is not None:
+        steps = len(sim.trace.t_s)
+        print(f"CPU time inside each block ({cpu:.3f} s in all, {steps} steps; nested rows are inside "
+              "the rows above them):", file=sys.stderr)
+        for label, value in spent.most_common():
+            print(f"  {100 * value / cpu:5.1f} %  {1e6 * value / steps:7.1f} us a step  {calls[label]:5d} calls"
+                  f"  {label}", file=sys.stderr)
     print(json.dumps({"sim_s": sim.sim_s, "wall_s": wall, "cpu_s": cpu, "steps": len(sim.trace.t_s),
                       "outcome": sim.outcome()[0]}))
 
 
-def measure(tree: Path | None, scenario: str, profile: bool = False) -> dict:
+def measure(tree: Path | None, scenario: str, profile: bool = False, blocks: bool = False) -> dict:
     """One child process on the installed tree (``tree`` None) or on a baseline source tree."""
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     if tree is not None:
         packages = sorted(str(p) for p in (tree / "src").iterdir() if (p / p.name / "__init__.py").is_file())
         env["PYTHONPATH"] = os.pathsep.join([*packages, env.get("PYTHONPATH", "")])
         env["SHIP_GNC_CONFIG_DIR"] = str(tree / "config")
-    args = [sys.executable, __file__, "--child", "--scenario", scenario, *(["--profile"] if profile else [])]
+    args = [sys.executable, __file__, "--child", "--scenario", scenario, *(["--profile"] if profile else []),
+            *(["--blocks"] if blocks else [])]
     out = subprocess.run(args, env=env, capture_output=True, text=True, check=False)
     if out.returncode != 0:
         raise RuntimeError(f"{'baseline' if tree else 'installed'} run failed:\n{out.stderr[-3000:]}")
-    if profile:
+    if profile or blocks:
         print(out.stderr, end="")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -96,10 +151,11 @@ def main() -> None:
     parser.add_argument("--baseline", type=Path, default=None, help="a source tree (src/, config/) to compare with")
     parser.add_argument("--scenario", default="south_harbour")
     parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--blocks", action="store_true")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        child(args.scenario, args.profile)
+        child(args.scenario, args.profile, args.blocks)
         return
     trees = [("installed", None)] + ([("baseline", args.baseline.resolve())] if args.baseline else [])
     results: dict[str, list[dict]] = {name: [] for name, _ in trees}
@@ -118,6 +174,8 @@ def main() -> None:
     print(f"  target x{TARGET:,.0f} (CPU clock, as an idle core): {'met' if met else 'NOT met'}")
     if args.profile:
         measure(None, args.scenario, profile=True)
+    if args.blocks:
+        measure(None, args.scenario, blocks=True)
 
 
 if __name__ == "__main__":
