@@ -14,6 +14,7 @@ then the ratio of the two trees.  Target: >= 20,000x on an idle core.
 Run:  .venv/bin/python bench/direct_loop.py [--runs N] [--baseline SRC_TREE] [--scenario NAME]
       [--profile]   (cProfile of the installed tree's loop: the functions that take the time)
       [--blocks]    (CPU time inside each block's step methods, timed around each call)
+      [--estimator-off]  (``navigation.estimator.enabled: false``: measurements straight through)
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import statistics
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 TARGET = 20_000.0
@@ -74,7 +76,7 @@ def time_blocks() -> tuple[collections.Counter, collections.Counter]:
     return spent, calls
 
 
-def child(scenario: str, profile: bool, blocks: bool = False) -> None:
+def child(scenario: str, profile: bool, blocks: bool = False, estimator: bool = True) -> None:
     """One measurement: the loop twice, the second timed; prints one JSON line."""
     from threadpoolctl import threadpool_limits
 
@@ -83,6 +85,8 @@ def child(scenario: str, profile: bool, blocks: bool = False) -> None:
 
     spent, calls = time_blocks() if blocks else (None, None)
     params = stack_parameters(scenario)
+    if not estimator:
+        params = replace(params, navigation={**params.navigation, "estimator.enabled": False})
     with threadpool_limits(limits=1, user_api="blas"):
         DirectSimulator(params).run()  # warm: numba kernels loaded, caches filled
         if spent is not None:
@@ -116,7 +120,8 @@ def child(scenario: str, profile: bool, blocks: bool = False) -> None:
                       "outcome": sim.outcome()[0]}))
 
 
-def measure(tree: Path | None, scenario: str, profile: bool = False, blocks: bool = False) -> dict:
+def measure(tree: Path | None, scenario: str, profile: bool = False, blocks: bool = False,
+            estimator: bool = True) -> dict:
     """One child process on the installed tree (``tree`` None) or on a baseline source tree."""
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     if tree is not None:
@@ -124,7 +129,7 @@ def measure(tree: Path | None, scenario: str, profile: bool = False, blocks: boo
         env["PYTHONPATH"] = os.pathsep.join([*packages, env.get("PYTHONPATH", "")])
         env["SHIP_GNC_CONFIG_DIR"] = str(tree / "config")
     args = [sys.executable, __file__, "--child", "--scenario", scenario, *(["--profile"] if profile else []),
-            *(["--blocks"] if blocks else [])]
+            *(["--blocks"] if blocks else []), *([] if estimator else ["--estimator-off"])]
     out = subprocess.run(args, env=env, capture_output=True, text=True, check=False)
     if out.returncode != 0:
         raise RuntimeError(f"{'baseline' if tree else 'installed'} run failed:\n{out.stderr[-3000:]}")
@@ -152,18 +157,20 @@ def main() -> None:
     parser.add_argument("--scenario", default="south_harbour")
     parser.add_argument("--profile", action="store_true")
     parser.add_argument("--blocks", action="store_true")
+    parser.add_argument("--estimator-off", action="store_true")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        child(args.scenario, args.profile, args.blocks)
+        child(args.scenario, args.profile, args.blocks, not args.estimator_off)
         return
     trees = [("installed", None)] + ([("baseline", args.baseline.resolve())] if args.baseline else [])
     results: dict[str, list[dict]] = {name: [] for name, _ in trees}
     for _ in range(args.runs):  # alternating, so that both trees see the same load
         for name, tree in trees:
-            results[name].append(measure(tree, args.scenario))
+            results[name].append(measure(tree, args.scenario, estimator=not args.estimator_off))
     load = os.getloadavg()
-    print(f"direct loop, {args.scenario}, {args.runs} runs per tree (median), load average "
+    off = ", estimator off" if args.estimator_off else ""
+    print(f"direct loop, {args.scenario}{off}, {args.runs} runs per tree (median), load average "
           f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} cores:")
     rows = {name: summary(name, runs) for name, runs in results.items()}
     if "baseline" in rows:
@@ -173,9 +180,9 @@ def main() -> None:
     met = rows["installed"]["x_cpu"] >= TARGET
     print(f"  target x{TARGET:,.0f} (CPU clock, as an idle core): {'met' if met else 'NOT met'}")
     if args.profile:
-        measure(None, args.scenario, profile=True)
+        measure(None, args.scenario, profile=True, estimator=not args.estimator_off)
     if args.blocks:
-        measure(None, args.scenario, blocks=True)
+        measure(None, args.scenario, blocks=True, estimator=not args.estimator_off)
 
 
 if __name__ == "__main__":
