@@ -7,9 +7,9 @@ second run (the first loads numba's kernels and fills the caches), on one BLAS t
 The installed tree and, with ``--baseline SRC``, a baseline source tree (e.g. ``git archive
 main src config | tar -x -C /tmp/base``: its ``src/*`` packages first on ``sys.path``, its
 ``config/``) alternate, so both see the same machine load.  Printed per tree: the medians
-of CPU time and wall time per run and per control step, and x real time on both clocks
-(sim s per CPU s is what an idle core would give; on a loaded machine the wall is longer);
-then the ratio of the two trees.  Target: >= 20,000x on an idle core.
+of CPU time and wall time per run and per control step, x real time on both clocks (sim s
+per CPU s is what an idle core would give; on a loaded machine the wall is longer), and the
+best (least disturbed) run's CPU time; then the ratio of the two trees.  Target: >= 20,000x on an idle core.
 
 Run:  .venv/bin/python bench/direct_loop.py [--runs N] [--baseline SRC_TREE] [--scenario NAME]
       [--profile]   (cProfile of the installed tree's loop: the functions that take the time)
@@ -142,10 +142,12 @@ def summary(name: str, runs: list[dict]) -> dict:
     cpu = statistics.median(r["cpu_s"] for r in runs)
     wall = statistics.median(r["wall_s"] for r in runs)
     sim, steps = runs[0]["sim_s"], runs[0]["steps"]
-    row = {"cpu": cpu, "wall": wall, "x_cpu": sim / cpu, "x_wall": sim / wall}
+    best = min(r["cpu_s"] for r in runs)  # the run least disturbed by the machine's other work
+    row = {"cpu": cpu, "wall": wall, "best": best, "x_cpu": sim / cpu, "x_wall": sim / wall}
     print(f"  {name:9s}: {steps} steps, {sim:.0f} s simulated, {runs[0]['outcome']}; CPU {cpu:.3f} s "
           f"({1e3 * cpu / steps:.3f} ms a step, x{row['x_cpu']:,.0f} real time), wall {wall:.3f} s "
-          f"({1e3 * wall / steps:.3f} ms a step, x{row['x_wall']:,.0f}); runs: "
+          f"({1e3 * wall / steps:.3f} ms a step, x{row['x_wall']:,.0f}); best CPU {best:.3f} s "
+          f"(x{sim / best:,.0f}); runs: "
           + ", ".join(f"{r['cpu_s']:.3f}/{r['wall_s']:.3f}" for r in runs) + " s CPU/wall")
     return row
 
@@ -175,8 +177,8 @@ def main() -> None:
     rows = {name: summary(name, runs) for name, runs in results.items()}
     if "baseline" in rows:
         b, n = rows["baseline"], rows["installed"]
-        print(f"  installed / baseline: {b['cpu'] / n['cpu']:.2f}x faster in CPU time, "
-              f"{b['wall'] / n['wall']:.2f}x in wall time")
+        print(f"  installed / baseline: {b['cpu'] / n['cpu']:.2f}x faster in CPU time (medians; best runs "
+              f"{b['best'] / n['best']:.2f}x), {b['wall'] / n['wall']:.2f}x in wall time")
     met = rows["installed"]["x_cpu"] >= TARGET
     print(f"  target x{TARGET:,.0f} (CPU clock, as an idle core): {'met' if met else 'NOT met'}")
     if args.profile:
