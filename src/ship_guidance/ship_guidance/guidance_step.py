@@ -123,6 +123,7 @@ class GuidanceBlock:
         self._held_twist: TwistInput | None = None  # a twist that came before its step's pose
         self._path_of_step: tuple | None = None  # what the last step's reference path is computed from
         self._path: np.ndarray | None = None  # that path, once computed
+        self._turn_leg: int | None = None  # the leg at whose end the ship has begun a turn in place
 
     # --- inputs -------------------------------------------------------------------------
     def step_pose(self, pose: PoseInput, now_ns: int | None) -> ReferenceOutput | None:
@@ -165,7 +166,12 @@ class GuidanceBlock:
             speed_limit = (self.cfg.speed.arrival_mps, self.cfg.speed.arrival_mps)
         # the step's reference path, computed when asked for (reference_path): after the reference
         # has gone out, off the lockstep loop's critical path, and not at all where nobody follows it
-        self._path_of_step = (aborted, along, self.switcher.active, self._speed_mps, yaw, eta_ref)
+        # a turn in place, once begun at the active leg's end, goes on until the leg is left
+        # (the reference waits for the ship: a current setting it back does not restart the turn)
+        if self._turn_leg != self.switcher.active:
+            self._turn_leg = self.switcher.active if self.trajectory.at_turn(along, self.switcher.active) else None
+        self._path_of_step = (aborted, along, self.switcher.active, self._speed_mps, yaw, eta_ref,
+                              self._turn_leg == self.switcher.active)
         self._path: np.ndarray | None = None
         out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched, speed_limit_mps=speed_limit,
                               path_step_ns=self._path_step_ns)
@@ -180,11 +186,11 @@ class GuidanceBlock:
         ``t_k + j step_s`` (the stand-off point held after an abort); None before any step.
         Output guard: a path that is not finite becomes the step's set-point held (counted)."""
         if self._path is None and self._path_of_step is not None:
-            aborted, along, active, speed_mps, yaw, eta_ref = self._path_of_step
+            aborted, along, active, speed_mps, yaw, eta_ref, turn_begun = self._path_of_step
             if aborted is not None:
                 path = np.tile(frames.pose_enu_to_ned(*aborted.stand_off), (self.trajectory.steps + 1, 1))
             else:
-                path = frames.poses_enu_to_ned(self.trajectory.poses(along, active, speed_mps, yaw))
+                path = frames.poses_enu_to_ned(self.trajectory.poses(along, active, speed_mps, yaw, turn_begun))
             if not all_finite(path):  # output guard: the set-point held instead
                 self.non_finite_outputs += 1
                 path = np.tile(eta_ref, (self.trajectory.steps + 1, 1))

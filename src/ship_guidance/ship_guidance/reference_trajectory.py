@@ -16,7 +16,12 @@ the poses (``(p_{j+1} - p_j) / Ts``).  All in the map frame (ENU), yaw in radian
 (the approach point: the route's direction to the berth heading, up to 180 degrees) is
 reached at rest - the speed braked to zero there at ``acceleration_mps2`` - and the heading
 then turns at ``turn_rate_degps`` before the next leg starts from rest; a ship already at
-that waypoint (its projection at the leg's end) turns on from its own heading.  Without this
+that waypoint (its projection at the leg's end) turns on from its own heading.  The turn waits
+for the ship: once begun (``turn_begun``, kept by guidance until the leg is left) the waypoint is
+held and the turn goes on from the ship's heading even where a current has set the ship back
+behind the waypoint (before, the heading reference then snapped back to the leg's and the
+turn restarted: South Harbour under 0.5 m/s spun at the approach point until the time limit,
+docs/mpc.md).  Without this
 the path went round the corner at speed with the heading stepping by up to 126 degrees in one
 pose, which no ship flies: the MPC's plans then swung from step to step (South Harbour: the
 plan 20 m from the flown track 50 s ahead at the approach point, docs/mpc.md).
@@ -77,12 +82,18 @@ class ReferenceTrajectory:
                        if abs(math.remainder(self._yaw[i + 1] - self._yaw[i], 2 * math.pi)) > limit]
         self._turn_rate = math.radians(settings.turn_rate_degps)
 
-    def distances(self, s0_m: float, speed0_mps: float, leg: int = 0, yaw_now: float | None = None) -> np.ndarray:
+    def distances(self, s0_m: float, speed0_mps: float, leg: int = 0, yaw_now: float | None = None,
+                  turn_begun: bool = False) -> np.ndarray:
         """Distances along the route (steps + 1,) at ``t_k + j step_s``, from ``s0_m`` at ``speed0_mps``."""
-        return self._timeline(s0_m, speed0_mps, leg, yaw_now)[0]
+        return self._timeline(s0_m, speed0_mps, leg, yaw_now, turn_begun)[0]
+
+    def at_turn(self, s0_m: float, leg: int) -> bool:
+        """Whether ``s0_m`` on leg ``leg`` is at a turn in place at that leg's end (it begins there)."""
+        first = min(max(int(leg), 0), len(self._yaw) - 1)
+        return any(i == first and sc - float(s0_m) <= 1e-6 for i, sc, _ in self._turns)
 
     def _timeline(self, s0_m: float, speed0_mps: float, leg: int,
-                  yaw_now: float | None) -> tuple[np.ndarray, np.ndarray | None]:
+                  yaw_now: float | None, turn_begun: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """(distances (steps + 1,), headings during turns in place or None) at ``t_k + j step_s``.
 
         The speed along the route is ``v(s) = min(schedule(s), sqrt(v_start^2 + 2 a (s - s_start)),
@@ -90,14 +101,18 @@ class ReferenceTrajectory:
         speeding up at ``a`` from the ship's speed (or from rest after a turn in place) and by
         braking to rest at the next turn in place; time is ``int ds / v`` on a grid dense near
         ``s0`` (where ``v`` may start at zero), midpoint speeds per interval, each turn in
-        place adding ``|d yaw| / turn_rate`` at its waypoint."""
+        place adding ``|d yaw| / turn_rate`` at its waypoint.  ``turn_begun``: the turn at the
+        end of ``leg`` has begun (:meth:`at_turn` was true on this leg): the ship is turning
+        there wherever its projection is now, the waypoint held."""
         st, sch = self.settings, self.schedule
         s0 = min(max(float(s0_m), 0.0), sch.total_m)
         v0 = max(float(speed0_mps), 0.0)
+        first = min(max(int(leg), 0), len(self._yaw) - 1)
+        if turn_begun:  # the turn waits for the ship: its waypoint held, however far the ship was set back
+            s0 = max([s0, *(sc for i, sc, _ in self._turns if i == first)])
         horizon = self.steps * st.step_s
         reach = min(sch.total_m - s0, max(self._top_mps, v0) * horizon)
         t_grid = st.step_s * np.arange(self.steps + 1)
-        first = min(max(int(leg), 0), len(self._yaw) - 1)
         turns = [(i, sc, d) for i, sc, d in self._turns if i >= first and sc >= s0 - 1e-6]
         at_turn = bool(turns) and turns[0][0] == first and turns[0][1] - s0 <= 1e-6  # turning now
         if reach <= 1e-9 and not at_turn:
@@ -168,11 +183,13 @@ class ReferenceTrajectory:
                 yaw[inside] = nodes_yaw[a] + (t_grid[inside] - nt[a]) / span * (nodes_yaw[a + 1] - nodes_yaw[a])
         return dist, yaw
 
-    def poses(self, s0_m: float, leg: int, speed0_mps: float, yaw_now: float | None = None) -> np.ndarray:
+    def poses(self, s0_m: float, leg: int, speed0_mps: float, yaw_now: float | None = None,
+              turn_begun: bool = False) -> np.ndarray:
         """(steps + 1, 3) ``[x, y, yaw]`` (ENU) at ``t_k + j step_s``; ``leg`` the active leg
         (its waypoint index): the headings of the legs already left are never used again;
-        ``yaw_now`` the ship's heading (a turn in place under way goes on from it)."""
-        s, turning = self._timeline(s0_m, speed0_mps, leg, yaw_now)
+        ``yaw_now`` the ship's heading (a turn in place under way goes on from it);
+        ``turn_begun``: the turn in place at the leg's end has begun (see :meth:`_timeline`)."""
+        s, turning = self._timeline(s0_m, speed0_mps, leg, yaw_now, turn_begun)
         xy = self.schedule.position(s)
         total = self.schedule.total_m
         yaw = np.empty(len(s))

@@ -72,3 +72,47 @@ def test_a_sharp_waypoint_is_reached_at_rest_and_turned_in_place():
     # a waypoint turning less than turn_in_place_deg is sailed through at speed (as before)
     gentle = trajectory(step_s=10.0, horizon_s=600.0, turn_in_place_deg=100.0).poses(900.0, 0, 1.0, 0.0)
     assert np.sum(np.hypot(gentle[:, 0] - 1000.0, gentle[:, 1]) < 1e-6) <= 1
+
+
+def test_a_turn_in_place_once_begun_waits_for_a_ship_set_back_behind_its_waypoint():
+    """A current sets the turning ship back 15 m behind the waypoint, a third of the turn done:
+    with the turn begun the waypoint is held and the turn goes on from the ship's heading; the
+    old rule (projection at the waypoint only) restarted it from the leg's heading."""
+    traj = trajectory(step_s=10.0, horizon_s=600.0, acceleration_mps2=0.01, turn_rate_degps=0.75)
+    assert traj.at_turn(1000.0, 0) and not traj.at_turn(985.0, 0) and not traj.at_turn(1000.0, 1)
+    waits = traj.poses(985.0, 0, 0.0, -math.pi / 6, turn_begun=True)
+    assert np.allclose(waits[0], [1000.0, 0.0, -math.pi / 6])
+    still = np.flatnonzero(np.hypot(waits[:, 0] - 1000.0, waits[:, 1]) < 1e-6)
+    assert still[0] == 0 and 7 <= len(still) <= 10  # the 60 deg left, 80 s, then the leg
+    restarts = traj.poses(985.0, 0, 0.0, -math.pi / 6)
+    assert abs(restarts[0, 2]) < 1e-9 and restarts[0, 0] < 1000.0  # the leg's heading, behind the waypoint
+
+
+def test_guidance_keeps_a_begun_turn_until_the_leg_is_left():
+    """The guidance block: a ship that reached the turn waypoint and is set back behind it still
+    gets the turn going on from its heading (the reference waits for the ship)."""
+    from gnc_testkit import CONFIG
+    from ship_gnc_common import frames
+    from ship_gnc_common.stack_config import node_defaults
+    from ship_guidance.guidance_step import GuidanceBlock, PoseInput
+    from ship_guidance.mission import build_mission
+
+    mission = build_mission({**node_defaults("guidance", CONFIG / "ship_gnc.yaml"), "scenario": "south_harbour"},
+                            "test")
+    block = GuidanceBlock(mission, 30 * 10**9)
+    leg, _, dyaw = block.trajectory._turns[0]
+    wps = mission.route.waypoints
+    wp, before = wps[leg], wps[leg - 1]
+    leg_yaw = block.trajectory._yaw[leg]
+    block.switcher.active = leg
+    back = np.array([wp.x_m - before.x_m, wp.y_m - before.y_m])
+    back = 15.0 * back / np.linalg.norm(back)
+    poses = [(wp.x_m, wp.y_m, leg_yaw), (wp.x_m - back[0], wp.y_m - back[1], leg_yaw + dyaw / 3)]
+    for k, (x, y, yaw) in enumerate(poses):
+        assert block.step_pose(PoseInput(k * 10**10, "map", frames.pose_enu_to_ned(x, y, yaw)), k * 10**10)
+        assert block.switcher.active == leg
+        path = block.reference_path()
+        n, e, psi = path[0]
+        assert math.hypot(e - wp.x_m, n - wp.y_m) < 1e-6  # the waypoint held
+        _, _, first_yaw = frames.pose_ned_to_enu(path[0])
+        assert abs(math.remainder(first_yaw - yaw, 2 * math.pi)) < 1e-6  # on from the ship's heading
