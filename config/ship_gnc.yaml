@@ -100,14 +100,14 @@ mpc:
     vessel: ropax_ferry
     formulation: integral_action     # integral_action (thesis 4.3, model 2.37) | plain (thesis 4.2, 2.36)
     sample_time_s: 10.0              # Ts; must equal the plant's step_period_s
-    prediction: parallel             # parallel: the thesis's vessel-parallel LTI model (the default) |
-                                     # turning: positions rotated with the planned headings and velocities
-                                     # (Coriolis, quadratic damping) linearised along the last plan
-                                     # (ship_mpc/rti_model.py, docs/mpc.md: meets issue 17's plan-vs-flown
-                                     # targets in calm water, opt-in: with trajectory it ran out of time
-                                     # under a 0.5 m/s current, and costs ~10-20x per step)
-    reference_mode: setpoint         # setpoint: the one reference pose of navigation/state (the thesis) |
-                                     # trajectory: track guidance/reference_path (poses at t_k + j Ts; opt-in)
+    prediction: turning              # turning (the default): positions rotated with the planned headings and
+                                     # velocities (Coriolis, quadratic damping) linearised along the last plan
+                                     # (ship_mpc/rti_model.py, docs/mpc.md: the plan is the motion flown,
+                                     # issue 17; costs ~10-20x a parallel step) | parallel: the thesis's
+                                     # vessel-parallel LTI model (a preset: make experiments)
+    reference_mode: trajectory       # trajectory (the default): track guidance/reference_path (poses at
+                                     # t_k + j Ts) | setpoint: the one reference pose of navigation/state
+                                     # (the thesis, a preset: make experiments)
     rti:                             # turning: real-time iterations (ship_mpc/rti_model.py, docs/mpc.md)
       max_iterations: 3              # QPs per step at most: after a solve whose plan leaves the guide it was
       heading_tolerance_deg: 1.0     # linearised about by more than this in heading or this in surge or sway,

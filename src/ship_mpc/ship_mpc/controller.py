@@ -81,8 +81,8 @@ class MpcSettings:
     slack_tolerance: float = 1e-9  # a slack above this is a violation to be checked
     increment_gains: tuple[float, float, float] = (1.0, 1.0, 1.0)  # observer of dx (pose, velocity,
     # thrust increments; 1: measured, the thesis): see increment_observer
-    prediction: str = "parallel"  # turning (rti_model, integral action only) | parallel (thesis 2.37)
-    reference_mode: str = "setpoint"  # trajectory (guidance/reference_path) | setpoint (one pose, thesis)
+    prediction: str = "turning"  # turning (rti_model, integral action only; the default) | parallel (thesis 2.37)
+    reference_mode: str = "trajectory"  # trajectory (reference_path, default) | setpoint (one pose: thesis)
     rti_max_iterations: int = 3  # turning: QPs per step at most, re-linearised about the last plan while
     rti_heading_tolerance_rad: float = math.radians(1.0)  # ... its headings leave the guide's by more, or
     rti_speed_tolerance_mps: float = 0.05  # ... its surge or sway leave the guide's by more
@@ -377,8 +377,8 @@ class MpcController:
         if rti:  # more than one QP: the step's iterations and time are the sums
             sol = dataclasses.replace(sol, iterations=iterations, solve_time_s=solve_time)
         self.last_rti_iterations = rti + 1
-        if not sol.ok:
-            return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s)
+        if not sol.ok:  # the hard problem's cause is kept: a soft re-solve that failed too is still counted
+            return self._fallback(x0, sol.status, sol.iterations, sol.solve_time_s, infeasible, limit)
         if soft_groups and not (infeasible or limit):  # the hard problem's: its slacks are fixed at zero
             sol.z[self._slack_index] = 0.0
         plan = self.qp.inputs(sol.z)
@@ -543,8 +543,10 @@ class MpcController:
         self._f_of_state = self.qp.f_x0 @ self._x0_of_state + self.qp.f_r @ r_of_state
         self._f_of_ref = self.qp.f_r @ r_of_ref
 
-    def _fallback(self, x0: np.ndarray, why: str, iterations: int, solve_time_s: float) -> MpcStep:
-        """Previous plan shifted by one step; zero thrust after ``max_failures`` in a row."""
+    def _fallback(self, x0: np.ndarray, why: str, iterations: int, solve_time_s: float,
+                  hard_infeasible: bool = False, hard_iteration_limit: bool = False) -> MpcStep:
+        """Previous plan shifted by one step; zero thrust after ``max_failures`` in a row.
+        ``hard_*``: why the soft problem was solved (it failed too), reported as on a solved step."""
         self.failures += 1
         self._plan_eta = None
         self._guide = None
@@ -560,7 +562,8 @@ class MpcController:
             u, status = np.zeros(3), "zero"
         self._du_applied = u - self.u_prev
         self.u_prev = u
-        return MpcStep(u.copy(), status, why, iterations, solve_time_s, 0.0)
+        return MpcStep(u.copy(), status, why, iterations, solve_time_s, 0.0,
+                       hard_infeasible=hard_infeasible, hard_iteration_limit=hard_iteration_limit)
 
     def predicted_eta(self, step: MpcStep) -> np.ndarray:
         """(N, 3) predicted ``[x_p, y_p, psi_p]`` (vessel-parallel) of a solved step; empty

@@ -58,3 +58,22 @@ def test_a_slack_only_where_the_hard_problem_is_infeasible_on_a_noisy_run(ferry)
     # riding the limit, a noisy speed reading above it makes the first step's rows infeasible often:
     # both kinds of step occur (measured: 6 feasible, 84 infeasible)
     assert feasible >= 5 and infeasible >= 5, (feasible, infeasible)
+
+
+def test_an_iteration_limit_stop_is_its_own_cause_never_an_infeasible_one(ferry):
+    """A DAQP stop at its iteration limit says nothing about feasibility: the step reports it
+    as such (not as infeasible: the block counts the two apart, mpc_step.py), and a soft
+    re-solve that stops there too still leaves the cause on the step it falls back on."""
+    limited = controller_settings(ferry, prediction="parallel", reference_mode="setpoint", **{"daqp.iter_limit": 1})
+    mpc = MpcController(ferry, limited)
+    gen = StateGenerator()
+    state = gen.update(0, np.zeros(3), np.array([2.0, 0.0, 0.0]), np.zeros(3))
+    # a speed limit below the ship's speed and a far target: rows and bounds active, more than one iteration
+    step = mpc.step(state, np.array([3000.0, 500.0, 0.5]), StepLimits(None, None, (0.5, 0.2)))
+    assert step.hard_iteration_limit and not step.hard_infeasible, (step.status, step.solver_status)
+    assert step.status in ("shifted", "zero")  # the soft re-solve stopped at the limit as well
+    assert "-4" in step.solver_status
+    # the same step with the default limit is solved: the stop was the limit's, not the problem's
+    full = MpcController(ferry, controller_settings(ferry, prediction="parallel", reference_mode="setpoint"))
+    again = full.step(state, np.array([3000.0, 500.0, 0.5]), StepLimits(None, None, (0.5, 0.2)))
+    assert again.status == "optimal" and not again.hard_iteration_limit

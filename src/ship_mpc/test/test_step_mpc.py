@@ -115,7 +115,10 @@ def box(half_m=400.0):
 
 @pytest.fixture
 def exact(ferry):
-    return MpcBlock(MpcController(ferry, controller_settings(ferry)), 30 * S, 30 * S, match_exact=True)
+    """Lockstep on the set-point preset: the corridor's and the speed limit's rules alone (following
+    a trajectory, a state waits for its reference path too: its own test below)."""
+    settings = controller_settings(ferry, reference_mode="setpoint")
+    return MpcBlock(MpcController(ferry, settings), 30 * S, 30 * S, match_exact=True)
 
 
 def test_lockstep_answers_a_state_with_its_own_steps_corridor_and_speed_limit_only(exact):
