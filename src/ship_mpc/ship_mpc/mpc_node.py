@@ -147,6 +147,9 @@ class MpcNode(Node):
         pending, self._pending = self._pending, None
         if pending is not None and pending[0].stamp_ns < nav.stamp_ns:
             self._step(*pending)  # a newer step came: answer the waiting one with what there is
+        if not self.block.guidance_expected and self.block.controller.settings.reference_mode == "trajectory":
+            # guidance discovered: even the first state waits for its step's reference path
+            self.block.guidance_expected = self.count_publishers(GUIDANCE_REFERENCE_PATH) > 0
         if self.block.waiting(nav.stamp_ns):  # lockstep: guidance's inputs of this step first
             self._pending = (nav, start)
             return

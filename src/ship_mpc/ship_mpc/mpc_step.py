@@ -116,6 +116,7 @@ class MpcBlock:
     hard_infeasible: int = 0  # steps whose hard problem was infeasible (the soft one answered)
     hard_iteration_limit: int = 0  # steps whose hard solve stopped at the iteration limit (the soft one answered)
     match_exact: bool = False  # lockstep: guidance's inputs are used only for the step they name
+    guidance_expected: bool = False  # guidance is known to be there (its reference path has a publisher)
 
     def __post_init__(self) -> None:
         self.ts_ns = seconds_to_ns(self.controller.settings.sample_time_s)
@@ -316,11 +317,15 @@ class MpcBlock:
         of some kind has come before but this step's has not yet (across topics DDS does not
         order guidance's messages and the state); following a trajectory, once anything came
         from guidance, for the step's reference path too (guidance sends it after the reference).
-        Never for a step already answered (its repeat gets the same answer) nor outside lockstep."""
+        Never for a step already answered (its repeat gets the same answer) nor outside lockstep.
+        With ``guidance_expected`` (the node saw guidance's path publisher) the very first state
+        waits for its path too: answered without it, the first command was the set-point's and
+        the graph's run was no longer the direct run's."""
         if not self.match_exact or stamp_ns == self.last_stamp_ns:
             return False
         expected = [name for name in GUIDANCE_INPUTS if self._latest[name] is not None]
-        if expected and self.controller.settings.reference_mode == "trajectory" and "reference_path" not in expected:
+        if (expected or self.guidance_expected) and self.controller.settings.reference_mode == "trajectory" \
+                and "reference_path" not in expected:
             expected.append("reference_path")  # guidance is there and sends one per step, after the reference
         return any(stamp_ns not in self._by_step[name] for name in expected)
 

@@ -183,3 +183,12 @@ def test_lockstep_following_a_trajectory_a_state_waits_for_its_steps_reference_p
     block.offer("reference_path", Stamped(0, path), 0)
     assert not block.waiting(0)
     assert block.inputs(nav(0).nav, None).reference_path.stamp_ns == 0
+    # guidance known to be there (the node saw the path's publisher): the very first state waits too
+    first = MpcBlock(MpcController(ferry, controller_settings(ferry, reference_mode="trajectory")), 30 * S, 30 * S,
+                     match_exact=True, guidance_expected=True)
+    assert first.waiting(0)
+    first.offer("reference_path", Stamped(0, path), 0)
+    assert not first.waiting(0)
+    # on the set-point preset no path is waited for
+    assert not MpcBlock(MpcController(ferry, controller_settings(ferry, reference_mode="setpoint")), 30 * S, 30 * S,
+                        match_exact=True, guidance_expected=True).waiting(0)
