@@ -51,6 +51,10 @@ $(VENV)/.bench-installed: requirements-bench.txt $(VENV)/.dev-installed
 $(STAMP): $(VENV)/.deps-installed $(SOURCES)
 	$(VENV)/bin/colcon --log-base $(VENV)/colcon-log build --base-paths src \
 		--build-base $(VENV)/colcon-build --install-base $(VENV) --merge-install
+	# numba's kernels (plant RK4, corridor cuts) compiled into their on-disk cache now: the cache
+	# follows the installed source, and a first run's plant compiled at start-up (78 s on the
+	# loaded 2-core machine, past the 60 s the harness gives the graph to connect)
+	$(PY) -c "import ship_gnc_sim.sweep_worker"
 	touch $@
 
 # `ship-gnc` on PATH in the activated venv: the console script colcon installs where
@@ -99,8 +103,11 @@ interop: setup $(VENV)/.dev-installed
 	AMENT_PREFIX_PATH=$(CURDIR)/$(VENV)$(if $(strip $(USER_AMENT_PREFIX_PATH)),:$(strip $(USER_AMENT_PREFIX_PATH))) \
 		$(VENV)/bin/pytest -q -p no:cacheprovider interop
 
+# every benchmark, each on a few cases (quick, under an hour on the shared 2-core machine);
+# BENCH_SIZE=full runs each with its own defaults, the sizes of docs/performance.md (hours)
+BENCH_SIZE ?= quick
 bench: $(STAMP) $(VENV)/.bench-installed
-	$(PY) bench/run_all.py
+	$(PY) bench/run_all.py --size $(BENCH_SIZE)
 
 lint: $(STAMP) $(VENV)/.dev-installed
 	$(VENV)/bin/ruff check src tools bench interop conftest.py
