@@ -43,7 +43,11 @@ def test_a_lockstep_launch_docks_ends_by_itself_and_exits_0(ros2, ros_env, tmp_p
         _stop(launch)
     text = (tmp_path / "launch.log").read_text()
     assert code == 0, (code, text[-4000:])
-    assert re.search(r"outcome: docked; 3110 s simulated", text), text[-4000:]
+    # the deterministic run docks at 3110 s; a plant that had to hold a command (no answer within
+    # lockstep_wait_timeout_s of wall time on a loaded machine) flies another run, and says so
+    missed = "warning: the plant missed the step at t = " in text
+    assert re.search(r"outcome: docked; 3110 s simulated" if not missed else r"outcome: docked; \d+ s simulated",
+                     text), text[-4000:]
     assert "run outcome: docked (exit code 0)" in text and "Traceback" not in text, text[-4000:]
     for name in PROCESSES:
         assert re.search(rf"\[{name}-\d+\]: process has finished cleanly", text), f"{name}\n{text[-4000:]}"
@@ -51,7 +55,8 @@ def test_a_lockstep_launch_docks_ends_by_itself_and_exits_0(ros2, ros_env, tmp_p
     info = run_tool(ros_env, "ros2", "bag", "info", str(run / "bag"))
     counts = dict(re.findall(r"Topic: (\S+) \| Type: \S+ \| Count: (\d+)", info.stdout))
     assert info.returncode == 0 and int(counts["/ship/ground_truth"]) >= 311, info.stdout
-    print(f"\nros2 launch, lockstep: docked, exit 0, {text.count('finished cleanly')} processes finished cleanly, "
+    print(f"\nros2 launch, lockstep: docked{' (missed steps, said)' if missed else ' at 3110 s'}, exit 0, "
+          f"{text.count('finished cleanly')} processes finished cleanly, "
           f"{counts['/ship/ground_truth']} ground truths in the bag")
 
 

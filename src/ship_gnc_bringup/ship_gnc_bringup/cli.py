@@ -350,7 +350,11 @@ class _GraphRun:
         except NodeDied:
             raise  # named as the death it is, not as a recorder that never subscribed
         except HarnessError as exc:
-            raise HarnessError(f"{exc}; not recorded: {_recorder_missing(graph.probe.node, diags)}") from None
+            node = graph.probe.node
+            unpublished = [t for t in RECORDED_BEFORE_START if not node.get_publishers_info_by_topic(t)]
+            raise HarnessError(f"{exc}; not recorded: {_recorder_missing(node, diags)}"
+                               + (f"; no publisher yet (its node still starting): {unpublished}"
+                                  if unpublished else "")) from None
         # another recorder (e.g. rosbag2_recorder) too: its bag complete from step 0
         for name in getattr(self.args, "wait_for_recorder", None) or ():
             graph.wait_until(lambda name=name: not _not_subscribed(graph.probe.node, name), 60.0,
@@ -455,6 +459,7 @@ class _GraphRun:
         """Say the outcome (and a lockstep run's missed steps), record it in the run
         information, build the report and figures from the bag; the exit code."""
         from ship_gnc_bag.report import RUN_INFO, build_report, format_report, write_figures
+        from ship_gnc_bringup.run_end import missed_steps_warning
         from ship_gnc_bringup.run_monitor import safe_write_text
 
         truth, run_end, failure, run_wall = self.truth, self.run_end, self.failure, self.run_wall
@@ -462,17 +467,13 @@ class _GraphRun:
         if run_end.ended:
             sim_end = round(run_end.ended_at_s)  # the step the run ended on (the graph stepped on while it stopped)
         plant_values = latest_status_values(self.diags.messages, "plant")
-        first_missed = _float_or_none(plant_values.get("first_missed_step_s"))
         # a node that died or froze makes the plant miss steps (noise then); an MPC whose fallback
         # answered step after step may have been left stale by those missed steps: said with it
         starved = failure is not None and FALLBACK_STREAK_WORDS in str(failure.outcome)
-        if (failure is None or starved) and not self.realtime and first_missed is not None and first_missed <= sim_end:
+        warning = missed_steps_warning(plant_values, sim_end)
+        if (failure is None or starved) and not self.realtime and warning is not None:
             # said, not hidden: the deterministic lockstep run (the direct one's twin) needs every answer
-            missed = _float_or_none(plant_values.get("missed_steps")) or 0.0
-            print(f"warning: the plant missed the step at t = {first_missed:.0f} s ({missed:.0f} missed by "
-                  f"t = {_float_or_none(plant_values.get('sim_time_s')) or 0.0:.0f} s): no command within "
-                  "lockstep_wait_timeout_s of wall time, it held the last one; this lockstep run is not the "
-                  "deterministic one (a loaded machine?)", file=sys.stderr)
+            print(warning, file=sys.stderr)
         if run_end.unconfirmed_docked:
             print("warning: guidance's mission state said docked where the ground truth was not within the berth's "
                   "docking tolerance: not taken as docked", file=sys.stderr)

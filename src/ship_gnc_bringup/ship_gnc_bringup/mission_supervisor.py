@@ -25,7 +25,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from ship_gnc_bringup.run_end import RunEnd
+from ship_gnc_bringup.run_end import RunEnd, missed_steps_warning
 from ship_gnc_bringup.run_monitor import (
     INTERFERENCE_PERIOD_S,
     RECORDER_FREEZE_S,
@@ -79,6 +79,8 @@ class MissionSupervisor(Node):
         self.recorder = bool(p["recorder"]) and "recorder" in self.labels
         self.run_info = str(p["run_info"])
         self.limit_s = freeze_limit_s(float(p["step_wall_s"]))
+        self.lockstep = not float(p["step_wall_s"]) > 0.0  # the launch gives a realtime run its step's wall time
+        self.plant_values: dict[str, str] = {}  # the plant's latest status (its missed steps)
         self.ns = self.get_namespace().rstrip("/")
         self.own = {f"{self.ns}/{label}" for label in [*self.labels, "supervisor"]}
         self.truths = self.missions = 0
@@ -141,6 +143,8 @@ class MissionSupervisor(Node):
         for status in msg.status:
             node = status.name.split(":", 1)[0]
             self.last_beat[node] = now
+            if node == "plant":
+                self.plant_values = {kv.key: kv.value for kv in status.values}
             if node == "recorder":
                 for kv in status.values:
                     if kv.key.startswith("recorded "):
@@ -165,6 +169,7 @@ class MissionSupervisor(Node):
                       f"(x{sim / max(wall, 1e-9):.0f}), start-up {connected - self.started:.1f} s", flush=True)
         if self.ended is not None and (self._recorder_caught_up() or now - self.ended_wall > DRAIN_TIMEOUT_S):
             self.result = self.ended
+            self._warn_of_missed_steps()
             self._write_outcome(self.ended[0])
 
     def _find(self, now: float) -> tuple[str, int] | None:
@@ -200,6 +205,13 @@ class MissionSupervisor(Node):
 
                 return f"{INTERFERENCE}: {reason}", EXIT_INTERFERENCE
         return None
+
+    def _warn_of_missed_steps(self) -> None:
+        """Say, as ``ship-gnc run`` does, that a lockstep run whose plant missed a step is not
+        the deterministic run (a docking time that differs is explained, not hidden)."""
+        warning = missed_steps_warning(self.plant_values, self.last_truth_s) if self.lockstep else None
+        if warning is not None:
+            print(warning, file=sys.stderr, flush=True)
 
     def _graph_publishers(self) -> dict[str, list[Endpoint]]:
         names = [f"{self.ns}/{t}" for t in WATCHED_TOPICS] + [topics.CLOCK]

@@ -116,3 +116,22 @@ class RunEnd:
 
     def _end(self, kind: str, t_s: float) -> None:
         self.kind, self.ended_at_s = kind, t_s
+
+
+def missed_steps_warning(plant_values: dict[str, str], sim_end_s: float) -> str | None:
+    """The warning a lockstep run prints when its plant missed a step before ``sim_end_s``
+    (no command within ``lockstep_wait_timeout_s`` of wall time: it held the last one), from
+    the plant's latest status values; None when it missed none.  Such a run is not the
+    deterministic one (the direct run's twin): its docking time may differ, and is said so,
+    by ``ship-gnc run`` and by the launch's supervisor alike."""
+    try:
+        first = float(plant_values.get("first_missed_step_s", "nan"))
+        missed = float(plant_values.get("missed_steps", "0"))
+        by = float(plant_values.get("sim_time_s", "0"))
+    except ValueError:
+        return None
+    if not first <= sim_end_s:  # none missed (NaN), or only after the end
+        return None
+    return (f"warning: the plant missed the step at t = {first:.0f} s ({missed:.0f} missed by t = {by:.0f} s): "
+            "no command within lockstep_wait_timeout_s of wall time, it held the last one; this lockstep run is "
+            "not the deterministic one (a loaded machine?)")

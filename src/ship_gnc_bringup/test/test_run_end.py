@@ -121,3 +121,17 @@ def test_a_fresh_status_is_one_that_arrives_after_everything_already_queued():
     graph = SimpleNamespace(processes=[mpc], probe=SimpleNamespace(spin_pending=spin_pending, spin_once=spin_once))
     _wait_for_fresh_status(graph, diags, "mpc", timeout_s=5.0)
     assert diags.messages[-1].status[0].message == "20"
+
+
+def test_a_missed_step_before_the_end_is_said_and_none_or_a_later_one_is_not():
+    """ship-gnc run and the launch's supervisor say the same when the plant held a command."""
+    from ship_gnc_bringup.run_end import missed_steps_warning
+
+    values = {"missed_steps": "2", "first_missed_step_s": "2760.000", "sim_time_s": "3120.000"}
+    warning = missed_steps_warning(values, 3120.0)
+    assert warning is not None and warning.startswith("warning: the plant missed the step at t = 2760 s (2 missed")
+    assert "not the deterministic one" in warning
+    assert missed_steps_warning(values, 2750.0) is None  # missed only after the run's end
+    assert missed_steps_warning({"missed_steps": "0", "sim_time_s": "3110.000"}, 3110.0) is None
+    assert missed_steps_warning({}, 3110.0) is None
+    assert missed_steps_warning({"first_missed_step_s": "garbled"}, 3110.0) is None
