@@ -212,7 +212,7 @@ def south_harbour_starts(count: int) -> None:
             print(f"  start ({x:6.0f}, {y:6.0f}) {heading:5.1f} deg: refused: {exc}")
             rows.append(("refused", math.nan, math.nan))
             continue
-        underway, final = metrics(result, scenario.berth, index, hull)
+        underway, final, _ = metrics(result, scenario.berth, index, hull)
         dock = result.report.get("time_to_dock_s")
         print(f"  start ({x:6.0f}, {y:6.0f}) {heading:5.1f} deg: {result.outcome}, underway clearance "
               f"{underway:.1f} m, last 50 m {final:.2f} m/s, docked at {dock if dock is None else round(dock)} s",
