@@ -95,7 +95,7 @@ def main() -> int:
                 results.append((name, shown, code, time.monotonic() - started))
     print(f"== make bench ({args.size}): {sum(c == 0 for *_, c, _ in results)} of {len(results)} ended with exit 0")
     for _, shown, code, wall in results:
-        print(f"  {'ok    ' if code == 0 else f'EXIT {code:<2}'} {wall:7.0f} s  {shown}")
+        print(f"  {'ok' if code == 0 else f'EXIT {code}':7} {wall:7.0f} s  {shown}")
     return 0 if all(code == 0 for *_, code, _ in results) else 1
 
 
