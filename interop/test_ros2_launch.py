@@ -13,7 +13,7 @@ from pathlib import Path
 
 import yaml
 
-from interop_kit import run_tool, ship_gnc_report
+from interop_kit import VENV, run_tool, ship_gnc_report
 
 PROCESSES = ("recorder_node", "plant_node", "guidance_node", "navigation_node", "mpc_node", "mission_supervisor")
 
@@ -34,6 +34,15 @@ def _param(env: dict[str, str], node: str, name: str) -> str:
     return run_tool(env, "ros2", "param", "get", node, name, "--no-daemon", "--spin-time", "5", timeout=60).stdout
 
 
+def _direct_docking_s(env: dict[str, str], out: Path, scenario: str) -> int:
+    """The simulated time the direct simulator (``ship-gnc run --direct``) docks at."""
+    done = subprocess.run([str(VENV / "bin" / "ship-gnc"), "run", scenario, "--direct", "--no-report", "--out",
+                           str(out)], env=env, capture_output=True, text=True, timeout=600)
+    found = re.search(r"outcome: docked; (\d+) s simulated", done.stdout)
+    assert done.returncode == 0 and found, done.stdout[-2000:] + done.stderr[-2000:]
+    return int(found[1])
+
+
 def test_a_lockstep_launch_docks_ends_by_itself_and_exits_0(ros2, ros_env, tmp_path):
     run = tmp_path / "run"
     launch = _launch(ros_env, tmp_path / "launch.log", "scenario:=dogleg_channel", f"run_directory:={run}")
@@ -43,11 +52,14 @@ def test_a_lockstep_launch_docks_ends_by_itself_and_exits_0(ros2, ros_env, tmp_p
         _stop(launch)
     text = (tmp_path / "launch.log").read_text()
     assert code == 0, (code, text[-4000:])
-    # the deterministic run docks at 3110 s; a plant that had to hold a command (no answer within
-    # lockstep_wait_timeout_s of wall time on a loaded machine) flies another run, and says so
+    # lockstep is the direct run's twin: the same docking time (the kit once wrote 3110 s here; the
+    # controller has changed since, and both now dock at 3120 s), unless the plant had to hold a
+    # command (no answer within lockstep_wait_timeout_s of wall time on a loaded machine) and says so
     missed = "warning: the plant missed the step at t = " in text
-    assert re.search(r"outcome: docked; 3110 s simulated" if not missed else r"outcome: docked; \d+ s simulated",
-                     text), text[-4000:]
+    docked_s = re.search(r"outcome: docked; (\d+) s simulated", text)
+    assert docked_s, text[-4000:]
+    if not missed:
+        assert int(docked_s[1]) == _direct_docking_s(ros_env, tmp_path / "direct", "dogleg_channel"), text[-4000:]
     assert "run outcome: docked (exit code 0)" in text and "Traceback" not in text, text[-4000:]
     for name in PROCESSES:
         assert re.search(rf"\[{name}-\d+\]: process has finished cleanly", text), f"{name}\n{text[-4000:]}"
@@ -55,7 +67,8 @@ def test_a_lockstep_launch_docks_ends_by_itself_and_exits_0(ros2, ros_env, tmp_p
     info = run_tool(ros_env, "ros2", "bag", "info", str(run / "bag"))
     counts = dict(re.findall(r"Topic: (\S+) \| Type: \S+ \| Count: (\d+)", info.stdout))
     assert info.returncode == 0 and int(counts["/ship/ground_truth"]) >= 311, info.stdout
-    print(f"\nros2 launch, lockstep: docked{' (missed steps, said)' if missed else ' at 3110 s'}, exit 0, "
+    how = " (missed steps, said)" if missed else ", as the direct run"
+    print(f"\nros2 launch, lockstep: docked at {docked_s[1]} s{how}, exit 0, "
           f"{text.count('finished cleanly')} processes finished cleanly, "
           f"{counts['/ship/ground_truth']} ground truths in the bag")
 
