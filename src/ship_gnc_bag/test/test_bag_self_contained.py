@@ -89,7 +89,7 @@ def test_report_without_the_side_file_gives_every_figure_of_the_run(direct_bag, 
     for name in FIGURES:
         assert getattr(report, name) is not None, name
         assert getattr(report, name) == getattr(with_side_file, name), name
-    assert 0.0 < report.min_hull_clearance_m < 1000.0
+    assert 0.0 < report.min_hull_clearance_m < 5000.0  # measured against the map's land (offshore here)
 
 
 def test_a_bag_like_rosbag2s_own_recorder_writes_it_gives_the_same_figures(direct_bag, tmp_path):
