@@ -117,10 +117,20 @@ def build_report(bag: str | Path, run_info: dict | None = None,
     scan, data, ns = collect(bag, namespace)
     rep = Report(bag=str(bag), messages_read=scan.messages, truncated=scan.truncated, problem=scan.problem,
                  namespace=ns)
-    # what the bag itself holds about its run (any recorder's bag), completed by the file beside
-    # it (ship-gnc run's: the outcome), which wins where both name a value
+    # what the bag itself holds about its run (any recorder's bag) wins; the file beside it
+    # (ship-gnc run's) adds only what the bag cannot say (the outcome, the scenario's path), and
+    # where it names a run-file value the bag's differs from, that is said (the bag's is used)
+    files = bag_run_files(data[RUN_FILES_TOPIC], scan.attachments)
     in_bag = bag_run_info(data[RUN_FILES_TOPIC], scan.attachments)
-    info = {**in_bag, **(run_info if run_info is not None else _run_info(bag))}
+    bag_scenario, refused = _bag_scenario(files)
+    if bag_scenario is not None:
+        in_bag.update(scenario_facts(bag_scenario))
+    side = run_info if run_info is not None else _run_info(bag)
+    differs = side_file_differences(in_bag, side)
+    if differs:
+        print(f"report: the run information beside the bag differs from the run's files in the bag on "
+              f"{'; '.join(differs)}: the bag's are used", file=sys.stderr)
+    info = {**side, **in_bag}
     if not info.get("length_m") or not info.get("beam_m"):
         info = {k: v for k, v in info.items() if k not in ("length_m", "beam_m")}
     truth = [m for _, m in data["/ship/ground_truth"]]
@@ -162,7 +172,9 @@ def build_report(bag: str | Path, run_info: dict | None = None,
             if marker.ns in ("land", "quay") and len(marker.points) >= 2:
                 boundaries.append(LineString([(p.x, p.y) for p in marker.points]))
     series["boundaries"] = boundaries
-    harbour, refused = _run_map(info, bag_run_files(data[RUN_FILES_TOPIC], scan.attachments))
+    harbour = bag_scenario.harbour if bag_scenario is not None else None
+    if bag_scenario is None and refused is None:
+        harbour = _scenario_file_map(info)
     if refused is not None:  # the run's own map refused by the checked loader: no other land stands in for it
         print(f"report: {refused}; no hull clearance", file=sys.stderr)
         boundaries = []
@@ -323,36 +335,76 @@ def bag_run_files(messages: list, attachments: dict[str, bytes]) -> list:
         return []
 
 
-def _run_map(info: dict, files: list) -> tuple[object | None, str | None]:
-    """(the run's map, None) through the one checked loader the planner, guidance and the
-    judge use (``ship_guidance.scenario``): from the scenario and map the bag carries (the text
-    the run's guidance loaded), else from the run information's scenario file; (None, why)
-    when the bag's map is refused by that loader; (None, None) when there is neither."""
-    from ship_guidance.scenario import load_run_files_scenario, load_scenario
+def _bag_scenario(files: list) -> tuple[object | None, str | None]:
+    """(the run's scenario, None) through the one checked loader the planner, guidance and the
+    judge use (``ship_guidance.scenario``), from the scenario, map and vessel the bag carries
+    (the text the run's guidance loaded); (None, why) when that loader refuses them; (None,
+    None) when the bag carries no scenario and map."""
+    from ship_guidance.scenario import load_run_files_scenario
 
-    roles = {f.role for f in files}
-    if {"scenario", "map"} <= roles:
-        try:
-            return load_run_files_scenario(files).harbour, None
-        except ConfigError as exc:
-            return None, f"the run's map in the bag is refused: {exc}"
-    path = info.get("scenario_file")
-    if not isinstance(path, str) or not Path(path).is_file():
+    if not {"scenario", "map"} <= {f.role for f in files}:
         return None, None
     try:
-        return load_scenario(path).harbour, None
+        return load_run_files_scenario(files), None
+    except ConfigError as exc:
+        return None, f"the run's map in the bag is refused: {exc}"
+
+
+def _scenario_file_map(info: dict) -> object | None:
+    """An old bag without its run's files: the map of the run information's scenario file."""
+    from ship_guidance.scenario import load_scenario
+
+    path = info.get("scenario_file")
+    if not isinstance(path, str) or not Path(path).is_file():
+        return None
+    try:
+        return load_scenario(path).harbour
     except (ConfigError, OSError):
-        return None, None
+        return None
+
+
+def scenario_facts(scenario) -> dict:
+    """The run-information values a scenario decides: its name, berth (ENU, ROS yaw) and the
+    docked tolerances guidance judged with (the scenario's guidance overrides, else the defaults)."""
+    from ship_gnc_common.stack_config import node_defaults
+
+    guidance = {**node_defaults("guidance"), **scenario.guidance_overrides}
+    return {"scenario": scenario.name, "berth": [float(v) for v in scenario.berth],
+            "docked_position_m": float(guidance["docked.position_m"]),
+            "docked_heading_deg": float(guidance["docked.heading_deg"])}
+
+
+# the run-information keys the run's files decide (the bag's win over the file beside it)
+RUN_FILE_KEYS = ("scenario", "vessel", "length_m", "beam_m", "thrust_max", "berth", "docked_position_m",
+                 "docked_heading_deg")
+
+
+def side_file_differences(in_bag: dict, side: dict) -> list[str]:
+    """``key (beside: value, bag: value)`` for each run-file value both name differently."""
+    def same(a: object, b: object) -> bool:
+        if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+            return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+        if _number(a) is not None and _number(b) is not None and not isinstance(a, bool):
+            return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=1e-9)
+        return a == b
+
+    return [f"{key} (beside: {side[key]!r}, bag: {in_bag[key]!r})" for key in RUN_FILE_KEYS
+            if key in side and key in in_bag and not same(side[key], in_bag[key])]
 
 
 def _checked_info(info: dict) -> dict:
     def positive(value: object) -> bool:
         return _number(value) is not None and not isinstance(value, bool) and float(value) > 0.0
 
-    out = {k: v for k, v in info.items() if k not in ("length_m", "beam_m", "thrust_max")}
-    for key in ("length_m", "beam_m"):
+    numbers = ("length_m", "beam_m", "thrust_max", "berth", "docked_position_m", "docked_heading_deg")
+    out = {k: v for k, v in info.items() if k not in numbers}
+    for key in ("length_m", "beam_m", "docked_position_m", "docked_heading_deg"):
         if positive(info.get(key)):
             out[key] = float(info[key])
+    berth = info.get("berth")
+    if isinstance(berth, list) and len(berth) == 3 and all(_number(v) is not None and not isinstance(v, bool)
+                                                           for v in berth):
+        out["berth"] = [float(v) for v in berth]
     bounds = info.get("thrust_max")
     if isinstance(bounds, list) and len(bounds) == 3 and all(positive(b) for b in bounds):
         out["thrust_max"] = [float(b) for b in bounds]

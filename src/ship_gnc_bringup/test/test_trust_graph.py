@@ -99,19 +99,18 @@ def test_use_sim_time_is_read_only_on_every_node():
             assert value() is before, name  # unchanged
 
 
-def test_an_mpc_answering_its_fallback_step_after_step_is_named_by_the_run(tmp_path):
-    """The attack that still gets past every refusal (issue 18, item 4): a scenario whose
-    ``mpc.daqp.iter_limit: 1`` is inside its range (1-10^6), so the check accepts it, yet no
-    QP solves within one iteration and every step answers the fallback (zero thrust).  The
-    run must name the MPC (``node failed``, exit 3) from its fallback streak, not end on its
-    time limit.  The direct run fails at 40 s of sim time: the graph run is short."""
+def test_an_iteration_limit_that_cripples_the_mpc_is_refused_before_any_node_starts(tmp_path):
+    """The attack that got past every refusal (issue 18, item 4): ``mpc.daqp.iter_limit: 1`` lay
+    inside its old range (1-10^6), and every step then answered the fallback.  The check now
+    refuses an iteration limit below the QP's 3 N inputs: ``ship-gnc run`` exits 2 in one line
+    naming the scenario's key, no node started, no bag written.  (The fallback streak itself
+    is named from the MPC's diagnostics by ``test_trust_inputs.py::test_the_run_names_an_mpc_fallback_streak``.)"""
     from gnc_testkit import scenario_copy, ship_gnc
 
     scenario = scenario_copy(tmp_path, "south_harbour", "  mpc: {daqp.iter_limit: 1}\n")
-    done = ship_gnc("run", str(scenario), "--out", str(tmp_path / "run"), "--no-report", timeout=300.0)
-    output = done.stdout + done.stderr
-    outcome = next((line for line in done.stdout.splitlines() if line.startswith("outcome:")), "")
-    print(f"\nfallback streak: {outcome}")
-    assert done.returncode == 3, output[-3000:]
-    assert outcome.startswith("outcome: node failed: mpc: answered its fallback"), outcome
-    assert "steps in a row" in outcome and "Traceback" not in output
+    done = ship_gnc("run", str(scenario), "--out", str(tmp_path / "run"), "--no-report", timeout=120.0)
+    errors = [line for line in done.stderr.splitlines() if line.strip()]
+    assert done.returncode == 2, done.stdout[-2000:] + done.stderr[-2000:]
+    named = [line for line in errors if "scenario.mpc.daqp.iter_limit" in line and "must be >= 3 x the horizon" in line]
+    assert named, errors
+    assert "Traceback" not in done.stderr and not (tmp_path / "run" / "bag").exists()

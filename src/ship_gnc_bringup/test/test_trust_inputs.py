@@ -315,3 +315,24 @@ def test_a_negative_windage_coefficient_is_refused(tmp_path, key):
     with pytest.raises(ConfigError) as info:
         load_vessel(path)
     assert info.value.key == f"vessel.windage.{key}" and "not negative" in str(info.value)
+
+
+def test_the_run_names_an_mpc_fallback_streak():
+    """``ship-gnc run``'s rule on the MPC's diagnostics: a status whose ``fallback_streak_max``
+    reaches FALLBACK_STREAK_LIMIT stops the run as ``node failed`` with the reason; one step
+    short, or another node's status, stops nothing."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from ship_gnc_bringup.cli import FALLBACK_STREAK_WORDS, _check_mpc_fallbacks
+    from ship_gnc_bringup.run_monitor import RunStopped
+    from ship_mpc.mpc_step import FALLBACK_STREAK_LIMIT
+
+    def array(name: str, streak: int) -> DiagnosticArray:
+        values = [KeyValue(key="fallback_streak_max", value=str(streak)),
+                  KeyValue(key="fallback_streak_why", value="QP zero (exitflag -4)")]
+        return DiagnosticArray(status=[DiagnosticStatus(name=name, values=values)])
+
+    _check_mpc_fallbacks([array("mpc: step", FALLBACK_STREAK_LIMIT - 1), array("guidance", 99)])
+    with pytest.raises(RunStopped) as info:
+        _check_mpc_fallbacks([array("mpc: step", FALLBACK_STREAK_LIMIT)])
+    assert FALLBACK_STREAK_WORDS in str(info.value) and "exitflag -4" in str(info.value)

@@ -159,6 +159,18 @@ UNIT_CEILINGS: dict[str, float] = {
 # the MPC's horizon, after min_horizon_s raised it: the condensed QP's prediction maps grow
 # as N^2 (18 states x 3N inputs per step): N = 500 is ~110 MB, N = 10^6 died with MemoryError
 MAX_HORIZON_STEPS = 500
+# RK4 sub-steps per control step (plant integration_dt_s, navigation estimator.integration_dt_s):
+# 10 s at 1 ms; estimator.integration_dt_s = 1e-7 s (10^8 sub-steps a step) hung a run for minutes
+MAX_SUBSTEPS = 10_000
+# the QP solvers' least useful settings (measured on South Harbour's first 1500 s, 150 steps:
+# DAQP needs at most 6 iterations, median 1; OSQP median 25, 2 % of steps over 4000)
+OSQP_MIN_ITER = 1000  # OSQP checks convergence every 25 iterations: below 25 no step is ever solved
+SOLVER_TOLERANCE_MAX = 1e-3  # OSQP's own default eps; config uses 1e-7 (at 1e-6 the first move was 2 % off)
+# guidance's speeds become guidance/speed_limit, which the MPC refuses below its floor
+# (ship_mpc.mpc_step.SPEED_LIMIT_FLOOR_MPS, the same value): a schedule under it only feeds fallbacks
+SPEED_FLOOR_MPS = 0.01
+# a wall timer faster than 100 Hz (diagnostics, discovery, flush) only steals the control thread's core
+MIN_PERIOD_S = 0.01
 
 
 def _bounded(spec: ParamSpec) -> ParamSpec:
@@ -185,12 +197,13 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "real_time_factor": _pos("-", "realtime mode: simulated seconds per wall second", 1e6, live=True),
         "lockstep_wait_timeout_s": _pos("s", "lockstep: wall seconds to wait for a step's command (time the "
                                                "plant's own process was held up does not count)"),
-        "lockstep_republish_period_s": _pos("s", "lockstep: wall period of re-sending an unanswered measurement"),
+        "lockstep_republish_period_s": _f("s", "lockstep: wall period of re-sending an unanswered measurement",
+                                          MIN_PERIOD_S),
         "lockstep_wait_for_commander": _b("lockstep: start stepping once a command publisher exists"),
         "lockstep_wait_for_subscribers": _s("lockstep: also wait for subscribers, 'topic[:count]' comma-separated"),
         "command_timeout_s": _pos("s", "simulated seconds without a valid command before zero thrust"),
         "command_max_age_s": _pos("s", "realtime: a command older than this (simulated) is stale"),
-        "diagnostics_period_s": _pos("s", _PERIOD),
+        "diagnostics_period_s": _f("s", _PERIOD, MIN_PERIOD_S),
         "log_throttle_s": _nonneg("s", _THROTTLE),
         "map_frame": _s("frame of poses (REP-105 map, ENU)"),
         "base_frame": _s("body frame of twists and wrenches (REP-103 base_link, FLU)"),
@@ -221,7 +234,7 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "vessel": _s("a vessel name in config/vessels/ or a path (the estimator's model)"),
         "map_frame": _s("frame of the reference and odometry (map, ENU)"),
         "base_frame": _s("body frame (base_link, FLU)"),
-        "diagnostics_period_s": _pos("s", _PERIOD),
+        "diagnostics_period_s": _f("s", _PERIOD, MIN_PERIOD_S),
         "log_throttle_s": _nonneg("s", _THROTTLE),
         "stamp_future_tolerance_s": _pos("s", "an input stamped later than this past the node's clock is rejected"),
         "reference.mode": _s("topic: guidance/reference; fixed: the pose below", "topic", "fixed"),
@@ -280,7 +293,7 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "state_max_age_s": _pos("s", "a state older than this against /clock is stale"),
         "map_frame": _s("frame of the predicted path (map, ENU)"),
         "base_frame": _s("frame of the thrust command (base_link, FLU)"),
-        "diagnostics_period_s": _pos("s", _PERIOD),
+        "diagnostics_period_s": _f("s", _PERIOD, MIN_PERIOD_S),
         "log_throttle_s": _nonneg("s", _THROTTLE),
         "busy_poll_s": _nonneg("s", "after each command poll for the next state this long instead of sleeping", 10.0),
         "executor_cpu_core": _i("the core the control thread owns; -1: no pinning", -1, 4095),
@@ -299,13 +312,14 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "thesis.slack": _nonneg("SI", "S of the thesis (slack weight)", live=True),
         "plain.q_state": _arr("SI", "Q1 on [eta, nu] of thesis 4.2", 0.0, live=True),
         "plain.q_input": _arr("SI", "input weights of thesis 4.2", 0.0, live=True),
-        "osqp.eps_abs": _pos("-", "OSQP absolute tolerance", 1.0),
-        "osqp.eps_rel": _pos("-", "OSQP relative tolerance", 1.0),
+        "osqp.eps_abs": _pos("-", "OSQP absolute tolerance", SOLVER_TOLERANCE_MAX),
+        "osqp.eps_rel": _pos("-", "OSQP relative tolerance", SOLVER_TOLERANCE_MAX),
         "osqp.polish": _b("OSQP solution polishing"),
-        "osqp.max_iter": _i("OSQP iteration limit (a step's solve time grows with it)", 1, 1_000_000),
+        "osqp.max_iter": _i("OSQP iteration limit (a step's solve time grows with it)", OSQP_MIN_ITER, 1_000_000),
         "osqp.adaptive_rho_interval": _i("iterations between rho updates (0: OSQP's choice)", 0, 2**31 - 1),
-        "daqp.iter_limit": _i("DAQP iteration limit (a step's solve time grows with it)", 1, 1_000_000),
-        "daqp.primal_tol": _pos("-", "DAQP primal feasibility tolerance", 1.0),
+        "daqp.iter_limit": _i("DAQP iteration limit (a step's solve time grows with it; at least the QP's "
+                               "variables, 3 N + slacks: checked with the horizon)", 1, 1_000_000),
+        "daqp.primal_tol": _pos("-", "DAQP primal feasibility tolerance", SOLVER_TOLERANCE_MAX),
         "constraints.speed.enabled": _b("|surge|, |sway| <= guidance/speed_limit over the horizon (soft rows)"),
         "constraints.speed.slack_quadratic_per_mps2": _nonneg("s^2/m^2", "weight of the speed rows' slack squared"),
         "constraints.speed.slack_linear_per_mps": _nonneg("s/m", "exact-penalty weight of the speed rows' slack"),
@@ -335,7 +349,9 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "thrust_need.filter_time_constant_s": _nonneg("s", "first-order low-pass of the thrust-need estimate"),
         "thrust_need.steady_yaw_rate_degps": _nonneg("deg/s", "the estimate is updated only turning slower than this"),
         "thrust_need.steady_accel_mps2": _nonneg("m/s^2", "... and accelerating less than this"),
-        "thrust_need.min_samples": _i("steady steps before a need is published", 0, 10**9),
+        "thrust_need.min_samples": _i("steady steps before a need is published (at most 100: 1000 s at Ts = 10 s, "
+                                        "a fifth of South Harbour's mission; more leaves the abort check no need "
+                                        "before the berth)", 0, 100),
         "thrust_need.model": _s("force: an earth-fixed disturbance force; current: an equivalent current",
                                 "force", "current"),
         "thrust_need.saturated_moving_mps": _nonneg("m/s", "a DOF at its limit moving the ship its way faster than "
@@ -352,7 +368,7 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "scenario": _s("a scenario name in config/scenarios/ or a path to a scenario YAML file"),
         "map_sha256": _s("the map's digest as the run checked it (HarbourMap.digest); '': not checked"),
         "map_frame": _s("frame of the route, reference and markers (map, ENU)"),
-        "diagnostics_period_s": _pos("s", _PERIOD),
+        "diagnostics_period_s": _f("s", _PERIOD, MIN_PERIOD_S),
         "log_throttle_s": _nonneg("s", _THROTTLE),
         "stamp_future_tolerance_s": _pos("s", "an input stamped later than this past the node's clock is rejected"),
         "safety_margin_m": _nonneg("m", "route clearance = half beam + this"),
@@ -410,20 +426,22 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "berthing.lateral_final_distance_m": _f("m", "alongside: the last stretch of the sideways leg", 0.1, 200.0),
         "berthing.stop_mps": _f("m/s", "alongside: speed at the pre-berth point and surge limit sideways",
                                 0.01, 0.5),
-        "speed.cruise_mps": _pos("m/s", "speed schedule: open water"),
-        "speed.near_berth_mps": _pos("m/s", "speed schedule: within speed.near_berth_ship_lengths of the berth"),
+        "speed.cruise_mps": _f("m/s", "speed schedule: open water", SPEED_FLOOR_MPS),
+        "speed.near_berth_mps": _f("m/s", "speed schedule: within speed.near_berth_ship_lengths of the berth",
+                                   SPEED_FLOOR_MPS),
         "speed.near_berth_ship_lengths": _nonneg("ship lengths", "speed schedule: the near-berth stretch"),
-        "speed.final_mps": _pos("m/s", "speed schedule: in the last speed.final_distance_m"),
+        "speed.final_mps": _f("m/s", "speed schedule: in the last speed.final_distance_m", SPEED_FLOOR_MPS),
         "speed.final_distance_m": _nonneg("m", "speed schedule: the final stretch"),
-        "speed.arrival_mps": _pos("m/s", "speed schedule: over the last speed.arrival_distance_m"),
+        "speed.arrival_mps": _f("m/s", "speed schedule: over the last speed.arrival_distance_m", SPEED_FLOOR_MPS),
         "speed.arrival_distance_m": _nonneg("m", "speed schedule: the berthing stretch (the docking distance)"),
         "speed.deceleration_mps2": _pos("m/s^2", "the schedule is reachable braking at this"),
-        "speed.sway_max_mps": _pos("m/s", "largest |sway| (guidance/speed_limit twist.linear.y)"),
+        "speed.sway_max_mps": _f("m/s", "largest |sway| (guidance/speed_limit twist.linear.y)", SPEED_FLOOR_MPS),
         "speed.preview_s": _nonneg("s", "guidance/speed_limit: least limit over this much sailing ahead"),
         "speed.grid_m": _pos("m", "resolution of the schedule along the route"),
         "speed.narrow_width_beams": _f("beams", "a passage narrower than this (free width across the route) is "
                                        "sailed at speed.narrow_mps (0: off)", 0.0, 20.0),
-        "speed.narrow_mps": _pos("m/s", "speed limit in a passage narrower than speed.narrow_width_beams"),
+        "speed.narrow_mps": _f("m/s", "speed limit in a passage narrower than speed.narrow_width_beams",
+                               SPEED_FLOOR_MPS),
         "passage.min_width_beams": _f("beams", "a route through a passage narrower than this (free width across "
                                       "the route, outside the berthing stretch) is re-planned round it, else "
                                       "refused naming it (0: off)", 0.0, 20.0),
@@ -446,7 +464,8 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "tolerance.cv3_yaw_deg": _arr("deg", "cv3 yaw switching tolerances", above=0.0, live=True),
         "docked.position_m": _pos("m", "docked: within this distance of the berth (thesis 1.3)"),
         "docked.heading_deg": _pos("deg", "docked: within this heading of the berth (thesis 1.3)"),
-        "docked.speed_mps": _pos("m/s", "docked: slower than this"),
+        "docked.speed_mps": _pos("m/s", "docked: slower than this (at most 0.5 m/s, the ceiling of every "
+                                         "berthing.* speed: a ship faster than its berthing legs is not at rest)", 0.5),
         "docked.hold_s": _nonneg("s", "docked: all of the above for this long (simulated)"),
         "corridor.enabled": _b("publish guidance/corridor (convex free water around ship and route ahead)"),
         "corridor.lookahead_m": _pos("m", "route length ahead covered, at most"),
@@ -470,9 +489,9 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
     "recorder": {
         "bag_directory": _s("bag directory to create (must not exist or be empty)"),
         "topics": _s("topics to record, comma-separated; * records every topic discovered"),
-        "flush_period_s": _pos("s", "wall seconds between chunk flushes (what a SIGKILL can lose)"),
-        "discovery_period_s": _pos("s", "wall seconds between topic discovery passes"),
-        "diagnostics_period_s": _pos("s", "wall seconds between its per-topic counts on /diagnostics"),
+        "flush_period_s": _f("s", "wall seconds between chunk flushes (what a SIGKILL can lose)", MIN_PERIOD_S),
+        "discovery_period_s": _f("s", "wall seconds between topic discovery passes", MIN_PERIOD_S),
+        "diagnostics_period_s": _f("s", "wall seconds between its per-topic counts on /diagnostics", MIN_PERIOD_S),
         "transforms_from": _s("nav_msgs/Odometry topic whose pose becomes odom -> base_link on /tf in the bag "
                               "(and map -> odom on /tf_static); empty: no /tf"),
         "odom_frame": _s("the navigation estimate's frame (REP-105 odom; it coincides with map here)"),
@@ -483,8 +502,8 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "topics": _s("topics served, comma-separated"),
         "transforms_from": _s("nav_msgs/Odometry topic sent as odom -> base_link on /tf; empty: no /tf"),
         "odom_frame": _s("the navigation estimate's frame (REP-105 odom; it coincides with map here)"),
-        "discovery_period_s": _pos("s", "wall seconds between topic discovery passes"),
-        "diagnostics_period_s": _pos("s", "wall seconds between its status on /diagnostics"),
+        "discovery_period_s": _f("s", "wall seconds between topic discovery passes", MIN_PERIOD_S),
+        "diagnostics_period_s": _f("s", "wall seconds between its status on /diagnostics", MIN_PERIOD_S),
     },
 }
 

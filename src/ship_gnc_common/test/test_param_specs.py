@@ -124,7 +124,7 @@ def test_bad_overrides_refuse_the_start_naming_the_parameter(leased_domain):
     rclpy.init(context=ctx, domain_id=leased_domain, args=["--ros-args", "-p", "recorder:flush_period_s:=-1.0"])
     node = _node(ctx, "recorder")
     try:
-        with pytest.raises(ConfigError, match="flush_period_s.*must be > 0"):
+        with pytest.raises(ConfigError, match="flush_period_s.*must be >= 0.01 s"):
             declare_stack_parameters(node, "recorder")
     finally:
         node.destroy_node()

@@ -17,7 +17,7 @@ from ship_gnc_common.errors import ConfigError
 def check_node_settings(params) -> None:
     """Build every node's settings from ``params`` (StackParameters) as the node will."""
     from ship_gnc_common.stack_config import default_stack_file
-    from ship_mpc.settings import mpc_settings, node_settings
+    from ship_mpc.settings import CONTROLLER_KEYS, built_controller, mpc_settings, node_settings
     from ship_navigation.settings import navigation_settings
     from ship_plant.settings import plant_settings
 
@@ -29,7 +29,11 @@ def check_node_settings(params) -> None:
         navigation_settings(params.navigation, source)
     with ScenarioNamed(scenario, "mpc"):
         node_settings(params.mpc, source)
-        mpc_settings(params.mpc, params.mission.vessel, source)
+        settings = mpc_settings(params.mpc, params.mission.vessel, source)
+        # built as the node will build it: matrices that cannot be formed fail here, named
+        named = [k for k in scenario.mpc_overrides if k.startswith(CONTROLLER_KEYS)]
+        built_controller(params.mission.vessel, settings, source,
+                         named[0] if named else "mpc weights, input_rate_max_per_s and horizon")
 
 
 class ScenarioNamed:

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ship_gnc_common.errors import ConfigError
-from ship_gnc_common.param_specs import check_spec
+from ship_gnc_common.param_specs import MAX_SUBSTEPS, check_spec
 from ship_gnc_common.stack_config import (
     coerce,
     default_stack_file,
@@ -152,6 +152,7 @@ def stack_parameters(scenario: str | Path, *, realtime: bool = False,
                              {**mpc_defaults, **mpc_over}, {**guidance_defaults, **guidance_over},
                              plant_over, nav_over, mpc_over, guidance_over)
     check_step_periods(params)
+    check_one_vessel(params)
     check_node_settings(params)  # every node's settings as it will build them: ranges refused here
     return params
 
@@ -170,6 +171,20 @@ def stack_warnings(params: StackParameters) -> list[str]:
     return out
 
 
+def check_one_vessel(params: StackParameters) -> None:
+    """Every node models the scenario's vessel (one model of the ship): a scenario whose
+    ``mpc: {vessel: ropax_ferry}`` put the ferry's model over a supply vessel's plant ran into
+    land.  A model mismatch is studied with ``model_damping_scale`` / ``model_added_mass_scale``."""
+    sc = params.mission.scenario
+    ship = resolve_vessel_file(sc.vessel).resolve()
+    for section in ("plant", "navigation", "mpc"):
+        given = str(getattr(params, section)["vessel"])
+        if resolve_vessel_file(given).resolve() != ship:
+            raise ConfigError(sc.source, f"scenario.{section}.vessel",
+                              f"{given!r} is not the scenario's vessel {sc.vessel!r}: every node models the ship "
+                              f"it runs (a mismatch is model_damping_scale / model_added_mass_scale)")
+
+
 def check_step_periods(params: StackParameters) -> None:
     """Start-up check: the plant's control step must be the MPC's Ts (refused by name)."""
     plant_s, mpc_s = float(params.plant["step_period_s"]), float(params.mpc["sample_time_s"])
@@ -183,6 +198,28 @@ def check_step_periods(params: StackParameters) -> None:
             raise ConfigError(params.mission.scenario.source, f"{section}.stamp_future_tolerance_s",
                               f"{tolerance_s:g} s is less than the plant's step_period_s {plant_s:g} s: the "
                               f"node's /clock may trail a measurement by one step, so real inputs would be refused")
+    for section, key in AGE_KEYS:
+        age_s = float(getattr(params, section)[key])
+        if age_s > MAX_AGE_STEPS * plant_s:
+            raise ConfigError(params.mission.scenario.source, f"{section}.{key}",
+                              f"{age_s:g} s is more than {MAX_AGE_STEPS} control steps ({MAX_AGE_STEPS * plant_s:g} s "
+                              f"at step_period_s {plant_s:g} s): an input that old describes another place, and "
+                              f"a timeout that long keeps a lost command")
+    for section, key in (("plant", "integration_dt_s"), ("navigation", "estimator.integration_dt_s")):
+        dt_s = float(getattr(params, section)[key])
+        if plant_s / dt_s > MAX_SUBSTEPS:
+            raise ConfigError(params.mission.scenario.source, f"{section}.{key}",
+                              f"{dt_s:g} s makes {plant_s / dt_s:.3g} sub-steps per {plant_s:g} s control step, "
+                              f"more than {MAX_SUBSTEPS:,}: must be >= {plant_s / MAX_SUBSTEPS:g} s")
+
+
+# ages and timeouts, in control steps at most (issue 18: a ceiling of 1e6 s let a tolerance of
+# 11 days switch off the stale and future-stamp checks).  Ten steps is 100 s at the thesis's
+# Ts = 10 s, 250 m sailed at 2.5 m/s; the defaults are one to three steps
+MAX_AGE_STEPS = 10
+AGE_KEYS = (("guidance", "stamp_future_tolerance_s"), ("navigation", "stamp_future_tolerance_s"),
+            ("mpc", "stamp_future_tolerance_s"), ("mpc", "state_max_age_s"), ("mpc", "constraints.corridor_max_age_s"),
+            ("plant", "command_timeout_s"), ("plant", "command_max_age_s"))
 
 
 def check_run_inputs(scenario: str | Path, *, realtime: bool = False, extra: Mapping[str, Mapping] | None = None):

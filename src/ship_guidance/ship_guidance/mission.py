@@ -18,7 +18,7 @@ from ship_guidance.hull_sweep import ObstacleIndex, describe
 from ship_guidance.passages import Passage, narrowest_passage, side_distances
 from ship_guidance.planner_limits import check_planner_work
 from ship_guidance.scenario import Scenario, load_scenario
-from ship_guidance.settings import GuidanceSettings, guidance_settings, planner_settings
+from ship_guidance.settings import GuidanceSettings, docking_problem, guidance_settings, planner_settings
 from ship_guidance.speed_schedule import SpeedSchedule, SpeedZone
 from ship_guidance.switcher import WaypointSwitcher, tolerance_schedule
 from ship_guidance.voronoi_planner import PlannerSettings, PlanningError, Route
@@ -193,6 +193,20 @@ def _blocking_passage(scenario: Scenario, planner: PlannerSettings, settings: Gu
             "(2 x (half beam + safety_margin_m), and guidance passage.min_width_beams x beam)")
 
 
+# the speed schedule's grid (route length / speed.grid_m): 10^5 points is a 20 km route at 0.2 m (the
+# default is 5 m); speed.grid_m = 1e-4 m made a 70 m route's schedule 700,000 points, its run 8x slower
+MAX_SCHEDULE_POINTS = 100_000
+
+
+def check_schedule_points(points, grid_m: float, source: str) -> None:
+    """Refuse a speed grid that would make the route's schedule more than MAX_SCHEDULE_POINTS."""
+    length = float(np.sum(np.hypot(*np.diff(np.asarray(points, dtype=float), axis=0).T)))
+    if length / grid_m > MAX_SCHEDULE_POINTS:
+        raise ConfigError(source, "speed.grid_m", f"the route's {length:.0f} m at {grid_m:g} m make "
+                          f"{length / grid_m:.3g} schedule points, more than {MAX_SCHEDULE_POINTS:,}: must be >= "
+                          f"{length / MAX_SCHEDULE_POINTS:.3g} m")
+
+
 def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     """Load the scenario named by ``params['scenario']``, apply its ``guidance`` section over
     the parameters (the scenario is the file a user edits for a harbour, so it wins), load
@@ -210,6 +224,9 @@ def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
         merged[name] = coerce(value, params[name], scenario.source, f"scenario.guidance.{name}")
     settings = guidance_settings(merged, source)
     vessel = load_vessel(resolve_vessel_file(scenario.vessel))
+    docking = docking_problem(settings.docking, vessel.length_m, vessel.beam_m)
+    if docking is not None:
+        raise ConfigError(source, *docking)  # a scenario's value is named by its key (ScenarioNamed)
     planner = berth_planner_settings(scenario, planner_settings(merged, vessel.beam_m, source, vessel.length_m))
     overridden = "sample_spacing_m" in scenario.guidance_overrides or "frame_padding_m" in scenario.guidance_overrides
     berth = resolved_berth(scenario, planner, settings.berthing)
@@ -231,6 +248,7 @@ def build_mission(params: dict[str, ParamValue], source: str) -> Mission:
     def sides(xy, headings):
         return side_distances(index, xy, headings, reach)
 
+    check_schedule_points(route.points, settings.speed.grid_m, source)
     schedule = SpeedSchedule(route.points, settings.speed, vessel.length_m, speed_zones(scenario),
                              settings.lateral_leg if route.lateral else None, sides, vessel.beam_m)
     limit, warnings = time_limit(scenario, schedule, settings)

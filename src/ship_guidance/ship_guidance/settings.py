@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from ship_gnc_common.errors import ConfigError
 from ship_gnc_common.param_checks import ParamChecks
+from ship_gnc_common.param_specs import MAX_HORIZON_STEPS
 from ship_gnc_common.stack_config import ParamValue
 from ship_guidance.berthing import MANOEUVRES, BerthingSettings
 from ship_guidance.reference_trajectory import TrajectorySettings
@@ -145,6 +146,31 @@ def berthing_settings(checks: ParamChecks) -> BerthingSettings:
     return out
 
 
+# guidance/reference_path's poses per step (horizon_s / step_s): the MPC reads at most its
+# horizon, MAX_HORIZON_STEPS = 500 steps; ten times that leaves room for a finer step.  1e6 s
+# at 1 ms was 10^9 poses a step
+MAX_REFERENCE_POSES = 10 * MAX_HORIZON_STEPS
+
+
+def docking_problem(docking: DockingCriterion, length_m: float, beam_m: float) -> tuple[str, str] | None:
+    """(key, why) when the docked tolerance lets a ship count as docked off its berth, else None.
+
+    Docked means the hull lies on its berth's footprint: a centre more than half a beam from the
+    berth, or a heading error that swings the bow and stern more than half a beam
+    (``length / 2 * sin(error)``), lies beside the berth, not at it.  The thesis's 5 m and 5 deg
+    lie well inside (ferry 180 x 28 m: 14 m and 8.9 deg; supply vessel 76.2 x 18.8 m: 9.4 m
+    and 14.3 deg); a tolerance of 100 km ended a run "docked" 50 m from its berth."""
+    half_beam = 0.5 * beam_m
+    if docking.position_m > half_beam:
+        return "docked.position_m", (f"must be <= half the beam ({half_beam:g} m): a ship further from its berth "
+                                     f"is not on it, got {docking.position_m:g}")
+    limit = math.degrees(math.asin(min(1.0, beam_m / length_m))) if length_m > 0.0 else 90.0
+    if math.degrees(docking.heading_rad) > limit:
+        return "docked.heading_deg", (f"must be <= {limit:.3g} deg (the bow swings length/2 * sin(error) <= half "
+                                      f"the beam), got {math.degrees(docking.heading_rad):g}")
+    return None
+
+
 def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings:
     """Validate the node-level parameters."""
     try:
@@ -171,6 +197,9 @@ def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings
                                         checks.positive("trajectory.turn_rate_degps"))
         if trajectory.horizon_s < trajectory.step_s:
             raise ConfigError(source, "trajectory.horizon_s", "must be >= trajectory.step_s")
+        if trajectory.horizon_s / trajectory.step_s > MAX_REFERENCE_POSES:
+            raise ConfigError(source, "trajectory.horizon_s", f"{trajectory.horizon_s:g} s / trajectory.step_s "
+                              f"{trajectory.step_s:g} s is more than {MAX_REFERENCE_POSES} poses per step")
         if not checks.positive("time_limit_factor") >= 1.0:
             raise ConfigError(source, "time_limit_factor", "must be >= 1 (the limit covers the schedule's time)")
         return GuidanceSettings(scenario=str(p["scenario"]), map_frame=str(p["map_frame"]),

@@ -47,7 +47,7 @@ from ship_gnc_common.topics import (
 from ship_gnc_model.vessel import load_vessel
 from ship_mpc.controller import MpcController
 from ship_mpc.mpc_step import MpcAnswer, MpcBlock, Stamped
-from ship_mpc.settings import mpc_settings, node_settings, thrust_authority
+from ship_mpc.settings import built_controller, mpc_settings, node_settings, thrust_authority
 
 TIMING_WINDOW = 1000  # steps kept for the median / p99 in diagnostics
 
@@ -71,7 +71,7 @@ class MpcNode(Node):
         self.cfg = node_settings(params, source)
         self.vessel = vessel = load_vessel(resolve_vessel_file(self.cfg.vessel))
         settings = mpc_settings(params, vessel, source)
-        self.controller = MpcController(vessel, settings)
+        self.controller = built_controller(vessel, settings, source, "mpc weights, input_rate_max_per_s and horizon")
         self.block = MpcBlock(self.controller, seconds_to_ns(self.cfg.state_max_age_s),
                               future_tolerance_ns(params, source),
                               corridor_max_age_ns=seconds_to_ns(float(params["constraints.corridor_max_age_s"])),

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ship_gnc_common.nav_state import NavState
+from ship_gnc_common.param_specs import SPEED_FLOOR_MPS
 from ship_gnc_common.stamps import NS_PER_S, StampCheck, all_finite, finite_diagnostics, seconds_to_ns
 from ship_mpc.controller import MpcController, MpcStep, StepLimits
 from ship_mpc.corridor_check import off_hull
@@ -54,7 +55,7 @@ GUIDANCE_INPUTS = ("corridor", "speed_limit", "reference_path")
 STEPS_KEPT = 8  # lockstep: guidance's inputs kept for this many steps ahead (memory bound)
 # a speed limit below this (m/s) is malformed, not a limit: 1 cm/s is below any speed a
 # ship's log or GNSS resolves, and a 1e-300 m/s row would make the QP's speed rows degenerate
-SPEED_LIMIT_FLOOR_MPS = 0.01
+SPEED_LIMIT_FLOOR_MPS = SPEED_FLOOR_MPS
 
 
 @dataclass(frozen=True, slots=True)

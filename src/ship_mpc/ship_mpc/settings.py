@@ -13,7 +13,7 @@ from ship_gnc_common.param_specs import MAX_HORIZON_STEPS
 from ship_gnc_common.stack_config import ParamValue
 from ship_gnc_model.hull import HullShape
 from ship_gnc_model.vessel import Vessel, scaled_vessel
-from ship_mpc.controller import MpcSettings, validate
+from ship_mpc.controller import MpcController, MpcSettings, validate
 from ship_mpc.thrust_authority import ThrustAuthority
 
 PRESETS = ("scaled", "thesis")
@@ -113,6 +113,13 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
                           f"the horizon would be {n_steps} steps (horizon_steps {p['horizon_steps']}, raised to "
                           f"cover min_horizon_s {p['min_horizon_s']} s at sample_time_s {ts:g} s); at most "
                           f"{MAX_HORIZON_STEPS} (the condensed QP grows as N^2)")
+    iter_limit = int(p["daqp.iter_limit"])
+    if p["solver"] == "daqp" and iter_limit < 3 * n_steps:
+        # an active-set solver adds or drops one constraint per iteration: an optimum with every
+        # input at a bound (full thrust over the horizon) takes 3 N iterations from a cold start
+        raise ConfigError(source, "daqp.iter_limit", f"must be >= 3 x the horizon's {n_steps} steps = {3 * n_steps} "
+                          f"(one iteration per active constraint; an optimum may hold every input at a bound), "
+                          f"got {iter_limit}")
     result = MpcSettings(formulation=formulation, sample_time_s=ts, horizon_steps=n_steps,
                          terminal_cost=terminal, u_min=lo, u_max=hi, du_max=du_max,
                          solver=str(p["solver"]), solver_settings=solver_settings,
@@ -130,6 +137,22 @@ def _mpc_settings(p: dict[str, ParamValue], vessel: Vessel, source: str) -> MpcS
     for name, message in validate(result):
         raise ConfigError(source, key_of.get(name, name), message)
     return result
+
+
+# the keys that shape the controller's matrices (weights, rates, horizon): a failure to build
+# it is named by the first of these a scenario set, else by all of them
+CONTROLLER_KEYS = ("scaled.", "thesis.", "plain.", "input_rate_max_per_s", "horizon_steps", "min_horizon_s",
+                   "terminal_cost", "formulation", "model_damping_scale", "model_added_mass_scale")
+
+
+def built_controller(vessel: Vessel, settings: MpcSettings, source: str, key: str) -> MpcController:
+    """The controller, or a ConfigError naming ``key`` when its matrices cannot be built (the
+    terminal cost's Riccati equation without a finite solution: zero pose weights, or input
+    rates of 1e-9 N/s, were a numpy traceback at the MPC's start-up)."""
+    try:
+        return MpcController(vessel, settings)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise ConfigError(source, key, f"the MPC cannot be built with these values: {exc}") from None
 
 
 def thrust_bounds(vessel: Vessel) -> tuple[np.ndarray, np.ndarray]:

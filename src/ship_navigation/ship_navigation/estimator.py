@@ -31,6 +31,7 @@ import numpy as np
 
 from ship_gnc_common.frames import wrap_angle
 from ship_gnc_common.integrators import rk4_step
+from ship_gnc_common.param_specs import MAX_SUBSTEPS
 from ship_gnc_model.dynamics import Environment, ShipModel
 from ship_gnc_model.vessel import Vessel, scaled_vessel
 
@@ -124,7 +125,9 @@ class ShipEkf:
     def _predict(self, duration_s: float, tau0: np.ndarray, tau1: np.ndarray) -> None:
         if duration_s <= 0.0:
             return
-        steps = max(1, math.ceil(duration_s / self.settings.integration_dt_s - 1e-9))
+        # at most MAX_SUBSTEPS (a long gap between measurements is predicted in longer sub-steps,
+        # never in 10^8 of them: a hostile or wrong stamp must not stall the node)
+        steps = min(max(1, math.ceil(duration_s / self.settings.integration_dt_s - 1e-9)), MAX_SUBSTEPS)
         h = duration_s / steps
         x, p = self.x, self.p
         # one Jacobian per prediction, at the start with the mid-interval thrust: the covariance
