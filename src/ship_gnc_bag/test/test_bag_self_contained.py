@@ -175,3 +175,26 @@ def test_a_bag_with_runs_in_two_namespaces_asks_which_one(direct_bag, tmp_path):
     assert second.namespace == "/ship2" and second.min_hull_clearance_m == reference.min_hull_clearance_m
     assert second.final_position_error_m == reference.final_position_error_m
     assert waited_topics(load_for_replay(bag), "ship2") == {"/ship2/ship/ground_truth", "/ship2/ship/pose"}
+
+
+def test_the_report_uses_the_bags_run_files_over_a_differing_file_beside_it(direct_bag, tmp_path, capsys):
+    """``ship-gnc report`` on a bag judges with what the bag carries: a ``ship_gnc_run.yaml``
+    beside it naming another vessel size, berth and docked tolerance (edited, or another run's)
+    changes no figure, and the report says on stderr where the two differ."""
+    import yaml
+
+    alone = copy_bag(direct_bag, tmp_path / "run" / "bag", attachments=True)
+    reference, reference_series = build_report(alone)
+    capsys.readouterr()
+    side = yaml.safe_load((direct_bag.parent / RUN_INFO).read_text())
+    tampered = {**side, "length_m": 50.0, "beam_m": 5.0, "berth": [0.0, 0.0, 0.0], "docked_position_m": 1000.0,
+                "scenario": "another"}
+    (alone.parent / RUN_INFO).write_text(yaml.safe_dump(tampered))
+    report, series = build_report(alone)
+    err = capsys.readouterr().err
+    for key in ("length_m", "beam_m", "berth", "docked_position_m", "scenario"):
+        assert key in err and series["info"][key] == reference_series["info"][key], key
+    assert "the bag's are used" in err
+    for name in FIGURES + ("docked", "final_position_error_m"):
+        assert getattr(report, name) == getattr(reference, name), name
+    assert series["info"]["outcome"] == side["outcome"]  # what only the file beside it says is kept

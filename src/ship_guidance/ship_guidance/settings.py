@@ -198,7 +198,7 @@ def guidance_settings(p: dict[str, ParamValue], source: str) -> GuidanceSettings
         if trajectory.horizon_s < trajectory.step_s:
             raise ConfigError(source, "trajectory.horizon_s", "must be >= trajectory.step_s")
         if trajectory.horizon_s / trajectory.step_s > MAX_REFERENCE_POSES:
-            raise ConfigError(source, "trajectory.horizon_s", f"{trajectory.horizon_s:g} s / trajectory.step_s "
+            raise ConfigError(source, "trajectory.step_s", f"trajectory.horizon_s {trajectory.horizon_s:g} s / "
                               f"{trajectory.step_s:g} s is more than {MAX_REFERENCE_POSES} poses per step")
         if not checks.positive("time_limit_factor") >= 1.0:
             raise ConfigError(source, "time_limit_factor", "must be >= 1 (the limit covers the schedule's time)")
