@@ -350,6 +350,16 @@ def _bag_scenario(files: list) -> tuple[object | None, str | None]:
         return None, f"the run's map in the bag is refused: {exc}"
 
 
+def _run_map(info: dict, files: list) -> tuple[object | None, str | None]:
+    """(the run's map, None) from the bag's files (:func:`_bag_scenario`), else from the run
+    information's scenario file; (None, why) when the bag's map is refused; (None, None) when
+    there is neither."""
+    scenario, refused = _bag_scenario(files)
+    if scenario is not None or refused is not None:
+        return (scenario.harbour if scenario is not None else None), refused
+    return _scenario_file_map(info), None
+
+
 def _scenario_file_map(info: dict) -> object | None:
     """An old bag without its run's files: the map of the run information's scenario file."""
     from ship_guidance.scenario import load_scenario
