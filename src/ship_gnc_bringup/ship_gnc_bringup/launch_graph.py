@@ -221,6 +221,7 @@ def launch_plan(scenario: str, clock_mode: str = "lockstep", real_time_factor: f
             soft[name]["diagnostics_period_s"] = LOCKSTEP_STATUS_PERIOD_S
     source = str(params_file) if params_file else SOURCE
     merged: dict[str, dict] = {}
+    configured: dict[str, dict] = {}  # before the wall-budget scaling
     for name in names:
         defaults = cached_defaults(name)
         check_known(given[name], defaults, f"{source}: node {fqns[name]}")
@@ -239,9 +240,12 @@ def launch_plan(scenario: str, clock_mode: str = "lockstep", real_time_factor: f
         values.update(fixed[name])
         if name == "recorder":
             values["topics"] = namespaced_topics(str(values["topics"]), ns)
+        configured[name] = values
         merged[name] = scaled_ages(name, values, real_time_factor) if realtime else values
     checked = replace(stack, plant=merged["plant"], navigation=merged["navigation"], mpc=merged["mpc"])
-    check_step_periods(checked)
+    # the periods and ages as configured, in simulated seconds (the wall-budget scaling comes after)
+    check_step_periods(replace(stack, plant=configured["plant"], navigation=configured["navigation"],
+                               mpc=configured["mpc"], guidance=configured.get("guidance", stack.guidance)))
     check_node_settings(checked)  # every node's settings as it will build them
     mission = stack.mission
     vessel = cached_vessel(mission.scenario.vessel)
