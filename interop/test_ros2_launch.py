@@ -114,3 +114,40 @@ def test_a_key_that_matches_no_node_stops_the_launch_before_any_node_starts(ros2
                           env=ros_env, capture_output=True, text=True, timeout=180)
     assert done.returncode == 2 and "atlantis" in done.stdout + done.stderr, done.stdout + done.stderr
     print("\nros2 launch: a key matching no node and an unknown scenario: exit 2, no node started")
+
+
+def test_a_map_changed_between_the_launchs_check_and_its_nodes_is_refused(ros2, ros_env, tmp_path):
+    """The launch path's one-map rule with the real ``ros2 launch``: the launch checks the
+    scenario's map and hands its digest (``map_sha256``) to guidance and the supervisor; the
+    map file is switched (a symlink replaced, as an editor's save or a second user would) once
+    the launch prints its run directory, before its nodes have read it.  Guidance and the
+    supervisor then read other land than the check judged: the launch must refuse, naming the
+    map, and never sail or end docked on land the judge never saw."""
+    maps = tmp_path / "maps"
+    maps.mkdir()
+    text = (Path(__file__).resolve().parents[1] / "config" / "maps" / "open_water.geojson").read_text()
+    (maps / "checked.geojson").write_text(text)
+    (maps / "edited.geojson").write_text(text + "\n")  # one byte more: other text, other digest
+    current = maps / "current.geojson"
+    current.symlink_to(maps / "checked.geojson")
+    scenario_text = (Path(__file__).resolve().parents[1] / "config" / "scenarios" / "open_water_step.yaml").read_text()
+    scenario = tmp_path / "open_water_step.yaml"
+    scenario.write_text(scenario_text.replace("../maps/open_water.geojson", str(current)))
+    log = tmp_path / "launch.log"
+    launch = _launch(ros_env, log, f"scenario:={scenario}", f"run_directory:={tmp_path / 'run'}")
+    try:
+        deadline = time.monotonic() + 300.0
+        while "ship-gnc: run directory" not in log.read_text() and launch.poll() is None:
+            assert time.monotonic() < deadline, log.read_text()[-3000:]
+            time.sleep(0.005)  # polling the launch's own log: the switch must come before the nodes read
+        switched = maps / "switched.geojson"
+        switched.symlink_to(maps / "edited.geojson")
+        os.replace(switched, current)
+        code = launch.wait(timeout=300)
+    finally:
+        _stop(launch)
+    out = log.read_text()
+    assert code != 0, out[-4000:]
+    assert "the map is not the one the run checked" in out, out[-4000:]
+    assert "outcome: docked" not in out and "Traceback" not in out, out[-4000:]
+    print(f"\nros2 launch, map switched after the check: exit {code}, refused naming the map")
