@@ -68,8 +68,8 @@ class ParamSpec:
         return self._number_problem(value)
 
     def _number_problem(self, value: float) -> str | None:
-        if not math.isfinite(value):
-            return f"must be finite, got {value}"
+        if not finite_number(value):
+            return f"must be finite and within the float range, got {str(value)[:40]}"
         if self.above is not None and not value > self.above:
             return f"must be > {self.above:g}{self._unit()}, got {value:g}"
         if self.low is not None and value < self.low:
@@ -103,6 +103,17 @@ class ParamSpec:
         when = "live: a set is checked and applied at the node's next step" if self.live else \
             "read once at start-up (read-only)"
         return f"{self.text}{unit}; {when}"
+
+
+def finite_number(value: object) -> bool:
+    """A number (no bool) that is finite as a float: an integer beyond the float range (a YAML
+    integer of 400 digits) is not, and is refused instead of raising OverflowError."""
+    if not _is_number(value):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
 
 
 def _is_number(value: object) -> bool:

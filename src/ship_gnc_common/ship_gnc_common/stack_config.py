@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.param_specs import finite_number
 from ship_gnc_common.safe_yaml import load_yaml_file
 
 PACKAGE = "ship_gnc_common"
@@ -109,7 +110,7 @@ def coerce(value: object, default: ParamValue, source: str, name: str) -> ParamV
     if isinstance(default, bool):
         ok = isinstance(value, bool)
     elif isinstance(default, float):
-        ok = _is_number(value) and math.isfinite(float(value))
+        ok = finite_number(value)
         value = float(value) if ok else value
     elif isinstance(default, int):
         ok = isinstance(value, int) and not isinstance(value, bool)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.param_specs import finite_number
 
 NS_PER_S = 1_000_000_000
 # builtin_interfaces/Time: int32 sec, uint32 nanosec < 1e9.  Sim time starts at 0, so the
@@ -79,7 +80,7 @@ class StampCheck:
 def future_tolerance_ns(params: Mapping[str, object], source: str) -> int:
     """The ``stamp_future_tolerance_s`` parameter as nanoseconds; ConfigError unless finite and > 0."""
     value = params.get(FUTURE_TOLERANCE_PARAM)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+    if not finite_number(value) or value <= 0:
         raise ConfigError(source, FUTURE_TOLERANCE_PARAM, f"must be a number of seconds > 0, got {value!r}")
     return seconds_to_ns(float(value))
 

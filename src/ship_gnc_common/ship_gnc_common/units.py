@@ -86,7 +86,11 @@ def to_si(raw: object, dims: str | list[str], where: Where) -> float | list[floa
 def _convert(value: object, unit: object, dim: str, where: Where) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(where.source, where.key, f"value {value!r} is not a number")
-    if not math.isfinite(float(value)):
+    try:  # an integer beyond the float range (YAML reads 1e400 as inf, but 10**400 written out as an int)
+        number = float(value)
+    except OverflowError:
+        raise ConfigError(where.source, where.key, f"value {str(value)[:20]}... is beyond the float range") from None
+    if not math.isfinite(number):
         raise ConfigError(where.source, where.key, f"value {value!r} is not finite")
     if not isinstance(unit, str) or unit not in _UNITS:
         raise ConfigError(where.source, where.key, f"unknown unit {unit!r}")

@@ -99,7 +99,7 @@ def scaled_vessel(vessel: Vessel, damping: float = 1.0, added_mass: float = 1.0)
     Raises ValueError for a factor outside :data:`MISMATCH_SCALE_RANGE`."""
     lo, hi = MISMATCH_SCALE_RANGE
     for name, value in (("damping", damping), ("added_mass", added_mass)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
+        if not (isinstance(value, (int, float)) and _finite(value) and lo <= value <= hi):
             raise ValueError(f"{name} scale {value!r} is outside the accepted range [{lo:g}, {hi:g}]")
     if damping == 1.0 and added_mass == 1.0:
         return vessel
@@ -177,7 +177,7 @@ def vessel_from_dict(raw: object, source: str) -> Vessel:
     _in_range(r_z, rb_where.child("radius_of_gyration_z"), 0.0, length, "m (up to the length)", lo_open=True)
     for key in ("mass_matrix_bis", "damping_matrix_bis"):
         if key in data:
-            entries = np.abs(np.array(data[key], dtype=float))
+            entries = np.abs(_matrix3(data[key], root.child(key)))  # its type checked first: no numpy traceback
             if np.max(entries) > BIS_ENTRY_MAX:
                 i, j = np.unravel_index(int(np.argmax(entries)), entries.shape)
                 raise ConfigError(source, f"{root.child(key).key}[{i}][{j}]",
@@ -312,9 +312,17 @@ def _matrix3(raw: object, where: Where) -> np.ndarray:
         raise ConfigError(where.source, where.key, "expected a 3x3 list of lists")
     for i, row in enumerate(raw):
         for j, value in enumerate(row):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(where.source, f"{where.key}[{i}][{j}]", f"{value!r} is not a finite number")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not _finite(value):
+                raise ConfigError(where.source, f"{where.key}[{i}][{j}]", f"{str(value)[:40]} is not a finite number")
     return np.array(raw, dtype=float)
+
+
+def _finite(value: int | float) -> bool:
+    """Finite as a float (an integer beyond the float range, e.g. 10**400, is not)."""
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
 
 
 def _mapping(raw: object, where: Where, required: set[str], allowed: set[str] | None = None) -> dict:
