@@ -154,7 +154,10 @@ def load_yaml_text(text: str, source: str) -> object:
     """Parse YAML text; a syntax error or an exceeded budget is a :class:`ConfigError`."""
     if not _flow_depth_ok(text):
         raise ConfigError(source, "", f"not valid YAML: nested deeper than {MAX_DEPTH} levels")
-    loader = _Loader(text)
+    try:  # the reader refuses special characters (a NUL from a damaged bag) as it is made
+        loader = _Loader(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(source, "", f"not valid YAML: {_one_line(exc)}") from None
     try:
         value = loader.get_single_data()
     except yaml.YAMLError as exc:

@@ -1,4 +1,4 @@
-"""Numbers an attacker writes into a scenario or vessel file that are not floats at all: an
+"""Values an attacker writes into a scenario or vessel file that are not floats or names at all: an
 integer of 400 digits (YAML keeps it an ``int``; ``float()`` of it raises OverflowError) and a
 matrix of the wrong type where the range check ran before the type check.  Found by the
 seeded YAML attacks of docs/safety.md (OverflowError and numpy tracebacks); each is now one
@@ -65,3 +65,30 @@ def test_a_scenario_with_a_400_digit_integer_is_refused_at_load(tmp_path):
     with pytest.raises(ConfigError) as info:
         load_scenario(path)
     assert "\n" not in str(info.value) and info.value.key.startswith("scenario."), str(info.value)
+
+
+@pytest.mark.parametrize("key", ["map", "vessel"])
+@pytest.mark.parametrize("name", ["\ud800.geojson", "a\x00b.yaml"])
+def test_a_file_name_no_system_can_take_is_one_line(tmp_path, key, name):
+    """A lone surrogate or a NUL in the scenario's map or vessel name was a UnicodeEncodeError
+    (or ValueError) traceback from pathlib."""
+    from ship_guidance.scenario import load_scenario
+
+    doc = yaml.safe_load((REPO / "config" / "scenarios" / "open_water_step.yaml").read_text())
+    doc["scenario"]["map"] = str(REPO / "config" / "maps" / "open_water.geojson")
+    doc["scenario"][key] = name
+    path = tmp_path / "scenario.yaml"
+    path.write_text(yaml.safe_dump(doc, allow_unicode=True), encoding="utf-8", errors="surrogatepass")
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    assert info.value.key == f"scenario.{key}" and "\n" not in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize("text", ["vessel:\x00 {}", "a: b\x07", "\ufffe: 1"])
+def test_yaml_text_with_characters_yaml_refuses_is_one_line(text):
+    """A damaged bag's run-file text with a NUL made ``ship-gnc report`` end in a yaml
+    ReaderError traceback (the reader refuses it as the loader is made, before the parse)."""
+    from ship_gnc_common.safe_yaml import load_yaml_text
+
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_yaml_text(text, "bag: vessel/v.yaml")

@@ -82,6 +82,18 @@ class Scenario:
     berth_side: str | None = None  # port | starboard | either; None: the heading as given
 
 
+def _check_path_text(text: str, source: str, key: str) -> None:
+    """A file name the system can take: no NUL byte and no lone surrogate (either raised from
+    pathlib, a ValueError or UnicodeEncodeError traceback, before this check)."""
+    if "\x00" in text:
+        raise ConfigError(source, key, "a file name cannot hold a NUL character")
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ConfigError(source, key, f"{text.encode('utf-8', 'backslashreplace').decode()!r} is not a file name "
+                                       "(a lone surrogate: not valid UTF-8)") from None
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Load, check every key, load the map; errors name the file and key."""
     path = Path(path)
@@ -90,6 +102,8 @@ def load_scenario(path: str | Path) -> Scenario:
     if not isinstance(doc, dict) or set(doc) != {"scenario"} or not isinstance(doc["scenario"], dict):
         raise ConfigError(source, "", "expected one top-level mapping 'scenario'")
     body = validate(ScenarioFile, doc, source).scenario
+    for key, text in (("scenario.map", body.map), ("scenario.vessel", body.vessel)):
+        _check_path_text(text, source, key)
     map_path = (path.parent / body.map).resolve()
     if not map_path.is_file():
         raise ConfigError(source, "scenario.map", f"map file {map_path} does not exist (paths are relative to "
