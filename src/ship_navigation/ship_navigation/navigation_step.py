@@ -18,18 +18,32 @@ augmented state and returns it with the odometry estimate.  Rules owned here:
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ship_gnc_common.nav_state import NavState
+from ship_gnc_common.param_specs import UNIT_CEILINGS
 from ship_gnc_common.stamps import StampCheck, all_finite, finite_diagnostics
 from ship_navigation.estimator import ShipEkf
 from ship_navigation.settings import NavigationSettings
 from ship_navigation.state_generator import StateGenerator, reference_in_vessel_frame
 
 PENDING_LIMIT = 64  # steps kept while waiting for their other messages (memory bound)
+# what a measurement or reference of a ship can be, per value (the parameters' physical
+# ceilings, param_specs.UNIT_CEILINGS): positions within the map's coordinate limit, speeds
+# 50 m/s, yaw rate 90 deg/s; headings any finite angle (wrapped).  A pose of 1e12 m or a surge
+# of -1e300 m/s was accepted and integrated: the EKF overflowed and every later step was
+# non-finite, so navigation fell silent for the rest of the run
+_M, _MPS, _RATE = UNIT_CEILINGS["m"], UNIT_CEILINGS["m/s"], math.radians(UNIT_CEILINGS["deg/s"])
+PHYSICAL_BOUNDS = {"pose": (_M, _M, math.inf), "reference": (_M, _M, math.inf), "twist": (_MPS, _MPS, _RATE)}
+
+
+def _within(values: np.ndarray, bounds: tuple[float, float, float]) -> bool:
+    v = np.asarray(values, dtype=float)
+    return v.shape == (3,) and all(abs(float(x)) <= b for x, b in zip(v, bounds))
 
 
 @dataclass(frozen=True, slots=True)
@@ -126,6 +140,8 @@ class NavigationBlock:
             reason = "wrong_frame"
         if reason is None and what == "thrust" and self.thrust_bound is not None and self._beyond_bound(m.values):
             reason = "out_of_range"
+        if reason is None and what in PHYSICAL_BOUNDS and not _within(m.values, PHYSICAL_BOUNDS[what]):
+            reason = "out_of_range"  # finite but not a ship's: a 1e12 m pose made the EKF overflow for good
         if reason is None:
             return True
         self.rejected[f"{what}_{reason}"] += 1

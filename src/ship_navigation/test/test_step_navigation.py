@@ -93,12 +93,13 @@ def test_incomplete_steps_are_bounded_in_memory():
     assert block.waiting_steps == PENDING_LIMIT
 
 
-def test_a_huge_state_is_guarded_not_published():
+def test_a_huge_state_is_refused_at_the_input_not_published():
+    """A finite pose of 1.7e308 m overflowed inside (the output guard caught it); it is now
+    refused as no ship's position before it is integrated."""
     block = block_with()
     feed(block, 0, eta=(0.0, 0.0, 0.0))
-    with np.errstate(over="ignore"):  # the overflow is the point: finite in, infinite inside
-        outs = feed(block, 10 * S, eta=(1.7e308, 1.7e308, 0.3))
-    assert outs == [] and block.non_finite_outputs == 1
+    outs = feed(block, 10 * S, eta=(1.7e308, 1.7e308, 0.3))
+    assert outs == [] and block.rejected["pose_out_of_range"] == 1 and block.non_finite_outputs == 0
     assert all(math.isfinite(float(v)) for k, v in block.diagnostics().items() if k != "estimator")
 
 
@@ -114,3 +115,26 @@ def test_a_measured_thrust_past_what_the_thrusters_can_give_is_refused_and_the_n
     outs = feed(block, 0)  # the real thrust of the same step completes it
     assert len(outs) == 1 and np.all(np.abs(outs[0].nav.state) < 1e7)
     assert len(feed(block, 10 * S, tau=(5.9e6, 0.0, 0.0))) == 1  # inside the margin: a measurement
+
+
+@pytest.mark.parametrize(("stream", "values"), [
+    ("pose", (10.0, 1e12, 0.3)), ("pose", (1e300, 20.0, 0.3)), ("twist", (-1e300, 0.0, 0.0)),
+    ("twist", (60.0, 0.0, 0.0)), ("twist", (1.0, 0.0, 10.0)), ("reference", (1e12, 20.0, 0.3)),
+])
+def test_a_finite_value_no_ship_can_have_is_refused_and_the_estimator_keeps_going(ferry, stream, values):
+    """Found by the seeded topic attacks (docs/safety.md): a pose of 1e12 m or a surge of
+    -1e300 m/s was accepted, the EKF overflowed, and every later step was non-finite (the
+    node silent for the rest of the run).  Now refused and counted; the next steps come."""
+    from ship_navigation.estimator import ShipEkf
+
+    params = node_defaults("navigation", CONFIG / "ship_gnc.yaml")
+    cfg = navigation_settings(params, "test")
+    block = NavigationBlock(cfg, ShipEkf(ferry, cfg.estimator), TOL)
+    assert feed(block, 0)
+    hostile = {"pose": ("on_pose", "map"), "twist": ("on_twist", "base_link"), "reference": ("on_reference", "map")}
+    method, frame = hostile[stream]
+    assert getattr(block, method)(StampedInput(10 * S, frame, np.array(values)), 10 * S) is None
+    assert block.rejected[f"{stream}_out_of_range"] == 1
+    outs = [o for k in range(1, 6) for o in feed(block, k * 10 * S)]
+    assert len(outs) == 5 and block.non_finite_outputs == 0
+    assert all(np.isfinite(o.eta).all() and np.isfinite(o.nu).all() for o in outs)
