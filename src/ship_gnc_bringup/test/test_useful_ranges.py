@@ -82,3 +82,16 @@ def test_every_bound_itself_is_accepted(tmp_path):
         guidance={"docked.position_m": 14.0, "docked.heading_deg": 8.9, "docked.speed_mps": 0.5,
                   "speed.cruise_mps": 0.01, "diagnostics_period_s": 0.01}))
     assert params.mpc["daqp.iter_limit"] == 3 * n and params.mission.settings.docking.position_m == 14.0
+
+
+def test_a_short_control_step_keeps_the_default_ages(tmp_path):
+    """The age bound is the larger of ten control steps and 100 s: at Ts = 1 s the defaults
+    (30 s) stand, 101 s does not."""
+    from ship_gnc_run.stack import check_run_inputs
+
+    short = {"plant": {"step_period_s": 1.0, "integration_dt_s": 0.1}, "mpc": {"sample_time_s": 1.0}}
+    check_run_inputs(scenario_file(tmp_path, **short))
+    with pytest.raises(ConfigError) as info:
+        check_run_inputs(scenario_file(tmp_path, plant=short["plant"], mpc={"sample_time_s": 1.0,
+                                                                            "state_max_age_s": 101.0}))
+    assert info.value.key == "mpc.state_max_age_s", str(info.value)

@@ -198,13 +198,14 @@ def check_step_periods(params: StackParameters) -> None:
             raise ConfigError(params.mission.scenario.source, f"{section}.stamp_future_tolerance_s",
                               f"{tolerance_s:g} s is less than the plant's step_period_s {plant_s:g} s: the "
                               f"node's /clock may trail a measurement by one step, so real inputs would be refused")
+    age_limit_s = max(MAX_AGE_STEPS * plant_s, MAX_AGE_S)
     for section, key in AGE_KEYS:
         age_s = float(getattr(params, section)[key])
-        if age_s > MAX_AGE_STEPS * plant_s:
+        if age_s > age_limit_s:
             raise ConfigError(params.mission.scenario.source, f"{section}.{key}",
-                              f"{age_s:g} s is more than {MAX_AGE_STEPS} control steps ({MAX_AGE_STEPS * plant_s:g} s "
-                              f"at step_period_s {plant_s:g} s): an input that old describes another place, and "
-                              f"a timeout that long keeps a lost command")
+                              f"{age_s:g} s is more than {age_limit_s:g} s (the larger of {MAX_AGE_STEPS} control "
+                              f"steps at step_period_s {plant_s:g} s and {MAX_AGE_S:g} s): an input that old "
+                              f"describes another place, and a timeout that long keeps a lost command")
     for section, key in (("plant", "integration_dt_s"), ("navigation", "estimator.integration_dt_s")):
         dt_s = float(getattr(params, section)[key])
         if plant_s / dt_s > MAX_SUBSTEPS:
@@ -217,6 +218,7 @@ def check_step_periods(params: StackParameters) -> None:
 # 11 days switch off the stale and future-stamp checks).  Ten steps is 100 s at the thesis's
 # Ts = 10 s, 250 m sailed at 2.5 m/s; the defaults are one to three steps
 MAX_AGE_STEPS = 10
+MAX_AGE_S = 100.0  # and never less than this (a short Ts keeps the defaults: 30 s at Ts = 1 s)
 AGE_KEYS = (("guidance", "stamp_future_tolerance_s"), ("navigation", "stamp_future_tolerance_s"),
             ("mpc", "stamp_future_tolerance_s"), ("mpc", "state_max_age_s"), ("mpc", "constraints.corridor_max_age_s"),
             ("plant", "command_timeout_s"), ("plant", "command_max_age_s"))
