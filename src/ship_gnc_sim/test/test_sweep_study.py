@@ -142,8 +142,10 @@ def test_an_unknown_scenario_is_refused(tmp_path):
 
 
 @settings(max_examples=60, deadline=None)
-@given(start=st.floats(-50.0, 50.0), span=st.floats(0.0, 100.0), step=st.floats(0.01, 30.0))
+@given(start=st.floats(-50.0, 50.0), span=st.floats(0.0, 100.0), step=st.floats(0.011, 30.0))
 def test_a_range_includes_its_ends_and_steps_evenly(start, span, step):
+    # steps from 0.011: at most 100 / 0.011 + 1 = 9092 values, inside the range's limit of 10,000
+    # (sweep_study.MAX_RANGE_VALUES: a finer step is refused at the check, one line naming it)
     values = RangeSpec(start=start, stop=start + span, step=step).values()
     assert values[0] == start
     assert values[-1] <= start + span + 1e-6

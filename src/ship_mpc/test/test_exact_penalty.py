@@ -64,7 +64,12 @@ def test_an_iteration_limit_stop_is_its_own_cause_never_an_infeasible_one(ferry)
     """A DAQP stop at its iteration limit says nothing about feasibility: the step reports it
     as such (not as infeasible: the block counts the two apart, mpc_step.py), and a soft
     re-solve that stops there too still leaves the cause on the step it falls back on."""
-    limited = controller_settings(ferry, prediction="parallel", reference_mode="setpoint", **{"daqp.iter_limit": 1})
+    import dataclasses
+
+    # the check refuses iter_limit below 3 N (settings.py): the stop is forced here past it, as a
+    # hard instance could still reach any limit
+    valid = controller_settings(ferry, prediction="parallel", reference_mode="setpoint")
+    limited = dataclasses.replace(valid, solver_settings={**valid.solver_settings, "daqp.iter_limit": 1.0})
     mpc = MpcController(ferry, limited)
     gen = StateGenerator()
     state = gen.update(0, np.zeros(3), np.array([2.0, 0.0, 0.0]), np.zeros(3))
