@@ -79,7 +79,7 @@ study: $(STAMP)
 # run once); TEST_WORKERS=0 runs them in this process
 TEST_WORKERS ?= auto
 test: setup $(VENV)/.dev-installed
-	$(VENV)/bin/pytest -q -n $(TEST_WORKERS) --dist loadfile
+	$(VENV)/bin/pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25
 
 # the same without the tests marked `graph` (node processes, ship-gnc commands, DDS)
 test-pure: setup $(VENV)/.dev-installed
