@@ -124,6 +124,7 @@ class GuidanceBlock:
         self._path_of_step: tuple | None = None  # what the last step's reference path is computed from
         self._path: np.ndarray | None = None  # that path, once computed
         self._turn_leg: int | None = None  # the leg at whose end the ship has begun a turn in place
+        self._start_turn: bool | None = None  # turning in place onto the first leg (None: no pose yet)
 
     # --- inputs -------------------------------------------------------------------------
     def step_pose(self, pose: PoseInput, now_ns: int | None) -> ReferenceOutput | None:
@@ -170,8 +171,14 @@ class GuidanceBlock:
         # (the reference waits for the ship: a current setting it back does not restart the turn)
         if self._turn_leg != self.switcher.active:
             self._turn_leg = self.switcher.active if self.trajectory.at_turn(along, self.switcher.active) else None
+        # a ship that starts headed far off its first leg turns onto it in place first, as the route
+        # check sweeps it (the hull rotated about the start), until less than one step's turn is left
+        if self._start_turn is None:
+            self._start_turn = self.switcher.active == 0 and self.trajectory.needs_start_turn(yaw, 0)
+        elif self._start_turn and (self.switcher.active != 0 or self.trajectory.start_turn_done(yaw, 0)):
+            self._start_turn = False
         self._path_of_step = (aborted, along, self.switcher.active, self._speed_mps, yaw, eta_ref,
-                              self._turn_leg == self.switcher.active)
+                              self._turn_leg == self.switcher.active, surge, self._start_turn)
         self._path: np.ndarray | None = None
         out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched, speed_limit_mps=speed_limit,
                               path_step_ns=self._path_step_ns)
@@ -186,11 +193,12 @@ class GuidanceBlock:
         ``t_k + j step_s`` (the stand-off point held after an abort); None before any step.
         Output guard: a path that is not finite becomes the step's set-point held (counted)."""
         if self._path is None and self._path_of_step is not None:
-            aborted, along, active, speed_mps, yaw, eta_ref, turn_begun = self._path_of_step
+            aborted, along, active, speed_mps, yaw, eta_ref, turn_begun, cap, start_turn = self._path_of_step
             if aborted is not None:
                 path = np.tile(frames.pose_enu_to_ned(*aborted.stand_off), (self.trajectory.steps + 1, 1))
-            else:
-                path = frames.poses_enu_to_ned(self.trajectory.poses(along, active, speed_mps, yaw, turn_begun))
+            else:  # never faster along the route than the step's speed limit, which the MPC's rows hold
+                path = frames.poses_enu_to_ned(self.trajectory.poses(along, active, speed_mps, yaw, turn_begun, cap,
+                                                                     bool(start_turn)))
             if not all_finite(path):  # output guard: the set-point held instead
                 self.non_finite_outputs += 1
                 path = np.tile(eta_ref, (self.trajectory.steps + 1, 1))

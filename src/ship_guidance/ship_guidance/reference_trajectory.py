@@ -83,17 +83,32 @@ class ReferenceTrajectory:
         self._turn_rate = math.radians(settings.turn_rate_degps)
 
     def distances(self, s0_m: float, speed0_mps: float, leg: int = 0, yaw_now: float | None = None,
-                  turn_begun: bool = False) -> np.ndarray:
+                  turn_begun: bool = False, speed_cap_mps: float = math.inf, start_turn: bool = False) -> np.ndarray:
         """Distances along the route (steps + 1,) at ``t_k + j step_s``, from ``s0_m`` at ``speed0_mps``."""
-        return self._timeline(s0_m, speed0_mps, leg, yaw_now, turn_begun)[0]
+        return self._timeline(s0_m, speed0_mps, leg, yaw_now, turn_begun, speed_cap_mps, start_turn)[0]
+
+    def needs_start_turn(self, yaw_now: float, leg: int) -> bool:
+        """Whether a ship heading ``yaw_now`` is further off leg ``leg``'s heading than a turn in
+        place's threshold (``turn_in_place_deg``): it turns in place onto the leg before it sails."""
+        first = min(max(int(leg), 0), len(self._yaw) - 1)
+        return abs(math.remainder(self._yaw[first] - float(yaw_now), 2 * math.pi)) > math.radians(
+            self.settings.turn_in_place_deg)
+
+    def start_turn_done(self, yaw_now: float, leg: int) -> bool:
+        """Whether a start turn onto leg ``leg`` has left less than one step's turn (``turn_rate_degps``
+        x ``step_s``): the rest is turned while sailing off at ``acceleration_mps2``."""
+        first = min(max(int(leg), 0), len(self._yaw) - 1)
+        return abs(math.remainder(self._yaw[first] - float(yaw_now), 2 * math.pi)) <= \
+            self._turn_rate * self.settings.step_s
 
     def at_turn(self, s0_m: float, leg: int) -> bool:
         """Whether ``s0_m`` on leg ``leg`` is at a turn in place at that leg's end (it begins there)."""
         first = min(max(int(leg), 0), len(self._yaw) - 1)
         return any(i == first and sc - float(s0_m) <= 1e-6 for i, sc, _ in self._turns)
 
-    def _timeline(self, s0_m: float, speed0_mps: float, leg: int,
-                  yaw_now: float | None, turn_begun: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    def _timeline(self, s0_m: float, speed0_mps: float, leg: int, yaw_now: float | None,
+                  turn_begun: bool = False, speed_cap_mps: float = math.inf,
+                  start_turn: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """(distances (steps + 1,), headings during turns in place or None) at ``t_k + j step_s``.
 
         The speed along the route is ``v(s) = min(schedule(s), sqrt(v_start^2 + 2 a (s - s_start)),
@@ -103,7 +118,18 @@ class ReferenceTrajectory:
         ``s0`` (where ``v`` may start at zero), midpoint speeds per interval, each turn in
         place adding ``|d yaw| / turn_rate`` at its waypoint.  ``turn_begun``: the turn at the
         end of ``leg`` has begun (:meth:`at_turn` was true on this leg): the ship is turning
-        there wherever its projection is now, the waypoint held."""
+        there wherever its projection is now, the waypoint held.  ``speed_cap_mps``: the speed
+        along the route never above this over the whole horizon - the step's published limit
+        (``guidance/speed_limit``), which the MPC's speed rows hold over its whole horizon: a
+        reference faster than those rows sails ahead of a ship they hold back, and the MPC then
+        bought speed by yawing (both |surge| and |sway| at the limit make the diagonal 1.4x
+        faster: 17 degrees of heading swing and the hull 30 m outside the checked water, 40 m
+        before an alongside berth's pre-berth point, bench/flown_vs_checked.py).  ``start_turn``:
+        the ship turns in place onto the active leg from ``yaw_now`` at its projection first (a
+        start heading far off the first leg, :meth:`needs_start_turn`), as the route check sweeps
+        it (the hull rotated about the start); before, the reference set off along the leg with
+        its heading stepped, and the ship turned 134 degrees while drifting 22 m off the start,
+        the hull 21 m outside the checked water (an alongside case)."""
         st, sch = self.settings, self.schedule
         s0 = min(max(float(s0_m), 0.0), sch.total_m)
         v0 = max(float(speed0_mps), 0.0)
@@ -113,11 +139,21 @@ class ReferenceTrajectory:
         horizon = self.steps * st.step_s
         reach = min(sch.total_m - s0, max(self._top_mps, v0) * horizon)
         t_grid = st.step_s * np.arange(self.steps + 1)
-        turns = [(i, sc, d) for i, sc, d in self._turns if i >= first and sc >= s0 - 1e-6]
+        # (leg ending there, distance, heading from, heading to) of each turn in place ahead
+        turns = [(i, sc, self._yaw[i], self._yaw[i] + d) for i, sc, d in self._turns if i >= first and sc >= s0 - 1e-6]
         at_turn = bool(turns) and turns[0][0] == first and turns[0][1] - s0 <= 1e-6  # turning now
+        if at_turn and yaw_now is not None:  # already turning: on from the ship's heading
+            i, sc, y_from, y_to = turns[0]
+            dyaw = y_to - y_from
+            done = math.remainder(float(yaw_now) - y_from, 2 * math.pi)
+            turns[0] = (i, sc, y_from + (min(max(done / dyaw, 0.0), 1.0) * dyaw if dyaw != 0.0 else 0.0), y_to)
+        elif start_turn and yaw_now is not None:  # the ship turns onto its leg where it is, the shorter way
+            y_to = self._yaw[first]
+            turns.insert(0, (first - 1, s0, y_to - math.remainder(y_to - float(yaw_now), 2 * math.pi), y_to))
+            at_turn = True
         if reach <= 1e-9 and not at_turn:
             return np.full(self.steps + 1, s0), None
-        ahead = [sc for _, sc, _ in turns if s0 - 1e-6 <= sc <= s0 + reach]
+        ahead = [t[1] for t in turns if s0 - 1e-6 <= t[1] <= s0 + reach]
         # the grid dense on both sides of each turn too, where the speed starts from or ends at rest
         near = [sc + side * TURN_GRID_M * self._unit for sc in ahead for side in (-1.0, 1.0)]
         s = np.concatenate([s0 + reach * self._unit, ahead, *near])
@@ -125,7 +161,8 @@ class ReferenceTrajectory:
         mid = 0.5 * (s[:-1] + s[1:])
         i = np.clip(np.searchsorted(self._grid, mid, side="right"), 1, len(self._grid) - 1)
         sched = np.minimum(sch.limit[i - 1], sch.limit[i])  # limit_at's value, for every midpoint
-        stops = np.array([sc for _, sc, _ in turns], dtype=float)
+        sched = np.minimum(sched, max(float(speed_cap_mps), 0.0))  # never faster than the rows allow
+        stops = np.array([t[1] for t in turns], dtype=float)
         start = np.full(len(mid), s0)
         v_start = np.full(len(mid), 0.0 if at_turn else v0)
         cap = np.full(len(mid), np.inf)
@@ -146,7 +183,7 @@ class ReferenceTrajectory:
         nodes_t, nodes_s, nodes_yaw = [0.0], [s0], [None]
         shift = 0.0
         k = 1
-        for idx, sc, dyaw in turns:
+        for _, sc, y_from, y_to in turns:
             if sc > s[-1] + 1e-9:
                 break
             while k < len(s) and s[k] < sc - 1e-9:
@@ -155,10 +192,6 @@ class ReferenceTrajectory:
                 nodes_yaw.append(None)
                 k += 1
             t_c = (t[k] if k < len(s) else t[-1]) + shift if sc > s0 + 1e-9 else 0.0
-            y_from, y_to = self._yaw[idx], self._yaw[idx] + dyaw
-            if at_turn and idx == first and yaw_now is not None:  # already turning: on from the ship's heading
-                done = math.remainder(float(yaw_now) - y_from, 2 * math.pi)
-                y_from += min(max(done / dyaw, 0.0), 1.0) * dyaw if dyaw != 0.0 else 0.0
             dwell = abs(y_to - y_from) / self._turn_rate
             nodes_t += [t_c, t_c + dwell]
             nodes_s += [sc, sc]
@@ -184,12 +217,13 @@ class ReferenceTrajectory:
         return dist, yaw
 
     def poses(self, s0_m: float, leg: int, speed0_mps: float, yaw_now: float | None = None,
-              turn_begun: bool = False) -> np.ndarray:
+              turn_begun: bool = False, speed_cap_mps: float = math.inf, start_turn: bool = False) -> np.ndarray:
         """(steps + 1, 3) ``[x, y, yaw]`` (ENU) at ``t_k + j step_s``; ``leg`` the active leg
         (its waypoint index): the headings of the legs already left are never used again;
         ``yaw_now`` the ship's heading (a turn in place under way goes on from it);
-        ``turn_begun``: the turn in place at the leg's end has begun (see :meth:`_timeline`)."""
-        s, turning = self._timeline(s0_m, speed0_mps, leg, yaw_now, turn_begun)
+        ``turn_begun``: the turn in place at the leg's end has begun; ``speed_cap_mps``: the step's
+        speed limit along the route; ``start_turn``: turn onto the leg first (all: see :meth:`_timeline`)."""
+        s, turning = self._timeline(s0_m, speed0_mps, leg, yaw_now, turn_begun, speed_cap_mps, start_turn)
         xy = self.schedule.position(s)
         total = self.schedule.total_m
         yaw = np.empty(len(s))

@@ -116,3 +116,70 @@ def test_guidance_keeps_a_begun_turn_until_the_leg_is_left():
         assert math.hypot(e - wp.x_m, n - wp.y_m) < 1e-6  # the waypoint held
         _, _, first_yaw = frames.pose_ned_to_enu(path[0])
         assert abs(math.remainder(first_yaw - yaw, 2 * math.pi)) < 1e-6  # on from the ship's heading
+
+
+def test_the_poses_never_outrun_the_speed_cap():
+    """The step's published limit (the MPC's speed rows hold it over the whole horizon) caps
+    the speed along the route: a reference faster than the rows sails away from a ship they
+    hold back, and the MPC then yawed to use both |surge| and |sway| at the limit."""
+    traj = trajectory(step_s=10.0, horizon_s=600.0)
+    free = np.diff(traj.distances(100.0, 2.0)) / 10.0
+    assert free.max() > 1.0  # without a cap the schedule's cruise speed
+    for cap in (0.1, 0.5, 1.3):
+        s = traj.distances(100.0, 2.0, speed_cap_mps=cap)
+        assert np.all(np.diff(s) / 10.0 <= cap + 1e-9), cap
+        assert s[-1] > s[0]  # still under way
+    held = traj.distances(100.0, 0.0, speed_cap_mps=0.0)
+    assert np.all(held - 100.0 < 1e-3)  # a zero limit holds the ship's projection
+
+
+def test_a_ship_starting_far_off_its_first_leg_turns_onto_it_in_place():
+    """A start heading 135 degrees off the first leg (more than turn_in_place_deg): the ship's
+    projection is held while the heading turns at turn_rate_degps the shorter way, then the leg
+    is sailed from rest; a start within the threshold sets off along the leg at once."""
+    traj = trajectory(step_s=10.0, horizon_s=600.0, acceleration_mps2=0.01, turn_rate_degps=0.75)
+    start_yaw = math.radians(135.0)
+    assert traj.needs_start_turn(start_yaw, 0) and not traj.needs_start_turn(math.radians(30.0), 0)
+    poses = traj.poses(0.0, 0, 0.0, start_yaw, start_turn=True)
+    assert abs(poses[0, 2] - start_yaw) < 1e-9  # from the ship's heading
+    still = np.flatnonzero(np.hypot(poses[:, 0], poses[:, 1]) < 1e-6)
+    assert still[0] == 0 and 17 <= len(still) <= 19  # 135 deg at 0.75 deg/s: 180 s in place
+    turn = np.diff(poses[still[0]:still[-1] + 1, 2])
+    assert np.all(turn < 0.0) and np.all(np.abs(turn) / 10.0 <= math.radians(0.75) + 1e-9)  # the shorter way
+    assert np.allclose(poses[still[-1] + 1:, 2] % (2 * math.pi), 0.0, atol=1e-9)  # then on the leg's heading
+    assert np.all(np.abs(np.diff(np.hypot(*np.diff(poses[:, :2], axis=0).T))) <= 0.01 * 10.0 * 10.0 * 1.05)
+    assert traj.start_turn_done(math.radians(7.0), 0) and not traj.start_turn_done(math.radians(9.0), 0)
+
+
+def test_guidance_turns_a_ship_in_place_at_the_start_and_caps_its_path_at_the_speed_limit():
+    """The guidance block: a ship starting headed away from its first leg gets a path that
+    holds its position while it turns, until less than one step's turn is left; and no step
+    of any reference path is faster than the speed limit published with it."""
+    from gnc_testkit import CONFIG
+    from ship_gnc_common import frames
+    from ship_gnc_common.stack_config import node_defaults
+    from ship_guidance.guidance_step import GuidanceBlock, PoseInput
+    from ship_guidance.mission import build_mission
+
+    mission = build_mission({**node_defaults("guidance", CONFIG / "ship_gnc.yaml"), "scenario": "south_harbour"},
+                            "test")
+    block = GuidanceBlock(mission, 30 * 10**9)
+    x0, y0 = mission.route.points[0]
+    leg_yaw = block.trajectory._yaw[0]
+    away = leg_yaw + math.radians(150.0)
+    out = block.step_pose(PoseInput(0, "map", frames.pose_enu_to_ned(x0, y0, away)), 0)
+    path = np.array([frames.pose_ned_to_enu(p) for p in block.reference_path()])
+    assert np.allclose(path[:5, :2], [x0, y0], atol=1e-6)  # held where it is while it turns
+    assert abs(math.remainder(path[0, 2] - away, 2 * math.pi)) < 1e-9
+    # turned to within one step's turn of the leg: it sails off along the leg
+    block.step_pose(PoseInput(10**10, "map", frames.pose_enu_to_ned(x0, y0, leg_yaw + math.radians(5.0))), 10**10)
+    path = np.array([frames.pose_ned_to_enu(p) for p in block.reference_path()])
+    assert np.hypot(*(path[-1, :2] - [x0, y0])) > 10.0
+    assert abs(math.remainder(path[1, 2] - leg_yaw, 2 * math.pi)) < 1e-9
+    # along the whole route: every path's step speed within the limit published with it
+    pts = mission.speed_schedule.position(np.linspace(0.0, mission.speed_schedule.total_m, 120))
+    for k, (x, y) in enumerate(pts, start=2):
+        stamp = k * 10**10
+        out = block.step_pose(PoseInput(stamp, "map", frames.pose_enu_to_ned(x, y, leg_yaw)), stamp)
+        steps = np.hypot(*np.diff(block.reference_path()[:, :2], axis=0).T) / 10.0
+        assert steps.max() <= max(out.speed_limit_mps) + 1e-9, (k, steps.max(), out.speed_limit_mps)
