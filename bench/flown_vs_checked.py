@@ -35,7 +35,7 @@ from ship_gnc_model.hull import hull_at  # noqa: E402
 from ship_gnc_sim.direct import run_direct  # noqa: E402
 from ship_guidance.harbour_generator import HullSpec, generate  # noqa: E402
 from ship_guidance.harbour_map import map_from_geojson  # noqa: E402
-from ship_guidance.hull_sweep import ObstacleIndex  # noqa: E402
+from ship_guidance.hull_sweep import ObstacleIndex, excess_outside  # noqa: E402
 from ship_guidance.mission import build_mission  # noqa: E402
 from ship_guidance.quay_generator import generate_alongside  # noqa: E402
 from ship_guidance.settings import planner_settings  # noqa: E402
@@ -43,15 +43,6 @@ from ship_guidance.voronoi_planner import route_sweep_areas  # noqa: E402
 
 HULL = HullSpec()
 GUIDANCE = node_defaults("guidance", Path(__file__).resolve().parent.parent / "config" / "ship_gnc.yaml")
-
-
-def excess(checked: shapely.Geometry, hulls: np.ndarray) -> np.ndarray:
-    """The farthest vertex of each hull outside ``checked`` (m; 0 when inside)."""
-    coords, owner = shapely.get_coordinates(hulls, return_index=True)
-    d = shapely.distance(checked, shapely.points(coords))
-    out = np.zeros(len(hulls))
-    np.maximum.at(out, owner, d)
-    return out
 
 
 def run_case(label: str, seed: int, g, dist: dict, tmp: Path) -> dict:
@@ -75,7 +66,7 @@ def run_case(label: str, seed: int, g, dist: dict, tmp: Path) -> dict:
     truth = np.array(result.trace.truth)
     hull = settings.hull
     hulls = np.array([hull_at(hull, *p) for p in truth], dtype=object)
-    out = excess(checked, hulls)
+    out = excess_outside(checked, hulls)
     k = int(np.argmax(out))
     wps = np.array([(w.x_m, w.y_m) for w in mission.route.waypoints])
     near = int(np.argmin(np.hypot(*(wps - truth[k, :2]).T)))

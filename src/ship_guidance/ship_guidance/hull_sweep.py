@@ -101,3 +101,14 @@ def describe(point_xy: tuple[float, float] | np.ndarray) -> str:
     """'(x, y)' rounded to metres, for messages."""
     p = Point(float(point_xy[0]), float(point_xy[1]))
     return f"({p.x:.0f}, {p.y:.0f})"
+
+
+def excess_outside(area: shapely.Geometry, hulls: np.ndarray) -> np.ndarray:
+    """How far the farthest vertex of each hull (an object array of polygons) lies outside
+    ``area`` (m; 0 inside): the flown hull against the water a route check swept
+    (``voronoi_planner.route_sweep_areas``), issue 21 item 2."""
+    coords, owner = shapely.get_coordinates(hulls, return_index=True)
+    d = shapely.distance(area, shapely.points(coords))
+    out = np.zeros(len(hulls))
+    np.maximum.at(out, owner, d)
+    return out

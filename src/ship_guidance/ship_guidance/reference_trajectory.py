@@ -4,9 +4,12 @@ The thesis hands the MPC one lookahead point per step, so every plan brakes to a
 point while the ship sails on.  Here guidance hands it the whole horizon instead
 (``guidance/reference_path``, docs/interfaces.md): from the ship's projection on the active
 leg, the route is sailed at the speed schedule (:mod:`ship_guidance.speed_schedule`, the same
-limit the ``guidance/speed_limit`` rows enforce), reached from the ship's present speed at no
+limit the ``guidance/speed_limit`` rows enforce, and never faster than the step's own limit,
+which those rows hold over the whole horizon), reached from the ship's present speed at no
 more than ``acceleration_mps2`` (a plan the ship can fly from where it is), through the
-approach and the final berthing phase; once at the berth the pose is held there.
+approach and the final berthing phase; once at the berth the pose is held there.  A ship
+starting far off its first leg turns onto it in place first (the route check rotates the hull
+about the start).
 
 Headings: on each leg the leg's held heading (the approach leg: the berth's, also stern
 first), else the leg's direction; at the berth the berth heading.  The speeds are implicit in

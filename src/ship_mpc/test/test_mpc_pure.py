@@ -130,8 +130,11 @@ def test_riccati_terminal_cost_is_stable_at_both_sample_times(ferry, ts):
 
 @pytest.mark.slow
 def test_without_terminal_cost_20_steps_of_1_s_do_not_settle(ferry):
-    """The failure the Riccati terminal cost fixes (20 s horizon, no terminal weight)."""
-    settings = controller_settings(ferry, sample_time_s=1.0, min_horizon_s=0.0, terminal_cost="weight")
+    """The failure the Riccati terminal cost fixes (20 s horizon, no terminal weight): a property
+    of the horizon's length, shown on the thesis's vessel-parallel prediction (the turning one
+    never settles either, at three QPs a step for 2000 steps: a minute of the suite)."""
+    settings = controller_settings(ferry, sample_time_s=1.0, min_horizon_s=0.0, terminal_cost="weight",
+                                   prediction="parallel")
     run = simulate(ferry, settings, STEP_REFERENCE, 2000.0)
     assert not converged(run, STEP_REFERENCE, 0.5, 0.5 * DEG)
 
