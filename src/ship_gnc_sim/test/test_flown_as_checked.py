@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import shapely
 import yaml
-from gnc_testkit import CONFIG
 
+from gnc_testkit import CONFIG
 from ship_gnc_common.stack_config import node_defaults
 from ship_gnc_model.hull import hull_at
 from ship_gnc_sim.direct import run_direct
