@@ -127,6 +127,11 @@ mpc:
     diagnostics_period_s: 1.0
     log_throttle_s: 5.0
     stamp_future_tolerance_s: 10.0   # an input stamped later than this past the node's clock is rejected (>= plant step_period_s)
+    guidance_discovery_wait_s: 10.0  # lockstep, trajectory: the first state waits up to this long (wall s) for
+                                     # guidance's reference path while DDS discovery finds guidance (0.1-2 s,
+                                     # more under load): answered without it, the first command was the
+                                     # set-point's and the graph's run was no longer the direct run's; a graph
+                                     # without guidance starts after this
     busy_poll_s: 0.0                 # after each command, poll for the next state this long instead
                                      # of sleeping (keeps the core awake: lower step time, one core busy;
                                      # pair it with executor_cpu_core, see README "Low latency")

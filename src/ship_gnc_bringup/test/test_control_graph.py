@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 
 import numpy as np
 import pytest
@@ -55,7 +56,9 @@ def run_graph(duration_s: float, plant: dict | None = None, navigation: dict | N
                              # the single-process twin (closed_loop.simulate) runs without the estimator unless
                              # given one: so does the graph (the stack's default is on since issue 17)
                              overrides={**REFERENCE, "estimator.enabled": False, **(navigation or {})}))
-        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS, overrides=mpc or {}))
+        # no guidance in this graph: the first state is not held for a reference path (the twin has none)
+        graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS,
+                             overrides={"guidance_discovery_wait_s": 0.0, **(mpc or {})}))
         commands = graph.probe.record("/ship/thrust_cmd", WrenchStamped)
         graph.wait_for_publishers("/ship/thrust_cmd", 1, 30.0)
         diags = graph.probe.record("/diagnostics", DiagnosticArray)
@@ -218,7 +221,7 @@ def test_mpc_keeps_answering_real_steps_after_a_future_stamped_state():
                              # three steps 10 s apart are sent at once against a wall clock: the
                              # tolerance must cover the last of them (20 s ahead), not 1000 s
                              overrides={"use_sim_time": False, "diagnostics_period_s": 0.2,
-                                        "stamp_future_tolerance_s": 30.0}))
+                                        "stamp_future_tolerance_s": 30.0, "guidance_discovery_wait_s": 0.0}))
         pub = graph.probe.node.create_publisher(Float64MultiArray, "/navigation/state", 10)
         cmds = graph.probe.record("/ship/thrust_cmd", WrenchStamped)
         diags = graph.probe.record("/diagnostics", DiagnosticArray)
@@ -243,6 +246,27 @@ def test_mpc_keeps_answering_real_steps_after_a_future_stamped_state():
             return conv.latest_status_values(diags.messages, "mpc")
         graph.wait_until(lambda: values().get("rejected_future") == "1" and values().get("steps") == "3",
                          10.0, "the future state counted and all three steps solved")
+
+
+def test_without_guidance_the_first_state_is_answered_after_the_discovery_wait():
+    """Lockstep, trajectory: the first state waits for guidance's reference path while discovery
+    may still be finding guidance (``guidance_discovery_wait_s``); with no guidance in the graph
+    it is answered after the wait, named in the log, and the next states are not held."""
+    with Graph() as graph:
+        mpc = graph.start(NodeSpec("ship_mpc", "mpc_node", name="mpc", params_files=PARAMS,
+                                   overrides={"use_sim_time": False, "guidance_discovery_wait_s": 1.0,
+                                              "stamp_future_tolerance_s": 30.0}))
+        pub = graph.probe.node.create_publisher(Float64MultiArray, "/navigation/state", 10)
+        cmds = graph.probe.record("/ship/thrust_cmd", WrenchStamped)
+        graph.wait_for_subscribers("/navigation/state", 1, 20.0)
+        graph.wait_for_publishers("/ship/thrust_cmd", 1, 20.0)
+        t0 = time.time_ns() // NS * NS
+        graph.publish_until(lambda: pub.publish(nav_msg(np.zeros(18), t0)),
+                            lambda: bool(cmds.messages), 30.0, "the command of the first state")
+        graph.publish_until(lambda: pub.publish(nav_msg(np.zeros(18), t0 + 10 * NS)),
+                            lambda: conv.stamp_to_ns(cmds.messages[-1].header.stamp) == t0 + 10 * NS, 30.0,
+                            "the command of the second state")
+        assert "no guidance/reference_path publisher after 1.0 s" in mpc.output()
 
 
 @pytest.mark.parametrize(("override", "needle"), [

@@ -307,6 +307,9 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "diagnostics_period_s": _f("s", _PERIOD, MIN_PERIOD_S),
         "log_throttle_s": _nonneg("s", _THROTTLE),
         "busy_poll_s": _nonneg("s", "after each command poll for the next state this long instead of sleeping", 10.0),
+        "guidance_discovery_wait_s": _nonneg("s", "lockstep, trajectory: the first state waits this long (wall) "
+                                                  "for guidance's reference path while discovery finds guidance",
+                                             120.0),
         "executor_cpu_core": _i("the core the control thread owns; -1: no pinning", -1, 4095),
         "stamp_future_tolerance_s": _pos("s", "an input stamped later than this past the node's clock is rejected"),
         "scaled.position_per_m": _nonneg("1/m^2", "weight of (position error / 1 m)^2", live=True),

@@ -120,9 +120,11 @@ class GuidanceNode(Node):
         self.mission_pub = self.create_publisher(DiagnosticArray, GUIDANCE_MISSION_STATE, latched)
         self.run_files_pub = self.create_publisher(String, GUIDANCE_RUN_FILES, latched)
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
+        # the thrust need first: where it and the next pose wait together, the executor takes the
+        # subscriptions in this order, and need k belongs before pose k + 1 (as in the direct run)
+        self.create_subscription(WrenchStamped, MPC_THRUST_NEED, self._on_thrust_need, qos)
         self.create_subscription(PoseStamped, SHIP_POSE, self._on_pose, qos)
         self.create_subscription(TwistStamped, SHIP_TWIST, self._on_twist, qos)
-        self.create_subscription(WrenchStamped, MPC_THRUST_NEED, self._on_thrust_need, qos)
         # no status before the clock runs (status_gate.py): none stamped 0 or before sim time
         self._status_gate = StatusGate(lambda: self.get_clock().now().nanoseconds > 0, hold_until_started=True)
         self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics, clock=wall_clock())

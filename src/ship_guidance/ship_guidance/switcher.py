@@ -9,6 +9,14 @@ guard against the thesis's warning (chapter 5): with a large tolerance the next 
 area can already contain the ship at the moment it switches, and without the guard it
 would be taken as reached at once and skipped.  At most one switch happens per update.
 
+**Or already on the next leg**: past waypoint ``i`` along the next leg, within ``tol1_i`` of
+that leg's line and within ``tol2_i`` of the heading (and nearer to ``i`` than to the
+previous one).  A ship that came to rest lined up on the next leg a little beyond the area
+was never switched: its projection on the active leg stays clamped at the leg's end, the
+reference path restarted from there at rest every step, and the ship sat 5.6 m past the
+entry point of a generated basin until the time limit (harbour seed 712; 3 of 40 basin-end
+cases, bench/generated_harbours.py --first 700).
+
 Docked (thesis 1.3): within ``position_m`` and ``heading_rad`` of the berth with speed
 below ``speed_mps`` for ``hold_s`` seconds.
 """
@@ -122,9 +130,24 @@ class WaypointSwitcher:
     def _reached(self, wp: Waypoint, x: float, y: float, yaw: float) -> bool:
         i = self.active
         distance = math.hypot(x - wp.x_m, y - wp.y_m)
-        inside = distance < self.position_tol[i] and abs(wrap_angle(yaw - wp.yaw_rad)) < self.yaw_tol[i]
-        nearer_than_previous = distance < math.hypot(x - self._previous_xy[0], y - self._previous_xy[1])
-        return inside and nearer_than_previous
+        if abs(wrap_angle(yaw - wp.yaw_rad)) >= self.yaw_tol[i]:
+            return False
+        if distance >= math.hypot(x - self._previous_xy[0], y - self._previous_xy[1]):
+            return False
+        return distance < self.position_tol[i] or self._on_next_leg(i, x, y)
+
+    def _on_next_leg(self, i: int, x: float, y: float) -> bool:
+        """Whether the ship is past waypoint ``i`` along the next leg and within ``tol1_i`` of its line."""
+        if i + 1 >= len(self.waypoints):
+            return False
+        a, b = self.waypoints[i], self.waypoints[i + 1]
+        dx, dy = b.x_m - a.x_m, b.y_m - a.y_m
+        length = math.hypot(dx, dy)
+        if length < 1e-9:
+            return False
+        along = ((x - a.x_m) * dx + (y - a.y_m) * dy) / length
+        across = abs((x - a.x_m) * dy - (y - a.y_m) * dx) / length
+        return 0.0 <= along <= length and across < self.position_tol[i]
 
     def distance_to_go(self, x: float, y: float) -> float:
         """Metres to the active waypoint and then along the remaining waypoints."""

@@ -375,6 +375,25 @@ def test_large_tolerance_does_not_take_the_next_waypoint_as_reached():
     assert sw.active == 2
 
 
+def test_a_ship_lined_up_on_the_next_leg_past_the_waypoint_has_reached_it():
+    """A corner (east, then north-east): a ship at rest 5.6 m past it on the next leg's line,
+    on that leg's heading, is outside the 5 m area but already on the next leg, and switches
+    (before, it sat there until the time limit: the reference restarted at the clamped leg
+    end every step).  Off the line, before the corner, or off the heading it does not."""
+    ne = math.radians(45.0)
+    wps = [Waypoint(100.0, 0.0, ne, "entry"), Waypoint(200.0, 100.0, ne, "approach"),
+           Waypoint(300.0, 200.0, ne, "berth")]
+    past = (100.0 + 5.6 * math.cos(ne), 5.6 * math.sin(ne))
+    side = (past[0] + 6.0 * math.cos(ne + math.pi / 2), past[1] + 6.0 * math.sin(ne + math.pi / 2))
+    before = (100.0 - 5.6 * math.cos(ne), -5.6 * math.sin(ne))  # on the next leg's line, short of the corner
+    for (x, y), yaw, switches in [(side, ne, False), (before, ne, False), (past, ne + math.radians(4.0), False),
+                                  (past, ne, True)]:
+        sw = switcher(wps, 5.0, yaw_tol=math.radians(3.0))
+        assert math.hypot(x - 100.0, y) > 5.0  # outside the area itself every time
+        assert sw.update(0.0, x, y, yaw, 0.0).switched is switches, ((x, y), yaw)
+    assert sw.active == 1
+
+
 def test_yaw_tolerance_is_part_of_the_convex_area():
     wps = [Waypoint(100.0, 0.0, 0.0, "voronoi"), Waypoint(300.0, 0.0, 0.0, "berth")]
     sw = switcher(wps, 10.0, yaw_tol=math.radians(10.0))

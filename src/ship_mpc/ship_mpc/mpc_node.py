@@ -81,6 +81,7 @@ class MpcNode(Node):
         self._berth_psi_ned: float | None = None  # from the last pose of guidance/route
         self._need_stamp = -1
         self._pending: tuple | None = None  # a state waiting for guidance's inputs of its step
+        self._discovery_timer = None  # the first state's bounded wait for guidance (guidance_discovery_wait_s)
         self.step_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
         self.solve_times_s: deque[float] = deque(maxlen=TIMING_WINDOW)
         self._rejected_logged = 0
@@ -150,10 +151,28 @@ class MpcNode(Node):
         if not self.block.guidance_expected and self.block.controller.settings.reference_mode == "trajectory":
             # guidance discovered: even the first state waits for its step's reference path
             self.block.guidance_expected = self.count_publishers(GUIDANCE_REFERENCE_PATH) > 0
+            if not self.block.guidance_expected and self.block.match_exact and self.block.last_stamp_ns is None \
+                    and self._discovery_timer is None and self.cfg.guidance_discovery_wait_s > 0.0:
+                # the first state, guidance not discovered yet (discovery runs per process): wait for
+                # its path, bounded, so that the first command is the direct run's
+                self.block.guidance_expected = True
+                self._discovery_timer = self.create_timer(self.cfg.guidance_discovery_wait_s,
+                                                          self._guidance_not_found, clock=wall_clock())
         if self.block.waiting(nav.stamp_ns):  # lockstep: guidance's inputs of this step first
             self._pending = (nav, start)
             return
         self._step(nav, start)
+
+    def _guidance_not_found(self) -> None:
+        """The first state's wait for guidance is over: without a path publisher it is answered
+        with what there is (the set-point), and later states no longer wait for a path."""
+        self._discovery_timer.cancel()
+        if self.count_publishers(GUIDANCE_REFERENCE_PATH) == 0 and not self.block.has_had("reference_path"):
+            self.block.guidance_expected = False
+            self.get_logger().warning(f"no guidance/reference_path publisher after "
+                                      f"{self.cfg.guidance_discovery_wait_s} s: the first state is answered "
+                                      "without a reference path")
+            self._release_pending()
 
     def _release_pending(self) -> None:
         if self._pending is not None and not self.block.waiting(self._pending[0].stamp_ns):
@@ -165,11 +184,15 @@ class MpcNode(Node):
                                  clock_reading(self._clock.now().nanoseconds))
         if answer is None:
             return self._log_rejections()
-        self._answer(answer, start)
+        # the step's thrust need leaves before its command: guidance gets it in one hop, the next
+        # pose only after the plant stepped on the command (two), so in lockstep guidance judges
+        # pose k + 1 with need k as the direct run does (before, the need often came after that
+        # pose and an abort took effect a step later than in the direct run: test_direct.py)
         need = self.block.last_need
         if need is not None and self.block.last_need_stamp_ns != self._need_stamp and np.all(np.isfinite(need.need)):
             self._need_stamp = self.block.last_need_stamp_ns  # contract 6: base_link at the berth heading
             self.need_pub.publish(conv.wrench_to_msg(need.need, self._need_stamp, self.cfg.base_frame))
+        self._answer(answer, start)
         if answer.rejected is not None:
             return self._log_rejections()
         step = answer.step

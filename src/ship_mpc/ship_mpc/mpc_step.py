@@ -330,6 +330,10 @@ class MpcBlock:
             expected.append("reference_path")  # guidance is there and sends one per step, after the reference
         return any(stamp_ns not in self._by_step[name] for name in expected)
 
+    def has_had(self, name: str) -> bool:
+        """Whether guidance's input ``name`` (corridor, speed_limit, reference_path) ever came."""
+        return self._latest[name] is not None
+
     def inputs(self, nav: NavState, berth_psi_ned: float | None) -> MpcInput:
         """The step's input for ``nav`` from what guidance offered: in lockstep the inputs
         stamped with the state's own step (None when that step's did not come), else the

@@ -31,6 +31,7 @@ class MpcNodeSettings:
     diagnostics_period_s: float
     log_throttle_s: float
     busy_poll_s: float  # poll window after each command (0: block as usual)
+    guidance_discovery_wait_s: float  # lockstep, trajectory: the first state waits this long for guidance's path
     executor_cpu_core: int  # core owned by the control thread (-1: none)
 
 
@@ -211,6 +212,8 @@ def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:
             raise ConfigError(source, name, "must be > 0")
     if not float(p["busy_poll_s"]) >= 0.0:
         raise ConfigError(source, "busy_poll_s", "must be >= 0 (0: no busy polling)")
+    if not 0.0 <= float(p["guidance_discovery_wait_s"]) <= 120.0:
+        raise ConfigError(source, "guidance_discovery_wait_s", "must be in [0, 120] s (0: no wait)")
     if str(p["solver"]) == "osqp" and bool(p["constraints.obstacle.enabled"]) \
             and str(p["formulation"]) == "integral_action":
         # the node gets a corridor every step: a solver that does not solve those rows is refused
@@ -224,4 +227,5 @@ def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:
                            map_frame=str(p["map_frame"]), base_frame=str(p["base_frame"]),
                            diagnostics_period_s=float(p["diagnostics_period_s"]),
                            log_throttle_s=float(p["log_throttle_s"]), busy_poll_s=float(p["busy_poll_s"]),
+                           guidance_discovery_wait_s=float(p["guidance_discovery_wait_s"]),
                            executor_cpu_core=int(p["executor_cpu_core"]))
