@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ship_guidance.reference_trajectory import ReferenceTrajectory, TrajectorySettings
 from ship_guidance.speed_schedule import SpeedSchedule, SpeedScheduleSettings
@@ -183,3 +185,52 @@ def test_guidance_turns_a_ship_in_place_at_the_start_and_caps_its_path_at_the_sp
         out = block.step_pose(PoseInput(stamp, "map", frames.pose_enu_to_ned(x, y, leg_yaw)), stamp)
         steps = np.hypot(*np.diff(block.reference_path()[:, :2], axis=0).T) / 10.0
         assert steps.max() <= max(out.speed_limit_mps) + 1e-9, (k, steps.max(), out.speed_limit_mps)
+
+
+@st.composite
+def routes(draw):
+    """A route built to be valid: the start, 1-3 turning waypoints, an approach point and the
+    berth, legs of 100-1500 m turning by up to 150 degrees; and a moment on it to plan from."""
+    n = draw(st.integers(1, 3)) + 2
+    heading = draw(st.floats(-math.pi, math.pi))
+    pts, wps = [np.zeros(2)], []
+    for i in range(n):
+        heading += math.radians(draw(st.floats(-150.0, 150.0))) if i else 0.0
+        length = draw(st.floats(100.0, 1500.0))
+        pts.append(pts[-1] + length * np.array([math.cos(heading), math.sin(heading)]))
+        kind = "berth" if i == n - 1 else ("approach" if i == n - 2 else "voronoi")
+        wps.append(Waypoint(float(pts[-1][0]), float(pts[-1][1]), heading, kind,
+                            leg_yaw_rad=heading if kind == "berth" else None))
+    schedule = SpeedSchedule(np.array(pts), SpeedScheduleSettings(), 180.0)
+    s0 = draw(st.floats(0.0, 1.0)) * schedule.total_m
+    leg = int(min(np.searchsorted(schedule.cumulative_m, s0, side="right") - 1, n - 1))
+    return schedule, wps, s0, leg
+
+
+@given(case=routes(), v0=st.floats(0.0, 3.0), cap=st.one_of(st.just(math.inf), st.floats(0.02, 3.0)),
+       yaw_now=st.floats(-math.pi, math.pi), start_turn=st.booleans())
+@settings(max_examples=150)
+def test_property_every_path_keeps_the_cap_the_acceleration_and_the_turn_rate(case, v0, cap, yaw_now, start_turn):
+    """On random routes, from anywhere on them: the speed along the route never exceeds the cap
+    (or the schedule), never rises faster than the acceleration limit allows from rest or the
+    ship's speed, the distances never go back, and a start turn holds the ship's projection
+    while its heading turns no faster than the turn rate, from the ship's heading."""
+    schedule, wps, s0, leg = case
+    step, rate, accel = 10.0, math.radians(0.75), 0.01
+    traj = ReferenceTrajectory(schedule, wps, TrajectorySettings(step_s=step, horizon_s=400.0,
+                                                                 acceleration_mps2=accel, turn_rate_degps=0.75))
+    start_turn = start_turn and leg == 0 and traj.needs_start_turn(yaw_now, 0)
+    s = traj.distances(s0, v0, leg, yaw_now, speed_cap_mps=cap, start_turn=start_turn)
+    speed = np.diff(s) / step
+    assert abs(s[0] - s0) < 1e-6 and np.all(speed >= -1e-9)
+    assert np.all(speed <= min(cap, float(np.max(schedule.limit))) * (1.0 + 1e-9) + 1e-9), (cap, speed.max())
+    top = max(v0, 0.0) + accel * step * np.arange(1, len(speed) + 1) * 1.05 + 1e-6  # never above v0 + a t
+    assert np.all(speed <= top)
+    poses = traj.poses(s0, leg, v0, yaw_now, speed_cap_mps=cap, start_turn=start_turn)
+    assert np.all(np.isfinite(poses)) and np.all(np.abs(np.diff(poses[:, 2])) <= math.pi)
+    if start_turn:
+        assert abs(math.remainder(poses[0, 2] - yaw_now, 2 * math.pi)) < 1e-9
+        held = np.flatnonzero(np.abs(s - s0) < 1e-9)
+        assert held[0] == 0 and len(held) >= 2  # more than 45 degrees to turn: more than one step in place
+        turn = np.abs(np.diff(poses[held[0]:held[-1] + 1, 2]))
+        assert np.all(turn <= rate * step * (1.0 + 1e-9))
