@@ -125,6 +125,7 @@ class GuidanceBlock:
         self._path: np.ndarray | None = None  # that path, once computed
         self._turn_leg: int | None = None  # the leg at whose end the ship has begun a turn in place
         self._start_turn: bool | None = None  # turning in place onto the first leg (None: no pose yet)
+        self._start_turn_m = 0.0  # where along the route that turn is held (the first pose's projection)
 
     # --- inputs -------------------------------------------------------------------------
     def step_pose(self, pose: PoseInput, now_ns: int | None) -> ReferenceOutput | None:
@@ -173,11 +174,14 @@ class GuidanceBlock:
             self._turn_leg = self.switcher.active if self.trajectory.at_turn(along, self.switcher.active) else None
         # a ship that starts headed far off its first leg turns onto it in place first, as the route
         # check sweeps it (the hull rotated about the start), until less than one step's turn is left
+        # (held where it began: a current that sets the turning ship along the leg is worked back)
         if self._start_turn is None:
             self._start_turn = self.switcher.active == 0 and self.trajectory.needs_start_turn(yaw, 0)
+            self._start_turn_m = along
         elif self._start_turn and (self.switcher.active != 0 or self.trajectory.start_turn_done(yaw, 0)):
             self._start_turn = False
-        self._path_of_step = (aborted, along, self.switcher.active, self._speed_mps, yaw, eta_ref,
+        path_from = self._start_turn_m if self._start_turn else along
+        self._path_of_step = (aborted, path_from, self.switcher.active, self._speed_mps, yaw, eta_ref,
                               self._turn_leg == self.switcher.active, surge, self._start_turn)
         self._path: np.ndarray | None = None
         out = ReferenceOutput(pose.stamp_ns, eta_ref, switched=switched, speed_limit_mps=speed_limit,
