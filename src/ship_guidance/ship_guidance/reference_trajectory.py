@@ -189,11 +189,11 @@ class ReferenceTrajectory:
         for _, sc, y_from, y_to in turns:
             if sc > s[-1] + 1e-9:
                 break
-            while k < len(s) and s[k] < sc - 1e-9:
-                nodes_t.append(t[k] + shift)
-                nodes_s.append(float(s[k]))
-                nodes_yaw.append(None)
-                k += 1
+            end = max(k, int(np.searchsorted(s, sc - 1e-9, side="left")))  # the grid points before the turn
+            nodes_t += (t[k:end] + shift).tolist()
+            nodes_s += s[k:end].tolist()
+            nodes_yaw += [None] * (end - k)
+            k = end
             t_c = (t[k] if k < len(s) else t[-1]) + shift if sc > s0 + 1e-9 else 0.0
             dwell = abs(y_to - y_from) / self._turn_rate
             nodes_t += [t_c, t_c + dwell]
@@ -204,16 +204,15 @@ class ReferenceTrajectory:
                 del nodes_t[1], nodes_s[1], nodes_yaw[1]
             shift += dwell
             k += 1 if k < len(s) and abs(s[k] - sc) <= 1e-9 else 0
-        for j in range(k, len(s)):
-            nodes_t.append(t[j] + shift)
-            nodes_s.append(float(s[j]))
-            nodes_yaw.append(None)
+        nodes_t += (t[k:] + shift).tolist()
+        nodes_s += s[k:].tolist()
+        nodes_yaw += [None] * (len(s) - k)
         nt = np.array(nodes_t)
         dist = np.interp(t_grid, nt, np.array(nodes_s))
         # headings inside a turn's window (its two nodes) interpolated in time; NaN elsewhere (the legs')
         yaw = np.full(len(t_grid), np.nan)
-        for a in range(len(nodes_yaw) - 1):
-            if nodes_yaw[a] is not None and nodes_yaw[a + 1] is not None and nodes_s[a] == nodes_s[a + 1]:
+        for a in [a for a, y in enumerate(nodes_yaw[:-1]) if y is not None]:  # the turns' nodes only
+            if nodes_yaw[a + 1] is not None and nodes_s[a] == nodes_s[a + 1]:
                 inside = (t_grid >= nt[a]) & (t_grid <= nt[a + 1])
                 span = max(nt[a + 1] - nt[a], 1e-9)
                 yaw[inside] = nodes_yaw[a] + (t_grid[inside] - nt[a]) / span * (nodes_yaw[a + 1] - nodes_yaw[a])
