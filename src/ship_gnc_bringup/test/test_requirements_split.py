@@ -67,3 +67,16 @@ def test_the_makefile_installs_each_level_only_for_its_targets():
     for target in ("demo", "setup", "$(STAMP)", "$(VENV)/.deps-installed"):
         assert ".dev-installed" not in rules[target] and ".bench-installed" not in rules[target], target
     assert ".dev-installed" in rules["test"] and ".bench-installed" in rules["bench"]
+
+
+def test_every_benchmark_has_its_sizes_in_make_bench():
+    """``make bench`` refuses to start when a benchmark in bench/ has no sizes (three added in
+    session 3 had none, so it ended at once with exit 2): each has a quick and a full plan."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("run_all", REPO / "bench" / "run_all.py")
+    run_all = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(run_all)
+    benches = {p.name for p in (REPO / "bench").glob("*.py")} - {"run_all.py"}
+    assert set(run_all.QUICK) == benches, sorted(benches ^ set(run_all.QUICK))
+    assert set(run_all.FULL) == benches
