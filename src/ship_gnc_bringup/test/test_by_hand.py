@@ -29,12 +29,16 @@ def test_nodes_started_by_hand_in_real_time_dock():
         graph.start(NodeSpec("ship_guidance", "guidance_node", name="guidance", params_files=PARAMS,
                              overrides={"scenario": "open_water_step"}))
         graph.wait_for_publishers("/guidance/route", 1, 30.0)
+        # the README's real-time factor (50x): its command_max_age_s of 5 sim s is 100 ms of wall
+        # time for the MPC's answer; at 100x (50 ms) a loaded machine (load 6-8 on the 2 cores)
+        # made the turning MPC late, the plant refused its commands as stale and the ship took
+        # 110-130 s of wall time to dock instead of 15 s
         graph.start(NodeSpec("ship_plant", "plant_node", name="plant", params_files=PARAMS,
-                             overrides={"real_time_factor": 100.0, **OPEN_WATER_START}))
+                             overrides=OPEN_WATER_START))
         graph.wait_for_publishers("/ship/pose", 1, 30.0)  # the ship already drifts in real time
         graph.start(NodeSpec("ship_navigation", "navigation_node", name="navigation", params_files=PARAMS))
         mission = graph.probe.record("/guidance/mission_state", DiagnosticArray, LATCHED)
         graph.wait_until(lambda: bool(mission.messages) and mission.messages[-1].status[0].message == "docked",
-                         120.0, "docked in real time")  # ~410 s sim at 100x
+                         120.0, "docked in real time")  # ~400 s sim at 50x: 8 s
         report = graph.stop()
     assert all(code == 0 for code, _ in report.values()), report
