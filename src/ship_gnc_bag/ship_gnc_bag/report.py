@@ -172,9 +172,7 @@ def build_report(bag: str | Path, run_info: dict | None = None,
             if marker.ns in ("land", "quay") and len(marker.points) >= 2:
                 boundaries.append(LineString([(p.x, p.y) for p in marker.points]))
     series["boundaries"] = boundaries
-    harbour = bag_scenario.harbour if bag_scenario is not None else None
-    if bag_scenario is None and refused is None:
-        harbour = _scenario_file_map(info)
+    harbour = _harbour(info, bag_scenario, refused)
     if refused is not None:  # the run's own map refused by the checked loader: no other land stands in for it
         print(f"report: {refused}; no hull clearance", file=sys.stderr)
         boundaries = []
@@ -355,9 +353,15 @@ def _run_map(info: dict, files: list) -> tuple[object | None, str | None]:
     information's scenario file; (None, why) when the bag's map is refused; (None, None) when
     there is neither."""
     scenario, refused = _bag_scenario(files)
-    if scenario is not None or refused is not None:
-        return (scenario.harbour if scenario is not None else None), refused
-    return _scenario_file_map(info), None
+    return _harbour(info, scenario, refused), refused
+
+
+def _harbour(info: dict, bag_scenario: object | None, refused: str | None) -> object | None:
+    """The run's map: the bag's scenario's, none when the bag's was refused, else the run
+    information's scenario file's (an old bag without its run's files)."""
+    if bag_scenario is not None:
+        return bag_scenario.harbour
+    return None if refused is not None else _scenario_file_map(info)
 
 
 def _scenario_file_map(info: dict) -> object | None:
