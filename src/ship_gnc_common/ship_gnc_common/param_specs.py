@@ -182,6 +182,8 @@ SOLVER_TOLERANCE_MAX = 1e-3  # OSQP's own default eps; config uses 1e-7 (at 1e-6
 SPEED_FLOOR_MPS = 0.01
 # a wall timer faster than 100 Hz (diagnostics, discovery, flush) only steals the control thread's core
 MIN_PERIOD_S = 0.01
+# the MPC's first state waits at most this long for guidance's discovery (mpc.guidance_discovery_wait_s)
+DISCOVERY_WAIT_MAX_S = 120.0
 
 
 def _bounded(spec: ParamSpec) -> ParamSpec:
@@ -309,7 +311,7 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "busy_poll_s": _nonneg("s", "after each command poll for the next state this long instead of sleeping", 10.0),
         "guidance_discovery_wait_s": _nonneg("s", "lockstep, trajectory: the first state waits this long (wall) "
                                                   "for guidance's reference path while discovery finds guidance",
-                                             120.0),
+                                             DISCOVERY_WAIT_MAX_S),
         "executor_cpu_core": _i("the core the control thread owns; -1: no pinning", -1, 4095),
         "stamp_future_tolerance_s": _pos("s", "an input stamped later than this past the node's clock is rejected"),
         "scaled.position_per_m": _nonneg("1/m^2", "weight of (position error / 1 m)^2", live=True),

@@ -324,7 +324,7 @@ class MpcBlock:
         the graph's run was no longer the direct run's."""
         if not self.match_exact or stamp_ns == self.last_stamp_ns:
             return False
-        expected = [name for name in GUIDANCE_INPUTS if self._latest[name] is not None]
+        expected = [name for name in GUIDANCE_INPUTS if self.has_had(name)]
         if (expected or self.guidance_expected) and self.controller.settings.reference_mode == "trajectory" \
                 and "reference_path" not in expected:
             expected.append("reference_path")  # guidance is there and sends one per step, after the reference

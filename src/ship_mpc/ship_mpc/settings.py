@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ship_gnc_common.errors import ConfigError
-from ship_gnc_common.param_specs import MAX_HORIZON_STEPS
+from ship_gnc_common.param_specs import DISCOVERY_WAIT_MAX_S, MAX_HORIZON_STEPS
 from ship_gnc_common.stack_config import ParamValue
 from ship_gnc_model.hull import HullShape
 from ship_gnc_model.vessel import Vessel, scaled_vessel
@@ -212,8 +212,9 @@ def node_settings(p: dict[str, ParamValue], source: str) -> MpcNodeSettings:
             raise ConfigError(source, name, "must be > 0")
     if not float(p["busy_poll_s"]) >= 0.0:
         raise ConfigError(source, "busy_poll_s", "must be >= 0 (0: no busy polling)")
-    if not 0.0 <= float(p["guidance_discovery_wait_s"]) <= 120.0:
-        raise ConfigError(source, "guidance_discovery_wait_s", "must be in [0, 120] s (0: no wait)")
+    if not 0.0 <= float(p["guidance_discovery_wait_s"]) <= DISCOVERY_WAIT_MAX_S:
+        raise ConfigError(source, "guidance_discovery_wait_s",
+                          f"must be in [0, {DISCOVERY_WAIT_MAX_S:g}] s (0: no wait)")
     if str(p["solver"]) == "osqp" and bool(p["constraints.obstacle.enabled"]) \
             and str(p["formulation"]) == "integral_action":
         # the node gets a corridor every step: a solver that does not solve those rows is refused
