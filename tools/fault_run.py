@@ -9,7 +9,9 @@ so the latency from the fault to the outcome line and to the exit is measured, n
 from __future__ import annotations
 
 import contextlib
+import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -72,6 +74,11 @@ class FaultRun:
     def line_time(self, needle: str) -> float | None:
         """Arrival time of the first line containing ``needle``."""
         return next((t for t, text in self.lines if needle in text), None)
+
+    def last_progress_s(self) -> float:
+        """The simulated time of the run's latest progress line (``t = ... s``), or -inf."""
+        times = [float(m.group(1)) for _, text in list(self.lines) if (m := re.match(r"t = +(\d+) s", text))]
+        return times[-1] if times else -math.inf
 
     def wait_for_line(self, needle: str, timeout_s: float) -> float:
         """Wait for a line containing ``needle``; its arrival time."""

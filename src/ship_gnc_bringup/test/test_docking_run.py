@@ -4,7 +4,6 @@ records, the report, recovery after SIGKILL, and every kind of bad input."""
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import signal
@@ -240,9 +239,9 @@ def test_sigkill_of_the_recorder_then_recover_keeps_all_but_the_last_second(tmp_
     run = FaultRun(["south_harbour", "--out", str(out), "--real-time", "100", "--progress-period", "0.5"])
     try:
         run.wait_for_line("graph connected", 120.0)
-        poll_until(lambda: _last_progress_s(run) >= 150.0 or run.exited_at is not None, 120.0,
+        poll_until(lambda: run.last_progress_s() >= 150.0 or run.exited_at is not None, 120.0,
                    "a progress line past t = 150 s")
-        sim_s_before_kill = _last_progress_s(run)
+        sim_s_before_kill = run.last_progress_s()
         killed_at = run.signal_node("recorder", signal.SIGKILL)
         code = run.wait(120.0)
     finally:
@@ -258,12 +257,6 @@ def test_sigkill_of_the_recorder_then_recover_keeps_all_but_the_last_second(tmp_
     # paced at 100x: one wall second is at most 100 s of sim time, the flush period 0.5 s
     assert series[-1, 0] >= sim_s_before_kill - (100.0 + 10.0)  # at most one wall second plus a step lost
     assert re.search(r"\d+ s simulated in", run.output)
-
-
-def _last_progress_s(run) -> float:
-    """The simulated time of the run's latest progress line (``t = ... s``), or -inf."""
-    times = [float(m.group(1)) for _, text in list(run.lines) if (m := re.match(r"t = +(\d+) s", text))]
-    return times[-1] if times else -math.inf
 
 
 @pytest.mark.parametrize(("edit", "needle"), [

@@ -94,9 +94,10 @@ def test_sigterm_stops_every_node_cleanly_and_keeps_the_bag(tmp_path):
     try:
         started(run)
         pids = {label: run.node_pid(label) for label in ("plant", "guidance", "navigation", "mpc", "recorder")}
-        # a progress line past t = 0: steps were taken (and recorded) before the signal
-        poll_until(lambda: any(re.match(r"t = +[1-9]", text) for _, text in run.lines) or run.exited_at is not None,
-                   60.0, "a progress line past t = 0")
+        # a progress line past t = 30 s: steps were taken (and recorded) before the signal; at t = 10 s
+        # a loaded machine's recorder had sometimes written only the first ground truth
+        poll_until(lambda: run.last_progress_s() >= 30.0 or run.exited_at is not None,
+                   60.0, "a progress line past t = 30 s")
         sent_at = time.monotonic()
         run.proc.send_signal(signal.SIGTERM)
         code = run.wait(60.0)
