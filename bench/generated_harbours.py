@@ -401,7 +401,9 @@ def summary(rows: list[dict]) -> None:
         print(f"underway hull clearance (> 1 m/s) over docked runs: min {min(under):.1f} m, median "
               f"{np.median(under):.1f} m; runs below 5 m: {sum(u < 5.0 for u in under)} (target 0)")
     if final:
-        print(f"speed within 50 m of the berth: max {max(final):.2f} m/s, median {np.median(final):.2f} m/s; "
+        # four decimals: a run a hair over the target (0.30004 m/s) is counted above it, and a
+        # maximum printed as "0.30" beside that count read as a miscount
+        print(f"speed within 50 m of the berth: max {max(final):.4f} m/s, median {np.median(final):.4f} m/s; "
               f"runs above 0.3 m/s: {sum(f > 0.3 for f in final)} (target 0)")
     planned = [r["plan_s"] for r in rows if r["outcome"] != "refused"]
     refusing = [r["plan_s"] for r in refused]

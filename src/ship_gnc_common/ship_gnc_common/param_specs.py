@@ -274,6 +274,10 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
                                             0.25, 4.0),
         "estimator.model_added_mass_scale": _f("", "model mismatch: the filter's added mass M_A over the vessel's",
                                                0.25, 4.0),
+        "estimator.innovation_gate_sigma": _f("", "a measurement more than this many standard deviations "
+                                              "(Mahalanobis, P + R) off the prediction is not fused", 3.0, 1.0e6),
+        "estimator.gate_restart_steps": _i("gated measurements in a row after which the filter starts again "
+                                           "from the measurement", 1, 1000),
     },
     "mpc": {
         "vessel": _s("a vessel name in config/vessels/ or a path (the prediction model)"),

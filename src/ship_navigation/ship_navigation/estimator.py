@@ -16,6 +16,19 @@ off by metres (7 m after a 125 degree turn in 0.5 m/s, next to the quay).  Where
 ship does not turn, force and current explain the same drift and the filter splits it as
 their covariances say; a turn tells them apart.
 
+Measurements it cannot believe are not fused (the filter must never lock itself out):
+
+* **innovation gate**: a measurement whose innovation lies more than
+  ``innovation_gate_sigma`` standard deviations (Mahalanobis distance under ``P + R``) from
+  the prediction is not fused; the step is answered with the prediction (counted ``gated``).
+  One accepted twist of 26 m/s at -0.76 rad/s on a ferry sailing at 3 m/s (every value
+  within the ship's physical bounds) drove the filter to NaN for good, and navigation stayed
+  silent for the rest of the run (the input fuzzer, CI);
+* **restart**: after ``gate_restart_steps`` gated measurements in a row (a real jump, or a
+  filter that went wrong), and whenever the prediction or the correction is not finite or
+  its innovation covariance is singular, the filter starts again from the measurement
+  (counted ``restarts``), as on its first one.
+
 The measured thrust ``tau`` is the input, taken linear between the two samples.  Pose and
 velocity are measured (``H = [I_6, 0]``).  Prediction integrates the mean with RK4 over
 ``integration_dt_s`` sub-steps and the covariance over the same sub-steps with one Jacobian,
@@ -56,6 +69,8 @@ class EstimatorSettings:
     initial_current_sigma_mps: float = 1.0
     model_damping_scale: float = 1.0  # the filter's D and d = this x the vessel's (model mismatch)
     model_added_mass_scale: float = 1.0  # the filter's M_A = this x the vessel's
+    innovation_gate_sigma: float = 100.0  # a measurement this many sigmas off the prediction is not fused
+    gate_restart_steps: int = 3  # gated measurements in a row after which the filter starts again from one
 
 
 class ShipEkf:
@@ -83,6 +98,10 @@ class ShipEkf:
         self.p: np.ndarray | None = None
         self._tau_prev: np.ndarray | None = None
         self._time_ns: int | None = None
+        self.gated = 0  # measurements not fused (beyond the innovation gate)
+        self.restarts = 0  # starts from a measurement after the first one
+        self.largest_fused_sigma = 0.0  # the largest innovation (Mahalanobis distance) fused
+        self._gated_in_a_row = 0
 
     def _jacobian(self, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """``d s_dot / d s`` at ``x`` under the thrust ``tau`` (:func:`process_model.jacobian`)."""
@@ -95,17 +114,33 @@ class ShipEkf:
         z = np.concatenate([eta, nu])
         tau = np.asarray(tau, dtype=float)
         if self.x is None:
-            s = self.settings
-            self.x = np.concatenate([z, np.zeros(STATES - 6)])
-            self.p = np.diag(np.concatenate([np.diag(self._r),
-                                             [s.initial_bias_sigma_n**2, s.initial_bias_sigma_n**2,
-                                              s.initial_bias_moment_sigma_nm**2],
-                                             [s.initial_current_sigma_mps**2] * 2]))
+            self._start(z)
+        elif not self._predict((stamp_ns - self._time_ns) / 1e9, self._tau_prev, tau):
+            self._restart(z)
+        elif self._correct(z):
+            self._gated_in_a_row = 0
         else:
-            self._predict((stamp_ns - self._time_ns) / 1e9, self._tau_prev, tau)
-            self._correct(z)
+            self.gated += 1
+            self._gated_in_a_row += 1
+            if self._gated_in_a_row >= self.settings.gate_restart_steps:
+                self._restart(z)
         self._time_ns, self._tau_prev = stamp_ns, tau.copy()
         return self.x[0:3].copy(), self.x[3:6].copy()
+
+    def _start(self, z: np.ndarray) -> None:
+        """The state from the measurement ``z`` (bias and current zero), its covariance the
+        measurement noise and the initial uncertainties."""
+        s = self.settings
+        self.x = np.concatenate([z, np.zeros(STATES - 6)])
+        self.p = np.diag(np.concatenate([np.diag(self._r),
+                                         [s.initial_bias_sigma_n**2, s.initial_bias_sigma_n**2,
+                                          s.initial_bias_moment_sigma_nm**2],
+                                         [s.initial_current_sigma_mps**2] * 2]))
+        self._gated_in_a_row = 0
+
+    def _restart(self, z: np.ndarray) -> None:
+        self.restarts += 1
+        self._start(z)
 
     @property
     def bias(self) -> np.ndarray:
@@ -117,9 +152,11 @@ class ShipEkf:
         """Estimated current ``c`` [north, east] (m/s, the direction it sets toward)."""
         return np.zeros(2) if self.x is None else self.x[9:11].copy()
 
-    def _predict(self, duration_s: float, tau0: np.ndarray, tau1: np.ndarray) -> None:
+    def _predict(self, duration_s: float, tau0: np.ndarray, tau1: np.ndarray) -> bool:
+        """Propagate mean and covariance over ``duration_s``; False (nothing changed) when
+        the result is not finite."""
         if duration_s <= 0.0:
-            return
+            return True
         # at most MAX_SUBSTEPS (a long gap between measurements is predicted in longer sub-steps,
         # never in 10^8 of them: a hostile or wrong stamp must not stall the node)
         steps = min(max(1, math.ceil(duration_s / self.settings.integration_dt_s - 1e-9)), MAX_SUBSTEPS)
@@ -137,18 +174,33 @@ class ShipEkf:
         o = self._model.options
         x = np.array(self._mean(tuple(x.tolist()), tuple(tau0.tolist()), tuple(tau1.tolist()), h, steps, self._rho,
                                 self._model.constants, o.coriolis, o.thruster_rate_limit))
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
+            return False
         x[2] = wrap_angle(float(x[2]))
         self.x, self.p = x, 0.5 * (p + p.T)
+        return True
 
-    def _correct(self, z: np.ndarray) -> None:
+    def _correct(self, z: np.ndarray) -> bool:
+        """Fuse ``z``; False (nothing changed) when it lies beyond the innovation gate or the
+        correction is not finite."""
         innovation = z - self.x[:6]
         innovation[2] = wrap_angle(float(innovation[2]))
-        p_hh = self.p[:6, :6]
-        s_mat = p_hh + self._r
-        gain = np.linalg.solve(s_mat, self.p[:6, :]).T  # P H^T S^-1
-        self.x = self.x + gain @ innovation
-        self.x[2] = wrap_angle(float(self.x[2]))
+        s_mat = self.p[:6, :6] + self._r
+        try:
+            gain = np.linalg.solve(s_mat, self.p[:6, :]).T  # P H^T S^-1
+            distance = math.sqrt(max(float(innovation @ np.linalg.solve(s_mat, innovation)), 0.0))
+        except np.linalg.LinAlgError:
+            return False
+        if not distance <= self.settings.innovation_gate_sigma:  # NaN too
+            return False
+        x = self.x + gain @ innovation
+        x[2] = wrap_angle(float(x[2]))
         i_kh = self._eye.copy()
         i_kh[:, :6] -= gain
         # Joseph form keeps P symmetric positive definite
-        self.p = i_kh @ self.p @ i_kh.T + gain @ self._r @ gain.T
+        p = i_kh @ self.p @ i_kh.T + gain @ self._r @ gain.T
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
+            return False
+        self.x, self.p = x, p
+        self.largest_fused_sigma = max(self.largest_fused_sigma, distance)
+        return True

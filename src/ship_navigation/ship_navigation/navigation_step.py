@@ -216,6 +216,8 @@ class NavigationBlock:
                            "bias_moment_nm": f"{b[2]:.1f}"})
             c = self.ekf.current
             values.update({"current_north_mps": f"{c[0]:.3f}", "current_east_mps": f"{c[1]:.3f}"})
+            values.update({"estimator_gated": str(self.ekf.gated), "estimator_restarts": str(self.ekf.restarts),
+                           "estimator_largest_fused_sigma": f"{self.ekf.largest_fused_sigma:.2f}"})
         kept, dropped = finite_diagnostics(values)
         if dropped:
             kept["non_finite_values_dropped"] = str(dropped)

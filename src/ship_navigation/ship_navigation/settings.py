@@ -75,6 +75,8 @@ def _settings(p: dict[str, ParamValue], source: str) -> NavigationSettings:
         initial_current_sigma_mps=positive(e + "initial_current_sigma_mps"),
         model_damping_scale=float(p[e + "model_damping_scale"]),
         model_added_mass_scale=float(p[e + "model_added_mass_scale"]),
+        innovation_gate_sigma=float(p[e + "innovation_gate_sigma"]),
+        gate_restart_steps=int(p[e + "gate_restart_steps"]),
     )
     return NavigationSettings(
         vessel=str(p["vessel"]), map_frame=str(p["map_frame"]), base_frame=str(p["base_frame"]),
