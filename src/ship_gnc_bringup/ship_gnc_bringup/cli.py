@@ -313,6 +313,11 @@ class _GraphRun:
                                                  on_matched=monitor.matched("/guidance/mission_state"))
         self.diags = diags = graph.probe.record("/diagnostics", DiagnosticArray,
                                                 on_matched=monitor.matched("/diagnostics"))
+        from ship_gnc_bag.recorder_node import message_class
+        from ship_gnc_common.topics import DECISION_INPUTS
+
+        for topic, type_name in DECISION_INPUTS:  # what the nodes decide on: a foreign one-off is named too
+            graph.probe.watch_matched(f"/{topic}", message_class(type_name), monitor.matched(f"/{topic}"))
         # No node before one discovery round on the domain has completed: a node makes its
         # endpoints as it starts, and a graph already on the domain that sees them stops
         # too (a foreign /clock).  Under load the nodes started at once were up (the plant

@@ -500,6 +500,18 @@ class Probe:
         self.node.create_subscription(msg_type, topic, take, qos, event_callbacks=events)
         return recorder
 
+    def watch_matched(self, topic: str, msg_type: type, on_matched: Callable[[int], None]) -> None:
+        """Subscribe to ``topic`` only to count its publishers: ``on_matched`` gets the total
+        ever matched (a publisher gone before any scan listed it too).  Best effort, the
+        newest message kept and dropped unread (raw: nothing deserialised), so a watch costs
+        the graph nothing (a best-effort reader matches reliable and latched writers alike)."""
+        from rclpy.event_handler import SubscriptionEventCallbacks
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        events = SubscriptionEventCallbacks(matched=lambda info: on_matched(int(info.total_count)))
+        self.node.create_subscription(msg_type, topic, lambda _data: None, qos, event_callbacks=events, raw=True)
+
     def spin_once(self, timeout_s: float) -> None:
         """Handle one thing that has arrived, waiting at most ``timeout_s``."""
         self.executor.spin_once(timeout_sec=timeout_s)

@@ -49,9 +49,9 @@ DRAIN_TIMEOUT_S = 30.0
 START_TIMEOUT_S = 120.0  # the longest wait for the recorder after the end (wall s)
 MISSION_STATUS = "guidance: mission"
 # the graph's own topics (relative: inside the launch's namespace) that a foreign publisher must not share
-WATCHED_TOPICS = (topics.SHIP_GROUND_TRUTH, topics.SHIP_THRUST_CMD, topics.SHIP_POSE, topics.SHIP_TWIST,
-                  topics.GUIDANCE_MISSION_STATE, topics.GUIDANCE_REFERENCE, topics.GUIDANCE_CORRIDOR,
-                  topics.NAVIGATION_STATE)
+# (every per-step input a node decides on: a foreign /mpc/thrust_need aborted the mission)
+WATCHED_TOPICS = (topics.SHIP_GROUND_TRUTH, topics.GUIDANCE_MISSION_STATE,
+                  *(topic for topic, _type in topics.DECISION_INPUTS))
 
 
 class MissionSupervisor(Node):

@@ -1,5 +1,5 @@
 """Trust boundaries on real node processes (issue 18): a foreign ``guidance/mission_state``
-"docked" ends the run as interference, never docked; ``use_sim_time`` is read-only on every
+"docked" or one foreign ``mpc/thrust_need`` ends the run as interference, never docked or aborted; ``use_sim_time`` is read-only on every
 node.  Graph tests: run this file on its own."""
 
 from __future__ import annotations
@@ -68,6 +68,59 @@ def test_a_foreign_docked_mission_state_ends_the_run_as_interference(tmp_path, s
     assert code == 7, run.output[-3000:]
     assert outcome.startswith(("outcome: interference: /guidance/mission_state has a publisher",
                                "outcome: interference: /guidance/mission_state had 1 publisher(s)")), outcome
+    assert "Traceback" not in run.output
+
+
+def test_one_foreign_thrust_need_ends_the_run_as_interference_not_as_an_abort(tmp_path):
+    """The attack the input fuzzer found: one ``mpc/thrust_need`` of three sway limits, stamped
+    with the step guidance is at, from another process that leaves at once.  Guidance took it
+    as the MPC's and aborted the mission, and the run would have ended ``aborted`` (exit 5)
+    600 s later.  Every per-step input's publishers are now counted as they match
+    (topics.DECISION_INPUTS), so the run names the visitor even when no scan listed it
+    (``had 1 publisher(s)``; a scan that did list it names it as ``has a publisher``)."""
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    from ship_gnc_bringup.harness import Probe
+
+    lease = DomainLease()
+    try:
+        run = FaultRun(["south_harbour", "--out", str(tmp_path / "run"), "--no-report", "--progress-period", "0.5"],
+                       env={FORCE_DOMAIN_ENV: str(lease.domain_id)})
+        probe = None
+        try:
+            run.wait_for_line("graph connected", 180.0)
+            probe = Probe(lease.domain_id)  # this test's process: foreign to the run's graph
+            clock = probe.record("/clock", Clock)
+            publisher = probe.node.create_publisher(WrenchStamped, "/mpc/thrust_need",
+                                                    QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+            appeared = time.monotonic()
+            # guidance, the recorder and the run's own watch (a scan may list this publisher
+            # meanwhile and end the run: interference all the same)
+            while (publisher.get_subscription_count() < 3 or not clock.messages) and run.exited_at is None \
+                    and time.monotonic() < appeared + 30.0:
+                probe.spin_once(0.005)
+            assert clock.messages, "no /clock within 30 s"
+            need = WrenchStamped()
+            need.header.frame_id = "base_link"
+            need.header.stamp = clock.messages[-1].clock  # the step the graph is at
+            need.wrench.force.y = -3.0e6  # FLU: 3 MN to port, three sway limits of the ferry
+            publisher.publish(need)
+            probe.spin_once(0.05)
+            probe.node.destroy_publisher(publisher)  # at once: a scan may never list it
+            code = run.wait(120.0)
+        finally:
+            run.kill()
+            if probe is not None:
+                probe.shutdown()
+    finally:
+        lease.release()
+    outcome = next((text for _, text in run.lines if text.startswith("outcome:")), "")
+    print(f"\nforeign thrust need: {outcome}")
+    assert code == 7, run.output[-3000:]
+    assert outcome.startswith(("outcome: interference: /mpc/thrust_need has a publisher",
+                               "outcome: interference: /mpc/thrust_need had 1 publisher(s)")), outcome
     assert "Traceback" not in run.output
 
 

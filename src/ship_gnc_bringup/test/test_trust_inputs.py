@@ -300,6 +300,25 @@ def test_guidance_size_keys_are_refused_at_the_check(tmp_path, guidance):
     assert info.value.key == f"scenario.guidance.{next(iter(guidance))}", str(info.value)
 
 
+@pytest.mark.parametrize(("guidance", "mpc", "refused"), [
+    ({"corridor.max_half_width_m": 5.0}, {}, True),  # collided at 1370 s on South Harbour
+    ({"corridor.max_half_width_m": 8.0}, {}, False),  # at the MPC's 8 m margin: docked (5760 s)
+    ({"corridor.max_half_width_m": 12.0}, {"constraints.obstacle.margin_max_m": 20.0}, True),
+    ({"corridor.max_half_width_m": 5.0}, {"constraints.obstacle.enabled": False}, False),  # no rows to hold
+])
+def test_a_corridor_narrower_than_the_mpcs_margin_is_refused_at_the_check(tmp_path, guidance, mpc, refused):
+    from ship_gnc_run.stack import check_run_inputs
+
+    path = scenario_file(tmp_path, guidance=guidance, mpc=mpc)
+    if refused:
+        with pytest.raises(ConfigError) as info:
+            check_run_inputs(path)
+        assert info.value.key == "scenario.guidance.corridor.max_half_width_m", str(info.value)
+        assert "margin_max_m" in str(info.value) and "\n" not in str(info.value)
+    else:
+        check_run_inputs(path)  # accepted: raises nothing
+
+
 def test_max_horizon_is_a_real_limit_the_default_is_far_below():
     assert SPECS["mpc"]["horizon_steps"].high == MAX_HORIZON_STEPS
 

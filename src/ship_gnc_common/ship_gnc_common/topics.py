@@ -37,3 +37,16 @@ NAVIGATION_ODOM = "navigation/odom"  # nav_msgs/Odometry, map -> base_link, esti
 MPC_PREDICTED_PATH = "mpc/predicted_path"  # nav_msgs/Path, map, stamped t_k; pose j stamped t_k + (j + 1) Ts
 MPC_THRUST_NEED = "mpc/thrust_need"  # geometry_msgs/WrenchStamped, base_link at the berth heading (FLU),
 # stamped t_k: thrust needed to hold the berth under the present disturbance (TEAM contract 6)
+
+# the topics a node of the graph decides on (its per-step inputs), with their types: a run
+# counts every publisher that ever matched them, so a foreign one that published once and
+# left before a scan listed it is still named (one /mpc/thrust_need of 3x the limit, sent by
+# the input fuzzer, aborted the mission); the mission state, /diagnostics and the ground
+# truth are watched by the run's own subscriptions
+DECISION_INPUTS = (
+    (SHIP_POSE, "geometry_msgs/msg/PoseStamped"), (SHIP_TWIST, "geometry_msgs/msg/TwistStamped"),
+    (SHIP_THRUST, "geometry_msgs/msg/WrenchStamped"), (SHIP_THRUST_CMD, "geometry_msgs/msg/WrenchStamped"),
+    (GUIDANCE_REFERENCE, "geometry_msgs/msg/PoseStamped"), (GUIDANCE_REFERENCE_PATH, "nav_msgs/msg/Path"),
+    (GUIDANCE_CORRIDOR, "geometry_msgs/msg/PolygonStamped"), (GUIDANCE_SPEED_LIMIT, "geometry_msgs/msg/TwistStamped"),
+    (NAVIGATION_STATE, "std_msgs/msg/Float64MultiArray"), (MPC_THRUST_NEED, "geometry_msgs/msg/WrenchStamped"),
+)

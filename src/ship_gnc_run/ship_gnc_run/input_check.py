@@ -34,6 +34,28 @@ def check_node_settings(params) -> None:
         named = [k for k in scenario.mpc_overrides if k.startswith(CONTROLLER_KEYS)]
         built_controller(params.mission.vessel, settings, source,
                          named[0] if named else "mpc weights, input_rate_max_per_s and horizon")
+    check_corridor_reach(params, settings.obstacle_rows_per_step > 0, settings.obstacle_margin_max_m, source)
+
+
+def check_corridor_reach(params, rows: bool, margin_max_m: float, source: str) -> None:
+    """Guidance's corridor must reach at least as far past the hull's seed as the MPC's
+    obstacle rows hold hull corners inside it (``constraints.obstacle.margin_max_m``): with
+    ``corridor.max_half_width_m`` 5 m under an 8 m margin, 81 steps' hard problems were
+    infeasible, the soft ones swung the ship, and it struck land at 1370 s (South Harbour,
+    direct); 8 m docked (docs/safety.md)."""
+    from ship_guidance.safety import safety_settings
+
+    scenario = params.mission.scenario
+    with ScenarioNamed(scenario, "guidance"):
+        safety = safety_settings(params.guidance, source, scenario)
+    reach = safety.corridor.max_half_width_m
+    if rows and safety.corridor_enabled and reach < margin_max_m:
+        key = "corridor.max_half_width_m"
+        where, name = ((scenario.source, f"scenario.guidance.{key}") if key in scenario.guidance_overrides
+                       else (source, f"guidance.{key}"))
+        raise ConfigError(where, name, f"{reach:g} m is below the MPC's constraints.obstacle.margin_max_m "
+                          f"({margin_max_m:g} m), the depth its rows hold hull corners inside the corridor: "
+                          f"accepted range [{margin_max_m:g}, 2e5] m")
 
 
 class ScenarioNamed:
