@@ -350,7 +350,9 @@ guidance:
       reuse_clearance_m: 15.0        # ... at least this far from its edge (m): near quays it is grown every step
     abort:                           # thrust authority (contract 6), before and on the final approach
       enabled: true
-      share: 0.85                    # abort when mpc/thrust_need exceeds this share of a limit
+      share: 0.85                    # abort when mpc/thrust_need exceeds this share of a limit ...
+      confirm_steps: 3               # ... on this many steps in a row, every need of each (a 120 s filter's:
+                                     # 20 s later), so that one message from another process cannot abort [1, 100]
       hold_s: 600.0                  # the run ends after holding the stand-off point this long (s)
       search_back_m: 1500.0          # stand-off: the clearest route point this far behind the ship
       current_heading_mps: 0.2       # hold bow into an estimated current of at least this (m/s)

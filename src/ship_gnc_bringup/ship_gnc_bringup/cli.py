@@ -314,9 +314,9 @@ class _GraphRun:
         self.diags = diags = graph.probe.record("/diagnostics", DiagnosticArray,
                                                 on_matched=monitor.matched("/diagnostics"))
         from ship_gnc_bag.recorder_node import message_class
-        from ship_gnc_common.topics import DECISION_INPUTS
+        from ship_gnc_common.topics import ONE_MESSAGE_INPUTS
 
-        for topic, type_name in DECISION_INPUTS:  # what the nodes decide on: a foreign one-off is named too
+        for topic, type_name in ONE_MESSAGE_INPUTS:  # one message acts at once: a foreign one-off is named too
             graph.probe.watch_matched(f"/{topic}", message_class(type_name), monitor.matched(f"/{topic}"))
         # No node before one discovery round on the domain has completed: a node makes its
         # endpoints as it starts, and a graph already on the domain that sees them stops

@@ -1,6 +1,6 @@
 """Trust boundaries on real node processes (issue 18): a foreign ``guidance/mission_state``
-"docked" or one foreign ``mpc/thrust_need`` ends the run as interference, never docked or aborted; ``use_sim_time`` is read-only on every
-node.  Graph tests: run this file on its own."""
+"docked" or one foreign ``mpc/thrust_need`` ends the run as interference, never docked or
+aborted; ``use_sim_time`` is read-only on every node.  Graph tests: run this file on its own."""
 
 from __future__ import annotations
 
@@ -75,8 +75,8 @@ def test_one_foreign_thrust_need_ends_the_run_as_interference_not_as_an_abort(tm
     """The attack the input fuzzer found: one ``mpc/thrust_need`` of three sway limits, stamped
     with the step guidance is at, from another process that leaves at once.  Guidance took it
     as the MPC's and aborted the mission, and the run would have ended ``aborted`` (exit 5)
-    600 s later.  Every per-step input's publishers are now counted as they match
-    (topics.DECISION_INPUTS), so the run names the visitor even when no scan listed it
+    600 s later.  The publishers of the inputs one message acts on are now counted as they
+    match (topics.ONE_MESSAGE_INPUTS), so the run names the visitor even when no scan listed it
     (``had 1 publisher(s)``; a scan that did list it names it as ``has a publisher``)."""
     from geometry_msgs.msg import WrenchStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -92,16 +92,19 @@ def test_one_foreign_thrust_need_ends_the_run_as_interference_not_as_an_abort(tm
         try:
             run.wait_for_line("graph connected", 180.0)
             probe = Probe(lease.domain_id)  # this test's process: foreign to the run's graph
-            clock = probe.record("/clock", Clock)
+            clock = probe.record("/clock", Clock)  # the step the graph is at, before the publisher exists
+            listening = time.monotonic()
+            while not clock.messages and time.monotonic() < listening + 30.0:
+                probe.spin_once(0.01)
+            assert clock.messages, "no /clock within 30 s"
             publisher = probe.node.create_publisher(WrenchStamped, "/mpc/thrust_need",
                                                     QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
             appeared = time.monotonic()
             # guidance, the recorder and the run's own watch (a scan may list this publisher
             # meanwhile and end the run: interference all the same)
-            while (publisher.get_subscription_count() < 3 or not clock.messages) and run.exited_at is None \
+            while publisher.get_subscription_count() < 3 and run.exited_at is None \
                     and time.monotonic() < appeared + 30.0:
                 probe.spin_once(0.005)
-            assert clock.messages, "no /clock within 30 s"
             need = WrenchStamped()
             need.header.frame_id = "base_link"
             need.header.stamp = clock.messages[-1].clock  # the step the graph is at

@@ -162,9 +162,47 @@ def test_a_thrust_need_stamped_0_or_beyond_physics_never_aborts(guidance):
     assert guidance.step_thrust_need(np.array([1e300, 0.0, 0.0]), 1000 * S) is None
     assert guidance.rejected["thrust_need_out_of_range"] == 1
     assert guidance.mission_state.state == "underway"
-    change = guidance.step_thrust_need(huge, 1000 * S)  # the same need, stamped with the step: an abort
-    assert change is not None and change.state == "aborted" and change.stamp_ns == 1000 * S
-    assert not guidance.abort_held(1000 * S + 1)
+    confirm = guidance.safety.settings.abort_confirm_steps
+    assert confirm >= 2  # the default: one message cannot abort
+    assert guidance.step_thrust_need(huge, 1000 * S) is None  # the same need, stamped with the step: one of `confirm`
+    for k in range(1, confirm):  # the need on every step in a row: the abort
+        t = (1000 + 10 * k) * S
+        assert guidance.step_pose(PoseInput(t, "map", pose_enu_to_ned(*start)), t) is not None
+        change = guidance.step_thrust_need(huge, t)
+        assert (change is None) == (k < confirm - 1), k
+    assert change.state == "aborted" and change.stamp_ns == t
+    assert not guidance.abort_held(t + 1)
+
+
+def test_one_foreign_thrust_need_per_step_never_aborts():
+    """The fuzzer's attack on the block: needs of three limits, stamped with the steps, from
+    a process that is not the MPC.  Where the MPC's own need of a step is within the share,
+    the step does not ask for the abort (the two disagree); a step with no need breaks the
+    streak; only `abort.confirm_steps` steps in a row whose every need asks for it abort."""
+    from ship_gnc_common.frames import pose_enu_to_ned
+    from ship_gnc_run.stack import stack_parameters
+    from ship_gnc_sim.direct import DirectSimulator
+    from ship_guidance.guidance_step import PoseInput
+
+    guidance = DirectSimulator(stack_parameters("south_harbour")).guidance
+    start = guidance.mission.scenario.start
+    huge, calm = np.array(guidance.safety.u_max) * 3.0, np.array(guidance.safety.u_max) * 0.1
+    confirm = guidance.safety.settings.abort_confirm_steps
+    pattern = []
+    for k in range(4 * confirm):
+        t = (1000 + 10 * k) * S
+        assert guidance.step_pose(PoseInput(t, "map", pose_enu_to_ned(*start)), t) is not None
+        if k % 2:  # the MPC's need, then the foreign one
+            assert guidance.step_thrust_need(calm, t) is None
+        if k % 3 != 2:  # every third step: no need at all
+            assert guidance.step_thrust_need(huge, t) is None
+        pattern.append(guidance.mission_state.state)
+    assert set(pattern) == {"underway"}
+    for k in range(4 * confirm, 5 * confirm):  # then only ever beyond the share: the abort, on the last
+        t = (1000 + 10 * k) * S
+        guidance.step_pose(PoseInput(t, "map", pose_enu_to_ned(*start)), t)
+        change = guidance.step_thrust_need(huge, t)
+    assert change is not None and change.state == "aborted"
 
 
 # ---- item 2: docked only as the ground truth bears it out ----------------------------------

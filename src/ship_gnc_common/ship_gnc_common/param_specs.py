@@ -504,6 +504,8 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "abort.hold_s": _pos("s", "the run ends after holding the stand-off point this long"),
         "abort.search_back_m": _pos("m", "stand-off: the clearest route point this far behind the ship"),
         "abort.current_heading_mps": _pos("m/s", "hold bow into an estimated current of at least this"),
+        "abort.confirm_steps": _i("consecutive steps whose thrust needs all exceed the share before an abort",
+                                  1, 100),
         "abort.legs_checked": _i("legs before the berth on which the need is checked (1: the berth leg)", 1, 10**6),
     },
     "recorder": {

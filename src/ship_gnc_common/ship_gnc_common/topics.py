@@ -39,10 +39,8 @@ MPC_THRUST_NEED = "mpc/thrust_need"  # geometry_msgs/WrenchStamped, base_link at
 # stamped t_k: thrust needed to hold the berth under the present disturbance (TEAM contract 6)
 
 # the topics a node of the graph decides on (its per-step inputs), with their types: a run
-# counts every publisher that ever matched them, so a foreign one that published once and
-# left before a scan listed it is still named (one /mpc/thrust_need of 3x the limit, sent by
-# the input fuzzer, aborted the mission); the mission state, /diagnostics and the ground
-# truth are watched by the run's own subscriptions
+# names every foreign publisher on them that a scan lists (the mission state, /diagnostics,
+# the ground truth and /clock are watched besides)
 DECISION_INPUTS = (
     (SHIP_POSE, "geometry_msgs/msg/PoseStamped"), (SHIP_TWIST, "geometry_msgs/msg/TwistStamped"),
     (SHIP_THRUST, "geometry_msgs/msg/WrenchStamped"), (SHIP_THRUST_CMD, "geometry_msgs/msg/WrenchStamped"),
@@ -50,3 +48,11 @@ DECISION_INPUTS = (
     (GUIDANCE_CORRIDOR, "geometry_msgs/msg/PolygonStamped"), (GUIDANCE_SPEED_LIMIT, "geometry_msgs/msg/TwistStamped"),
     (NAVIGATION_STATE, "std_msgs/msg/Float64MultiArray"), (MPC_THRUST_NEED, "geometry_msgs/msg/WrenchStamped"),
 )
+# of those, the ones on which one message acts at once (an abort; a command the plant applies):
+# ``ship-gnc run`` also counts every publisher that ever matched them, so one that published
+# once and left before a scan listed it is named too (one /mpc/thrust_need of 3x the limit,
+# sent by the input fuzzer, aborted the mission).  A subscription per topic costs the run's
+# probe a callback per message: watching all ten (a lockstep plant at ~100 steps/s), one
+# loaded suite run timed out waiting for the first step (not reproduced alone); these two are
+# one message per step each
+ONE_MESSAGE_INPUTS = tuple((t, k) for t, k in DECISION_INPUTS if t in (SHIP_THRUST_CMD, MPC_THRUST_NEED))

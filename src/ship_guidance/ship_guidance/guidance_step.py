@@ -120,6 +120,7 @@ class GuidanceBlock:
         self._path_step_ns = round(self.cfg.trajectory.step_s * NS_PER_S)
         self._speed_mps = 0.0  # the ship's speed over ground at the last twist (the trajectory starts from it)
         self._steps: dict[int, tuple[float, float, int]] = {}  # stamp -> (x, y, active) after that step's pose
+        self._need_verdicts: dict[int, bool] = {}  # stamp -> every thrust need of that step asked for the abort
         self._held_twist: TwistInput | None = None  # a twist that came before its step's pose
         self._path_of_step: tuple | None = None  # what the last step's reference path is computed from
         self._path: np.ndarray | None = None  # that path, once computed
@@ -258,11 +259,28 @@ class GuidanceBlock:
             self.rejected[f"thrust_need_{problem}"] += 1
             return None
         x, y, active = self._steps[stamp_ns]
-        abort = self.safety.check_need(need_frd, active, x, y)
-        if abort is None:
+        reason = self.safety.need_beyond_share(need_frd, active)
+        # a step asks for the abort only while every need it got does (two needs for one step
+        # that disagree: another process publishes them too, and neither is believed)
+        self._need_verdicts[stamp_ns] = self._need_verdicts.get(stamp_ns, True) and reason is not None
+        while len(self._need_verdicts) > STEPS_KEPT:
+            del self._need_verdicts[min(self._need_verdicts)]
+        if reason is None or self._beyond_share_streak(stamp_ns) < self.safety.settings.abort_confirm_steps:
             return None
+        abort = self.safety.abort(reason, need_frd, active, x, y)
         self.mission_state = MissionState(ABORTED, stamp_ns, abort.reason)
         return self.mission_state
+
+    def _beyond_share_streak(self, stamp_ns: int) -> int:
+        """The steps guidance answered up to ``stamp_ns``, newest first, whose needs all asked
+        for the abort, counted until one did not or got no need (``abort.confirm_steps``: one
+        message of another process stamped with a step cannot abort)."""
+        count = 0
+        for stamp in sorted((s for s in self._steps if s <= stamp_ns), reverse=True):
+            if not self._need_verdicts.get(stamp, False):
+                break
+            count += 1
+        return count
 
     def _need_problem(self, need_frd: np.ndarray, stamp_ns: int) -> str | None:
         """``stale`` for a need not stamped near the step guidance is at (within

@@ -39,6 +39,9 @@ from ship_guidance.corridor import (
 DOFS = ("surge", "sway", "yaw")
 
 
+CONFIRM_STEPS_MAX = 100  # abort.confirm_steps at most: 1000 s at Ts 10 s (the need is a 120 s filter's)
+
+
 @dataclass(frozen=True)
 class SafetySettings:
     """``guidance`` parameters ``corridor.*`` and ``abort.*``."""
@@ -51,6 +54,7 @@ class SafetySettings:
     abort_search_back_m: float
     abort_current_heading_mps: float
     abort_legs_checked: int  # legs before the berth on which the need is checked (large: all)
+    abort_confirm_steps: int  # consecutive steps whose needs all exceed the share before an abort
 
 
 def safety_settings(p: dict[str, ParamValue], source: str, scenario=None) -> SafetySettings:
@@ -68,6 +72,9 @@ def safety_settings(p: dict[str, ParamValue], source: str, scenario=None) -> Saf
     share = float(p["abort.share"])
     if not 0.0 < share <= 1.0:
         raise ConfigError(source, "abort.share", f"must be in (0, 1], got {share}")
+    confirm = int(p["abort.confirm_steps"])
+    if not 1 <= confirm <= CONFIRM_STEPS_MAX:
+        raise ConfigError(source, "abort.confirm_steps", f"must be in [1, {CONFIRM_STEPS_MAX}] steps, got {confirm}")
     legs = int(p["abort.legs_checked"])
     if legs < 1:
         raise ConfigError(source, "abort.legs_checked", f"must be >= 1 (1: the berth leg only), got {legs}")
@@ -89,7 +96,7 @@ def safety_settings(p: dict[str, ParamValue], source: str, scenario=None) -> Saf
         abort_enabled=bool(p["abort.enabled"]), abort_share=share, abort_hold_s=positive("abort.hold_s"),
         abort_search_back_m=positive("abort.search_back_m"),
         abort_current_heading_mps=positive("abort.current_heading_mps"),
-        abort_legs_checked=legs)
+        abort_legs_checked=legs, abort_confirm_steps=confirm)
 
 
 @dataclass
@@ -200,6 +207,13 @@ class SafetyMonitor:
 
     def check_need(self, need_frd: np.ndarray, active: int, x: float, y: float) -> Abort | None:
         """Abort when, near or on the final approach, a DOF needs more than the share of its limit."""
+        reason = self.need_beyond_share(need_frd, active)
+        return None if reason is None else self.abort(reason, need_frd, active, x, y)
+
+    def need_beyond_share(self, need_frd: np.ndarray, active: int) -> str | None:
+        """Why ``need_frd`` asks for an abort on leg ``active`` (a DOF beyond the share of its
+        limit, near or on the final approach), in words; None when it does not (or the
+        mission is already aborted, or the check is off)."""
         if self.aborted is not None or not self.settings.abort_enabled:
             return None
         need = np.asarray(need_frd, dtype=float)
@@ -214,8 +228,12 @@ class SafetyMonitor:
         worst = share.index(max(share))
         if share[worst] <= self.settings.abort_share:
             return None
-        reason = (f"thrust authority: {DOFS[worst]} needs {abs(need[worst]):.4g} of {limit[worst]:.4g} "
-                  f"({share[worst]:.0%} > {self.settings.abort_share:.0%}) to hold the berth")
+        return (f"thrust authority: {DOFS[worst]} needs {abs(need[worst]):.4g} of {limit[worst]:.4g} "
+                f"({share[worst]:.0%} > {self.settings.abort_share:.0%}) to hold the berth")
+
+    def abort(self, reason: str, need_frd: np.ndarray, active: int, x: float, y: float) -> Abort:
+        """Abort the mission for ``reason``: the stand-off point from the ship at (x, y)."""
+        need = np.asarray(need_frd, dtype=float)
         self.aborted = Abort(reason, self.stand_off(x, y, active, self.current_of_need(need)))
         return self.aborted
 

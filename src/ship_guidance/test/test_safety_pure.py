@@ -170,7 +170,7 @@ class _Wp:
 def monitor(share=0.85, legs=100):
     harbour = type("H", (), {"land": Polygon([(-50, 900), (50, 900), (50, 1000), (-50, 1000)]), "quays": []})()
     wps = [_Wp(0, 300, math.pi / 2), _Wp(0, 600, math.pi / 2), _Wp(0, 850, math.pi / 2)]
-    settings = SafetySettings(True, CorridorSettings(), True, share, 600.0, 1500.0, 0.2, legs)
+    settings = SafetySettings(True, CorridorSettings(), True, share, 600.0, 1500.0, 0.2, legs, 1)
     return SafetyMonitor(settings, harbour, wps, 180.0, 28.0, np.array([-4e6, -1e6, -4e8]),
                          np.array([4e6, 1e6, 4e8]), np.diag([2e5, 7e5, 1e10]))
 
@@ -355,7 +355,7 @@ def reuse_along_a_random_route(seed: int) -> int:
     def make(reuse):
         # the least clearance the rule accepts: reuse as often as it may, so its safety is what is tested
         cs = CorridorSettings(lookahead_m=300.0, reuse_steps=reuse, reuse_clearance_m=1e-3)
-        settings = SafetySettings(True, cs, False, 0.85, 600.0, 1500.0, 0.2, 100)
+        settings = SafetySettings(True, cs, False, 0.85, 600.0, 1500.0, 0.2, 100, 1)
         return SafetyMonitor(settings, harbour, wps, 180.0, 28.0, -np.ones(3), np.ones(3))
 
     reusing, fresh = make(limit), make(0)
@@ -408,7 +408,7 @@ def test_corridor_reuse_runs_at_most_its_limit_and_ends_on_a_switch_or_when_the_
     harbour = type("H", (), {"land": Polygon([(-100, 150), (100, 150), (100, 200), (-100, 200)]), "quays": [quay]})()
     wps = [_Wp(0.0, 2000.0, 0.0), _Wp(0.0, 4000.0, 0.0)]
     settings = SafetySettings(True, CorridorSettings(lookahead_m=200.0, reuse_steps=2), False, 0.85, 600.0,
-                              1500.0, 0.2, 100)
+                              1500.0, 0.2, 100, 1)
     m = SafetyMonitor(settings, harbour, wps, 180.0, 28.0, -np.ones(3), np.ones(3))
     answers = [m.corridor(-300.0, 5.0 * k, math.pi / 2, 0) for k in range(7)]
     reused = [a is b for a, b in zip(answers, answers[1:])]

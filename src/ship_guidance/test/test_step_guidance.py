@@ -118,11 +118,15 @@ def test_twist_rules(mission):
 def test_a_thrust_need_is_judged_by_guidance_at_the_needs_own_step(mission):
     """The need of step k arriving after guidance answered step k + 1 (as it may under load)
     is judged against step k's pose and active waypoint, as in the direct run; a need of a
-    step guidance never answered is refused and counted."""
+    step guidance never answered is refused and counted (one step's need confirms the abort
+    here: how many in a row it takes is test_trust_inputs.py's)."""
+    from dataclasses import replace
+
     from ship_guidance.safety import SafetyMonitor, safety_settings
 
     def block():
         settings = safety_settings(node_defaults("guidance", CONFIG / "ship_gnc.yaml"), "test", mission.scenario)
+        settings = replace(settings, abort_confirm_steps=1)
         v = mission.vessel
         safety = SafetyMonitor(settings, mission.scenario.harbour, mission.route.waypoints, v.length_m, v.beam_m,
                                np.array(v.thrusters.min_force), np.array(v.thrusters.max_force), v.damping_matrix)
