@@ -95,7 +95,7 @@ navigation:
       model_added_mass_scale: 1.0    # model mismatch: the filter's added mass M_A = this x the vessel file's [0.25, 4]
       innovation_gate_sigma: 100.0   # a measurement this many sigmas (Mahalanobis, P + R) off the prediction is
                                      # not fused, the step answered with the prediction [3, 1e6]; the largest
-                                     # fused in calm, noisy, disturbed and mismatched runs: docs/input_validation.md
+                                     # fused in calm, noisy, disturbed and mismatched runs: docs/safety.md section 8
       gate_restart_steps: 3          # after this many gated in a row the filter starts again from the
                                      # measurement (a real jump, or a filter gone wrong, never locks it out)
 

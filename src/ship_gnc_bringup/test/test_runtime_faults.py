@@ -87,26 +87,45 @@ def test_sigterm_stops_every_node_cleanly_and_keeps_the_bag(tmp_path):
     the default action ended the command at once and left its five nodes running."""
     from ship_gnc_bag.bag_read import BagScan, read_bag
 
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from ship_gnc_bringup.harness import Probe
+
     out = tmp_path / "run"
-    run = FaultRun(["open_water_step", "--out", str(out), "--real-time", "20", "--no-report",
-                    "--progress-period", "0.5"])
+    lease = DomainLease()
+    probe = None
     pids: dict[str, int] = {}
     try:
-        started(run)
-        pids = {label: run.node_pid(label) for label in ("plant", "guidance", "navigation", "mpc", "recorder")}
-        # a progress line past t = 30 s: steps were taken (and recorded) before the signal; at t = 10 s
-        # a loaded machine's recorder had sometimes written only the first ground truth
-        poll_until(lambda: run.last_progress_s() >= 30.0 or run.exited_at is not None,
-                   60.0, "a progress line past t = 30 s")
-        sent_at = time.monotonic()
-        run.proc.send_signal(signal.SIGTERM)
-        code = run.wait(60.0)
+        run = FaultRun(["open_water_step", "--out", str(out), "--real-time", "20", "--no-report",
+                        "--progress-period", "0.5"], env={FORCE_DOMAIN_ENV: str(lease.domain_id)})
+        try:
+            started(run)
+            pids = {label: run.node_pid(label) for label in ("plant", "guidance", "navigation", "mpc", "recorder")}
+            # the recorder's own count of ground truths written past 2 before the signal: a progress
+            # line past t = 30 s was not enough on a loaded machine (the recorder had written one)
+            probe = Probe(lease.domain_id)
+            diags = probe.record("/diagnostics", DiagnosticArray)
+
+            def recorded_truths() -> int:
+                probe.spin_pending(0.05)
+                counts = [int(kv.value) for m in diags.messages for st in m.status if st.name.startswith("recorder")
+                          for kv in st.values if kv.key == "recorded /ship/ground_truth"]
+                return max(counts, default=0)
+            poll_until(lambda: recorded_truths() >= 2 or run.exited_at is not None, 120.0,
+                       "the recorder's status counting 2 ground truths written")
+            sent_at = time.monotonic()
+            run.proc.send_signal(signal.SIGTERM)
+            code = run.wait(60.0)
+        finally:
+            left = {label: pid for label, pid in pids.items() if running(pid)}
+            run.kill()
+            for pid in left.values():  # (only when the test failed: the command could not stop them)
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGKILL)
+            if probe is not None:
+                probe.shutdown()
     finally:
-        left = {label: pid for label, pid in pids.items() if running(pid)}
-        run.kill()
-        for pid in left.values():  # (only when the test failed: the command could not stop them)
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGKILL)
+        lease.release()
     print(f"\nSIGTERM: exit {code} after {run.exited_at - sent_at:.1f} s; {run.output.splitlines()[-2:]}")
     assert not left, f"still running after ship-gnc run exited: {left}\n{run.output[-2000:]}"
     assert code == 1, run.output[-3000:]
