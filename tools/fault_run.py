@@ -17,8 +17,10 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 SHIP_GNC = Path(sys.prefix) / "lib" / "ship_gnc_bringup" / "ship-gnc"
 NODE_EXECUTABLES = {"plant": "plant_node", "guidance": "guidance_node", "navigation": "navigation_node",
@@ -116,3 +118,39 @@ class FaultRun:
                     os.kill(pid, signal.SIGKILL)
             self.proc.kill()
             self.proc.wait()
+
+
+@contextlib.contextmanager
+def foreign_run(args: list[str]) -> Iterator[tuple[FaultRun, Callable[[], Any]]]:
+    """``ship-gnc run <args>`` on a leased domain, and a maker of probes on that domain in this
+    process (foreign to the run's graph: an attacker); afterwards the run is killed if it still
+    runs, the probes shut down and the lease released."""
+    from ship_gnc_bringup.harness import FORCE_DOMAIN_ENV, DomainLease, Probe
+
+    lease = DomainLease()
+    probes: list[Any] = []
+
+    def probe() -> Any:
+        probes.append(Probe(lease.domain_id))
+        return probes[-1]
+    try:
+        run = FaultRun(args, env={FORCE_DOMAIN_ENV: str(lease.domain_id)})
+        try:
+            yield run, probe
+        finally:
+            run.kill()
+            for made in probes:
+                made.shutdown()
+    finally:
+        lease.release()
+
+
+def interference_outcome(run: FaultRun, code: int, topic: str) -> str:
+    """The run's outcome line, asserted to be interference on ``topic`` (a publisher a scan
+    listed, or one only the matched count saw), exit 7 and no traceback."""
+    outcome = next((text for _, text in run.lines if text.startswith("outcome:")), "")
+    assert code == 7, run.output[-3000:]
+    assert outcome.startswith((f"outcome: interference: {topic} has a publisher",
+                               f"outcome: interference: {topic} had 1 publisher(s)")), outcome
+    assert "Traceback" not in run.output
+    return outcome

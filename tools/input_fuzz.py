@@ -10,7 +10,9 @@ wrong and empty frames, wrong array sizes), then counts, over every output of ev
 * non-finite outputs: messages with a NaN or infinite number (diagnostic values included);
 * stalls: no thrust command answering one of the plant's real steps within
   ``flow_timeout_s`` of wall time after the case ended;
-* thrust outside the vessel's limits (commanded, and the plant's actual thrust).
+* thrust outside the vessel's limits (commanded, and the plant's actual thrust);
+* missions ended: guidance's mission state turned ``aborted`` or ``docked`` (no fuzzed
+  message may end the mission: one foreign thrust need had aborted it).
 
 The fuzzer's own messages are told apart from the nodes' by their content (the observer
 drops messages whose fields equal one that was sent on that topic; bytes would not do: CDR
@@ -38,6 +40,8 @@ IGNORED_TOPICS = frozenset({"/clock", "/rosout", "/parameter_events"})  # the cl
 COMMAND_TOPIC = "/ship/thrust_cmd"
 TRUTH_TOPIC = "/ship/ground_truth"
 THRUST_TOPIC = "/ship/thrust"
+MISSION_TOPIC = "/guidance/mission_state"
+MISSION_ENDS = ("aborted", "docked")
 FRAMES = ("map", "base_link")
 # a thrust beyond its bound by less than this share is the QP solver's tolerance, not a violation
 THRUST_TOLERANCE = 1e-4
@@ -315,6 +319,7 @@ class CaseResult:
     thrust_commanded: int = 0  # thrust commands (the MPC's) outside the vessel's limits
     thrust_actual: int = 0  # the plant's actual thrust outside them
     thrust_example: str = ""
+    mission_ended: str = ""  # the mission state an ending (aborted, docked) came with during the case
 
     def line(self) -> str:
         """One line of counts for the printed table."""
@@ -325,7 +330,8 @@ class CaseResult:
                 f"stalls {int(self.stalled)} (next command {self.flow_s:.2f} s after"
                 f"{', never within the recovery wait' if math.isnan(self.flow_s) else ''}), "
                 f"thrust outside limits: actual {self.thrust_actual}, commanded {self.thrust_commanded}"
-                + (f" e.g. {self.thrust_example}" if self.thrust_actual + self.thrust_commanded else ""))
+                + (f" e.g. {self.thrust_example}" if self.thrust_actual + self.thrust_commanded else "")
+                + (f", MISSION ENDED: {self.mission_ended}" if self.mission_ended else ""))
 
 
 class Observer:
@@ -344,6 +350,7 @@ class Observer:
         self.thrust_violations: dict[str, int] = {}  # topic -> messages outside the limits
         self.max_excess: dict[str, float] = {}
         self.thrust_example = ""
+        self.mission_ends: list[str] = []  # guidance's mission states that ended the mission
         self.commands: list[tuple[float, int]] = []  # (wall arrival, stamp ns) of real commands
         self.truth: list[tuple[float, int]] = []
         self._stop = threading.Event()
@@ -390,6 +397,9 @@ class Observer:
                     w = msg.wrench
                     self.thrust_example = (f"{topic} at t = {msg.header.stamp.sec} s: {excess:.2%} over, "
                                            f"[{w.force.x:.4g}, {w.force.y:.4g}, {w.torque.z:.4g}]")
+        if topic == MISSION_TOPIC:
+            self.mission_ends += [f"{st.message} ({', '.join(f'{kv.key}={kv.value}' for kv in st.values)})"[:300]
+                                  for st in msg.status if st.message in MISSION_ENDS]
         stamp = getattr(getattr(msg, "header", None), "stamp", None)
         if stamp is not None and topic == COMMAND_TOPIC:
             self.commands.append((now, stamp.sec * NS + stamp.nanosec))
@@ -505,6 +515,7 @@ class FuzzCampaign:
         cls = type(generator(random.Random(0), 0, self.step_ns))
         before_nf = dict(observer.non_finite)
         before_thrust = dict(observer.thrust_violations)
+        before_ends = len(observer.mission_ends)
         observer.non_finite_example = ""
         observer.thrust_example = ""
         period = 1.0 / self.rate_hz
@@ -538,6 +549,7 @@ class FuzzCampaign:
         result.thrust_commanded = after.get(COMMAND_TOPIC, 0) - before_thrust.get(COMMAND_TOPIC, 0)
         result.thrust_actual = after.get(THRUST_TOPIC, 0) - before_thrust.get(THRUST_TOPIC, 0)
         result.thrust_example = observer.thrust_example
+        result.mission_ended = "; ".join(observer.mission_ends[before_ends:])
         return result
 
     @staticmethod
@@ -556,7 +568,8 @@ class FuzzCampaign:
                 "non_finite_outputs": sum(sum(r.non_finite.values()) for r in self.results),
                 "stalls": sum(r.stalled for r in self.results),
                 "thrust_actual_outside_limits": sum(r.thrust_actual for r in self.results),
-                "thrust_commanded_outside_limits": sum(r.thrust_commanded for r in self.results)}
+                "thrust_commanded_outside_limits": sum(r.thrust_commanded for r in self.results),
+                "missions_ended": sum(bool(r.mission_ended) for r in self.results)}
 
 
 def start_fuzz_graph(graph: Any, scenario: str = "south_harbour", realtime_factor: float | None = None,

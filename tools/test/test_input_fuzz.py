@@ -1,7 +1,8 @@
 """Seeded fuzzing of every subscription of the running graph (bench/fuzz_inputs.py does 2000
 per topic at 1 kHz against the 3 s target; here a small count): no node crashes, nothing
 non-finite leaves any node, commands answer the plant's real steps again within the bound the
-stamp rules allow, the ship's thrust stays within the vessel's limits."""
+stamp rules allow, the ship's thrust stays within the vessel's limits, and no fuzzed message
+ends the mission (one thrust need of 3x the limit had aborted it)."""
 
 from __future__ import annotations
 
@@ -89,3 +90,4 @@ def test_fuzzing_every_subscription_leaves_the_graph_running_finite_and_within_l
     assert totals["non_finite_outputs"] == 0
     assert totals["stalls"] == 0
     assert totals["thrust_actual_outside_limits"] == 0
+    assert totals["missions_ended"] == 0, [r.mission_ended for r in campaign.results if r.mission_ended]

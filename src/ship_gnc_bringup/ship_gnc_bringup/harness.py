@@ -502,9 +502,10 @@ class Probe:
 
     def watch_matched(self, topic: str, msg_type: type, on_matched: Callable[[int], None]) -> None:
         """Subscribe to ``topic`` only to count its publishers: ``on_matched`` gets the total
-        ever matched (a publisher gone before any scan listed it too).  Best effort, the
-        newest message kept and dropped unread (raw: nothing deserialised), so a watch costs
-        the graph nothing (a best-effort reader matches reliable and latched writers alike)."""
+        ever matched (a publisher gone before any scan listed it too).  Best effort, so no
+        publisher of the graph ever waits for it (a best-effort reader matches reliable and
+        latched writers alike); the newest message kept and dropped unread (raw: nothing
+        deserialised), but each still costs this probe one callback."""
         from rclpy.event_handler import SubscriptionEventCallbacks
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 

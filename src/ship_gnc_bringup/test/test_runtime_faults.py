@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from fault_run import SHIP_GNC, FaultRun
+from fault_run import SHIP_GNC, FaultRun, foreign_run
 
 from ship_gnc_bringup.harness import FORCE_DOMAIN_ENV, DomainLease, poll_until
 
@@ -85,10 +85,9 @@ def test_sigterm_stops_every_node_cleanly_and_keeps_the_bag(tmp_path):
     """SIGTERM to ``ship-gnc run`` (a supervisor's stop) takes Ctrl-C's path: every node stopped
     by its SIGINT and exiting 0, the bag finalised, the run named interrupted, exit 1.  Before,
     the default action ended the command at once and left its five nodes running."""
-    from ship_gnc_bag.bag_read import BagScan, read_bag
-
     from diagnostic_msgs.msg import DiagnosticArray
 
+    from ship_gnc_bag.bag_read import BagScan, read_bag
     from ship_gnc_bringup.harness import Probe
 
     out = tmp_path / "run"
@@ -243,28 +242,15 @@ def test_two_graphs_on_one_domain_the_second_stops_with_interference(tmp_path):
 def test_a_foreign_clock_stops_the_run_with_interference(tmp_path):
     from rosgraph_msgs.msg import Clock
 
-    from ship_gnc_bringup.harness import Probe
-
-    lease = DomainLease()
-    try:
-        run = FaultRun(["south_harbour", "--out", str(tmp_path / "run"), *REAL_TIME],
-                       env={FORCE_DOMAIN_ENV: str(lease.domain_id)})
-        probe = None
-        try:
-            started(run)
-            probe = Probe(lease.domain_id)
-            publisher = probe.node.create_publisher(Clock, "/clock", 1)
-            appeared = time.monotonic()
-            while run.exited_at is None and time.monotonic() < appeared + 60.0:
-                publisher.publish(Clock())
-                probe.spin_once(0.05)
-            code = run.wait(60.0)
-        finally:
-            run.kill()
-            if probe is not None:
-                probe.shutdown()
-    finally:
-        lease.release()
+    with foreign_run(["south_harbour", "--out", str(tmp_path / "run"), *REAL_TIME]) as (run, make_probe):
+        started(run)
+        probe = make_probe()
+        publisher = probe.node.create_publisher(Clock, "/clock", 1)
+        appeared = time.monotonic()
+        while run.exited_at is None and time.monotonic() < appeared + 60.0:
+            publisher.publish(Clock())
+            probe.spin_once(0.05)
+        code = run.wait(60.0)
     print(f"\nforeign /clock: stopped {run.line_time('outcome:') - appeared:.2f} s after it appeared")
     assert code == 7, run.output[-2000:]
     assert "outcome: interference: /clock has a publisher in another process" in run.output

@@ -7,11 +7,11 @@ from __future__ import annotations
 import time
 
 import pytest
-from fault_run import FaultRun
+from fault_run import foreign_run, interference_outcome
 from rclpy.parameter import Parameter
 
 from gnc_testkit import CONFIG
-from ship_gnc_bringup.harness import FORCE_DOMAIN_ENV, DomainLease, Graph, NodeSpec
+from ship_gnc_bringup.harness import Graph, NodeSpec
 
 pytestmark = pytest.mark.graph  # node processes on a leased domain (not in `make test-pure`)
 PARAMS = [CONFIG / "ship_gnc.yaml"]
@@ -27,48 +27,31 @@ def test_a_foreign_docked_mission_state_ends_the_run_as_interference(tmp_path, s
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
-    from ship_gnc_bringup.harness import Probe
-
-    lease = DomainLease()
-    try:
-        run = FaultRun(["south_harbour", "--out", str(tmp_path / "run"), "--no-report", "--progress-period", "0.5"],
-                       env={FORCE_DOMAIN_ENV: str(lease.domain_id)})
-        probe = None
-        try:
-            run.wait_for_line("graph connected", 180.0)
-            probe = Probe(lease.domain_id)  # this test's process: foreign to the run's graph
-            clock = probe.record("/clock", Clock)
-            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            publisher = probe.node.create_publisher(DiagnosticArray, "/guidance/mission_state", latched)
-            appeared = time.monotonic()
-            msg = DiagnosticArray()
-            msg.status = [DiagnosticStatus(name="guidance: mission", message="docked",
-                                           values=[KeyValue(key="since_s", value="0.0")])]
-            if stamp == "zero_then_gone":  # one message, delivered to the run's two subscribers, then gone
+    args = ["south_harbour", "--out", str(tmp_path / "run"), "--no-report", "--progress-period", "0.5"]
+    with foreign_run(args) as (run, make_probe):
+        run.wait_for_line("graph connected", 180.0)
+        probe = make_probe()
+        clock = probe.record("/clock", Clock)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        publisher = probe.node.create_publisher(DiagnosticArray, "/guidance/mission_state", latched)
+        appeared = time.monotonic()
+        msg = DiagnosticArray()
+        msg.status = [DiagnosticStatus(name="guidance: mission", message="docked",
+                                       values=[KeyValue(key="since_s", value="0.0")])]
+        if stamp == "zero_then_gone":  # one message, delivered to the run's two subscribers, then gone
+            publisher.publish(msg)
+            while publisher.get_subscription_count() < 2 and time.monotonic() < appeared + 30.0:
+                probe.spin_once(0.005)
+            probe.node.destroy_publisher(publisher)  # at once: a scan may never list it
+        while run.exited_at is None and time.monotonic() < appeared + 60.0:
+            if stamp != "zero_then_gone":
+                if stamp == "now" and clock.messages:
+                    msg.header.stamp = clock.messages[-1].clock
                 publisher.publish(msg)
-                while publisher.get_subscription_count() < 2 and time.monotonic() < appeared + 30.0:
-                    probe.spin_once(0.005)
-                probe.node.destroy_publisher(publisher)  # at once: a scan may never list it
-            while run.exited_at is None and time.monotonic() < appeared + 60.0:
-                if stamp != "zero_then_gone":
-                    if stamp == "now" and clock.messages:
-                        msg.header.stamp = clock.messages[-1].clock
-                    publisher.publish(msg)
-                probe.spin_once(0.05)
-            code = run.wait(60.0)
-        finally:
-            run.kill()
-            if probe is not None:
-                probe.shutdown()
-    finally:
-        lease.release()
-    outcome = next((text for _, text in run.lines if text.startswith("outcome:")), "")
-    print(f"\nforeign docked ({stamp}): {outcome}")
-    assert code == 7, run.output[-3000:]
-    assert outcome.startswith(("outcome: interference: /guidance/mission_state has a publisher",
-                               "outcome: interference: /guidance/mission_state had 1 publisher(s)")), outcome
-    assert "Traceback" not in run.output
+            probe.spin_once(0.05)
+        code = run.wait(60.0)
+    print(f"\nforeign docked ({stamp}): {interference_outcome(run, code, '/guidance/mission_state')}")
 
 
 def test_one_foreign_thrust_need_ends_the_run_as_interference_not_as_an_abort(tmp_path):
@@ -82,49 +65,31 @@ def test_one_foreign_thrust_need_ends_the_run_as_interference_not_as_an_abort(tm
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
-    from ship_gnc_bringup.harness import Probe
-
-    lease = DomainLease()
-    try:
-        run = FaultRun(["south_harbour", "--out", str(tmp_path / "run"), "--no-report", "--progress-period", "0.5"],
-                       env={FORCE_DOMAIN_ENV: str(lease.domain_id)})
-        probe = None
-        try:
-            run.wait_for_line("graph connected", 180.0)
-            probe = Probe(lease.domain_id)  # this test's process: foreign to the run's graph
-            clock = probe.record("/clock", Clock)  # the step the graph is at, before the publisher exists
-            listening = time.monotonic()
-            while not clock.messages and time.monotonic() < listening + 30.0:
-                probe.spin_once(0.01)
-            assert clock.messages, "no /clock within 30 s"
-            publisher = probe.node.create_publisher(WrenchStamped, "/mpc/thrust_need",
-                                                    QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-            appeared = time.monotonic()
-            # guidance, the recorder and the run's own watch (a scan may list this publisher
-            # meanwhile and end the run: interference all the same)
-            while publisher.get_subscription_count() < 3 and run.exited_at is None \
-                    and time.monotonic() < appeared + 30.0:
-                probe.spin_once(0.005)
-            need = WrenchStamped()
-            need.header.frame_id = "base_link"
-            need.header.stamp = clock.messages[-1].clock  # the step the graph is at
-            need.wrench.force.y = -3.0e6  # FLU: 3 MN to port, three sway limits of the ferry
-            publisher.publish(need)
-            probe.spin_once(0.05)
-            probe.node.destroy_publisher(publisher)  # at once: a scan may never list it
-            code = run.wait(120.0)
-        finally:
-            run.kill()
-            if probe is not None:
-                probe.shutdown()
-    finally:
-        lease.release()
-    outcome = next((text for _, text in run.lines if text.startswith("outcome:")), "")
-    print(f"\nforeign thrust need: {outcome}")
-    assert code == 7, run.output[-3000:]
-    assert outcome.startswith(("outcome: interference: /mpc/thrust_need has a publisher",
-                               "outcome: interference: /mpc/thrust_need had 1 publisher(s)")), outcome
-    assert "Traceback" not in run.output
+    args = ["south_harbour", "--out", str(tmp_path / "run"), "--no-report", "--progress-period", "0.5"]
+    with foreign_run(args) as (run, make_probe):
+        run.wait_for_line("graph connected", 180.0)
+        probe = make_probe()
+        clock = probe.record("/clock", Clock)  # the step the graph is at, before the publisher exists
+        listening = time.monotonic()
+        while not clock.messages and time.monotonic() < listening + 30.0:
+            probe.spin_once(0.01)
+        assert clock.messages, "no /clock within 30 s"
+        publisher = probe.node.create_publisher(WrenchStamped, "/mpc/thrust_need",
+                                                QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        appeared = time.monotonic()
+        # guidance, the recorder and the run's own watch (a scan may list this publisher
+        # meanwhile and end the run: interference all the same)
+        while publisher.get_subscription_count() < 3 and run.exited_at is None and time.monotonic() < appeared + 30.0:
+            probe.spin_once(0.005)
+        need = WrenchStamped()
+        need.header.frame_id = "base_link"
+        need.header.stamp = clock.messages[-1].clock  # the step the graph is at
+        need.wrench.force.y = -3.0e6  # FLU: 3 MN to port, three sway limits of the ferry
+        publisher.publish(need)
+        probe.spin_once(0.05)
+        probe.node.destroy_publisher(publisher)  # at once: a scan may never list it
+        code = run.wait(120.0)
+    print(f"\nforeign thrust need: {interference_outcome(run, code, '/mpc/thrust_need')}")
 
 
 def test_use_sim_time_is_read_only_on_every_node():

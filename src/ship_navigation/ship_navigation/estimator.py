@@ -24,10 +24,11 @@ Measurements it cannot believe are not fused (the filter must never lock itself 
   One accepted twist of 26 m/s at -0.76 rad/s on a ferry sailing at 3 m/s (every value
   within the ship's physical bounds) drove the filter to NaN for good, and navigation stayed
   silent for the rest of the run (the input fuzzer, CI);
-* **restart**: after ``gate_restart_steps`` gated measurements in a row (a real jump, or a
-  filter that went wrong), and whenever the prediction or the correction is not finite or
-  its innovation covariance is singular, the filter starts again from the measurement
-  (counted ``restarts``), as on its first one.
+  A correction that is not finite, or whose innovation covariance is singular, is not fused
+  either (counted the same);
+* **restart**: after ``gate_restart_steps`` measurements in a row not fused (a real jump, or
+  a filter that went wrong), and at once whenever the prediction is not finite, the filter
+  starts again from the measurement (counted ``restarts``), as on its first one.
 
 The measured thrust ``tau`` is the input, taken linear between the two samples.  Pose and
 velocity are measured (``H = [I_6, 0]``).  Prediction integrates the mean with RK4 over

@@ -97,6 +97,8 @@ wild_pose = st.tuples(st.floats(-PHYSICAL_BOUNDS["pose"][0], PHYSICAL_BOUNDS["po
                       st.floats(-PHYSICAL_BOUNDS["pose"][1], PHYSICAL_BOUNDS["pose"][1]),
                       st.floats(-1e6, 1e6)).map(lambda v: ("pose", np.array(v)))
 wild_twist = st.tuples(*(st.floats(-b, b) for b in PHYSICAL_BOUNDS["twist"])).map(lambda v: ("twist", np.array(v)))
+plausible_twist = st.tuples(st.floats(-5.0, 5.0), st.floats(-5.0, 5.0), st.floats(-0.05, 0.05)).map(
+    lambda v: ("twist", np.array(v)))  # within the gate early on: fused
 
 
 _thrust = thrust_bound(FERRY.thrusters.min_force, FERRY.thrusters.max_force)  # what navigation accepts
@@ -104,19 +106,25 @@ wild_thrust = st.tuples(*(st.floats(-float(b), float(b)) for b in _thrust)).map(
 
 
 @settings(max_examples=60, deadline=None)
-@given(wild=st.one_of(wild_pose, wild_twist, wild_thrust), at=st.sampled_from([2, 5, 10, 20, INJECT]))
+@given(wild=st.one_of(wild_pose, wild_twist, plausible_twist, wild_thrust), at=st.sampled_from([2, 5, 10, 20, INJECT]))
 def test_one_measurement_anywhere_within_the_bounds_navigation_accepts_never_loses_the_filter(voyage, wild, at):
     """One pose, twist or thrust anywhere navigation accepts (NavigationBlock's physical
-    bounds), early or late in the filter's life: every later estimate is finite.  A pose or
-    twist is a measurement, gated: 20 steps later the filter is back on the ship (within 3 m
-    and 0.2 m/s of the truth; the noise is 0.5 m and 0.05 m/s).  A thrust is the filter's
-    input, physically possible up to the limit and trusted: one of 6 MN for a step would move
-    the ferry's speed by ~1.1 m/s, and the bias that absorbs it unlearns slowly (measured:
-    at most 7 m and 0.66 m/s off 20 steps later); it must not lose the ship (15 m, 1 m/s)."""
+    bounds), early or late in the filter's life: every later estimate is finite, from 20 steps
+    after it the filter is near the ship (25 m, 1.5 m/s), and at the voyage's end back on it.
+
+    What a wrong value the gate lets through costs (measured over 600 tries): a twist or pose
+    plausible enough to be fused early, while the current is still uncertain (1 m/s), is
+    taken as a current and unlearnt slowly: up to 16 m and 1.04 m/s off 20 steps later, at
+    most 2.3 m and 0.10 m/s at the end (from step 30: 0.9 m, 0.02 m/s).  A thrust is the
+    filter's input, trusted (physically possible up to the limit: 6 MN for a step moves the
+    ferry's speed by ~1.1 m/s): up to 7 m and 0.66 m/s off 20 steps later."""
     ferry, ms = voyage
     ekf, est = _fly(ferry, ms, _estimator_settings(), wild, at)
     assert np.all(np.isfinite(est))
-    metres, mps = (15.0, 1.0) if wild[0] == "thrust" else (3.0, 0.2)
     for k in range(at + 20, len(ms)):
-        assert math.hypot(*(est[k, :2] - ms[k].eta_true[:2])) < metres, (k, ekf.gated, ekf.restarts)
-        assert np.all(np.abs(est[k, 3:5] - ms[k].nu_true[:2]) < mps), (k, ekf.gated, ekf.restarts)
+        assert math.hypot(*(est[k, :2] - ms[k].eta_true[:2])) < 25.0, (k, ekf.gated, ekf.restarts)
+        assert np.all(np.abs(est[k, 3:5] - ms[k].nu_true[:2]) < 1.5), (k, ekf.gated, ekf.restarts)
+    metres, mps = (15.0, 1.0) if wild[0] == "thrust" else (5.0, 0.3)
+    end = len(ms) - 1
+    assert math.hypot(*(est[end, :2] - ms[end].eta_true[:2])) < metres, (ekf.gated, ekf.restarts)
+    assert np.all(np.abs(est[end, 3:5] - ms[end].nu_true[:2]) < mps), (ekf.gated, ekf.restarts)
