@@ -5,7 +5,8 @@ The graph is plant (lockstep), guidance, navigation and MPC for South Harbour, a
 of random messages (NaN, inf, 1e308, huge and negative stamps, stamps 1000 s ahead, wrong
 frames and sizes, and valid messages with one wild field); after each case the bench counts
 crashes, non-finite outputs of any node, stalls (no command answering a real step within
-3 s of wall time) and thrust outside the vessel's limits, beside the targets (all 0).
+3 s of wall time), thrust outside the vessel's limits and missions the fuzzed messages ended
+(aborted or docked), beside the targets (all 0).
 Run: make bench  (or .venv/bin/python bench/fuzz_inputs.py [--count N] [--rate HZ] [--seed S])
 """
 
@@ -42,7 +43,7 @@ def main() -> None:
         print(f"  NOT FUZZED (no generator for the type): {campaign.not_fuzzed}")
     totals = campaign.totals()
     excess = ", ".join(f"{t} {v:.2%}" for t, v in sorted(campaign.max_excess.items()))
-    print(f"  totals: {totals}  (target: 0 crashes, 0 non-finite outputs, 0 stalls, thrust within limits); "
+    print(f"  totals: {totals}  (target: 0 crashes, 0 non-finite outputs, 0 stalls, thrust within limits, 0 missions ended); "
           f"largest share over a thrust bound: {excess}")
 
 

@@ -5,7 +5,9 @@
 * Abort (contract 6): on the last ``legs_checked`` legs before the berth (default: the whole
   route, so that the ship gives up in open water, not at the quay), when the MPC's thrust
   need at the berth heading exceeds
-  ``share`` of the vessel's limit in any DOF, the mission is ``aborted``: the reference
+  ``share`` of the vessel's limit in any DOF (:meth:`SafetyMonitor.need_beyond_share`; the
+  guidance block asks it of ``confirm_steps`` steps in a row, every need of each), the
+  mission is ``aborted`` (:meth:`SafetyMonitor.abort`): the reference
   becomes a stand-off point, the route point with the most clearance within
   ``search_back_m`` behind the ship, held with the bow into the estimated current (the
   heading that needs the least thrust), and the run ends after ``hold_s`` of that.
