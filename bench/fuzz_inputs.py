@@ -43,8 +43,8 @@ def main() -> None:
         print(f"  NOT FUZZED (no generator for the type): {campaign.not_fuzzed}")
     totals = campaign.totals()
     excess = ", ".join(f"{t} {v:.2%}" for t, v in sorted(campaign.max_excess.items()))
-    print(f"  totals: {totals}  (target: 0 crashes, 0 non-finite outputs, 0 stalls, thrust within limits, 0 missions ended); "
-          f"largest share over a thrust bound: {excess}")
+    print(f"  totals: {totals}  (target: 0 crashes, 0 non-finite outputs, 0 stalls, thrust within limits, "
+          f"0 missions ended); largest share over a thrust bound: {excess}")
 
 
 if __name__ == "__main__":
