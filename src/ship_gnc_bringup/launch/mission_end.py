@@ -50,7 +50,11 @@ class RunEnding:
         """A process of the launch exited; True when that ended the run (the launch must shut
         down).  The supervisor's code is the run's outcome; any other process that exits
         before it is a failed node (the recorder with its own code: a recorder failure); once
-        the launch is shutting down (Ctrl-C) a first exit is an interrupted run."""
+        the launch is shutting down (Ctrl-C) a first exit is an interrupted run.  So is a
+        node's exit 0 before that: a node exits 0 only on its clean stop after SIGINT or
+        SIGTERM, and a terminal's Ctrl-C signals every process of the group at once, so the
+        recorder's clean exit could reach the launch before its own SIGINT did ("node
+        failed", exit 3, in 1 of 4 interop runs)."""
         if self.code is not None:
             return False
         code = -1 if returncode is None else returncode
@@ -60,6 +64,9 @@ class RunEnding:
             if code in NAMES:
                 return self._set(code, f"the supervisor judged the run: {NAMES[code]}")
             return self._set(NODE_FAILED, f"the supervisor itself failed ({describe(code)})")
+        if code == 0:
+            return self._set(TIME_LIMIT, f"interrupted: '{name}' was stopped (exit 0 after a stop signal) "
+                                         "before the run ended")
         if name == "recorder" and code == RECORDER_FAILED:
             return self._set(RECORDER_FAILED, "the recorder could not write its bag")
         return self._set(NODE_FAILED, f"'{name}' {describe(code)} before the run ended")

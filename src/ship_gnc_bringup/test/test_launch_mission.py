@@ -173,6 +173,11 @@ def test_the_launch_ends_with_the_runs_exit_code():
     assert ending.process_exited("recorder", 6, shutting_down=False) and ending.code == 6
     ending = end.RunEnding()
     assert ending.process_exited("guidance", 0, shutting_down=True) and ending.code == 1  # Ctrl-C
+    ending = end.RunEnding()  # a terminal's Ctrl-C: the recorder's clean exit before the launch's own SIGINT
+    assert ending.process_exited("recorder", 0, shutting_down=False) and ending.code == 1
+    assert "interrupted: 'recorder' was stopped" in ending.summary()
+    ending = end.RunEnding()
+    assert ending.process_exited("navigation", 1, shutting_down=False) and ending.code == 3  # an error exit
     ending = end.RunEnding()
     assert ending.process_exited(end.SUPERVISOR, -11, shutting_down=False) and ending.code == 3
     ending = end.RunEnding()
