@@ -33,6 +33,9 @@ from typing import Any
 
 import numpy as np
 
+from ship_gnc_common.topics import GUIDANCE_MISSION_STATE
+from ship_guidance.guidance_step import ABORTED, DOCKED
+
 NS = 1_000_000_000
 INT32_MAX = 2**31 - 1
 UINT32_MAX = 2**32 - 1
@@ -40,8 +43,8 @@ IGNORED_TOPICS = frozenset({"/clock", "/rosout", "/parameter_events"})  # the cl
 COMMAND_TOPIC = "/ship/thrust_cmd"
 TRUTH_TOPIC = "/ship/ground_truth"
 THRUST_TOPIC = "/ship/thrust"
-MISSION_TOPIC = "/guidance/mission_state"
-MISSION_ENDS = ("aborted", "docked")
+MISSION_TOPIC = f"/{GUIDANCE_MISSION_STATE}"
+MISSION_ENDS = (ABORTED, DOCKED)  # guidance's mission states that end the mission
 FRAMES = ("map", "base_link")
 # a thrust beyond its bound by less than this share is the QP solver's tolerance, not a violation
 THRUST_TOLERANCE = 1e-4

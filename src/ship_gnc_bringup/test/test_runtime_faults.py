@@ -88,21 +88,17 @@ def test_sigterm_stops_every_node_cleanly_and_keeps_the_bag(tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
 
     from ship_gnc_bag.bag_read import BagScan, read_bag
-    from ship_gnc_bringup.harness import Probe
 
     out = tmp_path / "run"
-    lease = DomainLease()
-    probe = None
     pids: dict[str, int] = {}
-    try:
-        run = FaultRun(["open_water_step", "--out", str(out), "--real-time", "20", "--no-report",
-                        "--progress-period", "0.5"], env={FORCE_DOMAIN_ENV: str(lease.domain_id)})
+    args = ["open_water_step", "--out", str(out), "--real-time", "20", "--no-report", "--progress-period", "0.5"]
+    with foreign_run(args) as (run, make_probe):
         try:
             started(run)
             pids = {label: run.node_pid(label) for label in ("plant", "guidance", "navigation", "mpc", "recorder")}
             # the recorder's own count of ground truths written past 2 before the signal: a progress
             # line past t = 30 s was not enough on a loaded machine (the recorder had written one)
-            probe = Probe(lease.domain_id)
+            probe = make_probe()
             diags = probe.record("/diagnostics", DiagnosticArray)
 
             def recorded_truths() -> int:
@@ -117,14 +113,9 @@ def test_sigterm_stops_every_node_cleanly_and_keeps_the_bag(tmp_path):
             code = run.wait(60.0)
         finally:
             left = {label: pid for label, pid in pids.items() if running(pid)}
-            run.kill()
             for pid in left.values():  # (only when the test failed: the command could not stop them)
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(pid, signal.SIGKILL)
-            if probe is not None:
-                probe.shutdown()
-    finally:
-        lease.release()
     print(f"\nSIGTERM: exit {code} after {run.exited_at - sent_at:.1f} s; {run.output.splitlines()[-2:]}")
     assert not left, f"still running after ship-gnc run exited: {left}\n{run.output[-2000:]}"
     assert code == 1, run.output[-3000:]

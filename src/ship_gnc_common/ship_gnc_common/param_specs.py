@@ -184,6 +184,8 @@ SPEED_FLOOR_MPS = 0.01
 MIN_PERIOD_S = 0.01
 # the MPC's first state waits at most this long for guidance's discovery (mpc.guidance_discovery_wait_s)
 DISCOVERY_WAIT_MAX_S = 120.0
+# guidance.abort.confirm_steps at most: 1000 s at Ts 10 s (the need is a 120 s filter's)
+CONFIRM_STEPS_MAX = 100
 
 
 def _bounded(spec: ParamSpec) -> ParamSpec:
@@ -505,7 +507,7 @@ SPECS: dict[str, dict[str, ParamSpec]] = {
         "abort.search_back_m": _pos("m", "stand-off: the clearest route point this far behind the ship"),
         "abort.current_heading_mps": _pos("m/s", "hold bow into an estimated current of at least this"),
         "abort.confirm_steps": _i("consecutive steps whose thrust needs all exceed the share before an abort",
-                                  1, 100),
+                                  1, CONFIRM_STEPS_MAX),
         "abort.legs_checked": _i("legs before the berth on which the need is checked (1: the berth leg)", 1, 10**6),
     },
     "recorder": {

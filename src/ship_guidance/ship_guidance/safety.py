@@ -23,6 +23,7 @@ import shapely
 from shapely.geometry import LineString, Point
 
 from ship_gnc_common.errors import ConfigError
+from ship_gnc_common.param_specs import CONFIRM_STEPS_MAX
 from ship_gnc_common.stack_config import ParamValue, coerce
 from ship_gnc_common.stamps import all_finite
 from ship_gnc_model.hull import hull_points
@@ -39,9 +40,6 @@ from ship_guidance.corridor import (
 )
 
 DOFS = ("surge", "sway", "yaw")
-
-
-CONFIRM_STEPS_MAX = 100  # abort.confirm_steps at most: 1000 s at Ts 10 s (the need is a 120 s filter's)
 
 
 @dataclass(frozen=True)
