@@ -11,8 +11,8 @@ wrong and empty frames, wrong array sizes), then counts, over every output of ev
 * stalls: no thrust command answering one of the plant's real steps within
   ``flow_timeout_s`` of wall time after the case ended;
 * thrust outside the vessel's limits (commanded, and the plant's actual thrust);
-* missions ended: guidance's mission state turned ``aborted`` or ``docked`` (no fuzzed
-  message may end the mission: one foreign thrust need had aborted it).
+* missions ended: guidance's mission state turned ``aborted`` (no fuzzed message may end
+  the mission: one foreign thrust need had aborted it).
 
 The fuzzer's own messages are told apart from the nodes' by their content (the observer
 drops messages whose fields equal one that was sent on that topic; bytes would not do: CDR
@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from ship_gnc_common.topics import GUIDANCE_MISSION_STATE
-from ship_guidance.guidance_step import ABORTED, DOCKED
+from ship_guidance.guidance_step import ABORTED
 
 NS = 1_000_000_000
 INT32_MAX = 2**31 - 1
@@ -44,7 +44,9 @@ COMMAND_TOPIC = "/ship/thrust_cmd"
 TRUTH_TOPIC = "/ship/ground_truth"
 THRUST_TOPIC = "/ship/thrust"
 MISSION_TOPIC = f"/{GUIDANCE_MISSION_STATE}"
-MISSION_ENDS = (ABORTED, DOCKED)  # guidance's mission states that end the mission
+# an abort: calm South Harbour never aborts on its own; "docked" is not counted, because a
+# campaign slowed by a loaded machine (16 min suite) sailed the whole mission and really docked
+MISSION_ENDS = (ABORTED,)
 FRAMES = ("map", "base_link")
 # a thrust beyond its bound by less than this share is the QP solver's tolerance, not a violation
 THRUST_TOLERANCE = 1e-4
